@@ -1,0 +1,41 @@
+# One-command set-up, test and run for isac-uav. Needs Python >= 3.11 with venv (Debian/Ubuntu:
+# apt-get install python3-venv). Everything else comes from PyPI, pinned in requirements.txt.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+ENV := scripts/isac-env
+OUT ?= runs/demo
+PYTEST_ARGS ?=
+VENV_STAMP := $(VENV)/.requirements-installed
+BUILD_STAMP := ros_ws/install/.isac-built
+SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
+
+.PHONY: setup test demo figures bench clean
+
+setup: $(BUILD_STAMP)
+
+$(VENV_STAMP): requirements.txt
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "error: Python >= 3.11 is needed, found " + sys.version.split()[0])'
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --disable-pip-version-check -q -r requirements.txt
+	@touch $@
+
+# colcon puts each package's executables into ros_ws/install/<pkg>/lib/<pkg>/, where ros2 run looks.
+$(BUILD_STAMP): $(VENV_STAMP) $(SOURCES)
+	source $(VENV)/bin/activate && cd ros_ws && colcon build --event-handlers console_direct-
+	@touch $@
+
+test: setup
+	$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+demo: setup
+	$(ENV) python -m isac_sensing.link_budget --out $(OUT)
+
+figures: setup
+	$(ENV) python -m isac_sim.reproduce --out runs/figures
+
+bench: setup
+	$(ENV) python -m bench
+
+clean:
+	rm -rf ros_ws/build ros_ws/install ros_ws/log $(VENV)

@@ -1,0 +1,12 @@
+# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.
+# Every value here is the default. Copy this file and pass it with --params-file to change one.
+planner_node:
+  ros__parameters:
+    # Weight of Bob's rate against Eve's leakage (paper alpha); allowed [0, 1]; may be changed while running
+    alpha: 0.5
+    # SCA stop: change of the true objective (17) between iterations (paper epsilon) [bit/s]; allowed (0, 1e+09]
+    sca_tolerance_bps: 1.0
+    # SCA stop: most iterations per slot (paper r_max); allowed [1, 1000]
+    sca_max_iterations: 20
+    # CasADi solver of the convex subproblem (30); allowed one of 'ipopt', 'sqpmethod'
+    solver: 'ipopt'

@@ -1,0 +1,1 @@
+"""Per-slot secure UAV trajectory design by successive convex approximation (CasADi/IPOPT)."""

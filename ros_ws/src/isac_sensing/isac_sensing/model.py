@@ -1,0 +1,124 @@
+"""The paper's Section II system model, vectorised over slots with numpy.
+
+Positions are horizontal ground-plane coordinates in metres with the last axis of size 2
+(``uav_xy`` is q[n], ``bob_xy`` b[n], ``eve_xy`` w[n]); any leading axes broadcast, so one call
+evaluates a whole trajectory. The UAV flies at the constant altitude H, Bob and Eve at zero.
+
+The tracker's state is x = [x_b, v_x, y_b, v_y] (the paper's ordering, eq. (18)).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .params import SystemParams
+
+SPEED_OF_LIGHT_MPS = 299_792_458.0
+
+# Indices into the state x = [x_b, v_x, y_b, v_y].
+IX, IVX, IY, IVY = 0, 1, 2, 3
+POSITION_INDICES = (IX, IY)
+VELOCITY_INDICES = (IVX, IVY)
+
+
+def horizontal_distance_sq_m2(uav_xy: Any, ground_xy: Any) -> np.ndarray:
+    """||q - b||^2, the squared horizontal distance."""
+    diff = np.asarray(uav_xy, dtype=float) - np.asarray(ground_xy, dtype=float)
+    return np.sum(diff * diff, axis=-1)
+
+
+def slant_range_m(uav_xy: Any, ground_xy: Any, altitude_m: float) -> np.ndarray:
+    """d[n] = sqrt(H^2 + ||q[n] - b[n]||^2): eqs. (2)-(3)."""
+    return np.sqrt(altitude_m ** 2 + horizontal_distance_sq_m2(uav_xy, ground_xy))
+
+
+def channel_gain(uav_xy: Any, ground_xy: Any, altitude_m: float, rho0: float) -> np.ndarray:
+    """h[n] = rho_0 / (H^2 + ||q[n] - b[n]||^2): free-space power gain, eqs. (5)-(6). ``rho0`` linear."""
+    return rho0 / (altitude_m ** 2 + horizontal_distance_sq_m2(uav_xy, ground_xy))
+
+
+def rate_bps(gain: Any, tx_power_w: float, noise_w: float, bandwidth_hz: float) -> np.ndarray:
+    """R[n] = B log2(1 + p_0 h[n] / sigma^2): eqs. (7)-(8)."""
+    return bandwidth_hz * np.log2(1.0 + tx_power_w * np.asarray(gain, dtype=float) / noise_w)
+
+
+def secrecy_rate_bps(rate_bob_bps: Any, rate_eve_bps: Any, *, suspend_when_negative: bool = True) -> np.ndarray:
+    """R_s[n] = R_b[n] - R_w[n], eq. (9).
+
+    With ``suspend_when_negative`` (the default) it is [R_b - R_w]^+: the paper suspends
+    transmission when the secrecy rate would be negative, so the achieved rate is zero there.
+    """
+    diff = np.asarray(rate_bob_bps, dtype=float) - np.asarray(rate_eve_bps, dtype=float)
+    return np.maximum(diff, 0.0) if suspend_when_negative else diff
+
+
+def link_rates_bps(params: SystemParams, uav_xy: Any, bob_xy: Any, eve_xy: Any) -> tuple[np.ndarray, ...]:
+    """(R_b, R_w, [R_s]^+) for the given positions under the system parameters."""
+    rate_bob = rate_bps(channel_gain(uav_xy, bob_xy, params.altitude_m, params.rho0),
+                        params.tx_power_w, params.noise_bob_w, params.bandwidth_hz)
+    rate_eve = rate_bps(channel_gain(uav_xy, eve_xy, params.altitude_m, params.rho0),
+                        params.tx_power_w, params.noise_eve_w, params.bandwidth_hz)
+    return rate_bob, rate_eve, secrecy_rate_bps(rate_bob, rate_eve)
+
+
+def weighted_objective_bps(params: SystemParams, alpha: float, uav_xy: Any, bob_xy: Any, eve_xy: Any) -> np.ndarray:
+    """The objective of problem (17): alpha R_b - (1 - alpha) R_w."""
+    rate_bob, rate_eve, _ = link_rates_bps(params, uav_xy, bob_xy, eve_xy)
+    return alpha * rate_bob - (1.0 - alpha) * rate_eve
+
+
+def range_from_delay_m(delay_s: Any) -> np.ndarray:
+    """Range from a round-trip delay: d = c tau / 2."""
+    return SPEED_OF_LIGHT_MPS * np.asarray(delay_s, dtype=float) / 2.0
+
+
+def delay_from_range_s(range_m: Any) -> np.ndarray:
+    """Round-trip delay of an echo from range d: tau = 2 d / c."""
+    return 2.0 * np.asarray(range_m, dtype=float) / SPEED_OF_LIGHT_MPS
+
+
+def doppler_from_range_rate_hz(range_rate_mps: Any, carrier_hz: float) -> np.ndarray:
+    """Monostatic Doppler shift f_d = -2 f_c (dd/dt) / c: positive while the target closes in."""
+    return -2.0 * carrier_hz * np.asarray(range_rate_mps, dtype=float) / SPEED_OF_LIGHT_MPS
+
+
+def range_rate_from_doppler_mps(doppler_hz: Any, carrier_hz: float) -> np.ndarray:
+    """Inverse of :func:`doppler_from_range_rate_hz`."""
+    return -SPEED_OF_LIGHT_MPS * np.asarray(doppler_hz, dtype=float) / (2.0 * carrier_hz)
+
+
+def range_rate_mps(uav_xy: Any, uav_velocity_xy: Any, ground_xy: Any, ground_velocity_xy: Any,
+                   altitude_m: float) -> np.ndarray:
+    """d(d)/dt for a UAV at constant altitude and a ground target, both moving in the plane."""
+    rel = np.asarray(ground_xy, dtype=float) - np.asarray(uav_xy, dtype=float)
+    rel_velocity = np.asarray(ground_velocity_xy, dtype=float) - np.asarray(uav_velocity_xy, dtype=float)
+    return np.sum(rel * rel_velocity, axis=-1) / slant_range_m(uav_xy, ground_xy, altitude_m)
+
+
+def state_position_xy(state: Any) -> np.ndarray:
+    """b = [x_b, y_b] out of x = [x_b, v_x, y_b, v_y] (any leading axes)."""
+    state = np.asarray(state, dtype=float)
+    return state[..., list(POSITION_INDICES)]
+
+
+def state_velocity_xy(state: Any) -> np.ndarray:
+    state = np.asarray(state, dtype=float)
+    return state[..., list(VELOCITY_INDICES)]
+
+
+def measurement_range_m(state: Any, uav_xy: Any, altitude_m: float) -> np.ndarray:
+    """h(x): the range the UAV at q would measure to Bob in state x (the measurement model (18))."""
+    return slant_range_m(uav_xy, state_position_xy(state), altitude_m)
+
+
+def measurement_jacobian(state: Any, uav_xy: Any, altitude_m: float) -> np.ndarray:
+    """dh/dx = [(x_b - x_q)/d, 0, (y_b - y_q)/d, 0], the Jacobian after eq. (21); shape (..., 4)."""
+    state = np.asarray(state, dtype=float)
+    uav_xy = np.asarray(uav_xy, dtype=float)
+    rng = measurement_range_m(state, uav_xy, altitude_m)
+    jac = np.zeros(np.broadcast_shapes(state.shape, uav_xy.shape[:-1] + (4,)))
+    jac[..., IX] = (state[..., IX] - uav_xy[..., 0]) / rng
+    jac[..., IY] = (state[..., IY] - uav_xy[..., 1]) / rng
+    return jac

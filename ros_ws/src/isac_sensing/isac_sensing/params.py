@@ -1,0 +1,270 @@
+"""Parameter specifications: the one place that defines each parameter's default, range and meaning.
+
+Every tunable value of the project is a field of one of the dataclasses below, declared with
+:func:`spec_field`. The same specification serves four users, so they cannot drift apart:
+
+* the dataclass's own validation (``__post_init__``), used by the batch runner and the tests;
+* the ROS nodes, which declare one ROS parameter per field with a ``ParameterDescriptor``
+  built from it (``isac_sensing.ros_params``);
+* the parameter YAML files under each package's ``config/``, which are rendered from it
+  (:func:`render_yaml`) and checked against it by the tests;
+* the README's parameter table.
+
+No rclpy here: this module is core code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+
+class ParameterError(ValueError):
+    """A parameter value outside its allowed range; the message names parameter, value and range."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """What one parameter is, what it defaults to and which values it accepts."""
+
+    name: str
+    default: Any
+    description: str
+    unit: str = ''
+    symbol: str = ''
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+    dynamic: bool = False
+
+    @property
+    def kind(self) -> type:
+        return type(self.default)
+
+    def range_text(self) -> str:
+        if self.choices is not None:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        lo = '-inf' if self.low is None else _fmt(self.low)
+        hi = 'inf' if self.high is None else _fmt(self.high)
+        left = '(' if (self.low is None or self.low_open) else '['
+        right = ')' if (self.high is None or self.high_open) else ']'
+        return f'{left}{lo}, {hi}{right}'
+
+    def check(self, value: Any) -> Any:
+        """Return ``value`` converted to this parameter's type, or raise :class:`ParameterError`."""
+        where = f"parameter '{self.name}'"
+        if self.choices is not None:
+            if not isinstance(value, str) or value not in self.choices:
+                raise ParameterError(f'{where} = {value!r} is not allowed: must be {self.range_text()}')
+            return value
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            raise ParameterError(
+                f'{where} = {value!r} has type {type(value).__name__}: must be a number in {self.range_text()}')
+        if self.kind is int:
+            if isinstance(value, float) and not value.is_integer():
+                raise ParameterError(f'{where} = {value!r} must be a whole number in {self.range_text()}')
+            value = int(value)
+        else:
+            value = float(value)
+        if math.isnan(value) or math.isinf(value):
+            raise ParameterError(f'{where} = {value!r} is not a finite number: must lie in {self.range_text()}')
+        too_low = self.low is not None and (value <= self.low if self.low_open else value < self.low)
+        too_high = self.high is not None and (value >= self.high if self.high_open else value > self.high)
+        if too_low or too_high:
+            unit = f' {self.unit}' if self.unit else ''
+            raise ParameterError(f'{where} = {_fmt(value)}{unit} is outside its allowed range {self.range_text()}')
+        return value
+
+
+def _fmt(x: float) -> str:
+    return repr(x) if isinstance(x, int) else f'{x:g}'
+
+
+def spec_field(default: Any, description: str, *, unit: str = '', symbol: str = '',
+               low: float | None = None, high: float | None = None, low_open: bool = False,
+               high_open: bool = False, choices: Sequence[str] | None = None, dynamic: bool = False) -> Any:
+    """A dataclass field that carries its :class:`ParamSpec` (its name is filled in from the field)."""
+    spec = ParamSpec(name='', default=default, description=description, unit=unit, symbol=symbol, low=low,
+                     high=high, low_open=low_open, high_open=high_open,
+                     choices=tuple(choices) if choices is not None else None, dynamic=dynamic)
+    return field(default=default, metadata={'spec': spec})
+
+
+def specs_of(cls_or_obj: Any) -> list[ParamSpec]:
+    """The specs of a parameter dataclass, in declaration order, each named after its field."""
+    return [dataclasses.replace(f.metadata['spec'], name=f.name)
+            for f in dataclasses.fields(cls_or_obj) if 'spec' in f.metadata]
+
+
+class Validated:
+    """Mixin: a dataclass whose fields are all checked against their specs on construction."""
+
+    def __post_init__(self) -> None:
+        for spec in specs_of(self):
+            object.__setattr__(self, spec.name, spec.check(getattr(self, spec.name)))
+        self._check_relations()
+
+    def _check_relations(self) -> None:
+        """Checks that involve more than one field; overridden where such a rule exists."""
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any], *, where: str = '') -> Any:
+        """Build from a mapping, refusing keys that are not parameters of this class."""
+        known = {s.name for s in specs_of(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            prefix = f'{where}: ' if where else ''
+            raise ParameterError(f'{prefix}unknown parameter(s) {", ".join(unknown)}; '
+                                 f'known: {", ".join(sorted(known))}')
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {s.name: getattr(self, s.name) for s in specs_of(self)}
+
+
+@dataclass(frozen=True)
+class SystemParams(Validated):
+    """Shared physical constants of the scenario (the paper's Section V; SI units).
+
+    The paper leaves ``tx_power_dbm`` (p_0) and the carrier frequency unstated: the values
+    below are this project's choice (see README, "Values the paper leaves open").
+    """
+
+    area_x_m: float = spec_field(1000.0, 'Side of the flight area along x (paper L_x)', unit='m', symbol='L_x',
+                                 low=0.0, low_open=True, high=1e6)
+    area_y_m: float = spec_field(1000.0, 'Side of the flight area along y (paper L_y)', unit='m', symbol='L_y',
+                                 low=0.0, low_open=True, high=1e6)
+    slot_s: float = spec_field(0.1, 'Duration of one time slot (paper Delta t)', unit='s', symbol='dt',
+                               low=0.0, low_open=True, high=10.0)
+    altitude_m: float = spec_field(50.0, 'Constant UAV altitude (paper H)', unit='m', symbol='H',
+                                   low=0.0, low_open=True, high=1e4)
+    v_max_mps: float = spec_field(50.0, 'Largest UAV ground speed (paper V_max)', unit='m/s', symbol='V_max',
+                                  low=0.0, low_open=True, high=1000.0)
+    rho0_db: float = spec_field(-60.0, 'Channel power gain at 1 m (paper rho_0)', unit='dB', symbol='rho_0',
+                                low=-200.0, high=0.0)
+    noise_bob_dbm: float = spec_field(-100.0, 'Noise power at Bob (paper sigma^2)', unit='dBm', symbol='sigma^2',
+                                      low=-250.0, high=50.0)
+    noise_eve_dbm: float = spec_field(-100.0, 'Noise power at Eve (paper sigma_e^2)', unit='dBm',
+                                      symbol='sigma_e^2', low=-250.0, high=50.0)
+    bandwidth_hz: float = spec_field(1e6, 'Channel bandwidth (paper B)', unit='Hz', symbol='B',
+                                     low=0.0, low_open=True, high=1e12)
+    tx_power_dbm: float = spec_field(20.0, 'UAV transmit power (paper p_0; not stated there, chosen)', unit='dBm',
+                                     symbol='p_0', low=-100.0, high=60.0)
+    carrier_hz: float = spec_field(2.4e9, 'Carrier frequency, for Doppler (not stated in the paper, chosen)',
+                                   unit='Hz', symbol='f_c', low=0.0, low_open=True, high=1e12)
+
+    @property
+    def tx_power_w(self) -> float:
+        return dbm_to_watt(self.tx_power_dbm)
+
+    @property
+    def rho0(self) -> float:
+        return db_to_linear(self.rho0_db)
+
+    @property
+    def noise_bob_w(self) -> float:
+        return dbm_to_watt(self.noise_bob_dbm)
+
+    @property
+    def noise_eve_w(self) -> float:
+        return dbm_to_watt(self.noise_eve_dbm)
+
+    @property
+    def snr_ref_bob(self) -> float:
+        """p_0 rho_0 / sigma^2: Bob's SNR at 1 m, the constant in front of every rate formula."""
+        return self.tx_power_w * self.rho0 / self.noise_bob_w
+
+    @property
+    def snr_ref_eve(self) -> float:
+        return self.tx_power_w * self.rho0 / self.noise_eve_w
+
+    @property
+    def step_m(self) -> float:
+        """V_max * dt: the farthest the UAV flies in one slot (constraint (14))."""
+        return self.v_max_mps * self.slot_s
+
+    @property
+    def max_range_m(self) -> float:
+        """The largest UAV-to-ground range the area allows: a diagonal at altitude H."""
+        return math.sqrt(self.altitude_m ** 2 + self.area_x_m ** 2 + self.area_y_m ** 2)
+
+
+@dataclass(frozen=True)
+class TrackerParams(Validated):
+    """EKF of Section IV-A and the uplink feedback of Section V."""
+
+    sigma_x_m: float = spec_field(1.0, 'Process noise std of Bob x position per slot (paper sigma_x)', unit='m',
+                                  symbol='sigma_x', low=0.0, low_open=True, high=1e3)
+    sigma_y_m: float = spec_field(1.0, 'Process noise std of Bob y position per slot (paper sigma_y)', unit='m',
+                                  symbol='sigma_y', low=0.0, low_open=True, high=1e3)
+    sigma_vx_mps: float = spec_field(0.5, 'Process noise std of Bob x velocity per slot (paper sigma_vx)',
+                                     unit='m/s', symbol='sigma_vx', low=0.0, low_open=True, high=1e3)
+    sigma_vy_mps: float = spec_field(0.5, 'Process noise std of Bob y velocity per slot (paper sigma_vy)',
+                                     unit='m/s', symbol='sigma_vy', low=0.0, low_open=True, high=1e3)
+    sigma_range_m: float = spec_field(2.0, 'Range measurement noise std (paper sigma_d); used when a Range '
+                                      'message carries variance 0', unit='m', symbol='sigma_d',
+                                      low=0.0, low_open=True, high=1e4)
+    tracking_period_slots: int = spec_field(10, 'Slots per tracking period; Bob feeds back at each start',
+                                            unit='slots', symbol='K', low=1, high=100000)
+    gate_probability: float = spec_field(0.0, 'Innovation gate: chi-square probability (1 dof) above which a '
+                                         'range is rejected; 0 turns the gate off', symbol='P_G',
+                                         low=0.0, high=1.0, high_open=True)
+    init_position_std_m: float = spec_field(1.0, 'Std of the position in a feedback report that carries no '
+                                            'covariance', unit='m', low=0.0, low_open=True, high=1e4)
+    init_velocity_std_mps: float = spec_field(0.5, 'Std of the velocity in a feedback report that carries no '
+                                              'covariance', unit='m/s', low=0.0, low_open=True, high=1e3)
+
+
+@dataclass(frozen=True)
+class PlannerParams(Validated):
+    """Trajectory design of Sections III and IV-B (problem (17) by SCA through (30))."""
+
+    alpha: float = spec_field(0.5, "Weight of Bob's rate against Eve's leakage (paper alpha)", symbol='alpha',
+                              low=0.0, high=1.0, dynamic=True)
+    sca_tolerance_bps: float = spec_field(1.0, 'SCA stop: change of the true objective (17) between iterations '
+                                          '(paper epsilon)', unit='bit/s', symbol='epsilon',
+                                          low=0.0, low_open=True, high=1e9)
+    sca_max_iterations: int = spec_field(20, 'SCA stop: most iterations per slot (paper r_max)',
+                                         symbol='r_max', low=1, high=1000)
+    solver: str = spec_field('ipopt', 'CasADi solver of the convex subproblem (30)', choices=('ipopt', 'sqpmethod'))
+
+
+def db_to_linear(db: Any) -> Any:
+    """10^(dB/10); works on scalars and arrays alike."""
+    return 10.0 ** (np.asarray(db, dtype=float) / 10.0)
+
+
+def linear_to_db(linear: Any) -> Any:
+    return 10.0 * np.log10(np.asarray(linear, dtype=float))
+
+
+def dbm_to_watt(dbm: Any) -> Any:
+    """dBm to W: 0 dBm is 1 mW."""
+    return db_to_linear(dbm) * 1e-3
+
+
+def watt_to_dbm(watt: Any) -> Any:
+    return linear_to_db(watt) + 30.0
+
+
+def render_yaml(sections: Iterable[tuple[str, Any]]) -> str:
+    """A ROS 2 parameter file for the given (node-name, params-class) sections, documenting every
+    parameter from its spec. ``'/**'`` as the node name applies to every node (shared constants)."""
+    lines = ['# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.',
+             '# Every value here is the default. Copy this file and pass it with --params-file to change one.']
+    for node, cls in sections:
+        lines += [f'{node}:', '  ros__parameters:']
+        for spec in specs_of(cls):
+            unit = f' [{spec.unit}]' if spec.unit else ''
+            lines.append(f'    # {spec.description}{unit}; allowed {spec.range_text()}'
+                         + ('; may be changed while running' if spec.dynamic else ''))
+            value = spec.default
+            lines.append(f'    {spec.name}: {value!r}' if isinstance(value, str) else f'    {spec.name}: {value}')
+    return '\n'.join(lines) + '\n'

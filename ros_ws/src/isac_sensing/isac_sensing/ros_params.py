@@ -1,0 +1,113 @@
+"""ROS side of the parameter specs: declare a parameter dataclass's fields on a node.
+
+This is node-shell code (it imports rclpy); the specs themselves live in :mod:`isac_sensing.params`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from typing import Any, Callable, TypeVar
+
+import rclpy
+import rclpy.executors
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+
+from .params import ParameterError, ParamSpec, specs_of
+
+T = TypeVar('T')
+
+
+def descriptor_for(spec: ParamSpec) -> ParameterDescriptor:
+    """A ParameterDescriptor that carries the spec's description and allowed range.
+
+    ROS ranges are closed intervals, so open bounds (H > 0) are left to :meth:`ParamSpec.check`,
+    which runs on every value anyway and gives the project's own error message.
+    """
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    desc = ParameterDescriptor(
+        description=f'{spec.description}{unit}',
+        additional_constraints=f'allowed {spec.range_text()}',
+        read_only=not spec.dynamic,
+    )
+    if spec.low is not None and spec.high is not None and spec.choices is None:
+        if spec.kind is int:
+            desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high))]
+    return desc
+
+
+def declare_params(node: Node, cls: type[T]) -> T:
+    """Declare one ROS parameter per field of ``cls`` and build a validated instance from them.
+
+    Raises :class:`ParameterError` naming the parameter, the value and the allowed range.
+    """
+    values: dict[str, Any] = {}
+    for spec in specs_of(cls):
+        try:
+            param = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
+        except ParameterException as exc:
+            # rclpy refused the override (outside the descriptor's range, or a wrong type): say it
+            # in the project's words, which name the parameter, the value and the range.
+            override = node._parameter_overrides.get(spec.name)  # no public accessor in Jazzy
+            if override is not None:
+                spec.check(override.value)
+            raise ParameterError(f"parameter '{spec.name}': {exc}; allowed {spec.range_text()}") from exc
+        values[spec.name] = param.value
+    return cls(**values)
+
+
+def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T], None]) -> None:
+    """Accept changes to the dynamic fields of the dataclass that ``current()`` returns.
+
+    A change is validated against its spec before it is accepted; a refused change leaves the
+    running value untouched and tells the caller why.
+    """
+    def callback(parameters: list) -> SetParametersResult:
+        params_now = current()
+        fields = {s.name: s for s in specs_of(params_now)}
+        updates: dict[str, Any] = {}
+        for p in parameters:
+            spec = fields.get(p.name)
+            if spec is None:
+                continue  # a parameter of another group; its own callback decides
+            if not spec.dynamic:
+                return SetParametersResult(successful=False, reason=f"parameter '{p.name}' is read-only")
+            try:
+                updates[p.name] = spec.check(p.value)
+            except ParameterError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        if updates:
+            apply(dataclasses.replace(params_now, **updates))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(callback)
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """Entry-point body in the style of ros2/demos: init, spin, leave quietly on Ctrl-C or shutdown.
+
+    A node whose parameters are invalid exits with status 2 and a one-line reason.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except ParameterError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,22 @@
+# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.
+# Every value here is the default. Copy this file and pass it with --params-file to change one.
+tracker_node:
+  ros__parameters:
+    # Process noise std of Bob x position per slot (paper sigma_x) [m]; allowed (0, 1000]
+    sigma_x_m: 1.0
+    # Process noise std of Bob y position per slot (paper sigma_y) [m]; allowed (0, 1000]
+    sigma_y_m: 1.0
+    # Process noise std of Bob x velocity per slot (paper sigma_vx) [m/s]; allowed (0, 1000]
+    sigma_vx_mps: 0.5
+    # Process noise std of Bob y velocity per slot (paper sigma_vy) [m/s]; allowed (0, 1000]
+    sigma_vy_mps: 0.5
+    # Range measurement noise std (paper sigma_d); used when a Range message carries variance 0 [m]; allowed (0, 10000]
+    sigma_range_m: 2.0
+    # Slots per tracking period; Bob feeds back at each start [slots]; allowed [1, 100000]
+    tracking_period_slots: 10
+    # Innovation gate: chi-square probability (1 dof) above which a range is rejected; 0 turns the gate off; allowed [0, 1)
+    gate_probability: 0.0
+    # Std of the position in a feedback report that carries no covariance [m]; allowed (0, 10000]
+    init_position_std_m: 1.0
+    # Std of the velocity in a feedback report that carries no covariance [m/s]; allowed (0, 1000]
+    init_velocity_std_mps: 0.5

@@ -1,0 +1,1 @@
+"""EKF tracking and one-slot prediction of the ground user Bob from echo ranges."""

@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'isac_tracker'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='isac-uav maintainers',
+    maintainer_email='isac-uav-maintainers@users.noreply.github.com',
+    description='EKF tracking and one-slot prediction of the ground user Bob from echo ranges.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            # 'tracker_node = isac_tracker.tracker_node:main',
+        ],
+    },
+)

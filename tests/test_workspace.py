@@ -1,0 +1,67 @@
+"""The colcon install has the layout that `ros2 run` relies on."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+from conftest import INSTALL, PACKAGES, TOP
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_install_layout_has_lib_dir_and_ament_marker(pkg):
+    assert (INSTALL / pkg / 'lib' / pkg).is_dir()
+    assert (INSTALL / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg).is_file()
+    assert (INSTALL / pkg / 'share' / pkg / 'package.xml').is_file()
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_get_package_prefix_resolves_from_sourced_install(pkg):
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+    assert pathlib.Path(get_package_prefix(pkg)).resolve() == (INSTALL / pkg).resolve()
+    assert pathlib.Path(get_package_share_directory(pkg)).is_dir()
+
+
+def test_message_packages_resolve_from_the_venv():
+    from ament_index_python.packages import get_package_share_directory
+    share = pathlib.Path(get_package_share_directory('sensor_msgs'))
+    assert (share / 'msg' / 'PointCloud2.msg').is_file()
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_package_xml_is_valid_for_catkin_pkg(pkg):
+    # colcon only treats a package as ros.ament_python when catkin_pkg accepts package.xml.
+    from catkin_pkg.package import parse_package
+    package = parse_package(str(TOP / 'ros_ws' / 'src' / pkg / 'package.xml'))
+    package.validate()
+    assert package.package_format == 3
+    assert package.get_build_type() == 'ament_python'
+    assert 'rclpy' in {d.name for d in package.exec_depends}
+
+
+def test_colcon_sees_every_package_as_ament_python():
+    out = subprocess.run(['colcon', 'list'], cwd=TOP / 'ros_ws', capture_output=True, text=True, check=True).stdout
+    types = dict((line.split()[0], line.split()[-1]) for line in out.splitlines() if line.strip())
+    assert types == {pkg: '(ros.ament_python)' for pkg in PACKAGES}
+
+
+def test_fresh_clone_builds_with_tracked_files_only(tmp_path):
+    # What CI does from scratch, minus the pip download: clone what git tracks (HEAD plus the
+    # working tree's tracked changes are not included, so this checks committed state), build.
+    head = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=TOP, capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip('not a git checkout with commits')
+    clone = tmp_path / 'clone'
+    subprocess.run(['git', 'clone', '-q', str(TOP), str(clone)], check=True)
+    env = dict(os.environ)
+    subprocess.run(['colcon', 'build', '--event-handlers', 'console_direct-'], cwd=clone / 'ros_ws', env=env,
+                   check=True, capture_output=True)
+    for pkg in PACKAGES:
+        assert (clone / 'ros_ws' / 'install' / pkg / 'lib' / pkg).is_dir()
+    assert (clone / 'requirements.txt').is_file() and (clone / 'Makefile').is_file()
+    result = subprocess.run(['make', '-n', 'test'], cwd=clone, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
