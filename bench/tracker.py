@@ -1,0 +1,83 @@
+"""Tracker benchmark: one EKF predict+update step, and one whole slot through tracker_node in-process."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench.common import Row, print_table, timed
+
+
+def run() -> None:
+    from isac_sensing import model
+    from isac_sensing.params import SystemParams, TrackerParams
+    from isac_tracker.ekf import Belief, Predictor, RangeUpdater
+
+    system, params = SystemParams(), TrackerParams()
+    predictor, updater = Predictor(system.slot_s, params), RangeUpdater(system.altitude_m)
+    rng = np.random.default_rng(0)
+    steps = 20000
+    uavs = rng.uniform(0, 1000, size=(steps, 2))
+    state = {'b': Belief(np.array([350.0, 10.0, 470.0, 10.0]), np.diag([1.0, 0.25, 1.0, 0.25]))}
+    ranges = model.slant_range_m(uavs, [500.0, 500.0], system.altitude_m) + rng.normal(0, 2, steps)
+
+    def step(i):
+        state['b'] = updater.update(predictor.predict(state['b']), float(ranges[i]), uavs[i], 4.0)
+
+    rows = [Row('EKF predict+update (core)', timed(step, steps))]
+    rows.append(Row('tracker_node slot: range in -> prediction out', node_slot_latencies(500),
+                    'in-process, SingleThreadedExecutor, rmw_fastrtps'))
+    print_table('Tracker', rows)
+
+
+def node_slot_latencies(slots: int) -> np.ndarray:
+    import time
+
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import Range
+
+    from isac_sensing.qos import SLOT_QOS
+    from isac_sensing.ros_convert import pose_msg, slot_stamp
+    from isac_tracker.tracker_node import TrackerNode
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = TrackerNode(context=ctx)
+    probe = rclpy.create_node('bench_probe', context=ctx)
+    got = []
+    probe.create_subscription(PoseStamped, '/isac/bob/predicted', lambda m: got.append(m), SLOT_QOS)
+    pub_pose = probe.create_publisher(PoseStamped, '/isac/uav/pose', SLOT_QOS)
+    pub_range = probe.create_publisher(Range, '/isac/bob/range', SLOT_QOS)
+    pub_fb = probe.create_publisher(Odometry, '/isac/bob/feedback', SLOT_QOS)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    executor.add_node(probe)
+    while min(p.get_subscription_count() for p in (pub_pose, pub_range, pub_fb)) == 0 or \
+            probe.count_publishers('/isac/bob/predicted') == 0:
+        executor.spin_once(timeout_sec=0.01)
+    out = np.empty(slots)
+    dt = node.system.slot_s
+    for n in range(slots):
+        start = time.perf_counter()
+        if n % 10 == 0:
+            fb = Odometry()
+            fb.header.stamp = slot_stamp(n, dt)
+            fb.pose.pose.position.x, fb.pose.pose.position.y = 350.0 + n, 470.0 + n
+            fb.twist.twist.linear.x = fb.twist.twist.linear.y = 10.0
+            pub_fb.publish(fb)
+        pub_pose.publish(pose_msg([500.0, 500.0], 50.0, n, dt))
+        r = Range()
+        r.header.stamp = slot_stamp(n, dt)
+        r.range, r.variance = 200.0, 4.0
+        pub_range.publish(r)
+        while len(got) <= n:
+            executor.spin_once(timeout_sec=0.01)
+        out[n] = time.perf_counter() - start
+    executor.shutdown()
+    node.destroy_node()
+    probe.destroy_node()
+    ctx.try_shutdown()
+    return out

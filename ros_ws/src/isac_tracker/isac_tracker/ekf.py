@@ -1,0 +1,270 @@
+"""EKF tracking and one-slot prediction of Bob from echo ranges: the paper's eqs. (18)-(25).
+
+Components with one job each (in the spirit of Stone Soup): :class:`Predictor` (eqs. (22), (24)),
+:class:`RangeUpdater` (eqs. (23), (25)-(27) with the Joseph form), :class:`InnovationGate`,
+:class:`FeedbackInitiator` (the uplink report that restarts each tracking period, Section V), and
+:class:`BobTracker`, which runs one slot with them. Pure numpy: no rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import chi2
+
+from isac_sensing import model
+from isac_sensing.params import SystemParams, TrackerParams
+
+STATE_DIM = 4
+
+
+@dataclass(frozen=True)
+class Belief:
+    """A Gaussian over x = [x_b, v_x, y_b, v_y]: mean and covariance (the paper's x-hat and P)."""
+
+    mean: np.ndarray
+    cov: np.ndarray
+
+    @property
+    def position_xy(self) -> np.ndarray:
+        return model.state_position_xy(self.mean)
+
+    @property
+    def velocity_xy(self) -> np.ndarray:
+        return model.state_velocity_xy(self.mean)
+
+
+def transition_matrix(slot_s: float) -> np.ndarray:
+    """Phi[n|n-1] of eq. (19): constant velocity over one slot."""
+    phi = np.eye(STATE_DIM)
+    phi[model.IX, model.IVX] = slot_s
+    phi[model.IY, model.IVY] = slot_s
+    return phi
+
+
+def process_noise(params: TrackerParams) -> np.ndarray:
+    """Q_w = diag(sigma_x^2, sigma_vx^2, sigma_y^2, sigma_vy^2) of eq. (20)."""
+    return np.diag([params.sigma_x_m ** 2, params.sigma_vx_mps ** 2,
+                    params.sigma_y_m ** 2, params.sigma_vy_mps ** 2])
+
+
+def _symmetric(matrix: np.ndarray) -> np.ndarray:
+    return 0.5 * (matrix + matrix.T)
+
+
+def is_positive_definite(cov: np.ndarray) -> bool:
+    if cov.shape != (STATE_DIM, STATE_DIM) or not np.all(np.isfinite(cov)):
+        return False
+    if not np.allclose(cov, cov.T, rtol=1e-9, atol=1e-12):
+        return False
+    try:
+        np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+class Predictor:
+    """x[n|n-1] = Phi x[n-1] (22) and P[n|n-1] = Phi P[n-1] Phi^T + Q (24)."""
+
+    def __init__(self, slot_s: float, params: TrackerParams) -> None:
+        self.phi = transition_matrix(slot_s)
+        self.q = process_noise(params)
+
+    def predict(self, belief: Belief) -> Belief:
+        return Belief(self.phi @ belief.mean, _symmetric(self.phi @ belief.cov @ self.phi.T + self.q))
+
+
+@dataclass(frozen=True)
+class Innovation:
+    """What a range update saw: residual d-hat - h(x), its variance S and NIS = residual^2 / S."""
+
+    residual_m: float
+    variance_m2: float
+
+    @property
+    def nis(self) -> float:
+        return self.residual_m ** 2 / self.variance_m2
+
+
+class RangeUpdater:
+    """The update with one range d-hat[n] taken from the UAV at q[n]: eqs. (23), (25)-(27)."""
+
+    def __init__(self, altitude_m: float) -> None:
+        self.altitude_m = altitude_m
+
+    def innovation(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Innovation:
+        jac = model.measurement_jacobian(prior.mean, uav_xy, self.altitude_m)
+        predicted = float(model.measurement_range_m(prior.mean, uav_xy, self.altitude_m))
+        return Innovation(range_m - predicted, float(jac @ prior.cov @ jac) + variance_m2)
+
+    def update(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Belief:
+        jac = model.measurement_jacobian(prior.mean, uav_xy, self.altitude_m)  # H[n], linearised at x[n|n-1]
+        innov = self.innovation(prior, range_m, uav_xy, variance_m2)
+        gain = prior.cov @ jac / innov.variance_m2  # K[n], eq. (25): a scalar measurement, no inverse
+        mean = prior.mean + gain * innov.residual_m
+        # Joseph form (I - KH) P (I - KH)^T + K R K^T instead of the paper's (I - KH) P of eq. (27):
+        # the same value in exact arithmetic, but a sum of two positive semi-definite terms, so P
+        # stays symmetric positive definite over thousands of slots in floating point.
+        i_kh = np.eye(STATE_DIM) - np.outer(gain, jac)
+        cov = i_kh @ prior.cov @ i_kh.T + variance_m2 * np.outer(gain, gain)
+        return Belief(mean, _symmetric(cov))
+
+
+class InnovationGate:
+    """Rejects a range whose NIS exceeds the chi-square (1 dof) quantile at ``probability``.
+
+    A probability of 0 turns the gate off (every range is accepted).
+    """
+
+    def __init__(self, probability: float) -> None:
+        self.threshold = float(chi2.ppf(probability, df=1)) if probability > 0.0 else math.inf
+
+    def accepts(self, innovation: Innovation) -> bool:
+        return innovation.nis <= self.threshold
+
+
+@dataclass(frozen=True)
+class FeedbackReport:
+    """Bob's uplink report at the start of a tracking period: where he is, how fast he goes."""
+
+    position_xy: np.ndarray
+    velocity_xy: np.ndarray
+    cov: np.ndarray  # over [x_b, v_x, y_b, v_y]
+
+
+class FeedbackInitiator:
+    """Restarts the filter from a feedback report (Section V: EKF tracking runs per period)."""
+
+    def __init__(self, params: TrackerParams) -> None:
+        self.default_cov = np.diag([params.init_position_std_m ** 2, params.init_velocity_std_mps ** 2,
+                                    params.init_position_std_m ** 2, params.init_velocity_std_mps ** 2])
+
+    def initiate(self, report: FeedbackReport) -> Belief:
+        mean = np.zeros(STATE_DIM)
+        mean[list(model.POSITION_INDICES)] = report.position_xy
+        mean[list(model.VELOCITY_INDICES)] = report.velocity_xy
+        cov = report.cov if report.cov is not None else self.default_cov
+        return Belief(mean, _symmetric(np.array(cov, dtype=float)))
+
+
+def range_bounds_m(system: SystemParams, sigma_range_m: float) -> tuple[float, float]:
+    """The smallest and largest range a measurement of Bob can have (6 sigma of noise allowed)."""
+    slack = 6.0 * sigma_range_m
+    return system.altitude_m - slack, system.max_range_m + slack
+
+
+def check_range(range_m: float, system: SystemParams, sigma_range_m: float) -> str | None:
+    """Why a measured range cannot be Bob's (a reason for the log and the counters), or None.
+
+    Bob is on the ground inside the area and the UAV flies at H, so a true range lies in
+    [H, sqrt(H^2 + L_x^2 + L_y^2)]; noise may push a measurement a few sigma_d past either end.
+    """
+    if not math.isfinite(range_m):
+        return f'range {range_m!r} is not finite'
+    if range_m < 0.0:
+        return f'range {range_m:g} m is negative'
+    low, high = range_bounds_m(system, sigma_range_m)
+    if range_m < low:
+        return f'range {range_m:g} m is below the altitude H = {system.altitude_m:g} m'
+    if range_m > high:
+        return f'range {range_m:g} m is beyond the largest range the area allows ({system.max_range_m:.1f} m)'
+    return None
+
+
+def check_feedback(report: FeedbackReport) -> str | None:
+    values = np.concatenate([np.ravel(report.position_xy), np.ravel(report.velocity_xy)])
+    if values.shape != (4,) or not np.all(np.isfinite(values)):
+        return 'feedback position or velocity is not finite'
+    if report.cov is not None and not is_positive_definite(np.asarray(report.cov, dtype=float)):
+        return 'feedback covariance is not symmetric positive definite'
+    return None
+
+
+@dataclass
+class SlotOutcome:
+    """What one slot of tracking produced."""
+
+    slot: int
+    filtered: Belief
+    predicted: Belief  # x[n+1 | n]
+    range_used: bool
+    restarted: bool
+    innovation: Innovation | None = None
+    rejected_reason: str | None = None
+
+
+@dataclass
+class TrackerCounters:
+    slots: int = 0
+    updates: int = 0
+    predict_only: int = 0
+    gated: int = 0
+    restarts: int = 0
+    bad_range: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class BobTracker:
+    """One slot of Algorithm 1's tracking half: restart on feedback, update with the range, predict.
+
+    ``step`` takes slot n's inputs and returns x[n] and x[n+1|n]. Same inputs, same outputs,
+    bit for bit: there is no hidden randomness or clock here.
+    """
+
+    system: SystemParams
+    params: TrackerParams
+    counters: TrackerCounters = field(default_factory=TrackerCounters)
+    predicted: Belief | None = None  # x[n | n-1] for the next slot to come
+
+    def __post_init__(self) -> None:
+        self.predictor = Predictor(self.system.slot_s, self.params)
+        self.updater = RangeUpdater(self.system.altitude_m)
+        self.gate = InnovationGate(self.params.gate_probability)
+        self.initiator = FeedbackInitiator(self.params)
+
+    @property
+    def has_track(self) -> bool:
+        return self.predicted is not None
+
+    def is_feedback_slot(self, slot: int) -> bool:
+        return slot % self.params.tracking_period_slots == 0
+
+    def step(self, slot: int, uav_xy: np.ndarray | None, range_m: float | None,
+             range_variance_m2: float | None = None, feedback: FeedbackReport | None = None) -> SlotOutcome | None:
+        """Run slot n. Returns None while there is no track yet (before the first feedback)."""
+        restarted = False
+        if feedback is not None:
+            prior = self.initiator.initiate(feedback)
+            restarted = True
+            self.counters.restarts += 1
+        elif self.predicted is not None:
+            prior = self.predicted
+        else:
+            return None
+        self.counters.slots += 1
+        variance = range_variance_m2 if range_variance_m2 else self.params.sigma_range_m ** 2
+        filtered, innov, reason = prior, None, None
+        if range_m is None or uav_xy is None:
+            reason = 'no range' if range_m is None else 'no UAV pose for the range'
+        else:
+            reason = check_range(range_m, self.system, math.sqrt(variance))
+            if reason is not None:
+                self.counters.bad_range += 1
+            else:
+                innov = self.updater.innovation(prior, range_m, uav_xy, variance)
+                if self.gate.accepts(innov):
+                    filtered = self.updater.update(prior, range_m, uav_xy, variance)
+                    self.counters.updates += 1
+                else:
+                    reason = f'innovation {innov.residual_m:.2f} m has NIS {innov.nis:.1f} > {self.gate.threshold:.1f}'
+                    self.counters.gated += 1
+        if filtered is prior:
+            self.counters.predict_only += 1
+        self.predicted = self.predictor.predict(filtered)
+        return SlotOutcome(slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason)

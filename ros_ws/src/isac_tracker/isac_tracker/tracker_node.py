@@ -1,0 +1,154 @@
+"""tracker_node: EKF tracking of Bob on the ROS graph (a thin shell over :mod:`isac_tracker.ekf`).
+
+Subscribes /isac/bob/range, /isac/uav/pose, /isac/bob/feedback; publishes /isac/bob/predicted
+(b[n+1|n], stamped t_{n+1}), /isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
+only once all of its inputs are in (see :class:`isac_sensing.slots.SlotInbox`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Range
+
+from isac_sensing import model
+from isac_sensing.params import SystemParams, TrackerParams
+from isac_sensing.qos import SLOT_QOS
+from isac_sensing.ros_convert import WORLD_FRAME, diagnostics_msg, pose_msg, pose_xy, slot_of_header, slot_stamp
+from isac_sensing.ros_params import declare_params, run_node
+from isac_sensing.slots import SlotInbox
+
+from .ekf import Belief, BobTracker, FeedbackReport, check_feedback
+
+# Odometry covariances are 6x6 row-major over (x, y, z, rot x, rot y, rot z); the state is
+# [x_b, v_x, y_b, v_y]: these map one onto the other (x and y rows and columns only).
+_ODOM_XY = (0, 1)
+_STATE_POS = list(model.POSITION_INDICES)
+_STATE_VEL = list(model.VELOCITY_INDICES)
+
+
+def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
+    pose_cov = np.asarray(msg.pose.covariance, dtype=float).reshape(6, 6)[np.ix_(_ODOM_XY, _ODOM_XY)]
+    twist_cov = np.asarray(msg.twist.covariance, dtype=float).reshape(6, 6)[np.ix_(_ODOM_XY, _ODOM_XY)]
+    cov = None
+    if np.any(pose_cov) or np.any(twist_cov):
+        cov = np.zeros((4, 4))
+        cov[np.ix_(_STATE_POS, _STATE_POS)] = pose_cov
+        cov[np.ix_(_STATE_VEL, _STATE_VEL)] = twist_cov
+    return FeedbackReport(position_xy=np.array([msg.pose.pose.position.x, msg.pose.pose.position.y]),
+                          velocity_xy=np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y]), cov=cov)
+
+
+def odometry_from_belief(belief: Belief, slot: int, slot_s: float) -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = slot_stamp(slot, slot_s)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = 'bob'
+    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in belief.position_xy)
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in belief.velocity_xy)
+    pose_cov = np.zeros((6, 6))
+    pose_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = belief.cov[np.ix_(_STATE_POS, _STATE_POS)]
+    twist_cov = np.zeros((6, 6))
+    twist_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = belief.cov[np.ix_(_STATE_VEL, _STATE_VEL)]
+    msg.pose.covariance = pose_cov.ravel().tolist()
+    msg.twist.covariance = twist_cov.ravel().tolist()
+    return msg
+
+
+class TrackerNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('tracker_node', **kwargs)
+        self.system = declare_params(self, SystemParams)
+        self.params = declare_params(self, TrackerParams)
+        self.tracker = BobTracker(self.system, self.params)
+        self.inbox = SlotInbox(self._required)
+        self.bad_input: dict[str, int] = {'range_not_usable': 0, 'pose_not_finite': 0, 'feedback_invalid': 0,
+                                          'range_without_pose': 0, 'stale_input': 0, 'output_not_finite': 0,
+                                          'no_track_yet': 0}
+        self.pub_predicted = self.create_publisher(PoseStamped, '/isac/bob/predicted', SLOT_QOS)
+        self.pub_state = self.create_publisher(Odometry, '/isac/bob/state', SLOT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        self.create_subscription(Range, '/isac/bob/range', self.on_range, SLOT_QOS)
+        self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
+        self.create_subscription(Odometry, '/isac/bob/feedback', self.on_feedback, SLOT_QOS)
+
+    def _required(self, slot: int) -> set[str]:
+        need = {'range', 'pose'}
+        if self.tracker.is_feedback_slot(slot):
+            need.add('feedback')
+        return need
+
+    def _warn(self, counter: str, text: str) -> None:
+        self.bad_input[counter] += 1
+        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
+
+    def _put(self, slot: int, kind: str, value) -> None:
+        stale_before = self.inbox.stale_dropped
+        if not self.inbox.put(slot, kind, value):
+            if self.inbox.stale_dropped > stale_before:
+                self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
+                                          f'{self.inbox.last_released}, already processed: dropped')
+            return
+        for ready_slot, inputs in self.inbox.pop_ready():
+            self.process(ready_slot, inputs)
+
+    def on_range(self, msg: Range) -> None:
+        variance = msg.variance if math.isfinite(msg.variance) and msg.variance > 0 else None
+        self._put(slot_of_header(msg.header, self.system.slot_s), 'range', (float(msg.range), variance))
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        xy = pose_xy(msg)
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        if not np.all(np.isfinite(xy)):
+            self._warn('pose_not_finite', f'UAV pose for slot {slot} is not finite: {xy.tolist()}')
+            xy = None  # the slot still completes, so it runs predict-only instead of stalling
+        self._put(slot, 'pose', xy)
+
+    def on_feedback(self, msg: Odometry) -> None:
+        report = feedback_from_odometry(msg)
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        problem = check_feedback(report)
+        if problem is not None:
+            self._warn('feedback_invalid', f'feedback for slot {slot} refused: {problem}')
+            report = None
+        self._put(slot, 'feedback', report)
+
+    def process(self, slot: int, inputs: dict) -> None:
+        range_m, variance = inputs.get('range', (None, None))
+        uav_xy = inputs.get('pose')
+        if range_m is not None and uav_xy is None and 'pose' not in inputs:
+            self._warn('range_without_pose', f'range for slot {slot} came with no UAV pose: not used')
+        bad_ranges_before = self.tracker.counters.bad_range
+        outcome = self.tracker.step(slot, uav_xy, range_m, variance, inputs.get('feedback'))
+        if outcome is None:
+            self._warn('no_track_yet', f'slot {slot}: no feedback received yet, nothing to track from')
+            return
+        if self.tracker.counters.bad_range > bad_ranges_before:
+            self._warn('range_not_usable', f'slot {slot}: {outcome.rejected_reason}')
+        if not (np.all(np.isfinite(outcome.predicted.mean)) and np.all(np.isfinite(outcome.filtered.cov))):
+            self._warn('output_not_finite', f'slot {slot}: the filter produced a non-finite state; not published')
+            self.tracker.predicted = None  # restart at the next feedback rather than propagate NaN
+            return
+        self.pub_state.publish(odometry_from_belief(outcome.filtered, slot, self.system.slot_s))
+        self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
+        figures = {'slot': slot, 'range_used': outcome.range_used, 'restarted': outcome.restarted,
+                   'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
+                   'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
+                   **self.tracker.counters.as_dict(), **self.bad_input}
+        level = DiagnosticStatus.OK if outcome.range_used or outcome.restarted else DiagnosticStatus.WARN
+        self.pub_diag.publish(diagnostics_msg('tracker_node', slot, self.system.slot_s, figures, level,
+                                              outcome.rejected_reason or ''))
+
+
+def main(args=None) -> int:
+    return run_node(TrackerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

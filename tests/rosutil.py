@@ -1,0 +1,62 @@
+"""In-process rclpy helpers for the integration tests: real rclpy over rmw_fastrtps, no mocks."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from typing import Callable, Iterator
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from isac_sensing.qos import SLOT_QOS
+
+# Generous: the test waits for the graph, it never asserts how fast the graph is.
+WAIT_S = 30.0
+
+
+@contextlib.contextmanager
+def ros_context() -> Iterator[Context]:
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        yield context
+    finally:
+        context.try_shutdown()
+
+
+class Probe(Node):
+    """A test node that publishes inputs and records what comes out on the given topics."""
+
+    def __init__(self, context: Context, subscriptions: dict[str, type] | None = None, qos=SLOT_QOS) -> None:
+        super().__init__('test_probe', context=context)
+        self.received: dict[str, list] = {}
+        self._probe_publishers: dict[str, object] = {}
+        for topic, msg_type in (subscriptions or {}).items():
+            self.received[topic] = []
+            self.create_subscription(msg_type, topic, lambda m, t=topic: self.received[t].append(m), qos)
+
+    def publisher(self, topic: str, msg_type: type, qos=SLOT_QOS):
+        if topic not in self._probe_publishers:
+            self._probe_publishers[topic] = self.create_publisher(msg_type, topic, qos)
+        return self._probe_publishers[topic]
+
+    def wait_for_subscribers(self, executor, topics: list[str]) -> None:
+        spin_until(executor, lambda: all(self._probe_publishers[t].get_subscription_count() > 0 for t in topics))
+
+
+def spin_until(executor, predicate: Callable[[], bool], timeout_s: float = WAIT_S) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'condition not met within {timeout_s} s')
+        executor.spin_once(timeout_sec=0.01)
+
+
+def make_executor(context: Context, *nodes: Node) -> SingleThreadedExecutor:
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    return executor

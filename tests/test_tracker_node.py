@@ -1,0 +1,199 @@
+"""tracker_node spun in-process over rmw_fastrtps: same answers as the core, bad input survived."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Range
+
+from isac_sensing import model
+from isac_sensing.params import ParameterError, SystemParams, TrackerParams
+from isac_sensing.ros_convert import pose_msg, slot_stamp
+from isac_tracker.ekf import BobTracker, FeedbackReport
+from isac_tracker.tracker_node import TrackerNode
+from rosutil import Probe, make_executor, ros_context, spin_until
+
+SYSTEM = SystemParams()
+P0 = np.diag([1.0, 0.25, 1.0, 0.25])
+OUT = {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry, '/diagnostics': DiagnosticArray}
+
+
+def range_msg(slot, value, variance=4.0):
+    msg = Range()
+    msg.header.stamp = slot_stamp(slot, SYSTEM.slot_s)
+    msg.header.frame_id = 'uav'
+    msg.radiation_type = Range.ULTRASOUND  # nearest of the two types; the field is informational
+    msg.range = float(value)
+    msg.variance = float(variance)
+    return msg
+
+
+def feedback_msg(slot, report: FeedbackReport):
+    msg = Odometry()
+    msg.header.stamp = slot_stamp(slot, SYSTEM.slot_s)
+    msg.header.frame_id = 'map'
+    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in report.position_xy)
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in report.velocity_xy)
+    pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
+    pose_cov[:2, :2] = report.cov[np.ix_([0, 2], [0, 2])]
+    twist_cov[:2, :2] = report.cov[np.ix_([1, 3], [1, 3])]
+    msg.pose.covariance, msg.twist.covariance = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
+    return msg
+
+
+def scenario(slots=25, seed=4):
+    """Inputs of each slot: (uav_xy, range, feedback or None), with Bob moving at [10, 10] m/s."""
+    rng = np.random.default_rng(seed)
+    inputs = []
+    for n in range(slots):
+        bob = np.array([350.0 + n, 470.0 + n])
+        uav = np.array([420.0 + 2 * n, 300.0])
+        report = FeedbackReport(bob + rng.normal(0, 1, 2), np.array([10.0, 10.0]), P0) if n % 10 == 0 else None
+        d = float(model.slant_range_m(uav, bob, SYSTEM.altitude_m)) + rng.normal(0, 2)
+        inputs.append((uav, d, report))
+    return inputs
+
+
+def publish_slot(probe, slot, uav, d, report, order):
+    items = {'pose': lambda: probe.publisher('/isac/uav/pose', PoseStamped).publish(
+                 pose_msg(uav, SYSTEM.altitude_m, slot, SYSTEM.slot_s)),
+             'range': lambda: probe.publisher('/isac/bob/range', Range).publish(range_msg(slot, d)),
+             'feedback': lambda: report is not None and probe.publisher('/isac/bob/feedback', Odometry).publish(
+                 feedback_msg(slot, report))}
+    for kind in order:
+        items[kind]()
+
+
+def spin_tracker(inputs, orders, overrides=()):
+    with ros_context() as ctx:
+        node = TrackerNode(context=ctx, parameter_overrides=list(overrides))
+        probe = Probe(ctx, OUT)
+        for topic, t in (('/isac/uav/pose', PoseStamped), ('/isac/bob/range', Range), ('/isac/bob/feedback', Odometry)):
+            probe.publisher(topic, t)
+        executor = make_executor(ctx, node, probe)
+        probe.wait_for_subscribers(executor, ['/isac/uav/pose', '/isac/bob/range', '/isac/bob/feedback'])
+        spin_until(executor, lambda: node.count_publishers('/isac/bob/predicted') > 0
+                   and probe.count_subscribers('/isac/bob/predicted') > 0)
+        expected = []
+        for n, (uav, d, report) in enumerate(inputs):
+            publish_slot(probe, n, uav, d, report, orders[n])
+            expected.append(n)
+            # One slot at a time, as the lockstep graph does: the next slot's inputs follow the waypoint.
+            spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) >= len(expected))
+        spin_until(executor, lambda: len(probe.received['/diagnostics']) >= len(expected))
+        result = {k: list(v) for k, v in probe.received.items()}
+        counters = dict(node.bad_input)
+        node.destroy_node()
+        probe.destroy_node()
+        executor.shutdown()
+    return result, counters
+
+
+def core_predictions(inputs):
+    # sensor_msgs/Range carries float32: the core sees the range as the wire delivers it.
+    tracker = BobTracker(SYSTEM, TrackerParams())
+    return [tracker.step(n, uav, float(np.float32(d)), 4.0, report).predicted.position_xy
+            for n, (uav, d, report) in enumerate(inputs)]
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+def test_node_predictions_equal_the_core_in_any_arrival_order(seed):
+    inputs = scenario()
+    rng = np.random.default_rng(seed)
+    orders = [list(rng.permutation(['pose', 'range', 'feedback'])) for _ in inputs]
+    received, counters = spin_tracker(inputs, orders)
+    predicted = received['/isac/bob/predicted']
+    assert len(predicted) == len(inputs)
+    for n, (msg, want) in enumerate(zip(predicted, core_predictions(inputs))):
+        assert msg.header.stamp == slot_stamp(n + 1, SYSTEM.slot_s)  # b[n+1|n] is stamped t_{n+1}
+        assert (msg.pose.position.x, msg.pose.position.y) == (want[0], want[1])
+    assert all(v == 0 for v in counters.values()), counters
+    state = received['/isac/bob/state'][-1]
+    assert state.pose.covariance[0] > 0 and state.twist.covariance[0] > 0
+
+
+def _run_with_bad(slot, kind, bad):
+    """Runs the scenario with one input of slot ``slot`` replaced by ``bad`` (a message builder)."""
+    inputs = scenario(slots=12)
+    with ros_context() as ctx:
+        node = TrackerNode(context=ctx)
+        probe = Probe(ctx, OUT)
+        topics = {'pose': ('/isac/uav/pose', PoseStamped), 'range': ('/isac/bob/range', Range),
+                  'feedback': ('/isac/bob/feedback', Odometry)}
+        for topic, t in topics.values():
+            probe.publisher(topic, t)
+        executor = make_executor(ctx, node, probe)
+        probe.wait_for_subscribers(executor, [t for t, _ in topics.values()])
+        for n, (uav, d, report) in enumerate(inputs):
+            order = ['pose', 'range', 'feedback']
+            if n == slot:
+                order.remove(kind)
+                extra = bad(n, uav, d, report)
+                if extra is not None:
+                    probe.publisher(*topics[kind]).publish(extra)
+            publish_slot(probe, n, uav, d, report, order)
+            if n != slot:  # the damaged slot may wait for the next one to complete it
+                spin_until(executor, lambda: node.inbox.last_released is not None and node.inbox.last_released >= n)
+        spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) >= len(inputs))
+        received = {k: list(v) for k, v in probe.received.items()}
+        counters = dict(node.bad_input)
+        node.destroy_node()
+        probe.destroy_node()
+        executor.shutdown()
+    for msg in received['/isac/bob/predicted']:
+        assert math.isfinite(msg.pose.position.x) and math.isfinite(msg.pose.position.y)
+    for msg in received['/isac/bob/state']:
+        assert all(math.isfinite(v) for v in msg.pose.covariance)
+    return counters, received
+
+
+@pytest.mark.parametrize('value, why', [(math.nan, 'nan'), (math.inf, 'inf'), (-3.0, 'negative'),
+                                        (20.0, 'below H'), (1e5, 'beyond the area')])
+def test_bad_range_is_counted_and_output_stays_finite(value, why):
+    counters, received = _run_with_bad(5, 'range', lambda n, uav, d, r: range_msg(n, value))
+    assert counters['range_not_usable'] == 1, why
+    assert len(received['/isac/bob/predicted']) == 12
+
+
+def test_nan_uav_pose_is_counted():
+    counters, received = _run_with_bad(
+        5, 'pose', lambda n, uav, d, r: pose_msg([math.nan, uav[1]], SYSTEM.altitude_m, n, SYSTEM.slot_s))
+    assert counters['pose_not_finite'] == 1
+    assert len(received['/isac/bob/predicted']) == 12
+
+
+def test_feedback_with_non_positive_definite_covariance_is_counted():
+    def bad(n, uav, d, report):
+        msg = feedback_msg(n, report)
+        cov = list(msg.pose.covariance)
+        cov[0] = -1.0
+        msg.pose.covariance = cov
+        return msg
+    counters, received = _run_with_bad(10, 'feedback', bad)
+    assert counters['feedback_invalid'] == 1
+    assert len(received['/isac/bob/predicted']) == 12
+
+
+def test_range_without_pose_is_counted():
+    counters, received = _run_with_bad(5, 'pose', lambda n, uav, d, r: None)
+    assert counters['range_without_pose'] == 1
+    assert len(received['/isac/bob/predicted']) == 12
+
+
+def test_stamp_going_backwards_is_dropped_and_counted():
+    counters, _ = _run_with_bad(6, 'range', lambda n, uav, d, r: range_msg(n - 3, d))
+    assert counters['stale_input'] == 1
+
+
+def test_invalid_parameter_is_refused_at_start_with_its_name():
+    with ros_context() as ctx:
+        with pytest.raises(ParameterError, match=r"'sigma_range_m' = -2"):
+            TrackerNode(context=ctx, parameter_overrides=[Parameter('sigma_range_m', value=-2.0)])
+        with pytest.raises(ParameterError, match=r"'tracking_period_slots' = 0"):
+            TrackerNode(context=ctx, parameter_overrides=[Parameter('tracking_period_slots', value=0)])
