@@ -1,0 +1,137 @@
+"""planner_node: per-slot secure trajectory design on the ROS graph (a thin shell over
+:mod:`isac_planner.sca`).
+
+Slot m = n + 1 is planned once both b[m|n] (/isac/bob/predicted, stamped t_m) and q[n]
+(/isac/uav/pose, stamped t_n) are in; Eve's w[m] comes from /isac/eve/path. The waypoint q[m]
+goes out on /isac/uav/waypoint stamped t_m, with the slot's figures on /diagnostics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+
+from isac_sensing.model import link_rates_bps
+from isac_sensing.params import PlannerParams, SystemParams
+from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+from isac_sensing.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
+from isac_sensing.ros_params import declare_params, on_dynamic_change, run_node
+from isac_sensing.slots import SlotInbox
+
+from .eve_path import EvePath
+from .geometry import clip_to_area, is_feasible
+from .sca import ScaPlanner
+
+
+class PlannerNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('planner_node', **kwargs)
+        self.system = declare_params(self, SystemParams)
+        self.params = declare_params(self, PlannerParams)
+        self.planner = ScaPlanner(self.system, self.params)
+        on_dynamic_change(self, lambda: self.params, self._set_params)
+        self.inbox = SlotInbox(lambda slot: {'predicted', 'pose'})
+        self.eve_path: EvePath | None = None
+        self.last_pose_xy: np.ndarray | None = None
+        self.bad_input = {'prediction_not_finite': 0, 'prediction_outside_area': 0, 'eve_path_missing': 0,
+                          'eve_path_stale': 0, 'eve_path_invalid': 0, 'pose_not_finite': 0, 'pose_jump': 0,
+                          'stale_input': 0, 'solver_flagged': 0}
+        self.pub_waypoint = self.create_publisher(PoseStamped, '/isac/uav/waypoint', SLOT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
+        self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
+        self.create_subscription(Path, '/isac/eve/path', self.on_eve_path, LATCHED_QOS)
+
+    def _set_params(self, params: PlannerParams) -> None:
+        self.get_logger().info(f'alpha {self.params.alpha:g} -> {params.alpha:g} from the next slot on')
+        self.params = params
+
+    def _warn(self, counter: str, text: str) -> None:
+        self.bad_input[counter] += 1
+        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
+
+    def on_eve_path(self, msg: Path) -> None:
+        try:
+            self.eve_path = EvePath.from_samples([stamp_s(p.header.stamp) for p in msg.poses],
+                                                 [[p.pose.position.x, p.pose.position.y] for p in msg.poses])
+        except ValueError as exc:
+            self._warn('eve_path_invalid', f'Eve path refused: {exc}')
+
+    def _put(self, slot: int, kind: str, value) -> None:
+        stale_before = self.inbox.stale_dropped
+        if not self.inbox.put(slot, kind, value):
+            if self.inbox.stale_dropped > stale_before:
+                self._warn('stale_input', f'{kind} for slot {slot} came after that slot was planned: dropped')
+            return
+        for ready_slot, inputs in self.inbox.pop_ready():
+            self.plan_slot(ready_slot, inputs)
+
+    def on_predicted(self, msg: PoseStamped) -> None:
+        self._put(slot_of_header(msg.header, self.system.slot_s), 'predicted', pose_xy(msg))
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        # q[n] serves the plan of slot n + 1.
+        self._put(slot_of_header(msg.header, self.system.slot_s) + 1, 'pose', pose_xy(msg))
+
+    def plan_slot(self, slot: int, inputs: dict) -> None:
+        sys_ = self.system
+        uav_xy = inputs.get('pose')
+        if uav_xy is None or not np.all(np.isfinite(uav_xy)):
+            if uav_xy is not None:
+                self._warn('pose_not_finite', f'UAV pose before slot {slot} is not finite')
+            if self.last_pose_xy is None:
+                return  # nowhere known to hold: publish nothing rather than a guess
+            uav_xy = self.last_pose_xy
+        elif self.last_pose_xy is not None and np.linalg.norm(uav_xy - self.last_pose_xy) > sys_.step_m + 1e-6:
+            self._warn('pose_jump', f'UAV pose jumped {np.linalg.norm(uav_xy - self.last_pose_xy):.2f} m in one slot '
+                                    f'(V_max dt = {sys_.step_m:g} m); planning from the new pose')
+        self.last_pose_xy = uav_xy
+        hold = clip_to_area(uav_xy, sys_.area_x_m, sys_.area_y_m)
+        bob_xy = inputs.get('predicted')
+        t_s = slot * sys_.slot_s
+        reason = ''
+        eve_xy = None
+        if self.eve_path is None:
+            self._warn('eve_path_missing', f'no Eve path yet at slot {slot}: holding position')
+            reason = 'no Eve path: holding'
+        else:
+            eve_xy, covered = self.eve_path.position_at(t_s)
+            if not covered:
+                self._warn('eve_path_stale', f'Eve path ends before t = {t_s:.2f} s: using her last known position')
+        if bob_xy is None or not np.all(np.isfinite(bob_xy)):
+            self._warn('prediction_not_finite', f'no usable prediction of Bob for slot {slot}: holding position')
+            reason = reason or 'no prediction: holding'
+        elif not is_feasible(bob_xy, bob_xy, 0.0, sys_.area_x_m, sys_.area_y_m, tol_m=0.0):
+            self._warn('prediction_outside_area', f'prediction {bob_xy.round(2).tolist()} is outside the area: '
+                                                  'planning towards its nearest point inside')
+            bob_xy = clip_to_area(bob_xy, sys_.area_x_m, sys_.area_y_m)
+        figures: dict = {'slot': slot, 'alpha': self.params.alpha}
+        waypoint = hold
+        if not reason:
+            result = self.planner.plan(uav_xy, bob_xy, eve_xy, alpha=self.params.alpha)
+            waypoint = result.uav_xy
+            rate_bob, rate_eve, secrecy = link_rates_bps(sys_, waypoint, bob_xy, eve_xy)
+            figures.update(solve_time_s=result.solve_time_s, iterations=result.iterations, status=result.status,
+                           predicted_rate_bob_bps=float(rate_bob), predicted_rate_eve_bps=float(rate_eve),
+                           predicted_secrecy_bps=float(secrecy), start_projected=result.start_projected)
+            if result.flagged:
+                self._warn('solver_flagged', f'slot {slot}: ' + '; '.join(result.flagged))
+                reason = result.flagged[-1]
+        if not (np.all(np.isfinite(waypoint)) and is_feasible(waypoint, hold, sys_.step_m, sys_.area_x_m,
+                                                               sys_.area_y_m)):
+            waypoint, reason = hold, 'planned point failed the final check: holding'
+        self.pub_waypoint.publish(pose_msg(waypoint, sys_.altitude_m, slot, sys_.slot_s))
+        figures.update(self.bad_input)
+        level = DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
+        self.pub_diag.publish(diagnostics_msg('planner_node', slot, sys_.slot_s, figures, level, reason))
+
+
+def main(args=None) -> int:
+    return run_node(PlannerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

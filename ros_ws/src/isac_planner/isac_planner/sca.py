@@ -1,0 +1,169 @@
+"""Real-time trajectory design of one slot: problem (17) by SCA through the convex problem (30).
+
+Each SCA iteration r builds (30) around q^r: Bob's rate replaced by its first-order lower bound (26)
+in u = ||q - b||^2, Eve's distance by the slack s bounded above by the linearisation of
+||q - w||^2 (27)-(29). The surrogate is a minorant of (17) that touches it at q^r, so the true
+objective never decreases from one iteration to the next (the paper's convergence argument); the
+loop checks that rather than trusting it, and keeps the best point.
+
+The subproblem is one CasADi NLP built once per planner, with q^r, b, w, q[n-1] and alpha as
+parameters, and warm-started from q^r. IPOPT (or sqpmethod with qrqp) works in scaled units,
+hundreds of metres and Mbit/s, so that the numbers it sees are of order one; this module converts
+at its boundary. No rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from isac_sensing.model import weighted_objective_bps
+from isac_sensing.params import PlannerParams, SystemParams
+
+from .geometry import clip_to_area, is_feasible, project_feasible
+
+LENGTH_UNIT_M = 100.0  # the solver's unit of length
+RATE_UNIT_BPS = 1e6  # the solver's unit of rate (Mbit/s)
+LN2 = math.log(2.0)
+
+# Parameter vector layout of the subproblem (all in solver units).
+_P_QR, _P_B, _P_W, _P_QPREV, _P_ALPHA = slice(0, 2), slice(2, 4), slice(4, 6), slice(6, 8), 8
+_N_PARAMS = 9
+
+
+@dataclass
+class PlanResult:
+    """What one slot's design produced. ``objective_trace_bps[0]`` is (17) at the start point."""
+
+    uav_xy: np.ndarray
+    objective_trace_bps: list[float]
+    iterations: int
+    status: str
+    solve_time_s: float
+    start_projected: bool = False
+    flagged: list[str] = field(default_factory=list)
+
+    @property
+    def objective_bps(self) -> float:
+        return max(self.objective_trace_bps)
+
+
+def _subproblem(system: SystemParams, solver: str) -> ca.Function:
+    """The convex problem (30) as a parametric CasADi NLP in solver units."""
+    z = ca.SX.sym('z', 3)  # [q_x, q_y, s] in hundreds of metres and (hundreds of metres)^2
+    p = ca.SX.sym('p', _N_PARAMS)
+    q, s = z[0:2], z[2]
+    q_r, b, w, q_prev, alpha = p[_P_QR], p[_P_B], p[_P_W], p[_P_QPREV], p[_P_ALPHA]
+    h2 = (system.altitude_m / LENGTH_UNIT_M) ** 2
+    g_bob = system.snr_ref_bob / LENGTH_UNIT_M ** 2  # p0 rho0 / sigma^2 in solver units
+    g_eve = system.snr_ref_eve / LENGTH_UNIT_M ** 2
+    bw = system.bandwidth_hz / RATE_UNIT_BPS
+    u_r = ca.sumsqr(q_r - b)
+    u = ca.sumsqr(q - b)
+    snr_r = g_bob / (h2 + u_r)
+    # (26): R_b(q^r) + dR_b/du at u^r times (u - u^r); dR_b/du < 0, so this is concave in q.
+    rate_bob_lb = bw * (ca.log(1 + snr_r) / LN2 - snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))
+    rate_eve = bw * ca.log(1 + g_eve / (h2 + s)) / LN2
+    objective = alpha * rate_bob_lb - (1 - alpha) * rate_eve
+    slack_bound = ca.sumsqr(q_r - w) + 2 * ca.dot(q_r - w, q - q_r)  # (29), linear in q
+    g = ca.vertcat(ca.sumsqr(q - q_prev), s - slack_bound)
+    nlp = {'x': z, 'p': p, 'f': -objective, 'g': g}
+    if solver == 'ipopt':
+        # Warm-started from q^r, which is feasible and close to the answer: a small initial barrier
+        # and bound push let IPOPT start there instead of in the middle of the set (about half the
+        # interior-point iterations of the defaults; bench/planner.py measures it).
+        opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-10,
+                'ipopt.acceptable_tol': 1e-8, 'ipopt.mu_strategy': 'monotone', 'ipopt.mu_init': 1e-5,
+                'ipopt.bound_push': 1e-6, 'ipopt.bound_frac': 1e-6, 'error_on_fail': False}
+    else:
+        opts = {'qpsol': 'qrqp', 'print_header': False, 'print_iteration': False, 'print_time': False,
+                'print_status': False, 'error_on_fail': False, 'max_iter': 100, 'tol_pr': 1e-10, 'tol_du': 1e-10,
+                'qpsol_options': {'print_iter': False, 'print_header': False, 'print_info': False,
+                                  'error_on_fail': False}}
+    return ca.nlpsol('sca_subproblem', solver, nlp, opts)
+
+
+class ScaPlanner:
+    """Designs q[n] from q[n-1], the predicted b[n|n-1] and Eve's w[n] (Algorithm 1's inner loop)."""
+
+    def __init__(self, system: SystemParams, params: PlannerParams, *, rebuild_every_iteration: bool = False) -> None:
+        self.system = system
+        self.params = params
+        # Only the benchmark's baseline rebuilds; the planner builds the NLP once, here.
+        self.rebuild_every_iteration = rebuild_every_iteration
+        self._solver = _subproblem(system, params.solver)
+        area = np.array([system.area_x_m, system.area_y_m]) / LENGTH_UNIT_M
+        big_s = float(np.sum(area ** 2)) * 4.0  # s is a squared distance: bounded by the area's diagonal
+        self._lbx = [0.0, 0.0, 0.0]
+        self._ubx = [float(area[0]), float(area[1]), big_s]
+        self._ubg = [(system.step_m / LENGTH_UNIT_M) ** 2, 0.0]
+        self._lbg = [-ca.inf, -ca.inf]
+
+    def objective_bps(self, uav_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray, alpha: float) -> float:
+        """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
+        return float(weighted_objective_bps(self.system, alpha, uav_xy, bob_xy, eve_xy))
+
+    def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray,
+             alpha: float | None = None) -> PlanResult:
+        started = time.perf_counter()
+        alpha = self.params.alpha if alpha is None else alpha
+        sys_ = self.system
+        prev = np.asarray(uav_prev_xy, dtype=float)
+        start = clip_to_area(prev, sys_.area_x_m, sys_.area_y_m)
+        start_projected = not np.array_equal(start, prev)
+        bob = np.asarray(bob_xy, dtype=float)
+        eve = np.asarray(eve_xy, dtype=float)
+        best = start
+        trace = [self.objective_bps(start, bob, eve, alpha)]
+        flagged: list[str] = []
+        status = 'max_iterations'
+        solver = self._solver
+        radius = sys_.step_m
+        iterations = 0
+        for iterations in range(1, self.params.sca_max_iterations + 1):
+            q_r = best
+            if self.rebuild_every_iteration:
+                solver = _subproblem(sys_, self.params.solver)
+            p = np.concatenate([q_r, bob, eve, start, [0.0]]) / LENGTH_UNIT_M
+            p[_P_ALPHA] = alpha
+            s_r = float(np.sum((q_r - eve) ** 2)) / LENGTH_UNIT_M ** 2
+            sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=self._lbx, ubx=self._ubx,
+                         lbg=self._lbg, ubg=self._ubg)
+            stats = solver.stats()
+            # sqpmethod stops with Search_Direction_Becomes_Too_Small at a point it cannot improve
+            # on: for this convex subproblem that is the optimum, not a failure.
+            ok = bool(stats.get('success', False)) or stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
+            candidate = np.asarray(sol['x']).ravel()[:2] * LENGTH_UNIT_M
+            if not np.all(np.isfinite(candidate)):
+                flagged.append(f'iteration {iterations}: solver returned a non-finite point')
+                status = 'solver_failed'
+                break
+            # Solvers meet bounds to their own tolerance: make the point exactly feasible.
+            candidate = project_feasible(candidate, start, radius, sys_.area_x_m, sys_.area_y_m)
+            value = self.objective_bps(candidate, bob, eve, alpha)
+            if not ok:
+                flagged.append(f'iteration {iterations}: {stats.get("return_status", "solver failed")}')
+            if value < trace[-1]:
+                # A minorant step cannot lose in exact arithmetic. A loss within the tolerance is
+                # round-off at the optimum; a larger one means the solve fell short: flag it.
+                loss = trace[-1] - value
+                if loss > self.params.sca_tolerance_bps or not ok:
+                    flagged.append(f'iteration {iterations}: objective fell by {loss:.3g} bit/s; kept the best')
+                    status = 'solver_failed'
+                else:
+                    status = 'converged'
+                break
+            trace.append(value)
+            best = candidate
+            if abs(trace[-1] - trace[-2]) <= self.params.sca_tolerance_bps:
+                status = 'converged'
+                break
+        if not is_feasible(best, start, radius, sys_.area_x_m, sys_.area_y_m):
+            raise RuntimeError(f'planner produced an infeasible point {best.tolist()}')  # a bug, never input
+        return PlanResult(uav_xy=best, objective_trace_bps=trace, iterations=iterations, status=status,
+                          solve_time_s=time.perf_counter() - started, start_projected=start_projected,
+                          flagged=flagged)

@@ -1,0 +1,186 @@
+"""planner_node in-process over rmw_fastrtps, and its installed entry point as a process."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.parameter import Parameter
+
+from conftest import INSTALL
+from isac_planner.planner_node import PlannerNode
+from isac_planner.sca import ScaPlanner
+from isac_sensing.params import PlannerParams, SystemParams
+from isac_sensing.qos import LATCHED_QOS
+from isac_sensing.ros_convert import pose_msg
+from rosutil import Probe, make_executor, ros_context, spin_until
+
+SYSTEM = SystemParams()
+DT = SYSTEM.slot_s
+
+
+def eve_path_msg(slots=200, start=(700.0, 300.0), velocity=(-5.0, 2.0)):
+    msg = Path()
+    msg.header.frame_id = 'map'
+    for n in range(slots):
+        msg.poses.append(pose_msg(np.array(start) + n * DT * np.array(velocity), 0.0, n, DT))
+    return msg
+
+
+def eve_at(slot, start=(700.0, 300.0), velocity=(-5.0, 2.0)):
+    return np.array(start) + slot * DT * np.array(velocity)
+
+
+class Harness:
+    def __init__(self, ctx, overrides=(), with_eve=True):
+        self.node = PlannerNode(context=ctx, parameter_overrides=list(overrides))
+        self.probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/diagnostics': DiagnosticArray})
+        self.probe.publisher('/isac/bob/predicted', PoseStamped)
+        self.probe.publisher('/isac/uav/pose', PoseStamped)
+        self.eve_pub = self.probe.publisher('/isac/eve/path', Path, LATCHED_QOS)
+        self.executor = make_executor(ctx, self.node, self.probe)
+        self.probe.wait_for_subscribers(self.executor, ['/isac/bob/predicted', '/isac/uav/pose'])
+        spin_until(self.executor, lambda: self.probe.count_publishers('/isac/uav/waypoint') > 0)
+        if with_eve:
+            self.eve_pub.publish(eve_path_msg())
+            spin_until(self.executor, lambda: self.node.eve_path is not None)
+
+    def slot(self, n, uav_xy, bob_xy):
+        """Sends q[n] and b[n+1|n]; returns the waypoint q[n+1]."""
+        before = len(self.probe.received['/isac/uav/waypoint'])
+        self.probe.publisher('/isac/bob/predicted', PoseStamped).publish(pose_msg(bob_xy, 0.0, n + 1, DT))
+        self.probe.publisher('/isac/uav/pose', PoseStamped).publish(pose_msg(uav_xy, SYSTEM.altitude_m, n, DT))
+        spin_until(self.executor, lambda: len(self.probe.received['/isac/uav/waypoint']) > before)
+        msg = self.probe.received['/isac/uav/waypoint'][-1]
+        assert msg.header.stamp.sec * 10 + round(msg.header.stamp.nanosec / 1e8) == n + 1
+        assert msg.pose.position.z == SYSTEM.altitude_m and msg.header.frame_id == 'map'
+        return np.array([msg.pose.position.x, msg.pose.position.y])
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.probe.destroy_node()
+
+
+def test_waypoints_equal_the_core_and_alpha_changes_take_effect_next_slot():
+    core = ScaPlanner(SYSTEM, PlannerParams())
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        uav = np.array([500.0, 420.0])
+        for n in range(5):
+            bob = np.array([380.0 + n, 500.0 + n])
+            got = h.slot(n, uav, bob)
+            want = core.plan(uav, bob, eve_at(n + 1), alpha=0.5).uav_xy
+            np.testing.assert_array_equal(got, want)
+            uav = got
+        result = h.node.set_parameters([Parameter('alpha', value=1.0)])
+        assert result[0].successful
+        got = h.slot(5, uav, np.array([900.0, 900.0]))
+        np.testing.assert_allclose(got, uav + 5.0 * (np.array([900.0, 900.0]) - uav) / np.linalg.norm([900.0, 900.0] - uav),
+                                   atol=1e-6)
+        refused = h.node.set_parameters([Parameter('alpha', value=1.5)])
+        assert not refused[0].successful and 'alpha' in refused[0].reason and '1.5' in refused[0].reason
+        assert h.node.params.alpha == 1.0
+        diag = h.probe.received['/diagnostics'][-1].status[0]
+        keys = {kv.key for kv in diag.values}
+        assert {'solve_time_s', 'iterations', 'status', 'predicted_rate_bob_bps', 'predicted_rate_eve_bps',
+                'predicted_secrecy_bps'} <= keys
+        h.close()
+
+
+def test_nan_prediction_holds_position_and_is_counted():
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        got = h.slot(0, np.array([500.0, 500.0]), np.array([math.nan, 10.0]))
+        np.testing.assert_array_equal(got, [500.0, 500.0])
+        assert h.node.bad_input['prediction_not_finite'] == 1
+        h.close()
+
+
+def test_prediction_outside_the_area_is_clipped_and_counted():
+    with ros_context() as ctx:
+        h = Harness(ctx, overrides=[Parameter('alpha', value=1.0)])
+        got = h.slot(0, np.array([998.0, 500.0]), np.array([1300.0, 500.0]))
+        # Bob clipped onto the border at (1000, 500): the objective is flat there, and the interior
+        # point method stops a fraction of a millimetre inside the bound.
+        np.testing.assert_allclose(got, [1000.0, 500.0], atol=1e-3)
+        assert h.node.bad_input['prediction_outside_area'] == 1
+        h.close()
+
+
+def test_missing_eve_path_holds_position_and_is_counted():
+    with ros_context() as ctx:
+        h = Harness(ctx, with_eve=False)
+        got = h.slot(0, np.array([1010.0, 500.0]), np.array([300.0, 300.0]))
+        np.testing.assert_array_equal(got, [1000.0, 500.0])  # held, and inside the area
+        assert h.node.bad_input['eve_path_missing'] == 1
+        h.close()
+
+
+def test_stale_eve_path_uses_her_last_position_and_is_counted():
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        got = h.slot(400, np.array([500.0, 500.0]), np.array([520.0, 500.0]))
+        assert h.node.bad_input['eve_path_stale'] == 1
+        want = ScaPlanner(SYSTEM, PlannerParams()).plan(np.array([500.0, 500.0]), np.array([520.0, 500.0]),
+                                                         eve_at(199)).uav_xy
+        np.testing.assert_array_equal(got, want)
+        h.close()
+
+
+def test_pose_jump_is_counted_and_waypoint_stays_feasible():
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        h.slot(0, np.array([500.0, 500.0]), np.array([300.0, 300.0]))
+        got = h.slot(1, np.array([560.0, 500.0]), np.array([300.0, 300.0]))
+        assert h.node.bad_input['pose_jump'] == 1
+        assert np.linalg.norm(got - [560.0, 500.0]) <= SYSTEM.step_m + 1e-9
+        h.close()
+
+
+def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
+    exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
+    result = subprocess.run([str(exe), '--ros-args', '-p', 'v_max_mps:=-3.0'], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert "parameter 'v_max_mps' = -3" in result.stderr
+
+
+def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
+    exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
+    proc = subprocess.Popen([str(exe)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ)
+    try:
+        with ros_context() as ctx:
+            probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped})
+            pred = probe.publisher('/isac/bob/predicted', PoseStamped)
+            pose = probe.publisher('/isac/uav/pose', PoseStamped)
+            eve = probe.publisher('/isac/eve/path', Path, LATCHED_QOS)
+            executor = make_executor(ctx, probe)
+            eve.publish(eve_path_msg())
+            probe.wait_for_subscribers(executor, ['/isac/bob/predicted', '/isac/uav/pose', '/isac/eve/path'])
+            spin_until(executor, lambda: probe.count_publishers('/isac/uav/waypoint') > 0)
+            # The latched path may reach the node a moment after the subscription matched: resend until planned.
+            def planned():
+                if not probe.received['/isac/uav/waypoint']:
+                    pred.publish(pose_msg([520.0, 500.0], 0.0, 1, DT))
+                    pose.publish(pose_msg([500.0, 500.0], SYSTEM.altitude_m, 0, DT))
+                    executor.spin_once(timeout_sec=0.2)
+                return bool(probe.received['/isac/uav/waypoint'])
+            spin_until(executor, planned)
+            wp = probe.received['/isac/uav/waypoint'][0]
+            assert np.hypot(wp.pose.position.x - 500.0, wp.pose.position.y - 500.0) <= SYSTEM.step_m + 1e-9
+            executor.shutdown()
+            probe.destroy_node()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err
