@@ -208,7 +208,7 @@ def test_gate_off_by_default_accepts_everything():
 
 
 @pytest.mark.parametrize('bad_range, counter_reason', [
-    (math.nan, 'not finite'), (math.inf, 'not finite'), (-5.0, 'negative'), (10.0, 'below the altitude'),
+    (math.nan, 'not finite'), (-math.inf, 'not finite'), (-5.0, 'negative'), (10.0, 'below the altitude'),
     (5000.0, 'beyond the largest range'),
 ])
 def test_bad_range_is_refused_and_filter_carries_on(bad_range, counter_reason):
@@ -218,6 +218,14 @@ def test_bad_range_is_refused_and_filter_carries_on(bad_range, counter_reason):
     assert counter_reason in out.rejected_reason
     assert tracker.counters.bad_range == 1 and not out.range_used
     assert np.all(np.isfinite(out.predicted.mean)) and np.all(np.isfinite(out.predicted.cov))
+
+
+def test_infinite_range_is_no_detection_and_filter_predicts():
+    tracker = BobTracker(SYSTEM, PARAMS)
+    tracker.step(0, None, None, None, FeedbackReport(np.array([300.0, 300.0]), np.array([1.0, 1.0]), P0))
+    out = tracker.step(1, np.array([500.0, 500.0]), math.inf)
+    assert out.rejected_reason == 'no detection' and tracker.counters.no_detection == 1
+    assert not out.range_used and np.all(np.isfinite(out.predicted.mean))
 
 
 def test_feedback_checks():

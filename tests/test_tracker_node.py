@@ -153,11 +153,13 @@ def _run_with_bad(slot, kind, bad):
     return counters, received
 
 
-@pytest.mark.parametrize('value, why', [(math.nan, 'nan'), (math.inf, 'inf'), (-3.0, 'negative'),
-                                        (20.0, 'below H'), (1e5, 'beyond the area')])
-def test_bad_range_is_counted_and_output_stays_finite(value, why):
+@pytest.mark.parametrize('value, why, counter', [
+    (math.nan, 'nan', 'range_not_usable'), (-math.inf, '-inf', 'range_not_usable'),
+    (math.inf, '+inf: REP 117 no detection', 'no_detection'), (-3.0, 'negative', 'range_not_usable'),
+    (20.0, 'below H', 'range_not_usable'), (1e5, 'beyond the area', 'range_not_usable')])
+def test_bad_range_is_counted_and_output_stays_finite(value, why, counter):
     counters, received = _run_with_bad(5, 'range', lambda n, uav, d, r: range_msg(n, value))
-    assert counters['range_not_usable'] == 1, why
+    assert counters[counter] == 1, why
     assert len(received['/isac/bob/predicted']) == 12
 
 

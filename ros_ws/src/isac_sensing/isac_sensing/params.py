@@ -49,6 +49,8 @@ class ParamSpec:
         return type(self.default)
 
     def range_text(self) -> str:
+        if self.kind is str and self.choices is None:
+            return 'any string'
         if self.choices is not None:
             return 'one of ' + ', '.join(repr(c) for c in self.choices)
         lo = '-inf' if self.low is None else _fmt(self.low)
@@ -60,9 +62,10 @@ class ParamSpec:
     def check(self, value: Any) -> Any:
         """Return ``value`` converted to this parameter's type, or raise :class:`ParameterError`."""
         where = f"parameter '{self.name}'"
-        if self.choices is not None:
-            if not isinstance(value, str) or value not in self.choices:
-                raise ParameterError(f'{where} = {value!r} is not allowed: must be {self.range_text()}')
+        if self.kind is str:
+            if not isinstance(value, str) or (self.choices is not None and value not in self.choices):
+                allowed = self.range_text() if self.choices is not None else 'a string'
+                raise ParameterError(f'{where} = {value!r} is not allowed: must be {allowed}')
             return value
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
             raise ParameterError(

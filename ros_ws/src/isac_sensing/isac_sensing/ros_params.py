@@ -90,13 +90,15 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """Entry-point body in the style of ros2/demos: init, spin, leave quietly on Ctrl-C or shutdown.
 
-    A node whose parameters are invalid exits with status 2 and a one-line reason.
+    A node whose parameters are invalid exits with status 2 and a one-line reason. A node with a
+    ``finished`` attribute (the simulator) returns once it turns true.
     """
     rclpy.init(args=args)
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        while rclpy.ok() and not getattr(node, 'finished', False):
+            rclpy.spin_once(node, timeout_sec=0.1)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

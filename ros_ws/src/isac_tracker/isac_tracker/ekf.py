@@ -204,6 +204,7 @@ class TrackerCounters:
     gated: int = 0
     restarts: int = 0
     bad_range: int = 0
+    no_detection: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -252,6 +253,10 @@ class BobTracker:
         filtered, innov, reason = prior, None, None
         if range_m is None or uav_xy is None:
             reason = 'no range' if range_m is None else 'no UAV pose for the range'
+        elif range_m == math.inf:
+            # REP 117: +inf is the sensor's "no return"; the front end found no echo of Bob's.
+            reason = 'no detection'
+            self.counters.no_detection += 1
         else:
             reason = check_range(range_m, self.system, math.sqrt(variance))
             if reason is not None:

@@ -70,7 +70,7 @@ class TrackerNode(Node):
         self.inbox = SlotInbox(self._required)
         self.bad_input: dict[str, int] = {'range_not_usable': 0, 'pose_not_finite': 0, 'feedback_invalid': 0,
                                           'range_without_pose': 0, 'stale_input': 0, 'output_not_finite': 0,
-                                          'no_track_yet': 0}
+                                          'no_track_yet': 0, 'no_detection': 0}
         self.pub_predicted = self.create_publisher(PoseStamped, '/isac/bob/predicted', SLOT_QOS)
         self.pub_state = self.create_publisher(Odometry, '/isac/bob/state', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
@@ -125,12 +125,15 @@ class TrackerNode(Node):
         if range_m is not None and uav_xy is None and 'pose' not in inputs:
             self._warn('range_without_pose', f'range for slot {slot} came with no UAV pose: not used')
         bad_ranges_before = self.tracker.counters.bad_range
+        no_detection_before = self.tracker.counters.no_detection
         outcome = self.tracker.step(slot, uav_xy, range_m, variance, inputs.get('feedback'))
         if outcome is None:
             self._warn('no_track_yet', f'slot {slot}: no feedback received yet, nothing to track from')
             return
         if self.tracker.counters.bad_range > bad_ranges_before:
             self._warn('range_not_usable', f'slot {slot}: {outcome.rejected_reason}')
+        if self.tracker.counters.no_detection > no_detection_before:
+            self._warn('no_detection', f'slot {slot}: the sensing front end found no echo of Bob (range +inf)')
         if not (np.all(np.isfinite(outcome.predicted.mean)) and np.all(np.isfinite(outcome.filtered.cov))):
             self._warn('output_not_finite', f'slot {slot}: the filter produced a non-finite state; not published')
             self.tracker.predicted = None  # restart at the next feedback rather than propagate NaN

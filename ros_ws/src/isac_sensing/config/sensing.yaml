@@ -1,0 +1,8 @@
+# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.
+# Every value here is the default. Copy this file and pass it with --params-file to change one.
+sensing_node:
+  ros__parameters:
+    # Half-width of the range gate around Bob's predicted range [m]; allowed (0, 100000]
+    gate_m: 25.0
+    # Range noise std published as the Range variance (paper sigma_d) [m]; allowed (0, 10000]
+    sigma_range_m: 2.0

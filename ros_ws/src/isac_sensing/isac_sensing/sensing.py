@@ -1,0 +1,67 @@
+"""The sensing front end: which echo of a slot is Bob's, and the range it gives. Core code.
+
+Bob's echo is the one whose range lies nearest the range predicted from the tracker's b[n|n-1]
+and the UAV pose q[n], inside a gate; before there is a prediction, the strongest echo (the only
+one, when there is no clutter). The range is what the wire carries: ``sensor_msgs/Range.range``
+is float32, so the batch loop rounds the same way and the two paths agree to the bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import model
+from .params import Validated, spec_field
+
+# REP 117: a Range of +inf means "no return". Published when no echo of the slot can be Bob's, so
+# that the tracker knows the slot's range is not coming and runs predict-only instead of waiting.
+NO_DETECTION = math.inf
+
+
+@dataclass(frozen=True)
+class SensingParams(Validated):
+    gate_m: float = spec_field(25.0, "Half-width of the range gate around Bob's predicted range", unit='m',
+                               low=0.0, low_open=True, high=1e5)
+    sigma_range_m: float = spec_field(2.0, 'Range noise std published as the Range variance (paper sigma_d)',
+                                      unit='m', low=0.0, low_open=True, high=1e4)
+
+
+@dataclass(frozen=True)
+class Pick:
+    range_m: float  # NO_DETECTION when no echo qualifies
+    index: int | None
+    reason: str = ''
+
+
+def wire_range(range_m: float) -> float:
+    """The range as sensor_msgs/Range carries it (float32)."""
+    return float(np.float32(range_m))
+
+
+def pick_bob_echo(delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: float | None,
+                  params: SensingParams) -> Pick:
+    delays = np.asarray(delay_s, dtype=float)
+    usable = np.isfinite(delays) & (delays > 0.0)
+    if not np.any(usable):
+        return Pick(NO_DETECTION, None, 'no echo with a finite positive delay')
+    ranges = model.range_from_delay_m(delays)
+    candidates = np.flatnonzero(usable)
+    if predicted_range_m is None:
+        index = int(candidates[np.argmax(np.asarray(snr_db, dtype=float)[candidates])])
+        return Pick(wire_range(ranges[index]), index)
+    miss = np.abs(ranges[candidates] - predicted_range_m)
+    best = int(np.argmin(miss))
+    if miss[best] > params.gate_m:
+        return Pick(NO_DETECTION, None, f'nearest echo is {miss[best]:.1f} m from the predicted range '
+                                        f'{predicted_range_m:.1f} m (gate {params.gate_m:g} m)')
+    index = int(candidates[best])
+    return Pick(wire_range(ranges[index]), index)
+
+
+def predicted_range_m(predicted_bob_xy: np.ndarray | None, uav_xy: np.ndarray, altitude_m: float) -> float | None:
+    if predicted_bob_xy is None:
+        return None
+    return float(model.slant_range_m(uav_xy, predicted_bob_xy, altitude_m))

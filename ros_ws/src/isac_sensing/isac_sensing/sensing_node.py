@@ -1,0 +1,101 @@
+"""sensing_node: picks Bob's echo of each slot and publishes his range (thin shell over
+:mod:`isac_sensing.sensing`). Slot n runs once its echoes, the UAV pose q[n] and (after slot 0)
+the tracker's b[n|n-1] are in."""
+
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2, Range
+
+from .echo_cloud import MalformedCloud, read_echoes
+from .params import SystemParams
+from .qos import SLOT_QOS
+from .ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
+from .ros_params import declare_params, run_node
+from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
+from .slots import SlotInbox
+
+
+class SensingNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('sensing_node', **kwargs)
+        self.system = declare_params(self, SystemParams)
+        self.params = declare_params(self, SensingParams)
+        self.inbox = SlotInbox(lambda slot: {'echoes', 'pose'} | ({'predicted'} if slot > 0 else set()))
+        self.bad_input = {'malformed_cloud': 0, 'bad_delay': 0, 'no_bob_echo': 0, 'stale_input': 0}
+        self.pub_range = self.create_publisher(Range, '/isac/bob/range', SLOT_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        self.create_subscription(PointCloud2, '/isac/echoes', self.on_echoes, SLOT_QOS)
+        self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
+        self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
+
+    def _warn(self, counter: str, text: str) -> None:
+        self.bad_input[counter] += 1
+        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
+
+    def _put(self, slot: int, kind: str, value) -> None:
+        stale_before = self.inbox.stale_dropped
+        if not self.inbox.put(slot, kind, value):
+            if self.inbox.stale_dropped > stale_before:
+                self._warn('stale_input', f'{kind} for slot {slot} came after that slot was done: dropped')
+            return
+        for ready_slot, inputs in self.inbox.pop_ready():
+            self.process(ready_slot, inputs)
+
+    def on_echoes(self, msg: PointCloud2) -> None:
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        try:
+            echoes = read_echoes(msg)
+        except MalformedCloud as exc:
+            self._warn('malformed_cloud', f'slot {slot}: {exc}')
+            echoes = None  # the slot still completes: the tracker hears "no detection"
+        self._put(slot, 'echoes', echoes)
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        self._put(slot_of_header(msg.header, self.system.slot_s), 'pose', pose_xy(msg))
+
+    def on_predicted(self, msg: PoseStamped) -> None:
+        self._put(slot_of_header(msg.header, self.system.slot_s), 'predicted', pose_xy(msg))
+
+    def process(self, slot: int, inputs: dict) -> None:
+        echoes, uav_xy = inputs.get('echoes'), inputs.get('pose')
+        predicted = inputs.get('predicted')
+        reason = ''
+        if echoes is None or uav_xy is None or not np.all(np.isfinite(uav_xy)):
+            delays, snrs = np.empty(0), np.empty(0)
+            reason = 'no usable echoes or UAV pose'
+        else:
+            delays, snrs = np.asarray(echoes['delay'], dtype=float), np.asarray(echoes['snr'], dtype=float)
+            bad = ~(np.isfinite(delays) & (delays > 0.0))
+            if np.any(bad):
+                self._warn('bad_delay', f'slot {slot}: {int(bad.sum())} echo(es) with a NaN, negative or zero delay')
+        gate_centre = predicted_range_m(predicted, uav_xy, self.system.altitude_m) if uav_xy is not None else None
+        pick = pick_bob_echo(delays, snrs, gate_centre, self.params)
+        if pick.index is None:
+            reason = reason or pick.reason
+            self._warn('no_bob_echo', f'slot {slot}: {reason}; publishing "no detection" (+inf, REP 117)')
+        msg = Range()
+        msg.header.stamp = slot_stamp(slot, self.system.slot_s)
+        msg.header.frame_id = 'uav'
+        msg.radiation_type = Range.INFRARED  # neither type fits a radar; the field is informational
+        msg.field_of_view = 3.14159
+        msg.min_range = float(self.system.altitude_m)
+        msg.max_range = float(self.system.max_range_m)
+        msg.range = pick.range_m
+        msg.variance = wire_range(self.params.sigma_range_m ** 2)
+        self.pub_range.publish(msg)
+        self.pub_diag.publish(diagnostics_msg('sensing_node', slot, self.system.slot_s,
+                                              {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
+                                               **self.bad_input},
+                                              DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason))
+
+
+def main(args=None) -> int:
+    return run_node(SensingNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

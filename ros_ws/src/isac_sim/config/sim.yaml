@@ -1,0 +1,12 @@
+# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.
+# Every value here is the default. Copy this file and pass it with --params-file to change one.
+sim_node:
+  ros__parameters:
+    # Scenario YAML; empty: the paper default shipped with isac_sim; allowed any string
+    scenario_file: ''
+    # 1: advance when the next waypoint arrives (deterministic); 0: every dt of wall time; allowed [0, 1]
+    lockstep: 1
+    # Lockstep: advance anyway after this long without a waypoint (logged) [s]; allowed (0, 3600]
+    lockstep_timeout_s: 5.0
+    # Wall time to wait for the other nodes before slot 0 [s]; allowed [0, 600]
+    start_delay_s: 1.0

@@ -1,0 +1,83 @@
+"""The closed loop as a plain loop over the core objects: world, sensing front end, EKF, SCA.
+
+The same slot order as the ROS graph (ARCHITECTURE.md, "One slot, in order"), with the same
+rounding the wire applies (float32 ranges), so that the graph and this loop agree for a seed.
+The batch runner and the figures use this loop; the graph's equivalence test compares with it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from isac_planner.sca import ScaPlanner
+from isac_sensing import model
+from isac_sensing.sensing import pick_bob_echo, predicted_range_m, wire_range
+from isac_tracker.ekf import BobTracker
+
+from .world import Scenario, World
+
+RECORD_FIELDS = ('uav_xy', 'bob_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
+                 'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations')
+
+
+@dataclass
+class RunRecord:
+    """Per-slot arrays of one run (slot n in row n)."""
+
+    scenario: Scenario
+    uav_xy: np.ndarray
+    bob_xy: np.ndarray
+    eve_xy: np.ndarray
+    range_m: np.ndarray
+    filtered_xy: np.ndarray
+    predicted_next_xy: np.ndarray
+    waypoint_xy: np.ndarray
+    rate_bob_bps: np.ndarray
+    rate_eve_bps: np.ndarray
+    secrecy_bps: np.ndarray
+    solve_time_s: np.ndarray
+    sca_iterations: np.ndarray
+
+    @property
+    def tracking_error_m(self) -> np.ndarray:
+        return np.hypot(*(self.filtered_xy - self.bob_xy).T)
+
+
+def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> RunRecord:
+    world = World(scenario)
+    tracker = BobTracker(scenario.system, scenario.tracker)
+    planner = ScaPlanner(scenario.system, scenario.planner)
+    variance = wire_range(scenario.sensing.sigma_range_m ** 2)
+    n_slots = scenario.run.slots
+    rows: dict[str, list] = {k: [] for k in RECORD_FIELDS}
+    for n in range(n_slots):
+        obs = world.observe()
+        prior = tracker.predicted.position_xy if tracker.predicted is not None and n > 0 else None
+        pick = pick_bob_echo(obs.echo_delay_s, obs.echo_snr_db,
+                             predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m), scenario.sensing)
+        outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback)
+        eve_next = scenario.eve_xy(n + 1)
+        if outcome is None:
+            waypoint, solve_time, iterations = obs.uav_xy, 0.0, 0
+            filtered = predicted = np.full(2, np.nan)
+        else:
+            started = time.perf_counter()
+            result = planner.plan(obs.uav_xy, outcome.predicted.position_xy, eve_next)
+            waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
+            filtered, predicted = outcome.filtered.position_xy, outcome.predicted.position_xy
+        bob_xy = model.state_position_xy(obs.bob_state)
+        rate_bob, rate_eve, secrecy = model.link_rates_bps(scenario.system, obs.uav_xy, bob_xy, obs.eve_xy)
+        for key, value in (('uav_xy', obs.uav_xy), ('bob_xy', bob_xy), ('eve_xy', obs.eve_xy),
+                           ('range_m', pick.range_m), ('filtered_xy', filtered), ('predicted_next_xy', predicted),
+                           ('waypoint_xy', waypoint), ('rate_bob_bps', float(rate_bob)),
+                           ('rate_eve_bps', float(rate_eve)), ('secrecy_bps', float(secrecy)),
+                           ('solve_time_s', solve_time), ('sca_iterations', iterations)):
+            rows[key].append(value)
+        world.advance(waypoint)
+        if progress is not None:
+            progress(n + 1, n_slots)
+    return RunRecord(scenario=scenario, **{k: np.asarray(v, dtype=float) for k, v in rows.items()})

@@ -1,0 +1,155 @@
+"""sim_node: the world on the ROS graph (a thin shell over :class:`isac_sim.world.World`).
+
+Lockstep (default): slot n + 1 starts when the waypoint for t_{n+1} arrives, or after
+``lockstep_timeout_s`` without one (logged and counted): deterministic for a seed, as fast as the
+graph goes. Real time: a slot every dt of wall time; a waypoint that is late leaves the UAV on its
+last one, and the late slots are counted. The node finishes after the scenario's N slots.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+
+from isac_sensing import model
+from isac_sensing.echo_cloud import echo_cloud
+from isac_sensing.params import ParameterError
+from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+from isac_sensing.ros_convert import WORLD_FRAME, diagnostics_msg, pose_msg, pose_xy, slot_of_header, slot_stamp
+from isac_sensing.ros_params import declare_params, run_node
+
+from .world import SimNodeParams, World, load_scenario
+
+
+def odometry(xy, velocity_xy, slot: int, slot_s: float, cov_xy=None, cov_v=None, child='bob') -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = slot_stamp(slot, slot_s)
+    msg.header.frame_id = WORLD_FRAME
+    msg.child_frame_id = child
+    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in xy)
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in velocity_xy)
+    if cov_xy is not None:
+        pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
+        pose_cov[:2, :2], twist_cov[:2, :2] = cov_xy, cov_v
+        msg.pose.covariance, msg.twist.covariance = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
+    return msg
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('sim_node', **kwargs)
+        self.params = declare_params(self, SimNodeParams)
+        self.scenario = load_scenario(self.params.scenario_file or None)
+        self.world = World(self.scenario)
+        self.dt = self.scenario.system.slot_s
+        self.finished = False
+        self.started = False
+        self.waypoints: dict[int, np.ndarray] = {}
+        self.timeouts = 0
+        self.late_slots = 0
+        self.slot_published_at = 0.0
+        self.pub_clock = self.create_publisher(Clock, '/clock', SLOT_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, '/isac/uav/pose', SLOT_QOS)
+        self.pub_echoes = self.create_publisher(PointCloud2, '/isac/echoes', SLOT_QOS)
+        self.pub_truth = self.create_publisher(Odometry, '/isac/truth/bob', SLOT_QOS)
+        self.pub_feedback = self.create_publisher(Odometry, '/isac/bob/feedback', SLOT_QOS)
+        self.pub_eve = self.create_publisher(Path, '/isac/eve/path', LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        self.create_subscription(PoseStamped, '/isac/uav/waypoint', self.on_waypoint, SLOT_QOS)
+        self.start_at = time.monotonic() + self.params.start_delay_s
+        period = 0.01 if self.params.lockstep else self.dt
+        self.timer = self.create_timer(period, self.on_timer)
+        self.get_logger().info(f"scenario '{self.scenario.name}': {self.scenario.run.slots} slots, "
+                               f"{'lockstep' if self.params.lockstep else 'real time'}")
+
+    def graph_ready(self) -> bool:
+        """Every consumer of slot n's inputs is there: sensing, tracker, planner."""
+        return (self.pub_echoes.get_subscription_count() > 0 and self.pub_feedback.get_subscription_count() > 0
+                and self.pub_pose.get_subscription_count() >= 3)
+
+    def on_timer(self) -> None:
+        now = time.monotonic()
+        if not self.started:
+            if now >= self.start_at and self.graph_ready():
+                self.started = True
+                self.pub_eve.publish(self.eve_path())
+                self.publish_slot()
+            return
+        if self.finished:
+            return
+        if self.params.lockstep:
+            if now - self.slot_published_at > self.params.lockstep_timeout_s:
+                self.timeouts += 1
+                self.get_logger().warning(f'no waypoint for slot {self.world.slot + 1} within '
+                                          f'{self.params.lockstep_timeout_s:g} s: the UAV holds position')
+                self.step(None)
+        else:
+            waypoint = self.waypoints.pop(self.world.slot + 1, None)
+            if waypoint is None:
+                self.late_slots += 1
+            self.step(waypoint)
+
+    def on_waypoint(self, msg: PoseStamped) -> None:
+        slot = slot_of_header(msg.header, self.dt)
+        xy = pose_xy(msg)
+        if slot <= self.world.slot:
+            return  # late for its slot: real time moved on (counted there)
+        self.waypoints[slot] = xy
+        if self.params.lockstep and self.started and slot == self.world.slot + 1:
+            self.step(self.waypoints.pop(slot))
+
+    def step(self, waypoint_xy) -> None:
+        if self.world.slot + 1 >= self.scenario.run.slots:
+            self.finished = True
+            self.get_logger().info(f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
+                                   f'{self.late_slots} late slots')
+            return
+        self.world.advance(waypoint_xy)
+        self.publish_slot()
+
+    def eve_path(self) -> Path:
+        msg = Path()
+        msg.header.stamp = slot_stamp(0, self.dt)
+        msg.header.frame_id = WORLD_FRAME
+        msg.poses = [pose_msg(self.scenario.eve_xy(n), 0.0, n, self.dt) for n in range(self.scenario.run.slots + 1)]
+        return msg
+
+    def publish_slot(self) -> None:
+        obs = self.world.observe()
+        n, sys_ = obs.slot, self.scenario.system
+        stamp = slot_stamp(n, self.dt)
+        self.pub_clock.publish(Clock(clock=stamp))
+        header = pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt).header
+        header.frame_id = 'uav'
+        if obs.feedback is not None:
+            fb = obs.feedback
+            self.pub_feedback.publish(odometry(fb.position_xy, fb.velocity_xy, n, self.dt,
+                                               fb.cov[np.ix_([0, 2], [0, 2])], fb.cov[np.ix_([1, 3], [1, 3])]))
+        self.pub_echoes.publish(echo_cloud(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, header))
+        self.pub_truth.publish(odometry(model.state_position_xy(obs.bob_state),
+                                        model.state_velocity_xy(obs.bob_state), n, self.dt))
+        self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
+        self.slot_published_at = time.monotonic()
+        self.pub_diag.publish(diagnostics_msg('sim_node', n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
+                                                                        'late_slots': self.late_slots},
+                                              DiagnosticStatus.OK))
+
+
+def main(args=None) -> int:
+    try:
+        return run_node(SimNode, args)
+    except ParameterError as exc:  # a bad scenario file
+        print(f'error: {exc}')
+        return 2
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

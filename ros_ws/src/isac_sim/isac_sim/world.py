@@ -1,0 +1,265 @@
+"""The world of one run: Bob's road, Eve's known path, UAV kinematics, echoes and uplink feedback.
+
+Core code (numpy, no rclpy), used slot by slot by both the ROS ``sim_node`` and the batch loop
+(:mod:`isac_sim.loop`), so that the two see the same world for the same seed. Each source of
+randomness has a generator of its own, spawned from the scenario's seed: what one consumer draws
+never shifts what another one sees.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import yaml
+
+from isac_sensing import model
+from isac_sensing.params import (ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
+from isac_sensing.sensing import SensingParams
+from isac_tracker.ekf import FeedbackReport, process_noise
+
+
+@dataclass(frozen=True)
+class ScenarioParams(Validated):
+    """The scalar knobs of a scenario; the vectors (starts, turns, Eve's path) are checked in :class:`Scenario`."""
+
+    slots: int = spec_field(300, 'Number of slots N in the run (not stated in the paper, chosen)', symbol='N',
+                            low=1, high=10_000_000)
+    seed: int = spec_field(1, 'Seed of every random draw of the run', low=0, high=2 ** 63 - 1)
+    bob_process_noise: int = spec_field(1, "1: Bob's motion carries the paper's transition noise (sigma_x ...); "
+                                        '0: he follows his road exactly', low=0, high=1)
+    echo_noise_std_m: float = spec_field(2.0, 'Std of the range noise on Bob\'s echo (paper sigma_d)', unit='m',
+                                         low=0.0, high=1e4)
+    feedback_position_std_m: float = spec_field(1.0, "Std of Bob's reported position", unit='m',
+                                                low=0.0, low_open=True, high=1e4)
+    feedback_velocity_std_mps: float = spec_field(0.5, "Std of Bob's reported velocity", unit='m/s',
+                                                  low=0.0, low_open=True, high=1e3)
+    clutter_echoes: int = spec_field(0, 'Clutter echoes per slot, at uniform ranges across the area',
+                                     low=0, high=1000)
+    echo_snr_db: float = spec_field(20.0, "SNR reported with Bob's echo", unit='dB', low=-100.0, high=200.0)
+
+
+@dataclass(frozen=True)
+class SimNodeParams(Validated):
+    """How sim_node paces the run."""
+
+    scenario_file: str = spec_field('', 'Scenario YAML; empty: the paper default shipped with isac_sim')
+    lockstep: int = spec_field(1, '1: advance when the next waypoint arrives (deterministic); 0: every dt of '
+                               'wall time', low=0, high=1)
+    lockstep_timeout_s: float = spec_field(5.0, 'Lockstep: advance anyway after this long without a waypoint '
+                                           '(logged)', unit='s', low=0.0, low_open=True, high=3600.0)
+    start_delay_s: float = spec_field(1.0, 'Wall time to wait for the other nodes before slot 0', unit='s',
+                                      low=0.0, high=600.0)
+
+
+@dataclass(frozen=True)
+class Turn:
+    slot: int
+    velocity_mps: np.ndarray
+
+
+@dataclass(frozen=True)
+class Scenario:
+    system: SystemParams = field(default_factory=SystemParams)
+    tracker: TrackerParams = field(default_factory=TrackerParams)
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    sensing: SensingParams = field(default_factory=SensingParams)
+    run: ScenarioParams = field(default_factory=ScenarioParams)
+    bob_start_xy: np.ndarray = field(default_factory=lambda: np.array([350.0, 470.0]))
+    bob_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([10.0, 10.0]))
+    bob_turns: tuple[Turn, ...] = (Turn(75, np.array([10.0 * math.sqrt(2.0), 0.0])),)
+    eve_start_xy: np.ndarray = field(default_factory=lambda: np.array([650.0, 300.0]))
+    eve_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([-3.0, 4.0]))
+    uav_start_xy: np.ndarray | None = None  # None: the midpoint between Bob and Eve (Section V)
+    name: str = 'paper-default'
+
+    @property
+    def uav_start(self) -> np.ndarray:
+        if self.uav_start_xy is not None:
+            return np.asarray(self.uav_start_xy, dtype=float)
+        return 0.5 * (self.bob_start_xy + self.eve_start_xy)
+
+    def eve_xy(self, slot: int) -> np.ndarray:
+        """Eve's known trajectory: a straight walk at constant velocity, held inside the area."""
+        xy = self.eve_start_xy + slot * self.system.slot_s * self.eve_velocity_mps
+        return np.clip(xy, 0.0, [self.system.area_x_m, self.system.area_y_m])
+
+
+_SECTIONS = {'system': SystemParams, 'tracker': TrackerParams, 'planner': PlannerParams, 'sensing': SensingParams,
+             'run': ScenarioParams}
+_VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy')
+
+
+def _vector(value: Any, where: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float) if isinstance(value, (list, tuple)) else None
+    if arr is None or arr.shape != (2,) or not np.all(np.isfinite(arr)):
+        raise ParameterError(f'{where} = {value!r} must be a list of two finite numbers [x, y]')
+    return arr
+
+
+def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
+    """Build and check a scenario; every error names the field, the value and what is allowed."""
+    if not isinstance(data, dict):
+        raise ParameterError(f'{name}: a scenario file must hold a mapping, got {type(data).__name__}')
+    known = set(_SECTIONS) | set(_VECTORS) | {'bob_turns', 'name'}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ParameterError(f'{name}: unknown field(s) {", ".join(unknown)}; known: {", ".join(sorted(known))}')
+    kwargs: dict[str, Any] = {}
+    for section, cls in _SECTIONS.items():
+        values = data.get(section) or {}
+        if not isinstance(values, dict):
+            raise ParameterError(f"{name}: '{section}' must be a mapping of parameter: value")
+        kwargs[section] = cls.from_mapping(values, where=f'{name}: {section}')
+    for key in _VECTORS:
+        if key in data and data[key] is not None:
+            kwargs[key] = _vector(data[key], f"{name}: '{key}'")
+    if 'bob_turns' in data:
+        turns = []
+        for k, turn in enumerate(data['bob_turns'] or []):
+            if not isinstance(turn, dict) or set(turn) != {'slot', 'velocity_mps'}:
+                raise ParameterError(f"{name}: bob_turns[{k}] = {turn!r} must be {{slot: N, velocity_mps: [vx, vy]}}")
+            slot = turn['slot']
+            if isinstance(slot, bool) or not isinstance(slot, int) or slot < 1:
+                raise ParameterError(f'{name}: bob_turns[{k}].slot = {slot!r} must be a whole number >= 1')
+            turns.append(Turn(slot, _vector(turn['velocity_mps'], f'{name}: bob_turns[{k}].velocity_mps')))
+        kwargs['bob_turns'] = tuple(sorted(turns, key=lambda t: t.slot))
+    kwargs['name'] = str(data.get('name', name))
+    scenario = Scenario(**kwargs)
+    area = np.array([scenario.system.area_x_m, scenario.system.area_y_m])
+    for key in ('bob_start_xy', 'eve_start_xy'):
+        xy = getattr(scenario, key)
+        if np.any(xy < 0) or np.any(xy > area):
+            raise ParameterError(f"{name}: '{key}' = {xy.tolist()} lies outside the area [0, {area[0]:g}] x [0, {area[1]:g}]")
+    return scenario
+
+
+SCENARIO_DIR_NAME = 'scenarios'
+
+
+def default_scenario_path() -> pathlib.Path:
+    """The paper-default scenario shipped in isac_sim's share folder (or its source tree)."""
+    here = pathlib.Path(__file__).resolve().parent
+    candidates = [here.parent / SCENARIO_DIR_NAME / 'paper_default.yaml']
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.insert(0, pathlib.Path(get_package_share_directory('isac_sim')) / SCENARIO_DIR_NAME /
+                          'paper_default.yaml')
+    except Exception:  # not on an ament path: the source tree's copy serves
+        pass
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError('the default scenario paper_default.yaml was not found: ' + ', '.join(map(str, candidates)))
+
+
+def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> Scenario:
+    path = pathlib.Path(path) if path else default_scenario_path()
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError(f'scenario file {path} does not exist') from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f'scenario file {path} is not valid YAML: {exc}') from None
+    data = data or {}
+    for dotted, value in (overrides or {}).items():
+        section, _, key = dotted.partition('.')
+        if key:
+            data.setdefault(section, {})
+            data[section] = dict(data[section] or {}, **{key: value})
+        else:
+            data[section] = value
+    return scenario_from_dict(data, name=str(path))
+
+
+@dataclass
+class SlotWorld:
+    """Everything the world shows in slot n."""
+
+    slot: int
+    uav_xy: np.ndarray
+    bob_state: np.ndarray  # truth x[n] = [x_b, v_x, y_b, v_y]
+    eve_xy: np.ndarray
+    echo_delay_s: np.ndarray
+    echo_doppler_hz: np.ndarray
+    echo_snr_db: np.ndarray
+    feedback: FeedbackReport | None
+
+
+class World:
+    """Steps the world one slot at a time: :meth:`observe` slot n, then :meth:`advance` with q[n+1]."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        seeds = np.random.SeedSequence(scenario.run.seed).spawn(4)
+        self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng = (np.random.default_rng(s) for s in seeds)
+        self.slot = 0
+        start = scenario.bob_start_xy
+        self.bob_state = np.array([start[0], scenario.bob_velocity_mps[0], start[1], scenario.bob_velocity_mps[1]])
+        self.uav_xy = np.clip(scenario.uav_start, 0.0, [scenario.system.area_x_m, scenario.system.area_y_m])
+        self.uav_velocity_xy = np.zeros(2)
+        self._turns = {t.slot: t.velocity_mps for t in scenario.bob_turns}
+        self._phi = np.eye(4)
+        self._phi[model.IX, model.IVX] = self._phi[model.IY, model.IVY] = scenario.system.slot_s
+        self._q_std = np.sqrt(np.diag(process_noise(scenario.tracker)))
+
+    def is_feedback_slot(self, slot: int) -> bool:
+        return slot % self.scenario.tracker.tracking_period_slots == 0
+
+    def observe(self) -> SlotWorld:
+        sc, sys_ = self.scenario, self.scenario.system
+        n = self.slot
+        bob_xy = model.state_position_xy(self.bob_state)
+        true_range = float(model.slant_range_m(self.uav_xy, bob_xy, sys_.altitude_m))
+        measured = true_range + sc.run.echo_noise_std_m * self.echo_rng.standard_normal()
+        rate = float(model.range_rate_mps(self.uav_xy, self.uav_velocity_xy, bob_xy,
+                                          model.state_velocity_xy(self.bob_state), sys_.altitude_m))
+        ranges = [measured]
+        dopplers = [float(model.doppler_from_range_rate_hz(rate, sys_.carrier_hz))]
+        snrs = [sc.run.echo_snr_db]
+        for _ in range(sc.run.clutter_echoes):
+            ranges.append(float(self.clutter_rng.uniform(sys_.altitude_m, sys_.max_range_m)))
+            dopplers.append(float(self.clutter_rng.normal(0.0, 50.0)))
+            snrs.append(float(self.clutter_rng.uniform(0.0, sc.run.echo_snr_db)))
+        feedback = None
+        if self.is_feedback_slot(n):
+            noise = self.feedback_rng.standard_normal(4)
+            pos_std, vel_std = sc.run.feedback_position_std_m, sc.run.feedback_velocity_std_mps
+            feedback = FeedbackReport(
+                position_xy=bob_xy + pos_std * noise[[0, 2]],
+                velocity_xy=model.state_velocity_xy(self.bob_state) + vel_std * noise[[1, 3]],
+                cov=np.diag([pos_std ** 2, vel_std ** 2, pos_std ** 2, vel_std ** 2]))
+        return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=sc.eve_xy(n),
+                         echo_delay_s=model.delay_from_range_s(np.array(ranges)),
+                         echo_doppler_hz=np.array(dopplers), echo_snr_db=np.array(snrs, dtype=np.float32),
+                         feedback=feedback)
+
+    def fly_to(self, waypoint_xy: np.ndarray | None) -> np.ndarray:
+        """The flight controller: towards the waypoint, at most V_max dt, never out of the area."""
+        sys_ = self.scenario.system
+        target = self.uav_xy if waypoint_xy is None or not np.all(np.isfinite(waypoint_xy)) else waypoint_xy
+        step = np.asarray(target, dtype=float) - self.uav_xy
+        dist = float(np.hypot(*step))
+        if dist > sys_.step_m:
+            step = step * (sys_.step_m / dist)
+        return np.clip(self.uav_xy + step, 0.0, [sys_.area_x_m, sys_.area_y_m])
+
+    def advance(self, waypoint_xy: np.ndarray | None) -> None:
+        sys_ = self.scenario.system
+        new_uav = self.fly_to(waypoint_xy)
+        self.uav_velocity_xy = (new_uav - self.uav_xy) / sys_.slot_s
+        self.uav_xy = new_uav
+        x = self._phi @ self.bob_state
+        noise = self.motion_rng.standard_normal(4)
+        if self.scenario.run.bob_process_noise:
+            x = x + self._q_std * noise
+        self.slot += 1
+        if self.slot in self._turns:
+            x[model.IVX], x[model.IVY] = self._turns[self.slot]
+        # Bob keeps to the area: his road does not leave it.
+        x[model.IX] = min(max(x[model.IX], 0.0), sys_.area_x_m)
+        x[model.IY] = min(max(x[model.IY], 0.0), sys_.area_y_m)
+        self.bob_state = x
