@@ -29,7 +29,7 @@ test: setup
 	$(ENV) python -m pytest tests $(PYTEST_ARGS)
 
 demo: setup
-	$(ENV) python -m isac_sensing.link_budget --out $(OUT)
+	$(ENV) python -m isac_bringup.run --out $(OUT)
 
 figures: setup
 	$(ENV) python -m isac_sim.reproduce --out runs/figures

@@ -21,8 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            # 'run = isac_bringup.run:main',
-            # 'record = isac_bringup.record:main',
+            'run = isac_bringup.run:main',
+            'record = isac_bringup.record:main',
             # 'replay = isac_bringup.replay:main',
         ],
     },

@@ -71,9 +71,15 @@ class SimNode(Node):
                                f"{'lockstep' if self.params.lockstep else 'real time'}")
 
     def graph_ready(self) -> bool:
-        """Every consumer of slot n's inputs is there: sensing, tracker, planner."""
+        """Every link of the loop is matched: sim -> sensing, tracker, planner; sensing -> tracker;
+        tracker -> planner and sensing; planner -> sim. Starting earlier would lose slot 0's inputs
+        and cost a lockstep timeout."""
         return (self.pub_echoes.get_subscription_count() > 0 and self.pub_feedback.get_subscription_count() > 0
-                and self.pub_pose.get_subscription_count() >= 3)
+                and self.pub_pose.get_subscription_count() >= 3
+                and self.count_subscribers('/isac/bob/range') > 0 and self.count_publishers('/isac/bob/range') > 0
+                and self.count_subscribers('/isac/bob/predicted') >= 2
+                and self.count_publishers('/isac/bob/predicted') > 0
+                and self.count_publishers('/isac/uav/waypoint') > 0)
 
     def on_timer(self) -> None:
         now = time.monotonic()
@@ -138,6 +144,8 @@ class SimNode(Node):
                                         model.state_velocity_xy(obs.bob_state), n, self.dt))
         self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
         self.slot_published_at = time.monotonic()
+        if n % 50 == 0:
+            self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
         self.pub_diag.publish(diagnostics_msg('sim_node', n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
                                                                         'late_slots': self.late_slots},
                                               DiagnosticStatus.OK))

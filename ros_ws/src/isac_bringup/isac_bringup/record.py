@@ -1,0 +1,66 @@
+"""record: subscribes to every topic of the graph and writes what arrives, raw CDR, to a bag.
+
+Usage: ``record --out BAG_FOLDER`` (ros2 run isac_bringup record --out ...). Ctrl-C (SIGINT) or
+SIGTERM closes the bag cleanly; a kill leaves the MCAP readable up to its last chunk.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+
+from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+
+from .bag import BagError, BagWriter
+from .topics import LATCHED_TOPICS, TOPICS, message_class
+
+
+class Recorder(Node):
+    def __init__(self, writer: BagWriter, **kwargs) -> None:
+        super().__init__('recorder', **kwargs)
+        self.writer = writer
+        for topic, type_name in TOPICS.items():
+            writer.add_topic(topic, type_name)
+            qos = LATCHED_QOS if topic in LATCHED_TOPICS else SLOT_QOS
+            # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise.
+            self.create_subscription(message_class(type_name), topic,
+                                     lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+
+
+def main(args=None) -> int:
+    argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
+    parser = argparse.ArgumentParser(prog='record', description=__doc__)
+    parser.add_argument('--out', required=True, help='bag folder to create (must not exist or be empty)')
+    options = parser.parse_args(argv)
+    try:
+        writer = BagWriter(options.out)
+    except BagError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    rclpy.init(args=args)
+    node = Recorder(writer)
+    stop = {'now': False}
+    signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
+    try:
+        while rclpy.ok() and not stop['now']:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        writer.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(f'recorded {sum(writer.counts.values())} messages to {options.out}', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,115 @@
+"""summary.json and plots of one recorded run, computed from its bag alone. Core code: no rclpy."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+
+from isac_sensing.model import link_rates_bps
+from isac_sensing.params import SystemParams
+
+from .bag import read_messages
+
+
+def _slot(msg, dt: float) -> int:
+    return int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / dt))
+
+
+def _xy(msg):
+    return (msg.pose.position.x, msg.pose.position.y) if hasattr(msg.pose, 'position') else \
+        (msg.pose.pose.position.x, msg.pose.pose.position.y)
+
+
+def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) -> dict:
+    dt = system.slot_s
+    poses, truth, state, eve, waypoints = {}, {}, {}, {}, {}
+    solve_times, iterations, counters = [], [], {}
+    counts: dict[str, int] = {}
+    for topic, _, _, msg, _ in read_messages(bag):
+        counts[topic] = counts.get(topic, 0) + 1
+        if topic == '/isac/uav/pose':
+            poses[_slot(msg, dt)] = _xy(msg)
+        elif topic == '/isac/truth/bob':
+            truth[_slot(msg, dt)] = _xy(msg)
+        elif topic == '/isac/bob/state':
+            state[_slot(msg, dt)] = _xy(msg)
+        elif topic == '/isac/uav/waypoint':
+            waypoints[_slot(msg, dt)] = _xy(msg)
+        elif topic == '/isac/eve/path':
+            eve = {_slot(p, dt): _xy(p) for p in msg.poses}
+        elif topic == '/diagnostics':
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name == 'planner_node' and 'solve_time_s' in values:
+                    solve_times.append(float(values['solve_time_s']))
+                    iterations.append(int(values['iterations']))
+                for key, value in values.items():
+                    if key in ('stale_input', 'lockstep_timeouts', 'late_slots', 'malformed_cloud', 'no_bob_echo',
+                               'range_not_usable', 'solver_flagged', 'no_detection'):
+                        name = f'{status.name}.{key}'
+                        counters[name] = max(counters.get(name, 0), int(value))
+    slots = sorted(set(poses) & set(truth) & set(eve))
+    q = np.array([poses[n] for n in slots])
+    b = np.array([truth[n] for n in slots])
+    w = np.array([eve[n] for n in slots])
+    rate_bob, rate_eve, secrecy = link_rates_bps(system, q, b, w)
+    tracked = [n for n in slots if n in state]
+    err = np.array([np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1]) for n in tracked])
+    st = np.array(solve_times) if solve_times else np.array([np.nan])
+    summary = {
+        'slots': len(slots),
+        'mean_rate_bob_mbps': float(np.mean(rate_bob) / 1e6),
+        'mean_rate_eve_mbps': float(np.mean(rate_eve) / 1e6),
+        'mean_secrecy_mbps': float(np.mean(secrecy) / 1e6),
+        'fraction_positive_secrecy': float(np.mean(secrecy > 0)),
+        'tracking_rmse_m': float(np.sqrt(np.mean(err ** 2))) if len(err) else None,
+        'planner_solve_time_ms': {'median': float(np.median(st) * 1e3), 'p99': float(np.percentile(st, 99) * 1e3),
+                                  'max': float(np.max(st) * 1e3)},
+        'planner_sca_iterations_mean': float(np.mean(iterations)) if iterations else None,
+        'late_or_dropped': counters,
+        'messages_per_topic': counts,
+    }
+    (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
+    _plots(out_dir, q, b, w, np.array([state[n] for n in tracked]), np.array(slots), rate_bob, rate_eve, secrecy,
+           np.array(tracked), err, system)
+    return summary
+
+
+def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, err, system) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ax.plot(b[:, 0], b[:, 1], 'g-', label='Bob (truth)')
+    if len(est):
+        ax.plot(est[:, 0], est[:, 1], 'g:', lw=1, label='Bob (EKF estimate)')
+    ax.plot(w[:, 0], w[:, 1], 'r-', label='Eve (known path)')
+    ax.plot(q[:, 0], q[:, 1], 'b-', label='UAV')
+    for arr, color in ((b, 'g'), (w, 'r'), (q, 'b')):
+        ax.plot(*arr[0], color + 'o')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title('Trajectories (start marked with a dot)')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / 'trajectories.png', dpi=120)
+    plt.close(fig)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    t = slots * system.slot_s
+    ax1.plot(t, rate_bob / 1e6, label="Bob's rate $R_b$")
+    ax1.plot(t, rate_eve / 1e6, label="Eve's rate $R_w$")
+    ax1.plot(t, secrecy / 1e6, label='secrecy rate $[R_b - R_w]^+$')
+    ax1.set_ylabel('rate [Mbit/s]')
+    ax1.grid(True, alpha=0.3)
+    ax1.legend()
+    ax2.plot(tracked * system.slot_s, err)
+    ax2.set_xlabel('time [s]')
+    ax2.set_ylabel('tracking error [m]')
+    ax2.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out_dir / 'rates.png', dpi=120)
+    plt.close(fig)
