@@ -23,7 +23,7 @@ setup(
         'console_scripts': [
             'run = isac_bringup.run:main',
             'record = isac_bringup.record:main',
-            # 'replay = isac_bringup.replay:main',
+            'replay = isac_bringup.replay:main',
         ],
     },
 )

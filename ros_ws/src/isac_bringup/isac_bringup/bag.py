@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pathlib
 import re
+from struct import error as struct_error
 from dataclasses import dataclass, field
 
 import yaml
@@ -165,13 +166,14 @@ def mcap_file_of(bag: pathlib.Path) -> pathlib.Path:
     return files[0]
 
 
-def read_messages(bag: pathlib.Path, topics: list[str] | None = None):
+def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False):
     """Yields (topic, type_name, log_time_ns, decoded message, raw cdr) from a bag folder or .mcap file.
 
-    Raises :class:`BagError` for a missing, truncated or non-MCAP file.
+    Raises :class:`BagError` for a missing or non-MCAP file, and for a truncated one (a recorder
+    that was killed) unless ``allow_truncated``: then it reads up to the last complete chunk.
     """
     from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from mcap.reader import NonSeekingReader, SeekingReader
     from mcap_ros2.decoder import DecoderFactory
     path = mcap_file_of(bag)
     with open(path, 'rb') as stream:
@@ -179,11 +181,22 @@ def read_messages(bag: pathlib.Path, topics: list[str] | None = None):
         if head != b'\x89MCAP0\r\n':
             raise BagError(f'{path} is not an MCAP file (it starts with {head!r})')
         stream.seek(0)
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        factories = [DecoderFactory()]
         try:
-            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics, log_time_order=False):
-                yield channel.topic, schema.name, message.log_time, decoded, message.data
-        except (McapError, EOFError, ValueError, Exception) as exc:
-            if isinstance(exc, BagError):
-                raise
-            raise BagError(f'{path} is truncated or damaged: {type(exc).__name__}: {exc}') from None
+            reader = SeekingReader(stream, decoder_factories=factories)
+            reader.get_summary()
+        except (McapError, EOFError, ValueError, struct_error) as exc:
+            if not allow_truncated:
+                raise BagError(f'{path} is truncated or damaged ({type(exc).__name__}): the recorder was '
+                               'probably stopped without closing it; read it with allow_truncated (replay '
+                               '--allow-truncated) to get the messages up to its last complete chunk') from None
+            stream.seek(0)
+            reader = NonSeekingReader(stream, decoder_factories=factories)
+        wanted = set(topics) if topics else None
+        try:
+            for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+                if wanted is None or channel.topic in wanted:
+                    yield channel.topic, schema.name, message.log_time, decoded, message.data
+        except (McapError, EOFError, ValueError, struct_error) as exc:
+            if not allow_truncated:
+                raise BagError(f'{path} is damaged: {type(exc).__name__}: {exc}') from None

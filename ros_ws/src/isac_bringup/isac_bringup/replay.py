@@ -1,0 +1,113 @@
+"""replay: publishes a recorded bag's topics again, raw CDR, with their original timing.
+
+    replay BAG [--rate 2.0] [--topics /isac/echoes /isac/uav/pose ...] [--wait-s 10]
+
+``--rate`` scales time (2.0 plays twice as fast); ``/clock`` is replayed from the bag like any
+other topic when it is chosen. ``--wait-s`` waits for a subscriber on every chosen topic before
+the first message, so that nothing is published into the void. Feeding a flight's echoes, UAV
+poses, feedback and Eve's path through fresh sensing, tracker and planner nodes reproduces its
+predictions and waypoints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+
+from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+
+from .bag import BagError, read_messages
+from .topics import LATCHED_TOPICS, message_class
+
+
+def load(bag: str, topics: list[str] | None, allow_truncated: bool = False) -> list[tuple[str, str, int, bytes]]:
+    """Every chosen message of the bag as (topic, type, log time, cdr), in log-time order."""
+    messages = [(topic, type_name, log_ns, raw) for topic, type_name, log_ns, _, raw
+                in read_messages(bag, topics, allow_truncated=allow_truncated)]
+    messages.sort(key=lambda m: m[2])
+    if topics:
+        missing = sorted(set(topics) - {m[0] for m in messages})
+        if missing:
+            raise BagError(f'{bag} has no messages on {", ".join(missing)}')
+    return messages
+
+
+class Replayer(Node):
+    def __init__(self, messages, **kwargs) -> None:
+        super().__init__('replayer', **kwargs)
+        self.messages = messages
+        self.pubs = {}
+        for topic, type_name, _, _ in messages:
+            if topic not in self.pubs:
+                qos = LATCHED_QOS if topic in LATCHED_TOPICS else SLOT_QOS
+                self.pubs[topic] = self.create_publisher(message_class(type_name), topic, qos)
+
+    def wait_for_subscribers(self, timeout_s: float) -> list[str]:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            waiting = [t for t, p in self.pubs.items() if p.get_subscription_count() == 0]
+            if not waiting:
+                return []
+            rclpy.spin_once(self, timeout_sec=0.05)
+        return [t for t, p in self.pubs.items() if p.get_subscription_count() == 0]
+
+    def play(self, rate: float) -> int:
+        start_wall = time.monotonic()
+        start_log = self.messages[0][2]
+        for topic, _, log_ns, raw in self.messages:
+            due = start_wall + (log_ns - start_log) * 1e-9 / rate
+            while (delay := due - time.monotonic()) > 0:
+                rclpy.spin_once(self, timeout_sec=min(delay, 0.05))
+            self.pubs[topic].publish(raw)  # serialized bytes go out as they were recorded
+        return len(self.messages)
+
+
+def main(args=None) -> int:
+    argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
+    parser = argparse.ArgumentParser(prog='replay', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('bag', help='bag folder (with metadata.yaml) or .mcap file')
+    parser.add_argument('--rate', type=float, default=1.0, help='time scale, > 0 (default 1: original timing)')
+    parser.add_argument('--topics', nargs='+', default=None, help='only these topics (default: all)')
+    parser.add_argument('--allow-truncated', action='store_true',
+                        help='play a bag whose recorder was killed, up to its last complete chunk')
+    parser.add_argument('--wait-s', type=float, default=10.0, help='wait this long for subscribers (default 10 s)')
+    options = parser.parse_args(argv)
+    if not options.rate > 0:
+        print(f'error: --rate = {options.rate} must be > 0', file=sys.stderr)
+        return 2
+    try:
+        messages = load(options.bag, options.topics, options.allow_truncated)
+    except BagError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    if not messages:
+        print(f'error: {options.bag} holds no messages', file=sys.stderr)
+        return 2
+    rclpy.init(args=args)
+    node = Replayer(messages)
+    try:
+        unmatched = node.wait_for_subscribers(options.wait_s)
+        if unmatched:
+            print(f'warning: no subscriber on {", ".join(unmatched)} after {options.wait_s:g} s; playing anyway',
+                  file=sys.stderr)
+        count = node.play(options.rate)
+        # Let the last messages leave before the publishers go away (latched ones stay for late joiners).
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        print(f'replayed {count} messages from {options.bag}', file=sys.stderr)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

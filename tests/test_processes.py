@@ -1,0 +1,166 @@
+"""The installed entry points as processes: a 50-slot run, its bag, replay through fresh nodes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import yaml
+from geometry_msgs.msg import PoseStamped
+from rclpy.executors import MultiThreadedExecutor
+
+from conftest import INSTALL
+from isac_bringup.bag import BagError, BagWriter, read_messages
+from isac_bringup.topics import TOPICS
+from isac_planner.planner_node import PlannerNode
+from isac_sensing.sensing_node import SensingNode
+from isac_tracker.tracker_node import TrackerNode
+from rosutil import Probe, ros_context, spin_until
+
+SLOTS = 50
+
+
+def exe(package, name):
+    return str(INSTALL / package / 'lib' / package / name)
+
+
+@pytest.fixture(scope='module')
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp('runs')
+    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(out), '--slots', str(SLOTS)],
+                            capture_output=True, text=True, timeout=600, env=os.environ)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return out / 'latest'
+
+
+def test_run_finishes_and_every_process_exits_cleanly(run_dir):
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['process_exit_codes'] == {'record': 0, 'sensing_node': 0, 'tracker_node': 0,
+                                              'planner_node': 0, 'sim_node': 0}
+    assert summary['slots'] == SLOTS
+    assert summary['late_or_dropped']['sim_node.lockstep_timeouts'] == 0
+    assert 0 < summary['mean_secrecy_mbps'] <= summary['mean_rate_bob_mbps']
+    assert summary['tracking_rmse_m'] < 10.0
+    for png in ('trajectories.png', 'rates.png'):
+        assert (run_dir / png).stat().st_size > 10_000
+
+
+def test_bag_holds_every_topic_with_the_expected_count(run_dir):
+    meta = yaml.safe_load((run_dir / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    types = {t['topic_metadata']['name']: t['topic_metadata']['type'] for t in meta['topics_with_message_count']}
+    assert types == TOPICS
+    per_slot = ['/clock', '/isac/echoes', '/isac/bob/range', '/isac/uav/pose', '/isac/bob/predicted',
+                '/isac/bob/state', '/isac/uav/waypoint', '/isac/truth/bob']
+    assert {t: counts[t] for t in per_slot} == {t: SLOTS for t in per_slot}
+    assert counts['/isac/bob/feedback'] == SLOTS // 10
+    assert counts['/isac/eve/path'] == 1
+    assert counts['/diagnostics'] == 4 * SLOTS  # sim, sensing, tracker and planner, once a slot each
+    assert meta['storage_identifier'] == 'mcap' and meta['message_count'] == sum(counts.values())
+
+
+def test_bag_decodes_with_its_embedded_schemas(run_dir):
+    from mcap.reader import make_reader
+    with open(next((run_dir / 'bag').glob('*.mcap')), 'rb') as f:
+        summary = make_reader(f).get_summary()
+    schemas = {s.name: s for s in summary.schemas.values()}
+    assert set(schemas) == set(TOPICS.values())
+    assert all(s.encoding == 'ros2msg' for s in schemas.values())
+    assert 'MSG: std_msgs/Header' in schemas['geometry_msgs/msg/PoseStamped'].data.decode()
+    decoded = {}
+    for topic, _, _, msg, _ in read_messages(run_dir / 'bag'):
+        decoded.setdefault(topic, msg)
+    assert decoded['/isac/uav/pose'].pose.position.z == 50.0
+    assert [f.name for f in decoded['/isac/echoes'].fields] == ['delay', 'doppler', 'snr']
+    assert len(decoded['/isac/eve/path'].poses) == SLOTS + 1
+
+
+def recorded_xy(run_dir, topic):
+    out = {}
+    for _, _, _, msg, _ in read_messages(run_dir / 'bag', [topic]):
+        out[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = (msg.pose.position.x, msg.pose.position.y)
+    return [out[k] for k in sorted(out)]
+
+
+def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir):
+    with ros_context() as ctx:
+        nodes = [SensingNode(context=ctx), TrackerNode(context=ctx), PlannerNode(context=ctx)]
+        probe = Probe(ctx, {'/isac/bob/predicted': PoseStamped, '/isac/uav/waypoint': PoseStamped})
+        executor = MultiThreadedExecutor(num_threads=3, context=ctx)
+        for node in nodes + [probe]:
+            executor.add_node(node)
+        replay = subprocess.Popen([exe('isac_bringup', 'replay'), str(run_dir / 'bag'), '--rate', '5', '--topics',
+                                   '/isac/echoes', '/isac/uav/pose', '/isac/bob/feedback', '/isac/eve/path'],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ)
+        spin_until(executor, lambda: len(probe.received['/isac/uav/waypoint']) >= SLOTS, timeout_s=120.0)
+        out, err = replay.communicate(timeout=60)
+        assert replay.returncode == 0, err
+        got = {t: [(m.pose.position.x, m.pose.position.y) for m in
+                   sorted(probe.received[t], key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))]
+               for t in probe.received}
+        executor.shutdown()
+        for node in nodes + [probe]:
+            node.destroy_node()
+    assert got['/isac/bob/predicted'] == recorded_xy(run_dir, '/isac/bob/predicted')
+    assert got['/isac/uav/waypoint'] == recorded_xy(run_dir, '/isac/uav/waypoint')
+
+
+def test_replay_refuses_truncated_and_non_mcap_files(run_dir, tmp_path):
+    data = next((run_dir / 'bag').glob('*.mcap')).read_bytes()
+    truncated = tmp_path / 'truncated.mcap'
+    truncated.write_bytes(data[: len(data) // 2])
+    not_mcap = tmp_path / 'notes.mcap'
+    not_mcap.write_text('hello, this is not a bag')
+    for path, text in ((truncated, 'truncated'), (not_mcap, 'not an MCAP file'), (tmp_path / 'nope', 'does not exist')):
+        result = subprocess.run([exe('isac_bringup', 'replay'), str(path)], capture_output=True, text=True,
+                                timeout=60)
+        assert result.returncode == 2 and text in result.stderr, result.stderr
+
+
+def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
+    bag = tmp_path / 'bag'
+    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stderr=subprocess.PIPE,
+                            env=os.environ)
+    try:
+        from geometry_msgs.msg import PoseStamped as Pose
+        from isac_sensing.ros_convert import pose_msg
+        with ros_context() as ctx:
+            probe = Probe(ctx)
+            pub = probe.publisher('/isac/uav/pose', Pose)
+            from rosutil import make_executor
+            executor = make_executor(ctx, probe)
+            probe.wait_for_subscribers(executor, ['/isac/uav/pose'])
+            # About 0.7 MB of poses, many 64 KiB chunks; paced so that the reliable queue never overflows.
+            for n in range(8000):
+                pub.publish(pose_msg([n * 0.01, 1.0], 50.0, n, 0.1))
+                if n % 50 == 0:
+                    time.sleep(0.005)
+            mcap = bag / 'bag_0.mcap'
+            spin_until(executor, lambda: mcap.exists() and mcap.stat().st_size > 100_000)
+            executor.shutdown()
+            probe.destroy_node()
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    assert not (bag / 'metadata.yaml').exists()  # it never got to close the bag
+    with pytest.raises(BagError, match='truncated'):
+        list(read_messages(bag))
+    poses = [msg for topic, _, _, msg, _ in read_messages(bag, allow_truncated=True)]
+    assert len(poses) > 1000
+    xs = np.array([p.pose.position.x for p in poses])
+    # In publish order and all whole. (Not every one of a burst of 8000 reaches a Python subscriber
+    # with a 200-deep queue; the graph's own rate, a few dozen messages a slot, loses none.)
+    assert np.all(np.diff(xs) > 0)
+    np.testing.assert_allclose(xs / 0.01, np.round(xs / 0.01), atol=1e-6)
+
+
+def test_bag_writer_refuses_a_used_folder(tmp_path):
+    (tmp_path / 'x').mkdir()
+    (tmp_path / 'x' / 'file').write_text('')
+    with pytest.raises(BagError, match='not empty'):
+        BagWriter(tmp_path / 'x')

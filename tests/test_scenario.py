@@ -1,0 +1,80 @@
+"""Scenario files: the shipped ones load, bad ones are refused with the field named; the world steps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from isac_sensing.params import ParameterError
+from isac_sim.world import World, default_scenario_path, load_scenario, scenario_from_dict
+
+SHIPPED = sorted(default_scenario_path().parent.glob('*.yaml'))
+
+
+@pytest.mark.parametrize('path', SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_scenarios_load(path):
+    scenario = load_scenario(path)
+    assert scenario.run.slots > 0
+
+
+def test_paper_default_is_the_papers_setting():
+    sc = load_scenario()
+    np.testing.assert_array_equal(sc.bob_start_xy, [350.0, 470.0])
+    np.testing.assert_array_equal(sc.bob_velocity_mps, [10.0, 10.0])
+    np.testing.assert_array_equal(sc.uav_start, 0.5 * (sc.bob_start_xy + sc.eve_start_xy))
+    assert sc.tracker.tracking_period_slots == 10 and sc.system.altitude_m == 50.0
+
+
+def base():
+    return yaml.safe_load(default_scenario_path().read_text())
+
+
+@pytest.mark.parametrize('edit, text', [
+    (lambda d: d.pop('bob_start_xy') and d.update(bob_start_xy=[1.0]), "'bob_start_xy' = \\[1.0\\]"),
+    (lambda d: d.update(bob_start_xy=[2000.0, 10.0]), "'bob_start_xy' = \\[2000.0, 10.0\\] lies outside"),
+    (lambda d: d['run'].update(slots=0), "'slots' = 0"),
+    (lambda d: d['run'].update(echo_noise_std_m=-1.0), "'echo_noise_std_m' = -1"),
+    (lambda d: d.update(system={'altitude_m': 0.0}), "'altitude_m' = 0"),
+    (lambda d: d.update(planner={'alpha': 2.0}), "'alpha' = 2"),
+    (lambda d: d.update(planner={'alfa': 0.5}), 'unknown parameter.*alfa'),
+    (lambda d: d.update(bob_turns=[{'slot': 'x', 'velocity_mps': [1, 1]}]), 'bob_turns\\[0\\].slot'),
+    (lambda d: d.update(wind=3), 'unknown field.*wind'),
+])
+def test_invalid_scenario_names_the_field(edit, text):
+    data = base()
+    edit(data)
+    with pytest.raises(ParameterError, match=text):
+        scenario_from_dict(data)
+
+
+def test_missing_and_unparsable_files(tmp_path):
+    with pytest.raises(ParameterError, match='does not exist'):
+        load_scenario(tmp_path / 'nope.yaml')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('run: [unclosed')
+    with pytest.raises(ParameterError, match='not valid YAML'):
+        load_scenario(bad)
+
+
+def test_world_clips_flight_to_speed_and_area():
+    sc = load_scenario()
+    world = World(sc)
+    start = world.uav_xy.copy()
+    world.advance(np.array([5000.0, 5000.0]))
+    assert np.linalg.norm(world.uav_xy - start) == pytest.approx(sc.system.step_m)
+    world.uav_xy = np.array([998.0, 500.0])
+    world.advance(np.array([1010.0, 500.0]))
+    np.testing.assert_array_equal(world.uav_xy, [1000.0, 500.0])
+
+
+def test_world_is_deterministic_for_a_seed_and_feeds_back_each_period():
+    sc = load_scenario()
+    a, b = World(sc), World(sc)
+    for n in range(25):
+        oa, ob = a.observe(), b.observe()
+        np.testing.assert_array_equal(oa.echo_delay_s, ob.echo_delay_s)
+        assert (oa.feedback is not None) == (n % 10 == 0)
+        a.advance(None)
+        b.advance(None)
+    np.testing.assert_array_equal(a.bob_state, b.bob_state)

@@ -1,0 +1,140 @@
+"""The sensing front end: picking Bob's echo, and sensing_node surviving malformed clouds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import PointCloud2, PointField, Range
+from std_msgs.msg import Header
+
+from isac_sensing import model
+from isac_sensing.echo_cloud import MalformedCloud, echo_cloud, read_echoes
+from isac_sensing.params import SystemParams
+from isac_sensing.ros_convert import pose_msg, slot_stamp
+from isac_sensing.sensing import NO_DETECTION, SensingParams, pick_bob_echo, wire_range
+from isac_sensing.sensing_node import SensingNode
+from rosutil import Probe, make_executor, ros_context, spin_until
+
+SYSTEM = SystemParams()
+PARAMS = SensingParams()
+
+
+def test_pick_nearest_echo_inside_the_gate():
+    delays = model.delay_from_range_s(np.array([180.0, 240.0, 400.0]))
+    pick = pick_bob_echo(delays, np.array([5.0, 30.0, 10.0]), 235.0, PARAMS)
+    assert pick.index == 1 and pick.range_m == wire_range(240.0)
+
+
+def test_strongest_echo_before_any_prediction():
+    delays = model.delay_from_range_s(np.array([180.0, 240.0, 400.0]))
+    assert pick_bob_echo(delays, np.array([5.0, 30.0, 10.0]), None, PARAMS).index == 1
+
+
+def test_nothing_in_the_gate_is_no_detection():
+    delays = model.delay_from_range_s(np.array([180.0, 400.0]))
+    pick = pick_bob_echo(delays, np.array([5.0, 10.0]), 300.0, PARAMS)
+    assert pick.index is None and pick.range_m == NO_DETECTION and 'gate' in pick.reason
+
+
+def test_nan_and_negative_delays_are_skipped():
+    delays = np.array([math.nan, -1e-6, model.delay_from_range_s(250.0)])
+    pick = pick_bob_echo(delays, np.array([50.0, 50.0, 1.0]), None, PARAMS)
+    assert pick.index == 2
+
+
+def test_range_is_rounded_as_the_wire_carries_it():
+    assert wire_range(123.456789012345) == float(np.float32(123.456789012345))
+
+
+def test_cloud_round_trip():
+    header = Header(stamp=slot_stamp(3, 0.1), frame_id='uav')
+    cloud = echo_cloud([1e-6, 2e-6], [10.0, -5.0], [20.0, 3.0], header)
+    rows = read_echoes(cloud)
+    np.testing.assert_array_equal(rows['delay'], [1e-6, 2e-6])
+    np.testing.assert_array_equal(rows['snr'], np.float32([20.0, 3.0]))
+
+
+def _cloud():
+    return echo_cloud([model.delay_from_range_s(120.0)], [0.0], [20.0], Header(stamp=slot_stamp(0, 0.1)))
+
+
+def missing_field():
+    c = _cloud()
+    c.fields = [f for f in c.fields if f.name != 'doppler']
+    return c
+
+
+def wrong_datatype():
+    c = _cloud()
+    c.fields = [PointField(name=f.name, offset=f.offset, datatype=PointField.FLOAT32 if f.name == 'delay' else
+                           f.datatype, count=1) for f in c.fields]
+    return c
+
+
+def truncated():
+    c = _cloud()
+    c.data = bytes(c.data)[:7]
+    return c
+
+
+@pytest.mark.parametrize('make, text', [(missing_field, "no field 'doppler'"), (wrong_datatype, 'datatype'),
+                                         (truncated, 'truncated')])
+def test_malformed_clouds_are_refused_with_a_reason(make, text):
+    with pytest.raises(MalformedCloud, match=text):
+        read_echoes(make())
+
+
+def _node_run(clouds):
+    """Sends slot n's UAV pose and cloud (and a prediction from slot 1 on); returns ranges and counters."""
+    with ros_context() as ctx:
+        node = SensingNode(context=ctx)
+        probe = Probe(ctx, {'/isac/bob/range': Range, '/diagnostics': DiagnosticArray})
+        for topic, t in (('/isac/echoes', PointCloud2), ('/isac/uav/pose', PoseStamped),
+                         ('/isac/bob/predicted', PoseStamped)):
+            probe.publisher(topic, t)
+        executor = make_executor(ctx, node, probe)
+        probe.wait_for_subscribers(executor, ['/isac/echoes', '/isac/uav/pose', '/isac/bob/predicted'])
+        spin_until(executor, lambda: probe.count_publishers('/isac/bob/range') > 0)
+        uav, bob = np.array([500.0, 500.0]), np.array([560.0, 480.0])
+        for n, cloud in enumerate(clouds):
+            cloud.header.stamp = slot_stamp(n, SYSTEM.slot_s)
+            if n > 0:
+                probe.publisher('/isac/bob/predicted', PoseStamped).publish(pose_msg(bob, 0.0, n, SYSTEM.slot_s))
+            probe.publisher('/isac/uav/pose', PoseStamped).publish(pose_msg(uav, SYSTEM.altitude_m, n, SYSTEM.slot_s))
+            probe.publisher('/isac/echoes', PointCloud2).publish(cloud)
+            spin_until(executor, lambda: len(probe.received['/isac/bob/range']) > n)
+        ranges = [m.range for m in probe.received['/isac/bob/range']]
+        counters = dict(node.bad_input)
+        executor.shutdown()
+        node.destroy_node()
+        probe.destroy_node()
+    return ranges, counters
+
+
+def good_cloud():
+    d = float(model.slant_range_m([500.0, 500.0], [560.0, 480.0], SYSTEM.altitude_m))
+    return echo_cloud(model.delay_from_range_s([d + 1.0, d + 90.0]), [0.0, 0.0], [20.0, 5.0], Header(frame_id='uav'))
+
+
+@pytest.mark.parametrize('make, counter', [(missing_field, 'malformed_cloud'), (wrong_datatype, 'malformed_cloud'),
+                                            (truncated, 'malformed_cloud')])
+def test_node_counts_malformed_clouds_and_carries_on(make, counter):
+    ranges, counters = _node_run([good_cloud(), make(), good_cloud()])
+    assert counters[counter] == 1
+    assert math.isinf(ranges[1])  # "no detection" for the damaged slot, so the tracker does not wait
+    d = float(model.slant_range_m([500.0, 500.0], [560.0, 480.0], SYSTEM.altitude_m))
+    assert ranges[2] == pytest.approx(d + 1.0, abs=1e-4)
+
+
+def test_node_counts_nan_and_negative_delays():
+    cloud = good_cloud()
+    rows = read_echoes(cloud).copy()
+    rows['delay'][1] = -1e-6
+    bad = echo_cloud(np.array([math.nan, -1e-6]), [0.0, 0.0], [1.0, 1.0], Header(frame_id='uav'))
+    ranges, counters = _node_run([good_cloud(), bad, good_cloud()])
+    assert counters['bad_delay'] == 1 and counters['no_bob_echo'] == 1
+    assert math.isinf(ranges[1]) and math.isfinite(ranges[2])
