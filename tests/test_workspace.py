@@ -65,3 +65,20 @@ def test_fresh_clone_builds_with_tracked_files_only(tmp_path):
     assert (clone / 'requirements.txt').is_file() and (clone / 'Makefile').is_file()
     result = subprocess.run(['make', '-n', 'test'], cwd=clone, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
+
+
+def test_launch_file_is_installed_and_compiles():
+    # launch/launch_ros are not on PyPI, so the file cannot run here; it must at least be valid
+    # Python and installed where `ros2 launch isac_bringup isac_uav.launch.py` looks.
+    import py_compile
+    path = INSTALL / 'isac_bringup' / 'share' / 'isac_bringup' / 'launch' / 'isac_uav.launch.py'
+    py_compile.compile(str(path), doraise=True)
+    assert 'generate_launch_description' in path.read_text()
+
+
+@pytest.mark.parametrize('pkg, exe', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
+                                      ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node'),
+                                      ('isac_bringup', 'run'), ('isac_bringup', 'record'), ('isac_bringup', 'replay')])
+def test_entry_points_are_installed_for_ros2_run(pkg, exe):
+    path = INSTALL / pkg / 'lib' / pkg / exe
+    assert path.is_file() and os.access(path, os.X_OK)

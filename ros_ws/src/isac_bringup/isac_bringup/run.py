@@ -35,14 +35,14 @@ def executable(package: str, name: str) -> str:
     return str(path)
 
 
-def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
+def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False) -> pathlib.Path:
     """One ROS parameter file giving every node the scenario's values."""
     shared = scenario.system.to_dict()
     params = {'/**': {'ros__parameters': shared},
               'tracker_node': {'ros__parameters': scenario.tracker.to_dict()},
               'planner_node': {'ros__parameters': scenario.planner.to_dict()},
               'sensing_node': {'ros__parameters': scenario.sensing.to_dict()},
-              'sim_node': {'ros__parameters': {'scenario_file': str(scenario_path)}}}
+              'sim_node': {'ros__parameters': {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1}}}
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
@@ -73,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--scenario', type=pathlib.Path, default=None, help='scenario YAML (default: paper default)')
     parser.add_argument('--slots', type=int, default=None, help='override run.slots')
     parser.add_argument('--set', action='append', default=[], metavar='SECTION.NAME=VALUE')
+    parser.add_argument('--realtime', action='store_true',
+                        help='advance a slot every dt of wall time instead of in lockstep with the planner')
     parser.add_argument('--timeout-s', type=float, default=None, help='give up after this long (default: 2 s a slot + 60 s)')
     args = parser.parse_args(argv)
     try:
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         section, _, key = dotted.partition('.')
         data.setdefault(section, {})[key] = value
     scenario_path.write_text(yaml.safe_dump(data, sort_keys=False))
-    params = node_params_file(scenario, scenario_path, out)
+    params = node_params_file(scenario, scenario_path, out, args.realtime)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')
     print(f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         for package, name in NODES:
             start(name, [executable(package, name)] + ros_args)
         start('sim_node', [executable('isac_sim', 'sim_node')] + ros_args, echo=True)
-        timeout = args.timeout_s or 2.0 * scenario.run.slots + 60.0
+        timeout = args.timeout_s or (2.0 + scenario.system.slot_s) * scenario.run.slots + 60.0
         try:
             procs['sim_node'].wait(timeout=timeout)
         except subprocess.TimeoutExpired:

@@ -11,6 +11,7 @@ from typing import Any, Callable, TypeVar
 
 import rclpy
 import rclpy.executors
+from rclpy.experimental import EventsExecutor
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -95,16 +96,23 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """
     rclpy.init(args=args)
     node = None
+    executor = None
     try:
         node = factory()
+        # The events executor wakes on each message instead of rebuilding a wait set: several
+        # times less overhead per callback than SingleThreadedExecutor (bench/graph.py).
+        executor = EventsExecutor()
+        executor.add_node(node)
         while rclpy.ok() and not getattr(node, 'finished', False):
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
+        if executor is not None:
+            executor.shutdown()
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:

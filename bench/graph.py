@@ -1,0 +1,53 @@
+"""Whole-graph benchmark, every node its own process (the `run` entry point): lockstep slots per
+second, and in real-time mode the latency from echoes published to waypoint received.
+
+Both are read off the recorder's receive times in the bag, one clock for every topic."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+from bench.common import Row, print_table
+
+
+def _run(out: pathlib.Path, slots: int, realtime: bool) -> pathlib.Path:
+    cmd = [sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(slots)]
+    if realtime:
+        cmd.append('--realtime')
+    subprocess.run(cmd, check=True, env=dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '88')),
+                   stdout=subprocess.DEVNULL)
+    return out / 'latest' / 'bag'
+
+
+def _by_slot(bag, topic, dt):
+    from isac_bringup.bag import read_messages
+    times = {}
+    for _, _, log_ns, msg, _ in read_messages(bag, [topic]):
+        stamp = msg.clock if topic == '/clock' else msg.header.stamp
+        times[int(round((stamp.sec + stamp.nanosec * 1e-9) / dt))] = log_ns
+    return times
+
+
+def run(slots: int = 500) -> None:
+    dt = 0.1
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = _run(pathlib.Path(tmp) / 'lockstep', slots, realtime=False)
+        clock = _by_slot(bag, '/clock', dt)
+        ordered = np.array([clock[n] for n in sorted(clock)], dtype=float) * 1e-9
+        per_slot = np.diff(ordered)
+        rate = (len(ordered) - 1) / (ordered[-1] - ordered[0])
+        rt_slots = min(slots, 300)
+        bag_rt = _run(pathlib.Path(tmp) / 'realtime', rt_slots, realtime=True)
+        echoes = _by_slot(bag_rt, '/isac/echoes', dt)
+        waypoints = _by_slot(bag_rt, '/isac/uav/waypoint', dt)
+        latency = np.array([waypoints[n + 1] - echoes[n] for n in echoes if n + 1 in waypoints], dtype=float) * 1e-9
+    rows = [Row(f'lockstep slot, {slots} slots as processes', per_slot, f'{rate:.1f} slots/s overall'),
+            Row(f'real time: echoes out -> waypoint in, {rt_slots} slots', latency,
+                f'{len(latency)} of {len(echoes)} slots got their waypoint')]
+    print_table('Whole graph (sim, sensing, tracker, planner, recorder as processes)', rows)

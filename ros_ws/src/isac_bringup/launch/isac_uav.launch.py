@@ -1,0 +1,51 @@
+"""The isac-uav graph on a ROS 2 Jazzy install: ros2 launch isac_bringup isac_uav.launch.py
+
+Arguments: scenario:=FILE (default: the paper default shipped with isac_sim), params:=FILE (a ROS
+parameter file for every node; default: the shipped config/*.yaml defaults), record:=true (also
+record every topic with rosbag2's MCAP storage: ros2 bag record -s mcap), sim:=false (run only
+the onboard nodes, e.g. against MAVROS: remap /isac/uav/waypoint to /mavros/setpoint_position/local
+and feed /isac/uav/pose from /mavros/local_position/pose).
+
+Needs the launch and launch_ros packages of a ROS install; the pip-installed toolchain of this
+repository has neither, which is why `run` (isac_bringup/run.py) exists beside this file.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    share = {p: get_package_share_directory(p) for p in ('isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')}
+    default_params = [os.path.join(share['isac_sensing'], 'config', 'system.yaml'),
+                      os.path.join(share['isac_sensing'], 'config', 'sensing.yaml'),
+                      os.path.join(share['isac_tracker'], 'config', 'tracker.yaml'),
+                      os.path.join(share['isac_planner'], 'config', 'planner.yaml')]
+    scenario = LaunchConfiguration('scenario')
+    params = LaunchConfiguration('params')
+    extra = [params]
+
+    def onboard(package, executable):
+        return Node(package=package, executable=executable, name=executable, output='screen',
+                    parameters=default_params + extra)
+
+    return LaunchDescription([
+        DeclareLaunchArgument('scenario', default_value=os.path.join(share['isac_sim'], 'scenarios',
+                                                                     'paper_default.yaml')),
+        DeclareLaunchArgument('params', default_value=os.path.join(share['isac_sensing'], 'config', 'system.yaml')),
+        DeclareLaunchArgument('record', default_value='false'),
+        DeclareLaunchArgument('sim', default_value='true'),
+        onboard('isac_sensing', 'sensing_node'),
+        onboard('isac_tracker', 'tracker_node'),
+        onboard('isac_planner', 'planner_node'),
+        Node(package='isac_sim', executable='sim_node', name='sim_node', output='screen',
+             parameters=default_params + extra + [{'scenario_file': scenario}],
+             condition=IfCondition(LaunchConfiguration('sim'))),
+        ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',
+                       condition=IfCondition(LaunchConfiguration('record'))),
+    ])
