@@ -1,4 +1,5 @@
-"""Renders every package's parameter YAML from the specs (``--check`` only compares).
+"""Renders every package's parameter YAML and the README's parameter table from the specs
+(``--check`` only compares).
 
 The specs in code are the one source of each default and range; the YAML files are the
 documentation that ships with the packages, so they are generated, never edited by hand.
@@ -35,6 +36,31 @@ def config_files() -> dict[pathlib.Path, list]:
     return files
 
 
+README = TOP / 'README.md'
+TABLE_START, TABLE_END = '<!-- PARAMS-TABLE -->', '<!-- /PARAMS-TABLE -->'
+
+
+def readme_table() -> str:
+    """The README's parameter table, one row per spec, grouped as the YAML files are."""
+    from isac_sensing.params import specs_of
+    rows = [TABLE_START, '', '| file / node | parameter | default | unit | allowed | meaning |', '|---|---|---|---|---|---|']
+    for path, sections in config_files().items():
+        for node, cls in sections:
+            for spec in specs_of(cls):
+                default = repr(spec.default) if isinstance(spec.default, str) else f'{spec.default:g}'
+                meaning = spec.description.replace('|', '/') + (' (dynamic)' if spec.dynamic else '')
+                rows.append(f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
+                            f'{spec.range_text()} | {meaning} |')
+    rows += ['', TABLE_END]
+    return '\n'.join(rows)
+
+
+def render_readme(text: str) -> str:
+    start = text.index(TABLE_START)
+    end = text.index(TABLE_END, start) + len(TABLE_END) if TABLE_END in text else start + len(TABLE_START)
+    return text[:start] + readme_table() + text[end:]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--check', action='store_true', help='only report files that differ')
@@ -48,6 +74,13 @@ def main() -> int:
         if not args.check:
             path.write_text(text)
             print(f'wrote {path.relative_to(TOP)}')
+    readme = README.read_text()
+    rendered = render_readme(readme)
+    if rendered != readme:
+        stale.append(README)
+        if not args.check:
+            README.write_text(rendered)
+            print('wrote README.md parameter table')
     if args.check and stale:
         print('stale: ' + ', '.join(str(p.relative_to(TOP)) for p in stale), file=sys.stderr)
         return 1
