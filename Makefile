@@ -32,7 +32,7 @@ demo: setup
 	$(ENV) python -m isac_bringup.run --out $(OUT)
 
 figures: setup
-	$(ENV) python -m isac_sim.reproduce --out runs/figures
+	$(ENV) isac-reproduce --out runs/figures
 
 bench: setup
 	$(ENV) python -m bench

@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_node = isac_sim.sim_node:main',
+            'isac-reproduce = isac_sim.reproduce:main',
         ],
     },
 )

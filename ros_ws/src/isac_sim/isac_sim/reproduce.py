@@ -1,0 +1,296 @@
+"""isac-reproduce: the paper's Section V results (Figs. 2-5) from batch Monte-Carlo runs.
+
+    isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W] [--scenario FILE] [--seed S]
+
+Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
+fig4_rmse.png, fig5_trajectories.png, the CSV behind each, results.json (the figures' numbers and
+the paper's claims checked against them) and results.md (the same as tables).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+from isac_sensing.params import ParameterError
+
+from .batch import Job, run_batch
+from .world import default_scenario_path, load_scenario
+
+ALPHAS = (0.0, 0.2, 0.5, 0.8, 1.0)
+NOISE_RATIOS = (1.0, 2.0, 3.0, 5.0, 10.0)
+TRAJECTORY_ALPHAS = (0.2, 0.5, 1.0)
+# Ratios sigma^2 / sigma_e^2 tried, in order, to find the first at which secrecy stays zero all run.
+ZERO_SEARCH_RATIOS = (10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
+DEFAULTS = {'runs': 20, 'slots': 300}
+QUICK = {'runs': 3, 'slots': 100}
+
+
+def noise_eve_dbm_for(ratio: float, noise_bob_dbm: float) -> float:
+    """sigma_e^2 in dBm that gives sigma^2 / sigma_e^2 = ratio (linear)."""
+    return noise_bob_dbm - 10.0 * math.log10(ratio)
+
+
+def build_jobs(scenario_path: str, runs: int, slots: int, seed: int, noise_bob_dbm: float) -> list[Job]:
+    jobs = []
+    for alpha in ALPHAS:
+        for k in range(runs):
+            jobs.append(Job(('alpha', alpha, k), scenario_path,
+                            {'planner.alpha': alpha, 'run.seed': seed + k, 'run.slots': slots}))
+    for ratio in NOISE_RATIOS[1:]:  # ratio 1 is the alpha = 0.5 set above (equal noise powers)
+        for k in range(runs):
+            jobs.append(Job(('ratio', ratio, k), scenario_path,
+                            {'planner.alpha': 0.5, 'run.seed': seed + k, 'run.slots': slots,
+                             'system.noise_eve_dbm': noise_eve_dbm_for(ratio, noise_bob_dbm)}))
+    for ratio in ZERO_SEARCH_RATIOS:
+        jobs.append(Job(('zero', ratio, 0), scenario_path,
+                        {'planner.alpha': 0.5, 'run.seed': seed, 'run.slots': slots,
+                         'system.noise_eve_dbm': noise_eve_dbm_for(ratio, noise_bob_dbm)}))
+    return jobs
+
+
+def _pooled(results, kind, value, field, runs):
+    return np.concatenate([results[(kind, value, k)][field] for k in range(runs)])
+
+
+def _cdf(values):
+    x = np.sort(values)
+    return x, np.arange(1, len(x) + 1) / len(x)
+
+
+def _write_csv(path: pathlib.Path, header: list[str], rows) -> None:
+    with open(path, 'w', newline='') as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
+    """The numbers behind the figures and the paper's six claims, each with what was measured."""
+    per_alpha = {}
+    for a in ALPHAS:
+        rb = _pooled(results, 'alpha', a, 'rate_bob_bps', runs) / 1e6
+        rw = _pooled(results, 'alpha', a, 'rate_eve_bps', runs) / 1e6
+        rs = _pooled(results, 'alpha', a, 'secrecy_bps', runs) / 1e6
+        d_bob = np.concatenate([np.hypot(*(results[('alpha', a, k)]['uav_xy'] - results[('alpha', a, k)]['bob_xy']).T)
+                                for k in range(runs)])
+        d_eve = np.concatenate([np.hypot(*(results[('alpha', a, k)]['uav_xy'] - results[('alpha', a, k)]['eve_xy']).T)
+                                for k in range(runs)])
+        per_alpha[a] = {'median_rate_bob_mbps': float(np.median(rb)), 'median_rate_eve_mbps': float(np.median(rw)),
+                        'mean_secrecy_mbps': float(np.mean(rs)), 'median_secrecy_mbps': float(np.median(rs)),
+                        'fraction_positive_secrecy': float(np.mean(rs > 0)),
+                        'mean_uav_bob_distance_m': float(np.mean(d_bob)),
+                        'median_uav_bob_distance_m': float(np.median(d_bob)),
+                        'mean_uav_eve_distance_m': float(np.mean(d_eve))}
+    per_ratio = {}
+    for r in NOISE_RATIOS:
+        key = ('alpha', 0.5) if r == 1.0 else ('ratio', r)
+        rs = _pooled(results, key[0], key[1], 'secrecy_bps', runs) / 1e6
+        per_ratio[r] = {'mean_secrecy_mbps': float(np.mean(rs)), 'fraction_positive_secrecy': float(np.mean(rs > 0))}
+    zero = {r: float(np.max(results[('zero', r, 0)]['secrecy_bps'])) for r in ZERO_SEARCH_RATIOS}
+    first_zero = next((r for r in ZERO_SEARCH_RATIOS if zero[r] == 0.0), None)
+    errors = np.stack([results[('alpha', 0.5, k)]['tracking_error_m'] for k in range(runs)])
+    rmse = np.sqrt(np.nanmean(errors ** 2, axis=0))
+    starts = [s for s in range(0, slots, period) if s + period <= slots]
+    # Strictly the lowest slot of its own period: a per-period minimum over few runs is at the mercy
+    # of Monte-Carlo noise, so the claim is judged on the period-folded RMSE (every period and run
+    # pooled by position in the period) and on each period start lying below its period's mean.
+    lowest_at_start = [bool(np.argmin(rmse[s:s + period]) == 0) for s in starts]
+    folded = np.sqrt(np.nanmean(np.stack([errors[:, s:s + period] for s in starts]) ** 2, axis=(0, 1)))
+    below_period_mean = [bool(rmse[s] < np.mean(rmse[s:s + period])) for s in starts]
+    a = per_alpha
+    ratios = [per_ratio[r]['mean_secrecy_mbps'] for r in NOISE_RATIOS]
+    claims = [
+        {'claim': "1. Bob's rate rises with alpha: median R_b at alpha 0 < 0.5 < 1",
+         'holds': a[0.0]['median_rate_bob_mbps'] < a[0.5]['median_rate_bob_mbps'] < a[1.0]['median_rate_bob_mbps'],
+         'measured': {f'alpha {k:g}': round(a[k]['median_rate_bob_mbps'], 3) for k in (0.0, 0.5, 1.0)}},
+        {'claim': '2. alpha 0 leaks least (lowest median R_w); alpha 1 gives the highest median R_b',
+         'holds': (min(ALPHAS, key=lambda k: a[k]['median_rate_eve_mbps']) == 0.0
+                   and max(ALPHAS, key=lambda k: a[k]['median_rate_bob_mbps']) == 1.0),
+         'measured': {f'alpha {k:g}': [round(a[k]['median_rate_eve_mbps'], 3), round(a[k]['median_rate_bob_mbps'], 3)]
+                      for k in ALPHAS}},
+        {'claim': '3. alpha 0.5 has a higher mean secrecy rate than alpha 0 and alpha 1',
+         'holds': a[0.5]['mean_secrecy_mbps'] > max(a[0.0]['mean_secrecy_mbps'], a[1.0]['mean_secrecy_mbps']),
+         'measured': {f'alpha {k:g}': round(a[k]['mean_secrecy_mbps'], 3) for k in ALPHAS}},
+        {'claim': '4. secrecy falls as sigma^2/sigma_e^2 grows; most slots secure at ratio 1; zero all run at a '
+                  'high enough ratio',
+         'holds': (all(x > y for x, y in zip(ratios, ratios[1:])) and per_ratio[1.0]['fraction_positive_secrecy'] > 0.5
+                   and first_zero is not None),
+         'measured': {'mean secrecy by ratio': {f'{r:g}': round(per_ratio[r]['mean_secrecy_mbps'], 3)
+                                                for r in NOISE_RATIOS},
+                      'fraction positive at ratio 1': round(per_ratio[1.0]['fraction_positive_secrecy'], 3),
+                      'first ratio with zero secrecy all run': first_zero,
+                      'largest secrecy [bit/s] by searched ratio': {f'{r:g}': zero[r] for r in ZERO_SEARCH_RATIOS}}},
+        {'claim': '5. tracking RMSE stays bounded with feedback and is lowest right after each feedback',
+         'holds': bool(np.nanmax(rmse) < 20.0 and int(np.argmin(folded)) == 0 and all(below_period_mean)),
+         'measured': {'max RMSE [m]': round(float(np.nanmax(rmse)), 3),
+                      'RMSE by slot in period, all periods pooled [m]': [round(float(v), 2) for v in folded],
+                      'periods whose start is below the period mean': f'{sum(below_period_mean)}/{len(starts)}',
+                      'periods whose strict minimum is the feedback slot': f'{sum(lowest_at_start)}/{len(starts)}'}},
+        # "A few tens of metres" read as a median under 50 m: the mean also counts the approach from
+        # the start (the midpoint between Bob and Eve, about 170 m from Bob), which only speed limits.
+        {'claim': '6. alpha 0.2 keeps the UAV farther from Eve than alpha 1; alpha 1 stays within a few tens of '
+                  'metres of Bob (median distance < 50 m)',
+         'holds': (a[0.2]['mean_uav_eve_distance_m'] > a[1.0]['mean_uav_eve_distance_m']
+                   and a[1.0]['median_uav_bob_distance_m'] < 50.0),
+         'measured': {'mean UAV-Eve [m], alpha 0.2 / 1': [round(a[0.2]['mean_uav_eve_distance_m'], 1),
+                                                          round(a[1.0]['mean_uav_eve_distance_m'], 1)],
+                      'UAV-Bob [m], alpha 1, median / mean': [round(a[1.0]['median_uav_bob_distance_m'], 1),
+                                                              round(a[1.0]['mean_uav_bob_distance_m'], 1)]}},
+    ]
+    return {'per_alpha': {f'{k:g}': v for k, v in per_alpha.items()},
+            'per_noise_ratio': {f'{k:g}': v for k, v in per_ratio.items()},
+            'zero_secrecy_ratio': first_zero, 'rmse_per_slot_m': rmse.tolist(), 'claims': claims}
+
+
+def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analysis: dict, dt: float) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    rows = []
+    for (kind, value, k), arr in sorted(results.items(), key=lambda kv: str(kv[0])):
+        if kind == 'zero':
+            continue
+        for n in range(slots):
+            rows.append([kind, value, k, n, arr['rate_bob_bps'][n] / 1e6, arr['rate_eve_bps'][n] / 1e6,
+                         arr['secrecy_bps'][n] / 1e6])
+    header = ['set', 'value', 'run', 'slot', 'rate_bob_mbps', 'rate_eve_mbps', 'secrecy_mbps']
+    _write_csv(out / 'fig2_fig3_rates.csv', header, rows)
+    for field, name, label in (('rate_bob_bps', 'fig2a_rate_bob_cdf', "Bob's rate $R_b$ [Mbit/s]"),
+                               ('secrecy_bps', 'fig2b_secrecy_cdf', 'secrecy rate $[R_b - R_w]^+$ [Mbit/s]')):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for a in ALPHAS:
+            x, y = _cdf(_pooled(results, 'alpha', a, field, runs) / 1e6)
+            ax.step(x, y, where='post', label=f'alpha = {a:g}')
+        ax.set_xlabel(label)
+        ax.set_ylabel('CDF')
+        ax.set_title(f'Fig. 2{"a" if "bob" in field else "b"}: {runs} runs x {slots} slots per alpha')
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / f'{name}.png', dpi=120)
+        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for r in NOISE_RATIOS:
+        key = ('alpha', 0.5) if r == 1.0 else ('ratio', r)
+        x, y = _cdf(_pooled(results, key[0], key[1], 'secrecy_bps', runs) / 1e6)
+        ax.step(x, y, where='post', label=f'$\\sigma^2/\\sigma_e^2$ = {r:g}')
+    ax.set_xlabel('secrecy rate $[R_b - R_w]^+$ [Mbit/s]')
+    ax.set_ylabel('CDF')
+    ax.set_title('Fig. 3: secrecy rate by noise ratio, alpha = 0.5')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / 'fig3_noise_ratio_cdf.png', dpi=120)
+    plt.close(fig)
+    rmse = np.array(analysis['rmse_per_slot_m'])
+    _write_csv(out / 'fig4_rmse.csv', ['slot', 'time_s', 'rmse_m'], [[n, n * dt, v] for n, v in enumerate(rmse)])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(np.arange(slots), rmse, marker='.', lw=1)
+    ax.set_xlabel('time slot n')
+    ax.set_ylabel('position RMSE [m]')
+    ax.set_title(f'Fig. 4: tracking RMSE over {runs} runs, feedback every 10 slots, alpha = 0.5')
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / 'fig4_rmse.png', dpi=120)
+    plt.close(fig)
+    traj_rows = []
+    fig, ax = plt.subplots(figsize=(6, 6))
+    first = results[('alpha', TRAJECTORY_ALPHAS[0], 0)]
+    ax.plot(*first['bob_xy'].T, 'k-', lw=2, label='Bob')
+    ax.plot(*first['eve_xy'].T, 'r-', lw=2, label='Eve')
+    for a in TRAJECTORY_ALPHAS:
+        arr = results[('alpha', a, 0)]
+        ax.plot(*arr['uav_xy'].T, label=f'UAV, alpha = {a:g}')
+        traj_rows += [[a, n, *arr['uav_xy'][n], *arr['bob_xy'][n], *arr['eve_xy'][n]] for n in range(slots)]
+    ax.plot(*first['uav_xy'][0], 'bo', label='UAV start')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title('Fig. 5: UAV trajectories (run 0)')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / 'fig5_trajectories.png', dpi=120)
+    plt.close(fig)
+    _write_csv(out / 'fig5_trajectories.csv', ['alpha', 'slot', 'uav_x_m', 'uav_y_m', 'bob_x_m', 'bob_y_m',
+                                               'eve_x_m', 'eve_y_m'], traj_rows)
+
+
+def results_markdown(analysis: dict, meta: dict) -> str:
+    lines = [f"# Reproduced results ({meta['runs']} runs x {meta['slots']} slots, seed {meta['seed']}, "
+             f"scenario `{meta['scenario']}`)", '',
+             f"Wall time {meta['wall_time_s']:.1f} s on {meta['workers']} worker(s); "
+             f"{meta['slots_per_second_per_worker']:.0f} slots/s per worker.", '',
+             '## Per alpha (Fig. 2, Fig. 5)', '',
+             '| alpha | median R_b [Mbit/s] | median R_w [Mbit/s] | mean secrecy [Mbit/s] | secrecy > 0 | '
+             'mean UAV-Bob [m] | mean UAV-Eve [m] |', '|---|---|---|---|---|---|---|']
+    for a, v in analysis['per_alpha'].items():
+        lines.append(f"| {a} | {v['median_rate_bob_mbps']:.3f} | {v['median_rate_eve_mbps']:.3f} | "
+                     f"{v['mean_secrecy_mbps']:.3f} | {v['fraction_positive_secrecy']:.0%} | "
+                     f"{v['mean_uav_bob_distance_m']:.1f} | {v['mean_uav_eve_distance_m']:.1f} |")
+    lines += ['', '## Per noise ratio sigma^2 / sigma_e^2 at alpha = 0.5 (Fig. 3)', '',
+              '| ratio | mean secrecy [Mbit/s] | secrecy > 0 |', '|---|---|---|']
+    for r, v in analysis['per_noise_ratio'].items():
+        lines.append(f"| {r} | {v['mean_secrecy_mbps']:.3f} | {v['fraction_positive_secrecy']:.0%} |")
+    lines += ['', f"First searched ratio at which the secrecy rate stays zero for the whole run: "
+                  f"{analysis['zero_secrecy_ratio']}", '', '## The paper\'s claims', '',
+              '| claim | holds here | measured |', '|---|---|---|']
+    for c in analysis['claims']:
+        lines.append(f"| {c['claim']} | {'yes' if c['holds'] else '**no**'} | `{json.dumps(c['measured'])}` |")
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog='isac-reproduce', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--out', type=pathlib.Path, required=True, help='output folder (created)')
+    parser.add_argument('--quick', action='store_true', help=f'small scale for tests: {QUICK}')
+    parser.add_argument('--runs', type=int, default=None, help=f"Monte-Carlo runs per setting (default {DEFAULTS['runs']})")
+    parser.add_argument('--slots', type=int, default=None, help=f"slots per run (default {DEFAULTS['slots']})")
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1, help='worker processes (default: cores)')
+    parser.add_argument('--scenario', type=pathlib.Path, default=None, help='scenario YAML (default: paper default)')
+    parser.add_argument('--seed', type=int, default=1, help='seed of run 0; run k uses seed + k')
+    args = parser.parse_args(argv)
+    scale = QUICK if args.quick else DEFAULTS
+    runs = args.runs if args.runs is not None else scale['runs']
+    slots = args.slots if args.slots is not None else scale['slots']
+    for name, value in (('--runs', runs), ('--slots', slots), ('--workers', args.workers)):
+        if value < 1:
+            print(f'error: {name} = {value} must be at least 1', file=sys.stderr)
+            return 2
+    try:
+        scenario_path = str(args.scenario or default_scenario_path())
+        base = load_scenario(scenario_path, {'run.slots': slots})
+    except (ParameterError, FileNotFoundError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm)
+    print(f'{len(jobs)} runs of {slots} slots on {args.workers} worker(s) -> {args.out}', file=sys.stderr)
+    started = time.monotonic()
+    results, run_times = run_batch(jobs, args.workers, label='isac-reproduce')
+    wall = time.monotonic() - started
+    analysis = analyse(results, runs, slots, base.tracker.tracking_period_slots)
+    meta = {'runs': runs, 'slots': slots, 'seed': args.seed, 'workers': args.workers, 'scenario': scenario_path,
+            'wall_time_s': wall, 'slots_per_second_per_worker': slots * len(jobs) / sum(run_times)}
+    write_figures(args.out, results, runs, slots, analysis, base.system.slot_s)
+    (args.out / 'results.json').write_text(json.dumps({'meta': meta, **analysis}, indent=2))
+    (args.out / 'results.md').write_text(results_markdown(analysis, meta))
+    for c in analysis['claims']:
+        print(f"{'holds' if c['holds'] else 'DOES NOT HOLD'}: {c['claim']}")
+    print(f'wrote figures, CSVs, results.md and results.json to {args.out} in {wall:.1f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,110 @@
+"""isac-reproduce at --quick scale (fixed seeds): its outputs, and the paper's claims on them."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import INSTALL
+from isac_sim.batch import Job, run_batch
+from isac_sim.loop import run_closed_loop
+from isac_sim.world import default_scenario_path, load_scenario
+
+EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
+
+
+@pytest.fixture(scope='module')
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp('figures')
+    result = subprocess.run([str(EXE), '--out', str(out), '--quick', '--workers', '2'], capture_output=True,
+                            text=True, timeout=600, env=os.environ)
+    assert result.returncode == 0, result.stderr
+    assert '36/36 runs' in result.stderr  # the progress bar got to the end
+    return out, json.loads((out / 'results.json').read_text())
+
+
+def claim(results, number):
+    return next(c for c in results['claims'] if c['claim'].startswith(f'{number}.'))
+
+
+def test_every_figure_has_its_png_and_csv(quick):
+    out, _ = quick
+    for name in ('fig2a_rate_bob_cdf.png', 'fig2b_secrecy_cdf.png', 'fig3_noise_ratio_cdf.png', 'fig4_rmse.png',
+                 'fig5_trajectories.png'):
+        assert (out / name).stat().st_size > 10_000, name
+    for name in ('fig2_fig3_rates.csv', 'fig4_rmse.csv', 'fig5_trajectories.csv', 'results.md'):
+        assert (out / name).stat().st_size > 100, name
+    rows = (out / 'fig2_fig3_rates.csv').read_text().splitlines()
+    assert rows[0] == 'set,value,run,slot,rate_bob_mbps,rate_eve_mbps,secrecy_mbps'
+    assert len(rows) == 1 + (5 + 4) * 3 * 100  # 5 alphas and 4 more noise ratios, 3 runs of 100 slots
+
+
+def test_claim_1_bob_rate_rises_with_alpha(quick):
+    _, results = quick
+    a = results['per_alpha']
+    assert a['0']['median_rate_bob_mbps'] < a['0.5']['median_rate_bob_mbps'] < a['1']['median_rate_bob_mbps']
+    assert claim(results, 1)['holds']
+
+
+def test_claim_2_alpha_0_leaks_least_and_alpha_1_serves_bob_best(quick):
+    _, results = quick
+    a = results['per_alpha']
+    assert min(a, key=lambda k: a[k]['median_rate_eve_mbps']) == '0'
+    assert max(a, key=lambda k: a[k]['median_rate_bob_mbps']) == '1'
+    assert claim(results, 2)['holds']
+
+
+def test_claim_3_alpha_half_beats_both_ends_on_mean_secrecy(quick):
+    _, results = quick
+    a = results['per_alpha']
+    assert a['0.5']['mean_secrecy_mbps'] > max(a['0']['mean_secrecy_mbps'], a['1']['mean_secrecy_mbps'])
+    assert claim(results, 3)['holds']
+
+
+def test_claim_4_secrecy_falls_with_noise_ratio_and_vanishes_at_a_high_one(quick):
+    _, results = quick
+    r = results['per_noise_ratio']
+    means = [r[k]['mean_secrecy_mbps'] for k in ('1', '2', '3', '5', '10')]
+    assert all(x > y for x, y in zip(means, means[1:]))
+    assert r['1']['fraction_positive_secrecy'] > 0.5
+    assert results['zero_secrecy_ratio'] is not None
+    assert claim(results, 4)['holds']
+
+
+def test_claim_5_rmse_bounded_and_lowest_after_feedback(quick):
+    _, results = quick
+    rmse = np.array(results['rmse_per_slot_m'])
+    assert np.all(np.isfinite(rmse)) and rmse.max() < 20.0
+    measured = claim(results, 5)['measured']
+    folded = measured['RMSE by slot in period, all periods pooled [m]']
+    assert int(np.argmin(folded)) == 0
+    assert claim(results, 5)['holds']
+
+
+def test_claim_6_alpha_controls_distance_to_eve_and_bob(quick):
+    _, results = quick
+    a = results['per_alpha']
+    assert a['0.2']['mean_uav_eve_distance_m'] > a['1']['mean_uav_eve_distance_m']
+    assert a['1']['median_uav_bob_distance_m'] < 50.0
+    assert claim(results, 6)['holds']
+
+
+def test_batch_workers_give_the_same_runs_as_the_plain_loop():
+    path = str(default_scenario_path())
+    jobs = [Job(('a', k), path, {'run.slots': 40, 'run.seed': 5 + k, 'planner.alpha': 0.3}) for k in range(2)]
+    results, _ = run_batch(jobs, workers=2, progress=False)
+    for k in range(2):
+        direct = run_closed_loop(load_scenario(path, {'run.slots': 40, 'run.seed': 5 + k, 'planner.alpha': 0.3}))
+        np.testing.assert_array_equal(results[('a', k)]['waypoint_xy'], direct.waypoint_xy)
+        np.testing.assert_array_equal(results[('a', k)]['secrecy_bps'], direct.secrecy_bps)
+
+
+@pytest.mark.parametrize('args, text', [(['--runs', '0'], '--runs = 0'), (['--slots', '-5'], '--slots = -5'),
+                                         (['--scenario', '/nonexistent.yaml'], 'does not exist')])
+def test_bad_arguments_are_refused(tmp_path, args, text):
+    result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and text in result.stderr, result.stderr
