@@ -1,0 +1,37 @@
+"""Batch benchmark: slots per second of the batch loop in one worker, and the wall time of the
+default isac-reproduce (all figures) on this machine's cores."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from bench.common import Row, print_table
+
+
+def run() -> None:
+    from isac_sim.loop import run_closed_loop
+    from isac_sim.world import load_scenario
+
+    per_slot = []
+    for seed in range(3):
+        scenario = load_scenario(None, {'run.seed': seed, 'run.slots': 300})
+        stamps = []
+        run_closed_loop(scenario, progress=lambda done, total: stamps.append(time.perf_counter()))
+        per_slot.append(np.diff(stamps))
+    per_slot = np.concatenate(per_slot)
+    rows = [Row('batch loop slot (world, sensing, EKF, SCA), one worker', per_slot,
+                f'{1.0 / per_slot.mean():.0f} slots/s per worker')]
+    with tempfile.TemporaryDirectory() as tmp:
+        started = time.perf_counter()
+        subprocess.run([sys.executable, '-m', 'isac_sim.reproduce', '--out', tmp], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wall = time.perf_counter() - started
+    rows.append(Row(f'isac-reproduce, defaults, {os.cpu_count()} workers', np.array([wall]),
+                    'one run: median = p99 = max = wall time'))
+    print_table('Batch runner', rows)
