@@ -78,9 +78,7 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) ->
 
 
 def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, err, system) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from isac_sim.plots import finish, plt
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(b[:, 0], b[:, 1], 'g-', label='Bob (truth)')
     if len(est):
@@ -89,15 +87,8 @@ def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, e
     ax.plot(q[:, 0], q[:, 1], 'b-', label='UAV')
     for arr, color in ((b, 'g'), (w, 'r'), (q, 'b')):
         ax.plot(*arr[0], color + 'o')
-    ax.set_xlabel('x [m]')
-    ax.set_ylabel('y [m]')
-    ax.set_title('Trajectories (start marked with a dot)')
-    ax.set_aspect('equal', adjustable='datalim')
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out_dir / 'trajectories.png', dpi=120)
-    plt.close(fig)
+    finish(fig, ax, out_dir / 'trajectories.png', xlabel='x [m]', ylabel='y [m]', equal=True,
+           title='Trajectories (start marked with a dot)')
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     t = slots * system.slot_s
     ax1.plot(t, rate_bob / 1e6, label="Bob's rate $R_b$")

@@ -12,33 +12,30 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.node import Node
 
 from isac_sensing.model import link_rates_bps
 from isac_sensing.params import PlannerParams, SystemParams
 from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
 from isac_sensing.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
 from isac_sensing.ros_params import declare_params, on_dynamic_change, run_node
-from isac_sensing.slots import SlotInbox
+from isac_sensing.slot_node import SlotNode
 
 from .eve_path import EvePath
 from .geometry import clip_to_area, is_feasible
 from .sca import ScaPlanner
 
 
-class PlannerNode(Node):
+class PlannerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('planner_node', **kwargs)
+        super().__init__('planner_node', lambda slot: {'predicted', 'pose'},
+                         ['prediction_not_finite', 'prediction_outside_area', 'eve_path_missing', 'eve_path_stale',
+                          'eve_path_invalid', 'pose_not_finite', 'pose_jump', 'solver_flagged'], **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
         self.planner = ScaPlanner(self.system, self.params)
         on_dynamic_change(self, lambda: self.params, self._set_params)
-        self.inbox = SlotInbox(lambda slot: {'predicted', 'pose'})
         self.eve_path: EvePath | None = None
         self.last_pose_xy: np.ndarray | None = None
-        self.bad_input = {'prediction_not_finite': 0, 'prediction_outside_area': 0, 'eve_path_missing': 0,
-                          'eve_path_stale': 0, 'eve_path_invalid': 0, 'pose_not_finite': 0, 'pose_jump': 0,
-                          'stale_input': 0, 'solver_flagged': 0}
         self.pub_waypoint = self.create_publisher(PoseStamped, '/isac/uav/waypoint', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
         self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
@@ -49,9 +46,6 @@ class PlannerNode(Node):
         self.get_logger().info(f'alpha {self.params.alpha:g} -> {params.alpha:g} from the next slot on')
         self.params = params
 
-    def _warn(self, counter: str, text: str) -> None:
-        self.bad_input[counter] += 1
-        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
 
     def on_eve_path(self, msg: Path) -> None:
         try:
@@ -60,14 +54,6 @@ class PlannerNode(Node):
         except ValueError as exc:
             self._warn('eve_path_invalid', f'Eve path refused: {exc}')
 
-    def _put(self, slot: int, kind: str, value) -> None:
-        stale_before = self.inbox.stale_dropped
-        if not self.inbox.put(slot, kind, value):
-            if self.inbox.stale_dropped > stale_before:
-                self._warn('stale_input', f'{kind} for slot {slot} came after that slot was planned: dropped')
-            return
-        for ready_slot, inputs in self.inbox.pop_ready():
-            self.plan_slot(ready_slot, inputs)
 
     def on_predicted(self, msg: PoseStamped) -> None:
         self._put(slot_of_header(msg.header, self.system.slot_s), 'predicted', pose_xy(msg))
@@ -76,7 +62,7 @@ class PlannerNode(Node):
         # q[n] serves the plan of slot n + 1.
         self._put(slot_of_header(msg.header, self.system.slot_s) + 1, 'pose', pose_xy(msg))
 
-    def plan_slot(self, slot: int, inputs: dict) -> None:
+    def process(self, slot: int, inputs: dict) -> None:
         sys_ = self.system
         uav_xy = inputs.get('pose')
         if uav_xy is None or not np.all(np.isfinite(uav_xy)):

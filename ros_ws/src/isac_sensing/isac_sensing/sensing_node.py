@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2, Range
 
 from .echo_cloud import MalformedCloud, read_echoes
@@ -16,34 +15,22 @@ from .qos import SLOT_QOS
 from .ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
 from .ros_params import declare_params, run_node
 from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
-from .slots import SlotInbox
+from .slot_node import SlotNode
 
 
-class SensingNode(Node):
+class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('sensing_node', **kwargs)
+        super().__init__('sensing_node', lambda slot: {'echoes', 'pose'} | ({'predicted'} if slot > 0 else set()),
+                         ['malformed_cloud', 'bad_delay', 'no_bob_echo'], **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, SensingParams)
-        self.inbox = SlotInbox(lambda slot: {'echoes', 'pose'} | ({'predicted'} if slot > 0 else set()))
-        self.bad_input = {'malformed_cloud': 0, 'bad_delay': 0, 'no_bob_echo': 0, 'stale_input': 0}
         self.pub_range = self.create_publisher(Range, '/isac/bob/range', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
         self.create_subscription(PointCloud2, '/isac/echoes', self.on_echoes, SLOT_QOS)
         self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
         self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
 
-    def _warn(self, counter: str, text: str) -> None:
-        self.bad_input[counter] += 1
-        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
 
-    def _put(self, slot: int, kind: str, value) -> None:
-        stale_before = self.inbox.stale_dropped
-        if not self.inbox.put(slot, kind, value):
-            if self.inbox.stale_dropped > stale_before:
-                self._warn('stale_input', f'{kind} for slot {slot} came after that slot was done: dropped')
-            return
-        for ready_slot, inputs in self.inbox.pop_ready():
-            self.process(ready_slot, inputs)
 
     def on_echoes(self, msg: PointCloud2) -> None:
         slot = slot_of_header(msg.header, self.system.slot_s)

@@ -152,9 +152,7 @@ def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
 
 
 def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analysis: dict, dt: float) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from .plots import finish, plt
 
     rows = []
     for (kind, value, k), arr in sorted(results.items(), key=lambda kv: str(kv[0])):
@@ -171,38 +169,21 @@ def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analy
         for a in ALPHAS:
             x, y = _cdf(_pooled(results, 'alpha', a, field, runs) / 1e6)
             ax.step(x, y, where='post', label=f'alpha = {a:g}')
-        ax.set_xlabel(label)
-        ax.set_ylabel('CDF')
-        ax.set_title(f'Fig. 2{"a" if "bob" in field else "b"}: {runs} runs x {slots} slots per alpha')
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        fig.savefig(out / f'{name}.png', dpi=120)
-        plt.close(fig)
+        finish(fig, ax, out / f'{name}.png', xlabel=label, ylabel='CDF',
+               title=f'Fig. 2{"a" if "bob" in field else "b"}: {runs} runs x {slots} slots per alpha')
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in NOISE_RATIOS:
         key = ('alpha', 0.5) if r == 1.0 else ('ratio', r)
         x, y = _cdf(_pooled(results, key[0], key[1], 'secrecy_bps', runs) / 1e6)
         ax.step(x, y, where='post', label=f'$\\sigma^2/\\sigma_e^2$ = {r:g}')
-    ax.set_xlabel('secrecy rate $[R_b - R_w]^+$ [Mbit/s]')
-    ax.set_ylabel('CDF')
-    ax.set_title('Fig. 3: secrecy rate by noise ratio, alpha = 0.5')
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / 'fig3_noise_ratio_cdf.png', dpi=120)
-    plt.close(fig)
+    finish(fig, ax, out / 'fig3_noise_ratio_cdf.png', xlabel='secrecy rate $[R_b - R_w]^+$ [Mbit/s]', ylabel='CDF',
+           title='Fig. 3: secrecy rate by noise ratio, alpha = 0.5')
     rmse = np.array(analysis['rmse_per_slot_m'])
     _write_csv(out / 'fig4_rmse.csv', ['slot', 'time_s', 'rmse_m'], [[n, n * dt, v] for n, v in enumerate(rmse)])
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(np.arange(slots), rmse, marker='.', lw=1)
-    ax.set_xlabel('time slot n')
-    ax.set_ylabel('position RMSE [m]')
-    ax.set_title(f'Fig. 4: tracking RMSE over {runs} runs, feedback every 10 slots, alpha = 0.5')
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / 'fig4_rmse.png', dpi=120)
-    plt.close(fig)
+    finish(fig, ax, out / 'fig4_rmse.png', xlabel='time slot n', ylabel='position RMSE [m]', legend=False,
+           title=f'Fig. 4: tracking RMSE over {runs} runs, feedback every 10 slots, alpha = 0.5')
     traj_rows = []
     fig, ax = plt.subplots(figsize=(6, 6))
     first = results[('alpha', TRAJECTORY_ALPHAS[0], 0)]
@@ -213,15 +194,8 @@ def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analy
         ax.plot(*arr['uav_xy'].T, label=f'UAV, alpha = {a:g}')
         traj_rows += [[a, n, *arr['uav_xy'][n], *arr['bob_xy'][n], *arr['eve_xy'][n]] for n in range(slots)]
     ax.plot(*first['uav_xy'][0], 'bo', label='UAV start')
-    ax.set_xlabel('x [m]')
-    ax.set_ylabel('y [m]')
-    ax.set_title('Fig. 5: UAV trajectories (run 0)')
-    ax.set_aspect('equal', adjustable='datalim')
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / 'fig5_trajectories.png', dpi=120)
-    plt.close(fig)
+    finish(fig, ax, out / 'fig5_trajectories.png', xlabel='x [m]', ylabel='y [m]', equal=True,
+           title='Fig. 5: UAV trajectories (run 0)')
     _write_csv(out / 'fig5_trajectories.csv', ['alpha', 'slot', 'uav_x_m', 'uav_y_m', 'bob_x_m', 'bob_y_m',
                                                'eve_x_m', 'eve_y_m'], traj_rows)
 

@@ -13,7 +13,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import Range
 
 from isac_sensing import model
@@ -21,7 +20,7 @@ from isac_sensing.params import SystemParams, TrackerParams
 from isac_sensing.qos import SLOT_QOS
 from isac_sensing.ros_convert import WORLD_FRAME, diagnostics_msg, pose_msg, pose_xy, slot_of_header, slot_stamp
 from isac_sensing.ros_params import declare_params, run_node
-from isac_sensing.slots import SlotInbox
+from isac_sensing.slot_node import SlotNode
 
 from .ekf import Belief, BobTracker, FeedbackReport, check_feedback
 
@@ -61,16 +60,14 @@ def odometry_from_belief(belief: Belief, slot: int, slot_s: float) -> Odometry:
     return msg
 
 
-class TrackerNode(Node):
+class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('tracker_node', **kwargs)
+        super().__init__('tracker_node', self._required,
+                         ['range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose',
+                          'output_not_finite', 'no_track_yet', 'no_detection'], **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, TrackerParams)
         self.tracker = BobTracker(self.system, self.params)
-        self.inbox = SlotInbox(self._required)
-        self.bad_input: dict[str, int] = {'range_not_usable': 0, 'pose_not_finite': 0, 'feedback_invalid': 0,
-                                          'range_without_pose': 0, 'stale_input': 0, 'output_not_finite': 0,
-                                          'no_track_yet': 0, 'no_detection': 0}
         self.pub_predicted = self.create_publisher(PoseStamped, '/isac/bob/predicted', SLOT_QOS)
         self.pub_state = self.create_publisher(Odometry, '/isac/bob/state', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
@@ -84,19 +81,7 @@ class TrackerNode(Node):
             need.add('feedback')
         return need
 
-    def _warn(self, counter: str, text: str) -> None:
-        self.bad_input[counter] += 1
-        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
 
-    def _put(self, slot: int, kind: str, value) -> None:
-        stale_before = self.inbox.stale_dropped
-        if not self.inbox.put(slot, kind, value):
-            if self.inbox.stale_dropped > stale_before:
-                self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
-                                          f'{self.inbox.last_released}, already processed: dropped')
-            return
-        for ready_slot, inputs in self.inbox.pop_ready():
-            self.process(ready_slot, inputs)
 
     def on_range(self, msg: Range) -> None:
         variance = msg.variance if math.isfinite(msg.variance) and msg.variance > 0 else None
