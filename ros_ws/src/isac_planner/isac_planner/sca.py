@@ -67,7 +67,8 @@ def _subproblem(system: SystemParams, solver: str) -> ca.Function:
     snr_r = g_bob / (h2 + u_r)
     # (26): R_b(q^r) + dR_b/du at u^r times (u - u^r); dR_b/du < 0, so this is concave in q.
     rate_bob_lb = bw * (ca.log(1 + snr_r) / LN2 - snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))
-    rate_eve = bw * ca.log(1 + g_eve / (h2 + s)) / LN2
+    # s >= 0 is a bound, but sqpmethod's line search may look outside it: keep the log defined there.
+    rate_eve = bw * ca.log(1 + g_eve / ca.fmax(h2 + s, 1e-6 * h2)) / LN2
     objective = alpha * rate_bob_lb - (1 - alpha) * rate_eve
     slack_bound = ca.sumsqr(q_r - w) + 2 * ca.dot(q_r - w, q - q_r)  # (29), linear in q
     g = ca.vertcat(ca.sumsqr(q - q_prev), s - slack_bound)
