@@ -43,6 +43,14 @@ def odometry(xy, velocity_xy, slot: int, slot_s: float, cov_xy=None, cov_v=None,
     return msg
 
 
+_SUBSCRIBERS = {'/isac/echoes': {'sensing_node'}, '/isac/uav/pose': {'sensing_node', 'tracker_node', 'planner_node'},
+                '/isac/bob/feedback': {'tracker_node'}, '/isac/bob/range': {'tracker_node'},
+                '/isac/bob/predicted': {'sensing_node', 'planner_node'}, '/isac/eve/path': {'planner_node'},
+                '/isac/uav/waypoint': {'sim_node'}}
+_PUBLISHERS = {'/isac/bob/range': {'sensing_node'}, '/isac/bob/predicted': {'tracker_node'},
+               '/isac/uav/waypoint': {'planner_node'}}
+
+
 class SimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('sim_node', **kwargs)
@@ -52,6 +60,7 @@ class SimNode(Node):
         self.dt = self.scenario.system.slot_s
         self.finished = False
         self.started = False
+        self.ready_since: float | None = None
         self.waypoints: dict[int, np.ndarray] = {}
         self.timeouts = 0
         self.late_slots = 0
@@ -71,20 +80,26 @@ class SimNode(Node):
                                f"{'lockstep' if self.params.lockstep else 'real time'}")
 
     def graph_ready(self) -> bool:
-        """Every link of the loop is matched: sim -> sensing, tracker, planner; sensing -> tracker;
-        tracker -> planner and sensing; planner -> sim. Starting earlier would lose slot 0's inputs
-        and cost a lockstep timeout."""
-        return (self.pub_echoes.get_subscription_count() > 0 and self.pub_feedback.get_subscription_count() > 0
-                and self.pub_pose.get_subscription_count() >= 3
-                and self.count_subscribers('/isac/bob/range') > 0 and self.count_publishers('/isac/bob/range') > 0
-                and self.count_subscribers('/isac/bob/predicted') >= 2
-                and self.count_publishers('/isac/bob/predicted') > 0
-                and self.count_publishers('/isac/uav/waypoint') > 0)
+        """Every link of the loop has its endpoints, by node name (a recorder subscribing to
+        everything must not pass for the onboard nodes): sim -> sensing, tracker, planner;
+        sensing -> tracker; tracker -> sensing, planner; planner -> sim."""
+        def nodes(endpoints) -> set[str]:
+            return {e.node_name for e in endpoints}
+        for topic, wanted in _SUBSCRIBERS.items():
+            if not wanted <= nodes(self.get_subscriptions_info_by_topic(topic)):
+                return False
+        for topic, wanted in _PUBLISHERS.items():
+            if not wanted <= nodes(self.get_publishers_info_by_topic(topic)):
+                return False
+        return True
 
     def on_timer(self) -> None:
         now = time.monotonic()
         if not self.started:
-            if now >= self.start_at and self.graph_ready():
+            if self.ready_since is None and self.graph_ready():
+                self.ready_since = now
+            # Discovery is pairwise: what the simulator sees, the other nodes see a moment later.
+            if self.ready_since is not None and now >= max(self.start_at, self.ready_since + 0.5):
                 self.started = True
                 self.pub_eve.publish(self.eve_path())
                 self.publish_slot()
