@@ -8,5 +8,5 @@ sim_node:
     lockstep: 1
     # Lockstep: advance anyway after this long without a waypoint (logged) [s]; allowed (0, 3600]
     lockstep_timeout_s: 5.0
-    # Wall time to wait for the other nodes before slot 0 [s]; allowed [0, 600]
-    start_delay_s: 1.0
+    # Wall time to wait before slot 0 (at least; also until every node is discovered). DDS discovery between processes that start together can take about 2 s to complete on all pairs [s]; allowed [0, 600]
+    start_delay_s: 3.0

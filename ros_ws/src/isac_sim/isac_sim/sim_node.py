@@ -91,6 +91,10 @@ class SimNode(Node):
         for topic, wanted in _PUBLISHERS.items():
             if not wanted <= nodes(self.get_publishers_info_by_topic(topic)):
                 return False
+        # Our own writers must also have matched every reader that discovery shows.
+        for pub in (self.pub_echoes, self.pub_pose, self.pub_feedback, self.pub_eve):
+            if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
+                return False
         return True
 
     def on_timer(self) -> None:

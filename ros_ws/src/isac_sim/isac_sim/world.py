@@ -51,8 +51,9 @@ class SimNodeParams(Validated):
                                'wall time', low=0, high=1)
     lockstep_timeout_s: float = spec_field(5.0, 'Lockstep: advance anyway after this long without a waypoint '
                                            '(logged)', unit='s', low=0.0, low_open=True, high=3600.0)
-    start_delay_s: float = spec_field(1.0, 'Wall time to wait for the other nodes before slot 0', unit='s',
-                                      low=0.0, high=600.0)
+    start_delay_s: float = spec_field(3.0, 'Wall time to wait before slot 0 (at least; also until every node '
+                                      'is discovered). DDS discovery between processes that start together can '
+                                      'take about 2 s to complete on all pairs', unit='s', low=0.0, high=600.0)
 
 
 @dataclass(frozen=True)
