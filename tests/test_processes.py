@@ -164,3 +164,20 @@ def test_bag_writer_refuses_a_used_folder(tmp_path):
     (tmp_path / 'x' / 'file').write_text('')
     with pytest.raises(BagError, match='not empty'):
         BagWriter(tmp_path / 'x')
+
+
+def test_interrupted_run_stops_every_process_and_keeps_the_bag(tmp_path):
+    proc = subprocess.Popen([exe('isac_bringup', 'run'), '--out', str(tmp_path), '--slots', '5000'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ)
+    # Wait until the simulator has begun (its progress line), then Ctrl-C the run.
+    for line in proc.stdout:
+        if 'sim: slot 50/' in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    run_dir = tmp_path / 'latest'
+    assert (run_dir / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert 50 <= summary['slots'] < 5000
+    assert all(code == 0 for name, code in summary['process_exit_codes'].items()), summary['process_exit_codes']

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import numpy as np
@@ -70,29 +71,37 @@ def publish_slot(probe, slot, uav, d, report, order):
         items[kind]()
 
 
-def spin_tracker(inputs, orders, overrides=()):
+INPUT_TOPICS = {'pose': ('/isac/uav/pose', PoseStamped), 'range': ('/isac/bob/range', Range),
+                'feedback': ('/isac/bob/feedback', Odometry)}
+
+
+@contextlib.contextmanager
+def tracker_graph():
+    """A tracker_node and a test probe, matched and spinning on one executor."""
     with ros_context() as ctx:
-        node = TrackerNode(context=ctx, parameter_overrides=list(overrides))
+        node = TrackerNode(context=ctx)
         probe = Probe(ctx, OUT)
-        for topic, t in (('/isac/uav/pose', PoseStamped), ('/isac/bob/range', Range), ('/isac/bob/feedback', Odometry)):
-            probe.publisher(topic, t)
+        for topic, msg_type in INPUT_TOPICS.values():
+            probe.publisher(topic, msg_type)
         executor = make_executor(ctx, node, probe)
-        probe.wait_for_subscribers(executor, ['/isac/uav/pose', '/isac/bob/range', '/isac/bob/feedback'])
-        spin_until(executor, lambda: node.count_publishers('/isac/bob/predicted') > 0
-                   and probe.count_subscribers('/isac/bob/predicted') > 0)
-        expected = []
+        try:
+            probe.wait_for_subscribers(executor, [topic for topic, _ in INPUT_TOPICS.values()])
+            spin_until(executor, lambda: probe.count_publishers('/isac/bob/predicted') > 0)
+            yield node, probe, executor
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            probe.destroy_node()
+
+
+def spin_tracker(inputs, orders):
+    with tracker_graph() as (node, probe, executor):
         for n, (uav, d, report) in enumerate(inputs):
             publish_slot(probe, n, uav, d, report, orders[n])
-            expected.append(n)
             # One slot at a time, as the lockstep graph does: the next slot's inputs follow the waypoint.
-            spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) >= len(expected))
-        spin_until(executor, lambda: len(probe.received['/diagnostics']) >= len(expected))
-        result = {k: list(v) for k, v in probe.received.items()}
-        counters = dict(node.bad_input)
-        node.destroy_node()
-        probe.destroy_node()
-        executor.shutdown()
-    return result, counters
+            spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) > n)
+        spin_until(executor, lambda: len(probe.received['/diagnostics']) >= len(inputs))
+        return {k: list(v) for k, v in probe.received.items()}, dict(node.bad_input)
 
 
 def core_predictions(inputs):
@@ -121,31 +130,20 @@ def test_node_predictions_equal_the_core_in_any_arrival_order(seed):
 def _run_with_bad(slot, kind, bad):
     """Runs the scenario with one input of slot ``slot`` replaced by ``bad`` (a message builder)."""
     inputs = scenario(slots=12)
-    with ros_context() as ctx:
-        node = TrackerNode(context=ctx)
-        probe = Probe(ctx, OUT)
-        topics = {'pose': ('/isac/uav/pose', PoseStamped), 'range': ('/isac/bob/range', Range),
-                  'feedback': ('/isac/bob/feedback', Odometry)}
-        for topic, t in topics.values():
-            probe.publisher(topic, t)
-        executor = make_executor(ctx, node, probe)
-        probe.wait_for_subscribers(executor, [t for t, _ in topics.values()])
+    with tracker_graph() as (node, probe, executor):
         for n, (uav, d, report) in enumerate(inputs):
             order = ['pose', 'range', 'feedback']
             if n == slot:
                 order.remove(kind)
                 extra = bad(n, uav, d, report)
                 if extra is not None:
-                    probe.publisher(*topics[kind]).publish(extra)
+                    probe.publisher(*INPUT_TOPICS[kind]).publish(extra)
             publish_slot(probe, n, uav, d, report, order)
             if n != slot:  # the damaged slot may wait for the next one to complete it
                 spin_until(executor, lambda: node.inbox.last_released is not None and node.inbox.last_released >= n)
         spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) >= len(inputs))
         received = {k: list(v) for k, v in probe.received.items()}
         counters = dict(node.bad_input)
-        node.destroy_node()
-        probe.destroy_node()
-        executor.shutdown()
     for msg in received['/isac/bob/predicted']:
         assert math.isfinite(msg.pose.position.x) and math.isfinite(msg.pose.position.y)
     for msg in received['/isac/bob/state']:

@@ -22,7 +22,7 @@ import time
 
 import yaml
 
-from isac_sensing.params import ParameterError, specs_of
+from isac_sensing.params import ParameterError
 
 NODES = [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'), ('isac_planner', 'planner_node')]
 
