@@ -36,11 +36,15 @@ def test_every_figure_has_its_png_and_csv(quick):
     for name in ('fig2a_rate_bob_cdf.png', 'fig2b_secrecy_cdf.png', 'fig3_noise_ratio_cdf.png', 'fig4_rmse.png',
                  'fig5_trajectories.png'):
         assert (out / name).stat().st_size > 10_000, name
-    for name in ('fig2_fig3_rates.csv', 'fig4_rmse.csv', 'fig5_trajectories.csv', 'results.md'):
+    for name in ('fig2_rates_by_alpha.csv', 'fig3_secrecy_by_noise_ratio.csv', 'fig4_rmse.csv',
+                 'fig5_trajectories.csv', 'results.md'):
         assert (out / name).stat().st_size > 100, name
-    rows = (out / 'fig2_fig3_rates.csv').read_text().splitlines()
-    assert rows[0] == 'set,value,run,slot,rate_bob_mbps,rate_eve_mbps,secrecy_mbps'
-    assert len(rows) == 1 + (5 + 4) * 3 * 100  # 5 alphas and 4 more noise ratios, 3 runs of 100 slots
+    rows = (out / 'fig2_rates_by_alpha.csv').read_text().splitlines()
+    assert rows[0] == 'alpha,run,slot,rate_bob_mbps,rate_eve_mbps,secrecy_mbps'
+    assert len(rows) == 1 + 5 * 3 * 100  # 5 alphas, 3 runs of 100 slots
+    rows = (out / 'fig3_secrecy_by_noise_ratio.csv').read_text().splitlines()
+    assert len(rows) == 1 + 5 * 3 * 100 and rows[1].startswith('1.0,0,0,')
+    assert len((out / 'fig4_rmse.csv').read_text().splitlines()) == 1 + 100
 
 
 def test_claim_1_bob_rate_rises_with_alpha(quick):

@@ -135,3 +135,18 @@ def test_projection_is_the_nearest_feasible_point():
         pts = c + np.stack([np.outer(rad, np.cos(ang)).ravel(), np.outer(rad, np.sin(ang)).ravel()], -1)
         pts = pts[np.all((pts >= 0) & (pts <= 1000), axis=1)]
         assert np.linalg.norm(proj - p) <= np.min(np.linalg.norm(pts - p, axis=1)) + 1e-9
+
+
+def test_eve_path_interpolates_between_stamps_and_holds_its_ends():
+    from isac_planner.eve_path import EvePath
+    path = EvePath.from_samples([0.2, 0.0, 0.1], [[20.0, 0.0], [0.0, 0.0], [10.0, 5.0]])  # out of order
+    xy, inside = path.position_at(0.05)
+    np.testing.assert_allclose(xy, [5.0, 2.5])
+    assert inside
+    xy, inside = path.position_at(0.5)
+    np.testing.assert_array_equal(xy, [20.0, 0.0])
+    assert not inside
+    with pytest.raises(ValueError, match='no finite position'):
+        EvePath.from_samples([0.0], [[math.nan, 1.0]])
+    with pytest.raises(ValueError, match='one position per stamp'):
+        EvePath.from_samples([0.0, 0.1], [[1.0, 1.0]])

@@ -9,14 +9,9 @@
 
   <depend>isac_sensing</depend>
   <depend>rclpy</depend>
-  <depend>builtin_interfaces</depend>
-  <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
-  <depend>sensor_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>diagnostic_msgs</depend>
-  <depend>rosgraph_msgs</depend>
-  <depend>rcl_interfaces</depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

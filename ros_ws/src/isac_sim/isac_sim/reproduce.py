@@ -3,7 +3,8 @@
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W] [--scenario FILE] [--seed S]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
-fig4_rmse.png, fig5_trajectories.png, the CSV behind each, results.json (the figures' numbers and
+fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
+fig3_secrecy_by_noise_ratio.csv, fig4_rmse.csv, fig5_trajectories.csv), results.json (the figures' numbers and
 the paper's claims checked against them) and results.md (the same as tables).
 """
 
@@ -154,15 +155,20 @@ def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
 def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analysis: dict, dt: float) -> None:
     from .plots import finish, plt
 
-    rows = []
-    for (kind, value, k), arr in sorted(results.items(), key=lambda kv: str(kv[0])):
-        if kind == 'zero':
-            continue
-        for n in range(slots):
-            rows.append([kind, value, k, n, arr['rate_bob_bps'][n] / 1e6, arr['rate_eve_bps'][n] / 1e6,
-                         arr['secrecy_bps'][n] / 1e6])
-    header = ['set', 'value', 'run', 'slot', 'rate_bob_mbps', 'rate_eve_mbps', 'secrecy_mbps']
-    _write_csv(out / 'fig2_fig3_rates.csv', header, rows)
+    header = ['value', 'run', 'slot', 'rate_bob_mbps', 'rate_eve_mbps', 'secrecy_mbps']
+
+    def rate_rows(keys):
+        for (kind, value, k) in keys:
+            arr = results[(kind, value, k)]
+            for n in range(slots):
+                yield [value, k, n, arr['rate_bob_bps'][n] / 1e6, arr['rate_eve_bps'][n] / 1e6,
+                       arr['secrecy_bps'][n] / 1e6]
+    _write_csv(out / 'fig2_rates_by_alpha.csv', ['alpha'] + header[1:],
+               rate_rows([('alpha', a, k) for a in ALPHAS for k in range(runs)]))
+    # Ratio 1 is the alpha = 0.5 set (equal noise powers); its rows carry the ratio, not alpha.
+    fig3 = [[1.0] + row[1:] for row in rate_rows([('alpha', 0.5, k) for k in range(runs)])]
+    fig3 += list(rate_rows([('ratio', r, k) for r in NOISE_RATIOS[1:] for k in range(runs)]))
+    _write_csv(out / 'fig3_secrecy_by_noise_ratio.csv', ['noise_ratio'] + header[1:], fig3)
     for field, name, label in (('rate_bob_bps', 'fig2a_rate_bob_cdf', "Bob's rate $R_b$ [Mbit/s]"),
                                ('secrecy_bps', 'fig2b_secrecy_cdf', 'secrecy rate $[R_b - R_w]^+$ [Mbit/s]')):
         fig, ax = plt.subplots(figsize=(6, 4))
