@@ -51,6 +51,10 @@ def readme_table() -> str:
                 meaning = spec.description.replace('|', '/') + (' (dynamic)' if spec.dynamic else '')
                 rows.append(f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
                             f'{spec.range_text()} | {meaning} |')
+    from isac_sim.world import ScenarioParams
+    for spec in specs_of(ScenarioParams):
+        rows.append(f'| scenario YAML `run:` | `{spec.name}` | {spec.default:g} | {spec.unit} | {spec.range_text()} | '
+                    f'{spec.description.replace("|", "/")} |')
     rows += ['', TABLE_END]
     return '\n'.join(rows)
 
