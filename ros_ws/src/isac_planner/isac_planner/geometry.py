@@ -13,11 +13,15 @@ def clip_to_area(xy: np.ndarray, area_x_m: float, area_y_m: float) -> np.ndarray
     return np.array([min(max(float(xy[0]), 0.0), area_x_m), min(max(float(xy[1]), 0.0), area_y_m)])
 
 
+def in_area(xy: np.ndarray, area_x_m: float, area_y_m: float, tol_m: float = 0.0) -> bool:
+    x, y = float(xy[0]), float(xy[1])
+    return -tol_m <= x <= area_x_m + tol_m and -tol_m <= y <= area_y_m + tol_m
+
+
 def is_feasible(xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float, area_y_m: float,
                 tol_m: float = 1e-9) -> bool:
-    x, y = float(xy[0]), float(xy[1])
-    inside_area = -tol_m <= x <= area_x_m + tol_m and -tol_m <= y <= area_y_m + tol_m
-    return inside_area and math.hypot(x - center_xy[0], y - center_xy[1]) <= radius_m + tol_m
+    return (in_area(xy, area_x_m, area_y_m, tol_m)
+            and math.hypot(float(xy[0]) - center_xy[0], float(xy[1]) - center_xy[1]) <= radius_m + tol_m)
 
 
 def project_feasible(point_xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float,
@@ -38,7 +42,7 @@ def project_feasible(point_xy: np.ndarray, center_xy: np.ndarray, radius_m: floa
     if dist > 0.0:
         on_circle = c + offset * (radius_m / dist)
         # On the circle by construction (up to round-off): only the area can rule it out.
-        if 0.0 <= on_circle[0] <= area_x_m and 0.0 <= on_circle[1] <= area_y_m:
+        if in_area(on_circle, area_x_m, area_y_m):
             candidates.append(on_circle)
     # The four edges: x = 0, x = L_x (varying y) and y = 0, y = L_y (varying x).
     for axis, fixed in ((0, 0.0), (0, area_x_m), (1, 0.0), (1, area_y_m)):

@@ -21,7 +21,7 @@ from isac_sensing.ros_params import declare_params, on_dynamic_change, run_node
 from isac_sensing.slot_node import SlotNode
 
 from .eve_path import EvePath
-from .geometry import clip_to_area, is_feasible
+from .geometry import clip_to_area, in_area, is_feasible
 from .sca import ScaPlanner
 
 
@@ -90,7 +90,7 @@ class PlannerNode(SlotNode):
         if bob_xy is None or not np.all(np.isfinite(bob_xy)):
             self._warn('prediction_not_finite', f'no usable prediction of Bob for slot {slot}: holding position')
             reason = reason or 'no prediction: holding'
-        elif not is_feasible(bob_xy, bob_xy, 0.0, sys_.area_x_m, sys_.area_y_m, tol_m=0.0):
+        elif not in_area(bob_xy, sys_.area_x_m, sys_.area_y_m):
             self._warn('prediction_outside_area', f'prediction {bob_xy.round(2).tolist()} is outside the area: '
                                                   'planning towards its nearest point inside')
             bob_xy = clip_to_area(bob_xy, sys_.area_x_m, sys_.area_y_m)
