@@ -11,8 +11,10 @@ RUN apt-get update \
 
 # The non-ROS dependencies, at the versions requirements.txt pins (ROS itself comes from apt here).
 COPY requirements.txt /tmp/requirements.txt
+# --ignore-installed: the image's apt-installed numpy and PyYAML have no pip RECORD to uninstall;
+# the pinned versions go to /usr/local and take precedence.
 RUN grep -v -e '^ros-jazzy-' -e '^colcon-' -e '^setuptools' /tmp/requirements.txt > /tmp/requirements-nonros.txt \
- && pip3 install --break-system-packages --no-cache-dir -r /tmp/requirements-nonros.txt
+ && pip3 install --break-system-packages --ignore-installed --no-cache-dir -r /tmp/requirements-nonros.txt
 
 WORKDIR /opt/isac_uav
 COPY ros_ws/src ros_ws/src
