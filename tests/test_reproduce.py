@@ -112,3 +112,36 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
 def test_bad_arguments_are_refused(tmp_path, args, text):
     result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
+
+
+def test_a_stopped_batch_keeps_its_finished_runs_and_resumes(tmp_path):
+    path = str(default_scenario_path())
+    jobs = [Job(('a', k), path, {'run.slots': 20, 'run.seed': k}) for k in range(3)]
+    first, times = run_batch(jobs[:2], workers=1, progress=False, cache_dir=tmp_path)  # "stopped" after two
+    assert len(times) == 2 and len(list(tmp_path.glob('*.npz'))) == 2
+    resumed, times = run_batch(jobs, workers=1, progress=False, cache_dir=tmp_path)
+    assert len(times) == 1  # only the third run was computed again
+    for k in range(2):
+        np.testing.assert_array_equal(resumed[('a', k)]['waypoint_xy'], first[('a', k)]['waypoint_xy'])
+    changed = [Job(('a', 0), path, {'run.slots': 20, 'run.seed': 99})]
+    _, times = run_batch(changed, workers=1, progress=False, cache_dir=tmp_path)
+    assert len(times) == 1  # a different run under the same key is not mistaken for a saved one
+
+
+def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
+    import signal
+    proc = subprocess.Popen([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '1'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ)
+    for line in proc.stderr:
+        if '/36 runs' in line and int(line.split('] ')[1].split('/')[0]) >= 4:
+            break
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    saved = len(list((tmp_path / 'runs').glob('*.npz')))
+    assert saved >= 4
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '2'], capture_output=True,
+                            text=True, timeout=600, env=os.environ)
+    assert result.returncode == 0, result.stderr
+    assert f'{saved} of 36 runs loaded' in result.stderr
+    assert json.loads((tmp_path / 'results.json').read_text())['meta']['runs_computed'] == 36 - saved

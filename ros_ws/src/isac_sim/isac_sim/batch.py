@@ -5,7 +5,11 @@ same loop the graph's equivalence test compares with. Core code: no rclpy.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import multiprocessing
+import pathlib
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -61,28 +65,76 @@ class Progress:
         self.stream.flush()
 
 
-def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool = True
-              ) -> tuple[dict[tuple, dict[str, np.ndarray]], list[float]]:
-    """All jobs, ``workers`` at a time (1: in this process). Returns results by key and run times."""
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A digest of the source of every package a run executes: a saved run from other code is not reused."""
+    import isac_planner
+    import isac_sensing
+    import isac_tracker
+    digest = hashlib.sha256()
+    for package in (isac_sensing, isac_tracker, isac_planner, sys.modules[__package__]):
+        for path in sorted(pathlib.Path(package.__file__).parent.glob('*.py')):
+            digest.update(path.name.encode() + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _cache_file(cache_dir: pathlib.Path, job: Job) -> pathlib.Path:
+    """One file per job, named by a digest of everything that defines the run, code included."""
+    scenario_text = pathlib.Path(job.scenario_path).read_text() if job.scenario_path else ''
+    spec = json.dumps([repr(job.key), scenario_text, sorted((k, repr(v)) for k, v in job.overrides.items()),
+                       code_fingerprint()])
+    return cache_dir / f'{hashlib.sha256(spec.encode()).hexdigest()[:20]}.npz'
+
+
+def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool = True,
+              cache_dir: pathlib.Path | None = None) -> tuple[dict[tuple, dict[str, np.ndarray]], list[float]]:
+    """All jobs, ``workers`` at a time (1: in this process). Returns results by key and run times.
+
+    With ``cache_dir``, each finished run is saved as it completes and a job already saved there
+    is loaded instead of run: a batch that was stopped loses nothing, and the same command resumes it.
+    """
     results: dict[tuple, dict[str, np.ndarray]] = {}
     times: list[float] = []
+    if cache_dir is not None:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        pending = []
+        for job in jobs:
+            path = _cache_file(cache_dir, job)
+            if path.is_file():
+                with np.load(path) as saved:
+                    results[job.key] = {name: saved[name] for name in saved.files}
+            else:
+                pending.append(job)
+        if len(pending) < len(jobs):
+            print(f'{label}: {len(jobs) - len(pending)} of {len(jobs)} runs loaded from {cache_dir}', file=sys.stderr)
+        by_key = {job.key: job for job in jobs}
+        jobs = pending
+
+    def finished(key, arrays, seconds) -> None:
+        results[key] = arrays
+        times.append(seconds)
+        if cache_dir is not None:
+            path = _cache_file(cache_dir, by_key[key])
+            tmp = path.with_name(path.stem + '.partial.npz')
+            np.savez(tmp, **arrays)
+            tmp.replace(path)  # atomic: a stop mid-write leaves no half file under the real name
+        if bar:
+            bar.step()
+
     bar = Progress(len(jobs), label) if progress and jobs else None
     if workers <= 1:
         for job in jobs:
-            key, arrays, seconds = run_job(job)
-            results[key] = arrays
-            times.append(seconds)
-            if bar:
-                bar.step()
+            finished(*run_job(job))
         return results, times
     # spawn, not fork: a fresh interpreter per worker shares no locks or solver state with this one.
     context = multiprocessing.get_context('spawn')
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
         futures = [pool.submit(run_job, job) for job in jobs]
-        for future in as_completed(futures):
-            key, arrays, seconds = future.result()
-            results[key] = arrays
-            times.append(seconds)
-            if bar:
-                bar.step()
+        try:
+            for future in as_completed(futures):
+                finished(*future.result())
+        except KeyboardInterrupt:
+            for future in futures:
+                future.cancel()
+            raise
     return results, times

@@ -209,8 +209,9 @@ def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analy
 def results_markdown(analysis: dict, meta: dict) -> str:
     lines = [f"# Reproduced results ({meta['runs']} runs x {meta['slots']} slots, seed {meta['seed']}, "
              f"scenario `{meta['scenario']}`)", '',
-             f"Wall time {meta['wall_time_s']:.1f} s on {meta['workers']} worker(s); "
-             f"{meta['slots_per_second_per_worker']:.0f} slots/s per worker.", '',
+             f"Wall time {meta['wall_time_s']:.1f} s on {meta['workers']} worker(s); {meta['runs_computed']} of "
+             f"{meta['runs_total']} runs computed here, the others loaded from `runs/` (an earlier, stopped batch)."
+             + (f" {meta['slots_per_second_per_worker']:.0f} slots/s per worker." if meta['runs_computed'] else ''), '',
              '## Per alpha (Fig. 2, Fig. 5)', '',
              '| alpha | median R_b [Mbit/s] | median R_w [Mbit/s] | mean secrecy [Mbit/s] | secrecy > 0 | '
              'mean UAV-Bob [m] | mean UAV-Eve [m] |', '|---|---|---|---|---|---|---|']
@@ -258,11 +259,18 @@ def main(argv: list[str] | None = None) -> int:
     jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm)
     print(f'{len(jobs)} runs of {slots} slots on {args.workers} worker(s) -> {args.out}', file=sys.stderr)
     started = time.monotonic()
-    results, run_times = run_batch(jobs, args.workers, label='isac-reproduce')
+    try:
+        results, run_times = run_batch(jobs, args.workers, label='isac-reproduce', cache_dir=args.out / 'runs')
+    except KeyboardInterrupt:
+        print(f'\ninterrupted: the finished runs are kept in {args.out / "runs"}; the same command resumes',
+              file=sys.stderr)
+        return 130
     wall = time.monotonic() - started
     analysis = analyse(results, runs, slots, base.tracker.tracking_period_slots)
+    computed = len(run_times)  # runs loaded from an earlier, stopped batch took no time here
     meta = {'runs': runs, 'slots': slots, 'seed': args.seed, 'workers': args.workers, 'scenario': scenario_path,
-            'wall_time_s': wall, 'slots_per_second_per_worker': slots * len(jobs) / sum(run_times)}
+            'wall_time_s': wall, 'runs_computed': computed, 'runs_total': len(jobs),
+            'slots_per_second_per_worker': slots * computed / sum(run_times) if computed else None}
     write_figures(args.out, results, runs, slots, analysis, base.system.slot_s)
     (args.out / 'results.json').write_text(json.dumps({'meta': meta, **analysis}, indent=2))
     (args.out / 'results.md').write_text(results_markdown(analysis, meta))
