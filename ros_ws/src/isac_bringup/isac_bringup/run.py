@@ -38,10 +38,13 @@ def executable(package: str, name: str) -> str:
 def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False) -> pathlib.Path:
     """One ROS parameter file giving every node the scenario's values."""
     shared = scenario.system.to_dict()
+    # The onboard nodes follow the simulator's /clock (their results come from message stamps
+    # alone; sim time only governs their logging and any timer). sim_node makes the clock.
+    onboard = {'use_sim_time': True}
     params = {'/**': {'ros__parameters': shared},
-              'tracker_node': {'ros__parameters': scenario.tracker.to_dict()},
-              'planner_node': {'ros__parameters': scenario.planner.to_dict()},
-              'sensing_node': {'ros__parameters': scenario.sensing.to_dict()},
+              'tracker_node': {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},
+              'planner_node': {'ros__parameters': {**scenario.planner.to_dict(), **onboard}},
+              'sensing_node': {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
               'sim_node': {'ros__parameters': {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1}}}
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
