@@ -21,15 +21,13 @@ def direct_ipopt(system):
     import casadi as ca
 
     from isac_planner.geometry import project_feasible
-    from isac_planner.sca import LENGTH_UNIT_M, LN2, RATE_UNIT_BPS
+    from isac_planner.sca import LENGTH_UNIT_M, solver_rate
 
     q = ca.SX.sym('q', 2)
     p = ca.SX.sym('p', 7)
     b, w, q_prev, alpha = p[0:2], p[2:4], p[4:6], p[6]
-    h2 = (system.altitude_m / LENGTH_UNIT_M) ** 2
-    bw = system.bandwidth_hz / RATE_UNIT_BPS
-    rb = bw * ca.log(1 + system.snr_ref_bob / LENGTH_UNIT_M ** 2 / (h2 + ca.sumsqr(q - b))) / LN2
-    rw = bw * ca.log(1 + system.snr_ref_eve / LENGTH_UNIT_M ** 2 / (h2 + ca.sumsqr(q - w))) / LN2
+    rb = solver_rate(system.snr_ref_bob, system.bandwidth_hz, system.altitude_m, ca.sumsqr(q - b))
+    rw = solver_rate(system.snr_ref_eve, system.bandwidth_hz, system.altitude_m, ca.sumsqr(q - w))
     solver = ca.nlpsol('direct', 'ipopt', {'x': q, 'p': p, 'f': -(alpha * rb - (1 - alpha) * rw),
                                            'g': ca.sumsqr(q - q_prev)},
                        {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-10,

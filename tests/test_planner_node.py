@@ -134,6 +134,29 @@ def test_stale_eve_path_uses_her_last_position_and_is_counted():
         h.close()
 
 
+def test_nan_uav_pose_holds_the_last_known_pose_and_is_counted():
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        h.slot(0, np.array([500.0, 500.0]), np.array([300.0, 300.0]))
+        got = h.slot(1, np.array([math.nan, 500.0]), np.array([300.0, 300.0]))
+        assert h.node.bad_input['pose_not_finite'] == 1
+        assert np.all(np.isfinite(got)) and np.linalg.norm(got - [500.0, 500.0]) <= SYSTEM.step_m + 1e-9
+        h.close()
+
+
+def test_eve_path_without_a_finite_position_is_refused_and_counted():
+    with ros_context() as ctx:
+        h = Harness(ctx, with_eve=False)
+        bad = eve_path_msg(slots=3)
+        for pose in bad.poses:
+            pose.pose.position.x = math.nan
+        h.eve_pub.publish(bad)
+        spin_until(h.executor, lambda: h.node.bad_input['eve_path_invalid'] == 1)
+        got = h.slot(0, np.array([500.0, 500.0]), np.array([300.0, 300.0]))
+        np.testing.assert_array_equal(got, [500.0, 500.0])  # still no Eve path: it holds
+        h.close()
+
+
 def test_pose_jump_is_counted_and_waypoint_stays_feasible():
     with ros_context() as ctx:
         h = Harness(ctx)

@@ -159,6 +159,16 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     np.testing.assert_allclose(xs / 0.01, np.round(xs / 0.01), atol=1e-6)
 
 
+@pytest.mark.parametrize('args, text', [(['--set', 'planner.alpha=2'], "'alpha' = 2"),
+                                         (['--set', 'alpha=0.5'], 'expected SECTION.NAME=VALUE'),
+                                         (['--scenario', '/nonexistent.yaml'], 'does not exist')])
+def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text):
+    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2 and text in result.stderr, result.stderr
+    assert not any(tmp_path.iterdir())  # no run folder for a run that never started
+
+
 def test_bag_writer_refuses_a_used_folder(tmp_path):
     (tmp_path / 'x').mkdir()
     (tmp_path / 'x' / 'file').write_text('')

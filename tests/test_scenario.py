@@ -26,6 +26,28 @@ def test_paper_default_is_the_papers_setting():
     assert sc.tracker.tracking_period_slots == 10 and sc.system.altitude_m == 50.0
 
 
+def test_paper_default_file_spells_out_the_built_in_defaults():
+    # The file is what people read and edit; the dataclass defaults are what a field left out of
+    # any scenario file takes. They must be the same values.
+    from isac_sim.world import Scenario
+    loaded, built_in = load_scenario(), Scenario()
+    for section in ('system', 'tracker', 'planner', 'sensing', 'run'):
+        assert getattr(loaded, section) == getattr(built_in, section), section
+    for key in ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps'):
+        np.testing.assert_array_equal(getattr(loaded, key), getattr(built_in, key))
+    assert [(t.slot, t.velocity_mps.tolist()) for t in loaded.bob_turns] == \
+        [(t.slot, t.velocity_mps.tolist()) for t in built_in.bob_turns]
+    assert loaded.uav_start_xy is None and built_in.uav_start_xy is None
+
+
+def test_shipped_variants_change_only_what_they_name():
+    folder = default_scenario_path().parent
+    eve_close = load_scenario(folder / 'eve_close.yaml')
+    assert eve_close.system.noise_eve_dbm == -103.0 and eve_close.bob_turns[0].slot == 75
+    cluttered = load_scenario(folder / 'cluttered.yaml')
+    assert cluttered.run.clutter_echoes == 5 and cluttered.run.slots == 300
+
+
 def base():
     return yaml.safe_load(default_scenario_path().read_text())
 

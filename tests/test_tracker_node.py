@@ -15,7 +15,7 @@ from sensor_msgs.msg import Range
 
 from isac_sensing import model
 from isac_sensing.params import ParameterError, SystemParams, TrackerParams
-from isac_sensing.ros_convert import pose_msg, slot_stamp
+from isac_sensing.ros_convert import odometry_msg, pose_msg, slot_stamp
 from isac_tracker.ekf import BobTracker, FeedbackReport
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, make_executor, ros_context, spin_until
@@ -36,16 +36,7 @@ def range_msg(slot, value, variance=4.0):
 
 
 def feedback_msg(slot, report: FeedbackReport):
-    msg = Odometry()
-    msg.header.stamp = slot_stamp(slot, SYSTEM.slot_s)
-    msg.header.frame_id = 'map'
-    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in report.position_xy)
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in report.velocity_xy)
-    pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
-    pose_cov[:2, :2] = report.cov[np.ix_([0, 2], [0, 2])]
-    twist_cov[:2, :2] = report.cov[np.ix_([1, 3], [1, 3])]
-    msg.pose.covariance, msg.twist.covariance = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
-    return msg
+    return odometry_msg(report.position_xy, report.velocity_xy, report.cov, slot, SYSTEM.slot_s)
 
 
 def scenario(slots=25, seed=4):

@@ -70,7 +70,7 @@ def _pump(proc: subprocess.Popen, log, echo: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from isac_sim.world import default_scenario_path, load_scenario
+    from isac_sim.world import default_scenario_path, load_scenario, scenario_data
     parser = argparse.ArgumentParser(prog='run', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--out', type=pathlib.Path, default=pathlib.Path('runs/demo'))
     parser.add_argument('--scenario', type=pathlib.Path, default=None, help='scenario YAML (default: paper default)')
@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--set', action='append', default=[], metavar='SECTION.NAME=VALUE')
     parser.add_argument('--realtime', action='store_true',
                         help='advance a slot every dt of wall time instead of in lockstep with the planner')
-    parser.add_argument('--timeout-s', type=float, default=None, help='give up after this long (default: 2 s a slot + 60 s)')
+    parser.add_argument('--timeout-s', type=float, default=None, help='give up after this long (default: 2 s + dt a slot, plus 60 s)')
     args = parser.parse_args(argv)
     try:
         overrides = parse_overrides(args.set)
@@ -96,11 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         latest.unlink(missing_ok=True)
         latest.symlink_to(out.name)
     scenario_path = out / 'scenario.yaml'
-    data = yaml.safe_load(pathlib.Path(source).read_text()) or {}
-    for dotted, value in overrides.items():
-        section, _, key = dotted.partition('.')
-        data.setdefault(section, {})[key] = value
-    scenario_path.write_text(yaml.safe_dump(data, sort_keys=False))
+    scenario_path.write_text(yaml.safe_dump(scenario_data(source, overrides), sort_keys=False))
     params = node_params_file(scenario, scenario_path, out, args.realtime)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')

@@ -1,4 +1,4 @@
-"""summary.json and plots of one recorded run, computed from its bag alone. Core code: no rclpy."""
+"""summary.json and plots of one recorded run, computed from its bag alone (no rclpy)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,19 @@ import numpy as np
 
 from isac_sensing.model import link_rates_bps
 from isac_sensing.params import SystemParams
+from isac_sensing.ros_convert import slot_of_header
 
 from .bag import read_messages
 
 
 def _slot(msg, dt: float) -> int:
-    return int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / dt))
+    return slot_of_header(msg.header, dt)  # decoded bag messages have the fields of the ROS ones
 
 
 def _xy(msg):
-    return (msg.pose.position.x, msg.pose.position.y) if hasattr(msg.pose, 'position') else \
-        (msg.pose.pose.position.x, msg.pose.pose.position.y)
+    """(x, y) of a PoseStamped, or of an Odometry's pose."""
+    pose = msg.pose if hasattr(msg.pose, 'position') else msg.pose.pose
+    return (pose.position.x, pose.position.y)
 
 
 def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) -> dict:

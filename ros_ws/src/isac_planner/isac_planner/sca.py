@@ -52,6 +52,13 @@ class PlanResult:
         return max(self.objective_trace_bps)
 
 
+def solver_rate(snr_ref: float, bandwidth_hz: float, altitude_m: float, dist_sq):
+    """B log2(1 + snr_ref / (H^2 + d^2)), eqs. (7)-(8), as a CasADi expression in solver units:
+    ``dist_sq`` in (hundreds of metres)^2, the result in Mbit/s."""
+    h2 = (altitude_m / LENGTH_UNIT_M) ** 2
+    return bandwidth_hz / RATE_UNIT_BPS * ca.log(1 + snr_ref / LENGTH_UNIT_M ** 2 / (h2 + dist_sq)) / LN2
+
+
 def _subproblem(system: SystemParams, solver: str) -> ca.Function:
     """The convex problem (30) as a parametric CasADi NLP in solver units."""
     z = ca.SX.sym('z', 3)  # [q_x, q_y, s] in hundreds of metres and (hundreds of metres)^2
@@ -60,15 +67,15 @@ def _subproblem(system: SystemParams, solver: str) -> ca.Function:
     q_r, b, w, q_prev, alpha = p[_P_QR], p[_P_B], p[_P_W], p[_P_QPREV], p[_P_ALPHA]
     h2 = (system.altitude_m / LENGTH_UNIT_M) ** 2
     g_bob = system.snr_ref_bob / LENGTH_UNIT_M ** 2  # p0 rho0 / sigma^2 in solver units
-    g_eve = system.snr_ref_eve / LENGTH_UNIT_M ** 2
     bw = system.bandwidth_hz / RATE_UNIT_BPS
     u_r = ca.sumsqr(q_r - b)
     u = ca.sumsqr(q - b)
     snr_r = g_bob / (h2 + u_r)
     # (26): R_b(q^r) + dR_b/du at u^r times (u - u^r); dR_b/du < 0, so this is concave in q.
-    rate_bob_lb = bw * (ca.log(1 + snr_r) / LN2 - snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))
+    rate_bob_lb = (solver_rate(system.snr_ref_bob, system.bandwidth_hz, system.altitude_m, u_r)
+                   - bw * snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))
     # s >= 0 is a bound, but sqpmethod's line search may look outside it: keep the log defined there.
-    rate_eve = bw * ca.log(1 + g_eve / ca.fmax(h2 + s, 1e-6 * h2)) / LN2
+    rate_eve = solver_rate(system.snr_ref_eve, system.bandwidth_hz, system.altitude_m, ca.fmax(s, -(1 - 1e-6) * h2))
     objective = alpha * rate_bob_lb - (1 - alpha) * rate_eve
     slack_bound = ca.sumsqr(q_r - w) + 2 * ca.dot(q_r - w, q - q_r)  # (29), linear in q
     g = ca.vertcat(ca.sumsqr(q - q_prev), s - slack_bound)

@@ -114,9 +114,6 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         if executor is not None:
             executor.shutdown()
         if node is not None:
-            close = getattr(node, 'close', None)
-            if close is not None:
-                close()
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()

@@ -34,6 +34,7 @@ class Pick:
     range_m: float  # NO_DETECTION when no echo qualifies
     index: int | None
     reason: str = ''
+    bad_delays: int = 0  # echoes skipped for a NaN, infinite, negative or zero delay
 
 
 def wire_range(range_m: float) -> float:
@@ -45,20 +46,21 @@ def pick_bob_echo(delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: fl
                   params: SensingParams) -> Pick:
     delays = np.asarray(delay_s, dtype=float)
     usable = np.isfinite(delays) & (delays > 0.0)
+    bad = int(np.count_nonzero(~usable))
     if not np.any(usable):
-        return Pick(NO_DETECTION, None, 'no echo with a finite positive delay')
+        return Pick(NO_DETECTION, None, 'no echo with a finite positive delay', bad)
     ranges = model.range_from_delay_m(delays)
     candidates = np.flatnonzero(usable)
     if predicted_range_m is None:
         index = int(candidates[np.argmax(np.asarray(snr_db, dtype=float)[candidates])])
-        return Pick(wire_range(ranges[index]), index)
+        return Pick(wire_range(ranges[index]), index, bad_delays=bad)
     miss = np.abs(ranges[candidates] - predicted_range_m)
     best = int(np.argmin(miss))
     if miss[best] > params.gate_m:
         return Pick(NO_DETECTION, None, f'nearest echo is {miss[best]:.1f} m from the predicted range '
-                                        f'{predicted_range_m:.1f} m (gate {params.gate_m:g} m)')
+                                        f'{predicted_range_m:.1f} m (gate {params.gate_m:g} m)', bad)
     index = int(candidates[best])
-    return Pick(wire_range(ranges[index]), index)
+    return Pick(wire_range(ranges[index]), index, bad_delays=bad)
 
 
 def predicted_range_m(predicted_bob_xy: np.ndarray | None, uav_xy: np.ndarray, altitude_m: float) -> float | None:

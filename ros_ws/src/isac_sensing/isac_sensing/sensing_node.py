@@ -30,8 +30,6 @@ class SensingNode(SlotNode):
         self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
         self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
 
-
-
     def on_echoes(self, msg: PointCloud2) -> None:
         slot = slot_of_header(msg.header, self.system.slot_s)
         try:
@@ -55,12 +53,11 @@ class SensingNode(SlotNode):
             delays, snrs = np.empty(0), np.empty(0)
             reason = 'no usable echoes or UAV pose'
         else:
-            delays, snrs = np.asarray(echoes['delay'], dtype=float), np.asarray(echoes['snr'], dtype=float)
-            bad = ~(np.isfinite(delays) & (delays > 0.0))
-            if np.any(bad):
-                self._warn('bad_delay', f'slot {slot}: {int(bad.sum())} echo(es) with a NaN, negative or zero delay')
+            delays, snrs = echoes['delay'], echoes['snr']
         gate_centre = predicted_range_m(predicted, uav_xy, self.system.altitude_m) if uav_xy is not None else None
         pick = pick_bob_echo(delays, snrs, gate_centre, self.params)
+        if pick.bad_delays:
+            self._warn('bad_delay', f'slot {slot}: {pick.bad_delays} echo(es) with a NaN, negative or zero delay')
         if pick.index is None:
             reason = reason or pick.reason
             self._warn('no_bob_echo', f'slot {slot}: {reason}; publishing "no detection" (+inf, REP 117)')

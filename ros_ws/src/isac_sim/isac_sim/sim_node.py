@@ -20,27 +20,12 @@ from sensor_msgs.msg import PointCloud2
 
 from isac_sensing import model
 from isac_sensing.echo_cloud import echo_cloud
-from isac_sensing.params import ParameterError
 from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
-from isac_sensing.ros_convert import WORLD_FRAME, diagnostics_msg, pose_msg, pose_xy, slot_of_header, slot_stamp
+from isac_sensing.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
+                                      slot_stamp)
 from isac_sensing.ros_params import declare_params, run_node
 
 from .world import SimNodeParams, World, load_scenario
-
-
-def odometry(xy, velocity_xy, slot: int, slot_s: float, cov_xy=None, cov_v=None, child='bob') -> Odometry:
-    msg = Odometry()
-    msg.header.stamp = slot_stamp(slot, slot_s)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = child
-    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in xy)
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in velocity_xy)
-    if cov_xy is not None:
-        pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
-        pose_cov[:2, :2], twist_cov[:2, :2] = cov_xy, cov_v
-        msg.pose.covariance, msg.twist.covariance = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
-    return msg
 
 
 _SUBSCRIBERS = {'/isac/echoes': {'sensing_node'}, '/isac/uav/pose': {'sensing_node', 'tracker_node', 'planner_node'},
@@ -116,11 +101,13 @@ class SimNode(Node):
                 self.get_logger().warning(f'no waypoint for slot {self.world.slot + 1} within '
                                           f'{self.params.lockstep_timeout_s:g} s: the UAV holds position')
                 self.step(None)
-        else:
+        elif not self.run_complete():
             waypoint = self.waypoints.pop(self.world.slot + 1, None)
             if waypoint is None:
                 self.late_slots += 1
             self.step(waypoint)
+        else:
+            self.step(None)
 
     def on_waypoint(self, msg: PoseStamped) -> None:
         slot = slot_of_header(msg.header, self.dt)
@@ -131,8 +118,12 @@ class SimNode(Node):
         if self.params.lockstep and self.started and slot == self.world.slot + 1:
             self.step(self.waypoints.pop(slot))
 
+    def run_complete(self) -> bool:
+        """Slot N - 1 was the last: no slot N is flown, and no waypoint for it can be late."""
+        return self.world.slot + 1 >= self.scenario.run.slots
+
     def step(self, waypoint_xy) -> None:
-        if self.world.slot + 1 >= self.scenario.run.slots:
+        if self.run_complete():
             self.finished = True
             self.get_logger().info(f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
                                    f'{self.late_slots} late slots')
@@ -156,11 +147,10 @@ class SimNode(Node):
         header.frame_id = 'uav'
         if obs.feedback is not None:
             fb = obs.feedback
-            self.pub_feedback.publish(odometry(fb.position_xy, fb.velocity_xy, n, self.dt,
-                                               fb.cov[np.ix_([0, 2], [0, 2])], fb.cov[np.ix_([1, 3], [1, 3])]))
+            self.pub_feedback.publish(odometry_msg(fb.position_xy, fb.velocity_xy, fb.cov, n, self.dt))
         self.pub_echoes.publish(echo_cloud(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, header))
-        self.pub_truth.publish(odometry(model.state_position_xy(obs.bob_state),
-                                        model.state_velocity_xy(obs.bob_state), n, self.dt))
+        self.pub_truth.publish(odometry_msg(model.state_position_xy(obs.bob_state),
+                                            model.state_velocity_xy(obs.bob_state), None, n, self.dt))
         self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
         self.slot_published_at = time.monotonic()
         if n % 50 == 0:
@@ -171,11 +161,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    try:
-        return run_node(SimNode, args)
-    except ParameterError as exc:  # a bad scenario file
-        print(f'error: {exc}')
-        return 2
+    return run_node(SimNode, args)  # a bad scenario file is a ParameterError: status 2 and its reason
 
 
 if __name__ == '__main__':

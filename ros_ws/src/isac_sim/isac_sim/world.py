@@ -157,7 +157,9 @@ def default_scenario_path() -> pathlib.Path:
     raise FileNotFoundError('the default scenario paper_default.yaml was not found: ' + ', '.join(map(str, candidates)))
 
 
-def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> Scenario:
+def scenario_data(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> dict:
+    """A scenario file's contents with dotted overrides (``{'planner.alpha': 0.8}``) applied, unchecked:
+    what :func:`load_scenario` checks, and what a run writes down as the scenario it ran."""
     path = pathlib.Path(path) if path else default_scenario_path()
     try:
         data = yaml.safe_load(path.read_text())
@@ -169,11 +171,15 @@ def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None
     for dotted, value in (overrides or {}).items():
         section, _, key = dotted.partition('.')
         if key:
-            data.setdefault(section, {})
-            data[section] = dict(data[section] or {}, **{key: value})
+            data[section] = dict(data.get(section) or {}, **{key: value})
         else:
             data[section] = value
-    return scenario_from_dict(data, name=str(path))
+    return data
+
+
+def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> Scenario:
+    path = pathlib.Path(path) if path else default_scenario_path()
+    return scenario_from_dict(scenario_data(path, overrides), name=str(path))
 
 
 @dataclass

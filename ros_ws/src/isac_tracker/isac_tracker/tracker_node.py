@@ -15,49 +15,17 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Range
 
-from isac_sensing import model
 from isac_sensing.params import SystemParams, TrackerParams
 from isac_sensing.qos import SLOT_QOS
-from isac_sensing.ros_convert import WORLD_FRAME, diagnostics_msg, pose_msg, pose_xy, slot_of_header, slot_stamp
+from isac_sensing.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
 from isac_sensing.ros_params import declare_params, run_node
 from isac_sensing.slot_node import SlotNode
 
-from .ekf import Belief, BobTracker, FeedbackReport, check_feedback
-
-# Odometry covariances are 6x6 row-major over (x, y, z, rot x, rot y, rot z); the state is
-# [x_b, v_x, y_b, v_y]: these map one onto the other (x and y rows and columns only).
-_ODOM_XY = (0, 1)
-_STATE_POS = list(model.POSITION_INDICES)
-_STATE_VEL = list(model.VELOCITY_INDICES)
-
+from .ekf import BobTracker, FeedbackReport, check_feedback
 
 def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
-    pose_cov = np.asarray(msg.pose.covariance, dtype=float).reshape(6, 6)[np.ix_(_ODOM_XY, _ODOM_XY)]
-    twist_cov = np.asarray(msg.twist.covariance, dtype=float).reshape(6, 6)[np.ix_(_ODOM_XY, _ODOM_XY)]
-    cov = None
-    if np.any(pose_cov) or np.any(twist_cov):
-        cov = np.zeros((4, 4))
-        cov[np.ix_(_STATE_POS, _STATE_POS)] = pose_cov
-        cov[np.ix_(_STATE_VEL, _STATE_VEL)] = twist_cov
-    return FeedbackReport(position_xy=np.array([msg.pose.pose.position.x, msg.pose.pose.position.y]),
-                          velocity_xy=np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y]), cov=cov)
-
-
-def odometry_from_belief(belief: Belief, slot: int, slot_s: float) -> Odometry:
-    msg = Odometry()
-    msg.header.stamp = slot_stamp(slot, slot_s)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = 'bob'
-    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in belief.position_xy)
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in belief.velocity_xy)
-    pose_cov = np.zeros((6, 6))
-    pose_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = belief.cov[np.ix_(_STATE_POS, _STATE_POS)]
-    twist_cov = np.zeros((6, 6))
-    twist_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = belief.cov[np.ix_(_STATE_VEL, _STATE_VEL)]
-    msg.pose.covariance = pose_cov.ravel().tolist()
-    msg.twist.covariance = twist_cov.ravel().tolist()
-    return msg
+    position_xy, velocity_xy, cov = odometry_state(msg)
+    return FeedbackReport(position_xy=position_xy, velocity_xy=velocity_xy, cov=cov)
 
 
 class TrackerNode(SlotNode):
@@ -80,8 +48,6 @@ class TrackerNode(SlotNode):
         if self.tracker.is_feedback_slot(slot):
             need.add('feedback')
         return need
-
-
 
     def on_range(self, msg: Range) -> None:
         variance = msg.variance if math.isfinite(msg.variance) and msg.variance > 0 else None
@@ -123,7 +89,9 @@ class TrackerNode(SlotNode):
             self._warn('output_not_finite', f'slot {slot}: the filter produced a non-finite state; not published')
             self.tracker.predicted = None  # restart at the next feedback rather than propagate NaN
             return
-        self.pub_state.publish(odometry_from_belief(outcome.filtered, slot, self.system.slot_s))
+        filtered = outcome.filtered
+        self.pub_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
+                                            self.system.slot_s))
         self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
         figures = {'slot': slot, 'range_used': outcome.range_used, 'restarted': outcome.restarted,
                    'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
