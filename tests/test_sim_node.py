@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
@@ -43,38 +45,38 @@ def sim(ctx, path, **params):
     return SimNode(context=ctx, parameter_overrides=overrides)
 
 
-def test_real_time_counts_late_slots_and_holds_the_uav_on_its_last_waypoint(tmp_path):
-    path = short_scenario(tmp_path, 6)
+@contextlib.contextmanager
+def sim_in_silent_graph(path, **params):
+    """(sim_node, the poses the planner stand-in hears, a waypoint publisher, the executor)."""
     with ros_context() as ctx:
-        node = sim(ctx, path, lockstep=0)
+        node = sim(ctx, path, **params)
         nodes, poses, waypoint = silent_graph(ctx)
         executor = make_executor(ctx, node, *nodes.values())
+        try:
+            yield node, poses, waypoint, executor
+        finally:
+            executor.shutdown()
+            for n in [node, *nodes.values()]:
+                n.destroy_node()
+
+
+def test_real_time_counts_late_slots_and_holds_the_uav_on_its_last_waypoint(tmp_path):
+    with sim_in_silent_graph(short_scenario(tmp_path, 6), lockstep=0) as (node, poses, waypoint, executor):
         spin_until(executor, lambda: len(poses) >= 1)
         start = np.array([poses[0].pose.position.x, poses[0].pose.position.y])
         waypoint.publish(pose_msg(start + [3.0, 4.0], 50.0, 1, 0.1))  # on time for slot 1 only
-        spin_until(executor, lambda: node.finished)
-        spin_until(executor, lambda: len(poses) >= 6)
+        spin_until(executor, lambda: node.finished and len(poses) >= 6)
         xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
         late = node.late_slots
-        executor.shutdown()
-        for n in [node, *nodes.values()]:
-            n.destroy_node()
     np.testing.assert_allclose(xy[1], start + [3.0, 4.0])
     np.testing.assert_array_equal(xy[2:], np.repeat(xy[1:2], 4, axis=0))  # no waypoint: it stays
     assert late == 4  # slots 2 to 5 had no waypoint in time; none is counted past the last slot
 
 
 def test_lockstep_advances_after_its_timeout_and_counts_it(tmp_path):
-    path = short_scenario(tmp_path, 3)
-    with ros_context() as ctx:
-        node = sim(ctx, path, lockstep_timeout_s=0.2)
-        nodes, poses, _ = silent_graph(ctx)
-        executor = make_executor(ctx, node, *nodes.values())
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=0.2) as (node, _, _, executor):
         spin_until(executor, lambda: node.finished)
         timeouts = node.timeouts
-        executor.shutdown()
-        for n in [node, *nodes.values()]:
-            n.destroy_node()
     assert timeouts == 3  # no waypoint for slots 1, 2 and the end of slot 2
 
 
