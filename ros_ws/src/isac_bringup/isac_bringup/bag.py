@@ -1,9 +1,14 @@
-"""rosbag2-compatible MCAP bags without rosbag2: a folder with ``metadata.yaml`` and one ``.mcap``
-file of CDR messages whose ``ros2msg`` schemas come from the installed ``.msg`` files, so that
-``ros2 bag info``, ``ros2 bag play`` and Foxglove read it unchanged. Core code: no rclpy."""
+"""rosbag2-compatible MCAP bags without rosbag2: a folder with ``metadata.yaml`` and one or more
+``.mcap`` storage files (``bag_0.mcap``, ``bag_1.mcap``, ... as rosbag2 splits them) of CDR
+messages whose ``ros2msg`` schemas come from the installed ``.msg`` files, so that ``ros2 bag
+info``, ``ros2 bag play`` and Foxglove read it unchanged. A recorder that is restarted after a crash
+appends the next storage file to the same bag, so the recording has a gap, not an end. Core code:
+no rclpy."""
 
 from __future__ import annotations
 
+import collections
+import hashlib
 import pathlib
 import re
 from struct import error as struct_error
@@ -97,22 +102,31 @@ class _FlushingFile:
 
 @dataclass
 class BagWriter:
-    """Writes one bag folder. Chunks are small and the file unbuffered, so a writer killed mid-run
-    leaves an MCAP file readable up to its last complete chunk."""
+    """Writes one storage file of a bag folder. Chunks are small and the file unbuffered, so a
+    writer killed mid-run leaves an MCAP file readable up to its last complete chunk.
+
+    ``append=True`` adds the next storage file to a bag that already has some (a restarted
+    recorder). A recorder that starts late is handed the transient-local history of every topic:
+    what the earlier files already hold is not written again.
+    """
 
     folder: pathlib.Path
+    append: bool = False
     chunk_size: int = 64 * 1024
     counts: dict[str, int] = field(default_factory=dict)
     types: dict[str, str] = field(default_factory=dict)
-    first_ns: int | None = None
-    last_ns: int = 0
+    repeats_skipped: int = 0
 
     def __post_init__(self) -> None:
         self.folder = pathlib.Path(self.folder)
-        if self.folder.exists() and any(self.folder.iterdir()):
-            raise BagError(f'bag folder {self.folder} exists and is not empty')
+        earlier = storage_files(self.folder) if self.folder.is_dir() else []
+        if self.folder.exists() and any(self.folder.iterdir()) and not (self.append and earlier):
+            raise BagError(f'bag folder {self.folder} exists and is not empty'
+                           + (' and holds no storage file to append to' if self.append else ''))
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.file_name = f'{self.folder.name}_0.mcap'
+        self._known = _recent_digests(earlier) if self.append else {}
+        index = 1 + max((_file_index(f) for f in earlier), default=-1)
+        self.file_name = f'{self.folder.name}_{index}.mcap'
         self._stream = _FlushingFile(open(self.folder / self.file_name, 'wb'))
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile='ros2', library='isac-uav')
@@ -127,76 +141,193 @@ class BagWriter:
         self.counts[topic] = 0
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int) -> None:
+        known = self._known.get(topic)
+        if known and _digest(cdr) in known:
+            self.repeats_skipped += 1
+            return
         self._writer.add_message(self._channels[topic], log_time=log_time_ns, data=cdr, publish_time=log_time_ns,
                                  sequence=self.counts[topic])
         self.counts[topic] += 1
-        self.first_ns = log_time_ns if self.first_ns is None else min(self.first_ns, log_time_ns)
-        self.last_ns = max(self.last_ns, log_time_ns)
 
     def close(self) -> None:
         self._writer.finish()
         self._stream.close()
-        (self.folder / 'metadata.yaml').write_text(yaml.safe_dump(self.metadata(), sort_keys=False))
-
-    def metadata(self) -> dict:
-        start = self.first_ns or 0
-        duration = max(self.last_ns - start, 0)
-        total = sum(self.counts.values())
-        return {'rosbag2_bagfile_information': {
-            'version': 5, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': duration},
-            'starting_time': {'nanoseconds_since_epoch': start}, 'message_count': total,
-            'topics_with_message_count': [
-                {'topic_metadata': {'name': t, 'type': self.types[t], 'serialization_format': 'cdr',
-                                    'offered_qos_profiles': ''}, 'message_count': self.counts[t]}
-                for t in self.types],
-            'compression_format': '', 'compression_mode': '', 'relative_file_paths': [self.file_name],
-            'files': [{'path': self.file_name, 'starting_time': {'nanoseconds_since_epoch': start},
-                       'duration': {'nanoseconds': duration}, 'message_count': total}]}}
+        (self.folder / 'metadata.yaml').write_text(yaml.safe_dump(bag_metadata(self.folder), sort_keys=False))
 
 
-def mcap_file_of(bag: pathlib.Path) -> pathlib.Path:
-    bag = pathlib.Path(bag)
-    if bag.is_file():
-        return bag
-    if not bag.exists():
-        raise BagError(f'{bag} does not exist')
-    files = sorted(bag.glob('*.mcap'))
-    if not files:
-        raise BagError(f'{bag} holds no .mcap file')
-    return files[0]
+def _digest(cdr: bytes) -> bytes:
+    return hashlib.blake2b(cdr, digest_size=16).digest()
 
 
-def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False):
-    """Yields (topic, type_name, log_time_ns, decoded message, raw cdr) from a bag folder or .mcap file.
+# A late recorder is handed at most the topic's history depth again (SLOT_QOS keeps 200).
+_HISTORY_KEPT = 1000
 
-    Raises :class:`BagError` for a missing or non-MCAP file, and for a truncated one (a recorder
-    that was killed) unless ``allow_truncated``: then it reads up to the last complete chunk.
-    """
+
+def _recent_digests(files: list[pathlib.Path]) -> dict[str, set[bytes]]:
+    recent: dict[str, collections.deque] = {}
+    for path in files:
+        for topic, _, _, raw in _iter_raw(path, allow_truncated=True):
+            recent.setdefault(topic, collections.deque(maxlen=_HISTORY_KEPT)).append(_digest(raw))
+    return {topic: set(digests) for topic, digests in recent.items()}
+
+
+def _file_index(path: pathlib.Path) -> int:
+    match = re.search(r'_(\d+)\.mcap$', path.name)
+    return int(match.group(1)) if match else 0
+
+
+def storage_files(folder: pathlib.Path) -> list[pathlib.Path]:
+    """The bag's .mcap files in recording order: as metadata.yaml lists them, else by index."""
+    folder = pathlib.Path(folder)
+    meta = folder / 'metadata.yaml'
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+            listed = [folder / name for name in info['relative_file_paths']]
+        except (yaml.YAMLError, KeyError, TypeError):
+            listed = []
+        if listed and all(f.is_file() for f in listed):
+            return listed
+    return sorted(folder.glob('*.mcap'), key=lambda f: (_file_index(f), f.name))
+
+
+@dataclass
+class FileStats:
+    counts: dict[str, int]
+    types: dict[str, str]
+    start_ns: int
+    end_ns: int
+    complete: bool  # closed by its writer; False: cut short (its recorder was killed)
+
+
+def file_stats(path: pathlib.Path) -> FileStats:
+    """Message counts per topic and the time span of one storage file: from its summary when the
+    writer closed it, else by reading it up to its last complete chunk."""
+    from mcap.reader import SeekingReader
+    with open(path, 'rb') as stream:
+        try:
+            summary = SeekingReader(stream).get_summary()
+        except _READ_ERRORS:
+            summary = None
+        if summary is not None and summary.statistics is not None:
+            stats = summary.statistics
+            topics = {cid: ch.topic for cid, ch in summary.channels.items()}
+            types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
+            counts = {topics[cid]: n for cid, n in stats.channel_message_counts.items()}
+            return FileStats({t: counts.get(t, 0) for t in types}, types, stats.message_start_time,
+                             stats.message_end_time, True)
+    counts, types, times = {}, {}, []
+    for topic, type_name, log_ns, _ in _iter_raw(path, allow_truncated=True):
+        counts[topic] = counts.get(topic, 0) + 1
+        types[topic] = type_name
+        times.append(log_ns)
+    return FileStats(counts, types, min(times, default=0), max(times, default=0), False)
+
+
+def bag_metadata(folder: pathlib.Path) -> dict:
+    """metadata.yaml (rosbag2 version 5) for every storage file in the folder."""
+    files = storage_files(folder)
+    stats = [file_stats(f) for f in files]
+    counts: dict[str, int] = {}
+    types: dict[str, str] = {}
+    for st in stats:
+        types.update(st.types)
+        for topic, n in st.counts.items():
+            counts[topic] = counts.get(topic, 0) + n
+    nonempty = [st for st in stats if sum(st.counts.values())]
+    start = min((st.start_ns for st in nonempty), default=0)
+    end = max((st.end_ns for st in nonempty), default=start)
+
+    def span(st):
+        return {'starting_time': {'nanoseconds_since_epoch': st.start_ns},
+                'duration': {'nanoseconds': max(st.end_ns - st.start_ns, 0)}}
+
+    return {'rosbag2_bagfile_information': {
+        'version': 5, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': max(end - start, 0)},
+        'starting_time': {'nanoseconds_since_epoch': start}, 'message_count': sum(counts.values()),
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': t, 'type': types[t], 'serialization_format': 'cdr',
+                                'offered_qos_profiles': ''}, 'message_count': counts.get(t, 0)}
+            for t in types],
+        'compression_format': '', 'compression_mode': '', 'relative_file_paths': [f.name for f in files],
+        'files': [{'path': f.name, **span(st), 'message_count': sum(st.counts.values())}
+                  for f, st in zip(files, stats)]}}
+
+
+def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:
+    """Per storage file, the message count metadata.yaml gives (None without a readable one)."""
+    try:
+        info = yaml.safe_load((folder / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        return {entry['path']: int(entry['message_count']) for entry in info['files']}
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
+        return None
+
+
+def _read_errors():
     from mcap.exceptions import McapError
+    return (McapError, EOFError, ValueError, struct_error)
+
+
+_READ_ERRORS = _read_errors()
+
+
+def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded: bool = False):
+    """(topic, type name, log time, cdr[, decoded]) of one storage file, in file order. A file cut
+    short raises :class:`BagError` unless ``allow_truncated``: then it ends at its last complete chunk."""
     from mcap.reader import NonSeekingReader, SeekingReader
     from mcap_ros2.decoder import DecoderFactory
-    path = mcap_file_of(bag)
     with open(path, 'rb') as stream:
         head = stream.read(8)
         if head != b'\x89MCAP0\r\n':
             raise BagError(f'{path} is not an MCAP file (it starts with {head!r})')
         stream.seek(0)
-        factories = [DecoderFactory()]
+        factories = [DecoderFactory()] if decoded else []
         try:
             reader = SeekingReader(stream, decoder_factories=factories)
             reader.get_summary()
-        except (McapError, EOFError, ValueError, struct_error) as exc:
+        except _READ_ERRORS as exc:
             if not allow_truncated:
                 raise BagError(f'{path} is truncated or damaged ({type(exc).__name__}): the recorder was '
                                'probably stopped without closing it; read it with allow_truncated (replay '
                                '--allow-truncated) to get the messages up to its last complete chunk') from None
             stream.seek(0)
             reader = NonSeekingReader(stream, decoder_factories=factories)
-        wanted = set(topics) if topics else None
         try:
-            for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-                if wanted is None or channel.topic in wanted:
-                    yield channel.topic, schema.name, message.log_time, decoded, message.data
-        except (McapError, EOFError, ValueError, struct_error) as exc:
+            if decoded:
+                for schema, channel, message, msg in reader.iter_decoded_messages(log_time_order=False):
+                    yield channel.topic, schema.name, message.log_time, message.data, msg
+            else:
+                for schema, channel, message in reader.iter_messages(log_time_order=False):
+                    yield channel.topic, schema.name if schema else '', message.log_time, message.data
+        except _READ_ERRORS as exc:
             if not allow_truncated:
                 raise BagError(f'{path} is damaged: {type(exc).__name__}: {exc}') from None
+
+
+def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False):
+    """Yields (topic, type_name, log_time_ns, decoded message, raw cdr) from a bag folder (every
+    storage file, in order) or one .mcap file.
+
+    Raises :class:`BagError` for a missing or non-MCAP file, and for a truncated one (a recorder
+    that was killed) unless ``allow_truncated``: then it reads up to the last complete chunk. A
+    storage file that metadata.yaml lists is read as far as it goes (a recorder that was restarted
+    left it short, and the metadata counted it so); fewer messages than listed is an error.
+    """
+    bag = pathlib.Path(bag)
+    if not bag.exists():
+        raise BagError(f'{bag} does not exist')
+    files = [bag] if bag.is_file() else storage_files(bag)
+    if not files:
+        raise BagError(f'{bag} holds no .mcap file')
+    listed = _listed_counts(bag) if bag.is_dir() else None
+    wanted = set(topics) if topics else None
+    for path in files:
+        expected = listed.get(path.name) if listed else None
+        read = 0
+        for topic, type_name, log_ns, raw, msg in _iter_raw(path, allow_truncated=allow_truncated or expected is not None,
+                                                            decoded=True):
+            read += 1
+            if wanted is None or topic in wanted:
+                yield topic, type_name, log_ns, msg, raw
+        if expected is not None and read < expected and not allow_truncated:
+            raise BagError(f'{path} holds {read} messages where metadata.yaml lists {expected}: it is damaged')

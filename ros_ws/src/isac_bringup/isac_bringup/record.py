@@ -1,20 +1,20 @@
 """record: subscribes to every topic of the graph and writes what arrives, raw CDR, to a bag.
 
-Usage: ``record --out BAG_FOLDER`` (ros2 run isac_bringup record --out ...). Ctrl-C (SIGINT) or
-SIGTERM closes the bag cleanly; a kill leaves the MCAP readable up to its last chunk.
+Usage: ``record --out BAG_FOLDER [--append]`` (ros2 run isac_bringup record --out ...). SIGINT
+(Ctrl-C), SIGTERM or SIGHUP closes the bag cleanly; a kill leaves the MCAP readable up to its last
+chunk. ``--append`` continues a bag whose recorder died, in its next storage file.
 """
 
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 
 import rclpy
-import rclpy.executors
 from rclpy.node import Node
 
 from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+from isac_sensing.ros_params import run_node
 
 from .bag import BagError, BagWriter
 from .topics import LATCHED_TOPICS, TOPICS, message_class
@@ -39,27 +39,22 @@ def main(args=None) -> int:
     argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
     parser = argparse.ArgumentParser(prog='record', description=__doc__)
     parser.add_argument('--out', required=True, help='bag folder to create (must not exist or be empty)')
+    parser.add_argument('--append', action='store_true',
+                        help='add the next storage file to an existing bag (a restarted recorder)')
     options = parser.parse_args(argv)
     try:
-        writer = BagWriter(options.out)
+        writer = BagWriter(options.out, append=options.append)
     except BagError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    rclpy.init(args=args)
-    node = Recorder(writer)
-    stop = {'now': False}
-    signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
     try:
-        while rclpy.ok() and not stop['now']:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
+        status = run_node(lambda: Recorder(writer), args)
     finally:
         writer.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    print(f'recorded {sum(writer.counts.values())} messages to {options.out}', file=sys.stderr)
-    return 0
+    repeats = f' ({writer.repeats_skipped} repeats of earlier files skipped)' if writer.repeats_skipped else ''
+    print(f'recorded {sum(writer.counts.values())} messages to {options.out}/{writer.file_name}{repeats}',
+          file=sys.stderr)
+    return status
 
 
 if __name__ == '__main__':

@@ -1,10 +1,20 @@
 """run: the whole closed loop, each node its own process through its installed entry point,
 recorded to a bag, then a summary and plots.
 
-    run --out runs/demo [--scenario FILE] [--slots N] [--set planner.alpha=0.8]
+    run --out runs/demo [--scenario FILE] [--slots N] [--set planner.alpha=0.8] [--realtime]
+        [--max-restarts 3 | --no-respawn] [--respawn-delay-s 1]
 
 Each run writes a fresh folder OUT/<date-time>/ (OUT/latest points at it) holding the bag,
 the scenario and parameters it ran with, summary.json, trajectories.png and rates.png.
+
+run supervises its children, as ``launch`` does with ``respawn=True``: an onboard node (sensing,
+tracker, planner) that exits or is killed is started again with the same arguments after
+``--respawn-delay-s``, at most ``--max-restarts`` times each; a recorder that dies is started again
+into the next storage file of the same bag. Every restart is logged and listed in summary.json. If
+sim_node fails, or a node has used up its restarts, run stops everything and exits 1 naming it.
+SIGINT, SIGTERM and SIGHUP all stop a run cleanly: nodes first, the recorder last, each given a
+bounded time before it is killed; the bag is closed and summary.json written for the slots that
+ran; the exit status is 128 + the signal (130, 143, 129).
 """
 
 from __future__ import annotations
@@ -19,12 +29,15 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass, field
 
 import yaml
 
 from isac_sensing.params import ParameterError
 
 NODES = [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'), ('isac_planner', 'planner_node')]
+STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+STOP_WAIT_S = 10.0  # a child still there this long after its SIGINT is killed
 
 
 def executable(package: str, name: str) -> str:
@@ -38,8 +51,8 @@ def executable(package: str, name: str) -> str:
 def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False) -> pathlib.Path:
     """One ROS parameter file giving every node the scenario's values."""
     shared = scenario.system.to_dict()
-    # The onboard nodes follow the simulator's /clock (their results come from message stamps
-    # alone; sim time only governs their logging and any timer). sim_node makes the clock.
+    # The onboard nodes follow the simulator's /clock: their results come from message stamps
+    # alone, and the clock tells a (re)started node which slot is current (isac_sensing.slot_node).
     onboard = {'use_sim_time': True}
     params = {'/**': {'ros__parameters': shared},
               'tracker_node': {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},
@@ -65,8 +78,104 @@ def _pump(proc: subprocess.Popen, log, echo: bool) -> None:
     for line in proc.stdout:
         log.write(line)
         log.flush()
-        if echo and ('slot ' in line or 'done:' in line or 'error' in line.lower()):
+        if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
             print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
+    log.close()
+
+
+def exit_text(code: int | None) -> str:
+    if code is not None and code < 0:
+        return f'signal {signal.Signals(-code).name}'
+    return f'status {code}'
+
+
+@dataclass
+class Child:
+    name: str
+    cmd: list[str]
+    restart_cmd: list[str]
+    env: dict
+    respawn: bool
+    echo: bool
+    proc: subprocess.Popen | None = None
+    restarts: int = 0
+    restart_due: float | None = None
+    threads: list[threading.Thread] = field(default_factory=list)
+
+
+class Supervisor:
+    """Starts, watches, restarts and stops the run's processes. It sees processes, not ROS."""
+
+    def __init__(self, logs: pathlib.Path, max_restarts: int, respawn_delay_s: float) -> None:
+        self.logs = logs
+        self.max_restarts, self.respawn_delay_s = max_restarts, respawn_delay_s
+        self.children: dict[str, Child] = {}
+        self.events: list[dict] = []
+
+    def start(self, name: str, cmd: list[str], env: dict, *, restart_cmd: list[str] | None = None,
+              respawn: bool = True, echo: bool = False) -> subprocess.Popen:
+        child = Child(name, cmd, restart_cmd or cmd, env, respawn, echo)
+        self.children[name] = child
+        self._spawn(child, child.cmd)
+        return child.proc
+
+    def _spawn(self, child: Child, cmd: list[str]) -> None:
+        suffix = f'.{child.restarts}' if child.restarts else ''
+        log = open(self.logs / f'{child.name}{suffix}.log', 'w')
+        # A session of its own: a Ctrl-C in the terminal reaches run alone, which then stops the
+        # children in order (nodes first, the recorder last) instead of all at once.
+        child.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                      env=child.env, start_new_session=True)
+        thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo), daemon=True)
+        thread.start()
+        child.threads.append(thread)
+
+    def poll(self) -> str | None:
+        """Restart what died (after the respawn delay); return why the run must stop, or None."""
+        now = time.monotonic()
+        for child in self.children.values():
+            if child.restart_due is not None:
+                if now >= child.restart_due:
+                    child.restart_due = None
+                    child.restarts += 1
+                    self._spawn(child, child.restart_cmd)
+                continue
+            code = child.proc.poll()
+            if code is None or not child.respawn:
+                continue
+            if child.restarts >= self.max_restarts:
+                limit = ('respawn is off (--no-respawn)' if self.max_restarts == 0 else
+                         f'has used all {self.max_restarts} restarts (--max-restarts)')
+                return f'{child.name} exited with {exit_text(code)} and {limit}; see {self.logs}'
+            self.events.append({'node': child.name, 'exit_code': code, 'restart': child.restarts + 1,
+                                'died_at_unix_s': time.time()})
+            print(f'  run: {child.name} exited with {exit_text(code)}: restart {child.restarts + 1} of '
+                  f'{self.max_restarts} in {self.respawn_delay_s:g} s', flush=True)
+            child.restart_due = now + self.respawn_delay_s
+        return None
+
+    def stop_all(self) -> None:
+        """Nodes first, the recorder last, so that it keeps what they send on the way out."""
+        groups = ([c for c in self.children.values() if c.name != 'record'],
+                  [c for c in self.children.values() if c.name == 'record'])
+        for group in groups:
+            running = [c for c in group if c.proc.poll() is None]
+            for child in running:
+                child.proc.send_signal(signal.SIGINT)
+            deadline = time.monotonic() + STOP_WAIT_S
+            for child in running:
+                try:
+                    child.proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
+                except subprocess.TimeoutExpired:
+                    print(f'  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed', flush=True)
+                    child.proc.kill()
+                    child.proc.wait()
+        for child in self.children.values():
+            for thread in child.threads:
+                thread.join(timeout=5)
+
+    def exit_codes(self) -> dict[str, int | None]:
+        return {name: child.proc.returncode for name, child in self.children.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -79,8 +188,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--realtime', action='store_true',
                         help='advance a slot every dt of wall time instead of in lockstep with the planner')
     parser.add_argument('--timeout-s', type=float, default=None, help='give up after this long (default: 2 s + dt a slot, plus 60 s)')
+    parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
+    parser.add_argument('--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it')
+    parser.add_argument('--respawn-delay-s', type=float, default=1.0, help='wait before a restart (default 1 s)')
+    parser.add_argument('--sim-netns', default=None, metavar='NAME',
+                        help='start sim_node and the recorder inside this network namespace (needs --onboard-netns)')
+    parser.add_argument('--onboard-netns', default=None, metavar='NAME',
+                        help='start the onboard nodes inside this network namespace: the two-host split')
     args = parser.parse_args(argv)
     try:
+        if args.max_restarts < 0:
+            raise ParameterError(f'--max-restarts = {args.max_restarts} must be >= 0')
+        if not args.respawn_delay_s >= 0:
+            raise ParameterError(f'--respawn-delay-s = {args.respawn_delay_s} must be >= 0')
+        if (args.sim_netns is None) != (args.onboard_netns is None):
+            raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
         overrides = parse_overrides(args.set)
         if args.slots is not None:
             overrides['run.slots'] = args.slots
@@ -100,71 +222,89 @@ def main(argv: list[str] | None = None) -> int:
     params = node_params_file(scenario, scenario_path, out, args.realtime)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')
+    sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env
+    if args.sim_netns:
+        # Inside a network namespace of its own, a process's subnet is the veth link to the other
+        # namespace and nothing else: discovery goes across that link only.
+        split = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
+        sim_prefix, onboard_prefix = ['ip', 'netns', 'exec', args.sim_netns], ['ip', 'netns', 'exec', args.onboard_netns]
+        sim_env = onboard_env = split
     print(f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
           f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, output {out}", flush=True)
     logs = out / 'logs'
     logs.mkdir()
-    procs: dict[str, subprocess.Popen] = {}
-    threads = []
+    supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s)
+    stop = {'signal': None}
 
-    def start(name: str, cmd: list[str], echo: bool = False) -> None:
-        log = open(logs / f'{name}.log', 'w')
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-        procs[name] = proc
-        thread = threading.Thread(target=_pump, args=(proc, log, echo), daemon=True)
-        thread.start()
-        threads.append(thread)
+    def on_signal(signum, _frame):
+        stop['signal'] = stop['signal'] or signum
 
+    previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
     ros_args = ['--ros-args', '--params-file', str(params)]
     started = time.monotonic()
     status = 0
     try:
-        start('record', [executable('isac_bringup', 'record'), '--out', str(out / 'bag')])
+        recorder = sim_prefix + [executable('isac_bringup', 'record'), '--out', str(out / 'bag')]
+        supervisor.start('record', recorder, sim_env, restart_cmd=recorder + ['--append'])
         for package, name in NODES:
-            start(name, [executable(package, name)] + ros_args)
-        start('sim_node', [executable('isac_sim', 'sim_node')] + ros_args, echo=True)
+            supervisor.start(name, onboard_prefix + [executable(package, name)] + ros_args, onboard_env)
+        sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
+                               respawn=False, echo=True)
         timeout = args.timeout_s or (2.0 + scenario.system.slot_s) * scenario.run.slots + 60.0
-        try:
-            procs['sim_node'].wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            print(f'error: the run did not finish within {timeout:g} s', file=sys.stderr)
-            status = 1
-        if procs['sim_node'].returncode not in (0, None):
-            print(f"error: sim_node exited with {procs['sim_node'].returncode}; see {logs / 'sim_node.log'}",
-                  file=sys.stderr)
-            status = 1
-        time.sleep(0.5)  # the last slot's messages reach the recorder
-    except KeyboardInterrupt:
-        print('interrupted: stopping the nodes and closing the bag', file=sys.stderr)
-        status = 130
+        while True:
+            if stop['signal'] is not None:
+                print(f"{signal.Signals(stop['signal']).name}: stopping the nodes and closing the bag",
+                      file=sys.stderr, flush=True)
+                status = STOP_SIGNALS[stop['signal']]
+                break
+            if sim.poll() is not None:
+                if sim.returncode != 0:
+                    print(f"error: sim_node exited with {exit_text(sim.returncode)}; see {logs / 'sim_node.log'}",
+                          file=sys.stderr)
+                    status = 1
+                else:
+                    time.sleep(0.5)  # the last slot's messages reach the recorder
+                break
+            problem = supervisor.poll()
+            if problem is not None:
+                print(f'error: {problem}: stopping the run', file=sys.stderr, flush=True)
+                status = 1
+                break
+            if time.monotonic() - started > timeout:
+                print(f'error: the run did not finish within {timeout:g} s', file=sys.stderr)
+                status = 1
+                break
+            time.sleep(0.05)
     finally:
-        # Nodes first, the recorder last, so that it keeps what they send on the way out.
-        for name in [n for n in procs if n != 'record'] + ['record']:
-            proc = procs.get(name)
-            if proc is not None and proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(timeout=20)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-        for thread in threads:
-            thread.join(timeout=5)
-    exits = {name: proc.returncode for name, proc in procs.items()}
+        supervisor.stop_all()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    exits = supervisor.exit_codes()
     elapsed = time.monotonic() - started
-    if any(code != 0 for code in exits.values()):
+    if status == 0 and any(code != 0 for code in exits.values()):
         print(f'error: not every process exited cleanly: {exits}', file=sys.stderr)
-        status = status or 1
-    if not (out / 'bag' / 'metadata.yaml').is_file():
+        status = 1
+    from .bag import bag_metadata, storage_files
+    bag = out / 'bag'
+    if not (bag.is_dir() and storage_files(bag)):
         print('error: no bag was written', file=sys.stderr)
         return status or 1
+    if not (bag / 'metadata.yaml').is_file():
+        # The last recorder was killed before it could close the bag: write what it would have.
+        (bag / 'metadata.yaml').write_text(yaml.safe_dump(bag_metadata(bag), sort_keys=False))
+        print(f'warning: the recorder did not close {bag}; metadata.yaml written from its storage files',
+              file=sys.stderr)
     from .summary import summarize
-    summary = summarize(out / 'bag', scenario.system, out)
+    summary = summarize(bag, scenario.system, out, restarts=supervisor.events)
     summary['wall_time_s'] = elapsed
     summary['process_exit_codes'] = exits
+    summary['exit_status'] = status
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    restarted = ', '.join(f"{e['node']} at slot {e['slot']}" for e in summary['restarts'])
     print(f"done in {elapsed:.1f} s: mean R_b {summary['mean_rate_bob_mbps']:.3f}, R_w "
           f"{summary['mean_rate_eve_mbps']:.3f}, R_s {summary['mean_secrecy_mbps']:.3f} Mbit/s; secrecy > 0 in "
-          f"{summary['fraction_positive_secrecy']:.0%} of slots; tracking RMSE {summary['tracking_rmse_m']:.2f} m")
+          f"{summary['fraction_positive_secrecy']:.0%} of slots; tracking RMSE {summary['tracking_rmse_m']:.2f} m"
+          + (f'; restarted: {restarted}' if restarted else ''))
     print(f'wrote {out}/summary.json, trajectories.png, rates.png and the bag {out}/bag')
     return status
 

@@ -10,6 +10,7 @@ import numpy as np
 from isac_sensing.model import link_rates_bps
 from isac_sensing.params import SystemParams
 from isac_sensing.ros_convert import slot_of_header
+from isac_sensing.slots import slot_of
 
 from .bag import read_messages
 
@@ -24,14 +25,70 @@ def _xy(msg):
     return (pose.position.x, pose.position.y)
 
 
-def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) -> dict:
+ERROR_LEVEL = 2  # diagnostic_msgs/DiagnosticStatus.ERROR
+
+
+def _level(status) -> int:
+    """A decoded bag message may carry the ``byte`` level as bytes or as an int."""
+    level = status.level
+    return int.from_bytes(level, 'little') if isinstance(level, (bytes, bytearray)) else int(level)
+
+
+# Counters of the nodes' /diagnostics that the summary reports (each a running count in its node).
+COUNTERS = ('stale_input', 'lockstep_timeouts', 'late_slots', 'degraded_slots', 'malformed_cloud', 'no_bob_echo',
+            'range_not_usable', 'solver_flagged', 'no_detection', 'prediction_stale', 'catch_up_slots')
+# How far ahead of the simulator's slot each onboard node stamps its diagnostics.
+_DIAG_LEAD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
+
+
+class _LifeCounters:
+    """Running counters over a node's lives: a counter that drops means the node was restarted
+    and counts from zero again, so the total is the sum of each life's last value."""
+
+    def __init__(self) -> None:
+        self.done: dict[str, int] = {}
+        self.life: dict[str, int] = {}
+
+    def see(self, name: str, value: int) -> None:
+        if value < self.life.get(name, 0):
+            self.done[name] = self.done.get(name, 0) + self.life[name]
+        self.life[name] = value
+
+    def totals(self) -> dict[str, int]:
+        return {k: self.done.get(k, 0) + v for k, v in self.life.items()}
+
+
+def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], reported: dict[str, set[int]],
+                   last_slot: int) -> list[dict]:
+    """Each restart with the slot it happened in (the newest /clock the recorder had logged by then)
+    and how many slots the node then missed (slots with no diagnostics from it) until it reported again."""
+    out = []
+    for event in restarts:
+        died_ns = int(event['died_at_unix_s'] * 1e9)
+        slot = max((s for log_ns, s in clock_log if log_ns <= died_ns), default=0)
+        lead = _DIAG_LEAD.get(event['node'], 0)
+        seen = reported.get(event['node'], set())
+        back = min((s - lead for s in seen if s - lead > slot), default=None)
+        end = back if back is not None else last_slot + 1
+        missed = sum(1 for n in range(slot + 1, end) if n + lead not in seen)
+        out.append({'node': event['node'], 'slot': slot, 'slots_missed': missed, 'back_at_slot': back,
+                    'exit_code': event['exit_code'], 'restart': event['restart']})
+    return out
+
+
+def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, restarts: list[dict] | None = None) -> dict:
     dt = system.slot_s
     poses, truth, state, eve, waypoints = {}, {}, {}, {}, {}
-    solve_times, iterations, counters = [], [], {}
+    solve_times, iterations, counters = [], [], _LifeCounters()
     counts: dict[str, int] = {}
-    for topic, _, _, msg, _ in read_messages(bag):
+    clock_log: list[tuple[int, int]] = []
+    reported: dict[str, set[int]] = {}
+    failsafe_slots = set()
+    for topic, _, log_ns, msg, _ in read_messages(bag):
         counts[topic] = counts.get(topic, 0) + 1
-        if topic == '/isac/uav/pose':
+        if topic == '/clock':
+            clock_log.append((log_ns, slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, dt)))
+        elif topic == '/isac/uav/pose':
             poses[_slot(msg, dt)] = _xy(msg)
         elif topic == '/isac/truth/bob':
             truth[_slot(msg, dt)] = _xy(msg)
@@ -44,14 +101,15 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) ->
         elif topic == '/diagnostics':
             for status in msg.status:
                 values = {kv.key: kv.value for kv in status.values}
+                reported.setdefault(status.name, set()).add(_slot(msg, dt))
                 if status.name == 'planner_node' and 'solve_time_s' in values:
                     solve_times.append(float(values['solve_time_s']))
                     iterations.append(int(values['iterations']))
+                if status.name == 'planner_node' and _level(status) == ERROR_LEVEL:
+                    failsafe_slots.add(_slot(msg, dt))
                 for key, value in values.items():
-                    if key in ('stale_input', 'lockstep_timeouts', 'late_slots', 'malformed_cloud', 'no_bob_echo',
-                               'range_not_usable', 'solver_flagged', 'no_detection'):
-                        name = f'{status.name}.{key}'
-                        counters[name] = max(counters.get(name, 0), int(value))
+                    if key in COUNTERS:
+                        counters.see(f'{status.name}.{key}', int(value))
     slots = sorted(set(poses) & set(truth) & set(eve))
     q = np.array([poses[n] for n in slots])
     b = np.array([truth[n] for n in slots])
@@ -60,6 +118,8 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) ->
     tracked = [n for n in slots if n in state]
     err = np.array([np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1]) for n in tracked])
     st = np.array(solve_times) if solve_times else np.array([np.nan])
+    flown = sorted(poses)
+    last_slot = flown[-1] if flown else 0
     summary = {
         'slots': len(slots),
         'mean_rate_bob_mbps': float(np.mean(rate_bob) / 1e6),
@@ -70,7 +130,10 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path) ->
         'planner_solve_time_ms': {'median': float(np.median(st) * 1e3), 'p99': float(np.percentile(st, 99) * 1e3),
                                   'max': float(np.max(st) * 1e3)},
         'planner_sca_iterations_mean': float(np.mean(iterations)) if iterations else None,
-        'late_or_dropped': counters,
+        'late_or_dropped': counters.totals(),
+        'slots_without_waypoint': sum(1 for n in flown[1:] if n not in waypoints),
+        'planner_failsafe_slots': len(failsafe_slots),
+        'restarts': restart_report(restarts or [], clock_log, reported, last_slot),
         'messages_per_topic': counts,
     }
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2))

@@ -27,9 +27,11 @@ from .sca import ScaPlanner
 
 class PlannerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('planner_node', lambda slot: {'predicted', 'pose'},
-                         ['prediction_not_finite', 'prediction_outside_area', 'eve_path_missing', 'eve_path_stale',
-                          'eve_path_invalid', 'pose_not_finite', 'pose_jump', 'solver_flagged'], **kwargs)
+        # Slot m = n + 1 is planned from q[n]: lead 1.
+        super().__init__('planner_node', self._required,
+                         ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
+                          'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'pose_not_finite', 'pose_jump',
+                          'solver_flagged'], lead=1, **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
         self.planner = ScaPlanner(self.system, self.params)
@@ -38,13 +40,22 @@ class PlannerNode(SlotNode):
         self.last_pose_xy: np.ndarray | None = None
         self.pub_waypoint = self.create_publisher(PoseStamped, '/isac/uav/waypoint', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
-        self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
-        self.create_subscription(Path, '/isac/eve/path', self.on_eve_path, LATCHED_QOS)
+        self.subscribe(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
+        self.subscribe(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
+        self.subscribe(Path, '/isac/eve/path', self.on_eve_path, LATCHED_QOS)
+
+    def _required(self, slot: int) -> set[str]:
+        # Failsafe: a stale prediction is no longer waited for, so the slot runs on the pose alone
+        # and holds. In lockstep the age is 1 whenever a slot is decided, so this never fires there.
+        if self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
+            return {'pose'}
+        return {'predicted', 'pose'}
 
     def _set_params(self, params: PlannerParams) -> None:
-        self.get_logger().info(f'alpha {self.params.alpha:g} -> {params.alpha:g} from the next slot on')
+        if params.alpha != self.params.alpha:
+            self.get_logger().info(f'alpha {self.params.alpha:g} -> {params.alpha:g} from the next slot on')
         self.params = params
+        self._release()  # a larger or smaller failsafe age may decide a waiting slot
 
 
     def on_eve_path(self, msg: Path) -> None:
@@ -87,9 +98,20 @@ class PlannerNode(SlotNode):
             eve_xy, covered = self.eve_path.position_at(t_s)
             if not covered:
                 self._warn('eve_path_stale', f'Eve path ends before t = {t_s:.2f} s: using her last known position')
-        if bob_xy is None or not np.all(np.isfinite(bob_xy)):
-            self._warn('prediction_not_finite', f'no usable prediction of Bob for slot {slot}: holding position')
+        failsafe = False
+        if bob_xy is None and self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
+            failsafe = True
+            age = self.input_age('predicted', slot)
+            self._warn('prediction_stale', f"slot {slot}: Bob's newest prediction is {age} slots old "
+                                           f'(max_prediction_age_slots = {self.params.max_prediction_age_slots}): '
+                                           'holding position')
+            reason = f'failsafe: prediction {age} slots old, holding'
+        elif bob_xy is None:
+            self._warn('prediction_missing', f'no prediction of Bob for slot {slot}: holding position')
             reason = reason or 'no prediction: holding'
+        elif not np.all(np.isfinite(bob_xy)):
+            self._warn('prediction_not_finite', f'prediction of Bob for slot {slot} is not finite: holding position')
+            reason = reason or 'no usable prediction: holding'
         elif not in_area(bob_xy, sys_.area_x_m, sys_.area_y_m):
             self._warn('prediction_outside_area', f'prediction {bob_xy.round(2).tolist()} is outside the area: '
                                                   'planning towards its nearest point inside')
@@ -110,8 +132,8 @@ class PlannerNode(SlotNode):
                                                                sys_.area_y_m)):
             waypoint, reason = hold, 'planned point failed the final check: holding'
         self.pub_waypoint.publish(pose_msg(waypoint, sys_.altitude_m, slot, sys_.slot_s))
-        figures.update(self.bad_input)
-        level = DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
+        figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.catch_up_counts)
+        level = DiagnosticStatus.ERROR if failsafe else DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
         self.pub_diag.publish(diagnostics_msg('planner_node', slot, sys_.slot_s, figures, level, reason))
 
 

@@ -237,6 +237,10 @@ class PlannerParams(Validated):
     sca_max_iterations: int = spec_field(20, 'SCA stop: most iterations per slot (paper r_max)',
                                          symbol='r_max', low=1, high=1000)
     solver: str = spec_field('ipopt', 'CasADi solver of the convex subproblem (30)', choices=('ipopt', 'sqpmethod'))
+    max_prediction_age_slots: int = spec_field(3, "Failsafe: once Bob's newest prediction is more than this many "
+                                               'slots old, the planner stops waiting for it, holds position and '
+                                               'reports ERROR until a fresh one arrives', unit='slots',
+                                               low=1, high=100000, dynamic=True)
 
 
 def db_to_linear(db: Any) -> Any:

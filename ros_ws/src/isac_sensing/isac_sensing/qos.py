@@ -11,3 +11,7 @@ SLOT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=Re
 # Published once and needed by late joiners: Eve's known path.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The simulator's clock: reliable and transient local with depth 1, so that a node that (re)starts
+# learns the current slot at once, and never an old one from a history of clocks first.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

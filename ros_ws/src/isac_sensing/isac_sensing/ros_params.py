@@ -6,7 +6,9 @@ This is node-shell code (it imports rclpy); the specs themselves live in :mod:`i
 from __future__ import annotations
 
 import dataclasses
+import signal
 import sys
+import threading
 from typing import Any, Callable, TypeVar
 
 import rclpy
@@ -15,6 +17,7 @@ from rclpy.experimental import EventsExecutor
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from .params import ParameterError, ParamSpec, specs_of
 
@@ -88,13 +91,23 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
     node.add_on_set_parameters_callback(callback)
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Entry-point body in the style of ros2/demos: init, spin, leave quietly on Ctrl-C or shutdown.
+    """Entry-point body in the style of ros2/demos: init, spin, leave quietly on a stop.
+
+    SIGINT (Ctrl-C), SIGTERM (systemd, ``docker stop``, a supervisor) and SIGHUP all end the node
+    cleanly with status 0. They only set a flag that the spin loop reads: rclpy's own handler
+    raises inside whatever callback is running, and an exception thrown through the events
+    executor's C++ frames comes out as a RuntimeError instead of a clean stop.
 
     A node whose parameters are invalid exits with status 2 and a one-line reason. A node with a
     ``finished`` attribute (the simulator) returns once it turns true.
     """
-    rclpy.init(args=args)
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
     node = None
     executor = None
     try:
@@ -103,7 +116,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # times less overhead per callback than SingleThreadedExecutor (bench/graph.py).
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, 'finished', False):
+        while rclpy.ok() and not stop.is_set() and not getattr(node, 'finished', False):
             executor.spin_once(timeout_sec=0.1)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
@@ -117,4 +130,6 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             node.destroy_node()
         if rclpy.ok():
             rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0

@@ -27,6 +27,10 @@ class SensingParams(Validated):
                                low=0.0, low_open=True, high=1e5)
     sigma_range_m: float = spec_field(2.0, 'Range noise std published as the Range variance (paper sigma_d)',
                                       unit='m', low=0.0, low_open=True, high=1e4)
+    max_prediction_age_slots: int = spec_field(3, "Once Bob's newest prediction is more than this many slots old "
+                                               '(the tracker is down), stop waiting for it and pick the strongest '
+                                               'echo, so that a restarted tracker gets ranges again', unit='slots',
+                                               low=1, high=100000)
 
 
 @dataclass(frozen=True)

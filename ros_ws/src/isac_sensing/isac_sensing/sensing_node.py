@@ -20,15 +20,25 @@ from .slot_node import SlotNode
 
 class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('sensing_node', lambda slot: {'echoes', 'pose'} | ({'predicted'} if slot > 0 else set()),
-                         ['malformed_cloud', 'bad_delay', 'no_bob_echo'], **kwargs)
+        super().__init__('sensing_node', self._required, ['malformed_cloud', 'bad_delay', 'no_bob_echo',
+                                                          'prediction_stale'], **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, SensingParams)
         self.pub_range = self.create_publisher(Range, '/isac/bob/range', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.create_subscription(PointCloud2, '/isac/echoes', self.on_echoes, SLOT_QOS)
-        self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
-        self.create_subscription(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
+        self.subscribe(PointCloud2, '/isac/echoes', self.on_echoes, SLOT_QOS)
+        self.subscribe(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
+        self.subscribe(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
+
+    def _required(self, slot: int) -> set[str]:
+        # Slot 0 has no prediction; neither has a slot after the tracker has been silent for more
+        # than max_prediction_age_slots (it is down): then the strongest echo is Bob's.
+        if slot == 0 or self.prediction_stale(slot):
+            return {'echoes', 'pose'}
+        return {'echoes', 'pose', 'predicted'}
+
+    def prediction_stale(self, slot: int) -> bool:
+        return self.input_age('predicted', slot) > self.params.max_prediction_age_slots
 
     def on_echoes(self, msg: PointCloud2) -> None:
         slot = slot_of_header(msg.header, self.system.slot_s)
@@ -54,6 +64,9 @@ class SensingNode(SlotNode):
             reason = 'no usable echoes or UAV pose'
         else:
             delays, snrs = echoes['delay'], echoes['snr']
+        if predicted is None and slot > 0 and self.prediction_stale(slot):
+            self._warn('prediction_stale', f'slot {slot}: no prediction of Bob for '
+                                           f"{self.input_age('predicted', slot)} slots: taking the strongest echo")
         gate_centre = predicted_range_m(predicted, uav_xy, self.system.altitude_m) if uav_xy is not None else None
         pick = pick_bob_echo(delays, snrs, gate_centre, self.params)
         if pick.bad_delays:
@@ -73,7 +86,7 @@ class SensingNode(SlotNode):
         self.pub_range.publish(msg)
         self.pub_diag.publish(diagnostics_msg('sensing_node', slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
-                                               **self.bad_input},
+                                               **self.bad_input, **self.catch_up_counts},
                                               DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason))
 
 

@@ -1,36 +1,111 @@
 """The shell that sensing_node, tracker_node and planner_node share: inputs gathered per slot in a
-:class:`~isac_sensing.slots.SlotInbox`, and bad input logged (rate-limited) and counted."""
+:class:`~isac_sensing.slots.SlotInbox`, bad input logged (rate-limited) and counted, and the
+simulator's clock followed so that a node that restarts catches up without acting on the past.
+
+A node on sim time (``use_sim_time``, as under ``run`` and the launch file) reads the current slot
+from ``/clock``. It acts on nothing before the first clock; a slot whose time has passed is caught
+up silently (:meth:`SlotNode.catch_up`: the tracker re-runs its filter, the others skip it) and
+counted, never published as if it were current. A node on wall time behaves as without a clock.
+"""
 
 from __future__ import annotations
 
 from typing import Any, Callable
 
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
-from .slots import SlotInbox
+from .qos import CLOCK_QOS
+from .ros_convert import slot_of_header
+from .slots import SlotInbox, slot_of
 
 
 class SlotNode(Node):
-    """A node that acts on whole slots. Subclasses implement ``process(slot, inputs)``."""
+    """A node that acts on whole slots. Subclasses implement ``process(slot, inputs)``.
 
-    def __init__(self, name: str, required: Callable[[int], set[str]], counters: list[str], **kwargs) -> None:
+    ``lead``: the node's slot index minus the simulator slot of its data (the planner plans slot
+    n + 1 from q[n]: 1). A slot is acted on while its data is the simulator's current slot: the
+    output of an older one has no use left (a waypoint for a slot already flown).
+    """
+
+    def __init__(self, name: str, required: Callable[[int], set[str]], counters: list[str], *,
+                 lead: int = 0, **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.inbox = SlotInbox(required)
+        self.follows_clock = bool(self.get_parameter('use_sim_time').value)
+        self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock)
+        self._first_slot: int | None = None
         self.bad_input: dict[str, int] = {c: 0 for c in counters + ['stale_input']}
+        self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
+        self._inputs: list = []
+        self._matched_at_clock: int | None = None
+        if self.follows_clock:
+            self.create_subscription(Clock, '/clock', self.on_clock, CLOCK_QOS)
+
+    def subscribe(self, msg_type, topic: str, callback, qos):
+        """An input subscription: the node is synchronised once every input has had a publisher."""
+        sub = self.create_subscription(msg_type, topic, callback, qos)
+        self._inputs.append(sub)
+        return sub
+
+    def slot_of(self, msg) -> int:
+        return slot_of_header(msg.header, self.slot_s)
+
+    @property
+    def slot_s(self) -> float:
+        return self.system.slot_s
+
+    def on_clock(self, msg: Clock) -> None:
+        slot = slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, self.slot_s)
+        self.inbox.set_clock(slot)
+        if not self.inbox.give_up_enabled:
+            # Give up nothing until the history of every input has had a chance to arrive: every
+            # input matched a publisher (its history follows the match), then one clock tick later.
+            if self._matched_at_clock is None:
+                if all(sub.get_publisher_count() > 0 for sub in self._inputs):
+                    self._matched_at_clock = slot
+            elif slot > self._matched_at_clock:
+                self.inbox.enable_give_up()
+        self._release()
+
+    def is_current(self, slot: int) -> bool:
+        return not self.inbox.is_past(slot)
+
+    def input_age(self, kind: str, slot: int) -> int:
+        """Slots between ``slot`` and the newest input of ``kind`` (counted from the first input of
+        any kind when none has come yet, so that a start does not look like a stale input)."""
+        newest = self.inbox.newest.get(kind)
+        if newest is None:
+            newest = (slot if self._first_slot is None else self._first_slot) - 1
+        return slot - newest
 
     def _warn(self, counter: str, text: str) -> None:
         self.bad_input[counter] += 1
         self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
 
     def _put(self, slot: int, kind: str, value: Any) -> None:
+        if self._first_slot is None:
+            self._first_slot = slot
         stale_before = self.inbox.stale_dropped
         if not self.inbox.put(slot, kind, value):
             if self.inbox.stale_dropped > stale_before:
-                self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
-                                          f'{self.inbox.last_released}, already done: dropped')
+                if not self.is_current(slot):
+                    self.catch_up_counts['catch_up_input'] += 1  # history of a slot already past: expected
+                else:
+                    self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
+                                              f'{self.inbox.last_released}, already done: dropped')
             return
+        self._release()
+
+    def _release(self) -> None:
         for ready_slot, inputs in self.inbox.pop_ready():
-            self.process(ready_slot, inputs)
+            if self.is_current(ready_slot):
+                self.process(ready_slot, inputs)
+            else:
+                self.catch_up_counts['catch_up_slots'] += 1
+                self.catch_up(ready_slot, inputs)
 
     def process(self, slot: int, inputs: dict[str, Any]) -> None:
         raise NotImplementedError
+
+    def catch_up(self, slot: int, inputs: dict[str, Any]) -> None:
+        """A slot whose time has passed: by default nothing (a stateless node skips it)."""

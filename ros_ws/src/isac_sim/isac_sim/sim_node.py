@@ -1,9 +1,13 @@
 """sim_node: the world on the ROS graph (a thin shell over :class:`isac_sim.world.World`).
 
-Lockstep (default): slot n + 1 starts when the waypoint for t_{n+1} arrives, or after
-``lockstep_timeout_s`` without one (logged and counted): deterministic for a seed, as fast as the
-graph goes. Real time: a slot every dt of wall time; a waypoint that is late leaves the UAV on its
-last one, and the late slots are counted. The node finishes after the scenario's N slots.
+Lockstep (default): slot n + 1 starts when the waypoint for t_{n+1} arrives: deterministic for a
+seed, as fast as the graph goes. When the loop is broken (an onboard node is missing from the ROS
+graph, or no waypoint came within ``lockstep_timeout_s``) the run is *degraded*: the UAV holds (or
+takes a waypoint that did come) and slots advance every dt of wall time, counted as
+``degraded_slots``, until every onboard node reports on ``/diagnostics`` for the current slot and
+its waypoint is in; then lockstep resumes. A run with a node down thus neither stalls nor races
+ahead of the restart. Real time: a slot every dt of wall time; a waypoint that is late leaves the
+UAV on its last one, and the late slots are counted. The node finishes after the scenario's N slots.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from sensor_msgs.msg import PointCloud2
 
 from isac_sensing import model
 from isac_sensing.echo_cloud import echo_cloud
-from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+from isac_sensing.qos import CLOCK_QOS, LATCHED_QOS, SLOT_QOS
 from isac_sensing.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
                                       slot_stamp)
 from isac_sensing.ros_params import declare_params, run_node
@@ -34,6 +38,10 @@ _SUBSCRIBERS = {'/isac/echoes': {'sensing_node'}, '/isac/uav/pose': {'sensing_no
                 '/isac/uav/waypoint': {'sim_node'}}
 _PUBLISHERS = {'/isac/bob/range': {'sensing_node'}, '/isac/bob/predicted': {'tracker_node'},
                '/isac/uav/waypoint': {'planner_node'}}
+# The onboard nodes and, for each, how far ahead of the simulator's slot its diagnostics are
+# stamped once it has done its part of that slot (the planner's slot is the one it plans for).
+_ONBOARD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
+_GRAPH_CHECK_S = 0.25
 
 
 class SimNode(Node):
@@ -49,8 +57,13 @@ class SimNode(Node):
         self.waypoints: dict[int, np.ndarray] = {}
         self.timeouts = 0
         self.late_slots = 0
+        self.degraded_slots = 0
+        self.degraded_reason: str | None = None
+        self.reported: dict[str, int] = {}  # the newest slot each onboard node reported on
+        self.missing_nodes: set[str] = set()
+        self.graph_checked_at = 0.0
         self.slot_published_at = 0.0
-        self.pub_clock = self.create_publisher(Clock, '/clock', SLOT_QOS)
+        self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS)
         self.pub_pose = self.create_publisher(PoseStamped, '/isac/uav/pose', SLOT_QOS)
         self.pub_echoes = self.create_publisher(PointCloud2, '/isac/echoes', SLOT_QOS)
         self.pub_truth = self.create_publisher(Odometry, '/isac/truth/bob', SLOT_QOS)
@@ -58,6 +71,7 @@ class SimNode(Node):
         self.pub_eve = self.create_publisher(Path, '/isac/eve/path', LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
         self.create_subscription(PoseStamped, '/isac/uav/waypoint', self.on_waypoint, SLOT_QOS)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, SLOT_QOS)
         self.start_at = time.monotonic() + self.params.start_delay_s
         period = 0.01 if self.params.lockstep else self.dt
         self.timer = self.create_timer(period, self.on_timer)
@@ -96,11 +110,21 @@ class SimNode(Node):
         if self.finished:
             return
         if self.params.lockstep:
-            if now - self.slot_published_at > self.params.lockstep_timeout_s:
-                self.timeouts += 1
-                self.get_logger().warning(f'no waypoint for slot {self.world.slot + 1} within '
-                                          f'{self.params.lockstep_timeout_s:g} s: the UAV holds position')
-                self.step(None)
+            self.check_graph(now)
+            if self.degraded_reason is None:
+                reason = self.broken_loop(now)
+                if reason is None:
+                    return
+                self.degraded_reason = reason
+                self.get_logger().warning(f'{reason}: the UAV holds and slots advance every {self.dt:g} s of wall '
+                                          'time until every onboard node is back')
+            if now - self.slot_published_at >= self.dt:
+                waypoint = self.waypoints.pop(self.world.slot + 1, None)
+                if waypoint is not None and self.loop_healthy():
+                    self.resume_lockstep()
+                else:
+                    self.degraded_slots += 1
+                self.step(waypoint)
         elif not self.run_complete():
             waypoint = self.waypoints.pop(self.world.slot + 1, None)
             if waypoint is None:
@@ -109,14 +133,56 @@ class SimNode(Node):
         else:
             self.step(None)
 
+    def check_graph(self, now: float) -> None:
+        """Which onboard nodes the ROS graph lacks (a node that exits leaves it at once; one that is
+        killed stays until its DDS lease runs out, about 20 s: the lockstep timeout catches that)."""
+        if now - self.graph_checked_at >= _GRAPH_CHECK_S:
+            self.graph_checked_at = now
+            names = {name for name, _ in self.get_node_names_and_namespaces()}
+            self.missing_nodes = set(_ONBOARD) - names
+
+    def broken_loop(self, now: float) -> str | None:
+        """Why lockstep cannot go on now, or None."""
+        if self.missing_nodes:
+            return f"onboard node(s) {', '.join(sorted(self.missing_nodes))} left the ROS graph"
+        if now - self.slot_published_at > self.params.lockstep_timeout_s:
+            self.timeouts += 1
+            return f'no waypoint for slot {self.world.slot + 1} within {self.params.lockstep_timeout_s:g} s'
+        return None
+
+    def loop_healthy(self) -> bool:
+        """Every onboard node is in the graph and has done its part of the current slot, none in ERROR."""
+        n = self.world.slot
+        return not self.missing_nodes and all(self.reported.get(name, -1) >= n + ahead
+                                              for name, ahead in _ONBOARD.items())
+
+    def resume_lockstep(self) -> None:
+        self.get_logger().info(f'every onboard node is back at slot {self.world.slot}: lockstep again '
+                               f'({self.degraded_slots} degraded slots so far)')
+        self.degraded_reason = None
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        slot = slot_of_header(msg.header, self.dt)
+        for status in msg.status:
+            # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
+            # blind for a period): it does not count as back.
+            if (status.name in _ONBOARD and status.level != DiagnosticStatus.ERROR
+                    and slot > self.reported.get(status.name, -1)):
+                self.reported[status.name] = slot
+
     def on_waypoint(self, msg: PoseStamped) -> None:
         slot = slot_of_header(msg.header, self.dt)
         xy = pose_xy(msg)
         if slot <= self.world.slot:
             return  # late for its slot: real time moved on (counted there)
         self.waypoints[slot] = xy
-        if self.params.lockstep and self.started and slot == self.world.slot + 1:
-            self.step(self.waypoints.pop(slot))
+        if not (self.params.lockstep and self.started and slot == self.world.slot + 1):
+            return
+        if self.degraded_reason is not None:
+            if not self.loop_healthy():
+                return  # a failsafe hold while a node is still down: taken at the next real-time step
+            self.resume_lockstep()
+        self.step(self.waypoints.pop(slot))
 
     def run_complete(self) -> bool:
         """Slot N - 1 was the last: no slot N is flown, and no waypoint for it can be late."""
@@ -126,7 +192,7 @@ class SimNode(Node):
         if self.run_complete():
             self.finished = True
             self.get_logger().info(f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
-                                   f'{self.late_slots} late slots')
+                                   f'{self.degraded_slots} degraded slots, {self.late_slots} late slots')
             return
         self.world.advance(waypoint_xy)
         self.publish_slot()
@@ -156,8 +222,10 @@ class SimNode(Node):
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
         self.pub_diag.publish(diagnostics_msg('sim_node', n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
-                                                                        'late_slots': self.late_slots},
-                                              DiagnosticStatus.OK))
+                                                                        'late_slots': self.late_slots,
+                                                                        'degraded_slots': self.degraded_slots},
+                                              DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
+                                              self.degraded_reason or ''))
 
 
 def main(args=None) -> int:

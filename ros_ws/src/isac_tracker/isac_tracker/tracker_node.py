@@ -39,9 +39,10 @@ class TrackerNode(SlotNode):
         self.pub_predicted = self.create_publisher(PoseStamped, '/isac/bob/predicted', SLOT_QOS)
         self.pub_state = self.create_publisher(Odometry, '/isac/bob/state', SLOT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.create_subscription(Range, '/isac/bob/range', self.on_range, SLOT_QOS)
-        self.create_subscription(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
-        self.create_subscription(Odometry, '/isac/bob/feedback', self.on_feedback, SLOT_QOS)
+        self.subscribe(Range, '/isac/bob/range', self.on_range, SLOT_QOS)
+        self.subscribe(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
+        self.subscribe(Odometry, '/isac/bob/feedback', self.on_feedback, SLOT_QOS)
+        self.slots_without_range = 0  # predict-only slots in a row: the radar's health
 
     def _required(self, slot: int) -> set[str]:
         need = {'range', 'pose'}
@@ -70,14 +71,26 @@ class TrackerNode(SlotNode):
             report = None
         self._put(slot, 'feedback', report)
 
-    def process(self, slot: int, inputs: dict) -> None:
+    def _step(self, slot: int, inputs: dict):
         range_m, variance = inputs.get('range', (None, None))
-        uav_xy = inputs.get('pose')
-        if range_m is not None and uav_xy is None and 'pose' not in inputs:
+        outcome = self.tracker.step(slot, inputs.get('pose'), range_m, variance, inputs.get('feedback'))
+        if outcome is not None:
+            self.slots_without_range = 0 if outcome.range_used else self.slots_without_range + 1
+        return outcome
+
+    def catch_up(self, slot: int, inputs: dict) -> None:
+        """A past slot (a restart replaying its inputs' history): the filter runs, nothing is published."""
+        outcome = self._step(slot, inputs)
+        if outcome is not None and not np.all(np.isfinite(outcome.predicted.mean)):
+            self.tracker.predicted = None
+
+    def process(self, slot: int, inputs: dict) -> None:
+        range_m = inputs.get('range', (None, None))[0]
+        if range_m is not None and inputs.get('pose') is None and 'pose' not in inputs:
             self._warn('range_without_pose', f'range for slot {slot} came with no UAV pose: not used')
         bad_ranges_before = self.tracker.counters.bad_range
         no_detection_before = self.tracker.counters.no_detection
-        outcome = self.tracker.step(slot, uav_xy, range_m, variance, inputs.get('feedback'))
+        outcome = self._step(slot, inputs)
         if outcome is None:
             self._warn('no_track_yet', f'slot {slot}: no feedback received yet, nothing to track from')
             return
@@ -96,10 +109,20 @@ class TrackerNode(SlotNode):
         figures = {'slot': slot, 'range_used': outcome.range_used, 'restarted': outcome.restarted,
                    'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
                    'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
-                   **self.tracker.counters.as_dict(), **self.bad_input}
-        level = DiagnosticStatus.OK if outcome.range_used or outcome.restarted else DiagnosticStatus.WARN
-        self.pub_diag.publish(diagnostics_msg('tracker_node', slot, self.system.slot_s, figures, level,
-                                              outcome.rejected_reason or ''))
+                   'slots_without_range': self.slots_without_range,
+                   **self.tracker.counters.as_dict(), **self.bad_input, **self.catch_up_counts}
+        level, message = self._health(outcome)
+        self.pub_diag.publish(diagnostics_msg('tracker_node', slot, self.system.slot_s, figures, level, message))
+
+    def _health(self, outcome) -> tuple[bytes, str]:
+        """OK on a range update or a feedback fix; WARN predict-only; ERROR once predict-only has
+        lasted longer than a tracking period (the radar has been blind for a whole period)."""
+        if self.slots_without_range > self.params.tracking_period_slots:
+            return DiagnosticStatus.ERROR, (f'predict-only for {self.slots_without_range} slots '
+                                            f'(more than a tracking period of {self.params.tracking_period_slots})')
+        if outcome.range_used or outcome.restarted:
+            return DiagnosticStatus.OK, ''
+        return DiagnosticStatus.WARN, outcome.rejected_reason or ''
 
 
 def main(args=None) -> int:
