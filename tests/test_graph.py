@@ -61,3 +61,61 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path):
     from isac_sensing.model import link_rates_bps
     rb, rw, rs = link_rates_bps(expected.scenario.system, poses, expected.bob_xy, expected.eve_xy)
     np.testing.assert_allclose(rs, expected.secrecy_bps, rtol=0, atol=1e-9)
+
+
+def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):
+    """The in-process graph on sim time: the tracker leaves, the simulator goes degraded instead of
+    stalling, the planner holds and says ERROR; a new tracker comes, catches up, and all is OK again."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from isac_sensing.slots import slot_of
+    slots = 160
+    path = short_scenario(tmp_path, slots)
+    on_sim_time = [Parameter('use_sim_time', value=True)]
+    with ros_context() as ctx:
+        sim = SimNode(context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path)),
+                                                        Parameter('start_delay_s', value=0.0),
+                                                        Parameter('lockstep_timeout_s', value=30.0)])
+        tracker = TrackerNode(context=ctx, parameter_overrides=on_sim_time)
+        nodes = [sim, SensingNode(context=ctx, parameter_overrides=on_sim_time), tracker,
+                 PlannerNode(context=ctx, parameter_overrides=on_sim_time)]
+        probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/isac/uav/pose': PoseStamped,
+                            '/diagnostics': DiagnosticArray})
+        executor = MultiThreadedExecutor(num_threads=4, context=ctx)
+        for node in nodes + [probe]:
+            executor.add_node(node)
+
+        def planner_levels():
+            return [(slot_of(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, 0.1), s.level)
+                    for m in probe.received['/diagnostics'] for s in m.status if s.name == 'planner_node']
+
+        spin_until(executor, lambda: sim.world.slot >= 30, timeout_s=120.0)
+        executor.remove_node(tracker)
+        tracker.destroy_node()
+        spin_until(executor, lambda: sum(level == DiagnosticStatus.ERROR for _, level in planner_levels()) >= 10,
+                   timeout_s=120.0)
+        # No timeout could have fired (30 s): the simulator saw the tracker leave the graph.
+        assert sim.timeouts == 0 and 'tracker_node left the ROS graph' in sim.degraded_reason
+        tracker = TrackerNode(context=ctx, parameter_overrides=on_sim_time)
+        executor.add_node(tracker)
+        nodes[2] = tracker
+        spin_until(executor, lambda: sim.finished, timeout_s=300.0)
+        degraded, catch_up = sim.degraded_slots, tracker.catch_up_counts['catch_up_slots']
+        received = {k: list(v) for k, v in probe.received.items()}
+        levels = planner_levels()
+        executor.shutdown()
+        for node in nodes + [probe]:
+            node.destroy_node()
+
+    def by_slot(msgs):
+        return {slot_of(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, 0.1): m for m in msgs}
+
+    waypoints, poses = by_slot(received['/isac/uav/waypoint']), by_slot(received['/isac/uav/pose'])
+    errors = [slot for slot, level in levels if level == DiagnosticStatus.ERROR]
+    assert len(errors) >= 10 and degraded >= 10 and catch_up > 0
+    for slot in errors:  # the failsafe's waypoint is the pose it planned from: it holds
+        hold = waypoints[slot].pose.position
+        pose = poses[slot - 1].pose.position
+        assert (hold.x, hold.y) == (pose.x, pose.y)
+    after = [level for slot, level in levels if slot > max(errors)]
+    assert len(after) >= 20 and all(level != DiagnosticStatus.ERROR for level in after)
+    assert sorted(poses) == list(range(slots))

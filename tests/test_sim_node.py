@@ -6,6 +6,7 @@ import contextlib
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
@@ -14,7 +15,7 @@ from sensor_msgs.msg import PointCloud2, Range
 
 from isac_sensing.params import ParameterError
 from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
-from isac_sensing.ros_convert import pose_msg
+from isac_sensing.ros_convert import diagnostics_msg, pose_msg
 from isac_sim.sim_node import SimNode
 from rosutil import make_executor, ros_context, spin_until
 from test_graph import short_scenario
@@ -73,11 +74,53 @@ def test_real_time_counts_late_slots_and_holds_the_uav_on_its_last_waypoint(tmp_
     assert late == 4  # slots 2 to 5 had no waypoint in time; none is counted past the last slot
 
 
-def test_lockstep_advances_after_its_timeout_and_counts_it(tmp_path):
+def test_lockstep_goes_degraded_after_one_timeout_instead_of_waiting_on_every_slot(tmp_path):
     with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=0.2) as (node, _, _, executor):
         spin_until(executor, lambda: node.finished)
-        timeouts = node.timeouts
-    assert timeouts == 3  # no waypoint for slots 1, 2 and the end of slot 2
+        timeouts, degraded = node.timeouts, node.degraded_slots
+    assert timeouts == 1  # once, for slot 1; then a slot every dt, no waypoint awaited
+    assert degraded == 3  # slots 1 and 2 and the end of slot 2, each held
+
+
+def diagnostics(name, slot, level=DiagnosticStatus.OK):
+    return diagnostics_msg(name, slot, 0.1, {'slot': slot}, level)
+
+
+def test_degraded_lockstep_resumes_once_every_node_reports_without_error(tmp_path):
+    with ros_context() as ctx:
+        node = sim(ctx, short_scenario(tmp_path, 400), lockstep_timeout_s=1.0)
+        nodes, poses, waypoint = silent_graph(ctx)
+        diag = nodes['planner_node'].create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        executor = make_executor(ctx, node, *nodes.values())
+        try:
+            spin_until(executor, lambda: node.degraded_reason is not None)
+            assert 'no waypoint for slot 1' in node.degraded_reason
+
+            def answer(level):
+                n = node.world.slot
+                for name, ahead in (('sensing_node', 0), ('tracker_node', 0), ('planner_node', 1)):
+                    diag.publish(diagnostics(name, n + ahead, level if name == 'planner_node' else DiagnosticStatus.OK))
+                xy = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y])
+                waypoint.publish(pose_msg(xy, 50.0, n + 1, 0.1))
+                return n
+
+            # A planner in ERROR (its failsafe holding) is not back: the run stays degraded.
+            for _ in range(5):
+                n = answer(DiagnosticStatus.ERROR)
+                spin_until(executor, lambda: node.world.slot > n)
+            assert node.degraded_reason is not None
+            degraded = node.degraded_slots
+            n = answer(DiagnosticStatus.OK)
+            spin_until(executor, lambda: node.world.slot > n)
+            assert node.degraded_reason is None and node.degraded_slots == degraded
+            for _ in range(5):  # lockstep again: each waypoint moves the simulator on at once
+                n = answer(DiagnosticStatus.OK)
+                spin_until(executor, lambda: node.world.slot > n)
+            assert node.degraded_reason is None and node.timeouts == 1
+        finally:
+            executor.shutdown()
+            for n in [node, *nodes.values()]:
+                n.destroy_node()
 
 
 def test_bad_scenario_file_is_refused_by_name(tmp_path):

@@ -48,8 +48,12 @@ def executable(package: str, name: str) -> str:
     return str(path)
 
 
-def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False) -> pathlib.Path:
+def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False,
+                     lockstep_timeout_s: float | None = None) -> pathlib.Path:
     """One ROS parameter file giving every node the scenario's values."""
+    sim = {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1}
+    if lockstep_timeout_s is not None:
+        sim['lockstep_timeout_s'] = lockstep_timeout_s
     shared = scenario.system.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
     # alone, and the clock tells a (re)started node which slot is current (isac_sensing.slot_node).
@@ -58,7 +62,7 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
               'tracker_node': {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},
               'planner_node': {'ros__parameters': {**scenario.planner.to_dict(), **onboard}},
               'sensing_node': {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
-              'sim_node': {'ros__parameters': {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1}}}
+              'sim_node': {'ros__parameters': sim}}
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
@@ -188,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--realtime', action='store_true',
                         help='advance a slot every dt of wall time instead of in lockstep with the planner')
     parser.add_argument('--timeout-s', type=float, default=None, help='give up after this long (default: 2 s + dt a slot, plus 60 s)')
+    parser.add_argument('--lockstep-timeout-s', type=float, default=None,
+                        help="lockstep: after this long without a waypoint the run goes degraded (sim_node's "
+                             'lockstep_timeout_s)')
     parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
     parser.add_argument('--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it')
     parser.add_argument('--respawn-delay-s', type=float, default=1.0, help='wait before a restart (default 1 s)')
@@ -203,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
             raise ParameterError(f'--respawn-delay-s = {args.respawn_delay_s} must be >= 0')
         if (args.sim_netns is None) != (args.onboard_netns is None):
             raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
+        if args.lockstep_timeout_s is not None:
+            from isac_sim.world import SimNodeParams
+            SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
         overrides = parse_overrides(args.set)
         if args.slots is not None:
             overrides['run.slots'] = args.slots
@@ -219,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         latest.symlink_to(out.name)
     scenario_path = out / 'scenario.yaml'
     scenario_path.write_text(yaml.safe_dump(scenario_data(source, overrides), sort_keys=False))
-    params = node_params_file(scenario, scenario_path, out, args.realtime)
+    params = node_params_file(scenario, scenario_path, out, args.realtime, args.lockstep_timeout_s)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')
     sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env

@@ -10,3 +10,5 @@ planner_node:
     sca_max_iterations: 20
     # CasADi solver of the convex subproblem (30); allowed one of 'ipopt', 'sqpmethod'
     solver: 'ipopt'
+    # Failsafe: once Bob's newest prediction is more than this many slots old, the planner stops waiting for it, holds position and reports ERROR until a fresh one arrives [slots]; allowed [1, 100000]; may be changed while running
+    max_prediction_age_slots: 3

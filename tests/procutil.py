@@ -1,0 +1,146 @@
+"""Process helpers for the tests that start the installed entry points: a `run` whose output is
+watched line by line, its children found by PID (only the processes this test started), and the
+per-slot contents of a recorded bag."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import queue
+import signal
+import subprocess
+import threading
+import time
+
+import numpy as np
+
+from conftest import INSTALL
+from isac_bringup.bag import read_messages
+from isac_sensing.slots import slot_of
+
+DT = 0.1
+
+
+def exe(package: str, name: str) -> str:
+    return str(INSTALL / package / 'lib' / package / name)
+
+
+def child_pids(pid: int) -> dict[str, int]:
+    """The direct children of ``pid`` by entry-point name (an entry point runs as `python SCRIPT`)."""
+    found = {}
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        with open(f'/proc/{pid}/task/{tid}/children') as f:
+            kids = [int(k) for k in f.read().split()]
+        for kid in kids:
+            try:
+                with open(f'/proc/{kid}/cmdline') as f:
+                    argv = f.read().split('\0')
+            except FileNotFoundError:
+                continue
+            for arg in argv[:5]:
+                name = pathlib.Path(arg).name
+                if name in ('sensing_node', 'tracker_node', 'planner_node', 'sim_node', 'record'):
+                    found[name] = kid
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Running and not a zombie."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().split(')')[-1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+class RunProcess:
+    """`run` as a process of its own session, its output collected by a thread."""
+
+    def __init__(self, out: pathlib.Path, *args: str, timeout_s: float = 300.0) -> None:
+        self.proc = subprocess.Popen([exe('isac_bringup', 'run'), '--out', str(out), *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, env=os.environ, start_new_session=True)
+        self.lines: list[str] = []
+        self._queue: queue.Queue = queue.Queue()
+        self.deadline = time.monotonic() + timeout_s
+        self.run_dir = out / 'latest'
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line)
+            self._queue.put(line)
+        self._queue.put(None)
+
+    def wait_for(self, text: str) -> None:
+        """Until a line of the output holds ``text`` (the run's own progress lines)."""
+        while True:
+            try:
+                line = self._queue.get(timeout=max(self.deadline - time.monotonic(), 0.01))
+            except queue.Empty:
+                self.kill()
+                raise AssertionError(f'no line with {text!r} in time; output:\n' + ''.join(self.lines)) from None
+            if line is None:
+                raise AssertionError(f'run ended before a line with {text!r}; output:\n' + ''.join(self.lines))
+            if text in line:
+                return
+
+    def kill_child(self, name: str) -> int:
+        pid = child_pids(self.proc.pid)[name]
+        os.kill(pid, signal.SIGKILL)
+        return pid
+
+    def finish(self) -> int:
+        try:
+            self.proc.wait(timeout=max(self.deadline - time.monotonic(), 1.0))
+        except subprocess.TimeoutExpired:
+            self.kill()
+            raise AssertionError('run did not finish in time; output:\n' + ''.join(self.lines)) from None
+        time.sleep(0.1)  # the reader thread takes the last lines
+        return self.proc.returncode
+
+    @property
+    def output(self) -> str:
+        return ''.join(self.lines)
+
+    def kill(self) -> None:
+        """Ends this run and every child it still has, by PID."""
+        if self.proc.poll() is None:
+            kids = child_pids(self.proc.pid)
+            self.proc.kill()
+            for pid in kids.values():
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            self.proc.wait()
+
+
+def bag_by_slot(bag: pathlib.Path) -> dict[str, dict[int, list]]:
+    """topic -> slot -> the messages stamped in that slot (a list, so that repeats show)."""
+    out: dict[str, dict[int, list]] = {}
+    for topic, _, _, msg, _ in read_messages(bag):
+        if topic == '/clock':
+            slot = slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, DT)
+        elif hasattr(msg, 'header'):
+            slot = slot_of(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, DT)
+        else:
+            continue
+        out.setdefault(topic, {}).setdefault(slot, []).append(msg)
+    return out
+
+
+def xy(msg) -> np.ndarray:
+    pose = msg.pose if hasattr(msg.pose, 'position') else msg.pose.pose
+    return np.array([pose.position.x, pose.position.y])
+
+
+def tracking_errors(by_slot: dict) -> dict[int, float]:
+    """Per slot, the distance between the tracker's x[n] and Bob's truth."""
+    state, truth = by_slot.get('/isac/bob/state', {}), by_slot['/isac/truth/bob']
+    return {n: float(np.linalg.norm(xy(state[n][0]) - xy(truth[n][0]))) for n in state if n in truth}
+
+
+def rmse(errors: dict[int, float], slots) -> float:
+    values = [errors[n] for n in slots if n in errors]
+    assert values, 'no tracked slot in the window'
+    return float(np.sqrt(np.mean(np.square(values))))

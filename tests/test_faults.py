@@ -1,0 +1,211 @@
+"""Faults of the graph's own processes, through the installed entry points: `run` supervises,
+restarts and stops; the onboard nodes catch up; the simulator does not stall while a node is down.
+
+Every test here is bounded in time, kills only processes it started (by PID), and leaves none."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from isac_bringup.bag import read_messages
+from isac_sensing.params import SystemParams
+from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, rmse, tracking_errors, xy
+
+SYSTEM = SystemParams()
+SLOTS = 300
+KILL_AT = 100
+LAST_80 = range(SLOTS - 80, SLOTS)
+ONBOARD = ['sensing_node', 'tracker_node', 'planner_node']
+
+
+@pytest.fixture(scope='module')
+def reference(tmp_path_factory):
+    """The same seed without a fault: what the faulty runs are held against."""
+    out = tmp_path_factory.mktemp('reference')
+    run = RunProcess(out, '--slots', str(SLOTS))
+    assert run.finish() == 0, run.output
+    return bag_by_slot(out / 'latest' / 'bag')
+
+
+def check_flight(run_dir, slots: int, by_slot: dict) -> dict:
+    """What every survived fault must leave: a closed bag with every slot's UAV pose, and only
+    finite, feasible waypoints, each slot's at most once (no node acted twice on one slot)."""
+    assert (run_dir / 'bag' / 'metadata.yaml').is_file()
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['slots'] == slots
+    poses = by_slot['/isac/uav/pose']
+    assert sorted(poses) == list(range(slots)) and all(len(v) == 1 for v in poses.values())
+    for topic in ('/isac/uav/waypoint', '/isac/bob/predicted', '/isac/bob/range'):
+        repeats = {n: len(v) for n, v in by_slot.get(topic, {}).items() if len(v) > 1}
+        assert not repeats, f'{topic} published more than once for slots {repeats}'
+    for n, msgs in by_slot['/isac/uav/waypoint'].items():
+        waypoint = xy(msgs[0])
+        assert np.all(np.isfinite(waypoint))
+        assert np.linalg.norm(waypoint - xy(poses[n - 1][0])) <= SYSTEM.step_m + 1e-6
+        assert 0.0 <= waypoint[0] <= SYSTEM.area_x_m and 0.0 <= waypoint[1] <= SYSTEM.area_y_m
+    return summary
+
+
+MODES = {
+    # The restart comes well after the lockstep timeout: the run goes degraded and must come back.
+    'lockstep': ['--lockstep-timeout-s', '1', '--respawn-delay-s', '3'],
+    'realtime': ['--realtime', '--respawn-delay-s', '0.5'],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('mode', list(MODES))
+@pytest.mark.parametrize('victim', ONBOARD)
+def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim):
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
+    run.wait_for(f'sim: slot {KILL_AT}/')
+    run.kill_child(victim)
+    assert run.finish() == 0, run.output
+    by_slot = bag_by_slot(run.run_dir / 'bag')
+    summary = check_flight(run.run_dir, SLOTS, by_slot)
+    [restart] = summary['restarts']
+    assert restart['node'] == victim and restart['exit_code'] == -signal.SIGKILL
+    assert KILL_AT <= restart["slot"] < KILL_AT + 50 and restart['back_at_slot'] is not None
+    counters = summary['late_or_dropped']
+    if mode == 'lockstep':
+        assert counters['sim_node.degraded_slots'] > 0 and counters['sim_node.lockstep_timeouts'] == 1
+    else:
+        assert counters['sim_node.late_slots'] > 0
+    if victim == 'tracker_node':
+        assert summary['planner_failsafe_slots'] > 0  # the planner held while Bob's prediction was gone
+    # Tracking is back to normal well before the end.
+    normal = rmse(tracking_errors(reference), LAST_80)
+    assert rmse(tracking_errors(by_slot), LAST_80) <= 2.0 * normal
+
+
+@pytest.mark.slow
+def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference):
+    """The simulator waits (long lockstep timeout): the new tracker re-runs its inputs' history
+    from a feedback slot and reaches the very state it had, so the flight equals the fault-free one."""
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '120', '--respawn-delay-s', '0.5')
+    run.wait_for(f'sim: slot {KILL_AT}/')
+    run.kill_child('tracker_node')
+    assert run.finish() == 0, run.output
+    by_slot = bag_by_slot(run.run_dir / 'bag')
+    summary = check_flight(run.run_dir, SLOTS, by_slot)
+    assert summary['late_or_dropped']['sim_node.degraded_slots'] == 0
+    assert summary['late_or_dropped']['tracker_node.catch_up_slots'] >= KILL_AT - 10
+    assert summary['late_or_dropped']['tracker_node.stale_input'] == 0
+    for topic in ('/isac/bob/predicted', '/isac/uav/waypoint', '/isac/uav/pose'):
+        got = {n: xy(m[0]).tolist() for n, m in by_slot[topic].items()}
+        want = {n: xy(m[0]).tolist() for n, m in reference[topic].items()}
+        assert got == want, topic
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('signum, status', [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_a_signal_stops_the_run_cleanly(tmp_path, signum, status):
+    run = RunProcess(tmp_path, '--slots', '5000', timeout_s=120.0)
+    run.wait_for('sim: slot 50/')
+    children = child_pids(run.proc.pid)
+    assert set(children) == {'record', 'sim_node', *ONBOARD}
+    run.proc.send_signal(signum)
+    assert run.finish() == status, run.output
+    assert not [name for name, pid in children.items() if alive(pid)]
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert 50 <= summary['slots'] < 5000
+    assert summary['process_exit_codes'] == {name: 0 for name in children}
+    assert (run.run_dir / 'bag' / 'metadata.yaml').is_file()
+    assert sum(1 for _ in read_messages(run.run_dir / 'bag', ['/isac/uav/pose'])) == summary['slots']
+
+
+@pytest.mark.slow
+def test_a_killed_recorder_continues_the_bag_in_a_second_file(tmp_path):
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), timeout_s=240.0)
+    run.wait_for(f'sim: slot {KILL_AT}/')
+    run.kill_child('record')
+    assert run.finish() == 0, run.output
+    bag = run.run_dir / 'bag'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == ['bag_0.mcap', 'bag_1.mcap']
+    assert [f['path'] for f in meta['files']] == ['bag_0.mcap', 'bag_1.mcap']
+    poses = bag_by_slot(bag)['/isac/uav/pose']
+    assert all(len(v) == 1 for v in poses.values())  # the second file does not repeat the first
+    assert min(poses) == 0 and max(poses) == SLOTS - 1  # a gap, not an end
+    assert meta['message_count'] == sum(1 for _ in read_messages(bag))
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert [r['node'] for r in summary['restarts']] == ['record']
+
+
+@pytest.mark.slow
+def test_a_node_past_its_restarts_stops_the_run_naming_it(tmp_path):
+    run = RunProcess(tmp_path, '--slots', '3000', '--max-restarts', '1', '--respawn-delay-s', '0.2',
+                     '--lockstep-timeout-s', '1', timeout_s=120.0)
+    run.wait_for('sim: slot 50/')
+    first = run.kill_child('planner_node')
+    run.wait_for('lockstep again')  # the restarted planner is back in the loop
+    second = run.kill_child('planner_node')
+    assert second != first
+    children = child_pids(run.proc.pid)
+    assert run.finish() == 1, run.output
+    assert 'planner_node exited with signal SIGKILL and has used all 1 restarts' in run.output
+    assert not [name for name, pid in children.items() if alive(pid)]
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert summary['exit_status'] == 1 and [r['node'] for r in summary['restarts']] == ['planner_node']
+
+
+@pytest.mark.slow
+def test_no_respawn_stops_at_the_first_death(tmp_path):
+    run = RunProcess(tmp_path, '--slots', '3000', '--no-respawn', timeout_s=120.0)
+    run.wait_for('sim: slot 50/')
+    run.kill_child('sensing_node')
+    assert run.finish() == 1, run.output
+    assert 'sensing_node exited with signal SIGKILL and respawn is off' in run.output
+
+
+@pytest.mark.parametrize('package, name', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
+                                           ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node')])
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
+    proc = subprocess.Popen([exe(package, name)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        time.sleep(2.0)  # up and spinning: nothing here depends on how long it took
+        assert proc.poll() is None, proc.communicate()[0]
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out and 'RuntimeError' not in out, out
+
+
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP])
+def test_the_recorder_closes_its_bag_on_a_stop_signal(tmp_path, signum):
+    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(tmp_path / 'bag')],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        time.sleep(2.0)
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0 and 'Traceback' not in out, out
+    assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
+
+
+@pytest.mark.parametrize('args, text', [(['--max-restarts', '-1'], '--max-restarts = -1'),
+                                         (['--respawn-delay-s', 'nan'], '--respawn-delay-s = nan'),
+                                         (['--lockstep-timeout-s', '0'], "'lockstep_timeout_s' = 0"),
+                                         (['--sim-netns', 'a'], 'go together')])
+def test_run_refuses_bad_supervision_settings(tmp_path, args, text):
+    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2 and text in result.stderr, result.stderr
+    assert not any(tmp_path.iterdir())

@@ -1,0 +1,113 @@
+"""SlotInbox: when a slot runs, whatever order its inputs come in (core, no rclpy)."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from isac_sensing.slots import SlotInbox
+
+PERIOD = 10
+
+
+def tracker_required(slot: int) -> set[str]:
+    return {'range', 'pose'} | ({'feedback'} if slot % PERIOD == 0 else set())
+
+
+def streams(first: int, last: int) -> dict[str, list[int]]:
+    """Each publisher's messages of slots first..last, in the order it sent them."""
+    return {'range': list(range(first, last + 1)), 'pose': list(range(first, last + 1)),
+            'feedback': [s for s in range(first, last + 1) if s % PERIOD == 0]}
+
+
+@st.composite
+def interleavings(draw):
+    """A restart's history bursts: every stream in order, the streams mixed in any way."""
+    first = draw(st.integers(0, 30))
+    last = first + draw(st.integers(0, 40))
+    pending = {kind: list(slots) for kind, slots in streams(first, last).items() if slots}
+    order = []
+    while pending:
+        kind = draw(st.sampled_from(sorted(pending)))
+        order.append((kind, pending[kind].pop(0)))
+        if not pending[kind]:
+            del pending[kind]
+    return first, last, order
+
+
+@settings(max_examples=300, deadline=None)
+@given(interleavings())
+def test_history_replays_slot_by_slot_whatever_the_interleaving(case):
+    """On sim time, with give-ups not yet enabled, every slot runs with exactly its own inputs and
+    in slot order, for any mix of in-order streams: the exact catch-up of a restarted tracker."""
+    first, last, order = case
+    inbox = SlotInbox(tracker_required, follows_clock=True)
+    inbox.set_clock(last + 1)
+    released = []
+    for kind, slot in order:
+        inbox.put(slot, kind, (kind, slot))
+        released += inbox.pop_ready()
+    assert [s for s, _ in released] == list(range(first, last + 1))
+    for slot, inputs in released:
+        assert inputs == {kind: (kind, slot) for kind in tracker_required(slot)}
+
+
+def test_a_node_on_sim_time_acts_on_nothing_before_the_clock():
+    inbox = SlotInbox(lambda s: {'a'}, follows_clock=True)
+    inbox.put(3, 'a', 1)
+    assert inbox.pop_ready() == []
+    inbox.set_clock(3)
+    assert inbox.pop_ready() == [(3, {'a': 1})]
+
+
+def test_a_stream_that_has_moved_on_will_not_deliver_the_missing_slot():
+    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True)
+    inbox.set_clock(0)
+    inbox.put(1, 'a', 'a1')
+    inbox.put(1, 'b', 'b1')
+    inbox.put(2, 'a', 'a2')
+    assert [s for s, _ in inbox.pop_ready()] == [1]
+    inbox.put(3, 'b', 'b3')  # b skipped slot 2: slot 2 runs without it
+    assert inbox.pop_ready() == [(2, {'a': 'a2'})]
+
+
+def test_the_clock_gives_up_a_past_slot_only_once_enabled():
+    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True)
+    inbox.put(5, 'a', 'x')
+    inbox.set_clock(7)
+    assert inbox.pop_ready() == []  # a restarted node may still be receiving b's history
+    inbox.enable_give_up()
+    assert inbox.pop_ready() == [(5, {'a': 'x'})]
+
+
+def test_the_planner_lead_puts_its_slot_one_past_its_data():
+    inbox = SlotInbox(lambda s: {'pose', 'predicted'}, lead=1, follows_clock=True)
+    inbox.enable_give_up()
+    inbox.put(6, 'pose', 'q5')  # planning slot 6 from q[5]
+    inbox.set_clock(5)
+    assert not inbox.is_past(6) and inbox.pop_ready() == []
+    inbox.set_clock(6)  # slot 6 is being flown without this plan
+    assert inbox.is_past(6) and inbox.pop_ready() == [(6, {'pose': 'q5'})]
+
+
+def test_on_wall_time_a_later_complete_slot_releases_an_earlier_one():
+    inbox = SlotInbox(lambda s: {'a', 'b'})
+    inbox.put(1, 'a', 1)
+    inbox.put(2, 'a', 2)
+    inbox.put(2, 'b', 2)
+    assert [s for s, _ in inbox.pop_ready()] == [1, 2]
+
+
+def test_a_stale_input_is_dropped_but_shows_its_stream_is_alive():
+    inbox = SlotInbox(lambda s: {'a'})
+    inbox.put(4, 'a', 1)
+    inbox.pop_ready()
+    assert not inbox.put(4, 'b', 2) and inbox.stale_dropped == 1
+    assert inbox.newest['b'] == 4
+
+
+def test_the_clock_never_goes_back():
+    inbox = SlotInbox(lambda s: {'a'}, follows_clock=True)
+    inbox.set_clock(9)
+    inbox.set_clock(3)
+    assert inbox.clock_slot == 9
