@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-ALL = ['tracker', 'planner', 'graph', 'batch']
+ALL = ['tracker', 'planner', 'graph', 'batch', 'faults']
 
 
 def main(argv: list[str]) -> int:

@@ -16,6 +16,7 @@ import numpy as np
 
 from conftest import INSTALL
 from isac_bringup.bag import read_messages
+from isac_bringup.summary import tracking_errors, window_rmse
 from isac_sensing.slots import slot_of
 
 DT = 0.1
@@ -134,13 +135,6 @@ def xy(msg) -> np.ndarray:
     return np.array([pose.position.x, pose.position.y])
 
 
-def tracking_errors(by_slot: dict) -> dict[int, float]:
-    """Per slot, the distance between the tracker's x[n] and Bob's truth."""
-    state, truth = by_slot.get('/isac/bob/state', {}), by_slot['/isac/truth/bob']
-    return {n: float(np.linalg.norm(xy(state[n][0]) - xy(truth[n][0]))) for n in state if n in truth}
-
-
-def rmse(errors: dict[int, float], slots) -> float:
-    values = [errors[n] for n in slots if n in errors]
-    assert values, 'no tracked slot in the window'
-    return float(np.sqrt(np.mean(np.square(values))))
+def last_rmse(bag: pathlib.Path, slots: int, window: int) -> float:
+    """Tracking RMSE over the last ``window`` slots of a run of ``slots`` slots."""
+    return window_rmse(tracking_errors(bag, DT), slots - window, window)

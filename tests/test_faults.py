@@ -16,12 +16,11 @@ import yaml
 
 from isac_bringup.bag import read_messages
 from isac_sensing.params import SystemParams
-from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, rmse, tracking_errors, xy
+from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, xy
 
 SYSTEM = SystemParams()
 SLOTS = 300
 KILL_AT = 100
-LAST_80 = range(SLOTS - 80, SLOTS)
 ONBOARD = ['sensing_node', 'tracker_node', 'planner_node']
 
 
@@ -31,7 +30,12 @@ def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp('reference')
     run = RunProcess(out, '--slots', str(SLOTS))
     assert run.finish() == 0, run.output
-    return bag_by_slot(out / 'latest' / 'bag')
+    return out / 'latest' / 'bag'
+
+
+@pytest.fixture(scope='module')
+def reference_by_slot(reference):
+    return bag_by_slot(reference)
 
 
 def check_flight(run_dir, slots: int, by_slot: dict) -> dict:
@@ -81,12 +85,11 @@ def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim
     if victim == 'tracker_node':
         assert summary['planner_failsafe_slots'] > 0  # the planner held while Bob's prediction was gone
     # Tracking is back to normal well before the end.
-    normal = rmse(tracking_errors(reference), LAST_80)
-    assert rmse(tracking_errors(by_slot), LAST_80) <= 2.0 * normal
+    assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
 
 
 @pytest.mark.slow
-def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference):
+def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference_by_slot):
     """The simulator waits (long lockstep timeout): the new tracker re-runs its inputs' history
     from a feedback slot and reaches the very state it had, so the flight equals the fault-free one."""
     run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '120', '--respawn-delay-s', '0.5')
@@ -100,7 +103,7 @@ def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference):
     assert summary['late_or_dropped']['tracker_node.stale_input'] == 0
     for topic in ('/isac/bob/predicted', '/isac/uav/waypoint', '/isac/uav/pose'):
         got = {n: xy(m[0]).tolist() for n, m in by_slot[topic].items()}
-        want = {n: xy(m[0]).tolist() for n, m in reference[topic].items()}
+        want = {n: xy(m[0]).tolist() for n, m in reference_by_slot[topic].items()}
         assert got == want, topic
 
 
@@ -165,12 +168,9 @@ def test_no_respawn_stops_at_the_first_death(tmp_path):
     assert 'sensing_node exited with signal SIGKILL and respawn is off' in run.output
 
 
-@pytest.mark.parametrize('package, name', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
-                                           ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node')])
-@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
-def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
-    proc = subprocess.Popen([exe(package, name)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+def stop_with(cmd: list[str], signum: int) -> tuple[int, str]:
+    """Start an installed entry point, let it come up, send it ``signum``; its status and output."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         time.sleep(2.0)  # up and spinning: nothing here depends on how long it took
         assert proc.poll() is None, proc.communicate()[0]
@@ -180,32 +180,20 @@ def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 0, out
+    return proc.returncode, out
+
+
+@pytest.mark.parametrize('package, name', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
+                                           ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node')])
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
+    status, out = stop_with([exe(package, name)], signum)
+    assert status == 0, out
     assert 'Traceback' not in out and 'RuntimeError' not in out, out
 
 
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP])
 def test_the_recorder_closes_its_bag_on_a_stop_signal(tmp_path, signum):
-    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(tmp_path / 'bag')],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        time.sleep(2.0)
-        proc.send_signal(signum)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0 and 'Traceback' not in out, out
+    status, out = stop_with([exe('isac_bringup', 'record'), '--out', str(tmp_path / 'bag')], signum)
+    assert status == 0 and 'Traceback' not in out, out
     assert (tmp_path / 'bag' / 'metadata.yaml').is_file()
-
-
-@pytest.mark.parametrize('args, text', [(['--max-restarts', '-1'], '--max-restarts = -1'),
-                                         (['--respawn-delay-s', 'nan'], '--respawn-delay-s = nan'),
-                                         (['--lockstep-timeout-s', '0'], "'lockstep_timeout_s' = 0"),
-                                         (['--sim-netns', 'a'], 'go together')])
-def test_run_refuses_bad_supervision_settings(tmp_path, args, text):
-    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True,
-                            text=True, timeout=60)
-    assert result.returncode == 2 and text in result.stderr, result.stderr
-    assert not any(tmp_path.iterdir())

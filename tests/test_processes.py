@@ -161,7 +161,11 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
 
 @pytest.mark.parametrize('args, text', [(['--set', 'planner.alpha=2'], "'alpha' = 2"),
                                          (['--set', 'alpha=0.5'], 'expected SECTION.NAME=VALUE'),
-                                         (['--scenario', '/nonexistent.yaml'], 'does not exist')])
+                                         (['--scenario', '/nonexistent.yaml'], 'does not exist'),
+                                         (['--max-restarts', '-1'], '--max-restarts = -1'),
+                                         (['--respawn-delay-s', 'nan'], '--respawn-delay-s = nan'),
+                                         (['--lockstep-timeout-s', '0'], "'lockstep_timeout_s' = 0"),
+                                         (['--sim-netns', 'a'], 'go together')])
 def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text):
     result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True,
                             text=True, timeout=60)

@@ -235,8 +235,9 @@ def main(argv: list[str] | None = None) -> int:
     sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env
     if args.sim_netns:
         # Inside a network namespace of its own, a process's subnet is the veth link to the other
-        # namespace and nothing else: discovery goes across that link only.
-        split = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET')
+        # namespace and nothing else: discovery goes across that link only. UDP only: processes of
+        # one machine would otherwise exchange data through shared memory, around the link.
+        split = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
         sim_prefix, onboard_prefix = ['ip', 'netns', 'exec', args.sim_netns], ['ip', 'netns', 'exec', args.onboard_netns]
         sim_env = onboard_env = split
     print(f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "

@@ -169,3 +169,29 @@ def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, e
     fig.tight_layout()
     fig.savefig(out_dir / 'rates.png', dpi=120)
     plt.close(fig)
+
+
+def tracking_errors(bag: pathlib.Path, slot_s: float) -> dict[int, float]:
+    """Per slot, the distance between the tracker's x[n] (/isac/bob/state) and Bob's truth."""
+    state, truth = {}, {}
+    for topic, _, _, msg, _ in read_messages(bag, ['/isac/bob/state', '/isac/truth/bob']):
+        (state if topic == '/isac/bob/state' else truth)[_slot(msg, slot_s)] = _xy(msg)
+    return {n: float(np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1])) for n in state if n in truth}
+
+
+def window_rmse(errors: dict[int, float], first: int, window: int) -> float:
+    values = [errors[n] for n in range(first, first + window) if n in errors]
+    return float(np.sqrt(np.mean(np.square(values)))) if values else float('inf')
+
+
+def recovery_slot(errors: dict[int, float], normal: dict[int, float], after: int, last: int, window: int,
+                  factor: float = 2.0) -> int | None:
+    """The first slot at or after ``after`` from which the tracking RMSE over every following window
+    (a tracking period, say) stays within ``factor`` times the fault-free run's over the same window;
+    None if it never does before ``last``. A slot the tracker did not report counts as not recovered."""
+    starts = range(after, last - window + 2)
+    ok = [window_rmse(errors, k, window) <= factor * window_rmse(normal, k, window) for k in starts]
+    for i, k in enumerate(starts):
+        if all(ok[i:]):
+            return k
+    return None

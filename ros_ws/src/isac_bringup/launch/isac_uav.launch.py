@@ -6,6 +6,12 @@ record every topic with rosbag2's MCAP storage: ros2 bag record -s mcap), sim:=f
 the onboard nodes, e.g. against MAVROS: remap /isac/uav/waypoint to /mavros/setpoint_position/local
 and feed /isac/uav/pose from /mavros/local_position/pose).
 
+The onboard nodes are respawned by launch when they die (respawn:=true, after RESPAWN_DELAY_S = 1 s,
+as `run` does for the pip install), and follow the simulator's /clock when sim:=true, so that a
+restarted node catches up from its inputs' history without acting on past slots. Their own
+failsafes (the planner holds and reports ERROR on /diagnostics when Bob's prediction goes stale)
+need no supervisor.
+
 Needs the launch and launch_ros packages of a ROS install; the pip-installed toolchain of this
 repository has neither, which is why `run` (isac_bringup/run.py) exists beside this file.
 """
@@ -16,8 +22,10 @@ from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
+
+RESPAWN_DELAY_S = 1.0  # as run's --respawn-delay-s default
 
 
 def generate_launch_description():
@@ -30,9 +38,13 @@ def generate_launch_description():
     params = LaunchConfiguration('params')
     extra = [params]
 
+    use_sim_time = PythonExpression(["'", LaunchConfiguration('sim'), "'.lower() == 'true'"])
+
     def onboard(package, executable):
         return Node(package=package, executable=executable, name=executable, output='screen',
-                    parameters=default_params + extra)
+                    parameters=default_params + extra + [{'use_sim_time': use_sim_time}],
+                    respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
+                    respawn_delay=RESPAWN_DELAY_S)
 
     return LaunchDescription([
         DeclareLaunchArgument('scenario', default_value=os.path.join(share['isac_sim'], 'scenarios',
@@ -40,6 +52,7 @@ def generate_launch_description():
         DeclareLaunchArgument('params', default_value=os.path.join(share['isac_sensing'], 'config', 'system.yaml')),
         DeclareLaunchArgument('record', default_value='false'),
         DeclareLaunchArgument('sim', default_value='true'),
+        DeclareLaunchArgument('respawn', default_value='true', description='restart an onboard node that dies'),
         onboard('isac_sensing', 'sensing_node'),
         onboard('isac_tracker', 'tracker_node'),
         onboard('isac_planner', 'planner_node'),

@@ -1,0 +1,121 @@
+"""The two-host split: sim_node and the recorder in one network namespace, the onboard nodes in
+another, joined by a veth pair whose addresses exist only inside them. DDS discovers across that
+link alone (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET inside the namespaces) and carries the data over
+UDP (no shared memory), as between an onboard computer and a ground station.
+
+Needs root (CI runs as root); skipped with the reason where namespaces cannot be made. Every
+namespace and link made here is deleted again."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import subprocess
+
+import pytest
+
+from procutil import RunProcess, bag_by_slot, last_rmse, xy
+
+SLOTS = 100
+# TEST-NET-1 (RFC 5737): reserved for documentation, routed nowhere; here it exists only on the
+# veth pair inside the two namespaces.
+SIM_ADDR, ONBOARD_ADDR = '192.0.2.1', '192.0.2.2'
+
+
+def ip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(['ip', *args], capture_output=True, text=True, timeout=30)
+
+
+@contextlib.contextmanager
+def two_hosts():
+    if os.geteuid() != 0:
+        pytest.skip('network namespaces need root')
+    tag = str(os.getpid())
+    sim_ns, onboard_ns, sim_if, onboard_if = f'isac-s{tag}', f'isac-o{tag}', f'vs{tag}', f'vo{tag}'
+    made = []
+    try:
+        steps = [('netns', 'add', sim_ns), ('netns', 'add', onboard_ns),
+                 ('link', 'add', sim_if, 'type', 'veth', 'peer', 'name', onboard_if),
+                 ('link', 'set', sim_if, 'netns', sim_ns), ('link', 'set', onboard_if, 'netns', onboard_ns)]
+        for ns, dev, addr in ((sim_ns, sim_if, SIM_ADDR), (onboard_ns, onboard_if, ONBOARD_ADDR)):
+            steps += [('-n', ns, 'addr', 'add', f'{addr}/24', 'dev', dev), ('-n', ns, 'link', 'set', 'lo', 'up'),
+                      ('-n', ns, 'link', 'set', dev, 'up'),
+                      ('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', dev)]  # discovery's multicast
+        for step in steps:
+            result = ip(*step)
+            if result.returncode != 0:
+                pytest.skip(f"cannot build the two-host split: 'ip {' '.join(step)}': {result.stderr.strip()}")
+            if step[:2] == ('netns', 'add'):
+                made.append(step[2])
+        yield sim_ns, onboard_ns, sim_if
+    finally:
+        for ns in made:  # deleting a namespace deletes the veth end inside it, and so the pair
+            ip('netns', 'del', ns)
+
+
+def link_bytes(ns: str, dev: str) -> int:
+    stats = json.loads(ip('-n', ns, '-s', '-j', 'link', 'show', dev).stdout)[0]['stats64']
+    return stats['rx']['bytes'] + stats['tx']['bytes']
+
+
+@pytest.fixture(scope='module')
+def loopback(tmp_path_factory):
+    out = tmp_path_factory.mktemp('loopback')
+    run = RunProcess(out, '--slots', str(2 * SLOTS))
+    assert run.finish() == 0, run.output
+    return out / 'latest' / 'bag'
+
+
+def flown(by_slot, slots: int) -> dict:
+    """Where the UAV was, was sent and where Bob was predicted, over the first ``slots`` slots (a
+    longer run of the same seed flies the same first slots)."""
+    return {topic: {n: xy(m[0]).tolist() for n, m in by_slot[topic].items() if n < slots}
+            for topic in ('/isac/uav/pose', '/isac/uav/waypoint', '/isac/bob/predicted')}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('mode', [[], ['--realtime']], ids=['lockstep', 'realtime'])
+def test_the_split_graph_flies_as_on_loopback(tmp_path, loopback, mode):
+    with two_hosts() as (sim_ns, onboard_ns, sim_if):
+        before = link_bytes(sim_ns, sim_if)
+        run = RunProcess(tmp_path, '--slots', str(SLOTS), '--sim-netns', sim_ns, '--onboard-netns', onboard_ns,
+                         *mode, timeout_s=240.0)
+        assert run.finish() == 0, run.output
+        carried = link_bytes(sim_ns, sim_if) - before
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert summary['late_or_dropped']['sim_node.late_slots'] == 0, 'a waypoint came late: not the same flight'
+    assert carried > 100_000  # the graph's traffic went across the link (about 1 KB a message)
+    assert flown(bag_by_slot(run.run_dir / 'bag'), SLOTS) == flown(bag_by_slot(loopback), SLOTS)
+
+
+@pytest.mark.slow
+def test_a_tracker_killed_on_the_onboard_side_recovers_across_the_link(tmp_path, loopback):
+    with two_hosts() as (sim_ns, onboard_ns, _):
+        run = RunProcess(tmp_path, '--slots', str(2 * SLOTS), '--sim-netns', sim_ns, '--onboard-netns', onboard_ns,
+                         '--lockstep-timeout-s', '1', '--respawn-delay-s', '3', timeout_s=240.0)
+        run.wait_for('sim: slot 50/')
+        run.kill_child('tracker_node')
+        assert run.finish() == 0, run.output
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert summary['slots'] == 2 * SLOTS and [r['node'] for r in summary['restarts']] == ['tracker_node']
+    assert summary['late_or_dropped']['sim_node.degraded_slots'] > 0
+    assert last_rmse(run.run_dir / 'bag', 2 * SLOTS, 40) <= 2.0 * last_rmse(loopback, 2 * SLOTS, 40)
+
+
+@pytest.mark.slow
+def test_a_lossy_delayed_link_where_netem_exists(tmp_path):
+    """20 ms delay and 5 % loss on the link, in real time: reports the fraction of waypoints on time.
+    This kernel may have no netem qdisc; then the test says so and is skipped."""
+    with two_hosts() as (sim_ns, onboard_ns, sim_if):
+        result = ip('netns', 'exec', sim_ns, 'tc', 'qdisc', 'add', 'dev', sim_if, 'root', 'netem', 'delay', '20ms',
+                    'loss', '5%')
+        if result.returncode != 0:
+            pytest.skip(f'no netem here: tc says {result.stderr.strip()!r}; delay and loss cannot be injected')
+        run = RunProcess(tmp_path, '--slots', str(SLOTS), '--sim-netns', sim_ns, '--onboard-netns', onboard_ns,
+                         '--realtime', timeout_s=240.0)
+        assert run.finish() == 0, run.output
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    late = summary['late_or_dropped']['sim_node.late_slots']
+    print(f'20 ms delay, 5 % loss: {1 - late / (SLOTS - 1):.1%} of waypoints on time')
+    assert summary['slots'] == SLOTS
