@@ -15,6 +15,7 @@ from struct import error as struct_error
 from dataclasses import dataclass, field
 
 import yaml
+from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
 
 _BUILTINS = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
@@ -263,12 +264,8 @@ def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:
         return None
 
 
-def _read_errors():
-    from mcap.exceptions import McapError
-    return (McapError, EOFError, ValueError, struct_error)
-
-
-_READ_ERRORS = _read_errors()
+# What the mcap readers raise on a file cut short or damaged.
+_READ_ERRORS = (McapError, EOFError, ValueError, struct_error)
 
 
 def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded: bool = False):

@@ -16,7 +16,6 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .qos import CLOCK_QOS
-from .ros_convert import slot_of_header
 from .slots import SlotInbox, slot_of
 
 
@@ -47,12 +46,9 @@ class SlotNode(Node):
         self._inputs.append(sub)
         return sub
 
-    def slot_of(self, msg) -> int:
-        return slot_of_header(msg.header, self.slot_s)
-
     @property
     def slot_s(self) -> float:
-        return self.system.slot_s
+        return self.system.slot_s  # every subclass declares its SystemParams as self.system
 
     def on_clock(self, msg: Clock) -> None:
         slot = slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, self.slot_s)
