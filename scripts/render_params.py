@@ -11,7 +11,7 @@ import argparse
 import pathlib
 import sys
 
-from isac_sensing.params import PlannerParams, SystemParams, TrackerParams, render_yaml
+from isac_sensing.params import InboxParams, PlannerParams, SystemParams, TrackerParams, render_yaml
 
 TOP = pathlib.Path(__file__).resolve().parent.parent
 SRC = TOP / 'ros_ws' / 'src'
@@ -20,6 +20,7 @@ SRC = TOP / 'ros_ws' / 'src'
 def config_files() -> dict[pathlib.Path, list]:
     files = {
         SRC / 'isac_sensing' / 'config' / 'system.yaml': [('/**', SystemParams)],
+        SRC / 'isac_sensing' / 'config' / 'inbox.yaml': [('/**', InboxParams)],
         SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [('tracker_node', TrackerParams)],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }

@@ -205,3 +205,39 @@ def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
         out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
+
+
+def test_an_integer_for_a_floating_point_parameter_is_taken_as_ros2_param_set_sends_it():
+    with ros_context() as ctx:
+        h = Harness(ctx, overrides=[Parameter('alpha', value=1)])  # -p alpha:=1 at start
+        assert h.node.params.alpha == 1.0 and isinstance(h.node.params.alpha, float)
+        result = h.node.set_parameters([Parameter('alpha', value=0)])  # ros2 param set /planner_node alpha 0
+        assert result[0].successful and h.node.params.alpha == 0.0
+        for bad, text in ((Parameter('alpha', value=2), "'alpha' = 2"), (Parameter('alpha', value='high'), 'str'),
+                          (Parameter('alpha', value=True), 'bool')):
+            refused = h.node.set_parameters([bad])[0]
+            assert not refused.successful and text in refused.reason, refused.reason
+        assert h.node.params.alpha == 0.0
+        h.close()
+
+
+def test_an_eve_path_from_outside_is_checked_before_it_is_believed():
+    with ros_context() as ctx:
+        h = Harness(ctx)  # the harness's path is in use
+        in_use = h.node.eve_path
+        h.slot(0, np.array([500.0, 500.0]), np.array([300.0, 300.0]))  # slot 1 planned: it is flown
+        long_path = eve_path_msg(slots=h.node.params.max_eve_path_poses + 1)
+        backwards = eve_path_msg(slots=5)
+        backwards.poses = backwards.poses[::-1]
+        outside = eve_path_msg(slots=5, start=(2000.0, 300.0))
+        moved = eve_path_msg(slots=200, start=(100.0, 100.0))  # Eve somewhere else on slots already flown
+        for msg, counter, count in ((long_path, 'eve_path_invalid', 1), (backwards, 'eve_path_invalid', 2),
+                                    (outside, 'eve_path_invalid', 3), (moved, 'eve_path_conflict', 1)):
+            h.eve_pub.publish(msg)
+            spin_until(h.executor, lambda: h.node.bad_input[counter] == count)
+            assert h.node.eve_path is in_use
+        later = eve_path_msg(slots=400)  # the same path, longer: agrees on what was flown, accepted
+        h.eve_pub.publish(later)
+        spin_until(h.executor, lambda: h.node.eve_path is not in_use)
+        assert len(h.node.eve_path.times_s) == 400
+        h.close()

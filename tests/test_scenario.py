@@ -100,3 +100,43 @@ def test_world_is_deterministic_for_a_seed_and_feeds_back_each_period():
         a.advance(None)
         b.advance(None)
     np.testing.assert_array_equal(a.bob_state, b.bob_state)
+
+
+def test_a_nested_override_changes_only_the_fields_it_names():
+    nested = load_scenario(None, {'run': {'seed': 4}})
+    dotted = load_scenario(None, {'run.seed': 4})
+    default = load_scenario()
+    assert nested.run.seed == dotted.run.seed == 4
+    assert nested.run.slots == default.run.slots == 300  # not reset to the built-in default
+    assert nested.run == dotted.run
+
+
+def test_scenario_files_are_bounded_before_they_are_parsed(tmp_path):
+    from isac_sim.world import MAX_SCENARIO_BYTES, MAX_SCENARIO_DEPTH
+    deep = tmp_path / 'deep.yaml'
+    deep.write_text('a: ' + '{b: ' * 3000 + '1' + '}' * 3000 + '\n')
+    with pytest.raises(ParameterError, match=f'nests deeper than {MAX_SCENARIO_DEPTH} levels'):
+        load_scenario(deep)
+    big = tmp_path / 'big.yaml'
+    big.write_text('bob_turns:\n' + '  - {slot: 1, velocity_mps: [1.0, 1.0]}\n' * (MAX_SCENARIO_BYTES // 30))
+    with pytest.raises(ParameterError, match=f'at most {MAX_SCENARIO_BYTES} are read'):
+        load_scenario(big)
+    bomb = tmp_path / 'bomb.yaml'
+    bomb.write_text('a: &a [1, 1, 1]\nb: &b [*a, *a, *a]\nbob_turns: [*b, *b]\n')
+    with pytest.raises(ParameterError, match='aliases'):
+        load_scenario(bomb)
+    listed = tmp_path / 'list.yaml'
+    listed.write_text('- 1\n- 2\n')
+    with pytest.raises(ParameterError, match='must hold a mapping, got list'):
+        load_scenario(listed)
+
+
+def test_a_long_value_is_never_echoed_in_full(tmp_path):
+    path = tmp_path / 'long.yaml'
+    path.write_text('bob_start_xy: [' + ', '.join(['1.0'] * 20000) + ']\n')
+    with pytest.raises(ParameterError) as err:
+        load_scenario(path)
+    assert len(str(err.value)) < 400 and 'characters)' in str(err.value)
+    path.write_text('name: ' + 'x' * 5000 + '\n')
+    with pytest.raises(ParameterError, match="'name' = 'xxxx"):
+        load_scenario(path)

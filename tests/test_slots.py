@@ -102,7 +102,7 @@ def test_a_stale_input_is_dropped_but_shows_its_stream_is_alive():
     inbox = SlotInbox(lambda s: {'a'})
     inbox.put(4, 'a', 1)
     inbox.pop_ready()
-    assert not inbox.put(4, 'b', 2) and inbox.stale_dropped == 1
+    assert inbox.put(4, 'b', 2) == 'stale' and inbox.stale_dropped == 1
     assert inbox.newest['b'] == 4
 
 
@@ -111,3 +111,43 @@ def test_the_clock_never_goes_back():
     inbox.set_clock(9)
     inbox.set_clock(3)
     assert inbox.clock_slot == 9
+
+
+def test_an_input_far_ahead_is_refused_and_the_inbox_stays_bounded():
+    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True, window=50)
+    inbox.set_clock(10)
+    assert inbox.put(60, 'a', 1) is None  # 50 ahead: the edge of the window
+    assert inbox.put(61, 'a', 1) == 'future'
+    for slot in range(5000):  # a flood of one kind, slots 0..4999
+        inbox.put(slot, 'b', slot)
+    assert len(inbox.pending) <= 4 * inbox.window
+    assert inbox.future_dropped == 1 + (5000 - 61)
+
+
+def test_a_clock_that_jumps_far_ahead_is_ignored():
+    inbox = SlotInbox(lambda s: {'a'}, follows_clock=True, window=50)
+    inbox.set_clock(10)
+    assert not inbox.set_clock(10_000) and inbox.clock_slot == 10
+    assert inbox.set_clock(11) and inbox.clock_slot == 11
+
+
+def test_a_bogus_first_input_from_far_ahead_is_pruned_and_does_not_mark_streams_done():
+    inbox = SlotInbox(lambda s: {'range', 'pose'}, follows_clock=True, window=50)
+    assert inbox.put(10 ** 9, 'range', 1.0) is None  # nothing to measure it against yet
+    inbox.put(5, 'pose', 'q5')
+    inbox.set_clock(5)
+    # The stream's claim of slot 10^9 is implausible: slot 5 still waits for its own range.
+    assert inbox.pop_ready() == [] and 10 ** 9 not in inbox.pending
+    inbox.put(5, 'range', 2.0)
+    assert inbox.pop_ready() == [(5, {'pose': 'q5', 'range': 2.0})]
+
+
+def test_a_repeat_that_differs_from_the_first_is_counted_as_conflicting():
+    import numpy as np
+    inbox = SlotInbox(lambda s: {'a', 'b'})
+    assert inbox.put(3, 'a', np.array([1.0, np.nan])) is None
+    assert inbox.put(3, 'a', np.array([1.0, np.nan])) == 'duplicate'  # DDS history again: the same
+    assert inbox.put(3, 'a', np.array([1.0, 2.0])) == 'conflicting'
+    assert inbox.conflicting == 1 and inbox.pending[3]['a'][0] == 1.0  # the first stands
+    echoes = np.zeros(2, dtype=[('delay', '<f8'), ('snr', '<f4')])
+    assert inbox.put(3, 'b', echoes) is None and inbox.put(3, 'b', echoes.copy()) == 'duplicate'

@@ -11,11 +11,9 @@ import collections
 import hashlib
 import pathlib
 import re
-from struct import error as struct_error
 from dataclasses import dataclass, field
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
 
 _BUILTINS = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
@@ -177,19 +175,66 @@ def _file_index(path: pathlib.Path) -> int:
     return int(match.group(1)) if match else 0
 
 
-def storage_files(folder: pathlib.Path) -> list[pathlib.Path]:
-    """The bag's .mcap files in recording order: as metadata.yaml lists them, else by index."""
+MAX_METADATA_BYTES = 1 << 20
+SUPPORTED_VERSIONS = range(1, 10)  # rosbag2 metadata versions read here (Jazzy writes 9)
+
+
+def _inside(folder: pathlib.Path, path: pathlib.Path) -> bool:
+    """``path`` is a regular file that lies in ``folder`` itself, also once every link is followed."""
+    try:
+        return path.resolve(strict=True).parent == folder.resolve(strict=True) and path.resolve().is_file()
+    except (OSError, RuntimeError):
+        return False
+
+
+def read_metadata(folder: pathlib.Path) -> dict | None:
+    """The checked ``rosbag2_bagfile_information`` of a bag folder, None without a metadata.yaml.
+
+    Raises :class:`BagError` for one that cannot be trusted: too large, not YAML, a version not
+    read here, or storage files that are absolute, climb out with '..', or are links leaving the folder.
+    """
     folder = pathlib.Path(folder)
     meta = folder / 'metadata.yaml'
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
-            listed = [folder / name for name in info['relative_file_paths']]
-        except (yaml.YAMLError, KeyError, TypeError):
-            listed = []
-        if listed and all(f.is_file() for f in listed):
-            return listed
-    return sorted(folder.glob('*.mcap'), key=lambda f: (_file_index(f), f.name))
+    if not meta.exists():
+        return None
+    where = f'{meta}'
+    if not _inside(folder, meta) or meta.stat().st_size > MAX_METADATA_BYTES:
+        raise BagError(f'{where} is not a regular file of at most {MAX_METADATA_BYTES} bytes inside the bag folder')
+    try:
+        info = yaml.safe_load(meta.read_text(errors='replace'))
+    except (yaml.YAMLError, RecursionError):
+        raise BagError(f'{where} is not valid YAML') from None
+    info = info.get('rosbag2_bagfile_information') if isinstance(info, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{where} has no 'rosbag2_bagfile_information' mapping")
+    version = info.get('version')
+    if not isinstance(version, int) or isinstance(version, bool) or version not in SUPPORTED_VERSIONS:
+        raise BagError(f'{where}: version {repr(version)[:20]} is not one of {SUPPORTED_VERSIONS.start}..'
+                       f'{SUPPORTED_VERSIONS.stop - 1}')
+    names = info.get('relative_file_paths')
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise BagError(f'{where}: relative_file_paths must be a list of file names')
+    for name in names:
+        rel = pathlib.PurePosixPath(name)
+        if rel.is_absolute() or '..' in rel.parts or len(rel.parts) != 1:
+            raise BagError(f'{where}: storage file {name[:80]!r} is not a plain file name inside the bag folder')
+        if not _inside(folder, folder / name):
+            raise BagError(f'{where}: storage file {name[:80]!r} is missing, or a link that leaves the bag folder')
+    return info
+
+
+def storage_files(folder: pathlib.Path) -> list[pathlib.Path]:
+    """The bag's .mcap files in recording order: as metadata.yaml lists them (checked), else by
+    index. A file that is a link leaving the folder is refused."""
+    folder = pathlib.Path(folder)
+    info = read_metadata(folder)
+    if info is not None:
+        return [folder / name for name in info['relative_file_paths']]
+    files = sorted(folder.glob('*.mcap'), key=lambda f: (_file_index(f), f.name))
+    for path in files:
+        if not _inside(folder, path):
+            raise BagError(f'{path} is a link that leaves the bag folder: not read')
+    return files
 
 
 @dataclass
@@ -208,7 +253,7 @@ def file_stats(path: pathlib.Path) -> FileStats:
     with open(path, 'rb') as stream:
         try:
             summary = SeekingReader(stream).get_summary()
-        except _READ_ERRORS:
+        except Exception:  # a summary section cut short or damaged: count by reading instead
             summary = None
         if summary is not None and summary.statistics is not None:
             stats = summary.statistics
@@ -256,59 +301,154 @@ def bag_metadata(folder: pathlib.Path) -> dict:
 
 
 def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:
-    """Per storage file, the message count metadata.yaml gives (None without a readable one)."""
-    try:
-        info = yaml.safe_load((folder / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-        return {entry['path']: int(entry['message_count']) for entry in info['files']}
-    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError):
+    """Per storage file, the message count metadata.yaml gives (None without one)."""
+    info = read_metadata(folder)
+    if info is None:
         return None
+    counts = {}
+    for entry in info.get('files') or []:
+        if isinstance(entry, dict) and isinstance(entry.get('path'), str) and isinstance(entry.get('message_count'), int):
+            counts[entry['path']] = entry['message_count']
+    return counts
 
 
-# What the mcap readers raise on a file cut short or damaged.
-_READ_ERRORS = (McapError, EOFError, ValueError, struct_error)
 
 
-def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded: bool = False):
-    """(topic, type name, log time, cdr[, decoded]) of one storage file, in file order. A file cut
-    short raises :class:`BagError` unless ``allow_truncated``: then it ends at its last complete chunk."""
-    from mcap.reader import NonSeekingReader, SeekingReader
+MAX_RECORD_BYTES = 256 << 20  # no record of a bag of this graph comes near; a damaged length must not allocate
+
+
+@dataclass
+class FileRead:
+    """What reading one storage file met: messages read and skipped, damage with its offsets, and
+    whether the file was whole (its footer reached) and what its own summary announced."""
+
+    path: pathlib.Path
+    messages: int = 0
+    skipped_messages: int = 0
+    damage: list[str] = field(default_factory=list)
+    complete: bool = False
+    announced: int | None = None
+
+    def problems(self) -> list[str]:
+        out = list(self.damage)
+        if not self.complete and not self.damage:
+            out.append('it ends before its footer (cut short: the recorder was probably killed)')
+        if self.skipped_messages:
+            out.append(f'{self.skipped_messages} message(s) that do not decode were skipped')
+        if self.announced is not None and self.messages < self.announced:
+            out.append(f'{self.messages} messages read where its summary announces {self.announced}')
+        return out
+
+
+class _Position:
+    """A read-only file that tells how far it has been read (the offset of the next record)."""
+
+    def __init__(self, raw) -> None:
+        self._raw = raw
+        self.offset = 0
+
+    def read(self, n: int = -1) -> bytes:
+        data = self._raw.read(n)
+        self.offset += len(data)
+        return data
+
+    def readable(self) -> bool:
+        return True
+
+
+def _scan(path: pathlib.Path, report: FileRead, decoded: bool):
+    """(topic, type name, log time, cdr, decoded or None) of one storage file, record by record:
+    a damaged chunk is reported with its offset and skipped; damaged framing ends the file there."""
+    from mcap.records import Channel, Chunk, Footer, Message, Schema, Statistics
+    from mcap.stream_reader import StreamReader, breakup_chunk
     from mcap_ros2.decoder import DecoderFactory
-    with open(path, 'rb') as stream:
-        head = stream.read(8)
-        if head != b'\x89MCAP0\r\n':
-            raise BagError(f'{path} is not an MCAP file (it starts with {head!r})')
-        stream.seek(0)
-        factories = [DecoderFactory()] if decoded else []
+    schemas, channels, decoders = {}, {}, {}
+    factory = DecoderFactory()
+    with open(path, 'rb') as raw:
+        if raw.read(8) != b'\x89MCAP0\r\n':
+            raise BagError(f'{path} is not an MCAP file (no MCAP magic at its start)')
+        raw.seek(0)
+        stream = _Position(raw)
+        records = StreamReader(stream, emit_chunks=True, record_size_limit=MAX_RECORD_BYTES).records
+        start = 0
         try:
-            reader = SeekingReader(stream, decoder_factories=factories)
-            reader.get_summary()
-        except _READ_ERRORS as exc:
-            if not allow_truncated:
-                raise BagError(f'{path} is truncated or damaged ({type(exc).__name__}): the recorder was '
-                               'probably stopped without closing it; read it with allow_truncated (replay '
-                               '--allow-truncated) to get the messages up to its last complete chunk') from None
-            stream.seek(0)
-            reader = NonSeekingReader(stream, decoder_factories=factories)
-        try:
-            if decoded:
-                for schema, channel, message, msg in reader.iter_decoded_messages(log_time_order=False):
-                    yield channel.topic, schema.name, message.log_time, message.data, msg
-            else:
-                for schema, channel, message in reader.iter_messages(log_time_order=False):
-                    yield channel.topic, schema.name if schema else '', message.log_time, message.data
-        except _READ_ERRORS as exc:
-            if not allow_truncated:
-                raise BagError(f'{path} is damaged: {type(exc).__name__}: {exc}') from None
+            for record in records:
+                if isinstance(record, Chunk):
+                    try:
+                        inner = list(breakup_chunk(record, validate_crc=True))
+                    except Exception as exc:  # decompression and parsing of damaged bytes: any error
+                        report.damage.append(f'chunk at offset {start} is damaged ({type(exc).__name__}): skipped')
+                        inner = []
+                else:
+                    inner = [record]
+                for rec in inner:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        channels[rec.id] = rec
+                    elif isinstance(rec, Statistics):
+                        report.announced = rec.message_count
+                    elif isinstance(rec, Message):
+                        item = _message(rec, channels, schemas, decoders, factory, decoded)
+                        if item is None:
+                            report.skipped_messages += 1
+                            continue
+                        report.messages += 1
+                        yield item
+                    elif isinstance(rec, Footer):
+                        report.complete = not report.damage
+                start = stream.offset
+        except Exception as exc:  # the record framing itself is damaged or cut: nothing after it can be read
+            if not isinstance(exc, EOFError) and type(exc).__name__ != 'EndOfFile':
+                report.damage.append(f'unreadable from offset {start} on ({type(exc).__name__}): the rest is lost')
 
 
-def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False):
+def _message(rec, channels, schemas, decoders, factory, decoded: bool):
+    channel = channels.get(rec.channel_id)
+    schema = schemas.get(channel.schema_id) if channel is not None else None
+    if channel is None or schema is None:
+        return None
+    msg = None
+    if decoded:
+        try:
+            if channel.id not in decoders:
+                decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
+            msg = decoders[channel.id](rec.data)  # hostile bytes: the decoder may raise anything
+        except Exception:
+            return None
+    return channel.topic, schema.name, rec.log_time, rec.data, msg
+
+
+def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded: bool = False, expected: int | None = None,
+              reports: list[FileRead] | None = None):
+    """One storage file's messages. Unless ``allow_truncated``, a file that is cut short, damaged,
+    or short of the messages announced (by its summary or by metadata.yaml: ``expected``) raises
+    :class:`BagError` once read, naming what is wrong and where."""
+    report = FileRead(pathlib.Path(path))
+    if reports is not None:
+        reports.append(report)
+    for topic, type_name, log_ns, raw, msg in _scan(path, report, decoded):
+        yield (topic, type_name, log_ns, raw, msg) if decoded else (topic, type_name, log_ns, raw)
+    if expected is not None:
+        report.announced = max(report.announced or 0, expected)
+    problems = report.problems()
+    if expected is not None and report.messages >= expected and not report.damage and not report.skipped_messages:
+        problems = []  # cut short, but metadata.yaml counted it as it is: a recorder that was restarted
+    if problems and not allow_truncated:
+        raise BagError(f'{path} is truncated or damaged: ' + '; '.join(problems)
+                       + '; read it with allow_truncated (replay --allow-truncated) to get what is readable')
+
+
+def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False,
+                  reports: list[FileRead] | None = None):
     """Yields (topic, type_name, log_time_ns, decoded message, raw cdr) from a bag folder (every
     storage file, in order) or one .mcap file.
 
-    Raises :class:`BagError` for a missing or non-MCAP file, and for a truncated one (a recorder
-    that was killed) unless ``allow_truncated``: then it reads up to the last complete chunk. A
-    storage file that metadata.yaml lists is read as far as it goes (a recorder that was restarted
-    left it short, and the metadata counted it so); fewer messages than listed is an error.
+    Raises :class:`BagError` for a missing or non-MCAP file, for a bad metadata.yaml, and for a
+    file cut short or damaged, unless ``allow_truncated``: then it reads what is readable, skipping
+    damaged chunks. A storage file that metadata.yaml lists is read as far as it goes when the
+    metadata counted it so (a recorder that was restarted left it short). ``reports`` receives one
+    :class:`FileRead` per file: what was read, skipped, and announced.
     """
     bag = pathlib.Path(bag)
     if not bag.exists():
@@ -320,11 +460,7 @@ def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_t
     wanted = set(topics) if topics else None
     for path in files:
         expected = listed.get(path.name) if listed else None
-        read = 0
-        for topic, type_name, log_ns, raw, msg in _iter_raw(path, allow_truncated=allow_truncated or expected is not None,
-                                                            decoded=True):
-            read += 1
+        for topic, type_name, log_ns, raw, msg in _iter_raw(path, allow_truncated=allow_truncated, decoded=True,
+                                                            expected=expected, reports=reports):
             if wanted is None or topic in wanted:
                 yield topic, type_name, log_ns, msg, raw
-        if expected is not None and read < expected and not allow_truncated:
-            raise BagError(f'{path} holds {read} messages where metadata.yaml lists {expected}: it is damaged')

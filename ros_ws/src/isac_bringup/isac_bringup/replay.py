@@ -21,14 +21,15 @@ from rclpy.node import Node
 
 from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
 
-from .bag import BagError, read_messages
+from .bag import BagError, FileRead, read_messages
 from .topics import LATCHED_TOPICS, message_class
 
 
-def load(bag: str, topics: list[str] | None, allow_truncated: bool = False) -> list[tuple[str, str, int, bytes]]:
+def load(bag: str, topics: list[str] | None, allow_truncated: bool = False,
+         reports: list[FileRead] | None = None) -> list[tuple[str, str, int, bytes]]:
     """Every chosen message of the bag as (topic, type, log time, cdr), in log-time order."""
     messages = [(topic, type_name, log_ns, raw) for topic, type_name, log_ns, _, raw
-                in read_messages(bag, topics, allow_truncated=allow_truncated)]
+                in read_messages(bag, topics, allow_truncated=allow_truncated, reports=reports)]
     messages.sort(key=lambda m: m[2])
     if topics:
         missing = sorted(set(topics) - {m[0] for m in messages})
@@ -80,11 +81,19 @@ def main(args=None) -> int:
     if not options.rate > 0:
         print(f'error: --rate = {options.rate} must be > 0', file=sys.stderr)
         return 2
+    reports: list[FileRead] = []
     try:
-        messages = load(options.bag, options.topics, options.allow_truncated)
+        messages = load(options.bag, options.topics, options.allow_truncated, reports)
     except BagError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    # Under --allow-truncated what could be read is played; what could not is said, and the exit
+    # status is 1 when less was played than the bag announces (or a chunk was damaged).
+    incomplete = [(r.path, r.problems()) for r in reports if r.problems()]
+    for path, problems in incomplete:
+        print(f'warning: {path}: ' + '; '.join(problems), file=sys.stderr)
+    short = any(r.damage or r.skipped_messages or (r.announced is not None and r.messages < r.announced)
+                for r in reports)
     if not messages:
         print(f'error: {options.bag} holds no messages', file=sys.stderr)
         return 2
@@ -100,13 +109,14 @@ def main(args=None) -> int:
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
-        print(f'replayed {count} messages from {options.bag}', file=sys.stderr)
+        print(f'replayed {count} messages from {options.bag}' + (' (not all it announces)' if short else ''),
+              file=sys.stderr)
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 1 if short else 0
 
 
 if __name__ == '__main__':

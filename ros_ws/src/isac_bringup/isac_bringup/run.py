@@ -38,6 +38,9 @@ from isac_sensing.params import ParameterError
 NODES = [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'), ('isac_planner', 'planner_node')]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 STOP_WAIT_S = 10.0  # a child still there this long after its SIGINT is killed
+# A restarted recorder gets the transient-local history of each writer once it has matched it,
+# which DDS discovery can take ~2 s to do: until then stopping a node would lose its history.
+RECORDER_MATCH_S = 4.0
 
 
 def executable(package: str, name: str) -> str:
@@ -104,6 +107,7 @@ class Child:
     proc: subprocess.Popen | None = None
     restarts: int = 0
     restart_due: float | None = None
+    started_at: float = 0.0
     threads: list[threading.Thread] = field(default_factory=list)
 
 
@@ -130,6 +134,7 @@ class Supervisor:
         # children in order (nodes first, the recorder last) instead of all at once.
         child.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       env=child.env, start_new_session=True)
+        child.started_at = time.monotonic()
         thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo), daemon=True)
         thread.start()
         child.threads.append(thread)
@@ -159,7 +164,11 @@ class Supervisor:
         return None
 
     def stop_all(self) -> None:
-        """Nodes first, the recorder last, so that it keeps what they send on the way out."""
+        """Nodes first, the recorder last, so that it keeps what they send on the way out; a
+        recorder that was restarted is first given the time to match every writer."""
+        recorder = self.children.get('record')
+        if recorder is not None and recorder.restarts and recorder.proc.poll() is None:
+            time.sleep(max(0.0, recorder.started_at + RECORDER_MATCH_S - time.monotonic()))
         groups = ([c for c in self.children.values() if c.name != 'record'],
                   [c for c in self.children.values() if c.name == 'record'])
         for group in groups:
@@ -312,10 +321,17 @@ def main(argv: list[str] | None = None) -> int:
     summary['exit_status'] = status
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     restarted = ', '.join(f"{e['node']} at slot {e['slot']}" for e in summary['restarts'])
-    print(f"done in {elapsed:.1f} s: mean R_b {summary['mean_rate_bob_mbps']:.3f}, R_w "
-          f"{summary['mean_rate_eve_mbps']:.3f}, R_s {summary['mean_secrecy_mbps']:.3f} Mbit/s; secrecy > 0 in "
-          f"{summary['fraction_positive_secrecy']:.0%} of slots; tracking RMSE {summary['tracking_rmse_m']:.2f} m"
-          + (f'; restarted: {restarted}' if restarted else ''))
+    if summary['slots']:
+        rmse = summary['tracking_rmse_m']
+        print(f"done in {elapsed:.1f} s: mean R_b {summary['mean_rate_bob_mbps']:.3f}, R_w "
+              f"{summary['mean_rate_eve_mbps']:.3f}, R_s {summary['mean_secrecy_mbps']:.3f} Mbit/s; secrecy > 0 in "
+              f"{summary['fraction_positive_secrecy']:.0%} of slots; tracking RMSE "
+              + (f'{rmse:.2f} m' if rmse is not None else 'none (no tracked slot)')
+              + (f'; restarted: {restarted}' if restarted else ''))
+    else:
+        print(f'done in {elapsed:.1f} s: the bag holds no whole slot to summarise')
+    for name, problems in summary['bag_problems'].items():
+        print(f'warning: bag file {name}: ' + '; '.join(problems), file=sys.stderr)
     print(f'wrote {out}/summary.json, trajectories.png, rates.png and the bag {out}/bag')
     return status
 

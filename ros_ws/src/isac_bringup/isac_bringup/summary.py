@@ -12,7 +12,16 @@ from isac_sensing.params import SystemParams
 from isac_sensing.ros_convert import slot_of_header
 from isac_sensing.slots import slot_of
 
-from .bag import read_messages
+from .bag import FileRead, read_messages
+
+
+def _number(text) -> float | None:
+    """A figure of a /diagnostics value, or None (values are text, and a bag may hold anything)."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if np.isfinite(value) else None
 
 
 def _slot(msg, dt: float) -> int:
@@ -36,7 +45,8 @@ def _level(status) -> int:
 
 # Counters of the nodes' /diagnostics that the summary reports (each a running count in its node).
 COUNTERS = ('stale_input', 'lockstep_timeouts', 'late_slots', 'degraded_slots', 'malformed_cloud', 'no_bob_echo',
-            'range_not_usable', 'solver_flagged', 'no_detection', 'prediction_stale', 'catch_up_slots')
+            'range_not_usable', 'solver_flagged', 'no_detection', 'prediction_stale', 'catch_up_slots',
+            'future_input', 'conflicting_input', 'eve_path_invalid', 'eve_path_conflict')
 # How far ahead of the simulator's slot each onboard node stamps its diagnostics.
 _DIAG_LEAD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
 
@@ -78,13 +88,16 @@ def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], repor
 
 def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, restarts: list[dict] | None = None) -> dict:
     dt = system.slot_s
-    poses, truth, state, eve, waypoints = {}, {}, {}, {}, {}
+    poses, truth, state, eve, eve_path, waypoints = {}, {}, {}, {}, {}, {}
     solve_times, iterations, counters = [], [], _LifeCounters()
     counts: dict[str, int] = {}
     clock_log: list[tuple[int, int]] = []
     reported: dict[str, set[int]] = {}
     failsafe_slots = set()
-    for topic, _, log_ns, msg, _ in read_messages(bag):
+    reports: list[FileRead] = []
+    # Whatever the bag holds is summarised: a damaged or cut-short bag gives a summary of what is
+    # readable, with the damage listed, never a traceback.
+    for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports):
         counts[topic] = counts.get(topic, 0) + 1
         if topic == '/clock':
             clock_log.append((log_ns, slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, dt)))
@@ -96,36 +109,45 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
             state[_slot(msg, dt)] = _xy(msg)
         elif topic == '/isac/uav/waypoint':
             waypoints[_slot(msg, dt)] = _xy(msg)
-        elif topic == '/isac/eve/path':
-            eve = {_slot(p, dt): _xy(p) for p in msg.poses}
+        elif topic == '/isac/truth/eve':
+            eve[_slot(msg, dt)] = _xy(msg)
+        elif topic == '/isac/eve/path' and not eve_path:
+            eve_path = {_slot(p, dt): _xy(p) for p in msg.poses}
         elif topic == '/diagnostics':
             for status in msg.status:
                 values = {kv.key: kv.value for kv in status.values}
                 reported.setdefault(status.name, set()).add(_slot(msg, dt))
-                if status.name == 'planner_node' and 'solve_time_s' in values:
-                    solve_times.append(float(values['solve_time_s']))
-                    iterations.append(int(values['iterations']))
+                if status.name == 'planner_node' and _number(values.get('solve_time_s')) is not None:
+                    solve_times.append(_number(values['solve_time_s']))
+                    iterations.append(_number(values.get('iterations')) or 0)
                 if status.name == 'planner_node' and _level(status) == ERROR_LEVEL:
                     failsafe_slots.add(_slot(msg, dt))
                 for key, value in values.items():
-                    if key in COUNTERS:
-                        counters.see(f'{status.name}.{key}', int(value))
+                    if key in COUNTERS and _number(value) is not None:
+                        counters.see(f'{status.name}.{key}', int(_number(value)))
+    # Eve's leakage comes from the simulator's truth. Only a bag recorded before /isac/truth/eve
+    # existed falls back to the first Eve path it holds.
+    eve = eve or eve_path
     slots = sorted(set(poses) & set(truth) & set(eve))
     q = np.array([poses[n] for n in slots])
     b = np.array([truth[n] for n in slots])
     w = np.array([eve[n] for n in slots])
-    rate_bob, rate_eve, secrecy = link_rates_bps(system, q, b, w)
+    rate_bob, rate_eve, secrecy = (link_rates_bps(system, q, b, w) if slots else
+                                   (np.full(0, np.nan), np.full(0, np.nan), np.full(0, np.nan)))
     tracked = [n for n in slots if n in state]
     err = np.array([np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1]) for n in tracked])
     st = np.array(solve_times) if solve_times else np.array([np.nan])
     flown = sorted(poses)
     last_slot = flown[-1] if flown else 0
+    def mean(values):
+        return float(np.mean(values)) if len(values) else None
+
     summary = {
         'slots': len(slots),
-        'mean_rate_bob_mbps': float(np.mean(rate_bob) / 1e6),
-        'mean_rate_eve_mbps': float(np.mean(rate_eve) / 1e6),
-        'mean_secrecy_mbps': float(np.mean(secrecy) / 1e6),
-        'fraction_positive_secrecy': float(np.mean(secrecy > 0)),
+        'mean_rate_bob_mbps': mean(rate_bob / 1e6),
+        'mean_rate_eve_mbps': mean(rate_eve / 1e6),
+        'mean_secrecy_mbps': mean(secrecy / 1e6),
+        'fraction_positive_secrecy': mean(secrecy > 0),
         'tracking_rmse_m': float(np.sqrt(np.mean(err ** 2))) if len(err) else None,
         'planner_solve_time_ms': {'median': float(np.median(st) * 1e3), 'p99': float(np.percentile(st, 99) * 1e3),
                                   'max': float(np.max(st) * 1e3)},
@@ -135,8 +157,11 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
         'planner_failsafe_slots': len(failsafe_slots),
         'restarts': restart_report(restarts or [], clock_log, reported, last_slot),
         'messages_per_topic': counts,
+        'bag_problems': {str(r.path.name): r.problems() for r in reports if r.problems()},
     }
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
+    if not slots:
+        return summary  # nothing to plot
     _plots(out_dir, q, b, w, np.array([state[n] for n in tracked]), np.array(slots), rate_bob, rate_eve, secrecy,
            np.array(tracked), err, system)
     return summary

@@ -11,6 +11,7 @@ TOPICS: dict[str, str] = {
     '/isac/eve/path': 'nav_msgs/msg/Path',
     '/isac/uav/waypoint': 'geometry_msgs/msg/PoseStamped',
     '/isac/truth/bob': 'nav_msgs/msg/Odometry',
+    '/isac/truth/eve': 'nav_msgs/msg/Odometry',
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 LATCHED_TOPICS = {'/isac/eve/path'}

@@ -31,6 +31,7 @@ RESPAWN_DELAY_S = 1.0  # as run's --respawn-delay-s default
 def generate_launch_description():
     share = {p: get_package_share_directory(p) for p in ('isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')}
     default_params = [os.path.join(share['isac_sensing'], 'config', 'system.yaml'),
+                      os.path.join(share['isac_sensing'], 'config', 'inbox.yaml'),
                       os.path.join(share['isac_sensing'], 'config', 'sensing.yaml'),
                       os.path.join(share['isac_tracker'], 'config', 'tracker.yaml'),
                       os.path.join(share['isac_planner'], 'config', 'planner.yaml')]

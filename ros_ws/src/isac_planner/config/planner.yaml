@@ -12,3 +12,5 @@ planner_node:
     solver: 'ipopt'
     # Failsafe: once Bob's newest prediction is more than this many slots old, the planner stops waiting for it, holds position and reports ERROR until a fresh one arrives [slots]; allowed [1, 100000]; may be changed while running
     max_prediction_age_slots: 3
+    # Longest Eve path accepted on /isac/eve/path (a longer one is refused before it is read; the simulator sends run.slots + 1 poses) [poses]; allowed [1, 10000000]
+    max_eve_path_poses: 50000

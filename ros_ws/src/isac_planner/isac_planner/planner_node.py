@@ -30,7 +30,8 @@ class PlannerNode(SlotNode):
         # Slot m = n + 1 is planned from q[n]: lead 1.
         super().__init__('planner_node', self._required,
                          ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
-                          'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'pose_not_finite', 'pose_jump',
+                          'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict',
+                          'pose_not_finite', 'pose_jump',
                           'solver_flagged'], lead=1, **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
@@ -59,12 +60,24 @@ class PlannerNode(SlotNode):
 
 
     def on_eve_path(self, msg: Path) -> None:
+        if len(msg.poses) > self.params.max_eve_path_poses:
+            self._warn('eve_path_invalid', f'Eve path of {len(msg.poses)} poses refused: more than '
+                                           f'max_eve_path_poses = {self.params.max_eve_path_poses}')
+            return
+        sys_ = self.system
         try:
-            self.eve_path = EvePath.from_samples([stamp_s(p.header.stamp) for p in msg.poses],
-                                                 [[p.pose.position.x, p.pose.position.y] for p in msg.poses])
+            path = EvePath.from_samples([stamp_s(p.header.stamp) for p in msg.poses],
+                                        [[p.pose.position.x, p.pose.position.y] for p in msg.poses],
+                                        (sys_.area_x_m, sys_.area_y_m))
         except ValueError as exc:
             self._warn('eve_path_invalid', f'Eve path refused: {exc}')
-
+            return
+        flown = self.inbox.last_released
+        if self.eve_path is not None and flown is not None and not path.agrees_with(self.eve_path, flown * sys_.slot_s):
+            self._warn('eve_path_conflict', f'a new Eve path disagrees with the one in use on the slots already '
+                                            f'flown (up to {flown}): refused')
+            return
+        self.eve_path = path
 
     def on_predicted(self, msg: PoseStamped) -> None:
         self._put(slot_of_header(msg.header, self.system.slot_s), 'predicted', pose_xy(msg))
@@ -132,7 +145,7 @@ class PlannerNode(SlotNode):
                                                                sys_.area_y_m)):
             waypoint, reason = hold, 'planned point failed the final check: holding'
         self.pub_waypoint.publish(pose_msg(waypoint, sys_.altitude_m, slot, sys_.slot_s))
-        figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.catch_up_counts)
+        figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.inbox_figures())
         level = DiagnosticStatus.ERROR if failsafe else DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
         self.pub_diag.publish(diagnostics_msg('planner_node', slot, sys_.slot_s, figures, level, reason))
 

@@ -29,21 +29,44 @@ def echo_cloud(delay_s, doppler_hz, snr_db, header) -> PointCloud2:
     return msg
 
 
+# More echoes than any scenario makes (clutter is at most 1000 a slot): a cloud beyond this is refused
+# before anything is allocated for it.
+MAX_ECHOES = 100_000
+_SIZES = {PointField.FLOAT64: 8, PointField.FLOAT32: 4}
+
+
 def read_echoes(msg: PointCloud2) -> np.ndarray:
-    """The echoes of a cloud as a structured array, or :class:`MalformedCloud` saying what is wrong."""
+    """The echoes of a cloud as a structured array, or :class:`MalformedCloud` saying what is wrong.
+
+    Everything is checked before anything is indexed: each field's datatype and its bytes inside
+    ``point_step``, ``row_step`` equal to ``point_step * width``, the data as long as the layout
+    says, and the number of points bounded. A message from outside can claim any layout."""
     fields = {f.name: f for f in msg.fields}
+    count = int(msg.width) * int(msg.height)
+    if count > MAX_ECHOES:
+        raise MalformedCloud(f'echo cloud claims {msg.width} x {msg.height} points; at most {MAX_ECHOES} are read')
+    step = int(msg.point_step)
     for name, datatype, _ in _FIELDS:
         if name not in fields:
-            raise MalformedCloud(f"echo cloud has no field '{name}' (fields: {sorted(fields)})")
-        if fields[name].datatype != datatype:
-            raise MalformedCloud(f"echo cloud field '{name}' has datatype {fields[name].datatype}, expected {datatype}")
+            raise MalformedCloud(f"echo cloud has no field '{name}' (fields: {sorted(fields)[:8]})")
+        field = fields[name]
+        if field.datatype != datatype:
+            raise MalformedCloud(f"echo cloud field '{name}' has datatype {field.datatype}, expected {datatype}")
+        if field.count < 1 or field.offset + _SIZES[datatype] > step:
+            raise MalformedCloud(f"echo cloud field '{name}' at offset {field.offset} (count {field.count}) does not "
+                                 f'fit in a point of {step} bytes')
     if msg.is_bigendian:
         raise MalformedCloud('echo cloud is big-endian; the contract is little-endian')
-    count = msg.width * msg.height
-    needed = count * msg.point_step
-    if msg.point_step < ECHO_DTYPE.itemsize or len(msg.data) < needed:
-        raise MalformedCloud(f'echo cloud data is truncated: {len(msg.data)} bytes for {count} points of '
-                             f'{msg.point_step} bytes')
-    dtype = np.dtype({'names': [n for n, _, _ in _FIELDS], 'formats': ['<f8', '<f8', '<f4'],
-                      'offsets': [fields[n].offset for n, _, _ in _FIELDS], 'itemsize': msg.point_step})
+    if count and int(msg.row_step) != step * int(msg.width):
+        raise MalformedCloud(f'echo cloud row_step {msg.row_step} is not point_step {step} x width {msg.width}')
+    needed = count * step
+    if len(msg.data) < needed:
+        raise MalformedCloud(f'echo cloud data is truncated: {len(msg.data)} bytes for {count} points of {step} bytes')
+    if count == 0:
+        return np.zeros(0, dtype=ECHO_DTYPE)
+    try:
+        dtype = np.dtype({'names': [n for n, _, _ in _FIELDS], 'formats': ['<f8', '<f8', '<f4'],
+                          'offsets': [fields[n].offset for n, _, _ in _FIELDS], 'itemsize': step})
+    except (ValueError, TypeError) as exc:  # e.g. fields that overlap
+        raise MalformedCloud(f'echo cloud layout is not readable: {exc}') from None
     return np.frombuffer(bytes(msg.data[:needed]), dtype=dtype, count=count)

@@ -241,6 +241,19 @@ class PlannerParams(Validated):
                                                'slots old, the planner stops waiting for it, holds position and '
                                                'reports ERROR until a fresh one arrives', unit='slots',
                                                low=1, high=100000, dynamic=True)
+    max_eve_path_poses: int = spec_field(50_000, "Longest Eve path accepted on /isac/eve/path (a longer one is "
+                                         'refused before it is read; the simulator sends run.slots + 1 poses)',
+                                         unit='poses', low=1, high=10_000_000)
+
+
+@dataclass(frozen=True)
+class InboxParams(Validated):
+    """How much a slot node buffers: inputs from outside may claim any slot."""
+
+    max_future_slots: int = spec_field(10, 'An input more than this many slots ahead of the current slot (the clock, '
+                                       'or the newest slot done) is refused and counted as future_input; the inbox '
+                                       'holds at most 4x this many slots. No input of the graph runs more than 2 '
+                                       'slots ahead', unit='slots', low=1, high=10000)
 
 
 def db_to_linear(db: Any) -> Any:

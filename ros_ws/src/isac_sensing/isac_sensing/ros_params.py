@@ -35,6 +35,11 @@ def descriptor_for(spec: ParamSpec) -> ParameterDescriptor:
         description=f'{spec.description}{unit}',
         additional_constraints=f'allowed {spec.range_text()}',
         read_only=not spec.dynamic,
+        # A floating-point parameter must take an integer too: `ros2 param set /planner_node alpha 1`
+        # sends an INTEGER, which rclpy refuses for its type unless typing is dynamic. rclpy then
+        # range-checks doubles only; ParamSpec.check converts and range-checks every value (and
+        # still refuses a string or a bool, by name).
+        dynamic_typing=spec.kind is float,
     )
     if spec.low is not None and spec.high is not None and spec.choices is None:
         if spec.kind is int:

@@ -56,7 +56,8 @@ def pick_bob_echo(delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: fl
     ranges = model.range_from_delay_m(delays)
     candidates = np.flatnonzero(usable)
     if predicted_range_m is None:
-        index = int(candidates[np.argmax(np.asarray(snr_db, dtype=float)[candidates])])
+        snr = np.asarray(snr_db, dtype=float)[candidates]
+        index = int(candidates[np.argmax(np.where(np.isnan(snr), -np.inf, snr))])  # a NaN SNR is never the strongest
         return Pick(wire_range(ranges[index]), index, bad_delays=bad)
     miss = np.abs(ranges[candidates] - predicted_range_m)
     best = int(np.argmin(miss))

@@ -86,7 +86,7 @@ class SensingNode(SlotNode):
         self.pub_range.publish(msg)
         self.pub_diag.publish(diagnostics_msg('sensing_node', slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
-                                               **self.bad_input, **self.catch_up_counts},
+                                               **self.bad_input, **self.inbox_figures()},
                                               DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason))
 
 

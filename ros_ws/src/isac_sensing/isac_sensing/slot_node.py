@@ -15,7 +15,9 @@ from typing import Any, Callable
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from .params import InboxParams
 from .qos import CLOCK_QOS
+from .ros_params import declare_params
 from .slots import SlotInbox, slot_of
 
 
@@ -31,9 +33,12 @@ class SlotNode(Node):
                  lead: int = 0, **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.follows_clock = bool(self.get_parameter('use_sim_time').value)
-        self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock)
+        self.inbox_params = declare_params(self, InboxParams)
+        self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock,
+                               window=self.inbox_params.max_future_slots)
         self._first_slot: int | None = None
-        self.bad_input: dict[str, int] = {c: 0 for c in counters + ['stale_input']}
+        self.bad_input: dict[str, int] = {c: 0 for c in counters + ['stale_input', 'future_input',
+                                                                      'conflicting_input']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._inputs: list = []
         self._matched_at_clock: int | None = None
@@ -52,7 +57,9 @@ class SlotNode(Node):
 
     def on_clock(self, msg: Clock) -> None:
         slot = slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, self.slot_s)
-        self.inbox.set_clock(slot)
+        if not self.inbox.set_clock(slot):
+            self._warn('future_input', f'/clock jumped to slot {slot} from {self.inbox.clock_slot}: ignored')
+            return
         if not self.inbox.give_up_enabled:
             # Give up nothing until the history of every input has had a chance to arrive: every
             # input matched a publisher (its history follows the match), then one clock tick later.
@@ -63,13 +70,17 @@ class SlotNode(Node):
                 self.inbox.enable_give_up()
         self._release()
 
+    def inbox_figures(self) -> dict[str, int]:
+        """What every slot node reports on /diagnostics about its inputs besides the bad ones."""
+        return {'pending_slots': len(self.inbox.pending), **self.catch_up_counts}
+
     def is_current(self, slot: int) -> bool:
         return not self.inbox.is_past(slot)
 
     def input_age(self, kind: str, slot: int) -> int:
         """Slots between ``slot`` and the newest input of ``kind`` (counted from the first input of
         any kind when none has come yet, so that a start does not look like a stale input)."""
-        newest = self.inbox.newest.get(kind)
+        newest = self.inbox.newest_of(kind)
         if newest is None:
             newest = (slot if self._first_slot is None else self._first_slot) - 1
         return slot - newest
@@ -81,19 +92,28 @@ class SlotNode(Node):
     def _put(self, slot: int, kind: str, value: Any) -> None:
         if self._first_slot is None:
             self._first_slot = slot
-        stale_before = self.inbox.stale_dropped
-        if not self.inbox.put(slot, kind, value):
-            if self.inbox.stale_dropped > stale_before:
-                if not self.is_current(slot):
-                    self.catch_up_counts['catch_up_input'] += 1  # history of a slot already past: expected
-                else:
-                    self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
-                                              f'{self.inbox.last_released}, already done: dropped')
-            return
-        self._release()
+        refused = self.inbox.put(slot, kind, value)
+        if refused == 'stale':
+            if not self.is_current(slot):
+                self.catch_up_counts['catch_up_input'] += 1  # history of a slot already past: expected
+            else:
+                self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
+                                          f'{self.inbox.last_released}, already done: dropped')
+        elif refused == 'future':
+            self._warn('future_input', f'{kind} for slot {slot} is more than {self.inbox.window} slots ahead of '
+                                       f'slot {self.inbox.reference()} (or the inbox is full): refused')
+        elif refused == 'conflicting':
+            self._warn('conflicting_input', f'a second {kind} for slot {slot} differs from the first: the first '
+                                            'stands (someone else publishes on this topic?)')
+        if refused is None:
+            self._release()
 
     def _release(self) -> None:
-        for ready_slot, inputs in self.inbox.pop_ready():
+        pruned = self.inbox.future_dropped
+        released = self.inbox.pop_ready()
+        if self.inbox.future_dropped > pruned:
+            self.bad_input['future_input'] += self.inbox.future_dropped - pruned
+        for ready_slot, inputs in released:
             if self.is_current(ready_slot):
                 self.process(ready_slot, inputs)
             else:

@@ -22,8 +22,11 @@ When is an incomplete slot given up?
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Callable
+
+import numpy as np
 
 
 def slot_of(stamp_s: float, slot_s: float) -> int:
@@ -47,6 +50,13 @@ class SlotInbox:
     ``lead`` is how far a node's slot index runs ahead of the simulator slot whose data it holds
     (the planner plans slot n + 1 from the pose of slot n: lead 1); a slot is past once
     ``slot - lead`` is older than the clock.
+
+    Inputs come from outside and may claim any slot, so what is held is bounded: an input more than
+    ``window`` slots ahead of the current slot (:meth:`reference`) is refused, as is a new slot
+    once ``4 * window`` are pending; slots that fall out of the window are dropped; a clock that
+    jumps ahead by more than the window is ignored. A second input of a kind for a slot never
+    replaces the first; one that differs from it is counted as conflicting (a slot pre-filled by
+    someone else shows up there).
     """
 
     required: Callable[[int], set[str]]
@@ -55,30 +65,73 @@ class SlotInbox:
     pending: dict[int, dict[str, Any]] = field(default_factory=dict)
     newest: dict[str, int] = field(default_factory=dict)
     clock_slot: int | None = None
+    window: int = 50
     give_up_enabled: bool = False
     last_released: int | None = None
     stale_dropped: int = 0
     duplicates: int = 0
+    conflicting: int = 0
+    future_dropped: int = 0
 
-    def put(self, slot: int, kind: str, value: Any) -> bool:
+    def reference(self) -> int | None:
+        """The slot the window is counted from: the clock's (in this node's slot index), else the
+        newest slot done, else the oldest one waiting."""
+        if self.clock_slot is not None:
+            return self.clock_slot + self.lead
+        if self.last_released is not None:
+            return self.last_released
+        return min(self.pending) if self.pending else None
+
+    def put(self, slot: int, kind: str, value: Any) -> str | None:
+        """Takes an input; returns None, or why it was refused: 'future', 'stale', 'duplicate',
+        'conflicting' (a duplicate that differs from the first)."""
+        reference = self.reference()
+        if reference is not None and slot > reference + self.window:
+            self.future_dropped += 1
+            return 'future'
         # Even a stale input shows how far its stream has come (a failsafe that stopped waiting for
         # a prediction must see the predictions come back).
         if slot > self.newest.get(kind, slot - 1):
             self.newest[kind] = slot
         if self.last_released is not None and slot <= self.last_released:
             self.stale_dropped += 1
-            return False
+            return 'stale'
+        if slot not in self.pending and len(self.pending) >= 4 * self.window:
+            self.future_dropped += 1
+            return 'future'
         inputs = self.pending.setdefault(slot, {})
         if kind in inputs:
             self.duplicates += 1  # the first one stands: a repeat must not change the result
-            return False
+            if not same_value(inputs[kind], value):
+                self.conflicting += 1
+                return 'conflicting'
+            return 'duplicate'
         inputs[kind] = value
-        return True
+        return None
 
-    def set_clock(self, slot: int) -> None:
-        """The simulator's newest slot; it never goes back."""
+    def newest_of(self, kind: str) -> int | None:
+        """The newest slot a kind's stream has delivered, if it is a plausible one (within the window)."""
+        newest, reference = self.newest.get(kind), self.reference()
+        if newest is not None and reference is not None and newest > reference + self.window:
+            return None  # a claim from far ahead (the first input of a run, before any reference)
+        return newest
+
+    def set_clock(self, slot: int) -> bool:
+        """The simulator's newest slot; it never goes back, nor jumps ahead by more than the window."""
+        if self.clock_slot is not None and slot > self.clock_slot + self.window:
+            self.future_dropped += 1
+            return False
         if self.clock_slot is None or slot > self.clock_slot:
             self.clock_slot = slot
+        return True
+
+    def _prune(self) -> None:
+        reference = self.reference()
+        if reference is None:
+            return
+        for slot in [s for s in self.pending if s > reference + self.window]:
+            del self.pending[slot]
+            self.future_dropped += 1
 
     def enable_give_up(self) -> None:
         self.give_up_enabled = True
@@ -94,12 +147,16 @@ class SlotInbox:
         return not self.missing(slot)
 
     def _never_coming(self, slot: int) -> bool:
-        return all(self.newest.get(kind, slot) > slot for kind in self.missing(slot))
+        def delivered_beyond(kind: str) -> bool:
+            newest = self.newest_of(kind)
+            return newest is not None and newest > slot
+        return all(delivered_beyond(kind) for kind in self.missing(slot))
 
     def pop_ready(self) -> list[tuple[int, dict[str, Any]]]:
         """The slots that may run now, oldest first; a slot that must still wait holds back every later one."""
         if self.follows_clock and self.clock_slot is None:
             return []  # not yet told which slot is current: act on nothing
+        self._prune()
         order = sorted(self.pending)
         newest_complete = None
         if not self.follows_clock:
@@ -115,3 +172,24 @@ class SlotInbox:
             released.append((slot, self.pending.pop(slot)))
             self.last_released = slot
         return released
+
+
+def same_value(a: Any, b: Any) -> bool:
+    """Equal inputs (numpy arrays and dataclasses of them compared by value, NaN equal to NaN)."""
+    if a is None or b is None:
+        return a is b
+    if isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and (a.dtype.names or b.dtype.names):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()  # echo rows
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        try:
+            return bool(np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True))
+        except TypeError:
+            return False
+    if dataclasses.is_dataclass(a) and type(a) is type(b):
+        return all(same_value(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b))
+    try:
+        return bool(a == b) or (a != a and b != b)  # NaN == NaN here
+    except Exception:
+        return False

@@ -67,6 +67,7 @@ class SimNode(Node):
         self.pub_pose = self.create_publisher(PoseStamped, '/isac/uav/pose', SLOT_QOS)
         self.pub_echoes = self.create_publisher(PointCloud2, '/isac/echoes', SLOT_QOS)
         self.pub_truth = self.create_publisher(Odometry, '/isac/truth/bob', SLOT_QOS)
+        self.pub_truth_eve = self.create_publisher(Odometry, '/isac/truth/eve', SLOT_QOS)
         self.pub_feedback = self.create_publisher(Odometry, '/isac/bob/feedback', SLOT_QOS)
         self.pub_eve = self.create_publisher(Path, '/isac/eve/path', LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
@@ -217,6 +218,10 @@ class SimNode(Node):
         self.pub_echoes.publish(echo_cloud(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, header))
         self.pub_truth.publish(odometry_msg(model.state_position_xy(obs.bob_state),
                                             model.state_velocity_xy(obs.bob_state), None, n, self.dt))
+        # Eve where the world has her: what the summary computes her leakage from (never from
+        # /isac/eve/path, which anyone on the domain could publish to).
+        self.pub_truth_eve.publish(odometry_msg(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt,
+                                                child_frame='eve'))
         self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
         self.slot_published_at = time.monotonic()
         if n % 50 == 0:

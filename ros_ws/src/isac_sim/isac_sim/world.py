@@ -94,10 +94,21 @@ _SECTIONS = {'system': SystemParams, 'tracker': TrackerParams, 'planner': Planne
 _VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy')
 
 
+def short(value: Any, limit: int = 60) -> str:
+    """A value as an error message shows it: its repr, cut short (a file may hold megabytes)."""
+    text = repr(value)
+    return text if len(text) <= limit else f'{text[:limit]}... ({len(text)} characters)'
+
+
 def _vector(value: Any, where: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float) if isinstance(value, (list, tuple)) else None
+    arr = None
+    if isinstance(value, (list, tuple)) and len(value) == 2:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
     if arr is None or arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise ParameterError(f'{where} = {value!r} must be a list of two finite numbers [x, y]')
+        raise ParameterError(f'{where} = {short(value)} must be a list of two finite numbers [x, y]')
     return arr
 
 
@@ -119,16 +130,22 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
         if key in data and data[key] is not None:
             kwargs[key] = _vector(data[key], f"{name}: '{key}'")
     if 'bob_turns' in data:
+        if not isinstance(data['bob_turns'], (list, type(None))) or len(data['bob_turns'] or []) > MAX_TURNS:
+            raise ParameterError(f'{name}: bob_turns must be a list of at most {MAX_TURNS} turns')
         turns = []
         for k, turn in enumerate(data['bob_turns'] or []):
             if not isinstance(turn, dict) or set(turn) != {'slot', 'velocity_mps'}:
-                raise ParameterError(f"{name}: bob_turns[{k}] = {turn!r} must be {{slot: N, velocity_mps: [vx, vy]}}")
+                raise ParameterError(f"{name}: bob_turns[{k}] = {short(turn)} must be {{slot: N, velocity_mps: [vx, vy]}}")
             slot = turn['slot']
             if isinstance(slot, bool) or not isinstance(slot, int) or slot < 1:
-                raise ParameterError(f'{name}: bob_turns[{k}].slot = {slot!r} must be a whole number >= 1')
+                raise ParameterError(f'{name}: bob_turns[{k}].slot = {short(slot)} must be a whole number >= 1')
             turns.append(Turn(slot, _vector(turn['velocity_mps'], f'{name}: bob_turns[{k}].velocity_mps')))
         kwargs['bob_turns'] = tuple(sorted(turns, key=lambda t: t.slot))
-    kwargs['name'] = str(data.get('name', name))
+    scenario_name = data.get('name', name)
+    if not isinstance(scenario_name, str) or len(scenario_name) > MAX_NAME_CHARS:
+        raise ParameterError(f"{name}: 'name' = {short(scenario_name)} must be a string of at most "
+                             f'{MAX_NAME_CHARS} characters')
+    kwargs['name'] = scenario_name
     scenario = Scenario(**kwargs)
     area = np.array([scenario.system.area_x_m, scenario.system.area_y_m])
     for key in ('bob_start_xy', 'eve_start_xy'):
@@ -157,23 +174,78 @@ def default_scenario_path() -> pathlib.Path:
     raise FileNotFoundError('the default scenario paper_default.yaml was not found: ' + ', '.join(map(str, candidates)))
 
 
-def scenario_data(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> dict:
-    """A scenario file's contents with dotted overrides (``{'planner.alpha': 0.8}``) applied, unchecked:
-    what :func:`load_scenario` checks, and what a run writes down as the scenario it ran."""
-    path = pathlib.Path(path) if path else default_scenario_path()
+# Scenario files come from anywhere: bounded before they are parsed. The shipped ones are ~1 KB.
+MAX_SCENARIO_BYTES = 1 << 20
+MAX_SCENARIO_DEPTH = 10  # mappings and lists within each other; the format needs 4
+MAX_TURNS = 10_000
+MAX_NAME_CHARS = 200
+
+
+def _check_nesting(text: str, path: pathlib.Path) -> None:
+    """Refuses deep nesting, and aliases (which can multiply a small file into a huge structure),
+    from the token stream, which (unlike composing) does not recurse."""
+    depth = 0
     try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParameterError(f'scenario file {path} does not exist') from None
+        for token in yaml.scan(text, Loader=yaml.SafeLoader):
+            if isinstance(token, yaml.AliasToken):
+                raise ParameterError(f'scenario file {path}: YAML aliases (*name) are not allowed in a scenario')
+            if isinstance(token, (yaml.BlockMappingStartToken, yaml.BlockSequenceStartToken,
+                                  yaml.FlowMappingStartToken, yaml.FlowSequenceStartToken)):
+                depth += 1
+                if depth > MAX_SCENARIO_DEPTH:
+                    raise ParameterError(f'scenario file {path} nests deeper than {MAX_SCENARIO_DEPTH} levels')
+            elif isinstance(token, (yaml.BlockEndToken, yaml.FlowMappingEndToken, yaml.FlowSequenceEndToken)):
+                depth -= 1
     except yaml.YAMLError as exc:
         raise ParameterError(f'scenario file {path} is not valid YAML: {exc}') from None
-    data = data or {}
+
+
+def read_scenario_file(path: pathlib.Path) -> dict:
+    """A scenario file's mapping, refusing a file over MAX_SCENARIO_BYTES or nested too deeply."""
+    try:
+        size = path.stat().st_size
+        if size > MAX_SCENARIO_BYTES:
+            raise ParameterError(f'scenario file {path} is {size} bytes; at most {MAX_SCENARIO_BYTES} are read')
+        with open(path, 'rb') as f:
+            raw = f.read(MAX_SCENARIO_BYTES + 1)  # the file may grow after the stat
+    except FileNotFoundError:
+        raise ParameterError(f'scenario file {path} does not exist') from None
+    except OSError as exc:
+        raise ParameterError(f'scenario file {path} cannot be read: {exc.strerror}') from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ParameterError(f'scenario file {path} is over {MAX_SCENARIO_BYTES} bytes')
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError:
+        raise ParameterError(f'scenario file {path} is not UTF-8 text') from None
+    _check_nesting(text, path)
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as exc:
+        raise ParameterError(f'scenario file {path} is not valid YAML: {exc}') from None
+    if not isinstance(data, dict):
+        raise ParameterError(f'scenario file {path} must hold a mapping, got {type(data).__name__}')
+    return data
+
+
+def scenario_data(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> dict:
+    """A scenario file's contents with overrides applied, unchecked: what :func:`load_scenario`
+    checks, and what a run writes down as the scenario it ran.
+
+    Overrides are dotted (``{'planner.alpha': 0.8}``) or nested by section
+    (``{'run': {'seed': 4}}``); either way only the fields named change, the rest of the section
+    stays as the file has it."""
+    path = pathlib.Path(path) if path else default_scenario_path()
+    data = read_scenario_file(path)
     for dotted, value in (overrides or {}).items():
-        section, _, key = dotted.partition('.')
+        section, _, key = str(dotted).partition('.')
         if key:
-            data[section] = dict(data.get(section) or {}, **{key: value})
-        else:
-            data[section] = value
+            value = {key: value}
+        elif not (section in _SECTIONS and isinstance(value, dict)):
+            data[section] = value  # a vector, bob_turns or the name: replaced whole
+            continue
+        current = data.get(section)
+        data[section] = dict(current if isinstance(current, dict) else {}, **value)
     return data
 
 

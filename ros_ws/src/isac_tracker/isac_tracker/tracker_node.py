@@ -110,7 +110,7 @@ class TrackerNode(SlotNode):
                    'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
                    'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
                    'slots_without_range': self.slots_without_range,
-                   **self.tracker.counters.as_dict(), **self.bad_input, **self.catch_up_counts}
+                   **self.tracker.counters.as_dict(), **self.bad_input, **self.inbox_figures()}
         level, message = self._health(outcome)
         self.pub_diag.publish(diagnostics_msg('tracker_node', slot, self.system.slot_s, figures, level, message))
 

@@ -1,0 +1,6 @@
+# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.
+# Every value here is the default. Copy this file and pass it with --params-file to change one.
+/**:
+  ros__parameters:
+    # An input more than this many slots ahead of the current slot (the clock, or the newest slot done) is refused and counted as future_input; the inbox holds at most 4x this many slots [slots]; allowed [1, 10000]
+    max_future_slots: 50

@@ -1,0 +1,165 @@
+"""Bags read defensively: damaged, cut short, overwritten, with a lying metadata.yaml or a link out
+of the folder. Every case gives a clear BagError or a clearly partial read, never a traceback."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.serialization import serialize_message
+
+from isac_bringup.bag import BagError, BagWriter, FileRead, read_messages
+from isac_bringup.summary import summarize
+from isac_sensing.params import SystemParams
+from isac_sensing.ros_convert import odometry_msg, pose_msg
+
+DT = 0.1
+SLOTS = 150
+
+
+@pytest.fixture(scope='module')
+def good_bag(tmp_path_factory) -> tuple[pathlib.Path, list[bytes]]:
+    """A bag of the graph's shape: poses, truths and Eve's path, several 64 KiB chunks."""
+    folder = tmp_path_factory.mktemp('good') / 'bag'
+    writer = BagWriter(folder, chunk_size=8 * 1024)  # many chunks: damage can hit one and spare the rest
+    topics = {'/isac/uav/pose': 'geometry_msgs/msg/PoseStamped', '/isac/truth/bob': 'nav_msgs/msg/Odometry',
+              '/isac/truth/eve': 'nav_msgs/msg/Odometry', '/isac/bob/state': 'nav_msgs/msg/Odometry'}
+    for topic, type_name in topics.items():
+        writer.add_topic(topic, type_name)
+    written = []
+    for n in range(SLOTS):
+        for topic, msg in (('/isac/uav/pose', pose_msg([500.0 + n, 500.0], 50.0, n, DT)),
+                           ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
+                           ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
+                           ('/isac/bob/state', odometry_msg([351.0 + n, 471.0], [10.0, 10.0], np.eye(4), n, DT))):
+            cdr = serialize_message(msg)
+            writer.write(topic, cdr, 1_000_000_000 + n * 100_000_000)
+            written.append(cdr)
+    writer.close()
+    return folder, written
+
+
+def damaged_copies(good: pathlib.Path, tmp: pathlib.Path):
+    """(label, damaged bag folder): truncations, flipped bytes and overwritten records, seeded."""
+    data = (good / 'bag_0.mcap').read_bytes()
+    rng = np.random.default_rng(7)
+    cases = [('truncated', int(k)) for k in np.linspace(9, len(data) - 1, 25)]
+    cases += [('flipped', int(k)) for k in rng.integers(8, len(data) - 64, 25)]
+    cases += [('overwritten', int(k)) for k in rng.integers(8, len(data) - 8, 25)]
+    for i, (kind, offset) in enumerate(cases):
+        folder = tmp / f'{kind}-{offset}'
+        folder.mkdir()
+        if kind == 'truncated':
+            damaged = data[:offset]
+        elif kind == 'flipped':
+            damaged = data[:offset] + bytes(b ^ 0xFF for b in data[offset:offset + 64]) + data[offset + 64:]
+        else:
+            damaged = data[:offset] + rng.integers(0, 256, 8, dtype=np.uint8).tobytes() + data[offset + 8:]
+        (folder / 'bag_0.mcap').write_bytes(damaged)
+        if i % 2:  # half of them keep the metadata.yaml that promises every message
+            shutil.copy(good / 'metadata.yaml', folder / 'metadata.yaml')
+        yield f'{kind} at {offset}', folder
+
+
+def test_a_good_bag_reads_whole(good_bag):
+    folder, written = good_bag
+    reports: list[FileRead] = []
+    got = [raw for _, _, _, _, raw in read_messages(folder, reports=reports)]
+    assert got == written and reports[0].problems() == [] and reports[0].announced == len(written)
+
+
+def test_every_damage_gives_a_clear_error_or_a_clearly_partial_read(good_bag, tmp_path):
+    folder, written = good_bag
+    originals = set(written)
+    system = SystemParams()
+    partial = errors = 0
+    for k, (label, bag) in enumerate(damaged_copies(folder, tmp_path)):
+        try:
+            strict = [raw for _, _, _, _, raw in read_messages(bag)]
+        except BagError as exc:
+            errors += 1
+            assert str(bag) in str(exc) or 'metadata' in str(exc), (label, exc)
+        else:
+            assert strict == written, f'{label}: a strict read returned something other than the whole bag'
+        reports: list[FileRead] = []
+        try:
+            tolerant = [raw for _, _, _, _, raw in read_messages(bag, allow_truncated=True, reports=reports)]
+        except BagError as exc:  # only a file that is no MCAP file at all is refused here
+            assert 'not an MCAP file' in str(exc), (label, exc)
+            continue
+        assert set(tolerant) <= originals, f'{label}: a message that was never written came out'
+        if len(tolerant) < len(written):
+            partial += 1
+            assert reports[0].problems(), f'{label}: {len(tolerant)} of {len(written)} messages and no word of it'
+        if k % 3 == 0:  # the summary (with its plots) on a third of the cases: never a traceback
+            out = tmp_path / f'summary-{label.replace(" ", "-")}'
+            out.mkdir()
+            summary = summarize(bag, system, out)
+            assert summary['slots'] <= SLOTS
+            if len(tolerant) < len(written):
+                assert summary['bag_problems']
+    print(f"{errors} of 75 damaged bags refused by a strict read, {partial} read partly under allow_truncated")
+    assert errors >= 25 and partial >= 25  # the damage reached the messages: the checks above were exercised
+
+
+def test_a_damaged_chunk_is_skipped_and_named_by_offset(good_bag, tmp_path):
+    folder, written = good_bag
+    data = bytearray((folder / 'bag_0.mcap').read_bytes())
+    middle = len(data) // 3
+    data[middle:middle + 16] = bytes(16)  # inside a compressed chunk: its CRC no longer holds
+    bag = tmp_path / 'bag_0.mcap'
+    bag.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r'chunk at offset \d+ is damaged'):
+        list(read_messages(bag))
+    reports: list[FileRead] = []
+    got = [raw for _, _, _, _, raw in read_messages(bag, allow_truncated=True, reports=reports)]
+    assert 0 < len(got) < len(written) and got == [w for w in written if w in set(got)]  # in order, chunks skipped
+    assert any('chunk at offset' in d for d in reports[0].damage)
+
+
+def test_metadata_is_checked(good_bag, tmp_path):
+    folder, _ = good_bag
+
+    def bag_with(meta_text: str | None, name: str) -> pathlib.Path:
+        bag = tmp_path / name
+        bag.mkdir()
+        shutil.copy(folder / 'bag_0.mcap', bag / 'bag_0.mcap')
+        if meta_text is not None:
+            (bag / 'metadata.yaml').write_text(meta_text)
+        return bag
+
+    info = yaml.safe_load((folder / 'metadata.yaml').read_text())
+    escaping = dict(info['rosbag2_bagfile_information'], relative_file_paths=['../../etc/passwd'])
+    absolute = dict(info['rosbag2_bagfile_information'], relative_file_paths=['/etc/passwd'])
+    future = dict(info['rosbag2_bagfile_information'], version=99)
+    cases = {'garbage': ('{{{ not yaml', 'not valid YAML'),
+             'no-info': ('just: text\n', "no 'rosbag2_bagfile_information'"),
+             'escaping': (yaml.safe_dump({'rosbag2_bagfile_information': escaping}), 'not a plain file name'),
+             'absolute': (yaml.safe_dump({'rosbag2_bagfile_information': absolute}), 'not a plain file name'),
+             'version': (yaml.safe_dump({'rosbag2_bagfile_information': future}), 'version 99')}
+    for name, (text, message) in cases.items():
+        with pytest.raises(BagError, match=message):
+            list(read_messages(bag_with(text, name)))
+
+
+def test_a_storage_file_that_links_out_of_the_folder_is_not_followed(tmp_path):
+    secret = tmp_path / 'secret.txt'
+    secret.write_text('root:x:0:0:root:/root:/bin/bash\n')
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    os.symlink(secret, bag / 'bag_0.mcap')
+    with pytest.raises(BagError) as err:
+        list(read_messages(bag))
+    assert 'leaves the bag folder' in str(err.value) and 'root' not in str(err.value).replace(str(tmp_path), '')
+
+
+def test_a_non_mcap_file_is_refused_without_showing_its_bytes(tmp_path):
+    path = tmp_path / 'notes.mcap'
+    path.write_text('root:x:0:0:secret')
+    with pytest.raises(BagError, match='no MCAP magic') as err:
+        list(read_messages(path))
+    assert 'secret' not in str(err.value) and 'root:x' not in str(err.value)
