@@ -3,7 +3,8 @@ the same seed without a fault. Per fault and mode: the slots without a waypoint 
 want of a plan), the slots the planner held in its failsafe, and the recovery: slots from the kill
 until the tracking RMSE over every following tracking period is within 2x the fault-free run's.
 
-    scripts/isac-env python -m bench faults     (ISAC_BENCH_FAULT_REPEATS=3 runs per fault; also in make bench)
+    scripts/isac-env python -m bench faults     (ISAC_BENCH_FAULT_REPEATS=3 runs per fault;
+        ISAC_BENCH_FAULT_VICTIMS=record,tracker_node for some only; also in make bench)
 
 Lockstep uses `run`'s defaults (lockstep timeout 5 s, respawn delay 1 s): a node restarted before
 the timeout catches up with nothing lost; `lockstep, late restart` restarts after a 1 s timeout
@@ -62,8 +63,13 @@ def measure(repeats: int) -> list[list[str]]:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
         normal = tracking_errors(_run(tmp / 'reference', [], None) / 'bag', DT)
+        chosen = os.environ.get('ISAC_BENCH_FAULT_VICTIMS')
+        victims = chosen.split(',') if chosen else VICTIMS
+        unknown = sorted(set(victims) - set(VICTIMS))
+        if unknown:
+            raise SystemExit(f'error: ISAC_BENCH_FAULT_VICTIMS names {unknown}; known: {VICTIMS}')
         for mode, args in MODES.items():
-            for victim in VICTIMS:
+            for victim in victims:
                 if victim == 'record' and mode != 'lockstep':
                     continue
                 lost, held, recovery, gaps = [], [], [], []

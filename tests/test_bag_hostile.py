@@ -163,3 +163,61 @@ def test_a_non_mcap_file_is_refused_without_showing_its_bytes(tmp_path):
     with pytest.raises(BagError, match='no MCAP magic') as err:
         list(read_messages(path))
     assert 'secret' not in str(err.value) and 'root:x' not in str(err.value)
+
+
+def test_replay_says_when_it_cannot_play_all_the_bag_announces(good_bag, tmp_path):
+    import subprocess
+    from procutil import exe
+    folder, _ = good_bag
+    data = bytearray((folder / 'bag_0.mcap').read_bytes())
+    data[len(data) // 3:len(data) // 3 + 16] = bytes(16)
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'bag_0.mcap').write_bytes(bytes(data))
+    strict = subprocess.run([exe('isac_bringup', 'replay'), str(bag), '--wait-s', '0'], capture_output=True,
+                            text=True, timeout=60)
+    assert strict.returncode == 2 and 'chunk at offset' in strict.stderr, strict.stderr
+    tolerant = subprocess.run([exe('isac_bringup', 'replay'), str(bag), '--wait-s', '0', '--rate', '1000',
+                               '--allow-truncated'], capture_output=True, text=True, timeout=120)
+    assert tolerant.returncode == 1 and 'not all it announces' in tolerant.stderr, tolerant.stderr
+    assert 'Traceback' not in tolerant.stderr
+
+
+def test_the_summary_takes_eve_from_the_simulators_truth_not_from_a_published_path(good_bag, tmp_path):
+    """A bag whose /isac/eve/path an outsider replaced by one far away: the leakage is still Eve's."""
+    from nav_msgs.msg import Path
+    from isac_sensing.model import link_rates_bps
+    folder, _ = good_bag
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag)
+    for topic, type_name in (('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped'),
+                             ('/isac/truth/bob', 'nav_msgs/msg/Odometry'), ('/isac/truth/eve', 'nav_msgs/msg/Odometry'),
+                             ('/isac/eve/path', 'nav_msgs/msg/Path')):
+        writer.add_topic(topic, type_name)
+    fake = Path()
+    fake.poses = [pose_msg([1000.0, 1000.0], 0.0, n, DT) for n in range(20)]
+    writer.write('/isac/eve/path', serialize_message(fake), 1)
+    for n in range(20):
+        writer.write('/isac/uav/pose', serialize_message(pose_msg([500.0, 500.0], 50.0, n, DT)), 10 + n)
+        writer.write('/isac/truth/bob', serialize_message(odometry_msg([520.0, 500.0], [0.0, 0.0], None, n, DT)), 10 + n)
+        writer.write('/isac/truth/eve', serialize_message(odometry_msg([560.0, 500.0], [0.0, 0.0], None, n, DT)), 10 + n)
+    writer.close()
+    system = SystemParams()
+    summary = summarize(bag, system, tmp_path)
+    _, eve_rate, _ = link_rates_bps(system, np.array([500.0, 500.0]), np.array([520.0, 500.0]),
+                                    np.array([560.0, 500.0]))
+    assert summary['mean_rate_eve_mbps'] == pytest.approx(float(eve_rate) / 1e6, rel=1e-12)
+
+
+def test_appending_to_a_closed_bag_lists_every_file(good_bag, tmp_path):
+    folder, written = good_bag
+    bag = tmp_path / 'bag'
+    shutil.copytree(folder, bag)  # closed: its metadata.yaml lists bag_0.mcap only
+    writer = BagWriter(bag, append=True)
+    writer.add_topic('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped')
+    writer.write('/isac/uav/pose', written[0], 5)  # already in bag_0: skipped
+    writer.write('/isac/uav/pose', serialize_message(pose_msg([1.0, 2.0], 50.0, 999, DT)), 6)
+    writer.close()
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == ['bag_0.mcap', 'bag_1.mcap'] and writer.repeats_skipped == 1
+    assert sum(1 for _ in read_messages(bag)) == len(written) + 1

@@ -41,11 +41,16 @@ times = st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999
 stamps = st.one_of(slots.map(lambda s: (s, None)), times.map(lambda t: (None, t)))
 
 
-@st.composite
-def clouds(draw) -> PointCloud2:
-    msg = PointCloud2()
+def stamped(draw, msg):
+    """``msg`` with a drawn stamp: a small slot, or any time at all."""
     slot, t = draw(stamps)
     msg.header.stamp = stamp(slot, t)
+    return msg
+
+
+@st.composite
+def clouds(draw) -> PointCloud2:
+    msg = stamped(draw, PointCloud2())
     names = draw(st.lists(st.sampled_from(['delay', 'doppler', 'snr', 'x', '']), max_size=5))
     msg.fields = [PointField(name=n, offset=draw(st.integers(0, 2000)), datatype=draw(st.integers(0, 9)),
                              count=draw(st.integers(0, 3))) for n in names]
@@ -71,18 +76,14 @@ def clouds(draw) -> PointCloud2:
 
 @st.composite
 def poses(draw) -> PoseStamped:
-    msg = PoseStamped()
-    slot, t = draw(stamps)
-    msg.header.stamp = stamp(slot, t)
+    msg = stamped(draw, PoseStamped())
     msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = draw(coordinate), draw(coordinate), draw(floats)
     return msg
 
 
 @st.composite
 def ranges(draw) -> Range:
-    msg = Range()
-    slot, t = draw(stamps)
-    msg.header.stamp = stamp(slot, t)
+    msg = stamped(draw, Range())
     with np.errstate(over='ignore'):
         msg.range = float(np.float32(draw(st.one_of(st.floats(40.0, 1500.0), floats))))
         msg.variance = float(np.float32(draw(st.one_of(st.just(4.0), floats))))
@@ -91,9 +92,7 @@ def ranges(draw) -> Range:
 
 @st.composite
 def odometries(draw) -> Odometry:
-    msg = Odometry()
-    slot, t = draw(stamps)
-    msg.header.stamp = stamp(slot, t)
+    msg = stamped(draw, Odometry())
     msg.pose.pose.position.x, msg.pose.pose.position.y = draw(coordinate), draw(coordinate)
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = draw(coordinate), draw(coordinate)
     if draw(st.booleans()):
@@ -109,7 +108,7 @@ def paths(draw) -> Path:
     return msg
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=500, deadline=None, derandomize=True)
 @given(clouds())
 def test_reading_an_echo_cloud_never_raises_anything_but_malformed(msg):
     try:
@@ -165,7 +164,7 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
 
         example = {'base': 20}
 
-        @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+        @settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
         @given(st.lists(st.tuples(st.sampled_from(sorted(callbacks)), st.data()), min_size=1, max_size=8))
         def feed(calls):
             # Each example in slots of its own, after the last one's (the node keeps its state):
@@ -223,22 +222,32 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
             executor.add_node(probe)
             probe.wait_for_subscribers(executor, ['/isac/bob/range', '/isac/uav/pose', '/isac/bob/feedback'])
             spin_until(executor, lambda: probe.count_publishers('/isac/bob/predicted') > 0)
+            # The node runs on wall time: its current slot is the wall clock's. Stamps as a flight's.
+            now = int(time.time() * 10) // 10 * 10  # a slot that starts a tracking period
+
+            def at(slot):
+                return Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000)
+
             flood = Range()
             flood.range, flood.variance = 100.0, 4.0
-            for k in range(5000):
-                slot = 50 + k
-                flood.header.stamp = Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000)
+            for k in range(5000):  # 50 to 5049 slots ahead
+                flood.header.stamp = at(now + 50 + k)
                 rng_pub.publish(flood)
                 if k % 250 == 0:
                     time.sleep(0.1)
             uav, bob = np.array([500.0, 500.0]), np.array([350.0, 470.0])
-            for n in range(12):  # the graph's own slots 0..11: feedback at 0 and 10
-                if n % 10 == 0:
-                    fb_pub.publish(odometry_msg(bob + [n, n], [10.0, 10.0], np.eye(4), n, 0.1))
-                pose_pub.publish(pose_msg(uav, 50.0, n, 0.1))
+            for k in range(12):  # the graph's own slots: feedback at the first and the eleventh
+                n = now + k
+                if k % 10 == 0:
+                    feedback = odometry_msg(bob + [k, k], [10.0, 10.0], np.eye(4), 0, 0.1)
+                    feedback.header.stamp = at(n)
+                    fb_pub.publish(feedback)
+                pose = pose_msg(uav, 50.0, 0, 0.1)
+                pose.header.stamp = at(n)
+                pose_pub.publish(pose)
                 real = Range()
-                real.header.stamp = Time(sec=n // 10, nanosec=(n % 10) * 100_000_000)
-                real.range = float(np.hypot(np.linalg.norm(uav - bob - [n, n]), 50.0))
+                real.header.stamp = at(n)
+                real.range = float(np.hypot(np.linalg.norm(uav - bob - [k, k]), 50.0))
                 real.variance = 4.0
                 rng_pub.publish(real)
             spin_until(executor, lambda: len({(m.header.stamp.sec, m.header.stamp.nanosec)
@@ -254,5 +263,5 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     # Of the flood, what reached the node (its 200-deep queue drops some when it lags) beyond the
     # window was refused and counted on /diagnostics; the inbox held at most 4 windows of slots.
     assert int(values['future_input']) >= 1000
-    assert int(values['pending_slots']) <= 4 * 10  # max_future_slots
+    assert int(values['pending_slots']) <= 200 + 4 * 10  # history depth + 4 x max_future_slots
     assert int(values['updates']) >= 10  # the real ranges were used: the loop went on

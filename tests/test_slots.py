@@ -35,7 +35,7 @@ def interleavings(draw):
     return first, last, order
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(interleavings())
 def test_history_replays_slot_by_slot_whatever_the_interleaving(case):
     """On sim time, with give-ups not yet enabled, every slot runs with exactly its own inputs and
@@ -114,13 +114,13 @@ def test_the_clock_never_goes_back():
 
 
 def test_an_input_far_ahead_is_refused_and_the_inbox_stays_bounded():
-    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True, window=50)
+    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True, window=50, max_pending=200)
     inbox.set_clock(10)
     assert inbox.put(60, 'a', 1) is None  # 50 ahead: the edge of the window
     assert inbox.put(61, 'a', 1) == 'future'
     for slot in range(5000):  # a flood of one kind, slots 0..4999
         inbox.put(slot, 'b', slot)
-    assert len(inbox.pending) <= 4 * inbox.window
+    assert len(inbox.pending) <= inbox.max_pending
     assert inbox.future_dropped == 1 + (5000 - 61)
 
 
@@ -151,3 +151,21 @@ def test_a_repeat_that_differs_from_the_first_is_counted_as_conflicting():
     assert inbox.conflicting == 1 and inbox.pending[3]['a'][0] == 1.0  # the first stands
     echoes = np.zeros(2, dtype=[('delay', '<f8'), ('snr', '<f4')])
     assert inbox.put(3, 'b', echoes) is None and inbox.put(3, 'b', echoes.copy()) == 'duplicate'
+
+
+def test_a_full_inbox_gives_up_its_oldest_slot_for_a_newer_one():
+    inbox = SlotInbox(lambda s: {'a', 'b'}, window=1000, max_pending=3)
+    for slot in (5, 6, 7):
+        assert inbox.put(slot, 'a', slot) is None
+    assert inbox.put(8, 'a', 8) is None and sorted(inbox.pending) == [6, 7, 8]
+    assert inbox.put(2, 'a', 2) == 'overflow' and inbox.overflow_dropped == 2
+    assert inbox.put(6, 'b', 6) is None  # a slot it holds still takes its inputs
+
+
+def test_on_wall_time_the_window_is_counted_from_the_wall_clock_not_from_what_came_first():
+    inbox = SlotInbox(lambda s: {'a'}, window=10)
+    wall = 17_000_000_000  # slots since 1970 at 0.1 s
+    inbox.now_slot = wall
+    assert inbox.put(0, 'a', 'forged') is None  # far in the past: harmless, and evicted when full
+    assert inbox.put(wall, 'a', 'real') is None  # not "far ahead" of the forged first input
+    assert inbox.put(wall + 11, 'a', 'ahead') == 'future'

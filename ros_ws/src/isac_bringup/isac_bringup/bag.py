@@ -124,7 +124,7 @@ class BagWriter:
                            + (' and holds no storage file to append to' if self.append else ''))
         self.folder.mkdir(parents=True, exist_ok=True)
         self._known = _recent_digests(earlier) if self.append else {}
-        index = 1 + max((_file_index(f) for f in earlier), default=-1)
+        index = 1 + max((_file_index(f) for f in mcap_files(self.folder)), default=-1)
         self.file_name = f'{self.folder.name}_{index}.mcap'
         self._stream = _FlushingFile(open(self.folder / self.file_name, 'wb'))
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
@@ -230,9 +230,14 @@ def storage_files(folder: pathlib.Path) -> list[pathlib.Path]:
     info = read_metadata(folder)
     if info is not None:
         return [folder / name for name in info['relative_file_paths']]
-    files = sorted(folder.glob('*.mcap'), key=lambda f: (_file_index(f), f.name))
+    return mcap_files(folder)
+
+
+def mcap_files(folder: pathlib.Path) -> list[pathlib.Path]:
+    """Every .mcap file in the folder, by index; a link that leaves the folder is refused."""
+    files = sorted(pathlib.Path(folder).glob('*.mcap'), key=lambda f: (_file_index(f), f.name))
     for path in files:
-        if not _inside(folder, path):
+        if not _inside(pathlib.Path(folder), path):
             raise BagError(f'{path} is a link that leaves the bag folder: not read')
     return files
 
@@ -271,8 +276,9 @@ def file_stats(path: pathlib.Path) -> FileStats:
 
 
 def bag_metadata(folder: pathlib.Path) -> dict:
-    """metadata.yaml (rosbag2 version 5) for every storage file in the folder."""
-    files = storage_files(folder)
+    """metadata.yaml (rosbag2 version 5) for every storage file in the folder (an older
+    metadata.yaml may list fewer: a bag that was appended to since)."""
+    files = mcap_files(folder)
     stats = [file_stats(f) for f in files]
     counts: dict[str, int] = {}
     types: dict[str, str] = {}

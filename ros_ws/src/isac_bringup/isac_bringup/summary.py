@@ -43,10 +43,15 @@ def _level(status) -> int:
     return int.from_bytes(level, 'little') if isinstance(level, (bytes, bytearray)) else int(level)
 
 
-# Counters of the nodes' /diagnostics that the summary reports (each a running count in its node).
-COUNTERS = ('stale_input', 'lockstep_timeouts', 'late_slots', 'degraded_slots', 'malformed_cloud', 'no_bob_echo',
-            'range_not_usable', 'solver_flagged', 'no_detection', 'prediction_stale', 'catch_up_slots',
-            'future_input', 'conflicting_input', 'eve_path_invalid', 'eve_path_conflict')
+# Counters of the nodes' /diagnostics that the summary reports (each a running count in its node):
+# the simulator's pacing, and every refusal of an onboard node's bad-input counters.
+COUNTERS = ('lockstep_timeouts', 'late_slots', 'degraded_slots', 'catch_up_slots',
+            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow',
+            'malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
+            'range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose', 'output_not_finite',
+            'no_track_yet', 'no_detection',
+            'prediction_not_finite', 'prediction_missing', 'prediction_outside_area', 'eve_path_missing',
+            'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict', 'pose_jump', 'solver_flagged')
 # How far ahead of the simulator's slot each onboard node stamps its diagnostics.
 _DIAG_LEAD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
 

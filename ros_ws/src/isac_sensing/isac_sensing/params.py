@@ -252,8 +252,9 @@ class InboxParams(Validated):
 
     max_future_slots: int = spec_field(10, 'An input more than this many slots ahead of the current slot (the clock, '
                                        'or the newest slot done) is refused and counted as future_input; the inbox '
-                                       'holds at most 4x this many slots. No input of the graph runs more than 2 '
-                                       'slots ahead', unit='slots', low=1, high=10000)
+                                       'holds at most 200 (the topics\' history depth) + 4x this many slots, a new one '
+                                       'evicting the oldest. No '
+                                       'input of the graph runs more than 2 slots ahead', unit='slots', low=1, high=10000)
 
 
 def db_to_linear(db: Any) -> Any:

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .params import InboxParams
-from .qos import CLOCK_QOS
+from .qos import CLOCK_QOS, SLOT_QOS
 from .ros_params import declare_params
 from .slots import SlotInbox, slot_of
 
@@ -34,11 +34,13 @@ class SlotNode(Node):
         super().__init__(name, **kwargs)
         self.follows_clock = bool(self.get_parameter('use_sim_time').value)
         self.inbox_params = declare_params(self, InboxParams)
-        self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock,
-                               window=self.inbox_params.max_future_slots)
+        window = self.inbox_params.max_future_slots
+        # Room for what a restarted node is handed again (the topics' history) and the window.
+        self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock, window=window,
+                               max_pending=SLOT_QOS.depth + 4 * window)
         self._first_slot: int | None = None
         self.bad_input: dict[str, int] = {c: 0 for c in counters + ['stale_input', 'future_input',
-                                                                      'conflicting_input']}
+                                                                      'conflicting_input', 'inbox_overflow']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._inputs: list = []
         self._matched_at_clock: int | None = None
@@ -92,7 +94,14 @@ class SlotNode(Node):
     def _put(self, slot: int, kind: str, value: Any) -> None:
         if self._first_slot is None:
             self._first_slot = slot
+        if not self.follows_clock:
+            # On wall time the current slot is the wall clock's: inputs from ahead of it are refused,
+            # whatever came first (a forged slot 0 must not make every real slot look far ahead).
+            self.inbox.now_slot = slot_of(self.get_clock().now().nanoseconds * 1e-9, self.slot_s)
+        overflow = self.inbox.overflow_dropped
         refused = self.inbox.put(slot, kind, value)
+        if self.inbox.overflow_dropped > overflow:
+            self._warn('inbox_overflow', f'{self.inbox.max_pending} slots held: the oldest dropped')
         if refused == 'stale':
             if not self.is_current(slot):
                 self.catch_up_counts['catch_up_input'] += 1  # history of a slot already past: expected

@@ -53,7 +53,9 @@ class SlotInbox:
 
     Inputs come from outside and may claim any slot, so what is held is bounded: an input more than
     ``window`` slots ahead of the current slot (:meth:`reference`) is refused, as is a new slot
-    once ``4 * window`` are pending; slots that fall out of the window are dropped; a clock that
+    ``max_pending`` slots are held (room for the history a restarted node replays, plus the
+    window): a new slot then evicts the oldest one, the least use to anyone, or is refused if it
+    is older still; slots that fall out of the window are dropped; a clock that
     jumps ahead by more than the window is ignored. A second input of a kind for a slot never
     replaces the first; one that differs from it is counted as conflicting (a slot pre-filled by
     someone else shows up there).
@@ -65,26 +67,32 @@ class SlotInbox:
     pending: dict[int, dict[str, Any]] = field(default_factory=dict)
     newest: dict[str, int] = field(default_factory=dict)
     clock_slot: int | None = None
+    now_slot: int | None = None  # on wall time: the slot the wall clock is in (set by the node)
     window: int = 50
+    max_pending: int = 200
     give_up_enabled: bool = False
     last_released: int | None = None
     stale_dropped: int = 0
     duplicates: int = 0
     conflicting: int = 0
     future_dropped: int = 0
+    overflow_dropped: int = 0
 
     def reference(self) -> int | None:
-        """The slot the window is counted from: the clock's (in this node's slot index), else the
-        newest slot done, else the oldest one waiting."""
+        """The slot the window is counted from, in this node's slot index: the simulator clock's, or
+        on wall time the wall clock's; else the newest slot done, else the oldest one waiting."""
         if self.clock_slot is not None:
             return self.clock_slot + self.lead
+        if self.now_slot is not None:
+            return self.now_slot + self.lead
         if self.last_released is not None:
             return self.last_released
         return min(self.pending) if self.pending else None
 
     def put(self, slot: int, kind: str, value: Any) -> str | None:
         """Takes an input; returns None, or why it was refused: 'future', 'stale', 'duplicate',
-        'conflicting' (a duplicate that differs from the first)."""
+        'conflicting' (a duplicate that differs from the first), 'overflow' (older than all a full
+        inbox holds)."""
         reference = self.reference()
         if reference is not None and slot > reference + self.window:
             self.future_dropped += 1
@@ -96,9 +104,12 @@ class SlotInbox:
         if self.last_released is not None and slot <= self.last_released:
             self.stale_dropped += 1
             return 'stale'
-        if slot not in self.pending and len(self.pending) >= 4 * self.window:
-            self.future_dropped += 1
-            return 'future'
+        if slot not in self.pending and len(self.pending) >= self.max_pending:
+            oldest = min(self.pending)
+            self.overflow_dropped += 1
+            if slot < oldest:
+                return 'overflow'
+            del self.pending[oldest]
         inputs = self.pending.setdefault(slot, {})
         if kind in inputs:
             self.duplicates += 1  # the first one stands: a repeat must not change the result
