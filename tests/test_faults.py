@@ -92,7 +92,8 @@ def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim
 def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference_by_slot):
     """The simulator waits (long lockstep timeout): the new tracker re-runs its inputs' history
     from a feedback slot and reaches the very state it had, so the flight equals the fault-free one."""
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '120', '--respawn-delay-s', '0.5')
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '120', '--no-graph-check',
+                     '--respawn-delay-s', '0.5')
     run.wait_for(f'sim: slot {KILL_AT}/')
     run.kill_child('tracker_node')
     assert run.finish() == 0, run.output

@@ -139,14 +139,18 @@ def test_projection_is_the_nearest_feasible_point():
 
 def test_eve_path_interpolates_between_stamps_and_holds_its_ends():
     from isac_planner.eve_path import EvePath
-    path = EvePath.from_samples([0.2, 0.0, 0.1], [[20.0, 0.0], [0.0, 0.0], [10.0, 5.0]])  # out of order
+    path = EvePath.from_samples([0.0, 0.1, 0.2], [[0.0, 0.0], [10.0, 5.0], [20.0, 0.0]])
     xy, inside = path.position_at(0.05)
     np.testing.assert_allclose(xy, [5.0, 2.5])
     assert inside
     xy, inside = path.position_at(0.5)
     np.testing.assert_array_equal(xy, [20.0, 0.0])
     assert not inside
-    with pytest.raises(ValueError, match='no finite position'):
+    with pytest.raises(ValueError, match='without a finite position'):
         EvePath.from_samples([0.0], [[math.nan, 1.0]])
+    with pytest.raises(ValueError, match='not strictly increasing'):  # out of order, or a repeat: refused
+        EvePath.from_samples([0.2, 0.0, 0.1], [[20.0, 0.0], [0.0, 0.0], [10.0, 5.0]])
+    with pytest.raises(ValueError, match='leaves the area'):
+        EvePath.from_samples([0.0, 0.1], [[0.0, 0.0], [-5.0, 0.0]], (1000.0, 1000.0))
     with pytest.raises(ValueError, match='one position per stamp'):
         EvePath.from_samples([0.0, 0.1], [[1.0, 1.0]])

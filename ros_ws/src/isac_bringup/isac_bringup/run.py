@@ -52,11 +52,12 @@ def executable(package: str, name: str) -> str:
 
 
 def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False,
-                     lockstep_timeout_s: float | None = None) -> pathlib.Path:
+                     sim_params: dict | None = None) -> pathlib.Path:
     """One ROS parameter file giving every node the scenario's values."""
-    sim = {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1}
-    if lockstep_timeout_s is not None:
-        sim['lockstep_timeout_s'] = lockstep_timeout_s
+    # run stops the simulator itself once it is done: a recorder started late still gets what the
+    # simulator's writers hold, which would go with them if it exited at once.
+    sim = {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1, 'exit_when_done': 0,
+           **(sim_params or {})}
     shared = scenario.system.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
     # alone, and the clock tells a (re)started node which slot is current (isac_sensing.slot_node).
@@ -81,10 +82,12 @@ def parse_overrides(items: list[str]) -> dict:
     return overrides
 
 
-def _pump(proc: subprocess.Popen, log, echo: bool) -> None:
+def _pump(proc: subprocess.Popen, log, echo: bool, done: threading.Event | None = None) -> None:
     for line in proc.stdout:
         log.write(line)
         log.flush()
+        if done is not None and '] [sim_node]: done:' in line:
+            done.set()
         if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
             print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
     log.close()
@@ -108,6 +111,7 @@ class Child:
     restarts: int = 0
     restart_due: float | None = None
     started_at: float = 0.0
+    done: threading.Event = field(default_factory=threading.Event)
     threads: list[threading.Thread] = field(default_factory=list)
 
 
@@ -135,7 +139,7 @@ class Supervisor:
         child.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       env=child.env, start_new_session=True)
         child.started_at = time.monotonic()
-        thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo), daemon=True)
+        thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo, child.done), daemon=True)
         thread.start()
         child.threads.append(thread)
 
@@ -204,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--lockstep-timeout-s', type=float, default=None,
                         help="lockstep: after this long without a waypoint the run goes degraded (sim_node's "
                              'lockstep_timeout_s)')
+    parser.add_argument('--no-graph-check', action='store_true',
+                        help='lockstep: only the timeout makes the run degraded, not a node missing from the graph')
     parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
     parser.add_argument('--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it')
     parser.add_argument('--respawn-delay-s', type=float, default=1.0, help='wait before a restart (default 1 s)')
@@ -238,7 +244,10 @@ def main(argv: list[str] | None = None) -> int:
         latest.symlink_to(out.name)
     scenario_path = out / 'scenario.yaml'
     scenario_path.write_text(yaml.safe_dump(scenario_data(source, overrides), sort_keys=False))
-    params = node_params_file(scenario, scenario_path, out, args.realtime, args.lockstep_timeout_s)
+    sim_params = {'graph_check': 0 if args.no_graph_check else 1}
+    if args.lockstep_timeout_s is not None:
+        sim_params['lockstep_timeout_s'] = args.lockstep_timeout_s
+    params = node_params_file(scenario, scenario_path, out, args.realtime, sim_params)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')
     sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env
@@ -270,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
             supervisor.start(name, onboard_prefix + [executable(package, name)] + ros_args, onboard_env)
         sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
                                respawn=False, echo=True)
+        sim_done = supervisor.children['sim_node'].done
         timeout = args.timeout_s or (2.0 + scenario.system.slot_s) * scenario.run.slots + 60.0
         while True:
             if stop['signal'] is not None:
@@ -277,13 +287,13 @@ def main(argv: list[str] | None = None) -> int:
                       file=sys.stderr, flush=True)
                 status = STOP_SIGNALS[stop['signal']]
                 break
+            if sim_done.is_set():
+                time.sleep(0.5)  # the last slot's messages reach the recorder; stop_all stops sim_node
+                break
             if sim.poll() is not None:
-                if sim.returncode != 0:
-                    print(f"error: sim_node exited with {exit_text(sim.returncode)}; see {logs / 'sim_node.log'}",
-                          file=sys.stderr)
-                    status = 1
-                else:
-                    time.sleep(0.5)  # the last slot's messages reach the recorder
+                print(f"error: sim_node exited with {exit_text(sim.returncode)} before its last slot; see "
+                      f"{logs / 'sim_node.log'}", file=sys.stderr)
+                status = 1
                 break
             problem = supervisor.poll()
             if problem is not None:

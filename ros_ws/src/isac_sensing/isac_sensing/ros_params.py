@@ -107,8 +107,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     raises inside whatever callback is running, and an exception thrown through the events
     executor's C++ frames comes out as a RuntimeError instead of a clean stop.
 
-    A node whose parameters are invalid exits with status 2 and a one-line reason. A node with a
-    ``finished`` attribute (the simulator) returns once it turns true.
+    A node whose parameters are invalid exits with status 2 and a one-line reason. A node with an
+    ``exit_requested`` attribute (the simulator) returns once it turns true.
     """
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -121,7 +121,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # times less overhead per callback than SingleThreadedExecutor (bench/graph.py).
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop.is_set() and not getattr(node, 'finished', False):
+        while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
             executor.spin_once(timeout_sec=0.1)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)

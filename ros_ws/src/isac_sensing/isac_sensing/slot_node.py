@@ -10,6 +10,7 @@ counted, never published as if it were current. A node on wall time behaves as w
 
 from __future__ import annotations
 
+import time
 from typing import Any, Callable
 
 from rclpy.node import Node
@@ -39,6 +40,8 @@ class SlotNode(Node):
         self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock, window=window,
                                max_pending=SLOT_QOS.depth + 4 * window)
         self._first_slot: int | None = None
+        self._first_arrival: float | None = None
+        self._arrived_at: dict[str, float] = {}
         self.bad_input: dict[str, int] = {c: 0 for c in counters + ['stale_input', 'future_input',
                                                                       'conflicting_input', 'inbox_overflow']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
@@ -80,8 +83,15 @@ class SlotNode(Node):
         return not self.inbox.is_past(slot)
 
     def input_age(self, kind: str, slot: int) -> int:
-        """Slots between ``slot`` and the newest input of ``kind`` (counted from the first input of
-        any kind when none has come yet, so that a start does not look like a stale input)."""
+        """How many slots the newest input of ``kind`` is old, seen from ``slot`` (counted from the
+        first input of any kind when none has come yet, so that a start does not look stale).
+
+        On sim time: in slots of the clock, which in lockstep cannot run ahead of the loop. On wall
+        time stamps may come in a burst (a bag replayed fast) with one stream a few slots behind for
+        a moment: there the age is the wall time since the kind last arrived, in slots."""
+        if not self.follows_clock:
+            since = self._arrived_at.get(kind, self._first_arrival)
+            return 0 if since is None else int((time.monotonic() - since) / self.slot_s)
         newest = self.inbox.newest_of(kind)
         if newest is None:
             newest = (slot if self._first_slot is None else self._first_slot) - 1
@@ -93,13 +103,15 @@ class SlotNode(Node):
 
     def _put(self, slot: int, kind: str, value: Any) -> None:
         if self._first_slot is None:
-            self._first_slot = slot
+            self._first_slot, self._first_arrival = slot, time.monotonic()
         if not self.follows_clock:
             # On wall time the current slot is the wall clock's: inputs from ahead of it are refused,
             # whatever came first (a forged slot 0 must not make every real slot look far ahead).
             self.inbox.now_slot = slot_of(self.get_clock().now().nanoseconds * 1e-9, self.slot_s)
         overflow = self.inbox.overflow_dropped
         refused = self.inbox.put(slot, kind, value)
+        if refused not in ('future', 'overflow'):  # a forged far-ahead input is no sign of life
+            self._arrived_at[kind] = time.monotonic()
         if self.inbox.overflow_dropped > overflow:
             self._warn('inbox_overflow', f'{self.inbox.max_pending} slots held: the oldest dropped')
         if refused == 'stale':

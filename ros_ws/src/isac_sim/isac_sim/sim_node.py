@@ -51,7 +51,8 @@ class SimNode(Node):
         self.scenario = load_scenario(self.params.scenario_file or None)
         self.world = World(self.scenario)
         self.dt = self.scenario.system.slot_s
-        self.finished = False
+        self.finished = False  # every slot flown
+        self.exit_requested = False  # run_node leaves once this is set
         self.started = False
         self.ready_since: float | None = None
         self.waypoints: dict[int, np.ndarray] = {}
@@ -137,7 +138,7 @@ class SimNode(Node):
     def check_graph(self, now: float) -> None:
         """Which onboard nodes the ROS graph lacks (a node that exits leaves it at once; one that is
         killed stays until its DDS lease runs out, about 20 s: the lockstep timeout catches that)."""
-        if now - self.graph_checked_at >= _GRAPH_CHECK_S:
+        if self.params.graph_check and now - self.graph_checked_at >= _GRAPH_CHECK_S:
             self.graph_checked_at = now
             names = {name for name, _ in self.get_node_names_and_namespaces()}
             self.missing_nodes = set(_ONBOARD) - names
@@ -192,6 +193,7 @@ class SimNode(Node):
     def step(self, waypoint_xy) -> None:
         if self.run_complete():
             self.finished = True
+            self.exit_requested = bool(self.params.exit_when_done)
             self.get_logger().info(f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
                                    f'{self.degraded_slots} degraded slots, {self.late_slots} late slots')
             return

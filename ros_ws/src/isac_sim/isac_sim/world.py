@@ -54,6 +54,10 @@ class SimNodeParams(Validated):
     start_delay_s: float = spec_field(3.0, 'Wall time to wait before slot 0 (at least; also until every node '
                                       'is discovered). DDS discovery between processes that start together can '
                                       'take about 2 s to complete on all pairs', unit='s', low=0.0, high=600.0)
+    graph_check: int = spec_field(1, 'Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded '
+                                  'at once; 0: only the lockstep timeout does', low=0, high=1)
+    exit_when_done: int = spec_field(1, '1: exit after the last slot; 0: stay up, its topics\' history still there '
+                                     'for a late recorder, until stopped (run does the stopping)', low=0, high=1)
 
 
 @dataclass(frozen=True)
