@@ -33,7 +33,11 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path):
         sim = SimNode(context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path)),
                                                         Parameter('start_delay_s', value=0.0),
                                                         Parameter('lockstep_timeout_s', value=60.0)])
-        nodes = [sim, SensingNode(context=ctx), TrackerNode(context=ctx), PlannerNode(context=ctx)]
+        # On sim time, as run starts them: a lockstep graph is no real time, and only the simulator's
+        # clock says how far the loop has come (a slot of this in-process graph may take 0.5 s).
+        on_sim_time = [Parameter('use_sim_time', value=True)]
+        nodes = [sim] + [cls(context=ctx, parameter_overrides=on_sim_time)
+                         for cls in (SensingNode, TrackerNode, PlannerNode)]
         probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/isac/bob/predicted': PoseStamped,
                             '/isac/uav/pose': PoseStamped})
         executor = MultiThreadedExecutor(num_threads=4, context=ctx)
