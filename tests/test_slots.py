@@ -169,3 +169,14 @@ def test_on_wall_time_the_window_is_counted_from_the_wall_clock_not_from_what_ca
     assert inbox.put(0, 'a', 'forged') is None  # far in the past: harmless, and evicted when full
     assert inbox.put(wall, 'a', 'real') is None  # not "far ahead" of the forged first input
     assert inbox.put(wall + 11, 'a', 'ahead') == 'future'
+
+
+def test_before_its_first_clock_a_node_on_sim_time_takes_history_from_far_back():
+    """A restarted tracker is handed feedback from 100 slots back before poses and the clock."""
+    inbox = SlotInbox(tracker_required, follows_clock=True, window=10, max_pending=240)
+    for slot in range(0, 101, 10):
+        assert inbox.put(slot, 'feedback', slot) is None
+    for slot in range(1, 101):
+        assert inbox.put(slot, 'pose', slot) is None and inbox.put(slot, 'range', slot) is None
+    inbox.set_clock(100)
+    assert [s for s, _ in inbox.pop_ready()] == list(range(0, 101))

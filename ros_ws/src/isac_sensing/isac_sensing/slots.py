@@ -79,10 +79,15 @@ class SlotInbox:
     overflow_dropped: int = 0
 
     def reference(self) -> int | None:
-        """The slot the window is counted from, in this node's slot index: the simulator clock's, or
-        on wall time the wall clock's; else the newest slot done, else the oldest one waiting."""
+        """The slot the window is counted from, in this node's slot index: the simulator clock's (None
+        before the first clock), or on wall time the wall clock's; else the newest slot done, else
+        the oldest one waiting."""
         if self.clock_slot is not None:
             return self.clock_slot + self.lead
+        if self.follows_clock:
+            # Not yet told the time: a restarted node is being handed its inputs' history, which
+            # spans far more than the window. Nothing is "ahead" yet (max_pending still bounds it).
+            return None
         if self.now_slot is not None:
             return self.now_slot + self.lead
         if self.last_released is not None:
