@@ -188,3 +188,22 @@ def test_invalid_parameter_is_refused_at_start_with_its_name():
             TrackerNode(context=ctx, parameter_overrides=[Parameter('sigma_range_m', value=-2.0)])
         with pytest.raises(ParameterError, match=r"'tracking_period_slots' = 0"):
             TrackerNode(context=ctx, parameter_overrides=[Parameter('tracking_period_slots', value=0)])
+
+
+def test_health_is_warn_when_predict_only_and_error_after_a_period_without_a_range():
+    """The tracker's diagnostics level: OK on an update or a feedback fix, WARN on a predict-only
+    slot, ERROR once the radar has given no usable range for more than a tracking period."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    inputs = scenario(slots=14)
+    blind = range(1, 13)  # no detection (+inf) from slot 1 to 12: 12 predict-only slots in a row
+    inputs = [(uav, math.inf if n in blind else d, report) for n, (uav, d, report) in enumerate(inputs)]
+    received, _ = spin_tracker(inputs, [('feedback', 'pose', 'range')] * len(inputs))
+    levels = {}
+    for msg in received['/diagnostics']:
+        status = msg.status[0]
+        levels[msg.header.stamp.sec * 10 + round(msg.header.stamp.nanosec / 1e8)] = status.level
+    assert levels[0] == DiagnosticStatus.OK
+    assert [levels[n] for n in range(1, 10)] == [DiagnosticStatus.WARN] * 9
+    assert levels[10] == DiagnosticStatus.OK  # the feedback fix of a new period, though no range
+    assert levels[11] == levels[12] == DiagnosticStatus.ERROR  # 11 and 12 slots blind > the 10-slot period
+    assert levels[13] == DiagnosticStatus.OK  # a range again

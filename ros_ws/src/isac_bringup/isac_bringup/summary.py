@@ -10,7 +10,7 @@ import numpy as np
 from isac_sensing.model import link_rates_bps
 from isac_sensing.params import SystemParams
 from isac_sensing.ros_convert import slot_of_header
-from isac_sensing.slots import slot_of
+from isac_sensing.slots import DIAGNOSTICS_LEAD, slot_of
 
 from .bag import FileRead, read_messages
 
@@ -52,8 +52,6 @@ COUNTERS = ('lockstep_timeouts', 'late_slots', 'degraded_slots', 'catch_up_slots
             'no_track_yet', 'no_detection',
             'prediction_not_finite', 'prediction_missing', 'prediction_outside_area', 'eve_path_missing',
             'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict', 'pose_jump', 'solver_flagged')
-# How far ahead of the simulator's slot each onboard node stamps its diagnostics.
-_DIAG_LEAD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
 
 
 class _LifeCounters:
@@ -81,7 +79,7 @@ def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], repor
     for event in restarts:
         died_ns = int(event['died_at_unix_s'] * 1e9)
         slot = max((s for log_ns, s in clock_log if log_ns <= died_ns), default=0)
-        lead = _DIAG_LEAD.get(event['node'], 0)
+        lead = DIAGNOSTICS_LEAD.get(event['node'], 0)
         seen = reported.get(event['node'], set())
         back = min((s - lead for s in seen if s - lead > slot), default=None)
         end = back if back is not None else last_slot + 1

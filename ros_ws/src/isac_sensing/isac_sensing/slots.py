@@ -29,6 +29,12 @@ from typing import Any, Callable
 import numpy as np
 
 
+# The onboard slot nodes and how far ahead of the simulator's slot each stamps its /diagnostics
+# once it has done its part of that slot (the planner's is the slot it plans for): what sim_node
+# reads as the loop's heartbeat, and what the run summary counts missed slots by.
+DIAGNOSTICS_LEAD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
+
+
 def slot_of(stamp_s: float, slot_s: float) -> int:
     """The slot index n of a stamp t_n = n * dt (rounded: stamps carry float error)."""
     return int(round(stamp_s / slot_s))

@@ -28,6 +28,7 @@ from isac_sensing.qos import CLOCK_QOS, LATCHED_QOS, SLOT_QOS
 from isac_sensing.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
                                       slot_stamp)
 from isac_sensing.ros_params import declare_params, run_node
+from isac_sensing.slots import DIAGNOSTICS_LEAD
 
 from .world import SimNodeParams, World, load_scenario
 
@@ -38,9 +39,6 @@ _SUBSCRIBERS = {'/isac/echoes': {'sensing_node'}, '/isac/uav/pose': {'sensing_no
                 '/isac/uav/waypoint': {'sim_node'}}
 _PUBLISHERS = {'/isac/bob/range': {'sensing_node'}, '/isac/bob/predicted': {'tracker_node'},
                '/isac/uav/waypoint': {'planner_node'}}
-# The onboard nodes and, for each, how far ahead of the simulator's slot its diagnostics are
-# stamped once it has done its part of that slot (the planner's slot is the one it plans for).
-_ONBOARD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1}
 _GRAPH_CHECK_S = 0.25
 
 
@@ -141,7 +139,7 @@ class SimNode(Node):
         if self.params.graph_check and now - self.graph_checked_at >= _GRAPH_CHECK_S:
             self.graph_checked_at = now
             names = {name for name, _ in self.get_node_names_and_namespaces()}
-            self.missing_nodes = set(_ONBOARD) - names
+            self.missing_nodes = set(DIAGNOSTICS_LEAD) - names
 
     def broken_loop(self, now: float) -> str | None:
         """Why lockstep cannot go on now, or None."""
@@ -156,7 +154,7 @@ class SimNode(Node):
         """Every onboard node is in the graph and has done its part of the current slot, none in ERROR."""
         n = self.world.slot
         return not self.missing_nodes and all(self.reported.get(name, -1) >= n + ahead
-                                              for name, ahead in _ONBOARD.items())
+                                              for name, ahead in DIAGNOSTICS_LEAD.items())
 
     def resume_lockstep(self) -> None:
         self.get_logger().info(f'every onboard node is back at slot {self.world.slot}: lockstep again '
@@ -168,7 +166,7 @@ class SimNode(Node):
         for status in msg.status:
             # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
             # blind for a period): it does not count as back.
-            if (status.name in _ONBOARD and status.level != DiagnosticStatus.ERROR
+            if (status.name in DIAGNOSTICS_LEAD and status.level != DiagnosticStatus.ERROR
                     and slot > self.reported.get(status.name, -1)):
                 self.reported[status.name] = slot
 
