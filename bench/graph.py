@@ -27,8 +27,8 @@ def _run(out: pathlib.Path, slots: int, realtime: bool) -> pathlib.Path:
 
 def _by_slot(bag, topic, dt):
     from isac_bringup.bag import read_messages
-    from isac_sensing.ros_convert import stamp_s
-    from isac_sensing.slots import slot_of
+    from isac_common.ros_convert import stamp_s
+    from isac_common.slots import slot_of
     times = {}
     for _, _, log_ns, msg, _ in read_messages(bag, [topic]):
         times[slot_of(stamp_s(msg.clock if topic == '/clock' else msg.header.stamp), dt)] = log_ns

@@ -46,8 +46,8 @@ def direct_ipopt(system):
 
 def run(count: int = 1000) -> None:
     from isac_planner.sca import ScaPlanner
-    from isac_sensing.model import weighted_objective_bps
-    from isac_sensing.params import PlannerParams, SystemParams
+    from isac_common.model import weighted_objective_bps
+    from isac_common.params import PlannerParams, SystemParams
 
     system = SystemParams()
     cases = list(instances(count))

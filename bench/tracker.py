@@ -8,8 +8,8 @@ from bench.common import Row, print_table, timed
 
 
 def run() -> None:
-    from isac_sensing import model
-    from isac_sensing.params import SystemParams, TrackerParams
+    from isac_common import model
+    from isac_common.params import SystemParams, TrackerParams
     from isac_tracker.ekf import Belief, Predictor, RangeUpdater
 
     system, params = SystemParams(), TrackerParams()
@@ -39,8 +39,8 @@ def node_slot_latencies(slots: int) -> np.ndarray:
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Range
 
-    from isac_sensing.qos import SLOT_QOS
-    from isac_sensing.ros_convert import pose_msg, slot_stamp
+    from isac_common.qos import SLOT_QOS
+    from isac_common.ros_convert import pose_msg, slot_stamp
     from isac_tracker.tracker_node import TrackerNode
 
     ctx = Context()

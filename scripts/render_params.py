@@ -11,7 +11,7 @@ import argparse
 import pathlib
 import sys
 
-from isac_sensing.params import InboxParams, PlannerParams, SystemParams, TrackerParams, render_yaml
+from isac_common.params import InboxParams, PlannerParams, SystemParams, TrackerParams, render_yaml
 
 TOP = pathlib.Path(__file__).resolve().parent.parent
 SRC = TOP / 'ros_ws' / 'src'
@@ -19,8 +19,8 @@ SRC = TOP / 'ros_ws' / 'src'
 
 def config_files() -> dict[pathlib.Path, list]:
     files = {
-        SRC / 'isac_sensing' / 'config' / 'system.yaml': [('/**', SystemParams)],
-        SRC / 'isac_sensing' / 'config' / 'inbox.yaml': [('/**', InboxParams)],
+        SRC / 'isac_common' / 'config' / 'system.yaml': [('/**', SystemParams)],
+        SRC / 'isac_common' / 'config' / 'inbox.yaml': [('/**', InboxParams)],
         SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [('tracker_node', TrackerParams)],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
@@ -43,7 +43,7 @@ TABLE_START, TABLE_END = '<!-- PARAMS-TABLE -->', '<!-- /PARAMS-TABLE -->'
 
 def readme_table() -> str:
     """The README's parameter table, one row per spec, grouped as the YAML files are."""
-    from isac_sensing.params import specs_of
+    from isac_common.params import specs_of
     rows = [TABLE_START, '', '| file / node | parameter | default | unit | allowed | meaning |', '|---|---|---|---|---|---|']
     for path, sections in config_files().items():
         for node, cls in sections:

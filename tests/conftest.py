@@ -14,4 +14,4 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 TOP = pathlib.Path(__file__).resolve().parent.parent
 INSTALL = TOP / 'ros_ws' / 'install'
-PACKAGES = ['isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim', 'isac_bringup']
+PACKAGES = ['isac_common', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim', 'isac_bringup']

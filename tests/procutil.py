@@ -17,7 +17,7 @@ import numpy as np
 from conftest import INSTALL
 from isac_bringup.bag import read_messages
 from isac_bringup.summary import tracking_errors, window_rmse
-from isac_sensing.slots import slot_of
+from isac_common.slots import slot_of
 
 DT = 0.1
 

@@ -14,8 +14,8 @@ from rclpy.serialization import serialize_message
 
 from isac_bringup.bag import BagError, BagWriter, FileRead, read_messages
 from isac_bringup.summary import summarize
-from isac_sensing.params import SystemParams
-from isac_sensing.ros_convert import odometry_msg, pose_msg
+from isac_common.params import SystemParams
+from isac_common.ros_convert import odometry_msg, pose_msg
 
 DT = 0.1
 SLOTS = 150
@@ -186,7 +186,7 @@ def test_replay_says_when_it_cannot_play_all_the_bag_announces(good_bag, tmp_pat
 def test_the_summary_takes_eve_from_the_simulators_truth_not_from_a_published_path(good_bag, tmp_path):
     """A bag whose /isac/eve/path an outsider replaced by one far away: the leakage is still Eve's."""
     from nav_msgs.msg import Path
-    from isac_sensing.model import link_rates_bps
+    from isac_common.model import link_rates_bps
     folder, _ = good_bag
     bag = tmp_path / 'bag'
     writer = BagWriter(bag)

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import chi2
 
-from isac_sensing import model
-from isac_sensing.params import SystemParams, TrackerParams
+from isac_common import model
+from isac_common.params import SystemParams, TrackerParams
 from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, InnovationGate, Predictor, RangeUpdater,
                               check_feedback, is_positive_definite, process_noise, transition_matrix)
 

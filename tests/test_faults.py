@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from isac_bringup.bag import read_messages
-from isac_sensing.params import SystemParams
+from isac_common.params import SystemParams
 from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, xy
 
 SYSTEM = SystemParams()

@@ -62,7 +62,7 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path):
     np.testing.assert_allclose(predictions[:slots], expected.predicted_next_xy, rtol=0, atol=1e-9)
     np.testing.assert_allclose(waypoints[:slots], expected.waypoint_xy, rtol=0, atol=1e-9)
     # The rates follow from the same positions: equal too.
-    from isac_sensing.model import link_rates_bps
+    from isac_common.model import link_rates_bps
     rb, rw, rs = link_rates_bps(expected.scenario.system, poses, expected.bob_xy, expected.eve_xy)
     np.testing.assert_allclose(rs, expected.secrecy_bps, rtol=0, atol=1e-9)
 
@@ -71,7 +71,7 @@ def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):
     """The in-process graph on sim time: the tracker leaves, the simulator goes degraded instead of
     stalling, the planner holds and says ERROR; a new tracker comes, catches up, and all is OK again."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from isac_sensing.slots import slot_of
+    from isac_common.slots import slot_of
     slots = 160
     path = short_scenario(tmp_path, slots)
     on_sim_time = [Parameter('use_sim_time', value=True)]

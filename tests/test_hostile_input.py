@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2, PointField, Range
 
 from isac_planner.planner_node import PlannerNode
-from isac_sensing.echo_cloud import MalformedCloud, read_echoes
+from isac_common.echo_cloud import MalformedCloud, read_echoes
 from isac_sensing.sensing_node import SensingNode
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, ros_context, spin_until
@@ -207,8 +207,8 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     import signal
     import subprocess
     from rclpy.executors import SingleThreadedExecutor as Executor
-    from isac_sensing.qos import SLOT_QOS
-    from isac_sensing.ros_convert import odometry_msg, pose_msg
+    from isac_common.qos import SLOT_QOS
+    from isac_common.ros_convert import odometry_msg, pose_msg
     from procutil import exe
     proc = subprocess.Popen([exe('isac_tracker', 'tracker_node')], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=os.environ, start_new_session=True)

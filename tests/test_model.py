@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from isac_sensing import model
-from isac_sensing.params import SystemParams, db_to_linear, dbm_to_watt, linear_to_db, watt_to_dbm
+from isac_common import model
+from isac_common.params import SystemParams, db_to_linear, dbm_to_watt, linear_to_db, watt_to_dbm
 
 C = 299_792_458.0
 

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from conftest import TOP
-from isac_sensing.params import ParameterError, PlannerParams, SystemParams, TrackerParams, specs_of
+from isac_common.params import ParameterError, PlannerParams, SystemParams, TrackerParams, specs_of
 
 
 @pytest.mark.parametrize('name, value', [

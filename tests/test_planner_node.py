@@ -16,9 +16,9 @@ from rclpy.parameter import Parameter
 from conftest import INSTALL
 from isac_planner.planner_node import PlannerNode
 from isac_planner.sca import ScaPlanner
-from isac_sensing.params import PlannerParams, SystemParams
-from isac_sensing.qos import LATCHED_QOS
-from isac_sensing.ros_convert import pose_msg
+from isac_common.params import PlannerParams, SystemParams
+from isac_common.qos import LATCHED_QOS
+from isac_common.ros_convert import pose_msg
 from rosutil import Probe, make_executor, ros_context, spin_until
 
 SYSTEM = SystemParams()

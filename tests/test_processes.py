@@ -16,7 +16,7 @@ from rclpy.executors import MultiThreadedExecutor
 
 from conftest import INSTALL
 from isac_bringup.bag import BagError, BagWriter, read_messages
-from isac_bringup.topics import TOPICS
+from isac_common.topics import TOPICS
 from isac_planner.planner_node import PlannerNode
 from isac_sensing.sensing_node import SensingNode
 from isac_tracker.tracker_node import TrackerNode
@@ -128,7 +128,7 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
                             env=os.environ)
     try:
         from geometry_msgs.msg import PoseStamped as Pose
-        from isac_sensing.ros_convert import pose_msg
+        from isac_common.ros_convert import pose_msg
         with ros_context() as ctx:
             probe = Probe(ctx)
             pub = probe.publisher('/isac/uav/pose', Pose)

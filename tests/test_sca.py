@@ -9,8 +9,8 @@ import pytest
 
 from isac_planner.geometry import is_feasible, project_feasible
 from isac_planner.sca import ScaPlanner
-from isac_sensing.model import weighted_objective_bps
-from isac_sensing.params import PlannerParams, SystemParams
+from isac_common.model import weighted_objective_bps
+from isac_common.params import PlannerParams, SystemParams
 
 SYSTEM = SystemParams()
 STEP = SYSTEM.step_m  # 5 m

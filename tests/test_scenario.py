@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from isac_sensing.params import ParameterError
+from isac_common.params import ParameterError
 from isac_sim.world import World, default_scenario_path, load_scenario, scenario_from_dict
 
 SHIPPED = sorted(default_scenario_path().parent.glob('*.yaml'))

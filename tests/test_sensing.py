@@ -11,10 +11,10 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, PointField, Range
 from std_msgs.msg import Header
 
-from isac_sensing import model
-from isac_sensing.echo_cloud import MalformedCloud, echo_cloud, read_echoes
-from isac_sensing.params import SystemParams
-from isac_sensing.ros_convert import pose_msg, slot_stamp
+from isac_common import model
+from isac_common.echo_cloud import MalformedCloud, echo_cloud, read_echoes
+from isac_common.params import SystemParams
+from isac_common.ros_convert import pose_msg, slot_stamp
 from isac_sensing.sensing import NO_DETECTION, SensingParams, pick_bob_echo, wire_range
 from isac_sensing.sensing_node import SensingNode
 from rosutil import Probe, make_executor, ros_context, spin_until

@@ -13,9 +13,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import PointCloud2, Range
 
-from isac_sensing.params import ParameterError
-from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
-from isac_sensing.ros_convert import diagnostics_msg, pose_msg
+from isac_common.params import ParameterError
+from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common.ros_convert import diagnostics_msg, pose_msg
 from isac_sim.sim_node import SimNode
 from rosutil import make_executor, ros_context, spin_until
 from test_graph import short_scenario

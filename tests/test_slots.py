@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from isac_sensing.slots import SlotInbox
+from isac_common.slots import SlotInbox
 
 PERIOD = 10
 

@@ -13,9 +13,9 @@ from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Range
 
-from isac_sensing import model
-from isac_sensing.params import ParameterError, SystemParams, TrackerParams
-from isac_sensing.ros_convert import odometry_msg, pose_msg, slot_stamp
+from isac_common import model
+from isac_common.params import ParameterError, SystemParams, TrackerParams
+from isac_common.ros_convert import odometry_msg, pose_msg, slot_stamp
 from isac_tracker.ekf import BobTracker, FeedbackReport
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, make_executor, ros_context, spin_until

@@ -13,7 +13,8 @@ from conftest import INSTALL, PACKAGES, TOP
 
 @pytest.mark.parametrize('pkg', PACKAGES)
 def test_install_layout_has_lib_dir_and_ament_marker(pkg):
-    assert (INSTALL / pkg / 'lib' / pkg).is_dir()
+    if pkg != 'isac_common':  # a library: no executables, so no lib/<pkg>/ for ros2 run
+        assert (INSTALL / pkg / 'lib' / pkg).is_dir()
     assert (INSTALL / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg).is_file()
     assert (INSTALL / pkg / 'share' / pkg / 'package.xml').is_file()
 

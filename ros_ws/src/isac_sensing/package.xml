@@ -3,10 +3,11 @@
 <package format="3">
   <name>isac_sensing</name>
   <version>0.1.0</version>
-  <description>ISAC physical layer: the paper's Section II system model and the echo-to-range sensing front end.</description>
+  <description>The ISAC sensing front end: picks Bob's echo of each slot and publishes his range.</description>
   <maintainer email="isac-uav-maintainers@users.noreply.github.com">isac-uav maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <depend>isac_common</depend>
   <depend>rclpy</depend>
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>

@@ -7,6 +7,7 @@
   <maintainer email="isac-uav-maintainers@users.noreply.github.com">isac-uav maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <depend>isac_common</depend>
   <depend>isac_sensing</depend>
   <depend>isac_tracker</depend>
   <depend>isac_planner</depend>

@@ -7,7 +7,7 @@
   <maintainer email="isac-uav-maintainers@users.noreply.github.com">isac-uav maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <depend>isac_sensing</depend>
+  <depend>isac_common</depend>
   <depend>rclpy</depend>
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>

@@ -13,11 +13,11 @@ import sys
 import rclpy
 from rclpy.node import Node
 
-from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
-from isac_sensing.ros_params import run_node
+from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common.ros_params import run_node
 
 from .bag import BagError, BagWriter
-from .topics import LATCHED_TOPICS, TOPICS, message_class
+from isac_common.topics import LATCHED_TOPICS, TOPICS, message_class
 
 
 class Recorder(Node):

@@ -19,10 +19,10 @@ import rclpy
 import rclpy.executors
 from rclpy.node import Node
 
-from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
+from isac_common.qos import LATCHED_QOS, SLOT_QOS
 
 from .bag import BagError, FileRead, read_messages
-from .topics import LATCHED_TOPICS, message_class
+from isac_common.topics import LATCHED_TOPICS, message_class
 
 
 def load(bag: str, topics: list[str] | None, allow_truncated: bool = False,

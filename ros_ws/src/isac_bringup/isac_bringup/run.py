@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 
 import yaml
 
-from isac_sensing.params import ParameterError
+from isac_common.params import ParameterError
 
 NODES = [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'), ('isac_planner', 'planner_node')]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
@@ -60,7 +60,7 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
            **(sim_params or {})}
     shared = scenario.system.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
-    # alone, and the clock tells a (re)started node which slot is current (isac_sensing.slot_node).
+    # alone, and the clock tells a (re)started node which slot is current (isac_common.slot_node).
     onboard = {'use_sim_time': True}
     params = {'/**': {'ros__parameters': shared},
               'tracker_node': {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},

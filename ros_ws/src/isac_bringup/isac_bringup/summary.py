@@ -7,10 +7,10 @@ import pathlib
 
 import numpy as np
 
-from isac_sensing.model import link_rates_bps
-from isac_sensing.params import SystemParams
-from isac_sensing.ros_convert import slot_of_header
-from isac_sensing.slots import DIAGNOSTICS_LEAD, slot_of
+from isac_common.model import link_rates_bps
+from isac_common.params import SystemParams
+from isac_common.ros_convert import slot_of_header
+from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 
 from .bag import FileRead, read_messages
 

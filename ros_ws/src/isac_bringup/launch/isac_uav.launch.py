@@ -29,9 +29,9 @@ RESPAWN_DELAY_S = 1.0  # as run's --respawn-delay-s default
 
 
 def generate_launch_description():
-    share = {p: get_package_share_directory(p) for p in ('isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')}
-    default_params = [os.path.join(share['isac_sensing'], 'config', 'system.yaml'),
-                      os.path.join(share['isac_sensing'], 'config', 'inbox.yaml'),
+    share = {p: get_package_share_directory(p) for p in ('isac_common', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')}
+    default_params = [os.path.join(share['isac_common'], 'config', 'system.yaml'),
+                      os.path.join(share['isac_common'], 'config', 'inbox.yaml'),
                       os.path.join(share['isac_sensing'], 'config', 'sensing.yaml'),
                       os.path.join(share['isac_tracker'], 'config', 'tracker.yaml'),
                       os.path.join(share['isac_planner'], 'config', 'planner.yaml')]
@@ -50,7 +50,7 @@ def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument('scenario', default_value=os.path.join(share['isac_sim'], 'scenarios',
                                                                      'paper_default.yaml')),
-        DeclareLaunchArgument('params', default_value=os.path.join(share['isac_sensing'], 'config', 'system.yaml')),
+        DeclareLaunchArgument('params', default_value=os.path.join(share['isac_common'], 'config', 'system.yaml')),
         DeclareLaunchArgument('record', default_value='false'),
         DeclareLaunchArgument('sim', default_value='true'),
         DeclareLaunchArgument('respawn', default_value='true', description='restart an onboard node that dies'),

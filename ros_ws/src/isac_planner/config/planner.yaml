@@ -1,4 +1,4 @@
-# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.
+# Generated from the parameter specs in isac_common/params.py; the tests check it matches.
 # Every value here is the default. Copy this file and pass it with --params-file to change one.
 planner_node:
   ros__parameters:

@@ -13,12 +13,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
-from isac_sensing.model import link_rates_bps
-from isac_sensing.params import PlannerParams, SystemParams
-from isac_sensing.qos import LATCHED_QOS, SLOT_QOS
-from isac_sensing.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
-from isac_sensing.ros_params import declare_params, on_dynamic_change, run_node
-from isac_sensing.slot_node import SlotNode
+from isac_common.model import link_rates_bps
+from isac_common.params import PlannerParams, SystemParams
+from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
+from isac_common.ros_params import declare_params, on_dynamic_change, run_node
+from isac_common.slot_node import SlotNode
 
 from .eve_path import EvePath
 from .geometry import clip_to_area, in_area, is_feasible

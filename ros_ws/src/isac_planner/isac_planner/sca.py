@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from isac_sensing.model import weighted_objective_bps
-from isac_sensing.params import PlannerParams, SystemParams
+from isac_common.model import weighted_objective_bps
+from isac_common.params import PlannerParams, SystemParams
 
 from .geometry import clip_to_area, is_feasible, project_feasible
 

@@ -1,1 +1,1 @@
-"""ISAC physical layer: the paper's Section II system model and the echo-to-range sensing front end."""
+"""The ISAC sensing front end: picks Bob's echo of each slot and publishes his range."""

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import model
-from .params import Validated, spec_field
+from isac_common import model
+from isac_common.params import Validated, spec_field
 
 # REP 117: a Range of +inf means "no return". Published when no echo of the slot can be Bob's, so
 # that the tracker knows the slot's range is not coming and runs predict-only instead of waiting.

@@ -9,13 +9,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, Range
 
-from .echo_cloud import MalformedCloud, read_echoes
-from .params import SystemParams
-from .qos import SLOT_QOS
-from .ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
-from .ros_params import declare_params, run_node
+from isac_common.echo_cloud import MalformedCloud, read_echoes
+from isac_common.params import SystemParams
+from isac_common.qos import SLOT_QOS
+from isac_common.ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
+from isac_common.ros_params import declare_params, run_node
 from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
-from .slot_node import SlotNode
+from isac_common.slot_node import SlotNode
 
 
 class SensingNode(SlotNode):

@@ -68,11 +68,12 @@ class Progress:
 @functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """A digest of the source of every package a run executes: a saved run from other code is not reused."""
+    import isac_common
     import isac_planner
     import isac_sensing
     import isac_tracker
     digest = hashlib.sha256()
-    for package in (isac_sensing, isac_tracker, isac_planner, sys.modules[__package__]):
+    for package in (isac_common, isac_sensing, isac_tracker, isac_planner, sys.modules[__package__]):
         for path in sorted(pathlib.Path(package.__file__).parent.glob('*.py')):
             digest.update(path.name.encode() + path.read_bytes())
     return digest.hexdigest()

@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from isac_planner.sca import ScaPlanner
-from isac_sensing import model
+from isac_common import model
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, wire_range
 from isac_tracker.ekf import BobTracker
 

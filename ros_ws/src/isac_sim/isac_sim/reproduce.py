@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from isac_sensing.params import ParameterError
+from isac_common.params import ParameterError
 
 from .batch import Job, run_batch
 from .world import default_scenario_path, load_scenario

@@ -22,13 +22,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 
-from isac_sensing import model
-from isac_sensing.echo_cloud import echo_cloud
-from isac_sensing.qos import CLOCK_QOS, LATCHED_QOS, SLOT_QOS
-from isac_sensing.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
+from isac_common import model
+from isac_common.echo_cloud import echo_cloud
+from isac_common.qos import CLOCK_QOS, LATCHED_QOS, SLOT_QOS
+from isac_common.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
                                       slot_stamp)
-from isac_sensing.ros_params import declare_params, run_node
-from isac_sensing.slots import DIAGNOSTICS_LEAD
+from isac_common.ros_params import declare_params, run_node
+from isac_common.slots import DIAGNOSTICS_LEAD
 
 from .world import SimNodeParams, World, load_scenario
 

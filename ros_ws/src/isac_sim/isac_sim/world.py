@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from isac_sensing import model
-from isac_sensing.params import (ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
+from isac_common import model
+from isac_common.params import (ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
 from isac_sensing.sensing import SensingParams
 from isac_tracker.ekf import FeedbackReport, process_noise
 

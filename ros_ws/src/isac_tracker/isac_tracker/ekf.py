@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.stats import chi2
 
-from isac_sensing import model
-from isac_sensing.params import SystemParams, TrackerParams
+from isac_common import model
+from isac_common.params import SystemParams, TrackerParams
 
 STATE_DIM = 4
 

@@ -2,7 +2,7 @@
 
 Subscribes /isac/bob/range, /isac/uav/pose, /isac/bob/feedback; publishes /isac/bob/predicted
 (b[n+1|n], stamped t_{n+1}), /isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
-only once all of its inputs are in (see :class:`isac_sensing.slots.SlotInbox`).
+only once all of its inputs are in (see :class:`isac_common.slots.SlotInbox`).
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Range
 
-from isac_sensing.params import SystemParams, TrackerParams
-from isac_sensing.qos import SLOT_QOS
-from isac_sensing.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
-from isac_sensing.ros_params import declare_params, run_node
-from isac_sensing.slot_node import SlotNode
+from isac_common.params import SystemParams, TrackerParams
+from isac_common.qos import SLOT_QOS
+from isac_common.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
+from isac_common.ros_params import declare_params, run_node
+from isac_common.slot_node import SlotNode
 
 from .ekf import BobTracker, FeedbackReport, check_feedback
 

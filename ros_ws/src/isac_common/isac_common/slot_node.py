@@ -1,5 +1,5 @@
 """The shell that sensing_node, tracker_node and planner_node share: inputs gathered per slot in a
-:class:`~isac_sensing.slots.SlotInbox`, bad input logged (rate-limited) and counted, and the
+:class:`~isac_common.slots.SlotInbox`, bad input logged (rate-limited) and counted, and the
 simulator's clock followed so that a node that restarts catches up without acting on the past.
 
 A node on sim time (``use_sim_time``, as under ``run`` and the launch file) reads the current slot

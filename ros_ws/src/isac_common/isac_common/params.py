@@ -5,7 +5,7 @@ Every tunable value of the project is a field of one of the dataclasses below, d
 
 * the dataclass's own validation (``__post_init__``), used by the batch runner and the tests;
 * the ROS nodes, which declare one ROS parameter per field with a ``ParameterDescriptor``
-  built from it (``isac_sensing.ros_params``);
+  built from it (``isac_common.ros_params``);
 * the parameter YAML files under each package's ``config/``, which are rendered from it
   (:func:`render_yaml`) and checked against it by the tests;
 * the README's parameter table.
@@ -278,7 +278,7 @@ def watt_to_dbm(watt: Any) -> Any:
 def render_yaml(sections: Iterable[tuple[str, Any]]) -> str:
     """A ROS 2 parameter file for the given (node-name, params-class) sections, documenting every
     parameter from its spec. ``'/**'`` as the node name applies to every node (shared constants)."""
-    lines = ['# Generated from the parameter specs in isac_sensing/params.py; the tests check it matches.',
+    lines = ['# Generated from the parameter specs in isac_common/params.py; the tests check it matches.',
              '# Every value here is the default. Copy this file and pass it with --params-file to change one.']
     for node, cls in sections:
         lines += [f'{node}:', '  ros__parameters:']

@@ -1,6 +1,6 @@
 """ROS side of the parameter specs: declare a parameter dataclass's fields on a node.
 
-This is node-shell code (it imports rclpy); the specs themselves live in :mod:`isac_sensing.params`.
+This is node-shell code (it imports rclpy); the specs themselves live in :mod:`isac_common.params`.
 """
 
 from __future__ import annotations

@@ -1,0 +1,1 @@
+"""isac_common: what every isac-uav package shares."""

@@ -1,0 +1,22 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'isac_common'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='isac-uav maintainers',
+    maintainer_email='isac-uav-maintainers@users.noreply.github.com',
+    description='What every isac-uav package shares: parameter specs, the system model, slot inboxes, QoS, the topic contract, message conversions and the node base.',
+    license='Apache-2.0',
+)
