@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from isac_common import topics
+
 _BUILTINS = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
              'int64', 'uint64', 'string', 'wstring'}
 _SEPARATOR = '=' * 80
@@ -36,6 +38,34 @@ def msg_file(type_name: str) -> pathlib.Path:
     if not path.is_file():
         raise BagError(f'no definition of {type_name} at {path}')
     return path
+
+
+def type_description_hash(type_name: str) -> str:
+    """The RIHS01 hash of a message type, as rosidl generated it beside the .msg (Type.json);
+    '' when that file is missing or unreadable (a bag still records, as rosbag2 does for types
+    without one)."""
+    import json
+    try:
+        info = json.loads(msg_file(type_name).with_suffix('.json').read_text())
+        return next(h['hash_string'] for h in info['type_hashes'] if h['type_name'] == type_name)
+    except (BagError, OSError, ValueError, KeyError, TypeError, StopIteration):
+        return ''
+
+
+# rmw's "unspecified" duration, as rosbag2 writes deadline, lifespan and lease when none is set.
+_UNSPECIFIED = {'sec': 0, 'nsec': 0}
+
+
+def offered_qos_profiles(topic_name: str) -> list[dict]:
+    """What the contract's publishers offer on a (resolved) topic, in rosbag2's version 9 form;
+    [] for a topic outside the contract."""
+    found = topics.split(topic_name)
+    if found is None:
+        return []
+    policies = topics.QOS_POLICIES[found[1].qos]
+    return [{**policies, 'deadline': dict(_UNSPECIFIED), 'lifespan': dict(_UNSPECIFIED),
+             'liveliness': 'system_default', 'liveliness_lease_duration': dict(_UNSPECIFIED),
+             'avoid_ros_namespace_conventions': False}]
 
 
 def _field_types(text: str, pkg: str) -> list[str]:
@@ -176,7 +206,8 @@ def _file_index(path: pathlib.Path) -> int:
 
 
 MAX_METADATA_BYTES = 1 << 20
-SUPPORTED_VERSIONS = range(1, 10)  # rosbag2 metadata versions read here (Jazzy writes 9)
+SUPPORTED_VERSIONS = range(1, 10)  # rosbag2 metadata versions read here
+METADATA_VERSION = 9  # what Jazzy's rosbag2 writes, and so do we
 
 
 def _inside(folder: pathlib.Path, path: pathlib.Path) -> bool:
@@ -276,8 +307,9 @@ def file_stats(path: pathlib.Path) -> FileStats:
 
 
 def bag_metadata(folder: pathlib.Path) -> dict:
-    """metadata.yaml (rosbag2 version 5) for every storage file in the folder (an older
-    metadata.yaml may list fewer: a bag that was appended to since)."""
+    """metadata.yaml as Jazzy's rosbag2 writes it (version 9: offered QoS as a list, the type
+    hash, the distro) for every storage file in the folder (an older metadata.yaml may list fewer:
+    a bag that was appended to since)."""
     files = mcap_files(folder)
     stats = [file_stats(f) for f in files]
     counts: dict[str, int] = {}
@@ -295,15 +327,18 @@ def bag_metadata(folder: pathlib.Path) -> dict:
                 'duration': {'nanoseconds': max(st.end_ns - st.start_ns, 0)}}
 
     return {'rosbag2_bagfile_information': {
-        'version': 5, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': max(end - start, 0)},
+        'version': METADATA_VERSION, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': max(end - start, 0)},
         'starting_time': {'nanoseconds_since_epoch': start}, 'message_count': sum(counts.values()),
         'topics_with_message_count': [
             {'topic_metadata': {'name': t, 'type': types[t], 'serialization_format': 'cdr',
-                                'offered_qos_profiles': ''}, 'message_count': counts.get(t, 0)}
+                                'offered_qos_profiles': offered_qos_profiles(t),
+                                'type_description_hash': type_description_hash(types[t])},
+             'message_count': counts.get(t, 0)}
             for t in types],
         'compression_format': '', 'compression_mode': '', 'relative_file_paths': [f.name for f in files],
         'files': [{'path': f.name, **span(st), 'message_count': sum(st.counts.values())}
-                  for f, st in zip(files, stats)]}}
+                  for f, st in zip(files, stats)],
+        'custom_data': {}, 'ros_distro': 'jazzy'}}
 
 
 def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:

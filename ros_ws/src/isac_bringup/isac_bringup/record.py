@@ -1,4 +1,5 @@
-"""record: subscribes to every topic of the graph and writes what arrives, raw CDR, to a bag.
+"""record: subscribes to every topic of the contract (isac_common.topics), in its namespace, and
+writes what arrives, raw CDR, to a bag.
 
 Usage: ``record --out BAG_FOLDER [--append]`` (ros2 run isac_bringup record --out ...). SIGINT
 (Ctrl-C), SIGTERM or SIGHUP closes the bag cleanly; a kill leaves the MCAP readable up to its last
@@ -13,23 +14,24 @@ import sys
 import rclpy
 from rclpy.node import Node
 
-from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common.qos import subscription
 from isac_common.ros_params import run_node
+from isac_common.topics import CONTRACT
 
 from .bag import BagError, BagWriter
-from isac_common.topics import LATCHED_TOPICS, TOPICS, message_class
 
 
 class Recorder(Node):
     def __init__(self, writer: BagWriter, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
         self.writer = writer
-        for topic, type_name in TOPICS.items():
-            writer.add_topic(topic, type_name)
-            qos = LATCHED_QOS if topic in LATCHED_TOPICS else SLOT_QOS
+        for topic in CONTRACT:
+            # Relative names resolve in the recorder's namespace: run --namespace uav1 records
+            # /uav1/isac/..., and /diagnostics (global) with every UAV's statuses.
+            name = self.resolve_topic_name(topic.name)
+            writer.add_topic(name, topic.type_name)
             # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise.
-            self.create_subscription(message_class(type_name), topic,
-                                     lambda data, t=topic: self.on_message(t, data), qos, raw=True)
+            subscription(self, topic, lambda data, t=name: self.on_message(t, data), raw=True)
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, data, self.get_clock().now().nanoseconds)

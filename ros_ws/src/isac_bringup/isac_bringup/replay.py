@@ -3,7 +3,8 @@
     replay BAG [--rate 2.0] [--topics /isac/echoes /isac/uav/pose ...] [--wait-s 10]
 
 ``--rate`` scales time (2.0 plays twice as fast); ``/clock`` is replayed from the bag like any
-other topic when it is chosen. ``--wait-s`` waits for a subscriber on every chosen topic before
+other topic when it is chosen. Topics of the contract are published in the replayer's own
+namespace, whichever they were recorded in (``--topics`` names them as the bag does). ``--wait-s`` waits for a subscriber on every chosen topic before
 the first message, so that nothing is published into the void. Feeding a flight's echoes, UAV
 poses, feedback and Eve's path through fresh sensing, tracker and planner nodes reproduces its
 predictions and waypoints.
@@ -19,10 +20,10 @@ import rclpy
 import rclpy.executors
 from rclpy.node import Node
 
-from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common import topics
+from isac_common.qos import SLOT_QOS, qos_of
 
 from .bag import BagError, FileRead, read_messages
-from isac_common.topics import LATCHED_TOPICS, message_class
 
 
 def load(bag: str, topics: list[str] | None, allow_truncated: bool = False,
@@ -45,8 +46,12 @@ class Replayer(Node):
         self.pubs = {}
         for topic, type_name, _, _ in messages:
             if topic not in self.pubs:
-                qos = LATCHED_QOS if topic in LATCHED_TOPICS else SLOT_QOS
-                self.pubs[topic] = self.create_publisher(message_class(type_name), topic, qos)
+                # A topic of the contract goes out under its own name in the replayer's namespace,
+                # whatever namespace it was recorded in: a bag of /uav1 replays into /uav2 with
+                # `--ros-args -r __ns:=/uav2`, and into the plain graph without one.
+                found = topics.split(topic)
+                name, qos = (found[1].name, qos_of(found[1])) if found else (topic, SLOT_QOS)
+                self.pubs[topic] = self.create_publisher(topics.message_class(type_name), name, qos)
 
     def wait_for_subscribers(self, timeout_s: float) -> list[str]:
         deadline = time.monotonic() + timeout_s

@@ -2,7 +2,7 @@
 recorded to a bag, then a summary and plots.
 
     run --out runs/demo [--scenario FILE] [--slots N] [--set planner.alpha=0.8] [--realtime]
-        [--max-restarts 3 | --no-respawn] [--respawn-delay-s 1]
+        [--max-restarts 3 | --no-respawn] [--respawn-delay-s 1] [--namespace uav1]
 
 Each run writes a fresh folder OUT/<date-time>/ (OUT/latest points at it) holding the bag,
 the scenario and parameters it ran with, summary.json, trajectories.png and rates.png.
@@ -33,9 +33,10 @@ from dataclasses import dataclass, field
 
 import yaml
 
+from isac_common import topics
 from isac_common.params import ParameterError
 
-NODES = [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'), ('isac_planner', 'planner_node')]
+NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 STOP_WAIT_S = 10.0  # a child still there this long after its SIGINT is killed
 # A restarted recorder gets the transient-local history of each writer once it has matched it,
@@ -52,8 +53,8 @@ def executable(package: str, name: str) -> str:
 
 
 def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False,
-                     sim_params: dict | None = None) -> pathlib.Path:
-    """One ROS parameter file giving every node the scenario's values."""
+                     sim_params: dict | None = None, namespace: str = '/') -> pathlib.Path:
+    """One ROS parameter file giving every node (in ``namespace``) the scenario's values."""
     # run stops the simulator itself once it is done: a recorder started late still gets what the
     # simulator's writers hold, which would go with them if it exited at once.
     sim = {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1, 'exit_when_done': 0,
@@ -62,11 +63,13 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
     # alone, and the clock tells a (re)started node which slot is current (isac_common.slot_node).
     onboard = {'use_sim_time': True}
+    def key(node: str) -> str:  # a node's section, by its fully qualified name when namespaced
+        return node if namespace == '/' else f'{namespace}/{node}'
     params = {'/**': {'ros__parameters': shared},
-              'tracker_node': {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},
-              'planner_node': {'ros__parameters': {**scenario.planner.to_dict(), **onboard}},
-              'sensing_node': {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
-              'sim_node': {'ros__parameters': sim}}
+              key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},
+              key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **onboard}},
+              key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
+              key(topics.SIM): {'ros__parameters': sim}}
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
@@ -86,7 +89,7 @@ def _pump(proc: subprocess.Popen, log, echo: bool, done: threading.Event | None 
     for line in proc.stdout:
         log.write(line)
         log.flush()
-        if done is not None and '] [sim_node]: done:' in line:
+        if done is not None and 'sim_node]: done:' in line:  # [sim_node] or [uav1.sim_node]
             done.set()
         if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
             print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
@@ -213,6 +216,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
     parser.add_argument('--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it')
     parser.add_argument('--respawn-delay-s', type=float, default=1.0, help='wait before a restart (default 1 s)')
+    parser.add_argument('--namespace', default='/', metavar='NS',
+                        help='run the whole graph under this ROS namespace (one per UAV: uav1, uav2, ...)')
     parser.add_argument('--sim-netns', default=None, metavar='NAME',
                         help='start sim_node and the recorder inside this network namespace (needs --onboard-netns)')
     parser.add_argument('--onboard-netns', default=None, metavar='NAME',
@@ -223,6 +228,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ParameterError(f'--max-restarts = {args.max_restarts} must be >= 0')
         if not args.respawn_delay_s >= 0:
             raise ParameterError(f'--respawn-delay-s = {args.respawn_delay_s} must be >= 0')
+        try:
+            namespace = topics.normalise_namespace(args.namespace)
+        except ValueError as exc:
+            raise ParameterError(f'--namespace: {exc}') from None
         if (args.sim_netns is None) != (args.onboard_netns is None):
             raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
         if args.lockstep_timeout_s is not None:
@@ -247,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     sim_params = {'graph_check': 0 if args.no_graph_check else 1}
     if args.lockstep_timeout_s is not None:
         sim_params['lockstep_timeout_s'] = args.lockstep_timeout_s
-    params = node_params_file(scenario, scenario_path, out, args.realtime, sim_params)
+    params = node_params_file(scenario, scenario_path, out, args.realtime, sim_params, namespace)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')
     sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env
@@ -259,7 +268,8 @@ def main(argv: list[str] | None = None) -> int:
         sim_prefix, onboard_prefix = ['ip', 'netns', 'exec', args.sim_netns], ['ip', 'netns', 'exec', args.onboard_netns]
         sim_env = onboard_env = split
     print(f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
-          f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, output {out}", flush=True)
+          f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}" + (f', namespace {namespace}' if namespace != '/' else '')
+          + f', output {out}', flush=True)
     logs = out / 'logs'
     logs.mkdir()
     supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s)
@@ -269,12 +279,17 @@ def main(argv: list[str] | None = None) -> int:
         stop['signal'] = stop['signal'] or signum
 
     previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
-    ros_args = ['--ros-args', '--params-file', str(params)]
+    # Every run flies a simulated world of its own, with a time of its own: under a namespace its
+    # clock goes there too, so that two runs on one domain do not follow each other's time.
+    remaps = [] if namespace == '/' else ['-r', f'__ns:={namespace}',
+                                          '-r', f'{topics.CLOCK.name}:={namespace}{topics.CLOCK.name}']
+    ros_args = ['--ros-args', '--params-file', str(params)] + remaps
     started = time.monotonic()
     status = 0
     try:
         recorder = sim_prefix + [executable('isac_bringup', 'record'), '--out', str(out / 'bag')]
-        supervisor.start('record', recorder, sim_env, restart_cmd=recorder + ['--append'])
+        recorder_ros = ['--ros-args'] + remaps if remaps else []
+        supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
         for package, name in NODES:
             supervisor.start(name, onboard_prefix + [executable(package, name)] + ros_args, onboard_env)
         sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
@@ -325,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'warning: the recorder did not close {bag}; metadata.yaml written from its storage files',
               file=sys.stderr)
     from .summary import summarize
-    summary = summarize(bag, scenario.system, out, restarts=supervisor.events)
+    summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
     summary['wall_time_s'] = elapsed
     summary['process_exit_codes'] = exits
     summary['exit_status'] = status

@@ -10,9 +10,10 @@ import numpy as np
 from isac_common.model import link_rates_bps
 from isac_common.params import SystemParams
 from isac_common.ros_convert import slot_of_header
+from isac_common import topics
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 
-from .bag import FileRead, read_messages
+from .bag import BagError, FileRead, bag_metadata, read_messages
 
 
 def _number(text) -> float | None:
@@ -89,8 +90,37 @@ def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], repor
     return out
 
 
-def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, restarts: list[dict] | None = None) -> dict:
+def bag_namespace(bag: pathlib.Path, namespace: str | None = None) -> str:
+    """The namespace whose flight to read from a bag: ``namespace`` if given, else the one
+    namespace the bag's topics of the contract are in ('/' for a graph run without one)."""
+    if namespace is not None:
+        return topics.normalise_namespace(namespace)
+    names = [entry['topic_metadata']['name']
+             for entry in bag_metadata(bag)['rosbag2_bagfile_information']['topics_with_message_count']]
+    found = topics.namespaces_in(names)
+    if len(found) > 1:
+        raise BagError(f"{bag} holds the topics of several namespaces ({', '.join(sorted(found))}): "
+                       'name the one to read')
+    return found.pop() if found else '/'
+
+
+def _contract_topic(topic: str, namespace: str) -> topics.Topic | None:
+    """The contract topic a bag topic is, if it belongs to ``namespace``'s flight. A global topic
+    under its global name belongs to every flight (the statuses on /diagnostics are told apart by
+    their names); run --namespace remaps /clock into the namespace."""
+    found = topics.split(topic)
+    if found is None:
+        return None
+    ns, contract_topic = found
+    return contract_topic if ns == namespace or (contract_topic.is_global and ns == '/') else None
+
+
+def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, restarts: list[dict] | None = None,
+              namespace: str | None = None) -> dict:
+    """summary.json and plots of the flight of ``namespace`` (default: the bag's only one)."""
     dt = system.slot_s
+    namespace = bag_namespace(bag, namespace)
+    node_of = {topics.node_key(namespace, name): name for name in topics.NODES}
     poses, truth, state, eve, eve_path, waypoints = {}, {}, {}, {}, {}, {}
     solve_times, iterations, counters = [], [], _LifeCounters()
     counts: dict[str, int] = {}
@@ -102,32 +132,36 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     # readable, with the damage listed, never a traceback.
     for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports):
         counts[topic] = counts.get(topic, 0) + 1
-        if topic == '/clock':
+        kind = _contract_topic(topic, namespace)
+        if kind is topics.CLOCK:
             clock_log.append((log_ns, slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, dt)))
-        elif topic == '/isac/uav/pose':
+        elif kind is topics.UAV_POSE:
             poses[_slot(msg, dt)] = _xy(msg)
-        elif topic == '/isac/truth/bob':
+        elif kind is topics.TRUTH_BOB:
             truth[_slot(msg, dt)] = _xy(msg)
-        elif topic == '/isac/bob/state':
+        elif kind is topics.BOB_STATE:
             state[_slot(msg, dt)] = _xy(msg)
-        elif topic == '/isac/uav/waypoint':
+        elif kind is topics.WAYPOINT:
             waypoints[_slot(msg, dt)] = _xy(msg)
-        elif topic == '/isac/truth/eve':
+        elif kind is topics.TRUTH_EVE:
             eve[_slot(msg, dt)] = _xy(msg)
-        elif topic == '/isac/eve/path' and not eve_path:
+        elif kind is topics.EVE_PATH and not eve_path:
             eve_path = {_slot(p, dt): _xy(p) for p in msg.poses}
-        elif topic == '/diagnostics':
+        elif kind is topics.DIAGNOSTICS:
             for status in msg.status:
+                name = node_of.get(status.name)
+                if name is None:
+                    continue  # another UAV's node (or no node of ours) on the global topic
                 values = {kv.key: kv.value for kv in status.values}
-                reported.setdefault(status.name, set()).add(_slot(msg, dt))
-                if status.name == 'planner_node' and _number(values.get('solve_time_s')) is not None:
+                reported.setdefault(name, set()).add(_slot(msg, dt))
+                if name == topics.PLANNER and _number(values.get('solve_time_s')) is not None:
                     solve_times.append(_number(values['solve_time_s']))
                     iterations.append(_number(values.get('iterations')) or 0)
-                if status.name == 'planner_node' and _level(status) == ERROR_LEVEL:
+                if name == topics.PLANNER and _level(status) == ERROR_LEVEL:
                     failsafe_slots.add(_slot(msg, dt))
                 for key, value in values.items():
                     if key in COUNTERS and _number(value) is not None:
-                        counters.see(f'{status.name}.{key}', int(_number(value)))
+                        counters.see(f'{name}.{key}', int(_number(value)))
     # Eve's leakage comes from the simulator's truth. Only a bag recorded before /isac/truth/eve
     # existed falls back to the first Eve path it holds.
     eve = eve or eve_path
@@ -158,6 +192,7 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
         'late_or_dropped': counters.totals(),
         'slots_without_waypoint': sum(1 for n in flown[1:] if n not in waypoints),
         'planner_failsafe_slots': len(failsafe_slots),
+        'namespace': namespace,
         'restarts': restart_report(restarts or [], clock_log, reported, last_slot),
         'messages_per_topic': counts,
         'bag_problems': {str(r.path.name): r.problems() for r in reports if r.problems()},
@@ -199,11 +234,13 @@ def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, e
     plt.close(fig)
 
 
-def tracking_errors(bag: pathlib.Path, slot_s: float) -> dict[int, float]:
-    """Per slot, the distance between the tracker's x[n] (/isac/bob/state) and Bob's truth."""
+def tracking_errors(bag: pathlib.Path, slot_s: float, namespace: str | None = None) -> dict[int, float]:
+    """Per slot, the distance between the tracker's x[n] (isac/bob/state) and Bob's truth."""
+    namespace = bag_namespace(bag, namespace)
+    state_topic, truth_topic = topics.BOB_STATE.resolved(namespace), topics.TRUTH_BOB.resolved(namespace)
     state, truth = {}, {}
-    for topic, _, _, msg, _ in read_messages(bag, ['/isac/bob/state', '/isac/truth/bob']):
-        (state if topic == '/isac/bob/state' else truth)[_slot(msg, slot_s)] = _xy(msg)
+    for topic, _, _, msg, _ in read_messages(bag, [state_topic, truth_topic]):
+        (state if topic == state_topic else truth)[_slot(msg, slot_s)] = _xy(msg)
     return {n: float(np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1])) for n in state if n in truth}
 
 

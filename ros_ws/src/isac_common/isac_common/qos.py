@@ -1,17 +1,33 @@
-"""QoS profiles of the topic contract, shared by every node, the recorder and the replayer."""
+"""QoS profiles of the topic contract, built from :data:`isac_common.topics.QOS_POLICIES` (the
+one definition, which the bag metadata also reads), and the endpoints every node makes from it."""
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# Per-slot data: reliable, with room for a burst of slots (lockstep runs as fast as it can), and
-# transient local: a subscription that matches a publisher a moment late (discovery at start-up is
-# not simultaneous) still gets the slots it missed. Losing one would stall the lockstep loop until
-# the simulator's timeout; the slot inboxes drop any repeat.
-SLOT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Published once and needed by late joiners: Eve's known path.
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# The simulator's clock: reliable and transient local with depth 1, so that a node that (re)starts
-# learns the current slot at once, and never an old one from a history of clocks first.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+from .topics import QOS_POLICIES
+
+
+def _profile(policies: dict) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy[policies['history'].upper()], depth=policies['depth'],
+                      reliability=ReliabilityPolicy[policies['reliability'].upper()],
+                      durability=DurabilityPolicy[policies['durability'].upper()])
+
+
+PROFILES = {name: _profile(policies) for name, policies in QOS_POLICIES.items()}
+SLOT_QOS = PROFILES['slot']
+LATCHED_QOS = PROFILES['latched']
+CLOCK_QOS = PROFILES['clock']
+
+
+def qos_of(topic) -> QoSProfile:
+    """The QoS profile of a topic of the contract (:mod:`isac_common.topics`)."""
+    return PROFILES[topic.qos]
+
+
+def publisher(node, topic):
+    """A publisher of ``node`` on a topic of the contract, with the contract's type and QoS."""
+    return node.create_publisher(topic.message_class(), topic.name, qos_of(topic))
+
+
+def subscription(node, topic, callback, raw: bool = False):
+    """A subscription of ``node`` to a topic of the contract (``raw``: serialized CDR bytes)."""
+    return node.create_subscription(topic.message_class(), topic.name, callback, qos_of(topic), raw=raw)

@@ -17,7 +17,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .params import InboxParams
-from .qos import CLOCK_QOS, SLOT_QOS
+from . import topics
+from .qos import SLOT_QOS, publisher, qos_of, subscription
 from .ros_params import declare_params
 from .slots import SlotInbox, slot_of
 
@@ -48,13 +49,18 @@ class SlotNode(Node):
         self._inputs: list = []
         self._matched_at_clock: int | None = None
         if self.follows_clock:
-            self.create_subscription(Clock, '/clock', self.on_clock, CLOCK_QOS)
+            self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
+        # This node's name on the global /diagnostics: namespaced, so that UAVs are told apart.
+        self.diagnostics_key = topics.node_key(self.get_namespace(), name)
 
-    def subscribe(self, msg_type, topic: str, callback, qos):
+    def subscribe(self, topic: topics.Topic, callback):
         """An input subscription: the node is synchronised once every input has had a publisher."""
-        sub = self.create_subscription(msg_type, topic, callback, qos)
+        sub = subscription(self, topic, callback)
         self._inputs.append(sub)
         return sub
+
+    def publisher(self, topic: topics.Topic):
+        return publisher(self, topic)
 
     @property
     def slot_s(self) -> float:

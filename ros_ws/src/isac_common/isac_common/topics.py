@@ -1,24 +1,145 @@
-"""Every topic of the graph with its type: what the recorder records and the replayer can play."""
+"""The topic contract: every topic of the graph defined once, with its name, type, QoS, who
+publishes it and who subscribes to it. Every node, the recorder, the replayer, the summary, the
+simulator's readiness check, the README's topic table and the SROS2 policy are derived from it.
 
-TOPICS: dict[str, str] = {
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/isac/echoes': 'sensor_msgs/msg/PointCloud2',
-    '/isac/bob/range': 'sensor_msgs/msg/Range',
-    '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
-    '/isac/bob/feedback': 'nav_msgs/msg/Odometry',
-    '/isac/bob/predicted': 'geometry_msgs/msg/PoseStamped',
-    '/isac/bob/state': 'nav_msgs/msg/Odometry',
-    '/isac/eve/path': 'nav_msgs/msg/Path',
-    '/isac/uav/waypoint': 'geometry_msgs/msg/PoseStamped',
-    '/isac/truth/bob': 'nav_msgs/msg/Odometry',
-    '/isac/truth/eve': 'nav_msgs/msg/Odometry',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+Names are relative (ROS convention), so that a namespace moves the whole graph: under
+``__ns:=/uav1`` the pose is ``/uav1/isac/uav/pose``. ``/clock`` and ``/diagnostics`` are global,
+as ROS expects (``run --namespace`` remaps ``/clock`` into the namespace, because every ``run``
+brings a simulated world, and so a time, of its own; see the README).
+
+No rclpy here: the summary reads bags with this module alone. ``qos`` names a profile of
+:mod:`isac_common.qos`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+# The QoS of each kind of topic, as rmw names its policies (rosbag2 metadata writes them so).
+QOS_POLICIES = {
+    # Per-slot data: reliable, with room for a burst of slots (lockstep runs as fast as it can), and
+    # transient local: a subscription that matches a publisher a moment late (discovery at start-up
+    # is not simultaneous) still gets the slots it missed. Losing one would stall the lockstep loop
+    # until the simulator's timeout; the slot inboxes drop any repeat.
+    'slot': {'history': 'keep_last', 'depth': 200, 'reliability': 'reliable', 'durability': 'transient_local'},
+    # Published once and needed by late joiners: Eve's known path.
+    'latched': {'history': 'keep_last', 'depth': 1, 'reliability': 'reliable', 'durability': 'transient_local'},
+    # The simulator's clock: depth 1, so that a node that (re)starts learns the current slot at
+    # once, and never an old one from a history of clocks first.
+    'clock': {'history': 'keep_last', 'depth': 1, 'reliability': 'reliable', 'durability': 'transient_local'},
 }
-LATCHED_TOPICS = {'/isac/eve/path'}
+
+SIM = 'sim_node'
+SENSING = 'sensing_node'
+TRACKER = 'tracker_node'
+PLANNER = 'planner_node'
+ONBOARD = (SENSING, TRACKER, PLANNER)
+NODES = (SIM,) + ONBOARD
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str  # relative to the node's namespace, or global when it starts with '/'
+    type_name: str  # 'pkg/msg/Type'
+    qos: str  # 'slot', 'latched' or 'clock' (isac_common.qos.PROFILES)
+    publishers: tuple[str, ...]
+    subscribers: tuple[str, ...]
+    meaning: str
+
+    @property
+    def is_global(self) -> bool:
+        return self.name.startswith('/')
+
+    def resolved(self, namespace: str = '/') -> str:
+        """The absolute name of this topic for a node in ``namespace``."""
+        if self.is_global:
+            return self.name
+        ns = normalise_namespace(namespace)
+        return f'{ns.rstrip("/")}/{self.name}'
+
+    def message_class(self):
+        return message_class(self.type_name)
+
+
+CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', 'clock', (SIM,), ONBOARD,
+              "Simulator time t_n = n dt (nodes on use_sim_time follow it)")
+ECHOES = Topic('isac/echoes', 'sensor_msgs/msg/PointCloud2', 'slot', (SIM,), (SENSING,),
+               'The echoes of slot n: delay [s], Doppler [Hz], SNR [dB] per echo')
+UAV_POSE = Topic('isac/uav/pose', 'geometry_msgs/msg/PoseStamped', 'slot', (SIM,), ONBOARD,
+                 'UAV position q[n] at altitude H')
+BOB_FEEDBACK = Topic('isac/bob/feedback', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (TRACKER,),
+                     "Bob's own position and velocity report, every tracking period")
+BOB_RANGE = Topic('isac/bob/range', 'sensor_msgs/msg/Range', 'slot', (SENSING,), (TRACKER,),
+                  "Bob's measured range d[n] (+inf: no detection, REP 117)")
+BOB_PREDICTED = Topic('isac/bob/predicted', 'geometry_msgs/msg/PoseStamped', 'slot', (TRACKER,),
+                      (SENSING, PLANNER), "Bob's one-slot prediction b[n+1|n], stamped t_{n+1}")
+BOB_STATE = Topic('isac/bob/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
+                  "Bob's filtered state x[n] with its covariance")
+EVE_PATH = Topic('isac/eve/path', 'nav_msgs/msg/Path', 'latched', (SIM,), (PLANNER,),
+                 "Eve's known trajectory w[n], once, latched")
+WAYPOINT = Topic('isac/uav/waypoint', 'geometry_msgs/msg/PoseStamped', 'slot', (PLANNER,), (SIM,),
+                 'The planned next UAV position q[n+1], stamped t_{n+1}')
+TRUTH_BOB = Topic('isac/truth/bob', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
+                  "Bob's true state (for the summary; the onboard nodes never read it)")
+TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
+                  "Eve's true position (for the summary's leakage)")
+DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
+                    "Each node's per-slot figures and health; status name '<namespace>/<node>'")
+
+CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_PREDICTED, BOB_STATE,
+                               EVE_PATH, WAYPOINT, TRUTH_BOB, TRUTH_EVE, DIAGNOSTICS)
+
+
+def normalise_namespace(namespace: str | None) -> str:
+    """'uav1', '/uav1' and '/uav1/' -> '/uav1'; '' and None -> '/'. Refuses what ROS would refuse."""
+    ns = '/' + (namespace or '').strip('/')
+    for part in ns.strip('/').split('/'):
+        if part and not (part[0].isalpha() or part[0] == '_') or not all(c.isalnum() or c == '_' for c in part):
+            raise ValueError(f"namespace {namespace!r} is not a valid ROS namespace (letters, digits and '_', "
+                             "each part starting with a letter or '_')")
+    return ns
+
+
+def node_key(namespace: str | None, node: str) -> str:
+    """The name a node's /diagnostics status carries: its fully qualified name without the
+    leading slash ('planner_node', 'uav1/planner_node'), so that nodes of several UAVs on the one
+    global /diagnostics topic are told apart."""
+    ns = normalise_namespace(namespace).strip('/')
+    return f'{ns}/{node}' if ns else node
+
+
+def split(resolved: str) -> tuple[str, Topic] | None:
+    """'/uav1/isac/uav/pose' -> ('/uav1', UAV_POSE); '/diagnostics' -> ('/', DIAGNOSTICS); a global
+    topic remapped into a namespace ('/uav1/clock', as ``run --namespace`` does) -> ('/uav1', CLOCK);
+    None if the name is no topic of the contract."""
+    for topic in CONTRACT:
+        suffix = topic.name if topic.is_global else '/' + topic.name
+        if resolved.endswith(suffix):
+            return resolved[:-len(suffix)] or '/', topic
+    return None
+
+
+def namespaces_in(names) -> set[str]:
+    """The namespaces of the (non-global) contract topics among ``names``."""
+    return {found[0] for name in names if (found := split(name)) is not None and not found[1].is_global}
+
+
+def endpoints(node: str) -> tuple[list[Topic], list[Topic]]:
+    """(published, subscribed) topics of one node of the graph."""
+    return ([t for t in CONTRACT if node in t.publishers], [t for t in CONTRACT if node in t.subscribers])
 
 
 def message_class(type_name: str):
     """'pkg/msg/Type' -> the Python message class."""
-    import importlib
     pkg, _, name = type_name.split('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def markdown_table() -> str:
+    """The README's topic table."""
+    rows = ['| topic | type | QoS | published by | subscribed by | meaning |', '|---|---|---|---|---|---|']
+    for t in CONTRACT:
+        rows.append(f"| `{t.name}` | `{t.type_name}` | {t.qos} | {', '.join(t.publishers) or '-'} | "
+                    f"{', '.join(t.subscribers) or '- (recorded)'} | {t.meaning} |")
+    return '\n'.join(rows)

@@ -1,21 +1,21 @@
 """planner_node: per-slot secure trajectory design on the ROS graph (a thin shell over
 :mod:`isac_planner.sca`).
 
-Slot m = n + 1 is planned once both b[m|n] (/isac/bob/predicted, stamped t_m) and q[n]
-(/isac/uav/pose, stamped t_n) are in; Eve's w[m] comes from /isac/eve/path. The waypoint q[m]
-goes out on /isac/uav/waypoint stamped t_m, with the slot's figures on /diagnostics.
+Slot m = n + 1 is planned once both b[m|n] (isac/bob/predicted, stamped t_m) and q[n]
+(isac/uav/pose, stamped t_n) are in; Eve's w[m] comes from isac/eve/path. The waypoint q[m]
+goes out on isac/uav/waypoint stamped t_m, with the slot's figures on /diagnostics.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
 from isac_common.model import link_rates_bps
 from isac_common.params import PlannerParams, SystemParams
-from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
 from isac_common.ros_params import declare_params, on_dynamic_change, run_node
 from isac_common.slot_node import SlotNode
@@ -28,7 +28,7 @@ from .sca import ScaPlanner
 class PlannerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
         # Slot m = n + 1 is planned from q[n]: lead 1.
-        super().__init__('planner_node', self._required,
+        super().__init__(topics.PLANNER, self._required,
                          ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
                           'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict',
                           'pose_not_finite', 'pose_jump',
@@ -39,11 +39,11 @@ class PlannerNode(SlotNode):
         on_dynamic_change(self, lambda: self.params, self._set_params)
         self.eve_path: EvePath | None = None
         self.last_pose_xy: np.ndarray | None = None
-        self.pub_waypoint = self.create_publisher(PoseStamped, '/isac/uav/waypoint', SLOT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.subscribe(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
-        self.subscribe(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
-        self.subscribe(Path, '/isac/eve/path', self.on_eve_path, LATCHED_QOS)
+        self.pub_waypoint = self.publisher(topics.WAYPOINT)
+        self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+        self.subscribe(topics.BOB_PREDICTED, self.on_predicted)
+        self.subscribe(topics.UAV_POSE, self.on_pose)
+        self.subscribe(topics.EVE_PATH, self.on_eve_path)
 
     def _required(self, slot: int) -> set[str]:
         # Failsafe: a stale prediction is no longer waited for, so the slot runs on the pose alone
@@ -147,7 +147,7 @@ class PlannerNode(SlotNode):
         self.pub_waypoint.publish(pose_msg(waypoint, sys_.altitude_m, slot, sys_.slot_s))
         figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.inbox_figures())
         level = DiagnosticStatus.ERROR if failsafe else DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
-        self.pub_diag.publish(diagnostics_msg('planner_node', slot, sys_.slot_s, figures, level, reason))
+        self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, sys_.slot_s, figures, level, reason))
 
 
 def main(args=None) -> int:

@@ -5,13 +5,13 @@ the tracker's b[n|n-1] are in."""
 from __future__ import annotations
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.echo_cloud import MalformedCloud, read_echoes
 from isac_common.params import SystemParams
-from isac_common.qos import SLOT_QOS
+from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
 from isac_common.ros_params import declare_params, run_node
 from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
@@ -20,15 +20,15 @@ from isac_common.slot_node import SlotNode
 
 class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('sensing_node', self._required, ['malformed_cloud', 'bad_delay', 'no_bob_echo',
+        super().__init__(topics.SENSING, self._required, ['malformed_cloud', 'bad_delay', 'no_bob_echo',
                                                           'prediction_stale'], **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, SensingParams)
-        self.pub_range = self.create_publisher(Range, '/isac/bob/range', SLOT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.subscribe(PointCloud2, '/isac/echoes', self.on_echoes, SLOT_QOS)
-        self.subscribe(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
-        self.subscribe(PoseStamped, '/isac/bob/predicted', self.on_predicted, SLOT_QOS)
+        self.pub_range = self.publisher(topics.BOB_RANGE)
+        self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+        self.subscribe(topics.ECHOES, self.on_echoes)
+        self.subscribe(topics.UAV_POSE, self.on_pose)
+        self.subscribe(topics.BOB_PREDICTED, self.on_predicted)
 
     def _required(self, slot: int) -> set[str]:
         # Slot 0 has no prediction; neither has a slot after the tracker has been silent for more
@@ -84,7 +84,7 @@ class SensingNode(SlotNode):
         msg.range = pick.range_m
         msg.variance = wire_range(self.params.sigma_range_m ** 2)
         self.pub_range.publish(msg)
-        self.pub_diag.publish(diagnostics_msg('sensing_node', slot, self.system.slot_s,
+        self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
                                                **self.bad_input, **self.inbox_figures()},
                                               DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason))

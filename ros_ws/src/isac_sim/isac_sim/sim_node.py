@@ -17,14 +17,13 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Path
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2
 
-from isac_common import model
+from isac_common import model, topics
 from isac_common.echo_cloud import echo_cloud
-from isac_common.qos import CLOCK_QOS, LATCHED_QOS, SLOT_QOS
+from isac_common.qos import publisher, subscription
 from isac_common.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
                                       slot_stamp)
 from isac_common.ros_params import declare_params, run_node
@@ -33,18 +32,16 @@ from isac_common.slots import DIAGNOSTICS_LEAD
 from .world import SimNodeParams, World, load_scenario
 
 
-_SUBSCRIBERS = {'/isac/echoes': {'sensing_node'}, '/isac/uav/pose': {'sensing_node', 'tracker_node', 'planner_node'},
-                '/isac/bob/feedback': {'tracker_node'}, '/isac/bob/range': {'tracker_node'},
-                '/isac/bob/predicted': {'sensing_node', 'planner_node'}, '/isac/eve/path': {'planner_node'},
-                '/isac/uav/waypoint': {'sim_node'}}
-_PUBLISHERS = {'/isac/bob/range': {'sensing_node'}, '/isac/bob/predicted': {'tracker_node'},
-               '/isac/uav/waypoint': {'planner_node'}}
+# The links of the loop, from the topic contract: every topic's subscribers and its onboard
+# publishers (/clock and /diagnostics are no link: nodes on wall time have no clock, and a node
+# that reports nothing yet is still in the loop).
+_LOOP = [t for t in topics.CONTRACT if t not in (topics.CLOCK, topics.DIAGNOSTICS)]
 _GRAPH_CHECK_S = 0.25
 
 
 class SimNode(Node):
     def __init__(self, **kwargs) -> None:
-        super().__init__('sim_node', **kwargs)
+        super().__init__(topics.SIM, **kwargs)
         self.params = declare_params(self, SimNodeParams)
         self.scenario = load_scenario(self.params.scenario_file or None)
         self.world = World(self.scenario)
@@ -62,16 +59,18 @@ class SimNode(Node):
         self.missing_nodes: set[str] = set()
         self.graph_checked_at = 0.0
         self.slot_published_at = 0.0
-        self.pub_clock = self.create_publisher(Clock, '/clock', CLOCK_QOS)
-        self.pub_pose = self.create_publisher(PoseStamped, '/isac/uav/pose', SLOT_QOS)
-        self.pub_echoes = self.create_publisher(PointCloud2, '/isac/echoes', SLOT_QOS)
-        self.pub_truth = self.create_publisher(Odometry, '/isac/truth/bob', SLOT_QOS)
-        self.pub_truth_eve = self.create_publisher(Odometry, '/isac/truth/eve', SLOT_QOS)
-        self.pub_feedback = self.create_publisher(Odometry, '/isac/bob/feedback', SLOT_QOS)
-        self.pub_eve = self.create_publisher(Path, '/isac/eve/path', LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.create_subscription(PoseStamped, '/isac/uav/waypoint', self.on_waypoint, SLOT_QOS)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self.on_diagnostics, SLOT_QOS)
+        self.pub_clock = publisher(self, topics.CLOCK)
+        self.pub_pose = publisher(self, topics.UAV_POSE)
+        self.pub_echoes = publisher(self, topics.ECHOES)
+        self.pub_truth = publisher(self, topics.TRUTH_BOB)
+        self.pub_truth_eve = publisher(self, topics.TRUTH_EVE)
+        self.pub_feedback = publisher(self, topics.BOB_FEEDBACK)
+        self.pub_eve = publisher(self, topics.EVE_PATH)
+        self.pub_diag = publisher(self, topics.DIAGNOSTICS)
+        subscription(self, topics.WAYPOINT, self.on_waypoint)
+        subscription(self, topics.DIAGNOSTICS, self.on_diagnostics)
+        # The onboard nodes of this UAV, as their statuses on the global /diagnostics name them.
+        self.onboard_keys = {topics.node_key(self.get_namespace(), name): name for name in DIAGNOSTICS_LEAD}
         self.start_at = time.monotonic() + self.params.start_delay_s
         period = 0.01 if self.params.lockstep else self.dt
         self.timer = self.create_timer(period, self.on_timer)
@@ -82,13 +81,15 @@ class SimNode(Node):
         """Every link of the loop has its endpoints, by node name (a recorder subscribing to
         everything must not pass for the onboard nodes): sim -> sensing, tracker, planner;
         sensing -> tracker; tracker -> sensing, planner; planner -> sim."""
+        ns = self.get_namespace()
+
         def nodes(endpoints) -> set[str]:
-            return {e.node_name for e in endpoints}
-        for topic, wanted in _SUBSCRIBERS.items():
-            if not wanted <= nodes(self.get_subscriptions_info_by_topic(topic)):
+            return {e.node_name for e in endpoints if e.node_namespace == ns}
+        for topic in _LOOP:
+            name = topic.resolved(ns)
+            if not set(topic.subscribers) <= nodes(self.get_subscriptions_info_by_topic(name)):
                 return False
-        for topic, wanted in _PUBLISHERS.items():
-            if not wanted <= nodes(self.get_publishers_info_by_topic(topic)):
+            if not set(topic.publishers) - {topics.SIM} <= nodes(self.get_publishers_info_by_topic(name)):
                 return False
         # Our own writers must also have matched every reader that discovery shows.
         for pub in (self.pub_echoes, self.pub_pose, self.pub_feedback, self.pub_eve):
@@ -138,7 +139,8 @@ class SimNode(Node):
         killed stays until its DDS lease runs out, about 20 s: the lockstep timeout catches that)."""
         if self.params.graph_check and now - self.graph_checked_at >= _GRAPH_CHECK_S:
             self.graph_checked_at = now
-            names = {name for name, _ in self.get_node_names_and_namespaces()}
+            ns = self.get_namespace()
+            names = {name for name, node_ns in self.get_node_names_and_namespaces() if node_ns == ns}
             self.missing_nodes = set(DIAGNOSTICS_LEAD) - names
 
     def broken_loop(self, now: float) -> str | None:
@@ -166,9 +168,9 @@ class SimNode(Node):
         for status in msg.status:
             # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
             # blind for a period): it does not count as back.
-            if (status.name in DIAGNOSTICS_LEAD and status.level != DiagnosticStatus.ERROR
-                    and slot > self.reported.get(status.name, -1)):
-                self.reported[status.name] = slot
+            name = self.onboard_keys.get(status.name)  # another UAV's nodes report here too
+            if name is not None and status.level != DiagnosticStatus.ERROR and slot > self.reported.get(name, -1):
+                self.reported[name] = slot
 
     def on_waypoint(self, msg: PoseStamped) -> None:
         slot = slot_of_header(msg.header, self.dt)
@@ -226,7 +228,7 @@ class SimNode(Node):
         self.slot_published_at = time.monotonic()
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
-        self.pub_diag.publish(diagnostics_msg('sim_node', n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
+        self.pub_diag.publish(diagnostics_msg(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
                                                                         'late_slots': self.late_slots,
                                                                         'degraded_slots': self.degraded_slots},
                                               DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,

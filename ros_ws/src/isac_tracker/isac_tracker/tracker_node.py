@@ -1,7 +1,7 @@
 """tracker_node: EKF tracking of Bob on the ROS graph (a thin shell over :mod:`isac_tracker.ekf`).
 
-Subscribes /isac/bob/range, /isac/uav/pose, /isac/bob/feedback; publishes /isac/bob/predicted
-(b[n+1|n], stamped t_{n+1}), /isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
+Subscribes isac/bob/range, isac/uav/pose, isac/bob/feedback; publishes isac/bob/predicted
+(b[n+1|n], stamped t_{n+1}), isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
 only once all of its inputs are in (see :class:`isac_common.slots.SlotInbox`).
 """
 
@@ -10,13 +10,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Range
 
 from isac_common.params import SystemParams, TrackerParams
-from isac_common.qos import SLOT_QOS
+from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
@@ -30,18 +30,18 @@ def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
 
 class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__('tracker_node', self._required,
+        super().__init__(topics.TRACKER, self._required,
                          ['range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose',
                           'output_not_finite', 'no_track_yet', 'no_detection'], **kwargs)
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, TrackerParams)
         self.tracker = BobTracker(self.system, self.params)
-        self.pub_predicted = self.create_publisher(PoseStamped, '/isac/bob/predicted', SLOT_QOS)
-        self.pub_state = self.create_publisher(Odometry, '/isac/bob/state', SLOT_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
-        self.subscribe(Range, '/isac/bob/range', self.on_range, SLOT_QOS)
-        self.subscribe(PoseStamped, '/isac/uav/pose', self.on_pose, SLOT_QOS)
-        self.subscribe(Odometry, '/isac/bob/feedback', self.on_feedback, SLOT_QOS)
+        self.pub_predicted = self.publisher(topics.BOB_PREDICTED)
+        self.pub_state = self.publisher(topics.BOB_STATE)
+        self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+        self.subscribe(topics.BOB_RANGE, self.on_range)
+        self.subscribe(topics.UAV_POSE, self.on_pose)
+        self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
         self.slots_without_range = 0  # predict-only slots in a row: the radar's health
 
     def _required(self, slot: int) -> set[str]:
@@ -112,7 +112,7 @@ class TrackerNode(SlotNode):
                    'slots_without_range': self.slots_without_range,
                    **self.tracker.counters.as_dict(), **self.bad_input, **self.inbox_figures()}
         level, message = self._health(outcome)
-        self.pub_diag.publish(diagnostics_msg('tracker_node', slot, self.system.slot_s, figures, level, message))
+        self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s, figures, level, message))
 
     def _health(self, outcome) -> tuple[bytes, str]:
         """OK on a range update or a feedback fix; WARN predict-only; ERROR once predict-only has
