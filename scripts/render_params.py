@@ -1,4 +1,5 @@
-"""Renders every package's parameter YAML and the README's parameter table from the specs
+"""Renders every package's parameter YAML and the README's parameter table from the specs, and the
+README's topic table from the topic contract
 (``--check`` only compares).
 
 The specs in code are the one source of each default and range; the YAML files are the
@@ -60,10 +61,22 @@ def readme_table() -> str:
     return '\n'.join(rows)
 
 
+TOPICS_START, TOPICS_END = '<!-- TOPICS-TABLE -->', '<!-- /TOPICS-TABLE -->'
+
+
+def topics_table() -> str:
+    from isac_common.topics import markdown_table
+    return '\n'.join([TOPICS_START, '', markdown_table(), '', TOPICS_END])
+
+
+def _replace(text: str, start_mark: str, end_mark: str, table: str) -> str:
+    start = text.index(start_mark)
+    end = text.index(end_mark, start) + len(end_mark) if end_mark in text else start + len(start_mark)
+    return text[:start] + table + text[end:]
+
+
 def render_readme(text: str) -> str:
-    start = text.index(TABLE_START)
-    end = text.index(TABLE_END, start) + len(TABLE_END) if TABLE_END in text else start + len(TABLE_START)
-    return text[:start] + readme_table() + text[end:]
+    return _replace(_replace(text, TABLE_START, TABLE_END, readme_table()), TOPICS_START, TOPICS_END, topics_table())
 
 
 def main() -> int:
@@ -85,7 +98,7 @@ def main() -> int:
         stale.append(README)
         if not args.check:
             README.write_text(rendered)
-            print('wrote README.md parameter table')
+            print('wrote README.md parameter and topic tables')
     if args.check and stale:
         print('stale: ' + ', '.join(str(p.relative_to(TOP)) for p in stale), file=sys.stderr)
         return 1

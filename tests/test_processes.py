@@ -16,7 +16,7 @@ from rclpy.executors import MultiThreadedExecutor
 
 from conftest import INSTALL
 from isac_bringup.bag import BagError, BagWriter, read_messages
-from isac_common.topics import TOPICS
+from isac_common.topics import CONTRACT
 from isac_planner.planner_node import PlannerNode
 from isac_sensing.sensing_node import SensingNode
 from isac_tracker.tracker_node import TrackerNode
@@ -54,7 +54,7 @@ def test_bag_holds_every_topic_with_the_expected_count(run_dir):
     meta = yaml.safe_load((run_dir / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
     types = {t['topic_metadata']['name']: t['topic_metadata']['type'] for t in meta['topics_with_message_count']}
-    assert types == TOPICS
+    assert types == {t.resolved(): t.type_name for t in CONTRACT}
     per_slot = ['/clock', '/isac/echoes', '/isac/bob/range', '/isac/uav/pose', '/isac/bob/predicted',
                 '/isac/bob/state', '/isac/uav/waypoint', '/isac/truth/bob']
     assert {t: counts[t] for t in per_slot} == {t: SLOTS for t in per_slot}
@@ -69,7 +69,7 @@ def test_bag_decodes_with_its_embedded_schemas(run_dir):
     with open(next((run_dir / 'bag').glob('*.mcap')), 'rb') as f:
         summary = make_reader(f).get_summary()
     schemas = {s.name: s for s in summary.schemas.values()}
-    assert set(schemas) == set(TOPICS.values())
+    assert set(schemas) == {t.type_name for t in CONTRACT}
     assert all(s.encoding == 'ros2msg' for s in schemas.values())
     assert 'MSG: std_msgs/Header' in schemas['geometry_msgs/msg/PoseStamped'].data.decode()
     decoded = {}

@@ -63,29 +63,29 @@ class Topic:
 
 
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', 'clock', (SIM,), ONBOARD,
-              "Simulator time t_n = n dt (nodes on use_sim_time follow it)")
+              'simulated time t_n = n * dt (the onboard nodes run with `use_sim_time`): a (re)started node learns the current slot at once')
 ECHOES = Topic('isac/echoes', 'sensor_msgs/msg/PointCloud2', 'slot', (SIM,), (SENSING,),
-               'The echoes of slot n: delay [s], Doppler [Hz], SNR [dB] per echo')
+               'one row per echo of slot n; fields `delay` (float64, s, round trip), `doppler` (float64, Hz), `snr` (float32, dB)')
 UAV_POSE = Topic('isac/uav/pose', 'geometry_msgs/msg/PoseStamped', 'slot', (SIM,), ONBOARD,
-                 'UAV position q[n] at altitude H')
+                 'q[n] with z = H, from the flight controller (the sim)')
 BOB_FEEDBACK = Topic('isac/bob/feedback', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (TRACKER,),
-                     "Bob's own position and velocity report, every tracking period")
+                     "Bob's uplink at the start of each tracking period: his reported position and velocity with covariance")
 BOB_RANGE = Topic('isac/bob/range', 'sensor_msgs/msg/Range', 'slot', (SENSING,), (TRACKER,),
-                  "Bob's measured range d[n] (+inf: no detection, REP 117)")
+                  "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2; +inf: no detection (REP 117)")
 BOB_PREDICTED = Topic('isac/bob/predicted', 'geometry_msgs/msg/PoseStamped', 'slot', (TRACKER,),
-                      (SENSING, PLANNER), "Bob's one-slot prediction b[n+1|n], stamped t_{n+1}")
+                      (SENSING, PLANNER), 'b[n+1 given n], stamped t_{n+1}')
 BOB_STATE = Topic('isac/bob/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
-                  "Bob's filtered state x[n] with its covariance")
+                  'filtered x[n] with its covariance (for viewers and the recorder)')
 EVE_PATH = Topic('isac/eve/path', 'nav_msgs/msg/Path', 'latched', (SIM,), (PLANNER,),
-                 "Eve's known trajectory w[n], once, latched")
+                 "Eve's known trajectory, one stamped pose per slot, published once")
 WAYPOINT = Topic('isac/uav/waypoint', 'geometry_msgs/msg/PoseStamped', 'slot', (PLANNER,), (SIM,),
-                 'The planned next UAV position q[n+1], stamped t_{n+1}')
+                 'q[n+1], stamped t_{n+1}; the same type MAVROS takes on `setpoint_position/local`')
 TRUTH_BOB = Topic('isac/truth/bob', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
-                  "Bob's true state (for the summary; the onboard nodes never read it)")
+                  'ground truth, never read by the onboard nodes')
 TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
-                  "Eve's true position (for the summary's leakage)")
+                  'where the world has Eve each slot: the summary\'s leakage comes from it, never from `isac/eve/path`')
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
-                    "Each node's per-slot figures and health; status name '<namespace>/<node>'")
+                    'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat')
 
 CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_PREDICTED, BOB_STATE,
                                EVE_PATH, WAYPOINT, TRUTH_BOB, TRUTH_EVE, DIAGNOSTICS)
@@ -93,11 +93,12 @@ CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE,
 
 def normalise_namespace(namespace: str | None) -> str:
     """'uav1', '/uav1' and '/uav1/' -> '/uav1'; '' and None -> '/'. Refuses what ROS would refuse."""
-    ns = '/' + (namespace or '').strip('/')
-    for part in ns.strip('/').split('/'):
-        if part and not (part[0].isalpha() or part[0] == '_') or not all(c.isalnum() or c == '_' for c in part):
+    body = (namespace or '').strip('/')
+    for part in body.split('/') if body else []:
+        if not part or not (part[0].isalpha() or part[0] == '_') or not all(c.isalnum() or c == '_' for c in part):
             raise ValueError(f"namespace {namespace!r} is not a valid ROS namespace (letters, digits and '_', "
                              "each part starting with a letter or '_')")
+    ns = '/' + body
     return ns
 
 
@@ -138,8 +139,11 @@ def message_class(type_name: str):
 
 def markdown_table() -> str:
     """The README's topic table."""
-    rows = ['| topic | type | QoS | published by | subscribed by | meaning |', '|---|---|---|---|---|---|']
+    rows = ['| topic | type | QoS | published by | subscribed by | content |', '|---|---|---|---|---|---|']
     for t in CONTRACT:
-        rows.append(f"| `{t.name}` | `{t.type_name}` | {t.qos} | {', '.join(t.publishers) or '-'} | "
-                    f"{', '.join(t.subscribers) or '- (recorded)'} | {t.meaning} |")
+        rows.append(f"| `{t.name}` | `{t.type_name}` | {t.qos} | {', '.join(t.publishers)} | "
+                    f"{', '.join(t.subscribers) or '(recorder, viewers)'} | {t.meaning.replace('|', '/')} |")
+    rows.append('')
+    rows.append('QoS: ' + '; '.join(f"{name}: {', '.join(f'{k} {v}' for k, v in policies.items())}"
+                                    for name, policies in QOS_POLICIES.items()) + '.')
     return '\n'.join(rows)
