@@ -45,7 +45,7 @@ def node_slot_latencies(slots: int) -> np.ndarray:
 
     ctx = Context()
     rclpy.init(context=ctx)
-    node = TrackerNode(context=ctx)
+    node = TrackerNode(context=ctx, autostart=True)
     probe = rclpy.create_node('bench_probe', context=ctx)
     got = []
     probe.create_subscription(PoseStamped, '/isac/bob/predicted', lambda m: got.append(m), SLOT_QOS)

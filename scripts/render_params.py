@@ -12,7 +12,7 @@ import argparse
 import pathlib
 import sys
 
-from isac_common.params import InboxParams, PlannerParams, SystemParams, TrackerParams, render_yaml
+from isac_common.params import InboxParams, LifecycleParams, PlannerParams, SystemParams, TrackerParams, render_yaml
 
 TOP = pathlib.Path(__file__).resolve().parent.parent
 SRC = TOP / 'ros_ws' / 'src'
@@ -22,6 +22,7 @@ def config_files() -> dict[pathlib.Path, list]:
     files = {
         SRC / 'isac_common' / 'config' / 'system.yaml': [('/**', SystemParams)],
         SRC / 'isac_common' / 'config' / 'inbox.yaml': [('/**', InboxParams)],
+        SRC / 'isac_common' / 'config' / 'lifecycle.yaml': [('/**', LifecycleParams)],
         SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [('tracker_node', TrackerParams)],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }

@@ -36,7 +36,7 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path):
         # On sim time, as run starts them: a lockstep graph is no real time, and only the simulator's
         # clock says how far the loop has come (a slot of this in-process graph may take 0.5 s).
         on_sim_time = [Parameter('use_sim_time', value=True)]
-        nodes = [sim] + [cls(context=ctx, parameter_overrides=on_sim_time)
+        nodes = [sim] + [cls(context=ctx, autostart=True, parameter_overrides=on_sim_time)
                          for cls in (SensingNode, TrackerNode, PlannerNode)]
         probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/isac/bob/predicted': PoseStamped,
                             '/isac/uav/pose': PoseStamped})
@@ -79,9 +79,9 @@ def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):
         sim = SimNode(context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path)),
                                                         Parameter('start_delay_s', value=0.0),
                                                         Parameter('lockstep_timeout_s', value=30.0)])
-        tracker = TrackerNode(context=ctx, parameter_overrides=on_sim_time)
-        nodes = [sim, SensingNode(context=ctx, parameter_overrides=on_sim_time), tracker,
-                 PlannerNode(context=ctx, parameter_overrides=on_sim_time)]
+        tracker = TrackerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time)
+        nodes = [sim, SensingNode(context=ctx, autostart=True, parameter_overrides=on_sim_time), tracker,
+                 PlannerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time)]
         probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/isac/uav/pose': PoseStamped,
                             '/diagnostics': DiagnosticArray})
         executor = MultiThreadedExecutor(num_threads=4, context=ctx)
@@ -99,7 +99,7 @@ def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):
                    timeout_s=120.0)
         # No timeout could have fired (30 s): the simulator saw the tracker leave the graph.
         assert sim.timeouts == 0 and 'tracker_node left the ROS graph' in sim.degraded_reason
-        tracker = TrackerNode(context=ctx, parameter_overrides=on_sim_time)
+        tracker = TrackerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time)
         executor.add_node(tracker)
         nodes[2] = tracker
         spin_until(executor, lambda: sim.finished, timeout_s=300.0)

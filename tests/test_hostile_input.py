@@ -153,7 +153,7 @@ NODES = {
 def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_values(name, sim_time):
     factory, callbacks, outputs = NODES[name]
     with ros_context() as ctx:
-        node = factory(context=ctx, parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+        node = factory(context=ctx, autostart=True, parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
         probe = Probe(ctx, {**outputs, '/diagnostics': DiagnosticArray})
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)

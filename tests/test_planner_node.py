@@ -39,7 +39,7 @@ def eve_at(slot, start=(700.0, 300.0), velocity=(-5.0, 2.0)):
 
 class Harness:
     def __init__(self, ctx, overrides=(), with_eve=True):
-        self.node = PlannerNode(context=ctx, parameter_overrides=list(overrides))
+        self.node = PlannerNode(context=ctx, autostart=True, parameter_overrides=list(overrides))
         self.probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/diagnostics': DiagnosticArray})
         self.probe.publisher('/isac/bob/predicted', PoseStamped)
         self.probe.publisher('/isac/uav/pose', PoseStamped)

@@ -89,7 +89,7 @@ def recorded_xy(run_dir, topic):
 
 def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir):
     with ros_context() as ctx:
-        nodes = [SensingNode(context=ctx), TrackerNode(context=ctx), PlannerNode(context=ctx)]
+        nodes = [SensingNode(context=ctx, autostart=True), TrackerNode(context=ctx, autostart=True), PlannerNode(context=ctx, autostart=True)]
         probe = Probe(ctx, {'/isac/bob/predicted': PoseStamped, '/isac/uav/waypoint': PoseStamped})
         executor = MultiThreadedExecutor(num_threads=3, context=ctx)
         for node in nodes + [probe]:

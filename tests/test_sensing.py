@@ -91,7 +91,7 @@ def test_malformed_clouds_are_refused_with_a_reason(make, text):
 def _node_run(clouds):
     """Sends slot n's UAV pose and cloud (and a prediction from slot 1 on); returns ranges and counters."""
     with ros_context() as ctx:
-        node = SensingNode(context=ctx)
+        node = SensingNode(context=ctx, autostart=True)
         probe = Probe(ctx, {'/isac/bob/range': Range, '/diagnostics': DiagnosticArray})
         for topic, t in (('/isac/echoes', PointCloud2), ('/isac/uav/pose', PoseStamped),
                          ('/isac/bob/predicted', PoseStamped)):

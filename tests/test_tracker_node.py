@@ -70,7 +70,7 @@ INPUT_TOPICS = {'pose': ('/isac/uav/pose', PoseStamped), 'range': ('/isac/bob/ra
 def tracker_graph():
     """A tracker_node and a test probe, matched and spinning on one executor."""
     with ros_context() as ctx:
-        node = TrackerNode(context=ctx)
+        node = TrackerNode(context=ctx, autostart=True)
         probe = Probe(ctx, OUT)
         for topic, msg_type in INPUT_TOPICS.values():
             probe.publisher(topic, msg_type)
@@ -185,9 +185,9 @@ def test_stamp_going_backwards_is_dropped_and_counted():
 def test_invalid_parameter_is_refused_at_start_with_its_name():
     with ros_context() as ctx:
         with pytest.raises(ParameterError, match=r"'sigma_range_m' = -2"):
-            TrackerNode(context=ctx, parameter_overrides=[Parameter('sigma_range_m', value=-2.0)])
+            TrackerNode(context=ctx, autostart=True, parameter_overrides=[Parameter('sigma_range_m', value=-2.0)])
         with pytest.raises(ParameterError, match=r"'tracking_period_slots' = 0"):
-            TrackerNode(context=ctx, parameter_overrides=[Parameter('tracking_period_slots', value=0)])
+            TrackerNode(context=ctx, autostart=True, parameter_overrides=[Parameter('tracking_period_slots', value=0)])
 
 
 def test_health_is_warn_when_predict_only_and_error_after_a_period_without_a_range():

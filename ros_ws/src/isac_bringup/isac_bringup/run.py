@@ -110,7 +110,9 @@ class Child:
     env: dict
     respawn: bool
     echo: bool
+    managed: str | None = None  # a lifecycle node's fully qualified name: driven to active at each start
     proc: subprocess.Popen | None = None
+    drive_error: str | None = None
     restarts: int = 0
     restart_due: float | None = None
     started_at: float = 0.0
@@ -121,15 +123,16 @@ class Child:
 class Supervisor:
     """Starts, watches, restarts and stops the run's processes. It sees processes, not ROS."""
 
-    def __init__(self, logs: pathlib.Path, max_restarts: int, respawn_delay_s: float) -> None:
+    def __init__(self, logs: pathlib.Path, max_restarts: int, respawn_delay_s: float, driver=None) -> None:
         self.logs = logs
+        self.driver = driver  # a LifecycleDriver, or None when the managed nodes start themselves
         self.max_restarts, self.respawn_delay_s = max_restarts, respawn_delay_s
         self.children: dict[str, Child] = {}
         self.events: list[dict] = []
 
     def start(self, name: str, cmd: list[str], env: dict, *, restart_cmd: list[str] | None = None,
-              respawn: bool = True, echo: bool = False) -> subprocess.Popen:
-        child = Child(name, cmd, restart_cmd or cmd, env, respawn, echo)
+              respawn: bool = True, echo: bool = False, managed: str | None = None) -> subprocess.Popen:
+        child = Child(name, cmd, restart_cmd or cmd, env, respawn, echo, managed)
         self.children[name] = child
         self._spawn(child, child.cmd)
         return child.proc
@@ -145,11 +148,29 @@ class Supervisor:
         thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo, child.done), daemon=True)
         thread.start()
         child.threads.append(thread)
+        if child.managed and self.driver is not None:
+            # A managed node starts unconfigured, and so does one restarted after a crash.
+            drive = threading.Thread(target=self._bring_up, args=(child, child.proc, log.name), daemon=True)
+            drive.start()
+            child.threads.append(drive)
+
+    def _bring_up(self, child: Child, proc: subprocess.Popen, log_path: str) -> None:
+        from .lifecycle import LifecycleError
+        try:
+            self.driver.bring_up(child.managed)
+        except Exception as exc:  # LifecycleError, or the driver closing under a run that stops
+            if proc is not child.proc or proc.poll() is not None or not isinstance(exc, LifecycleError):
+                return  # that process is gone (its restart is driven anew), or the run is ending
+            reason = next((line.split('configure failed: ', 1)[1].strip() for line in open(log_path, errors='replace')
+                           if 'configure failed: ' in line), None)
+            child.drive_error = f'{exc}' + (f': {reason}' if reason else '')
 
     def poll(self) -> str | None:
         """Restart what died (after the respawn delay); return why the run must stop, or None."""
         now = time.monotonic()
         for child in self.children.values():
+            if child.drive_error is not None:
+                return f'{child.drive_error}; see {self.logs}'
             if child.restart_due is not None:
                 if now >= child.restart_due:
                     child.restart_due = None
@@ -272,7 +293,6 @@ def main(argv: list[str] | None = None) -> int:
           + f', output {out}', flush=True)
     logs = out / 'logs'
     logs.mkdir()
-    supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s)
     stop = {'signal': None}
 
     def on_signal(signum, _frame):
@@ -284,6 +304,18 @@ def main(argv: list[str] | None = None) -> int:
     remaps = [] if namespace == '/' else ['-r', f'__ns:={namespace}',
                                           '-r', f'{topics.CLOCK.name}:={namespace}{topics.CLOCK.name}']
     ros_args = ['--ros-args', '--params-file', str(params)] + remaps
+    driver = None
+    onboard_args = ros_args
+    if args.onboard_netns:
+        # run's own process stays in the host's namespace, which the split graph cannot reach:
+        # there the onboard nodes configure and activate themselves (their autostart).
+        onboard_args = ros_args + ['-p', 'autostart:=1']
+    else:
+        from .lifecycle import LifecycleDriver
+        # The driver is a node of run's own process: on the children's domain, on loopback.
+        os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        driver = LifecycleDriver()
+    supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
     started = time.monotonic()
     status = 0
     try:
@@ -291,7 +323,8 @@ def main(argv: list[str] | None = None) -> int:
         recorder_ros = ['--ros-args'] + remaps if remaps else []
         supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
         for package, name in NODES:
-            supervisor.start(name, onboard_prefix + [executable(package, name)] + ros_args, onboard_env)
+            supervisor.start(name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env,
+                             managed=f"{namespace.rstrip('/')}/{name}")
         sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
                                respawn=False, echo=True)
         sim_done = supervisor.children['sim_node'].done
@@ -322,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
             time.sleep(0.05)
     finally:
         supervisor.stop_all()
+        if driver is not None:
+            driver.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     exits = supervisor.exit_codes()

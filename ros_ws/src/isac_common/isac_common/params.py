@@ -257,6 +257,16 @@ class InboxParams(Validated):
                                        'input of the graph runs more than 2 slots ahead', unit='slots', low=1, high=10000)
 
 
+@dataclass(frozen=True)
+class LifecycleParams(Validated):
+    """How an onboard (managed) node starts."""
+
+    autostart: int = spec_field(0, 'Configure and activate at start-up, without a lifecycle manager (1; the node exits '
+                                   'with status 2 when its parameters are invalid); 0 starts unconfigured, as ROS '
+                                   'managed nodes do, for run, launch or `ros2 lifecycle set` to drive',
+                                low=0, high=1)
+
+
 def db_to_linear(db: Any) -> Any:
     """10^(dB/10); works on scalars and arrays alike."""
     return 10.0 ** (np.asarray(db, dtype=float) / 10.0)

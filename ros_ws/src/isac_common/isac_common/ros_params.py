@@ -52,10 +52,15 @@ def descriptor_for(spec: ParamSpec) -> ParameterDescriptor:
 def declare_params(node: Node, cls: type[T]) -> T:
     """Declare one ROS parameter per field of ``cls`` and build a validated instance from them.
 
-    Raises :class:`ParameterError` naming the parameter, the value and the allowed range.
+    Raises :class:`ParameterError` naming the parameter, the value and the allowed range. A
+    parameter already declared (a managed node configured again after a cleanup) is read as it
+    stands now, and checked again.
     """
     values: dict[str, Any] = {}
     for spec in specs_of(cls):
+        if node.has_parameter(spec.name):
+            values[spec.name] = spec.check(node.get_parameter(spec.name).value)
+            continue
         try:
             param = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
         except ParameterException as exc:
@@ -69,11 +74,11 @@ def declare_params(node: Node, cls: type[T]) -> T:
     return cls(**values)
 
 
-def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T], None]) -> None:
+def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T], None]):
     """Accept changes to the dynamic fields of the dataclass that ``current()`` returns.
 
     A change is validated against its spec before it is accepted; a refused change leaves the
-    running value untouched and tells the caller why.
+    running value untouched and tells the caller why. Returns the handle to remove the callback with.
     """
     def callback(parameters: list) -> SetParametersResult:
         params_now = current()
@@ -93,7 +98,7 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
             apply(dataclasses.replace(params_now, **updates))
         return SetParametersResult(successful=True)
 
-    node.add_on_set_parameters_callback(callback)
+    return node.add_on_set_parameters_callback(callback)
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)

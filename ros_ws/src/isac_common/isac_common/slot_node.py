@@ -11,47 +11,155 @@ counted, never published as if it were current. A node on wall time behaves as w
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from typing import Any
 
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 
-from .params import InboxParams
 from . import topics
-from .qos import SLOT_QOS, publisher, qos_of, subscription
-from .ros_params import declare_params
+from .params import InboxParams, LifecycleParams, ParameterError
+from .qos import SLOT_QOS, qos_of, subscription
+from .ros_params import declare_params, on_dynamic_change
 from .slots import SlotInbox, slot_of
 
 
-class SlotNode(Node):
-    """A node that acts on whole slots. Subclasses implement ``process(slot, inputs)``.
+class SlotNode(LifecycleNode):
+    """A managed node that acts on whole slots. Subclasses implement ``configure()`` (parameters,
+    the core, publishers through :meth:`publisher`), ``subscribe_inputs()`` (through
+    :meth:`subscribe`) and ``process(slot, inputs)``.
+
+    The lifecycle (REP 2002 states, driven by ``run``, launch's ``LifecycleNode`` or
+    ``ros2 lifecycle set``):
+
+    - unconfigured: nothing declared but ``use_sim_time`` and ``autostart``; no topics.
+    - ``configure``: declares and checks the parameters (a bad one fails the transition, its name
+      and value in the log, and the node stays unconfigured), builds the core (the planner's NLP)
+      and the publishers, and follows the clock.
+    - ``activate``: subscribes to the inputs (their transient-local history is handed over again:
+      the slots that passed meanwhile are caught up, never acted on) and publishes.
+    - ``deactivate``: unsubscribes and publishes nothing more (the planner sends no waypoint: the
+      flight controller holds).
+    - ``cleanup`` / ``shutdown``: everything above is released.
 
     ``lead``: the node's slot index minus the simulator slot of its data (the planner plans slot
     n + 1 from q[n]: 1). A slot is acted on while its data is the simulator's current slot: the
     output of an older one has no use left (a waypoint for a slot already flown).
     """
 
-    def __init__(self, name: str, required: Callable[[int], set[str]], counters: list[str], *,
-                 lead: int = 0, **kwargs) -> None:
+    def __init__(self, name: str, counters: list[str], *, lead: int = 0, autostart: bool | None = None,
+                 **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.follows_clock = bool(self.get_parameter('use_sim_time').value)
-        self.inbox_params = declare_params(self, InboxParams)
-        window = self.inbox_params.max_future_slots
-        # Room for what a restarted node is handed again (the topics' history) and the window.
-        self.inbox = SlotInbox(required, lead=lead, follows_clock=self.follows_clock, window=window,
-                               max_pending=SLOT_QOS.depth + 4 * window)
+        # This node's name on the global /diagnostics: namespaced, so that UAVs are told apart.
+        self.diagnostics_key = topics.node_key(self.get_namespace(), name)
+        self.lead = lead
+        self.counter_names = counters
+        self.active = False
+        self.configure_error: str | None = None
+        self._inputs: list = []
+        self._publishers_made: list = []
+        self._clock_sub = None
+        self._param_callbacks: list = []
+        self._reset_slot_state()
+        if autostart is None:
+            autostart = bool(declare_params(self, LifecycleParams).autostart)
+        if autostart:
+            # Without a lifecycle manager: configure and activate now; invalid parameters stop the
+            # node as they did before it was managed, with their name.
+            if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                raise ParameterError(self.configure_error or f'{name}: configure failed')
+            self.trigger_activate()
+
+    def _reset_slot_state(self) -> None:
+        self.inbox: SlotInbox | None = None
         self._first_slot: int | None = None
         self._first_arrival: float | None = None
         self._arrived_at: dict[str, float] = {}
-        self.bad_input: dict[str, int] = {c: 0 for c in counters + ['stale_input', 'future_input',
-                                                                      'conflicting_input', 'inbox_overflow']}
+        self.bad_input: dict[str, int] = {c: 0 for c in self.counter_names + [
+            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
-        self._inputs: list = []
         self._matched_at_clock: int | None = None
+
+    # -- lifecycle transitions --------------------------------------------------------------
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.inbox_params = declare_params(self, InboxParams)
+            self.configure()
+        except ParameterError as exc:
+            self.configure_error = str(exc)
+            self.get_logger().error(f'configure failed: {exc}')
+            self._release_all()
+            return TransitionCallbackReturn.FAILURE
+        self.configure_error = None
+        window = self.inbox_params.max_future_slots
+        self._reset_slot_state()
+        # Room for what a restarted node is handed again (the topics' history) and the window.
+        self.inbox = SlotInbox(self._required, lead=self.lead, follows_clock=self.follows_clock, window=window,
+                               max_pending=SLOT_QOS.depth + 4 * window)
         if self.follows_clock:
-            self.create_subscription(Clock, topics.CLOCK.name, self.on_clock, qos_of(topics.CLOCK))
-        # This node's name on the global /diagnostics: namespaced, so that UAVs are told apart.
-        self.diagnostics_key = topics.node_key(self.get_namespace(), name)
+            self._clock_sub = subscription(self, topics.CLOCK, self.on_clock)
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._matched_at_clock = None  # the new subscriptions' history has to arrive first
+        if self.inbox is not None and self.follows_clock:
+            self.inbox.give_up_enabled = False
+        self.subscribe_inputs()
+        self.active = True
+        return super().on_activate(state)  # enables the lifecycle publishers
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._unsubscribe()
+        if self.inbox is not None:
+            self.inbox.give_up_enabled = False  # no input can come: give up no slot meanwhile
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release_all()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._release_all()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _unsubscribe(self) -> None:
+        for sub in self._inputs:
+            self.destroy_subscription(sub)
+        self._inputs = []
+
+    def _release_all(self) -> None:
+        self._unsubscribe()
+        for pub in self._publishers_made:
+            self.destroy_lifecycle_publisher(pub)
+        self._publishers_made = []
+        if self._clock_sub is not None:
+            self.destroy_subscription(self._clock_sub)
+            self._clock_sub = None
+        for handle in self._param_callbacks:
+            self.remove_on_set_parameters_callback(handle)
+        self._param_callbacks = []
+        self.inbox = None
+        self.release()
+
+    # -- what subclasses fill in ----------------------------------------------------------------
+
+    def configure(self) -> None:
+        """Declare parameters, build the core and the publishers; raise ParameterError."""
+        raise NotImplementedError
+
+    def subscribe_inputs(self) -> None:
+        raise NotImplementedError
+
+    def release(self) -> None:
+        """Drop what ``configure`` built besides publishers and subscriptions."""
+
+    def _required(self, slot: int) -> set[str]:
+        raise NotImplementedError
+
+    # -- endpoints ---------------------------------------------------------------------------------
 
     def subscribe(self, topic: topics.Topic, callback):
         """An input subscription: the node is synchronised once every input has had a publisher."""
@@ -60,7 +168,14 @@ class SlotNode(Node):
         return sub
 
     def publisher(self, topic: topics.Topic):
-        return publisher(self, topic)
+        """A lifecycle publisher: it sends only while the node is active."""
+        pub = self.create_lifecycle_publisher(topic.message_class(), topic.name, qos_of(topic))
+        self._publishers_made.append(pub)
+        return pub
+
+    def watch_dynamic(self, current, apply) -> None:
+        """Dynamic parameters (:func:`on_dynamic_change`), for as long as the node is configured."""
+        self._param_callbacks.append(on_dynamic_change(self, current, apply))
 
     @property
     def slot_s(self) -> float:
@@ -71,7 +186,7 @@ class SlotNode(Node):
         if not self.inbox.set_clock(slot):
             self._warn('future_input', f'/clock jumped to slot {slot} from {self.inbox.clock_slot}: ignored')
             return
-        if not self.inbox.give_up_enabled:
+        if self.active and not self.inbox.give_up_enabled:
             # Give up nothing until the history of every input has had a chance to arrive: every
             # input matched a publisher (its history follows the match), then one clock tick later.
             if self._matched_at_clock is None:
@@ -141,7 +256,7 @@ class SlotNode(Node):
         if self.inbox.future_dropped > pruned:
             self.bad_input['future_input'] += self.inbox.future_dropped - pruned
         for ready_slot, inputs in released:
-            if self.is_current(ready_slot):
+            if self.is_current(ready_slot) and self.active:
                 self.process(ready_slot, inputs)
             else:
                 self.catch_up_counts['catch_up_slots'] += 1

@@ -17,7 +17,7 @@ from isac_common.model import link_rates_bps
 from isac_common.params import PlannerParams, SystemParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
-from isac_common.ros_params import declare_params, on_dynamic_change, run_node
+from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
 from .eve_path import EvePath
@@ -28,22 +28,30 @@ from .sca import ScaPlanner
 class PlannerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
         # Slot m = n + 1 is planned from q[n]: lead 1.
-        super().__init__(topics.PLANNER, self._required,
+        super().__init__(topics.PLANNER,
                          ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
                           'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict',
                           'pose_not_finite', 'pose_jump',
                           'solver_flagged'], lead=1, **kwargs)
+
+    def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
-        self.planner = ScaPlanner(self.system, self.params)
-        on_dynamic_change(self, lambda: self.params, self._set_params)
+        self.planner = ScaPlanner(self.system, self.params)  # builds the NLP: here, never inside a slot
+        self.watch_dynamic(lambda: self.params, self._set_params)
         self.eve_path: EvePath | None = None
         self.last_pose_xy: np.ndarray | None = None
         self.pub_waypoint = self.publisher(topics.WAYPOINT)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+
+    def subscribe_inputs(self) -> None:
         self.subscribe(topics.BOB_PREDICTED, self.on_predicted)
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.EVE_PATH, self.on_eve_path)
+
+    def release(self) -> None:
+        self.planner = None
+        self.eve_path = None
 
     def _required(self, slot: int) -> set[str]:
         # Failsafe: a stale prediction is no longer waited for, so the slot runs on the pose alone

@@ -20,12 +20,15 @@ from isac_common.slot_node import SlotNode
 
 class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.SENSING, self._required, ['malformed_cloud', 'bad_delay', 'no_bob_echo',
-                                                          'prediction_stale'], **kwargs)
+        super().__init__(topics.SENSING, ['malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale'], **kwargs)
+
+    def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, SensingParams)
         self.pub_range = self.publisher(topics.BOB_RANGE)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+
+    def subscribe_inputs(self) -> None:
         self.subscribe(topics.ECHOES, self.on_echoes)
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.BOB_PREDICTED, self.on_predicted)

@@ -30,19 +30,26 @@ def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
 
 class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.TRACKER, self._required,
-                         ['range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose',
-                          'output_not_finite', 'no_track_yet', 'no_detection'], **kwargs)
+        super().__init__(topics.TRACKER, ['range_not_usable', 'pose_not_finite', 'feedback_invalid',
+                                          'range_without_pose', 'output_not_finite', 'no_track_yet', 'no_detection'],
+                         **kwargs)
+
+    def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, TrackerParams)
         self.tracker = BobTracker(self.system, self.params)
         self.pub_predicted = self.publisher(topics.BOB_PREDICTED)
         self.pub_state = self.publisher(topics.BOB_STATE)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+        self.slots_without_range = 0  # predict-only slots in a row: the radar's health
+
+    def subscribe_inputs(self) -> None:
         self.subscribe(topics.BOB_RANGE, self.on_range)
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
-        self.slots_without_range = 0  # predict-only slots in a row: the radar's health
+
+    def release(self) -> None:
+        self.tracker = None
 
     def _required(self, slot: int) -> set[str]:
         need = {'range', 'pose'}
