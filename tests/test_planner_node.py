@@ -169,7 +169,7 @@ def test_pose_jump_is_counted_and_waypoint_stays_feasible():
 
 def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
     exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
-    result = subprocess.run([str(exe), '--ros-args', '-p', 'v_max_mps:=-3.0'], capture_output=True, text=True,
+    result = subprocess.run([str(exe), '--ros-args', '-p', 'autostart:=1', '-p', 'v_max_mps:=-3.0'], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 2
     assert "parameter 'v_max_mps' = -3" in result.stderr
@@ -177,7 +177,8 @@ def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
 
 def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
     exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
-    proc = subprocess.Popen([str(exe)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ)
+    proc = subprocess.Popen([str(exe), '--ros-args', '-p', 'autostart:=1'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=os.environ)
     try:
         with ros_context() as ctx:
             probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped})

@@ -98,7 +98,8 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
             apply(dataclasses.replace(params_now, **updates))
         return SetParametersResult(successful=True)
 
-    return node.add_on_set_parameters_callback(callback)
+    node.add_on_set_parameters_callback(callback)
+    return callback  # what remove_on_set_parameters_callback takes
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
