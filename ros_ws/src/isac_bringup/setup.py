@@ -13,6 +13,8 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/sros2', glob('sros2/*.xml')),
+        ('share/' + package_name + '/foxglove', glob('foxglove/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -25,6 +27,7 @@ setup(
             'run = isac_bringup.run:main',
             'record = isac_bringup.record:main',
             'replay = isac_bringup.replay:main',
+            'sros2-policy = isac_bringup.sros2:main',
         ],
     },
 )

@@ -13,8 +13,10 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-SERVICE_WAIT_S = 30.0  # a node's process start (imports, the planner's NLP) comes first
-CALL_WAIT_S = 60.0  # configure builds the planner's NLP
+CALL_WAIT_S = 60.0  # a node's process start (imports) and configure (the planner's NLP) come first
+RETRY_S = 3.0  # an unanswered call is sent again after this long
+TARGET_STATE = {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive', 'cleanup': 'unconfigured',
+                'shutdown': 'finalized'}
 
 
 class LifecycleError(RuntimeError):
@@ -24,13 +26,15 @@ class LifecycleError(RuntimeError):
 class LifecycleDriver:
     """A node of its own, spun in a thread, whose service clients change other nodes' states."""
 
-    def __init__(self, name: str = 'lifecycle_driver') -> None:
+    def __init__(self, namespace: str = '/', name: str = 'lifecycle_driver') -> None:
         self.context = Context()
         rclpy.init(context=self.context, args=[])
-        self.node = rclpy.create_node(name, context=self.context, start_parameter_services=False)
+        # In the graph's namespace, so that it names the nodes it drives as they name themselves.
+        self.node = rclpy.create_node(name, namespace=namespace, context=self.context, start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._lock = threading.Lock()
+        self._clients: dict[str, object] = {}  # kept: one per service, as the SROS2 policy lists them
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -43,36 +47,45 @@ class LifecycleDriver:
                     return
                 raise
 
-    def _call(self, srv_type, service: str, request, deadline: float):
+    def _client(self, srv_type, service: str):
         with self._lock:  # creating entities while the executor spins is not thread safe
-            client = self.node.create_client(srv_type, service)
-        try:
-            while not client.service_is_ready():
-                if time.monotonic() > deadline:
-                    raise LifecycleError(f'{service} did not appear within {SERVICE_WAIT_S:g} s')
+            if service not in self._clients:
+                self._clients[service] = self.node.create_client(srv_type, service)
+            return self._clients[service]
+
+    def _call(self, srv_type, service: str, request, deadline: float):
+        """Call until answered. A node that was killed stays in the DDS graph for its lease (about
+        20 s), with its services: a request can reach only that ghost while the restarted node's
+        service is still being matched, so an unanswered call is sent again."""
+        client = self._client(srv_type, service)
+        while time.monotonic() < deadline:
+            if not client.service_is_ready():
                 time.sleep(0.05)
+                continue
             future = client.call_async(request)
             done = threading.Event()
             future.add_done_callback(lambda _: done.set())
-            if not done.wait(max(deadline - time.monotonic(), 0.1) + CALL_WAIT_S):
-                raise LifecycleError(f'{service} did not answer within {CALL_WAIT_S:g} s')
-            return future.result()
-        finally:
-            with self._lock:
-                self.node.destroy_client(client)
+            if done.wait(RETRY_S):
+                return future.result()
+            client.remove_pending_request(future)
+        raise LifecycleError(f'{service} did not answer within {CALL_WAIT_S:g} s')
 
     def state(self, node: str) -> str:
-        """The label of a node's current state ('unconfigured', 'inactive', 'active', ...)."""
-        deadline = time.monotonic() + SERVICE_WAIT_S
+        """The label of a node's current state ('unconfigured', 'inactive', 'active', ...); ``node``
+        is its name, relative to the driver's namespace."""
+        deadline = time.monotonic() + CALL_WAIT_S
         return self._call(GetState, f'{node}/get_state', GetState.Request(), deadline).current_state.label
 
     def change(self, node: str, transition: str) -> None:
-        """One transition by label ('configure', 'activate', ...) of the node with this fully
-        qualified name; raises :class:`LifecycleError` if it fails."""
+        """One transition by label ('configure', 'activate', ...) of the node of this name (in the
+        driver's namespace); raises :class:`LifecycleError` if it fails. A transition refused
+        because a repeat of the request already made it counts as done."""
         request = ChangeState.Request()
         request.transition = Transition(label=transition)
-        deadline = time.monotonic() + SERVICE_WAIT_S
-        if not self._call(ChangeState, f'{node}/change_state', request, deadline).success:
+        deadline = time.monotonic() + CALL_WAIT_S
+        if self._call(ChangeState, f'{node}/change_state', request, deadline).success:
+            return
+        if self.state(node) != TARGET_STATE.get(transition):
             raise LifecycleError(f'{node}: {transition} failed')
 
     def bring_up(self, node: str) -> None:

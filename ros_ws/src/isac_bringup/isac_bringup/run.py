@@ -110,7 +110,7 @@ class Child:
     env: dict
     respawn: bool
     echo: bool
-    managed: str | None = None  # a lifecycle node's fully qualified name: driven to active at each start
+    managed: str | None = None  # a lifecycle node's name: driven to active at each start
     proc: subprocess.Popen | None = None
     drive_error: str | None = None
     restarts: int = 0
@@ -314,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         from .lifecycle import LifecycleDriver
         # The driver is a node of run's own process: on the children's domain, on loopback.
         os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        driver = LifecycleDriver()
+        driver = LifecycleDriver(namespace)
     supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
     started = time.monotonic()
     status = 0
@@ -324,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
         for package, name in NODES:
             supervisor.start(name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env,
-                             managed=f"{namespace.rstrip('/')}/{name}")
+                             managed=name)
         sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
                                respawn=False, echo=True)
         sim_done = supervisor.children['sim_node'].done

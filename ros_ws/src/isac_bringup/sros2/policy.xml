@@ -1,0 +1,191 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Generated from the topic contract (isac_common/topics.py) by sros2-policy; a test checks it against the running graph. -->
+<policy version="0.2.0">
+  <enclaves>
+    <enclave path="/sim_node">
+      <profiles>
+        <profile ns="/" node="sim_node">
+          <topics publish="ALLOW">
+            <topic>/clock</topic>
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>isac/bob/feedback</topic>
+            <topic>isac/echoes</topic>
+            <topic>isac/eve/path</topic>
+            <topic>isac/truth/bob</topic>
+            <topic>isac/truth/eve</topic>
+            <topic>isac/uav/pose</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/diagnostics</topic>
+            <topic>isac/uav/waypoint</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/get_type_description</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/sensing_node">
+      <profiles>
+        <profile ns="/" node="sensing_node">
+          <topics publish="ALLOW">
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>isac/bob/range</topic>
+            <topic>~/transition_event</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>isac/bob/predicted</topic>
+            <topic>isac/echoes</topic>
+            <topic>isac/uav/pose</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/change_state</service>
+            <service>~/describe_parameters</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/get_state</service>
+            <service>~/get_transition_graph</service>
+            <service>~/get_type_description</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/tracker_node">
+      <profiles>
+        <profile ns="/" node="tracker_node">
+          <topics publish="ALLOW">
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>isac/bob/predicted</topic>
+            <topic>isac/bob/state</topic>
+            <topic>~/transition_event</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>isac/bob/feedback</topic>
+            <topic>isac/bob/range</topic>
+            <topic>isac/uav/pose</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/change_state</service>
+            <service>~/describe_parameters</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/get_state</service>
+            <service>~/get_transition_graph</service>
+            <service>~/get_type_description</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/planner_node">
+      <profiles>
+        <profile ns="/" node="planner_node">
+          <topics publish="ALLOW">
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+            <topic>isac/uav/waypoint</topic>
+            <topic>~/transition_event</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>isac/bob/predicted</topic>
+            <topic>isac/eve/path</topic>
+            <topic>isac/uav/pose</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/change_state</service>
+            <service>~/describe_parameters</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/get_state</service>
+            <service>~/get_transition_graph</service>
+            <service>~/get_type_description</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/recorder">
+      <profiles>
+        <profile ns="/" node="recorder">
+          <topics publish="ALLOW">
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/diagnostics</topic>
+            <topic>isac/bob/feedback</topic>
+            <topic>isac/bob/predicted</topic>
+            <topic>isac/bob/range</topic>
+            <topic>isac/bob/state</topic>
+            <topic>isac/echoes</topic>
+            <topic>isac/eve/path</topic>
+            <topic>isac/truth/bob</topic>
+            <topic>isac/truth/eve</topic>
+            <topic>isac/uav/pose</topic>
+            <topic>isac/uav/waypoint</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/get_type_description</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/lifecycle_driver">
+      <profiles>
+        <profile ns="/" node="lifecycle_driver">
+          <topics publish="ALLOW">
+            <topic>/parameter_events</topic>
+            <topic>/rosout</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/get_type_description</service>
+          </services>
+          <services request="ALLOW">
+            <service>planner_node/change_state</service>
+            <service>planner_node/get_state</service>
+            <service>sensing_node/change_state</service>
+            <service>sensing_node/get_state</service>
+            <service>tracker_node/change_state</service>
+            <service>tracker_node/get_state</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+  </enclaves>
+</policy>

@@ -1,0 +1,97 @@
+"""The SROS2 policy made from the topic contract lists exactly each node's endpoints, as the
+running graph reports them (DDS Security itself is not in the PyPI Fast DDS build: the keystore
+and an enforcing run are for a ROS install, see the README)."""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+import time
+import xml.etree.ElementTree as ET
+
+import pytest
+from rclpy.parameter import Parameter
+
+from conftest import INSTALL, TOP
+from isac_bringup.bag import BagWriter
+from isac_bringup.lifecycle import LifecycleDriver
+from isac_bringup.record import Recorder
+from isac_bringup.sros2 import DRIVER, NODES, RECORDER, policy_xml, resolve
+from isac_common import topics
+from isac_planner.planner_node import PlannerNode
+from isac_sensing.sensing_node import SensingNode
+from isac_sim.sim_node import SimNode
+from isac_tracker.tracker_node import TrackerNode
+from rosutil import make_executor, ros_context, spin_until
+
+
+def parse(text):
+    """{node: {'publish': set, 'subscribe': set, 'reply': set, 'request': set}} of fully qualified
+    names, expanded as SROS2 expands them (relative to the profile's ns, '~' the node's own)."""
+    out = {}
+    for enclave in ET.fromstring(text).iter('enclave'):
+        [profile] = enclave.iter('profile')
+        ns, node = profile.get('ns'), profile.get('node')
+        assert enclave.get('path') == f"{ns.rstrip('/')}/{node}"
+        eps = {'publish': set(), 'subscribe': set(), 'reply': set(), 'request': set()}
+        for group in profile:
+            for kind in eps:
+                if group.get(kind) == 'ALLOW':
+                    eps[kind] |= {resolve(item.text, ns, node) for item in group}
+        out[node] = eps
+    return out
+
+
+def test_the_shipped_policy_is_the_one_the_contract_makes():
+    shipped = TOP / 'ros_ws' / 'src' / 'isac_bringup' / 'sros2' / 'policy.xml'
+    assert shipped.read_text() == policy_xml('/'), 'regenerate: scripts/isac-env sros2-policy --out ' + str(shipped)
+    assert (INSTALL / 'isac_bringup' / 'share' / 'isac_bringup' / 'sros2' / 'policy.xml').is_file()
+    assert set(parse(shipped.read_text())) == set(NODES)
+
+
+@pytest.mark.parametrize('namespace', ['/', '/uav1'])
+def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
+    policy = parse(policy_xml(namespace))
+    # The graph as run starts it: on sim time, the clock remapped into the namespace.
+    remap = [] if namespace == '/' else ['--ros-args', '-r', f'/clock:={namespace}/clock']
+    common = dict(namespace=namespace, cli_args=remap)
+    on_sim_time = [Parameter('use_sim_time', value=True)]
+    with ros_context() as ctx:
+        nodes = [SimNode(context=ctx, **common)]
+        nodes += [cls(context=ctx, parameter_overrides=on_sim_time, **common)
+                  for cls in (SensingNode, TrackerNode, PlannerNode)]
+        nodes.append(Recorder(BagWriter(tempfile.mkdtemp() + '/bag'), context=ctx, **common))
+        executor = make_executor(ctx, *nodes)
+        driver = LifecycleDriver(namespace)
+        try:
+            for name in topics.ONBOARD:  # run's way: each onboard node driven to active
+                done = []
+                # get_state too, which the policy lists: its client then exists.
+                thread = threading.Thread(target=lambda n=name: done.append((driver.bring_up(n), driver.state(n))))
+                thread.start()
+                spin_until(executor, lambda: bool(done), timeout_s=60.0)
+                thread.join()
+                assert done[0][1] == 'active'
+            end = time.monotonic() + 2.0  # the graph cache catches up with every endpoint
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.05)
+            probe = nodes[0]
+            graph = {}
+            for name in topics.NODES + (RECORDER, DRIVER):
+                graph[name] = {
+                    'publish': {t for t, _ in probe.get_publisher_names_and_types_by_node(name, namespace)},
+                    'subscribe': {t for t, _ in probe.get_subscriber_names_and_types_by_node(name, namespace)},
+                    'reply': {t for t, _ in probe.get_service_names_and_types_by_node(name, namespace)},
+                    'request': {t for t, _ in probe.get_client_names_and_types_by_node(name, namespace)},
+                }
+        finally:
+            driver.close()
+            executor.shutdown()
+            for node in nodes:
+                node.destroy_node()
+    for name in graph:
+        for kind in ('publish', 'subscribe', 'reply', 'request'):
+            assert graph[name][kind] == policy[name][kind], (name, kind)
+    # Not vacuous: every node both publishes and is reached somehow.
+    assert all(graph[name]['publish'] for name in graph)
+    assert f'{namespace.rstrip("/")}/isac/uav/waypoint' in graph[topics.PLANNER]['publish']
