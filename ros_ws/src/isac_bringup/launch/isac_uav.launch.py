@@ -3,8 +3,14 @@
 Arguments: scenario:=FILE (default: the paper default shipped with isac_sim), params:=FILE (a ROS
 parameter file for every node; default: the shipped config/*.yaml defaults), record:=true (also
 record every topic with rosbag2's MCAP storage: ros2 bag record -s mcap), sim:=false (run only
-the onboard nodes, e.g. against MAVROS: remap /isac/uav/waypoint to /mavros/setpoint_position/local
-and feed /isac/uav/pose from /mavros/local_position/pose).
+the onboard nodes, e.g. against MAVROS: remap isac/uav/waypoint to /mavros/setpoint_position/local
+and feed isac/uav/pose from /mavros/local_position/pose), namespace:=uav1 (the whole graph under
+/uav1, as `run --namespace uav1`; the simulator's clock goes there too, so that two simulated
+UAVs on one domain keep two times).
+
+The onboard nodes are managed (lifecycle) nodes: launch_ros's LifecycleNode with autostart
+configures and activates each as it starts; `ros2 lifecycle set /uav1/planner_node deactivate`
+and `activate` pause and resume one by hand.
 
 The onboard nodes are respawned by launch when they die (respawn:=true, after RESPAWN_DELAY_S = 1 s,
 as `run` does for the pip install), and follow the simulator's /clock when sim:=true, so that a
@@ -23,7 +29,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleNode, Node
 
 RESPAWN_DELAY_S = 1.0  # as run's --respawn-delay-s default
 
@@ -40,12 +46,18 @@ def generate_launch_description():
     extra = [params]
 
     use_sim_time = PythonExpression(["'", LaunchConfiguration('sim'), "'.lower() == 'true'"])
+    namespace = LaunchConfiguration('namespace')
+    # /clock into the namespace when there is one (every simulated UAV has its own time), as run does.
+    clock = PythonExpression(["'/' + '", namespace, "'.strip('/') + '/clock' if '", namespace,
+                              "'.strip('/') else '/clock'"])
+    remappings = [('/clock', clock)]
 
     def onboard(package, executable):
-        return Node(package=package, executable=executable, name=executable, output='screen',
-                    parameters=default_params + extra + [{'use_sim_time': use_sim_time}],
-                    respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
-                    respawn_delay=RESPAWN_DELAY_S)
+        return LifecycleNode(package=package, executable=executable, name=executable, namespace=namespace,
+                             output='screen', autostart=True, remappings=remappings,
+                             parameters=default_params + extra + [{'use_sim_time': use_sim_time}],
+                             respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
+                             respawn_delay=RESPAWN_DELAY_S)
 
     return LaunchDescription([
         DeclareLaunchArgument('scenario', default_value=os.path.join(share['isac_sim'], 'scenarios',
@@ -54,11 +66,12 @@ def generate_launch_description():
         DeclareLaunchArgument('record', default_value='false'),
         DeclareLaunchArgument('sim', default_value='true'),
         DeclareLaunchArgument('respawn', default_value='true', description='restart an onboard node that dies'),
+        DeclareLaunchArgument('namespace', default_value='', description='ROS namespace of the whole graph (uav1)'),
         onboard('isac_sensing', 'sensing_node'),
         onboard('isac_tracker', 'tracker_node'),
         onboard('isac_planner', 'planner_node'),
-        Node(package='isac_sim', executable='sim_node', name='sim_node', output='screen',
-             parameters=default_params + extra + [{'scenario_file': scenario}],
+        Node(package='isac_sim', executable='sim_node', name='sim_node', namespace=namespace, output='screen',
+             remappings=remappings, parameters=default_params + extra + [{'scenario_file': scenario}],
              condition=IfCondition(LaunchConfiguration('sim'))),
         ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',
                        condition=IfCondition(LaunchConfiguration('record'))),
