@@ -1,5 +1,5 @@
 """Renders every package's parameter YAML and the README's parameter table from the specs, and the
-README's topic table from the topic contract
+README's topic table from the topic contract, and the Foxglove layout
 (``--check`` only compares).
 
 The specs in code are the one source of each default and range; the YAML files are the
@@ -29,6 +29,11 @@ def config_files() -> dict[pathlib.Path, list]:
     try:  # the sensing front end and the simulator add their groups once they exist
         from isac_sensing.sensing import SensingParams
         files[SRC / 'isac_sensing' / 'config' / 'sensing.yaml'] = [('sensing_node', SensingParams)]
+    except ImportError:
+        pass
+    try:
+        from isac_bringup.foxglove_view import FoxgloveViewParams
+        files[SRC / 'isac_bringup' / 'config' / 'foxglove_view.yaml'] = [('foxglove_view', FoxgloveViewParams)]
     except ImportError:
         pass
     try:
@@ -93,6 +98,14 @@ def main() -> int:
         if not args.check:
             path.write_text(text)
             print(f'wrote {path.relative_to(TOP)}')
+    from isac_bringup.view import layout_json
+    layout = SRC / 'isac_bringup' / 'foxglove' / 'isac.json'
+    if not (layout.exists() and layout.read_text() == layout_json() + '\n'):
+        stale.append(layout)
+        if not args.check:
+            layout.parent.mkdir(exist_ok=True)
+            layout.write_text(layout_json() + '\n')
+            print(f'wrote {layout.relative_to(TOP)}')
     readme = README.read_text()
     rendered = render_readme(readme)
     if rendered != readme:

@@ -78,7 +78,9 @@ def test_launch_file_is_installed_and_compiles():
 
 @pytest.mark.parametrize('pkg, exe', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
                                       ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node'),
-                                      ('isac_bringup', 'run'), ('isac_bringup', 'record'), ('isac_bringup', 'replay')])
+                                      ('isac_bringup', 'run'), ('isac_bringup', 'record'), ('isac_bringup', 'replay'),
+                                      ('isac_bringup', 'sros2-policy'), ('isac_bringup', 'foxglove_view'),
+                                      ('isac_bringup', 'foxglove-mcap')])
 def test_entry_points_are_installed_for_ros2_run(pkg, exe):
     path = INSTALL / pkg / 'lib' / pkg / exe
     assert path.is_file() and os.access(path, os.X_OK)

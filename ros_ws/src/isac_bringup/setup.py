@@ -28,6 +28,8 @@ setup(
             'record = isac_bringup.record:main',
             'replay = isac_bringup.replay:main',
             'sros2-policy = isac_bringup.sros2:main',
+            'foxglove_view = isac_bringup.foxglove_view:main',
+            'foxglove-mcap = isac_bringup.foxglove_view:mcap_main',
         ],
     },
 )

@@ -2,7 +2,7 @@
 recorded to a bag, then a summary and plots.
 
     run --out runs/demo [--scenario FILE] [--slots N] [--set planner.alpha=0.8] [--realtime]
-        [--max-restarts 3 | --no-respawn] [--respawn-delay-s 1] [--namespace uav1]
+        [--max-restarts 3 | --no-respawn] [--respawn-delay-s 1] [--namespace uav1] [--foxglove]
 
 Each run writes a fresh folder OUT/<date-time>/ (OUT/latest points at it) holding the bag,
 the scenario and parameters it ran with, summary.json, trajectories.png and rates.png.
@@ -239,6 +239,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--respawn-delay-s', type=float, default=1.0, help='wait before a restart (default 1 s)')
     parser.add_argument('--namespace', default='/', metavar='NS',
                         help='run the whole graph under this ROS namespace (one per UAV: uav1, uav2, ...)')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='serve a live Foxglove view of the run on ws://127.0.0.1:PORT (foxglove_view)')
+    parser.add_argument('--foxglove-port', type=int, default=None, metavar='PORT',
+                        help="the view's port (default: foxglove_view's port parameter, 8765)")
     parser.add_argument('--sim-netns', default=None, metavar='NAME',
                         help='start sim_node and the recorder inside this network namespace (needs --onboard-netns)')
     parser.add_argument('--onboard-netns', default=None, metavar='NAME',
@@ -255,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
             raise ParameterError(f'--namespace: {exc}') from None
         if (args.sim_netns is None) != (args.onboard_netns is None):
             raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
+        if args.foxglove_port is not None:
+            from .foxglove_view import FoxgloveViewParams
+            FoxgloveViewParams(port=args.foxglove_port)  # its range, with its message
         if args.lockstep_timeout_s is not None:
             from isac_sim.world import SimNodeParams
             SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
@@ -325,6 +332,11 @@ def main(argv: list[str] | None = None) -> int:
         for package, name in NODES:
             supervisor.start(name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env,
                              managed=name)
+        if args.foxglove:
+            view = [executable('isac_bringup', 'foxglove_view')] + ros_args
+            if args.foxglove_port is not None:
+                view += ['-p', f'port:={args.foxglove_port}']
+            supervisor.start('foxglove_view', sim_prefix + view, sim_env)
         sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
                                respawn=False, echo=True)
         sim_done = supervisor.children['sim_node'].done

@@ -1,0 +1,152 @@
+"""The live Foxglove view of a running graph, and the same view of a recorded bag.
+
+    foxglove_view [--ros-args -p port:=8765]       # a node: serves the graph on ws://127.0.0.1:8765
+    foxglove-mcap BAG --out view.mcap [--namespace uav1] [--scenario scenario.yaml]
+
+``run --foxglove`` starts the node beside the graph. It serves the Foxglove WebSocket protocol
+(foxglove-sdk; bound to 127.0.0.1 only) with the channels of :mod:`isac_bringup.view`; open it in
+the Foxglove app with "Open connection" -> ``ws://localhost:8765`` and the layout
+``share/isac_bringup/foxglove/isac.json``. ``foxglove-mcap`` writes the same channels from a bag
+into an MCAP file, which the same layout opens.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+from dataclasses import dataclass
+
+from rclpy.node import Node
+from rclpy.serialization import serialize_message
+
+from isac_common import topics
+from isac_common.params import SystemParams, Validated, spec_field
+from isac_common.qos import subscription
+from isac_common.ros_convert import stamp_s
+from isac_common.ros_params import declare_params, run_node
+from isac_common.slots import slot_of
+
+from .bag import BagError, message_definition, read_messages
+from .view import FlightView, ViewChannels
+
+
+
+@dataclass(frozen=True)
+class FoxgloveViewParams(Validated):
+    """The live view's server."""
+
+    port: int = spec_field(8765, 'TCP port of the Foxglove WebSocket server (always bound to 127.0.0.1)',
+                           low=1, high=65535)
+
+
+# What the view reads, by contract topic, as (kind, whether it carries a covariance).
+VIEW_INPUTS = {topics.UAV_POSE: 'pose', topics.TRUTH_BOB: 'bob', topics.TRUTH_EVE: 'eve',
+               topics.BOB_STATE: 'state', topics.WAYPOINT: 'waypoint'}
+
+
+def _xy_cov(msg):
+    """(x, y) of a PoseStamped or an Odometry, and the Odometry's 6 x 6 pose covariance (or None)."""
+    import numpy as np
+    if hasattr(msg.pose, 'position'):
+        return (msg.pose.position.x, msg.pose.position.y), None
+    return (msg.pose.pose.position.x, msg.pose.pose.position.y), np.asarray(msg.pose.covariance).reshape(6, 6)
+
+
+def feed(view: FlightView, kind: str, msg):
+    slot = slot_of(stamp_s(msg.header.stamp), view.system.slot_s)
+    xy, cov = _xy_cov(msg)
+    return view.add(kind, slot, xy, cov if kind == 'state' else None)
+
+
+class FoxgloveView(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('foxglove_view', **kwargs)
+        import foxglove
+        self.system = declare_params(self, SystemParams)
+        self.params = declare_params(self, FoxgloveViewParams)
+        self.view = FlightView(self.system)
+        self.foxglove_context = foxglove.Context()
+        self.channels = ViewChannels(self.foxglove_context, message_definition(topics.DIAGNOSTICS.type_name))
+        try:
+            self.server = foxglove.start_server(name='isac-uav', host='127.0.0.1', port=self.params.port,
+                                                context=self.foxglove_context)
+        except Exception as exc:  # the SDK's own error type: a port in use, most often
+            from isac_common.params import ParameterError
+            raise ParameterError(f"parameter 'port' = {self.params.port}: cannot serve on it: {exc}") from exc
+        for topic, kind in VIEW_INPUTS.items():
+            subscription(self, topic, lambda msg, k=kind: self.on_input(k, msg))
+        subscription(self, topics.DIAGNOSTICS, self.on_diagnostics)
+        self.get_logger().info(f'Foxglove view on ws://127.0.0.1:{self.server.port}')
+
+    def on_input(self, kind: str, msg) -> None:
+        for frame in feed(self.view, kind, msg):
+            self.channels.log_frame(self.view, frame)
+
+    def on_diagnostics(self, msg) -> None:
+        key = topics.node_key(self.get_namespace(), '')
+        if any(status.name.startswith(key) for status in msg.status):  # this UAV's nodes only
+            self.channels.log_diagnostics(serialize_message(msg), int(round(stamp_s(msg.header.stamp) * 1e9)))
+
+    def destroy_node(self) -> None:
+        self.server.stop()
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(FoxgloveView, args)
+
+
+def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, namespace: str | None = None) -> int:
+    """The view's channels of a recorded flight, into an MCAP file; returns the frames written."""
+    import foxglove
+
+    from .summary import bag_namespace
+    namespace = bag_namespace(bag, namespace)
+    wanted = {topic.resolved(namespace): kind for topic, kind in VIEW_INPUTS.items()}
+    view = FlightView(system)
+    context = foxglove.Context()
+    writer = foxglove.open_mcap(str(out), allow_overwrite=True, context=context)
+    channels = ViewChannels(context, message_definition(topics.DIAGNOSTICS.type_name))
+    key = topics.node_key(namespace, '')
+    frames = 0
+    try:
+        for topic, _, _, msg, raw in read_messages(bag, allow_truncated=True):
+            if topic in wanted:
+                for frame in feed(view, wanted[topic], msg):
+                    channels.log_frame(view, frame)
+                    frames += 1
+            elif topic == topics.DIAGNOSTICS.name and any(s.name.startswith(key) for s in msg.status):
+                channels.log_diagnostics(raw, int(round(stamp_s(msg.header.stamp) * 1e9)))
+        for frame in view.flush():
+            channels.log_frame(view, frame)
+            frames += 1
+    finally:
+        writer.close()
+    return frames
+
+
+def mcap_main(argv: list[str] | None = None) -> int:
+    from isac_common.params import ParameterError
+    from isac_sim.world import load_scenario
+    parser = argparse.ArgumentParser(prog='foxglove-mcap', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('bag', type=pathlib.Path, help='bag folder (run writes OUT/latest/bag)')
+    parser.add_argument('--out', type=pathlib.Path, required=True, help='MCAP file to write')
+    parser.add_argument('--namespace', default=None, help="the flight to show (default: the bag's only one)")
+    parser.add_argument('--scenario', type=pathlib.Path, default=None,
+                        help='the scenario it flew, for the rates (default: scenario.yaml beside the bag)')
+    args = parser.parse_args(argv)
+    scenario_path = args.scenario or args.bag.parent / 'scenario.yaml'
+    try:
+        system = load_scenario(scenario_path).system if scenario_path.is_file() else SystemParams()
+        frames = bag_to_mcap(args.bag, args.out, system, args.namespace)
+    except (BagError, ParameterError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    print(f'wrote {frames} slots of the view to {args.out}', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

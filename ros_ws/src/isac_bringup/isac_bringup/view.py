@@ -1,0 +1,236 @@
+"""What the Foxglove view shows, slot by slot, made from the graph's messages (no rclpy): the
+live view (``foxglove_view``, a node) and a recorded bag (``foxglove-mcap``, a file) both go
+through :class:`FlightView`, so that one layout opens both with the same panels.
+
+Channels (topics of the view, beside the graph's own):
+
+- ``/isac/view/scene`` (``foxglove.SceneUpdate``): the area, the UAV at altitude H, Bob (truth, and
+  the tracker's estimate with its 2-sigma covariance ellipse), Eve, the trail of each, and the
+  planned waypoint, in the ``map`` frame.
+- ``/isac/view/metrics`` (JSON): per slot Bob's and Eve's rates and the secrecy rate (from the
+  simulator's truth, as the summary computes them) and the tracking error.
+- ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``, the graph's own CDR): for the
+  diagnostics panels.
+
+Every message is logged at its slot's time t_n, live or from a bag.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from isac_common.model import link_rates_bps
+from isac_common.params import SystemParams
+
+SCENE_TOPIC = '/isac/view/scene'
+METRICS_TOPIC = '/isac/view/metrics'
+DIAGNOSTICS_TOPIC = '/diagnostics'
+FRAME = 'map'
+TRAIL_SLOTS = 2000  # points kept per trail: a long flight's view stays bounded
+PENDING_SLOTS = 10  # slots held while their last inputs come; older ones are shown with what they have
+
+METRICS_SCHEMA = {
+    'type': 'object',
+    'title': 'isac.SlotMetrics',
+    'properties': {
+        'slot': {'type': 'integer'}, 't_s': {'type': 'number'},
+        'rate_bob_mbps': {'type': 'number'}, 'rate_eve_mbps': {'type': 'number'},
+        'secrecy_mbps': {'type': 'number'}, 'tracking_error_m': {'type': ['number', 'null']},
+        'uav_x_m': {'type': 'number'}, 'uav_y_m': {'type': 'number'},
+    },
+}
+
+
+@dataclass
+class SlotFrame:
+    """Everything shown for one slot."""
+
+    slot: int
+    uav_xy: np.ndarray
+    bob_xy: np.ndarray
+    eve_xy: np.ndarray
+    estimate_xy: np.ndarray | None = None
+    estimate_cov: np.ndarray | None = None  # 2 x 2, of the position
+    waypoint_xy: np.ndarray | None = None  # q[n+1], planned in slot n
+    metrics: dict = field(default_factory=dict)
+
+
+class FlightView:
+    """Collects the graph's per-slot inputs and hands out a :class:`SlotFrame` per slot once it
+    is complete (the UAV pose, Bob's and Eve's truth, the tracker's state and the next waypoint), or
+    once newer slots show it will stay incomplete."""
+
+    KINDS = ('pose', 'bob', 'eve', 'state', 'waypoint')
+
+    def __init__(self, system: SystemParams) -> None:
+        self.system = system
+        self.pending: dict[int, dict] = {}
+        self.trails = {name: collections.deque(maxlen=TRAIL_SLOTS) for name in ('uav', 'bob', 'eve', 'estimate')}
+        self.last_done = -1
+
+    def add(self, kind: str, slot: int, xy, cov=None) -> list[SlotFrame]:
+        """One input; returns the frames it completes, oldest first. Inputs of a slot already
+        shown, or not finite, are dropped (the graph's own checks count those)."""
+        if kind not in self.KINDS:
+            raise ValueError(f'unknown kind {kind!r}')
+        if kind == 'waypoint':
+            slot -= 1  # q[n+1] is shown with slot n, where it was planned
+        xy = np.asarray(xy, dtype=float)
+        if slot <= self.last_done or xy.shape != (2,) or not np.all(np.isfinite(xy)):
+            return []
+        entry = self.pending.setdefault(slot, {})
+        entry[kind] = xy
+        if kind == 'state' and cov is not None:
+            entry['cov'] = np.asarray(cov, dtype=float)
+        return self._ready()
+
+    def _ready(self) -> list[SlotFrame]:
+        out = []
+        while self.pending:
+            slot = min(self.pending)
+            entry = self.pending[slot]
+            complete = all(k in entry for k in self.KINDS)
+            superseded = max(self.pending) - slot >= PENDING_SLOTS
+            if not (complete or superseded):
+                break
+            del self.pending[slot]
+            self.last_done = slot
+            if all(k in entry for k in ('pose', 'bob', 'eve')):
+                out.append(self._frame(slot, entry))
+        return out
+
+    def flush(self) -> list[SlotFrame]:
+        """Every slot still held, with what it has (the end of a bag)."""
+        out = []
+        for slot in sorted(self.pending):
+            entry = self.pending.pop(slot)
+            self.last_done = slot
+            if all(k in entry for k in ('pose', 'bob', 'eve')):
+                out.append(self._frame(slot, entry))
+        return out
+
+    def _frame(self, slot: int, entry: dict) -> SlotFrame:
+        q, b, w = entry['pose'], entry['bob'], entry['eve']
+        rate_bob, rate_eve, secrecy = link_rates_bps(self.system, q, b, w)
+        estimate = entry.get('state')
+        cov = entry.get('cov')
+        error = float(np.hypot(*(estimate - b))) if estimate is not None else None
+        frame = SlotFrame(slot, q, b, w, estimate, cov[:2, :2] if cov is not None and cov.shape[0] >= 2 else None,
+                          entry.get('waypoint'),
+                          {'slot': slot, 't_s': slot * self.system.slot_s, 'rate_bob_mbps': float(rate_bob) / 1e6,
+                           'rate_eve_mbps': float(rate_eve) / 1e6, 'secrecy_mbps': float(secrecy) / 1e6,
+                           'tracking_error_m': error, 'uav_x_m': float(q[0]), 'uav_y_m': float(q[1])})
+        self.trails['uav'].append(q)
+        self.trails['bob'].append(b)
+        self.trails['eve'].append(w)
+        if estimate is not None:
+            self.trails['estimate'].append(estimate)
+        return frame
+
+    def scene(self, frame: SlotFrame):
+        """The frame as a foxglove SceneUpdate (entities with fixed ids: each replaces the last)."""
+        from foxglove.messages import (Color, LinePrimitive, LinePrimitiveLineType, Point3, Pose, Quaternion,
+                                       SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3)
+        ns = int(round(frame.slot * self.system.slot_s * 1e9))
+        stamp = Timestamp(sec=ns // 10 ** 9, nsec=ns % 10 ** 9)
+        h = self.system.altitude_m
+        colours = {'uav': Color(r=0.2, g=0.4, b=1.0, a=1.0), 'bob': Color(r=0.1, g=0.8, b=0.2, a=1.0),
+                   'estimate': Color(r=0.6, g=1.0, b=0.6, a=0.9), 'eve': Color(r=1.0, g=0.2, b=0.2, a=1.0),
+                   'waypoint': Color(r=1.0, g=0.85, b=0.1, a=1.0), 'area': Color(r=0.7, g=0.7, b=0.7, a=1.0)}
+        identity = Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
+
+        def sphere(xy, z, colour, size):
+            return SpherePrimitive(pose=Pose(position=Vector3(x=float(xy[0]), y=float(xy[1]), z=float(z)),
+                                             orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+                                   size=Vector3(x=size, y=size, z=size), color=colours[colour])
+
+        def line(points, z, colour, kind=LinePrimitiveLineType.LineStrip, thickness=2.0):
+            return LinePrimitive(type=kind, pose=identity, thickness=thickness, scale_invariant=True,
+                                 points=[Point3(x=float(p[0]), y=float(p[1]), z=float(z)) for p in points],
+                                 color=colours[colour])
+
+        def entity(name, spheres=(), lines=()):
+            return SceneEntity(timestamp=stamp, frame_id=FRAME, id=name, spheres=list(spheres), lines=list(lines))
+
+        area = [(0.0, 0.0), (self.system.area_x_m, 0.0), (self.system.area_x_m, self.system.area_y_m),
+                (0.0, self.system.area_y_m)]
+        entities = [
+            entity('area', lines=[line(area, 0.0, 'area', LinePrimitiveLineType.LineLoop, 1.0)]),
+            entity('uav', [sphere(frame.uav_xy, h, 'uav', 12.0)], [line(self.trails['uav'], h, 'uav')]),
+            entity('bob', [sphere(frame.bob_xy, 0.0, 'bob', 8.0)], [line(self.trails['bob'], 0.0, 'bob')]),
+            entity('eve', [sphere(frame.eve_xy, 0.0, 'eve', 8.0)], [line(self.trails['eve'], 0.0, 'eve')]),
+        ]
+        if frame.estimate_xy is not None:
+            lines = [line(self.trails['estimate'], 0.0, 'estimate', thickness=1.0)]
+            if frame.estimate_cov is not None:
+                lines.append(line(ellipse(frame.estimate_xy, frame.estimate_cov), 0.0, 'estimate',
+                                  LinePrimitiveLineType.LineLoop))
+            entities.append(entity('bob_estimate', [sphere(frame.estimate_xy, 0.0, 'estimate', 6.0)], lines))
+        if frame.waypoint_xy is not None:
+            entities.append(entity('waypoint', [sphere(frame.waypoint_xy, h, 'waypoint', 6.0)],
+                                   [line([frame.uav_xy, frame.waypoint_xy], h, 'waypoint')]))
+        return SceneUpdate(entities=entities)
+
+
+def ellipse(centre_xy, cov_xy, sigmas: float = 2.0, points: int = 36) -> np.ndarray:
+    """The ``sigmas``-sigma ellipse of a 2 x 2 position covariance, as a closed polygon."""
+    values, vectors = np.linalg.eigh(0.5 * (cov_xy + cov_xy.T))
+    radii = sigmas * np.sqrt(np.clip(values, 0.0, None))
+    angles = np.linspace(0.0, 2.0 * math.pi, points, endpoint=False)
+    unit = np.stack([np.cos(angles), np.sin(angles)])
+    return (vectors @ (radii[:, None] * unit)).T + np.asarray(centre_xy)
+
+
+class ViewChannels:
+    """The view's channels in a foxglove Context: a live server's, or an MCAP file's."""
+
+    def __init__(self, context, diagnostics_definition: str) -> None:
+        import foxglove
+        from foxglove.channels import SceneUpdateChannel
+        self.scene = SceneUpdateChannel(SCENE_TOPIC, context=context)
+        self.metrics = foxglove.Channel(METRICS_TOPIC, schema=METRICS_SCHEMA, context=context)
+        self.diagnostics = foxglove.Channel(
+            DIAGNOSTICS_TOPIC, schema=foxglove.Schema(name='diagnostic_msgs/msg/DiagnosticArray', encoding='ros2msg',
+                                                      data=diagnostics_definition.encode()),
+            message_encoding='cdr', context=context)
+
+    def log_frame(self, view: FlightView, frame: SlotFrame) -> None:
+        log_ns = int(round(frame.slot * view.system.slot_s * 1e9))
+        self.scene.log(view.scene(frame), log_time=log_ns)
+        self.metrics.log(frame.metrics, log_time=log_ns)
+
+    def log_diagnostics(self, cdr: bytes, log_ns: int) -> None:
+        self.diagnostics.log(bytes(cdr), log_time=log_ns)
+
+
+def layout_json(system: SystemParams | None = None) -> str:
+    """The Foxglove layout of the view (shipped as foxglove/isac.json): the 3D scene beside the
+    rates, the tracking error and the diagnostics. It names only the view's channels, so that
+    it opens the live server and a foxglove-mcap file alike."""
+    import foxglove.layouts as L
+    system = system or SystemParams()
+    centre = (system.area_x_m / 2.0, system.area_y_m / 2.0, 0.0)
+
+    def series(field, label, colour):
+        return L.PlotSeries(value=f'{METRICS_TOPIC}.{field}', label=label, color=colour, enabled=True,
+                            timestamp_method='receiveTime')
+    scene = L.ThreeDeePanel(title='Flight (map frame)', config=L.ThreeDeeConfig(
+        follow_tf=FRAME, fixed_frame=FRAME,
+        topics={SCENE_TOPIC: L.BaseRendererSceneUpdateTopicSettings(visible=True)},
+        camera_state=L.ThreeDeeCameraState(distance=1.6 * max(system.area_x_m, system.area_y_m), perspective=True,
+                                           phi=40.0, target=centre, theta_offset=0.0)))
+    rates = L.PlotPanel(title='Rates [Mbit/s]', config=L.PlotConfig(paths=[
+        series('rate_bob_mbps', "Bob's rate R_b", '#1f77b4'), series('rate_eve_mbps', "Eve's rate R_w", '#d62728'),
+        series('secrecy_mbps', 'secrecy rate', '#2ca02c')], show_legend=True))
+    error = L.PlotPanel(title='Tracking error [m]', config=L.PlotConfig(paths=[
+        series('tracking_error_m', '|x - truth|', '#9467bd')], show_legend=True))
+    diagnostics = L.DiagnosticsSummaryPanel(title='Diagnostics', config=L.DiagnosticsSummaryConfig(
+        topic_to_render=DIAGNOSTICS_TOPIC, sort_by_level=True))
+    right = L.SplitContainer(direction='column', items=[L.SplitItem(content=rates), L.SplitItem(content=error),
+                                                        L.SplitItem(content=diagnostics)])
+    return L.Layout(content=L.SplitContainer(direction='row', items=[
+        L.SplitItem(proportion=1.4, content=scene), L.SplitItem(content=right)])).to_json()

@@ -1,0 +1,241 @@
+"""The Foxglove view: the per-slot scene and metrics (core), a WebSocket client that connects to
+`run --foxglove` as the Foxglove app does, and the same view of a bag as an MCAP file."""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import socket
+import struct
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from conftest import INSTALL, TOP
+from isac_bringup.bag import read_messages
+from isac_bringup.view import (METRICS_TOPIC, PENDING_SLOTS, SCENE_TOPIC, TRAIL_SLOTS, FlightView, ellipse,
+                               layout_json)
+from isac_common import topics
+from isac_common.model import link_rates_bps
+from isac_common.params import SystemParams
+
+SYSTEM = SystemParams()
+
+
+def test_a_slot_is_shown_once_complete_with_its_rates():
+    view = FlightView(SYSTEM)
+    q, b, w = np.array([500.0, 500.0]), np.array([520.0, 480.0]), np.array([700.0, 300.0])
+    assert view.add('pose', 3, q) == [] and view.add('bob', 3, b) == [] and view.add('eve', 3, w) == []
+    assert view.add('state', 3, b + 1.0, np.diag([4.0, 1.0, 9.0, 1.0, 0.0, 0.0])) == []
+    [frame] = view.add('waypoint', 4, q + [5.0, 0.0])  # q[4], planned in slot 3
+    rate_bob, rate_eve, secrecy = link_rates_bps(SYSTEM, q, b, w)
+    assert frame.slot == 3 and frame.metrics['secrecy_mbps'] == pytest.approx(float(secrecy) / 1e6)
+    assert frame.metrics['tracking_error_m'] == pytest.approx(np.sqrt(2.0))
+    assert frame.estimate_cov.tolist() == [[4.0, 0.0], [0.0, 1.0]]
+    assert view.add('pose', 3, q) == []  # a slot already shown is not shown again
+
+
+def test_an_incomplete_slot_is_shown_once_newer_slots_pass_it_and_bad_input_is_dropped():
+    view = FlightView(SYSTEM)
+    view.add('pose', 0, [1.0, 1.0])
+    view.add('bob', 0, [2.0, 2.0])
+    view.add('eve', 0, [3.0, 3.0])  # no state, no waypoint yet
+    assert view.add('pose', 1, [np.nan, 1.0]) == []
+    shown = []
+    for n in range(1, PENDING_SLOTS + 1):
+        shown += view.add('pose', n, [1.0, 1.0 + n])
+    assert [f.slot for f in shown] == [0] and shown[0].estimate_xy is None
+    assert shown[0].metrics['tracking_error_m'] is None
+    with pytest.raises(ValueError, match='unknown kind'):
+        view.add('rumour', 0, [0.0, 0.0])
+
+
+def test_trails_stay_bounded():
+    view = FlightView(SYSTEM)
+    for n in range(TRAIL_SLOTS + 50):
+        for kind in ('pose', 'bob', 'eve', 'state'):
+            view.add(kind, n, [1.0, float(n % 7)])
+        view.add('waypoint', n + 1, [1.0, 1.0])
+    assert all(len(trail) == TRAIL_SLOTS for trail in view.trails.values())
+
+
+def test_the_covariance_ellipse_has_two_sigma_radii_along_its_axes():
+    pts = ellipse([10.0, 20.0], np.array([[9.0, 0.0], [0.0, 4.0]]))
+    offsets = pts - [10.0, 20.0]
+    assert np.max(np.abs(offsets[:, 0])) == pytest.approx(6.0) and np.max(np.abs(offsets[:, 1])) == pytest.approx(4.0, rel=1e-2)
+    # every point lies on the ellipse (x/6)^2 + (y/4)^2 = 1
+    assert np.allclose((offsets[:, 0] / 6.0) ** 2 + (offsets[:, 1] / 4.0) ** 2, 1.0)
+
+
+def test_the_shipped_layout_is_the_one_the_code_makes():
+    shipped = TOP / 'ros_ws' / 'src' / 'isac_bringup' / 'foxglove' / 'isac.json'
+    assert shipped.read_text() == layout_json() + '\n'
+    text = json.loads(shipped.read_text())
+    panels = json.dumps(text)
+    assert SCENE_TOPIC in panels and f'{METRICS_TOPIC}.secrecy_mbps' in panels and '/diagnostics' in panels
+
+
+# -- live: a client as the Foxglove app connects ------------------------------------------------
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def _decoder(schema_name: str, encoding: str, schema: bytes):
+    """A decoder of one channel's payloads from its advertised schema."""
+    if encoding == 'protobuf':
+        from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+        pool = descriptor_pool.DescriptorPool()
+        for file in descriptor_pb2.FileDescriptorSet.FromString(schema).file:
+            pool.Add(file)
+        cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
+        return cls.FromString
+    return lambda data: json.loads(data)
+
+
+def _flight(bag):
+    """Per slot: the UAV pose, Bob's truth, Eve's truth and the tracker's state, from the bag."""
+    got = {k: {} for k in ('pose', 'bob', 'eve', 'state')}
+    names = {topics.UAV_POSE.resolved(): 'pose', topics.TRUTH_BOB.resolved(): 'bob',
+             topics.TRUTH_EVE.resolved(): 'eve', topics.BOB_STATE.resolved(): 'state'}
+    for topic, _, _, msg, _ in read_messages(bag, list(names)):
+        slot = round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / SYSTEM.slot_s)
+        pose = msg.pose if hasattr(msg.pose, 'position') else msg.pose.pose
+        got[names[topic]][slot] = (pose.position.x, pose.position.y)
+    return got
+
+
+def _check_against_the_flight(scenes, metrics, flight):
+    """Every decoded scene and metrics message shows the flight's positions of its slot."""
+    assert len(scenes) >= 10 and len(metrics) >= 10, (len(scenes), len(metrics))
+    for slot, scene in scenes.items():
+        entities = {e.id: e for e in scene.entities}
+        uav = entities['uav'].spheres[0].pose.position
+        assert (uav.x, uav.y, uav.z) == (*flight['pose'][slot], SYSTEM.altitude_m), slot
+        for name, kind in (('bob', 'bob'), ('eve', 'eve'), ('bob_estimate', 'state')):
+            p = entities[name].spheres[0].pose.position
+            assert (p.x, p.y) == flight[kind][slot], (slot, name)
+        assert entities['bob_estimate'].lines and entities['area'].lines
+    for slot, m in metrics.items():
+        q, b, w = (np.array(flight[k][slot]) for k in ('pose', 'bob', 'eve'))
+        rate_bob, rate_eve, secrecy = link_rates_bps(SYSTEM, q, b, w)
+        assert m['rate_bob_mbps'] == pytest.approx(float(rate_bob) / 1e6, rel=1e-12)
+        assert m['secrecy_mbps'] == pytest.approx(float(secrecy) / 1e6, rel=1e-12, abs=1e-12)
+        assert m['tracking_error_m'] == pytest.approx(np.hypot(*(np.array(flight['state'][slot]) - b)))
+
+
+@pytest.fixture(scope='module')
+def live(tmp_path_factory):
+    from websockets.exceptions import ConnectionClosed, InvalidStatus
+    from websockets.sync.client import connect
+    out = tmp_path_factory.mktemp('live')
+    port = _free_port()
+    proc = subprocess.Popen([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'run'), '--out', str(out),
+                             '--slots', '80', '--foxglove', '--foxglove-port', str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ)
+    uri = f'ws://127.0.0.1:{port}'
+    legacy_status = None
+    scenes, metrics, diagnostics, channels = {}, {}, 0, {}
+    try:
+        deadline = time.monotonic() + 60.0
+        while True:
+            try:
+                ws = connect(uri, subprotocols=['foxglove.sdk.v1'], open_timeout=2.0)
+                break
+            except (OSError, TimeoutError):
+                if time.monotonic() > deadline or proc.poll() is not None:
+                    raise AssertionError('the view never served: ' + (proc.stdout.read() if proc.poll() else ''))
+                time.sleep(0.2)
+        try:  # the SDK answers the legacy subprotocol with HTTP 400, as the app expects
+            connect(uri, subprotocols=['foxglove.websocket.v1'], open_timeout=2.0).close()
+        except InvalidStatus as exc:
+            legacy_status = exc.response.status_code
+        with ws:
+            subscribed = {}
+            deadline = time.monotonic() + 120.0
+            while time.monotonic() < deadline and proc.poll() is None:
+                try:
+                    frame = ws.recv(timeout=1.0)
+                except TimeoutError:
+                    continue
+                except ConnectionClosed:
+                    break  # the run ended and its view with it
+                if isinstance(frame, str):
+                    msg = json.loads(frame)
+                    if msg.get('op') == 'advertise':
+                        for ch in msg['channels']:
+                            schema = ch['schema']
+                            raw = base64.b64decode(schema) if ch.get('schemaEncoding') in ('protobuf', 'ros2msg') \
+                                else schema.encode()
+                            channels[ch['topic']] = ch
+                            sub_id = len(subscribed) + 1
+                            subscribed[sub_id] = (ch['topic'], _decoder(ch['schemaName'], ch.get('schemaEncoding'), raw))
+                            ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sub_id,
+                                                                                      'channelId': ch['id']}]}))
+                    continue
+                opcode, sub_id, log_ns = struct.unpack_from('<BIQ', frame)
+                assert opcode == 1
+                topic, decode = subscribed[sub_id]
+                payload = frame[13:]
+                slot = round(log_ns * 1e-9 / SYSTEM.slot_s)
+                if topic == SCENE_TOPIC:
+                    scenes[slot] = decode(payload)
+                elif topic == METRICS_TOPIC:
+                    metrics[slot] = decode(payload)
+                elif topic == '/diagnostics':
+                    diagnostics += 1
+        output = proc.communicate(timeout=300)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, output
+    return {'run': out / 'latest', 'scenes': scenes, 'metrics': metrics, 'diagnostics': diagnostics,
+            'channels': channels, 'legacy_status': legacy_status}
+
+
+def test_a_client_sees_the_channels_with_their_schemas(live):
+    channels = live['channels']
+    assert channels[SCENE_TOPIC]['schemaName'] == 'foxglove.SceneUpdate'
+    assert channels[SCENE_TOPIC]['encoding'] == 'protobuf'
+    assert channels[METRICS_TOPIC]['encoding'] == 'json'
+    assert 'secrecy_mbps' in json.loads(channels[METRICS_TOPIC]['schema'])['properties']
+    assert channels['/diagnostics']['schemaName'] == 'diagnostic_msgs/msg/DiagnosticArray'
+    assert live['legacy_status'] == 400
+    assert live['diagnostics'] > 0
+
+
+def test_live_scene_and_metrics_show_the_flight_the_bag_recorded(live):
+    _check_against_the_flight(live['scenes'], live['metrics'], _flight(live['run'] / 'bag'))
+
+
+def test_a_bag_becomes_the_same_view_as_an_mcap_file(live, tmp_path):
+    from mcap.reader import make_reader
+    out = tmp_path / 'view.mcap'
+    result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
+                             str(live['run'] / 'bag'), '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    scenes, metrics = {}, {}
+    with open(out, 'rb') as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=[SCENE_TOPIC, METRICS_TOPIC]):
+            slot = round(message.log_time * 1e-9 / SYSTEM.slot_s)
+            decode = _decoder(schema.name, schema.encoding, schema.data)
+            (scenes if channel.topic == SCENE_TOPIC else metrics)[slot] = decode(message.data)
+    flight = _flight(live['run'] / 'bag')
+    assert len(scenes) == len(flight['pose'])  # every slot of the flight
+    _check_against_the_flight(scenes, metrics, flight)
+    # The live view missed at most the slots before the client connected: the rest are identical.
+    for slot, m in live['metrics'].items():
+        assert metrics[slot] == m
+
+
+def test_foxglove_mcap_names_a_bad_bag(tmp_path):
+    result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
+                             str(tmp_path / 'nope'), '--out', str(tmp_path / 'v.mcap')],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and 'nope' in result.stderr
