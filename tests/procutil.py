@@ -40,7 +40,7 @@ def child_pids(pid: int) -> dict[str, int]:
                 continue
             for arg in argv[:5]:
                 name = pathlib.Path(arg).name
-                if name in ('sensing_node', 'tracker_node', 'planner_node', 'sim_node', 'record'):
+                if name in ('sensing_node', 'tracker_node', 'planner_node', 'sim_node', 'record', 'foxglove_view'):
                     found[name] = kid
     return found
 

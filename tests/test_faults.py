@@ -188,7 +188,7 @@ def stop_with(cmd: list[str], signum: int) -> tuple[int, str]:
                                            ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node')])
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
-    status, out = stop_with([exe(package, name)], signum)
+    status, out = stop_with([exe(package, name), '--ros-args', '-p', 'autostart:=1'], signum)  # an active node
     assert status == 0, out
     assert 'Traceback' not in out and 'RuntimeError' not in out, out
 

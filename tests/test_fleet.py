@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from conftest import INSTALL
+from procutil import RunProcess
 from isac_bringup.bag import BagWriter, bag_metadata, read_messages, read_metadata
 from isac_bringup.summary import bag_namespace
 from isac_common import topics
@@ -123,11 +124,8 @@ SEEDS = {'uav1': 3, 'uav2': 4}
 
 
 def _run(out, seed, namespace=None):
-    cmd = [str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'run'), '--out', str(out), '--slots', str(SLOTS),
-           '--set', f'run.seed={seed}']
-    if namespace:
-        cmd += ['--namespace', namespace]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ)
+    args = ['--slots', str(SLOTS), '--set', f'run.seed={seed}'] + (['--namespace', namespace] if namespace else [])
+    return RunProcess(out, *args, timeout_s=600.0)
 
 
 def _flight(run_dir, namespace='/'):
@@ -142,17 +140,17 @@ def _flight(run_dir, namespace='/'):
 @pytest.fixture(scope='module')
 def fleet(tmp_path_factory):
     base = tmp_path_factory.mktemp('fleet')
-    together = {ns: _run(base / ns, seed, ns) for ns, seed in SEEDS.items()}
-    outputs = {ns: proc.communicate(timeout=600)[0] for ns, proc in together.items()}
-    for ns, proc in together.items():
-        assert proc.returncode == 0, outputs[ns]
-    solo = {}
-    for ns, seed in SEEDS.items():
-        proc = _run(base / f'solo-{ns}', seed)
-        out = proc.communicate(timeout=600)[0]
-        assert proc.returncode == 0, out
-        solo[ns] = base / f'solo-{ns}' / 'latest'
-    return {ns: base / ns / 'latest' for ns in SEEDS}, solo
+    runs = {ns: _run(base / ns, seed, ns) for ns, seed in SEEDS.items()}  # both at once
+    try:
+        for ns, run in runs.items():
+            assert run.finish() == 0, run.output
+        for ns, seed in SEEDS.items():
+            runs[f'solo-{ns}'] = run = _run(base / f'solo-{ns}', seed)
+            assert run.finish() == 0, run.output
+    finally:
+        for run in runs.values():
+            run.kill()  # only what is still running: a run that failed, and its children, by PID
+    return {ns: base / ns / 'latest' for ns in SEEDS}, {ns: base / f'solo-{ns}' / 'latest' for ns in SEEDS}
 
 
 def test_two_graphs_on_one_domain_each_fly_as_they_do_alone(fleet):

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import socket
 import struct
 import subprocess
@@ -15,6 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import INSTALL, TOP
+from procutil import RunProcess
 from isac_bringup.bag import read_messages
 from isac_bringup.view import (METRICS_TOPIC, PENDING_SLOTS, SCENE_TOPIC, TRAIL_SLOTS, FlightView, ellipse,
                                layout_json)
@@ -135,9 +135,8 @@ def live(tmp_path_factory):
     from websockets.sync.client import connect
     out = tmp_path_factory.mktemp('live')
     port = _free_port()
-    proc = subprocess.Popen([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'run'), '--out', str(out),
-                             '--slots', '80', '--foxglove', '--foxglove-port', str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ)
+    run = RunProcess(out, '--slots', '80', '--foxglove', '--foxglove-port', str(port), timeout_s=300.0)
+    proc = run.proc
     uri = f'ws://127.0.0.1:{port}'
     legacy_status = None
     scenes, metrics, diagnostics, channels = {}, {}, 0, {}
@@ -149,7 +148,7 @@ def live(tmp_path_factory):
                 break
             except (OSError, TimeoutError):
                 if time.monotonic() > deadline or proc.poll() is not None:
-                    raise AssertionError('the view never served: ' + (proc.stdout.read() if proc.poll() else ''))
+                    raise AssertionError('the view never served: ' + run.output)
                 time.sleep(0.2)
         try:  # the SDK answers the legacy subprotocol with HTTP 400, as the app expects
             connect(uri, subprotocols=['foxglove.websocket.v1'], open_timeout=2.0).close()
@@ -189,12 +188,10 @@ def live(tmp_path_factory):
                     metrics[slot] = decode(payload)
                 elif topic == '/diagnostics':
                     diagnostics += 1
-        output = proc.communicate(timeout=300)[0]
+        status = run.finish()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, output
+        run.kill()  # only if still running: it and its children, by PID
+    assert status == 0, run.output
     return {'run': out / 'latest', 'scenes': scenes, 'metrics': metrics, 'diagnostics': diagnostics,
             'channels': channels, 'legacy_status': legacy_status}
 

@@ -207,10 +207,9 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     import signal
     import subprocess
     from rclpy.executors import SingleThreadedExecutor as Executor
-    from isac_common.qos import SLOT_QOS
     from isac_common.ros_convert import odometry_msg, pose_msg
     from procutil import exe
-    proc = subprocess.Popen([exe('isac_tracker', 'tracker_node')], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    proc = subprocess.Popen([exe('isac_tracker', 'tracker_node'), '--ros-args', '-p', 'autostart:=1'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=os.environ, start_new_session=True)
     try:
         with ros_context() as ctx:

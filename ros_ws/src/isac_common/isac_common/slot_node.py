@@ -144,6 +144,13 @@ class SlotNode(LifecycleNode):
         self.inbox = None
         self.release()
 
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        # rclpy's LifecycleNode leaves its state machine alive, and the state machine holds the
+        # node: without this a destroyed managed node stays in the ROS graph for as long as the
+        # process lives (the simulator would never see a tracker that left).
+        self._state_machine.destroy_when_not_in_use()
+
     # -- what subclasses fill in ----------------------------------------------------------------
 
     def configure(self) -> None:
