@@ -63,9 +63,12 @@ class LifecycleDriver:
                 time.sleep(0.05)
                 continue
             future = client.call_async(request)
-            done = threading.Event()
-            future.add_done_callback(lambda _: done.set())
-            if done.wait(RETRY_S):
+            # Polled, not a done-callback: rclpy runs a callback added to a future that is already
+            # done only through an executor the future does not have, so a fast answer would be missed.
+            answer_by = time.monotonic() + RETRY_S
+            while not future.done() and time.monotonic() < answer_by:
+                time.sleep(0.01)
+            if future.done():
                 return future.result()
             client.remove_pending_request(future)
         raise LifecycleError(f'{service} did not answer within {CALL_WAIT_S:g} s')

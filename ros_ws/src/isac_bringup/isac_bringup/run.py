@@ -156,14 +156,20 @@ class Supervisor:
 
     def _bring_up(self, child: Child, proc: subprocess.Popen, log_path: str) -> None:
         from .lifecycle import LifecycleError
+        started = time.monotonic()
         try:
             self.driver.bring_up(child.managed)
-        except Exception as exc:  # LifecycleError, or the driver closing under a run that stops
-            if proc is not child.proc or proc.poll() is not None or not isinstance(exc, LifecycleError):
+        except Exception as exc:  # LifecycleError, or the driver failing under a run that stops
+            if proc is not child.proc or proc.poll() is not None or not self.driver.context.ok():
                 return  # that process is gone (its restart is driven anew), or the run is ending
             reason = next((line.split('configure failed: ', 1)[1].strip() for line in open(log_path, errors='replace')
                            if 'configure failed: ' in line), None)
-            child.drive_error = f'{exc}' + (f': {reason}' if reason else '')
+            text = str(exc) if isinstance(exc, LifecycleError) else f'{child.managed}: bringing it up failed: {exc!r}'
+            child.drive_error = text + (f': {reason}' if reason else '')
+            return
+        if child.restarts:
+            print(f'  run: {child.name} configured and active again {time.monotonic() - started:.1f} s after its '
+                  'restart', flush=True)
 
     def poll(self) -> str | None:
         """Restart what died (after the respawn delay); return why the run must stop, or None."""

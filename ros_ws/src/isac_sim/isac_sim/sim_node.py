@@ -32,10 +32,10 @@ from isac_common.slots import DIAGNOSTICS_LEAD
 from .world import SimNodeParams, World, load_scenario
 
 
-# The links of the loop, from the topic contract: every topic's subscribers and its onboard
-# publishers (/clock and /diagnostics are no link: nodes on wall time have no clock, and a node
-# that reports nothing yet is still in the loop).
-_LOOP = [t for t in topics.CONTRACT if t not in (topics.CLOCK, topics.DIAGNOSTICS)]
+# The links of the loop, from the topic contract: every topic some node reads, with its readers and
+# its onboard writers (/clock and /diagnostics are no link: nodes on wall time have no clock, and a
+# node that reports nothing yet is still in the loop; what only the recorder reads is none either).
+_LOOP = [t for t in topics.CONTRACT if t.subscribers and t not in (topics.CLOCK, topics.DIAGNOSTICS)]
 _GRAPH_CHECK_S = 0.25
 
 
