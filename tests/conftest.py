@@ -15,3 +15,4 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 TOP = pathlib.Path(__file__).resolve().parent.parent
 INSTALL = TOP / 'ros_ws' / 'install'
 PACKAGES = ['isac_common', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim', 'isac_bringup']
+LIBRARY_PACKAGES = {'isac_common'}  # no executables: no lib/<pkg>/ for ros2 run

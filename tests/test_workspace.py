@@ -8,12 +8,12 @@ import subprocess
 
 import pytest
 
-from conftest import INSTALL, PACKAGES, TOP
+from conftest import INSTALL, LIBRARY_PACKAGES, PACKAGES, TOP
 
 
 @pytest.mark.parametrize('pkg', PACKAGES)
 def test_install_layout_has_lib_dir_and_ament_marker(pkg):
-    if pkg != 'isac_common':  # a library: no executables, so no lib/<pkg>/ for ros2 run
+    if pkg not in LIBRARY_PACKAGES:
         assert (INSTALL / pkg / 'lib' / pkg).is_dir()
     assert (INSTALL / pkg / 'share' / 'ament_index' / 'resource_index' / 'packages' / pkg).is_file()
     assert (INSTALL / pkg / 'share' / pkg / 'package.xml').is_file()
@@ -61,7 +61,9 @@ def test_fresh_clone_builds_with_tracked_files_only(tmp_path):
     subprocess.run(['colcon', 'build', '--event-handlers', 'console_direct-'], cwd=clone / 'ros_ws', env=env,
                    check=True, capture_output=True)
     for pkg in PACKAGES:
-        assert (clone / 'ros_ws' / 'install' / pkg / 'lib' / pkg).is_dir()
+        assert (clone / 'ros_ws' / 'install' / pkg / 'share' / pkg / 'package.xml').is_file()
+        if pkg not in LIBRARY_PACKAGES:
+            assert (clone / 'ros_ws' / 'install' / pkg / 'lib' / pkg).is_dir()
     assert (clone / 'requirements.txt').is_file() and (clone / 'Makefile').is_file()
     result = subprocess.run(['make', '-n', 'test'], cwd=clone, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
