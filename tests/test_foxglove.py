@@ -19,17 +19,19 @@ from isac_bringup.bag import read_messages
 from isac_bringup.view import (METRICS_TOPIC, PENDING_SLOTS, SCENE_TOPIC, TRAIL_SLOTS, FlightView, ellipse,
                                layout_json)
 from isac_common import topics
-from isac_common.model import link_rates_bps
+from isac_common.model import POSITION_INDICES, link_rates_bps
 from isac_common.params import SystemParams
+from isac_common.ros_convert import odometry_state
 
 SYSTEM = SystemParams()
+POSITION = list(POSITION_INDICES)
 
 
 def test_a_slot_is_shown_once_complete_with_its_rates():
     view = FlightView(SYSTEM)
     q, b, w = np.array([500.0, 500.0]), np.array([520.0, 480.0]), np.array([700.0, 300.0])
     assert view.add('pose', 3, q) == [] and view.add('bob', 3, b) == [] and view.add('eve', 3, w) == []
-    assert view.add('state', 3, b + 1.0, np.diag([4.0, 1.0, 9.0, 1.0, 0.0, 0.0])) == []
+    assert view.add('state', 3, b + 1.0, np.diag([4.0, 1.0])) == []
     [frame] = view.add('waypoint', 4, q + [5.0, 0.0])  # q[4], planned in slot 3
     rate_bob, rate_eve, secrecy = link_rates_bps(SYSTEM, q, b, w)
     assert frame.slot == 3 and frame.metrics['secrecy_mbps'] == pytest.approx(float(secrecy) / 1e6)
@@ -100,13 +102,15 @@ def _decoder(schema_name: str, encoding: str, schema: bytes):
 
 def _flight(bag):
     """Per slot: the UAV pose, Bob's truth, Eve's truth and the tracker's state, from the bag."""
-    got = {k: {} for k in ('pose', 'bob', 'eve', 'state')}
+    got = {k: {} for k in ('pose', 'bob', 'eve', 'state', 'state_cov')}
     names = {topics.UAV_POSE.resolved(): 'pose', topics.TRUTH_BOB.resolved(): 'bob',
              topics.TRUTH_EVE.resolved(): 'eve', topics.BOB_STATE.resolved(): 'state'}
     for topic, _, _, msg, _ in read_messages(bag, list(names)):
         slot = round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / SYSTEM.slot_s)
         pose = msg.pose if hasattr(msg.pose, 'position') else msg.pose.pose
         got[names[topic]][slot] = (pose.position.x, pose.position.y)
+        if names[topic] == 'state':
+            got['state_cov'][slot] = odometry_state(msg)[2][np.ix_(POSITION, POSITION)]
     return got
 
 
@@ -120,7 +124,10 @@ def _check_against_the_flight(scenes, metrics, flight):
         for name, kind in (('bob', 'bob'), ('eve', 'eve'), ('bob_estimate', 'state')):
             p = entities[name].spheres[0].pose.position
             assert (p.x, p.y) == flight[kind][slot], (slot, name)
-        assert entities['bob_estimate'].lines and entities['area'].lines
+        assert entities['area'].lines
+        # The estimate's 2-sigma ellipse is the tracker's own covariance of that slot.
+        ring = [(p.x, p.y) for p in entities['bob_estimate'].lines[1].points]
+        assert np.allclose(ring, ellipse(flight['state'][slot], flight['state_cov'][slot]), atol=1e-9), slot
     for slot, m in metrics.items():
         q, b, w = (np.array(flight[k][slot]) for k in ('pose', 'bob', 'eve'))
         rate_bob, rate_eve, secrecy = link_rates_bps(SYSTEM, q, b, w)

@@ -17,15 +17,16 @@ import pathlib
 import sys
 from dataclasses import dataclass
 
+import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from isac_common import topics
+from isac_common.model import POSITION_INDICES
 from isac_common.params import SystemParams, Validated, spec_field
 from isac_common.qos import subscription
-from isac_common.ros_convert import stamp_s
+from isac_common.ros_convert import odometry_state, pose_xy, slot_of_header, stamp_s
 from isac_common.ros_params import declare_params, run_node
-from isac_common.slots import slot_of
 
 from .bag import BagError, message_definition, read_messages
 from .view import FlightView, ViewChannels
@@ -40,23 +41,27 @@ class FoxgloveViewParams(Validated):
                            low=1, high=65535)
 
 
-# What the view reads, by contract topic, as (kind, whether it carries a covariance).
+# What the view reads, by contract topic.
+POSITION = list(POSITION_INDICES)
 VIEW_INPUTS = {topics.UAV_POSE: 'pose', topics.TRUTH_BOB: 'bob', topics.TRUTH_EVE: 'eve',
                topics.BOB_STATE: 'state', topics.WAYPOINT: 'waypoint'}
 
 
-def _xy_cov(msg):
-    """(x, y) of a PoseStamped or an Odometry, and the Odometry's 6 x 6 pose covariance (or None)."""
-    import numpy as np
-    if hasattr(msg.pose, 'position'):
-        return (msg.pose.position.x, msg.pose.position.y), None
-    return (msg.pose.pose.position.x, msg.pose.pose.position.y), np.asarray(msg.pose.covariance).reshape(6, 6)
-
-
 def feed(view: FlightView, kind: str, msg):
-    slot = slot_of(stamp_s(msg.header.stamp), view.system.slot_s)
-    xy, cov = _xy_cov(msg)
-    return view.add(kind, slot, xy, cov if kind == 'state' else None)
+    """One of the graph's messages into the view: a PoseStamped, or an Odometry (the tracker's
+    state carries the covariance of its position)."""
+    slot = slot_of_header(msg.header, view.system.slot_s)
+    if kind == 'pose' or kind == 'waypoint':
+        return view.add(kind, slot, pose_xy(msg))
+    position_xy, _, cov = odometry_state(msg)
+    position_cov = cov[np.ix_(POSITION, POSITION)] if cov is not None and kind == 'state' else None
+    return view.add(kind, slot, position_xy, position_cov)
+
+
+def of_namespace(msg, namespace: str) -> bool:
+    """A /diagnostics array with a status of this UAV's nodes (the topic is global)."""
+    key = topics.node_key(namespace, '')
+    return any(status.name.startswith(key) for status in msg.status)
 
 
 class FoxgloveView(Node):
@@ -84,8 +89,7 @@ class FoxgloveView(Node):
             self.channels.log_frame(self.view, frame)
 
     def on_diagnostics(self, msg) -> None:
-        key = topics.node_key(self.get_namespace(), '')
-        if any(status.name.startswith(key) for status in msg.status):  # this UAV's nodes only
+        if of_namespace(msg, self.get_namespace()):
             self.channels.log_diagnostics(serialize_message(msg), int(round(stamp_s(msg.header.stamp) * 1e9)))
 
     def destroy_node(self) -> None:
@@ -108,7 +112,6 @@ def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, name
     context = foxglove.Context()
     writer = foxglove.open_mcap(str(out), allow_overwrite=True, context=context)
     channels = ViewChannels(context, message_definition(topics.DIAGNOSTICS.type_name))
-    key = topics.node_key(namespace, '')
     frames = 0
     try:
         for topic, _, _, msg, raw in read_messages(bag, allow_truncated=True):
@@ -116,7 +119,7 @@ def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, name
                 for frame in feed(view, wanted[topic], msg):
                     channels.log_frame(view, frame)
                     frames += 1
-            elif topic == topics.DIAGNOSTICS.name and any(s.name.startswith(key) for s in msg.status):
+            elif topic == topics.DIAGNOSTICS.name and of_namespace(msg, namespace):
                 channels.log_diagnostics(raw, int(round(stamp_s(msg.header.stamp) * 1e9)))
         for frame in view.flush():
             channels.log_frame(view, frame)

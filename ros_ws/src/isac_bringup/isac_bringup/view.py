@@ -73,8 +73,9 @@ class FlightView:
         self.last_done = -1
 
     def add(self, kind: str, slot: int, xy, cov=None) -> list[SlotFrame]:
-        """One input; returns the frames it completes, oldest first. Inputs of a slot already
-        shown, or not finite, are dropped (the graph's own checks count those)."""
+        """One input (``cov``: the 2 x 2 covariance of the tracker's position estimate); returns
+        the frames it completes, oldest first. Inputs of a slot already shown, or not finite, are
+        dropped (the graph's own checks count those)."""
         if kind not in self.KINDS:
             raise ValueError(f'unknown kind {kind!r}')
         if kind == 'waypoint':
@@ -119,7 +120,7 @@ class FlightView:
         estimate = entry.get('state')
         cov = entry.get('cov')
         error = float(np.hypot(*(estimate - b))) if estimate is not None else None
-        frame = SlotFrame(slot, q, b, w, estimate, cov[:2, :2] if cov is not None and cov.shape[0] >= 2 else None,
+        frame = SlotFrame(slot, q, b, w, estimate, cov if cov is not None and cov.shape == (2, 2) else None,
                           entry.get('waypoint'),
                           {'slot': slot, 't_s': slot * self.system.slot_s, 'rate_bob_mbps': float(rate_bob) / 1e6,
                            'rate_eve_mbps': float(rate_eve) / 1e6, 'secrecy_mbps': float(secrecy) / 1e6,
