@@ -21,17 +21,36 @@ from isac_common.topics import CONTRACT
 from .bag import BagError, BagWriter
 
 
+# What the recorder logs once every writer of the contract is matched (run waits for it before it
+# stops the nodes of a run whose recorder was restarted: their histories go with them).
+MATCHED_TEXT = 'matched every writer'
+MATCH_POLL_S = 0.1
+
+
 class Recorder(Node):
     def __init__(self, writer: BagWriter, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
         self.writer = writer
+        self.subscriptions_by_topic = {}
         for topic in CONTRACT:
             # Relative names resolve in the recorder's namespace: run --namespace uav1 records
             # /uav1/isac/..., and /diagnostics (global) with every UAV's statuses.
             name = self.resolve_topic_name(topic.name)
             writer.add_topic(name, topic.type_name)
             # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise.
-            subscription(self, topic, lambda data, t=name: self.on_message(t, data), raw=True)
+            self.subscriptions_by_topic[topic] = subscription(
+                self, topic, lambda data, t=name: self.on_message(t, data), raw=True)
+        self.match_timer = self.create_timer(MATCH_POLL_S, self.check_matched)
+
+    def check_matched(self) -> None:
+        """Log MATCHED_TEXT once each topic has matched as many writers as the contract names.
+
+        A matched reliable transient-local writer then sends its history at once, so from here
+        a node may be stopped without losing what it published while the recorder was away."""
+        if all(sub.get_publisher_count() >= len(topic.publishers)
+               for topic, sub in self.subscriptions_by_topic.items()):
+            self.get_logger().info(f'{MATCHED_TEXT} of {len(self.subscriptions_by_topic)} topics')
+            self.match_timer.cancel()
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, data, self.get_clock().now().nanoseconds)

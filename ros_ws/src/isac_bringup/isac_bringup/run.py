@@ -39,9 +39,14 @@ from isac_common.params import ParameterError
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 STOP_WAIT_S = 10.0  # a child still there this long after its SIGINT is killed
-# A restarted recorder gets the transient-local history of each writer once it has matched it,
-# which DDS discovery can take ~2 s to do: until then stopping a node would lose its history.
-RECORDER_MATCH_S = 4.0
+# A restarted recorder gets the transient-local history of each writer once it has matched it
+# (it logs record.MATCHED_TEXT then): until then stopping a node would lose its history. The
+# matching can take a few seconds on a loaded machine; past this bound run stops anyway, warning.
+RECORDER_MATCH_TIMEOUT_S = 60.0
+# From the match to the history's arrival: one reliable heartbeat and resend over loopback.
+RECORDER_HISTORY_S = 1.0
+MATCHED_MARK = 'recorder]: matched every writer'  # [recorder] or [uav1.recorder]
+DONE_MARK = 'sim_node]: done:'  # [sim_node] or [uav1.sim_node]
 
 
 def executable(package: str, name: str) -> str:
@@ -85,12 +90,14 @@ def parse_overrides(items: list[str]) -> dict:
     return overrides
 
 
-def _pump(proc: subprocess.Popen, log, echo: bool, done: threading.Event | None = None) -> None:
+def _pump(proc: subprocess.Popen, log, echo: bool, marks: dict[str, threading.Event]) -> None:
+    """Copy a child's output to its log, setting the event of each mark that a line carries."""
     for line in proc.stdout:
         log.write(line)
         log.flush()
-        if done is not None and 'sim_node]: done:' in line:  # [sim_node] or [uav1.sim_node]
-            done.set()
+        for mark, event in marks.items():
+            if mark in line:
+                event.set()
         if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
             print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
     log.close()
@@ -115,8 +122,8 @@ class Child:
     drive_error: str | None = None
     restarts: int = 0
     restart_due: float | None = None
-    started_at: float = 0.0
-    done: threading.Event = field(default_factory=threading.Event)
+    done: threading.Event = field(default_factory=threading.Event)  # the simulator's last slot
+    matched: threading.Event = field(default_factory=threading.Event)  # this recorder process's match
     threads: list[threading.Thread] = field(default_factory=list)
 
 
@@ -144,8 +151,9 @@ class Supervisor:
         # children in order (nodes first, the recorder last) instead of all at once.
         child.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       env=child.env, start_new_session=True)
-        child.started_at = time.monotonic()
-        thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo, child.done), daemon=True)
+        child.matched = threading.Event()  # per process: a restarted recorder matches anew
+        marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched}
+        thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo, marks), daemon=True)
         thread.start()
         child.threads.append(thread)
         if child.managed and self.driver is not None:
@@ -153,6 +161,11 @@ class Supervisor:
             drive = threading.Thread(target=self._bring_up, args=(child, child.proc, log.name), daemon=True)
             drive.start()
             child.threads.append(drive)
+
+    def _respawn(self, child: Child) -> None:
+        child.restart_due = None
+        child.restarts += 1
+        self._spawn(child, child.restart_cmd)
 
     def _bring_up(self, child: Child, proc: subprocess.Popen, log_path: str) -> None:
         from .lifecycle import LifecycleError
@@ -179,9 +192,7 @@ class Supervisor:
                 return f'{child.drive_error}; see {self.logs}'
             if child.restart_due is not None:
                 if now >= child.restart_due:
-                    child.restart_due = None
-                    child.restarts += 1
-                    self._spawn(child, child.restart_cmd)
+                    self._respawn(child)
                 continue
             code = child.proc.poll()
             if code is None or not child.respawn:
@@ -201,8 +212,20 @@ class Supervisor:
         """Nodes first, the recorder last, so that it keeps what they send on the way out; a
         recorder that was restarted is first given the time to match every writer."""
         recorder = self.children.get('record')
+        if recorder is not None and recorder.restart_due is not None:
+            # The run ends inside the recorder's respawn delay: start it now, or the nodes' history
+            # since it died would be lost with them.
+            self._respawn(recorder)
         if recorder is not None and recorder.restarts and recorder.proc.poll() is None:
-            time.sleep(max(0.0, recorder.started_at + RECORDER_MATCH_S - time.monotonic()))
+            waited = time.monotonic()
+            if recorder.matched.wait(RECORDER_MATCH_TIMEOUT_S):
+                time.sleep(RECORDER_HISTORY_S)
+                print(f'  run: the restarted recorder matched every writer {time.monotonic() - waited:.1f} s '
+                      'after the run ended', flush=True)
+            else:
+                print(f'warning: the restarted recorder did not match every writer within '
+                      f'{RECORDER_MATCH_TIMEOUT_S:g} s; the bag may miss what was published while it was down',
+                      file=sys.stderr, flush=True)
         groups = ([c for c in self.children.values() if c.name != 'record'],
                   [c for c in self.children.values() if c.name == 'record'])
         for group in groups:
