@@ -1,5 +1,7 @@
-"""Planner benchmark: per-slot solve time of SCA (IPOPT, sqpmethod), SCA with the NLP rebuilt every
-iteration, and IPOPT directly on the non-convex (17), on the same 1000 seeded instances."""
+"""Planner benchmark: per-slot solve time of SCA with each subproblem solver (exact, IPOPT,
+sqpmethod), on a uniform and a hard seeded instance set, interleaved so that every variant sees the
+same machine load; on the uniform set also SCA with the NLP rebuilt every iteration and IPOPT
+directly on the non-convex (17)."""
 
 from __future__ import annotations
 
@@ -9,11 +11,53 @@ import numpy as np
 
 from bench.common import Row, print_table
 
+AREA_M = 1000.0
+# The slots where SCA works hardest, each common in flight (issue 12).
+HARD_KINDS = ('uav_within_5m_of_bob', 'eve_within_30m_of_bob', 'uav_right_above_eve', 'area_corner', 'alpha_near_0')
 
-def instances(count: int, seed: int = 1):
+
+def uniform_instances(count: int, seed: int = 1):
+    """q[n-1], b, w uniform over the area, alpha uniform in [0, 1]."""
     rng = np.random.default_rng(seed)
-    for _ in range(count):
-        yield rng.uniform(0, 1000, 2), rng.uniform(0, 1000, 2), rng.uniform(0, 1000, 2), float(rng.uniform(0, 1))
+    return [(rng.uniform(0, AREA_M, 2), rng.uniform(0, AREA_M, 2), rng.uniform(0, AREA_M, 2), float(rng.uniform(0, 1)))
+            for _ in range(count)]
+
+
+def hard_instances(count: int, seed: int = 2):
+    """Instances cycling through HARD_KINDS, as (q[n-1], b, w, alpha), every point inside the area."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        kind = HARD_KINDS[i % len(HARD_KINDS)]
+        q = rng.uniform(0, AREA_M, 2)
+        b = rng.uniform(0, AREA_M, 2)
+        w = rng.uniform(0, AREA_M, 2)
+        alpha = float(rng.uniform(0, 1))
+        if kind == 'uav_within_5m_of_bob':
+            b = q + rng.uniform(-5, 5, 2)
+            if rng.random() < 0.5:
+                w = b + rng.uniform(-60, 60, 2)
+        elif kind == 'eve_within_30m_of_bob':
+            b = q + rng.uniform(-20, 20, 2)
+            angle, dist = rng.uniform(0, 2 * np.pi), rng.uniform(0, 30)
+            w = b + dist * np.array([np.cos(angle), np.sin(angle)])
+        elif kind == 'uav_right_above_eve':
+            w = q + rng.normal(0, 1.0, 2)
+            if rng.random() < 0.5:
+                b = q + rng.uniform(-30, 30, 2)
+        elif kind == 'area_corner':
+            corner = np.array([rng.choice([0.0, AREA_M]), rng.choice([0.0, AREA_M])])
+            q = corner + np.sign(AREA_M / 2 - corner) * rng.uniform(0, 5, 2)
+            if rng.random() < 0.5:
+                w = q + rng.uniform(-20, 20, 2)
+            if rng.random() < 0.5:
+                b = q + rng.uniform(-20, 20, 2)
+        else:  # alpha_near_0: Eve's leakage dominates, with Bob and Eve close to the UAV
+            alpha = float(rng.uniform(0, 0.05))
+            b = q + rng.uniform(-30, 30, 2)
+            w = q + rng.uniform(-30, 30, 2)
+        out.append((np.clip(q, 0, AREA_M), np.clip(b, 0, AREA_M), np.clip(w, 0, AREA_M), alpha))
+    return out
 
 
 def direct_ipopt(system):
@@ -44,24 +88,19 @@ def direct_ipopt(system):
     return plan
 
 
-def run(count: int = 1000) -> None:
-    from isac_planner.sca import ScaPlanner
+def measure(set_name: str, cases, variants: dict, reference: str, extra: dict | None = None) -> list[Row]:
+    """Times every variant on every case, interleaved; one row each, with its objective against the
+    reference variant's, its SCA iterations and its flagged solves."""
     from isac_common.model import weighted_objective_bps
-    from isac_common.params import PlannerParams, SystemParams
+    from isac_common.params import SystemParams
 
     system = SystemParams()
-    cases = list(instances(count))
-    variants = {
-        'SCA, IPOPT, NLP built once (default)': ScaPlanner(system, PlannerParams()).plan,
-        'SCA, sqpmethod+qrqp, NLP built once': ScaPlanner(system, PlannerParams(solver='sqpmethod')).plan,
-        'SCA, IPOPT, NLP rebuilt every iteration': ScaPlanner(system, PlannerParams(),
-                                                              rebuild_every_iteration=True).plan,
-    }
-    direct = direct_ipopt(system)
-    times = {name: np.empty(count) for name in list(variants) + ['IPOPT directly on non-convex (17)']}
-    objective = {name: np.empty(count) for name in times}
+    extra = extra or {}
+    names = list(variants) + list(extra)
+    times = {name: np.empty(len(cases)) for name in names}
+    objective = {name: np.empty(len(cases)) for name in names}
     iterations = {name: [] for name in variants}
-    # Interleaved, so that every variant sees the same machine load.
+    flagged = {name: 0 for name in variants}
     for i, (q, b, w, a) in enumerate(cases):
         for name, plan in variants.items():
             start = time.perf_counter()
@@ -69,18 +108,38 @@ def run(count: int = 1000) -> None:
             times[name][i] = time.perf_counter() - start
             objective[name][i] = result.objective_bps
             iterations[name].append(result.iterations)
-        name = 'IPOPT directly on non-convex (17)'
-        start = time.perf_counter()
-        xy = direct(q, b, w, a)
-        times[name][i] = time.perf_counter() - start
-        objective[name][i] = float(weighted_objective_bps(system, a, xy, b, w))
-    reference = objective['SCA, IPOPT, NLP built once (default)']
+            flagged[name] += bool(result.flagged)
+        for name, plan in extra.items():
+            start = time.perf_counter()
+            xy = plan(q, b, w, a)
+            times[name][i] = time.perf_counter() - start
+            objective[name][i] = float(weighted_objective_bps(system, a, xy, b, w))
     rows = []
-    for name in times:
-        gap = objective[name] - reference
-        note = f'objective vs default: mean {gap.mean():+.2f} bit/s, worst {gap.min():+.1f} bit/s'
+    for name in names:
+        gap = objective[name] - objective[reference]
+        note = f'vs {reference.split(",")[1].strip()}: mean {gap.mean():+.2f} bit/s, worst {gap.min():+.1f} bit/s'
         if name in iterations:
-            note += f'; SCA iterations mean {np.mean(iterations[name]):.2f}'
-        rows.append(Row(name, times[name], note))
-    print_table(f'Planner: one slot, {count} seeded instances (epsilon = {PlannerParams().sca_tolerance_bps:g} bit/s)',
-                rows)
+            note += (f'; SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
+                     f'{flagged[name]} flagged')
+        rows.append(Row(f'{set_name}: {name}', times[name], note))
+    return rows
+
+
+def run(count: int = 1000) -> None:
+    from isac_common.params import PlannerParams, SystemParams
+    from isac_planner.sca import ScaPlanner
+
+    system = SystemParams()
+    variants = {
+        'SCA, exact subproblem (default)': ScaPlanner(system, PlannerParams(solver='exact')).plan,
+        'SCA, IPOPT, NLP built once': ScaPlanner(system, PlannerParams(solver='ipopt')).plan,
+        'SCA, sqpmethod+qrqp, NLP built once': ScaPlanner(system, PlannerParams(solver='sqpmethod')).plan,
+    }
+    reference = 'SCA, IPOPT, NLP built once'
+    baselines = {'SCA, IPOPT, NLP rebuilt every iteration': ScaPlanner(system, PlannerParams(solver='ipopt'),
+                                                                       rebuild_every_iteration=True).plan}
+    rows = measure('uniform', uniform_instances(count), {**variants, **baselines}, reference,
+                   extra={'IPOPT directly on non-convex (17)': direct_ipopt(system)})
+    rows += measure('hard', hard_instances(count), variants, reference)
+    print_table(f'Planner: one slot, {count} seeded instances per set (epsilon = '
+                f'{PlannerParams().sca_tolerance_bps:g} bit/s; hard: {", ".join(HARD_KINDS)})', rows)

@@ -26,43 +26,50 @@ def is_feasible(xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m
 
 def project_feasible(point_xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float,
                      area_y_m: float) -> np.ndarray:
-    """The point of disk(center, radius) ∩ area nearest to ``point_xy`` (center must lie in the area).
+    """The point of disk(center, radius) ∩ area nearest to ``point_xy`` (center must lie in the area)."""
+    return np.array(project_feasible_xy((float(point_xy[0]), float(point_xy[1])),
+                                        (float(center_xy[0]), float(center_xy[1])), float(radius_m),
+                                        float(area_x_m), float(area_y_m)))
+
+
+def project_feasible_xy(point: tuple[float, float], center: tuple[float, float], radius_m: float, area_x_m: float,
+                        area_y_m: float) -> tuple[float, float]:
+    """project_feasible on plain floats (the planner calls it once an SCA iteration, where numpy's
+    per-call overhead on 2-vectors would cost more than the arithmetic).
 
     The set is convex, so the nearest point is unique. If the point is outside, the nearest point
     lies on the set's boundary: on the circle inside the area, or on an area edge inside the disk.
     Each candidate below is the nearest point of one such piece; the nearest candidate wins.
     """
-    p = np.asarray(point_xy, dtype=float)
-    c = np.asarray(center_xy, dtype=float)
-    if is_feasible(p, c, radius_m, area_x_m, area_y_m, tol_m=0.0):
-        return p.copy()
+    px, py = point
+    cx, cy = center
+    if is_feasible(point, center, radius_m, area_x_m, area_y_m, tol_m=0.0):
+        return px, py
     candidates = []
-    offset = p - c
-    dist = math.hypot(*offset)
+    dist = math.hypot(px - cx, py - cy)
     if dist > 0.0:
-        on_circle = c + offset * (radius_m / dist)
+        on_circle = (cx + (px - cx) * (radius_m / dist), cy + (py - cy) * (radius_m / dist))
         # On the circle by construction (up to round-off): only the area can rule it out.
         if in_area(on_circle, area_x_m, area_y_m):
             candidates.append(on_circle)
     # The four edges: x = 0, x = L_x (varying y) and y = 0, y = L_y (varying x).
     for axis, fixed in ((0, 0.0), (0, area_x_m), (1, 0.0), (1, area_y_m)):
-        other = 1 - axis
-        half_chord_sq = radius_m ** 2 - (fixed - c[axis]) ** 2
+        c_axis, c_other, p_other = (cx, cy, py) if axis == 0 else (cy, cx, px)
+        half_chord_sq = radius_m ** 2 - (fixed - c_axis) ** 2
         if half_chord_sq < 0.0:
             continue
         half_chord = math.sqrt(half_chord_sq)
-        other_len = area_y_m if other == 1 else area_x_m
-        lo, hi = max(c[other] - half_chord, 0.0), min(c[other] + half_chord, other_len)
+        other_len = area_y_m if axis == 0 else area_x_m
+        lo, hi = max(c_other - half_chord, 0.0), min(c_other + half_chord, other_len)
         if lo > hi:
             continue
-        q = np.empty(2)
-        q[axis] = fixed
-        q[other] = min(max(p[other], lo), hi)
-        candidates.append(q)
+        other = min(max(p_other, lo), hi)
+        candidates.append((fixed, other) if axis == 0 else (other, fixed))
     if not candidates:  # radius 0, or a degenerate corner: the centre is the only feasible point
-        return c.copy()
-    best = min(candidates, key=lambda q: float(np.sum((q - p) ** 2)))
+        return cx, cy
+    bx, by = min(candidates, key=lambda q: (q[0] - px) ** 2 + (q[1] - py) ** 2)
     # Floating point may leave a circle point a hair outside: pull it onto the set.
-    if math.hypot(*(best - c)) > radius_m:
-        best = c + (best - c) * (radius_m / math.hypot(*(best - c)))
-    return clip_to_area(best, area_x_m, area_y_m)
+    dist = math.hypot(bx - cx, by - cy)
+    if dist > radius_m:
+        bx, by = cx + (bx - cx) * (radius_m / dist), cy + (by - cy) * (radius_m / dist)
+    return min(max(bx, 0.0), area_x_m), min(max(by, 0.0), area_y_m)

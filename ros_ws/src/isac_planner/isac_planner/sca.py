@@ -24,7 +24,8 @@ import numpy as np
 from isac_common.model import weighted_objective_bps
 from isac_common.params import PlannerParams, SystemParams
 
-from .geometry import clip_to_area, is_feasible, project_feasible
+from .geometry import is_feasible, project_feasible_xy
+from .subproblem import ExactSubproblem
 
 LENGTH_UNIT_M = 100.0  # the solver's unit of length
 RATE_UNIT_BPS = 1e6  # the solver's unit of rate (Mbit/s)
@@ -103,63 +104,84 @@ class ScaPlanner:
         self.params = params
         # Only the benchmark's baseline rebuilds; the planner builds the NLP once, here.
         self.rebuild_every_iteration = rebuild_every_iteration
-        self._solver = _subproblem(system, params.solver)
+        self._exact = ExactSubproblem(system)
+        self._solver = None if params.solver == 'exact' else _subproblem(system, params.solver)
         area = np.array([system.area_x_m, system.area_y_m]) / LENGTH_UNIT_M
         big_s = float(np.sum(area ** 2)) * 4.0  # s is a squared distance: bounded by the area's diagonal
         self._lbx = [0.0, 0.0, 0.0]
         self._ubx = [float(area[0]), float(area[1]), big_s]
         self._ubg = [(system.step_m / LENGTH_UNIT_M) ** 2, 0.0]
         self._lbg = [-ca.inf, -ca.inf]
+        # (17) on plain floats: the loop evaluates it once an iteration, where numpy's per-call
+        # overhead would cost more than the arithmetic (weighted_objective_bps is the reference).
+        self._h2 = float(system.altitude_m) ** 2
+        self._rate_coef = float(system.bandwidth_hz) / LN2
+        self._gamma_bob, self._gamma_eve = float(system.snr_ref_bob), float(system.snr_ref_eve)
+        self._radius = float(system.step_m)
+        self._area = (float(system.area_x_m), float(system.area_y_m))
 
     def objective_bps(self, uav_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray, alpha: float) -> float:
         """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
         return float(weighted_objective_bps(self.system, alpha, uav_xy, bob_xy, eve_xy))
 
+    def _objective(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float], alpha: float) -> float:
+        h2 = self._h2
+        rate_bob = math.log1p(self._gamma_bob / (h2 + (x - bob[0]) ** 2 + (y - bob[1]) ** 2))
+        rate_eve = math.log1p(self._gamma_eve / (h2 + (x - eve[0]) ** 2 + (y - eve[1]) ** 2))
+        return self._rate_coef * (alpha * rate_bob - (1.0 - alpha) * rate_eve)
+
+    def _solve_casadi(self, q_r, bob, eve, start, alpha) -> tuple[tuple[float, float], str | None]:
+        """(30) by the CasADi NLP: the point, and why the solve is not to be trusted (or None)."""
+        solver = _subproblem(self.system, self.params.solver) if self.rebuild_every_iteration else self._solver
+        p = np.array([*q_r, *bob, *eve, *start, alpha]) / LENGTH_UNIT_M
+        p[_P_ALPHA] = alpha
+        s_r = ((q_r[0] - eve[0]) ** 2 + (q_r[1] - eve[1]) ** 2) / LENGTH_UNIT_M ** 2
+        sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=self._lbx, ubx=self._ubx,
+                     lbg=self._lbg, ubg=self._ubg)
+        stats = solver.stats()
+        # sqpmethod stops with Search_Direction_Becomes_Too_Small at a point it cannot improve
+        # on: for this convex subproblem that is the optimum, not a failure.
+        ok = bool(stats.get('success', False)) or stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
+        x = np.asarray(sol['x']).ravel()
+        return (float(x[0]) * LENGTH_UNIT_M, float(x[1]) * LENGTH_UNIT_M), (None if ok else
+                                                                            stats.get('return_status', 'solver failed'))
+
     def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray,
              alpha: float | None = None) -> PlanResult:
         started = time.perf_counter()
-        alpha = self.params.alpha if alpha is None else alpha
-        sys_ = self.system
-        prev = np.asarray(uav_prev_xy, dtype=float)
-        start = clip_to_area(prev, sys_.area_x_m, sys_.area_y_m)
-        start_projected = not np.array_equal(start, prev)
-        bob = np.asarray(bob_xy, dtype=float)
-        eve = np.asarray(eve_xy, dtype=float)
+        alpha = float(self.params.alpha if alpha is None else alpha)
+        area_x, area_y = self._area
+        radius = self._radius
+        prev = (float(uav_prev_xy[0]), float(uav_prev_xy[1]))
+        start = (min(max(prev[0], 0.0), area_x), min(max(prev[1], 0.0), area_y))
+        start_projected = start != prev
+        bob = (float(bob_xy[0]), float(bob_xy[1]))
+        eve = (float(eve_xy[0]), float(eve_xy[1]))
+        exact = self._solver is None
         best = start
-        trace = [self.objective_bps(start, bob, eve, alpha)]
+        trace = [self._objective(*start, bob, eve, alpha)]
         flagged: list[str] = []
         status = 'max_iterations'
-        solver = self._solver
-        radius = sys_.step_m
         iterations = 0
         for iterations in range(1, self.params.sca_max_iterations + 1):
-            q_r = best
-            if self.rebuild_every_iteration:
-                solver = _subproblem(sys_, self.params.solver)
-            p = np.concatenate([q_r, bob, eve, start, [0.0]]) / LENGTH_UNIT_M
-            p[_P_ALPHA] = alpha
-            s_r = float(np.sum((q_r - eve) ** 2)) / LENGTH_UNIT_M ** 2
-            sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=self._lbx, ubx=self._ubx,
-                         lbg=self._lbg, ubg=self._ubg)
-            stats = solver.stats()
-            # sqpmethod stops with Search_Direction_Becomes_Too_Small at a point it cannot improve
-            # on: for this convex subproblem that is the optimum, not a failure.
-            ok = bool(stats.get('success', False)) or stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
-            candidate = np.asarray(sol['x']).ravel()[:2] * LENGTH_UNIT_M
-            if not np.all(np.isfinite(candidate)):
+            if exact:
+                candidate, problem = self._exact.solve(best, bob, eve, start, alpha), None
+            else:
+                candidate, problem = self._solve_casadi(best, bob, eve, start, alpha)
+            if not (math.isfinite(candidate[0]) and math.isfinite(candidate[1])):
                 flagged.append(f'iteration {iterations}: solver returned a non-finite point')
                 status = 'solver_failed'
                 break
             # Solvers meet bounds to their own tolerance: make the point exactly feasible.
-            candidate = project_feasible(candidate, start, radius, sys_.area_x_m, sys_.area_y_m)
-            value = self.objective_bps(candidate, bob, eve, alpha)
-            if not ok:
-                flagged.append(f'iteration {iterations}: {stats.get("return_status", "solver failed")}')
+            candidate = project_feasible_xy(candidate, start, radius, area_x, area_y)
+            value = self._objective(*candidate, bob, eve, alpha)
+            if problem is not None:
+                flagged.append(f'iteration {iterations}: {problem}')
             if value < trace[-1]:
                 # A minorant step cannot lose in exact arithmetic. A loss within the tolerance is
                 # round-off at the optimum; a larger one means the solve fell short: flag it.
                 loss = trace[-1] - value
-                if loss > self.params.sca_tolerance_bps or not ok:
+                if loss > self.params.sca_tolerance_bps or problem is not None:
                     flagged.append(f'iteration {iterations}: objective fell by {loss:.3g} bit/s; kept the best')
                     status = 'solver_failed'
                 else:
@@ -170,8 +192,9 @@ class ScaPlanner:
             if abs(trace[-1] - trace[-2]) <= self.params.sca_tolerance_bps:
                 status = 'converged'
                 break
-        if not is_feasible(best, start, radius, sys_.area_x_m, sys_.area_y_m):
-            raise RuntimeError(f'planner produced an infeasible point {best.tolist()}')  # a bug, never input
-        return PlanResult(uav_xy=best, objective_trace_bps=trace, iterations=iterations, status=status,
+        best_xy = np.array(best)
+        if not is_feasible(best_xy, start, radius, area_x, area_y):
+            raise RuntimeError(f'planner produced an infeasible point {best_xy.tolist()}')  # a bug, never input
+        return PlanResult(uav_xy=best_xy, objective_trace_bps=trace, iterations=iterations, status=status,
                           solve_time_s=time.perf_counter() - started, start_projected=start_projected,
                           flagged=flagged)
