@@ -130,21 +130,48 @@ class ScaPlanner:
         rate_eve = math.log1p(self._gamma_eve / (h2 + (x - eve[0]) ** 2 + (y - eve[1]) ** 2))
         return self._rate_coef * (alpha * rate_bob - (1.0 - alpha) * rate_eve)
 
+    def _disk_multiplier(self, q_r, bob, eve, start, alpha) -> float:
+        """An estimate of the disk constraint's multiplier, in solver units, for sqpmethod's start:
+        |grad (17)| / (2 r), what it is when the step is a full V_max dt down the gradient."""
+        h2, coef = self._h2, self._rate_coef
+        grad = [0.0, 0.0]
+        for weight, gamma, (gx, gy) in ((alpha, self._gamma_bob, bob), (-(1.0 - alpha), self._gamma_eve, eve)):
+            dx, dy = q_r[0] - gx, q_r[1] - gy
+            z = h2 + dx * dx + dy * dy
+            scale = -weight * coef * gamma * 2.0 / (z * (z + gamma))  # d/dq of weight * R(||q - x||^2)
+            grad[0] += scale * dx
+            grad[1] += scale * dy
+        grad_solver = math.hypot(*grad) * LENGTH_UNIT_M / RATE_UNIT_BPS
+        return grad_solver / (2.0 * self._radius / LENGTH_UNIT_M)
+
     def _solve_casadi(self, q_r, bob, eve, start, alpha) -> tuple[tuple[float, float], str | None]:
         """(30) by the CasADi NLP: the point, and why the solve is not to be trusted (or None)."""
         solver = _subproblem(self.system, self.params.solver) if self.rebuild_every_iteration else self._solver
         p = np.array([*q_r, *bob, *eve, *start, alpha]) / LENGTH_UNIT_M
         p[_P_ALPHA] = alpha
         s_r = ((q_r[0] - eve[0]) ** 2 + (q_r[1] - eve[1]) ** 2) / LENGTH_UNIT_M ** 2
-        sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=self._lbx, ubx=self._ubx,
-                     lbg=self._lbg, ubg=self._ubg)
+        # The disk's bounding square as the bounds of q: an exact reformulation (the disk lies inside
+        # it) that bounds each QP step of sqpmethod. Without it, near alpha = 0 the objective is
+        # almost linear, the QP's only curvature is the disk's multiplier, which starts at 0, and
+        # each QP step leaps to a corner of the area: the SQP loop then crawls back by line search
+        # and runs out of iterations (Maximum_Iterations_Exceeded on about 0.3 % of hard slots).
+        reach = self._radius / LENGTH_UNIT_M
+        sc = (start[0] / LENGTH_UNIT_M, start[1] / LENGTH_UNIT_M)
+        lbx = [max(sc[0] - reach, 0.0), max(sc[1] - reach, 0.0), 0.0]
+        ubx = [min(sc[0] + reach, self._ubx[0]), min(sc[1] + reach, self._ubx[1]), self._ubx[2]]
+        sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=lbx, ubx=ubx,
+                     lbg=self._lbg, ubg=self._ubg, lam_g0=[self._disk_multiplier(q_r, bob, eve, start, alpha), 0.0])
         stats = solver.stats()
-        # sqpmethod stops with Search_Direction_Becomes_Too_Small at a point it cannot improve
-        # on: for this convex subproblem that is the optimum, not a failure.
-        ok = bool(stats.get('success', False)) or stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
         x = np.asarray(sol['x']).ravel()
-        return (float(x[0]) * LENGTH_UNIT_M, float(x[1]) * LENGTH_UNIT_M), (None if ok else
-                                                                            stats.get('return_status', 'solver failed'))
+        xy = (float(x[0]) * LENGTH_UNIT_M, float(x[1]) * LENGTH_UNIT_M)
+        # sqpmethod stops with Search_Direction_Becomes_Too_Small where it cannot improve: at the
+        # optimum of this convex subproblem, but also stuck outside the disk (its first QP, from
+        # the disk's centre where the disk constraint's linearisation is void, may leap to a corner
+        # of the bounds, and the line search does not come back): only a feasible stop counts.
+        ok = bool(stats.get('success', False)) or (
+            stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
+            and math.hypot(xy[0] - start[0], xy[1] - start[1]) <= self._radius * (1.0 + 1e-6))
+        return xy, None if ok else stats.get('return_status', 'solver failed')
 
     def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray,
              alpha: float | None = None) -> PlanResult:
