@@ -4,26 +4,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.common import Row, print_table, timed
+from bench.common import Row, print_table
 
 
 def run() -> None:
     from isac_common import model
     from isac_common.params import SystemParams, TrackerParams
-    from isac_tracker.ekf import Belief, Predictor, RangeUpdater
+    from isac_tracker.ekf import BobTracker, FeedbackReport, MatrixFormTracker
 
     system, params = SystemParams(), TrackerParams()
-    predictor, updater = Predictor(system.slot_s, params), RangeUpdater(system.altitude_m)
     rng = np.random.default_rng(0)
     steps = 20000
     uavs = rng.uniform(0, 1000, size=(steps, 2))
-    state = {'b': Belief(np.array([350.0, 10.0, 470.0, 10.0]), np.diag([1.0, 0.25, 1.0, 0.25]))}
-    ranges = model.slant_range_m(uavs, [500.0, 500.0], system.altitude_m) + rng.normal(0, 2, steps)
-
-    def step(i):
-        state['b'] = updater.update(predictor.predict(state['b']), float(ranges[i]), uavs[i], 4.0)
-
-    rows = [Row('EKF predict+update (core)', timed(step, steps))]
+    bob = np.array([500.0, 500.0])
+    ranges = model.slant_range_m(uavs, bob, system.altitude_m) + rng.normal(0, 2, steps)
+    report = FeedbackReport(bob, np.zeros(2), None)
+    trackers = {'BobTracker.step, range-only (float path, default)': BobTracker(system, params),
+                'BobTracker.step, range-only (numpy matrix form, before)': MatrixFormTracker(system, params)}
+    for tracker in trackers.values():
+        tracker.step(0, uavs[0], float(ranges[0]), 4.0, report)
+    samples = {name: np.empty(steps - 1) for name in trackers}
+    # Interleaved, slot by slot, so that both see the same machine load; one feedback per 10 slots
+    # as in the paper (a restart instead of the update there).
+    import time
+    for i in range(1, steps):
+        feedback = report if i % params.tracking_period_slots == 0 else None
+        for name, tracker in trackers.items():
+            start = time.perf_counter()
+            tracker.step(i, uavs[i], float(ranges[i]), 4.0, feedback)
+            samples[name][i - 1] = time.perf_counter() - start
+    rows = [Row(name, samples[name], 'one slot: feedback or range update, then the prediction') for name in trackers]
     rows.append(Row('tracker_node slot: range in -> prediction out', node_slot_latencies(500),
                     'in-process, SingleThreadedExecutor, rmw_fastrtps'))
     print_table('Tracker', rows)

@@ -12,7 +12,8 @@ from scipy.stats import chi2
 
 from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
-from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, InnovationGate, Predictor, RangeUpdater,
+from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, InnovationGate, MatrixFormTracker, Predictor,
+                              RangeUpdater,
                               check_feedback, is_positive_definite, process_noise, transition_matrix)
 
 SYSTEM = SystemParams()
@@ -129,6 +130,35 @@ def test_fig4_rmse_bounded_and_back_to_feedback_accuracy_each_period():
     # The turn at slot 75 shows up as the period's worst error, and the next feedback clears it.
     assert rmse[75:80].max() > rmse[65:70].max()
     assert rmse[80] < 0.5 * rmse[79]
+
+
+def test_float_path_matches_the_matrix_form_within_1e_12_over_thousands_of_slots():
+    # The same 3000 slots (feedback every 10, ranges with outliers the gate rejects, a turn) through
+    # BobTracker and through the numpy matrix products it replaced: every filtered and predicted
+    # mean and covariance agrees to 1e-12 relative to its scale, and every gate decision is the same.
+    rng = np.random.default_rng(12)
+    truth = simulate_truth(rng, 3000, start=(300.0, 1.0, 400.0, 1.0), turns={1500: (-1.5, 1.0)},
+                           process_noise_on=False)
+    gated = TrackerParams(gate_probability=0.9999)
+    fast, reference = BobTracker(SYSTEM, gated), MatrixFormTracker(SYSTEM, gated)
+    worst = 0.0
+    for n, x in enumerate(truth):
+        uav = circling_uav(n)
+        rng_m = float(model.measurement_range_m(x, uav, SYSTEM.altitude_m)) + 2.0 * rng.standard_normal()
+        if n % 97 == 5:
+            rng_m += 60.0  # an outlier for the gate
+        report = None
+        if n % 10 == 0:
+            report = FeedbackReport(model.state_position_xy(x), model.state_velocity_xy(x), None)
+        a = fast.step(n, uav, rng_m, 4.0, report)
+        b = reference.step(n, uav, rng_m, 4.0, report)
+        assert a.range_used == b.range_used and a.rejected_reason == b.rejected_reason
+        for got, want in ((a.filtered, b.filtered), (a.predicted, b.predicted)):
+            worst = max(worst, float(np.max(np.abs(got.mean - want.mean))) / (1.0 + float(np.max(np.abs(want.mean)))),
+                        float(np.max(np.abs(got.cov - want.cov))) / float(np.max(np.abs(want.cov))))
+            assert np.array_equal(got.cov, got.cov.T)
+    assert fast.counters.gated > 0 and fast.counters.as_dict() == reference.counters.as_dict()
+    assert worst <= 1e-12, worst
 
 
 def test_covariance_stays_symmetric_positive_definite_over_thousands_of_slots():

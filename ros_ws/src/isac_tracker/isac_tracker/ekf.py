@@ -67,14 +67,38 @@ def is_positive_definite(cov: np.ndarray) -> bool:
 
 
 class Predictor:
-    """x[n|n-1] = Phi x[n-1] (22) and P[n|n-1] = Phi P[n-1] Phi^T + Q (24)."""
+    """x[n|n-1] = Phi x[n-1] (22) and P[n|n-1] = Phi P[n-1] Phi^T + Q (24).
+
+    Written out on plain floats for the constant-velocity Phi: a 4x4 product in numpy is a few
+    microseconds of call overhead for a few dozen flops. :func:`predict_matrix_form` is the same
+    step as matrix products, the reference the tests hold this one to (within 1e-12)."""
 
     def __init__(self, slot_s: float, params: TrackerParams) -> None:
         self.phi = transition_matrix(slot_s)
         self.q = process_noise(params)
+        self.slot_s = float(slot_s)
+        self._q_diag = [float(v) for v in np.diag(self.q)]
 
     def predict(self, belief: Belief) -> Belief:
-        return Belief(self.phi @ belief.mean, _symmetric(self.phi @ belief.cov @ self.phi.T + self.q))
+        d = self.slot_s
+        q0, q1, q2, q3 = self._q_diag
+        x, vx, y, vy = belief.mean.tolist()
+        (p00, p01, p02, p03), (_, p11, p12, p13), (_, _, p22, p23), (_, _, _, p33) = belief.cov.tolist()
+        # Phi P Phi^T on the upper triangle (P is symmetric), in the order of the matrix products
+        # (Phi P) Phi^T; the lower triangle mirrors it, so the result is exactly symmetric.
+        t01, t03, t23 = p01 + d * p11, p03 + d * p13, p23 + d * p33
+        n00 = (p00 + d * p01) + d * t01 + q0
+        n02 = (p02 + d * p12) + d * t03
+        n12 = p12 + d * p13
+        n22 = (p22 + d * p23) + d * t23 + q2
+        n11, n33 = p11 + q1, p33 + q3
+        cov = np.array([[n00, t01, n02, t03], [t01, n11, n12, p13], [n02, n12, n22, t23], [t03, p13, t23, n33]])
+        return Belief(np.array([x + d * vx, vx, y + d * vy, vy]), cov)
+
+
+def predict_matrix_form(predictor: Predictor, belief: Belief) -> Belief:
+    """Predictor.predict as the matrix products of eqs. (22), (24) (the reference for the tests)."""
+    return Belief(predictor.phi @ belief.mean, _symmetric(predictor.phi @ belief.cov @ predictor.phi.T + predictor.q))
 
 
 @dataclass(frozen=True)
@@ -90,27 +114,84 @@ class Innovation:
 
 
 class RangeUpdater:
-    """The update with one range d-hat[n] taken from the UAV at q[n]: eqs. (23), (25)-(27)."""
+    """The update with one range d-hat[n] taken from the UAV at q[n]: eqs. (23), (25)-(27).
+
+    On plain floats, like Predictor; :func:`update_matrix_form` is the reference in matrix form."""
 
     def __init__(self, altitude_m: float) -> None:
         self.altitude_m = altitude_m
+        self._h2 = float(altitude_m) ** 2
+
+    def _linearise(self, prior: Belief, uav_xy) -> tuple[float, float, float]:
+        """h(x[n|n-1]) and the two non-zero entries of H[n] = [dx/d, 0, dy/d, 0]."""
+        dx = float(prior.mean[model.IX]) - float(uav_xy[0])
+        dy = float(prior.mean[model.IY]) - float(uav_xy[1])
+        predicted = math.sqrt(self._h2 + dx * dx + dy * dy)
+        return predicted, dx / predicted, dy / predicted
 
     def innovation(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Innovation:
-        jac = model.measurement_jacobian(prior.mean, uav_xy, self.altitude_m)
-        predicted = float(model.measurement_range_m(prior.mean, uav_xy, self.altitude_m))
-        return Innovation(range_m - predicted, float(jac @ prior.cov @ jac) + variance_m2)
+        return self._innovation(prior, range_m, uav_xy, variance_m2)[0]
+
+    def _innovation(self, prior, range_m, uav_xy, variance_m2):
+        predicted, hx, hy = self._linearise(prior, uav_xy)
+        p = prior.cov.tolist()
+        u = [row[0] * hx + row[2] * hy for row in p]  # P H^T (H has entries at IX = 0 and IY = 2)
+        variance = hx * u[0] + hy * u[2] + variance_m2  # S = H P H^T + R
+        return Innovation(range_m - predicted, variance), p, u, hx, hy
 
     def update(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Belief:
-        jac = model.measurement_jacobian(prior.mean, uav_xy, self.altitude_m)  # H[n], linearised at x[n|n-1]
-        innov = self.innovation(prior, range_m, uav_xy, variance_m2)
-        gain = prior.cov @ jac / innov.variance_m2  # K[n], eq. (25): a scalar measurement, no inverse
-        mean = prior.mean + gain * innov.residual_m
+        return self.update_with(prior, *self._innovation(prior, range_m, uav_xy, variance_m2), variance_m2)
+
+    def update_with(self, prior: Belief, innov: Innovation, p: list, u: list, hx: float, hy: float,
+                    variance_m2: float) -> Belief:
+        """The update from the pieces _innovation computed (BobTracker gates on the innovation first)."""
+        s_inv = 1.0 / innov.variance_m2
+        k0, k1, k2, k3 = [ui * s_inv for ui in u]  # K[n], eq. (25): a scalar S, no inverse
+        x, vx, y, vy = prior.mean.tolist()
+        res = innov.residual_m
+        mean = np.array([x + k0 * res, vx + k1 * res, y + k2 * res, vy + k3 * res])
         # Joseph form (I - KH) P (I - KH)^T + K R K^T instead of the paper's (I - KH) P of eq. (27):
         # the same value in exact arithmetic, but a sum of two positive semi-definite terms, so P
-        # stays symmetric positive definite over thousands of slots in floating point.
-        i_kh = np.eye(STATE_DIM) - np.outer(gain, jac)
-        cov = i_kh @ prior.cov @ i_kh.T + variance_m2 * np.outer(gain, gain)
-        return Belief(mean, _symmetric(cov))
+        # stays symmetric positive definite over thousands of slots in floating point. With
+        # B = I - K H: B P = P - K (H P), then (B P) B^T = B P - ((B P) H^T) K^T; entry by entry, the
+        # two triangles averaged as _symmetric does.
+        u0, u1, u2, u3 = u
+        (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = p
+        r = variance_m2
+        v0 = (p00 - k0 * u0) * hx + (p02 - k0 * u2) * hy  # ((B P) H^T)_0
+        v1 = (p10 - k1 * u0) * hx + (p12 - k1 * u2) * hy  # ((B P) H^T)_1
+        v2 = (p20 - k2 * u0) * hx + (p22 - k2 * u2) * hy  # ((B P) H^T)_2
+        v3 = (p30 - k3 * u0) * hx + (p32 - k3 * u2) * hy  # ((B P) H^T)_3
+        c00 = (p00 - k0 * u0) - v0 * k0 + r * k0 * k0
+        c11 = (p11 - k1 * u1) - v1 * k1 + r * k1 * k1
+        c22 = (p22 - k2 * u2) - v2 * k2 + r * k2 * k2
+        c33 = (p33 - k3 * u3) - v3 * k3 + r * k3 * k3
+        s01 = 0.5 * (((p01 - k0 * u1) - v0 * k1 + r * k0 * k1)
+                     + ((p10 - k1 * u0) - v1 * k0 + r * k1 * k0))
+        s02 = 0.5 * (((p02 - k0 * u2) - v0 * k2 + r * k0 * k2)
+                     + ((p20 - k2 * u0) - v2 * k0 + r * k2 * k0))
+        s03 = 0.5 * (((p03 - k0 * u3) - v0 * k3 + r * k0 * k3)
+                     + ((p30 - k3 * u0) - v3 * k0 + r * k3 * k0))
+        s12 = 0.5 * (((p12 - k1 * u2) - v1 * k2 + r * k1 * k2)
+                     + ((p21 - k2 * u1) - v2 * k1 + r * k2 * k1))
+        s13 = 0.5 * (((p13 - k1 * u3) - v1 * k3 + r * k1 * k3)
+                     + ((p31 - k3 * u1) - v3 * k1 + r * k3 * k1))
+        s23 = 0.5 * (((p23 - k2 * u3) - v2 * k3 + r * k2 * k3)
+                     + ((p32 - k3 * u2) - v3 * k2 + r * k3 * k2))
+        cov = np.array([[c00, s01, s02, s03], [s01, c11, s12, s13], [s02, s12, c22, s23], [s03, s13, s23, c33]])
+        return Belief(mean, cov)
+
+
+def update_matrix_form(updater: RangeUpdater, prior: Belief, range_m: float, uav_xy: np.ndarray,
+                       variance_m2: float) -> Belief:
+    """RangeUpdater.update as the matrix products of eqs. (23), (25), (27) in Joseph form (the
+    reference for the tests)."""
+    jac = model.measurement_jacobian(prior.mean, uav_xy, updater.altitude_m)
+    residual = range_m - float(model.measurement_range_m(prior.mean, uav_xy, updater.altitude_m))
+    gain = prior.cov @ jac / (float(jac @ prior.cov @ jac) + variance_m2)
+    i_kh = np.eye(STATE_DIM) - np.outer(gain, jac)
+    cov = i_kh @ prior.cov @ i_kh.T + variance_m2 * np.outer(gain, gain)
+    return Belief(prior.mean + gain * residual, _symmetric(cov))
 
 
 class InnovationGate:
@@ -228,6 +309,7 @@ class BobTracker:
         self.updater = RangeUpdater(self.system.altitude_m)
         self.gate = InnovationGate(self.params.gate_probability)
         self.initiator = FeedbackInitiator(self.params)
+        self._range_bounds: dict[float, tuple[float, float]] = {}
 
     @property
     def has_track(self) -> bool:
@@ -258,18 +340,49 @@ class BobTracker:
             reason = 'no detection'
             self.counters.no_detection += 1
         else:
-            reason = check_range(range_m, self.system, math.sqrt(variance))
+            bounds = self._range_bounds.get(variance)
+            if bounds is None:  # one or two variances a run (the sensing node's, the default); bounded
+                if len(self._range_bounds) >= 16:  # against a sender that varies it every message
+                    self._range_bounds.clear()
+                bounds = self._range_bounds[variance] = range_bounds_m(self.system, math.sqrt(variance))
+            reason = None if bounds[0] <= range_m <= bounds[1] else check_range(range_m, self.system, math.sqrt(variance))
             if reason is not None:
                 self.counters.bad_range += 1
             else:
-                innov = self.updater.innovation(prior, range_m, uav_xy, variance)
-                if self.gate.accepts(innov):
-                    filtered = self.updater.update(prior, range_m, uav_xy, variance)
+                innov, posterior = self._update(prior, range_m, uav_xy, variance)
+                if posterior is not None:
+                    filtered = posterior
                     self.counters.updates += 1
                 else:
                     reason = f'innovation {innov.residual_m:.2f} m has NIS {innov.nis:.1f} > {self.gate.threshold:.1f}'
                     self.counters.gated += 1
         if filtered is prior:
             self.counters.predict_only += 1
-        self.predicted = self.predictor.predict(filtered)
+        self.predicted = self._predict(filtered)
         return SlotOutcome(slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason)
+
+    def _update(self, prior: Belief, range_m: float, uav_xy, variance: float) -> tuple[Innovation, Belief | None]:
+        """The innovation, and the posterior if the gate lets the range in (else None)."""
+        innov, *pieces = self.updater._innovation(prior, range_m, uav_xy, variance)
+        if not self.gate.accepts(innov):
+            return innov, None
+        return innov, self.updater.update_with(prior, innov, *pieces, variance)
+
+    def _predict(self, belief: Belief) -> Belief:
+        return self.predictor.predict(belief)
+
+
+class MatrixFormTracker(BobTracker):
+    """BobTracker with the EKF written as numpy matrix products, as it was before the float path:
+    the reference that tests and bench/tracker.py hold BobTracker to."""
+
+    def _update(self, prior, range_m, uav_xy, variance):
+        jac = model.measurement_jacobian(prior.mean, uav_xy, self.system.altitude_m)
+        predicted = float(model.measurement_range_m(prior.mean, uav_xy, self.system.altitude_m))
+        innov = Innovation(range_m - predicted, float(jac @ prior.cov @ jac) + variance)
+        if not self.gate.accepts(innov):
+            return innov, None
+        return innov, update_matrix_form(self.updater, prior, range_m, uav_xy, variance)
+
+    def _predict(self, belief):
+        return predict_matrix_form(self.predictor, belief)
