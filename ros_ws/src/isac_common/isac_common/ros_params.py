@@ -6,6 +6,7 @@ This is node-shell code (it imports rclpy); the specs themselves live in :mod:`i
 from __future__ import annotations
 
 import dataclasses
+import os
 import signal
 import sys
 import threading
@@ -103,6 +104,9 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# Set to a folder, every node's spin loop runs under cProfile and leaves <node>-<pid>.prof there on
+# its way out (README, "Where a slot's time goes").
+PROFILE_ENV = 'ISAC_PROFILE_DIR'
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -127,8 +131,20 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # times less overhead per callback than SingleThreadedExecutor (bench/graph.py).
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
-            executor.spin_once(timeout_sec=0.1)
+        profile_dir = os.environ.get(PROFILE_ENV)
+        profiler = None
+        if profile_dir:
+            import cProfile
+            profiler = cProfile.Profile()
+            profiler.enable()
+        try:
+            while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            if profiler is not None:
+                profiler.disable()
+                os.makedirs(profile_dir, exist_ok=True)
+                profiler.dump_stats(os.path.join(profile_dir, f'{node.get_name()}-{os.getpid()}.prof'))
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -218,14 +218,16 @@ class SimNode(Node):
             fb = obs.feedback
             self.pub_feedback.publish(odometry_msg(fb.position_xy, fb.velocity_xy, fb.cov, n, self.dt))
         self.pub_echoes.publish(echo_cloud(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, header))
+        # The onboard loop's inputs first, then what only the recorder reads: a slot's chain starts
+        # as soon as sensing has its echoes and pose.
+        self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
+        self.slot_published_at = time.monotonic()
         self.pub_truth.publish(odometry_msg(model.state_position_xy(obs.bob_state),
                                             model.state_velocity_xy(obs.bob_state), None, n, self.dt))
         # Eve where the world has her: what the summary computes her leakage from (never from
         # /isac/eve/path, which anyone on the domain could publish to).
         self.pub_truth_eve.publish(odometry_msg(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt,
                                                 child_frame='eve'))
-        self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
-        self.slot_published_at = time.monotonic()
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
         self.pub_diag.publish(diagnostics_msg(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
