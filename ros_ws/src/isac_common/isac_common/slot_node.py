@@ -10,6 +10,7 @@ counted, never published as if it were current. A node on wall time behaves as w
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -21,6 +22,8 @@ from .params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
 from .ros_params import declare_params, on_dynamic_change
 from .slots import SlotInbox, slot_of
+
+WARN_THROTTLE_S = 2.0  # one log line per kind of bad input at most this often; every one is counted
 
 
 class SlotNode(LifecycleNode):
@@ -79,6 +82,7 @@ class SlotNode(LifecycleNode):
             'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._matched_at_clock: int | None = None
+        self._warned_at: dict[str, float] = {}  # counter -> when its warning was last logged
 
     # -- lifecycle transitions --------------------------------------------------------------
 
@@ -227,7 +231,13 @@ class SlotNode(LifecycleNode):
 
     def _warn(self, counter: str, text: str) -> None:
         self.bad_input[counter] += 1
-        self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)', throttle_duration_sec=2.0)
+        # Throttled here, not by rclpy's throttle_duration_sec: an rclpy log call costs about 1.7 ms
+        # even when its throttle then drops it (it inspects the caller's stack frames), which on a
+        # slot that warns every time was most of the node's time per slot (bench/graph.py).
+        now = time.monotonic()
+        if now - self._warned_at.get(counter, -math.inf) >= WARN_THROTTLE_S:
+            self._warned_at[counter] = now
+            self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)')
 
     def _put(self, slot: int, kind: str, value: Any) -> None:
         if self._first_slot is None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -27,9 +27,12 @@ from isac_common.qos import publisher, subscription
 from isac_common.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
                                       slot_stamp)
 from isac_common.ros_params import declare_params, run_node
-from isac_common.slots import DIAGNOSTICS_LEAD
+from isac_common.cdr import diagnostic_levels
+from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 
 from .world import SimNodeParams, World, load_scenario
+
+_ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw reader gives it
 
 
 # The links of the loop, from the topic contract: every topic some node reads, with its readers and
@@ -68,7 +71,8 @@ class SimNode(Node):
         self.pub_eve = publisher(self, topics.EVE_PATH)
         self.pub_diag = publisher(self, topics.DIAGNOSTICS)
         subscription(self, topics.WAYPOINT, self.on_waypoint)
-        subscription(self, topics.DIAGNOSTICS, self.on_diagnostics)
+        subscription(self, topics.DIAGNOSTICS, self.on_diagnostics, raw=True)
+        self.malformed_diagnostics = 0  # raw /diagnostics messages that did not parse
         # The onboard nodes of this UAV, as their statuses on the global /diagnostics name them.
         self.onboard_keys = {topics.node_key(self.get_namespace(), name): name for name in DIAGNOSTICS_LEAD}
         self.start_at = time.monotonic() + self.params.start_delay_s
@@ -163,13 +167,20 @@ class SimNode(Node):
                                f'({self.degraded_slots} degraded slots so far)')
         self.degraded_reason = None
 
-    def on_diagnostics(self, msg: DiagnosticArray) -> None:
-        slot = slot_of_header(msg.header, self.dt)
-        for status in msg.status:
+    def on_diagnostics(self, data: bytes) -> None:
+        # Raw: only the stamp and each status's name and level are read (isac_common.cdr), not the
+        # key-value figures, which rclpy would otherwise turn into Python objects four times a slot.
+        parsed = diagnostic_levels(data)
+        if parsed is None:
+            self.malformed_diagnostics += 1
+            return
+        sec, nanosec, statuses = parsed
+        slot = slot_of(sec + nanosec * 1e-9, self.dt)
+        for status_name, level in statuses:
             # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
             # blind for a period): it does not count as back.
-            name = self.onboard_keys.get(status.name)  # another UAV's nodes report here too
-            if name is not None and status.level != DiagnosticStatus.ERROR and slot > self.reported.get(name, -1):
+            name = self.onboard_keys.get(status_name)  # another UAV's nodes report here too
+            if name is not None and level != _ERROR_LEVEL and slot > self.reported.get(name, -1):
                 self.reported[name] = slot
 
     def on_waypoint(self, msg: PoseStamped) -> None:
@@ -232,6 +243,7 @@ class SimNode(Node):
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
         self.pub_diag.publish(diagnostics_msg(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
                                                                         'late_slots': self.late_slots,
+                                                                        'malformed_diagnostics': self.malformed_diagnostics,
                                                                         'degraded_slots': self.degraded_slots},
                                               DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
                                               self.degraded_reason or ''))
