@@ -130,20 +130,6 @@ class ScaPlanner:
         rate_eve = math.log1p(self._gamma_eve / (h2 + (x - eve[0]) ** 2 + (y - eve[1]) ** 2))
         return self._rate_coef * (alpha * rate_bob - (1.0 - alpha) * rate_eve)
 
-    def _disk_multiplier(self, q_r, bob, eve, start, alpha) -> float:
-        """An estimate of the disk constraint's multiplier, in solver units, for sqpmethod's start:
-        |grad (17)| / (2 r), what it is when the step is a full V_max dt down the gradient."""
-        h2, coef = self._h2, self._rate_coef
-        grad = [0.0, 0.0]
-        for weight, gamma, (gx, gy) in ((alpha, self._gamma_bob, bob), (-(1.0 - alpha), self._gamma_eve, eve)):
-            dx, dy = q_r[0] - gx, q_r[1] - gy
-            z = h2 + dx * dx + dy * dy
-            scale = -weight * coef * gamma * 2.0 / (z * (z + gamma))  # d/dq of weight * R(||q - x||^2)
-            grad[0] += scale * dx
-            grad[1] += scale * dy
-        grad_solver = math.hypot(*grad) * LENGTH_UNIT_M / RATE_UNIT_BPS
-        return grad_solver / (2.0 * self._radius / LENGTH_UNIT_M)
-
     def _solve_casadi(self, q_r, bob, eve, start, alpha) -> tuple[tuple[float, float], str | None]:
         """(30) by the CasADi NLP: the point, and why the solve is not to be trusted (or None)."""
         solver = _subproblem(self.system, self.params.solver) if self.rebuild_every_iteration else self._solver
@@ -160,14 +146,16 @@ class ScaPlanner:
         lbx = [max(sc[0] - reach, 0.0), max(sc[1] - reach, 0.0), 0.0]
         ubx = [min(sc[0] + reach, self._ubx[0]), min(sc[1] + reach, self._ubx[1]), self._ubx[2]]
         sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=lbx, ubx=ubx,
-                     lbg=self._lbg, ubg=self._ubg, lam_g0=[self._disk_multiplier(q_r, bob, eve, start, alpha), 0.0])
+                     lbg=self._lbg, ubg=self._ubg)
         stats = solver.stats()
         x = np.asarray(sol['x']).ravel()
         xy = (float(x[0]) * LENGTH_UNIT_M, float(x[1]) * LENGTH_UNIT_M)
         # sqpmethod stops with Search_Direction_Becomes_Too_Small where it cannot improve: at the
-        # optimum of this convex subproblem, but also stuck outside the disk (its first QP, from
-        # the disk's centre where the disk constraint's linearisation is void, may leap to a corner
-        # of the bounds, and the line search does not come back): only a feasible stop counts.
+        # optimum of this convex subproblem, but also stuck outside the disk: its first QP, from
+        # the disk's centre where the disk constraint's linearisation is void (its gradient is
+        # zero there), leaps to a corner of the bounds, and the line search does not come back.
+        # Only a stop inside the disk counts. (A start multiplier for the disk, which would give
+        # that QP the disk's curvature, made sqpmethod report success at the start point instead.)
         ok = bool(stats.get('success', False)) or (
             stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
             and math.hypot(xy[0] - start[0], xy[1] - start[1]) <= self._radius * (1.0 + 1e-6))
