@@ -92,8 +92,13 @@ class Predictor:
         n12 = p12 + d * p13
         n22 = (p22 + d * p23) + d * t23 + q2
         n11, n33 = p11 + q1, p33 + q3
-        cov = np.array([[n00, t01, n02, t03], [t01, n11, n12, p13], [n02, n12, n22, t23], [t03, p13, t23, n33]])
+        cov = _matrix(n00, t01, n02, t03, t01, n11, n12, p13, n02, n12, n22, t23, t03, p13, t23, n33)
         return Belief(np.array([x + d * vx, vx, y + d * vy, vy]), cov)
+
+
+def _matrix(*row_major: float) -> np.ndarray:
+    """A 4x4 array from its 16 entries: half the time of np.array on nested lists."""
+    return np.array(row_major).reshape(STATE_DIM, STATE_DIM)
 
 
 def predict_matrix_form(predictor: Predictor, belief: Belief) -> Belief:
@@ -178,7 +183,7 @@ class RangeUpdater:
                      + ((p31 - k3 * u1) - v3 * k1 + r * k3 * k1))
         s23 = 0.5 * (((p23 - k2 * u3) - v2 * k3 + r * k2 * k3)
                      + ((p32 - k3 * u2) - v3 * k2 + r * k3 * k2))
-        cov = np.array([[c00, s01, s02, s03], [s01, c11, s12, s13], [s02, s12, c22, s23], [s03, s13, s23, c33]])
+        cov = _matrix(c00, s01, s02, s03, s01, c11, s12, s13, s02, s12, c22, s23, s03, s13, s23, c33)
         return Belief(mean, cov)
 
 
