@@ -163,26 +163,21 @@ class RangeUpdater:
         u0, u1, u2, u3 = u
         (p00, p01, p02, p03), (p10, p11, p12, p13), (p20, p21, p22, p23), (p30, p31, p32, p33) = p
         r = variance_m2
-        v0 = (p00 - k0 * u0) * hx + (p02 - k0 * u2) * hy  # ((B P) H^T)_0
-        v1 = (p10 - k1 * u0) * hx + (p12 - k1 * u2) * hy  # ((B P) H^T)_1
-        v2 = (p20 - k2 * u0) * hx + (p22 - k2 * u2) * hy  # ((B P) H^T)_2
-        v3 = (p30 - k3 * u0) * hx + (p32 - k3 * u2) * hy  # ((B P) H^T)_3
-        c00 = (p00 - k0 * u0) - v0 * k0 + r * k0 * k0
-        c11 = (p11 - k1 * u1) - v1 * k1 + r * k1 * k1
-        c22 = (p22 - k2 * u2) - v2 * k2 + r * k2 * k2
-        c33 = (p33 - k3 * u3) - v3 * k3 + r * k3 * k3
-        s01 = 0.5 * (((p01 - k0 * u1) - v0 * k1 + r * k0 * k1)
-                     + ((p10 - k1 * u0) - v1 * k0 + r * k1 * k0))
-        s02 = 0.5 * (((p02 - k0 * u2) - v0 * k2 + r * k0 * k2)
-                     + ((p20 - k2 * u0) - v2 * k0 + r * k2 * k0))
-        s03 = 0.5 * (((p03 - k0 * u3) - v0 * k3 + r * k0 * k3)
-                     + ((p30 - k3 * u0) - v3 * k0 + r * k3 * k0))
-        s12 = 0.5 * (((p12 - k1 * u2) - v1 * k2 + r * k1 * k2)
-                     + ((p21 - k2 * u1) - v2 * k1 + r * k2 * k1))
-        s13 = 0.5 * (((p13 - k1 * u3) - v1 * k3 + r * k1 * k3)
-                     + ((p31 - k3 * u1) - v3 * k1 + r * k3 * k1))
-        s23 = 0.5 * (((p23 - k2 * u3) - v2 * k3 + r * k2 * k3)
-                     + ((p32 - k3 * u2) - v3 * k2 + r * k3 * k2))
+        # C = B P - v K^T + R K K^T with v = (B P) H^T: C_ij = (B P)_ij + w_i K_j, w = R K - v.
+        w0 = r * k0 - ((p00 - k0 * u0) * hx + (p02 - k0 * u2) * hy)
+        w1 = r * k1 - ((p10 - k1 * u0) * hx + (p12 - k1 * u2) * hy)
+        w2 = r * k2 - ((p20 - k2 * u0) * hx + (p22 - k2 * u2) * hy)
+        w3 = r * k3 - ((p30 - k3 * u0) * hx + (p32 - k3 * u2) * hy)
+        c00 = (p00 - k0 * u0) + w0 * k0
+        c11 = (p11 - k1 * u1) + w1 * k1
+        c22 = (p22 - k2 * u2) + w2 * k2
+        c33 = (p33 - k3 * u3) + w3 * k3
+        s01 = 0.5 * ((p01 - k0 * u1) + w0 * k1 + (p10 - k1 * u0) + w1 * k0)
+        s02 = 0.5 * ((p02 - k0 * u2) + w0 * k2 + (p20 - k2 * u0) + w2 * k0)
+        s03 = 0.5 * ((p03 - k0 * u3) + w0 * k3 + (p30 - k3 * u0) + w3 * k0)
+        s12 = 0.5 * ((p12 - k1 * u2) + w1 * k2 + (p21 - k2 * u1) + w2 * k1)
+        s13 = 0.5 * ((p13 - k1 * u3) + w1 * k3 + (p31 - k3 * u1) + w3 * k1)
+        s23 = 0.5 * ((p23 - k2 * u3) + w2 * k3 + (p32 - k3 * u2) + w3 * k2)
         cov = _matrix(c00, s01, s02, s03, s01, c11, s12, s13, s02, s12, c22, s23, s03, s13, s23, c33)
         return Belief(mean, cov)
 
