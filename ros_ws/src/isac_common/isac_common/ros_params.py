@@ -14,6 +14,7 @@ from typing import Any, Callable, TypeVar
 
 import rclpy
 import rclpy.executors
+import rclpy.task
 from rclpy.experimental import EventsExecutor
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterException
@@ -137,9 +138,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
             import cProfile
             profiler = cProfile.Profile()
             profiler.enable()
+        # Spin in the executor's own (C++) loop for up to 0.1 s at a time, not one event per
+        # Python call: about a tenth less CPU per message (bench/graph.py), and the stop flag and
+        # exit_requested are still read at least every 0.1 s. The future never completes.
+        never = rclpy.task.Future()
         try:
             while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
-                executor.spin_once(timeout_sec=0.1)
+                executor.spin_until_future_complete(never, timeout_sec=0.1)
         finally:
             if profiler is not None:
                 profiler.disable()
