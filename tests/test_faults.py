@@ -40,14 +40,21 @@ def reference_by_slot(reference):
 
 def check_flight(run_dir, slots: int, by_slot: dict) -> dict:
     """What every survived fault must leave: a closed bag with every slot's UAV pose, and only
-    finite, feasible waypoints, each slot's at most once (no node acted twice on one slot)."""
+    finite, feasible waypoints, each slot's at most once (no node acted twice on one slot). A
+    restarted tracker sends the prediction of its last caught-up slot again (tracker_node.catch_up):
+    at most one such repeat per tracker restart, equal to the first."""
     assert (run_dir / 'bag' / 'metadata.yaml').is_file()
     summary = json.loads((run_dir / 'summary.json').read_text())
     assert summary['slots'] == slots
     poses = by_slot['/isac/uav/pose']
     assert sorted(poses) == list(range(slots)) and all(len(v) == 1 for v in poses.values())
+    tracker_restarts = sum(1 for r in summary['restarts'] if r['node'] == 'tracker_node')
     for topic in ('/isac/uav/waypoint', '/isac/bob/predicted', '/isac/bob/range'):
         repeats = {n: len(v) for n, v in by_slot.get(topic, {}).items() if len(v) > 1}
+        if topic == '/isac/bob/predicted' and len(repeats) <= tracker_restarts and set(repeats.values()) <= {2}:
+            for n in repeats:
+                assert xy(by_slot[topic][n][0]).tolist() == xy(by_slot[topic][n][1]).tolist(), n
+            continue
         assert not repeats, f'{topic} published more than once for slots {repeats}'
     for n, msgs in by_slot['/isac/uav/waypoint'].items():
         waypoint = xy(msgs[0])
@@ -99,7 +106,7 @@ def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference_by_slot):
     assert run.finish() == 0, run.output
     by_slot = bag_by_slot(run.run_dir / 'bag')
     summary = check_flight(run.run_dir, SLOTS, by_slot)
-    assert summary['late_or_dropped']['sim_node.degraded_slots'] == 0
+    assert summary['late_or_dropped']['sim_node.degraded_slots'] == 0, run.output
     assert summary['late_or_dropped']['tracker_node.catch_up_slots'] >= KILL_AT - 10
     assert summary['late_or_dropped']['tracker_node.stale_input'] == 0
     for topic in ('/isac/bob/predicted', '/isac/uav/waypoint', '/isac/uav/pose'):

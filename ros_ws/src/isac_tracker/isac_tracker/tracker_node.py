@@ -86,10 +86,18 @@ class TrackerNode(SlotNode):
         return outcome
 
     def catch_up(self, slot: int, inputs: dict) -> None:
-        """A past slot (a restart replaying its inputs' history): the filter runs, nothing is published."""
+        """A past slot (a restart replaying its inputs' history): the filter runs, nothing is
+        published -- but for the last past slot, whose prediction is for the current one: the
+        process that died may have been killed between sending it to one reader and the next
+        (the recorder has it, sensing not), and sensing would then wait for it until the clock
+        moved, which in lockstep it does not. A reader that has it already drops the repeat."""
         outcome = self._step(slot, inputs)
-        if outcome is not None and not np.all(np.isfinite(outcome.predicted.mean)):
+        if outcome is None:
+            return
+        if not np.all(np.isfinite(outcome.predicted.mean)):
             self.tracker.predicted = None
+        elif self.is_current(slot + 1):
+            self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
 
     def process(self, slot: int, inputs: dict) -> None:
         range_m = inputs.get('range', (None, None))[0]
@@ -109,10 +117,11 @@ class TrackerNode(SlotNode):
             self._warn('output_not_finite', f'slot {slot}: the filter produced a non-finite state; not published')
             self.tracker.predicted = None  # restart at the next feedback rather than propagate NaN
             return
+        # The prediction first: sensing and the planner wait for it; the filtered state is for viewers.
+        self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
         filtered = outcome.filtered
         self.pub_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
                                             self.system.slot_s))
-        self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
         figures = {'slot': slot, 'range_used': outcome.range_used, 'restarted': outcome.restarted,
                    'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
                    'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
