@@ -18,7 +18,7 @@ STEP = SYSTEM.step_m  # 5 m
 
 @pytest.fixture(scope='module')
 def planner():
-    return ScaPlanner(SYSTEM, PlannerParams())
+    return ScaPlanner(SYSTEM, PlannerParams(solver='exact'))
 
 
 def random_instance(rng):
