@@ -145,7 +145,6 @@ def test_exact_subproblem_agrees_with_ipopt_and_sqpmethod(planner, instance_set)
 def test_exact_subproblem_is_the_optimum_of_problem_30():
     # The subproblem alone, from q^r anywhere in the disk (not only at its centre, as in SCA's
     # first iteration), against IPOPT on the same convex NLP: feasible, and never worse.
-    from isac_planner.sca import _P_ALPHA, LENGTH_UNIT_M
     from isac_planner.subproblem import ExactSubproblem
     exact = ExactSubproblem(SYSTEM)
     reference = ScaPlanner(SYSTEM, PlannerParams(solver='ipopt'))
@@ -171,11 +170,9 @@ def test_exact_subproblem_is_the_optimum_of_problem_30():
         got = np.array(exact.solve(q_r, b, w, c, alpha))
         assert is_feasible(got, c, STEP, 1000.0, 1000.0)
         assert np.sum((q_r - w) ** 2) + 2 * np.dot(q_r - w, got - q_r) >= -1e-6  # the slack's bound s >= 0
-        p = np.concatenate([q_r, b, w, c, [0.0]]) / LENGTH_UNIT_M
-        p[_P_ALPHA] = alpha
-        sol = reference._solver(x0=[*(q_r / LENGTH_UNIT_M), np.sum((q_r - w) ** 2) / LENGTH_UNIT_M ** 2], p=p,
-                                lbx=reference._lbx, ubx=reference._ubx, lbg=reference._lbg, ubg=reference._ubg)
-        want = project_feasible(np.asarray(sol['x']).ravel()[:2] * LENGTH_UNIT_M, c, STEP, 1000.0, 1000.0)
+        xy, problem = reference._solve_casadi(tuple(q_r), tuple(b), tuple(w), tuple(c), alpha)
+        assert problem is None
+        want = project_feasible(np.array(xy), c, STEP, 1000.0, 1000.0)
         # 1 bit/s, the SCA tolerance: IPOPT meets the slack's bound s >= 0 only to its own
         # tolerance, and a point a few micrometres past it can score a fraction of a bit/s more.
         assert surrogate(got, q_r, b, w, alpha) >= surrogate(want, q_r, b, w, alpha) - 1.0, (q_r, b, w, c, alpha)

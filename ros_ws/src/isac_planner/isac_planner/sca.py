@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from isac_common.model import weighted_objective_bps
 from isac_common.params import PlannerParams, SystemParams
 
 from .geometry import is_feasible, project_feasible_xy
@@ -108,23 +107,20 @@ class ScaPlanner:
         self._solver = None if params.solver == 'exact' else _subproblem(system, params.solver)
         area = np.array([system.area_x_m, system.area_y_m]) / LENGTH_UNIT_M
         big_s = float(np.sum(area ** 2)) * 4.0  # s is a squared distance: bounded by the area's diagonal
-        self._lbx = [0.0, 0.0, 0.0]
         self._ubx = [float(area[0]), float(area[1]), big_s]
         self._ubg = [(system.step_m / LENGTH_UNIT_M) ** 2, 0.0]
         self._lbg = [-ca.inf, -ca.inf]
         # (17) on plain floats: the loop evaluates it once an iteration, where numpy's per-call
-        # overhead would cost more than the arithmetic (weighted_objective_bps is the reference).
+        # overhead would cost more than the arithmetic (isac_common.model.weighted_objective_bps is
+        # the reference; tests/test_sca.py holds the two together).
         self._h2 = float(system.altitude_m) ** 2
         self._rate_coef = float(system.bandwidth_hz) / LN2
         self._gamma_bob, self._gamma_eve = float(system.snr_ref_bob), float(system.snr_ref_eve)
         self._radius = float(system.step_m)
         self._area = (float(system.area_x_m), float(system.area_y_m))
 
-    def objective_bps(self, uav_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray, alpha: float) -> float:
-        """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
-        return float(weighted_objective_bps(self.system, alpha, uav_xy, bob_xy, eve_xy))
-
     def _objective(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float], alpha: float) -> float:
+        """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
         h2 = self._h2
         rate_bob = math.log1p(self._gamma_bob / (h2 + (x - bob[0]) ** 2 + (y - bob[1]) ** 2))
         rate_eve = math.log1p(self._gamma_eve / (h2 + (x - eve[0]) ** 2 + (y - eve[1]) ** 2))
@@ -133,8 +129,8 @@ class ScaPlanner:
     def _solve_casadi(self, q_r, bob, eve, start, alpha) -> tuple[tuple[float, float], str | None]:
         """(30) by the CasADi NLP: the point, and why the solve is not to be trusted (or None)."""
         solver = _subproblem(self.system, self.params.solver) if self.rebuild_every_iteration else self._solver
-        p = np.array([*q_r, *bob, *eve, *start, alpha]) / LENGTH_UNIT_M
-        p[_P_ALPHA] = alpha
+        p = np.array([*q_r, *bob, *eve, *start, 0.0]) / LENGTH_UNIT_M
+        p[_P_ALPHA] = alpha  # the one parameter without a unit
         s_r = ((q_r[0] - eve[0]) ** 2 + (q_r[1] - eve[1]) ** 2) / LENGTH_UNIT_M ** 2
         # The disk's bounding square as the bounds of q: an exact reformulation (the disk lies inside
         # it) that bounds each QP step of sqpmethod. Without it, near alpha = 0 the objective is

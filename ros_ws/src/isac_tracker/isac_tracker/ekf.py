@@ -309,7 +309,6 @@ class BobTracker:
         self.updater = RangeUpdater(self.system.altitude_m)
         self.gate = InnovationGate(self.params.gate_probability)
         self.initiator = FeedbackInitiator(self.params)
-        self._range_bounds: dict[float, tuple[float, float]] = {}
 
     @property
     def has_track(self) -> bool:
@@ -340,12 +339,7 @@ class BobTracker:
             reason = 'no detection'
             self.counters.no_detection += 1
         else:
-            bounds = self._range_bounds.get(variance)
-            if bounds is None:  # one or two variances a run (the sensing node's, the default); bounded
-                if len(self._range_bounds) >= 16:  # against a sender that varies it every message
-                    self._range_bounds.clear()
-                bounds = self._range_bounds[variance] = range_bounds_m(self.system, math.sqrt(variance))
-            reason = None if bounds[0] <= range_m <= bounds[1] else check_range(range_m, self.system, math.sqrt(variance))
+            reason = check_range(range_m, self.system, math.sqrt(variance))
             if reason is not None:
                 self.counters.bad_range += 1
             else:
