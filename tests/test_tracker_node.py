@@ -207,3 +207,38 @@ def test_health_is_warn_when_predict_only_and_error_after_a_period_without_a_ran
     assert levels[10] == DiagnosticStatus.OK  # the feedback fix of a new period, though no range
     assert levels[11] == levels[12] == DiagnosticStatus.ERROR  # 11 and 12 slots blind > the 10-slot period
     assert levels[13] == DiagnosticStatus.OK  # a range again
+
+
+def test_a_restarted_tracker_sends_again_the_prediction_for_the_current_slot():
+    # A tracker that (re)starts on sim time with the clock at slot 12 is handed the history of
+    # slots 0-11. It catches them up silently -- but the prediction of slot 11 is for the current
+    # slot 12, which the killed process may not have delivered to sensing: it is sent again, once,
+    # equal to the core's x[12|11]; nothing is published for the past slots themselves.
+    from rosgraph_msgs.msg import Clock
+
+    from isac_common import topics
+    from isac_common.qos import qos_of
+    inputs = scenario(slots=12)
+    with ros_context() as ctx:
+        probe = Probe(ctx, OUT)
+        clock = probe.publisher('/clock', Clock, qos_of(topics.CLOCK))
+        for topic, msg_type in INPUT_TOPICS.values():
+            probe.publisher(topic, msg_type)
+        clock.publish(Clock(clock=slot_stamp(12, SYSTEM.slot_s)))
+        for n, (uav, d, report) in enumerate(inputs):
+            publish_slot(probe, n, uav, d, report, ['feedback', 'pose', 'range'])
+        node = TrackerNode(context=ctx, autostart=True, parameter_overrides=[Parameter('use_sim_time', value=True)])
+        executor = make_executor(ctx, node, probe)
+        try:
+            spin_until(executor, lambda: node.catch_up_counts['catch_up_slots'] >= 12)
+            spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) >= 1)
+            for _ in range(20):  # a moment more: a second one, or a past slot's output, would show here
+                executor.spin_once(timeout_sec=0.05)
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            probe.destroy_node()
+    [sent] = probe.received['/isac/bob/predicted']
+    assert (sent.header.stamp.sec, sent.header.stamp.nanosec) == (1, 200_000_000)
+    assert [sent.pose.position.x, sent.pose.position.y] == core_predictions(inputs)[-1].tolist()
+    assert probe.received['/isac/bob/state'] == []
