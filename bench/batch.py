@@ -18,15 +18,18 @@ def run() -> None:
     from isac_sim.loop import run_closed_loop
     from isac_sim.world import load_scenario
 
-    per_slot = []
+    per_slot = {'exact': [], 'ipopt': []}
     for seed in range(3):
-        scenario = load_scenario(None, {'run.seed': seed, 'run.slots': 300})
-        stamps = []
-        run_closed_loop(scenario, progress=lambda done, total: stamps.append(time.perf_counter()))
-        per_slot.append(np.diff(stamps))
-    per_slot = np.concatenate(per_slot)
-    rows = [Row('batch loop slot (world, sensing, EKF, SCA), one worker', per_slot,
-                f'{1.0 / per_slot.mean():.0f} slots/s per worker')]
+        for solver in per_slot:  # interleaved, so that both see the same load
+            scenario = load_scenario(None, {'run.seed': seed, 'run.slots': 300, 'planner.solver': solver})
+            stamps = []
+            run_closed_loop(scenario, progress=lambda done, total: stamps.append(time.perf_counter()))
+            per_slot[solver].append(np.diff(stamps))
+    rows = []
+    for solver, parts in per_slot.items():
+        times = np.concatenate(parts)
+        rows.append(Row(f'batch loop slot (world, sensing, EKF, SCA), one worker, planner.solver {solver}', times,
+                        f'{1.0 / times.mean():.0f} slots/s per worker'))
     with tempfile.TemporaryDirectory() as tmp:
         started = time.perf_counter()
         subprocess.run([sys.executable, '-m', 'isac_sim.reproduce', '--out', tmp], check=True,

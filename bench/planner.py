@@ -131,11 +131,11 @@ def run(count: int = 1000) -> None:
 
     system = SystemParams()
     variants = {
-        'SCA, exact subproblem': ScaPlanner(system, PlannerParams(solver='exact')).plan,
-        'SCA, IPOPT, NLP built once (default)': ScaPlanner(system, PlannerParams(solver='ipopt')).plan,
+        'SCA, exact subproblem (default)': ScaPlanner(system, PlannerParams(solver='exact')).plan,
+        'SCA, IPOPT, NLP built once': ScaPlanner(system, PlannerParams(solver='ipopt')).plan,
         'SCA, sqpmethod+qrqp, NLP built once': ScaPlanner(system, PlannerParams(solver='sqpmethod')).plan,
     }
-    reference = 'SCA, IPOPT, NLP built once (default)'
+    reference = 'SCA, IPOPT, NLP built once'
     baselines = {'SCA, IPOPT, NLP rebuilt every iteration': ScaPlanner(system, PlannerParams(solver='ipopt'),
                                                                        rebuild_every_iteration=True).plan}
     rows = measure('uniform', uniform_instances(count), {**variants, **baselines}, reference,

@@ -13,6 +13,7 @@ import pytest
 import yaml
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
 
 from conftest import INSTALL
 from isac_bringup.bag import BagError, BagWriter, read_messages
@@ -88,8 +89,15 @@ def recorded_xy(run_dir, topic):
 
 
 def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir):
+    # The replay runs on wall time, so the nodes' wall-time guards would make the outcome depend on
+    # how fast this process runs (three nodes and the test in one interpreter, on a loaded machine,
+    # can fall behind a 5x replay by seconds): the stale-prediction failsafe (0.3 s without a
+    # prediction) and the refusal of inputs too far ahead. Both are tested on their own; here they
+    # are set out of reach, so that only the inputs decide what the nodes send.
+    patient = [Parameter('max_prediction_age_slots', value=100_000), Parameter('max_future_slots', value=10_000)]
     with ros_context() as ctx:
-        nodes = [SensingNode(context=ctx, autostart=True), TrackerNode(context=ctx, autostart=True), PlannerNode(context=ctx, autostart=True)]
+        nodes = [cls(context=ctx, autostart=True, parameter_overrides=patient)
+                 for cls in (SensingNode, TrackerNode, PlannerNode)]
         probe = Probe(ctx, {'/isac/bob/predicted': PoseStamped, '/isac/uav/waypoint': PoseStamped})
         executor = MultiThreadedExecutor(num_threads=3, context=ctx)
         for node in nodes + [probe]:

@@ -14,7 +14,7 @@ import sys
 import rclpy
 from rclpy.node import Node
 
-from isac_common.qos import subscription
+from isac_common.qos import SLOT_QOS, subscription
 from isac_common.ros_params import run_node
 from isac_common.topics import CONTRACT
 
@@ -37,9 +37,11 @@ class Recorder(Node):
             # /uav1/isac/..., and /diagnostics (global) with every UAV's statuses.
             name = self.resolve_topic_name(topic.name)
             writer.add_topic(name, topic.type_name)
-            # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise.
+            # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise. The
+            # reader's history is as deep as the slot topics' for every topic: with the clock's
+            # depth of 1, a fast lockstep run overwrote ticks before the recorder took them.
             self.subscriptions_by_topic[topic] = subscription(
-                self, topic, lambda data, t=name: self.on_message(t, data), raw=True)
+                self, topic, lambda data, t=name: self.on_message(t, data), raw=True, min_depth=SLOT_QOS.depth)
         self.match_timer = self.create_timer(MATCH_POLL_S, self.check_matched)
 
     def check_matched(self) -> None:

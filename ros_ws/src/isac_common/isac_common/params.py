@@ -236,7 +236,7 @@ class PlannerParams(Validated):
                                           low=0.0, low_open=True, high=1e9)
     sca_max_iterations: int = spec_field(20, 'SCA stop: most iterations per slot (paper r_max)',
                                          symbol='r_max', low=1, high=1000)
-    solver: str = spec_field('ipopt', "Solver of the convex subproblem (30): 'exact' solves its optimality "
+    solver: str = spec_field('exact', "Solver of the convex subproblem (30): 'exact' solves its optimality "
                              "conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are "
                              'CasADi NLP solvers', choices=('exact', 'ipopt', 'sqpmethod'))
     max_prediction_age_slots: int = spec_field(3, "Failsafe: once Bob's newest prediction is more than this many "

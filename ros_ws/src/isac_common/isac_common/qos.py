@@ -28,6 +28,13 @@ def publisher(node, topic):
     return node.create_publisher(topic.message_class(), topic.name, qos_of(topic))
 
 
-def subscription(node, topic, callback, raw: bool = False):
-    """A subscription of ``node`` to a topic of the contract (``raw``: serialized CDR bytes)."""
-    return node.create_subscription(topic.message_class(), topic.name, callback, qos_of(topic), raw=raw)
+def subscription(node, topic, callback, raw: bool = False, min_depth: int = 0):
+    """A subscription of ``node`` to a topic of the contract (``raw``: serialized CDR bytes).
+
+    ``min_depth`` deepens the reader's own history (depth is not matched against the writer's): a
+    recorder must keep every clock tick that arrives while it is busy, where a node wants only the
+    newest."""
+    qos = qos_of(topic)
+    if qos.depth < min_depth:
+        qos = QoSProfile(history=qos.history, depth=min_depth, reliability=qos.reliability, durability=qos.durability)
+    return node.create_subscription(topic.message_class(), topic.name, callback, qos, raw=raw)

@@ -18,6 +18,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rosgraph_msgs.msg import Clock
 
 from . import topics
+from .fast_log import log_warning
 from .params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
 from .ros_params import declare_params, on_dynamic_change
@@ -231,13 +232,12 @@ class SlotNode(LifecycleNode):
 
     def _warn(self, counter: str, text: str) -> None:
         self.bad_input[counter] += 1
-        # Throttled here, not by rclpy's throttle_duration_sec: an rclpy log call costs about 1.7 ms
-        # even when its throttle then drops it (it inspects the caller's stack frames), which on a
-        # slot that warns every time was most of the node's time per slot (bench/graph.py).
+        # Throttled here, not by rclpy's throttle_duration_sec, which inspects the caller's stack
+        # even when it then drops the line (see fast_log).
         now = time.monotonic()
         if now - self._warned_at.get(counter, -math.inf) >= WARN_THROTTLE_S:
             self._warned_at[counter] = now
-            self.get_logger().warning(f'{text} ({counter}: {self.bad_input[counter]} so far)')
+            log_warning(self.get_logger(), f'{text} ({counter}: {self.bad_input[counter]} so far)')
 
     def _put(self, slot: int, kind: str, value: Any) -> None:
         if self._first_slot is None:

@@ -9,7 +9,7 @@ planner_node:
     # SCA stop: most iterations per slot (paper r_max); allowed [1, 1000]
     sca_max_iterations: 20
     # Solver of the convex subproblem (30): 'exact' solves its optimality conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are CasADi NLP solvers; allowed one of 'exact', 'ipopt', 'sqpmethod'
-    solver: 'ipopt'
+    solver: 'exact'
     # Failsafe: once Bob's newest prediction is more than this many slots old, the planner stops waiting for it, holds position and reports ERROR until a fresh one arrives [slots]; allowed [1, 100000]; may be changed while running
     max_prediction_age_slots: 3
     # Longest Eve path accepted on /isac/eve/path (a longer one is refused before it is read; the simulator sends run.slots + 1 poses) [poses]; allowed [1, 10000000]
