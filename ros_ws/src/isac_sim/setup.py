@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'sim_node = isac_sim.sim_node:main',
             'isac-reproduce = isac_sim.reproduce:main',
+            'isac-sweep = isac_sim.sweep:main',
         ],
     },
 )

@@ -1,6 +1,8 @@
-"""Batch Monte-Carlo runs of the closed loop, no DDS: many seeds and parameter values in parallel
-worker processes, with a progress line. Each run is :func:`isac_sim.loop.run_closed_loop`, the
-same loop the graph's equivalence test compares with. Core code: no rclpy.
+"""Batch Monte-Carlo runs of the closed loop, no DDS: many seeds and parameter values on an
+:class:`~isac_sim.engine.Engine` (this process, a Dask LocalCluster, or a Dask cluster), with a
+progress line, each finished run saved as it lands. Each run is
+:func:`isac_sim.loop.run_closed_loop`, the same loop the graph's equivalence test compares with.
+Core code: no rclpy.
 """
 
 from __future__ import annotations
@@ -8,17 +10,16 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import multiprocessing
 import pathlib
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from typing import TextIO
+from typing import Callable, TextIO
 
 import numpy as np
 
-from .loop import RECORD_FIELDS, run_closed_loop
+from .engine import Engine, run_tasks
+from .loop import RECORD_FIELDS, RunRecord, run_closed_loop
 from .world import load_scenario
 
 
@@ -31,13 +32,19 @@ class Job:
     overrides: dict = field(default_factory=dict)
 
 
-def run_job(job: Job) -> tuple[tuple, dict[str, np.ndarray], float]:
-    """Worker body: run one job, return its per-slot arrays and its wall time."""
-    started = time.perf_counter()
-    record = run_closed_loop(load_scenario(job.scenario_path, job.overrides))
+def slot_arrays(record: RunRecord) -> dict[str, np.ndarray]:
+    """What the figures keep of a run: every per-slot array."""
     arrays = {name: getattr(record, name) for name in RECORD_FIELDS}
     arrays['tracking_error_m'] = record.tracking_error_m
-    return job.key, arrays, time.perf_counter() - started
+    return arrays
+
+
+def run_job(job: Job, keep: Callable[[RunRecord], dict] = slot_arrays) -> tuple[dict, float]:
+    """Worker body: run one job, return what ``keep`` takes of it (a mapping of arrays or numbers)
+    and its wall time."""
+    started = time.perf_counter()
+    record = run_closed_loop(load_scenario(job.scenario_path, job.overrides))
+    return keep(record), time.perf_counter() - started
 
 
 class Progress:
@@ -88,14 +95,19 @@ def _cache_file(cache_dir: pathlib.Path, job: Job) -> pathlib.Path:
 
 
 def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool = True,
-              cache_dir: pathlib.Path | None = None) -> tuple[dict[tuple, dict[str, np.ndarray]], list[float]]:
-    """All jobs, ``workers`` at a time (1: in this process). Returns results by key and run times.
+              cache_dir: pathlib.Path | None = None, engine: Engine | None = None,
+              task: Callable[[Job], tuple[dict, float]] = run_job) -> tuple[dict[tuple, dict], list[float]]:
+    """All jobs on ``engine`` (default: a LocalCluster of ``workers`` processes; 1: this process).
+    Returns results by key and the run times of the runs computed here.
 
-    With ``cache_dir``, each finished run is saved as it completes and a job already saved there
-    is loaded instead of run: a batch that was stopped loses nothing, and the same command resumes it.
+    With ``cache_dir``, each finished run is saved as it lands and a job already saved there is
+    loaded instead of run: a batch that was stopped or crashed loses only its runs in flight, and
+    the same command resumes it. ``task`` is a module-level function of a job (workers import it).
     """
-    results: dict[tuple, dict[str, np.ndarray]] = {}
+    engine = engine or Engine(workers=workers)
+    results: dict[tuple, dict] = {}
     times: list[float] = []
+    pending = jobs
     if cache_dir is not None:
         cache_dir.mkdir(parents=True, exist_ok=True)
         pending = []
@@ -108,34 +120,19 @@ def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool
                 pending.append(job)
         if len(pending) < len(jobs):
             print(f'{label}: {len(jobs) - len(pending)} of {len(jobs)} runs loaded from {cache_dir}', file=sys.stderr)
-        by_key = {job.key: job for job in jobs}
-        jobs = pending
+    bar = Progress(len(pending), label) if progress and pending else None
 
-    def finished(key, arrays, seconds) -> None:
-        results[key] = arrays
+    def finished(job: Job, outcome: tuple[dict, float]) -> None:
+        kept, seconds = outcome
+        results[job.key] = kept
         times.append(seconds)
         if cache_dir is not None:
-            path = _cache_file(cache_dir, by_key[key])
+            path = _cache_file(cache_dir, job)
             tmp = path.with_name(path.stem + '.partial.npz')
-            np.savez(tmp, **arrays)
+            np.savez(tmp, **kept)
             tmp.replace(path)  # atomic: a stop mid-write leaves no half file under the real name
         if bar:
             bar.step()
 
-    bar = Progress(len(jobs), label) if progress and jobs else None
-    if workers <= 1:
-        for job in jobs:
-            finished(*run_job(job))
-        return results, times
-    # spawn, not fork: a fresh interpreter per worker shares no locks or solver state with this one.
-    context = multiprocessing.get_context('spawn')
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = [pool.submit(run_job, job) for job in jobs]
-        try:
-            for future in as_completed(futures):
-                finished(*future.result())
-        except KeyboardInterrupt:
-            for future in futures:
-                future.cancel()
-            raise
+    run_tasks(task, pending, engine, finished)
     return results, times

@@ -1,6 +1,7 @@
 """isac-reproduce: the paper's Section V results (Figs. 2-5) from batch Monte-Carlo runs.
 
-    isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W] [--scenario FILE] [--seed S]
+    isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
+                   [--scenario FILE] [--seed S]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -24,6 +25,7 @@ import numpy as np
 from isac_common.params import ParameterError
 
 from .batch import Job, run_batch
+from .engine import Engine, EngineError
 from .world import default_scenario_path, load_scenario
 
 ALPHAS = (0.0, 0.2, 0.5, 0.8, 1.0)
@@ -209,7 +211,7 @@ def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analy
 def results_markdown(analysis: dict, meta: dict) -> str:
     lines = [f"# Reproduced results ({meta['runs']} runs x {meta['slots']} slots, seed {meta['seed']}, "
              f"scenario `{meta['scenario']}`)", '',
-             f"Wall time {meta['wall_time_s']:.1f} s on {meta['workers']} worker(s); {meta['runs_computed']} of "
+             f"Wall time {meta['wall_time_s']:.1f} s on {meta['engine']}; {meta['runs_computed']} of "
              f"{meta['runs_total']} runs computed here, the others loaded from `runs/` (an earlier, stopped batch)."
              + (f" {meta['slots_per_second_per_worker']:.0f} slots/s per worker." if meta['runs_computed'] else ''), '',
              '## Per alpha (Fig. 2, Fig. 5)', '',
@@ -238,7 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--quick', action='store_true', help=f'small scale for tests: {QUICK}')
     parser.add_argument('--runs', type=int, default=None, help=f"Monte-Carlo runs per setting (default {DEFAULTS['runs']})")
     parser.add_argument('--slots', type=int, default=None, help=f"slots per run (default {DEFAULTS['slots']})")
-    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1, help='worker processes (default: cores)')
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
+                        help='worker processes of the local Dask cluster (default: cores; 1: in this process)')
+    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:8786',
+                        help='run on this existing Dask cluster instead of a local one')
     parser.add_argument('--scenario', type=pathlib.Path, default=None, help='scenario YAML (default: paper default)')
     parser.add_argument('--seed', type=int, default=1, help='seed of run 0; run k uses seed + k')
     args = parser.parse_args(argv)
@@ -250,25 +255,31 @@ def main(argv: list[str] | None = None) -> int:
             print(f'error: {name} = {value} must be at least 1', file=sys.stderr)
             return 2
     try:
+        engine = Engine(workers=args.workers, scheduler=args.scheduler)
         scenario_path = str(args.scenario or default_scenario_path())
         base = load_scenario(scenario_path, {'run.slots': slots})
-    except (ParameterError, FileNotFoundError) as exc:
+    except (ParameterError, FileNotFoundError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm)
-    print(f'{len(jobs)} runs of {slots} slots on {args.workers} worker(s) -> {args.out}', file=sys.stderr)
+    print(f'{len(jobs)} runs of {slots} slots on {engine.describe()} -> {args.out}', file=sys.stderr)
     started = time.monotonic()
     try:
-        results, run_times = run_batch(jobs, args.workers, label='isac-reproduce', cache_dir=args.out / 'runs')
+        results, run_times = run_batch(jobs, args.workers, label='isac-reproduce', cache_dir=args.out / 'runs',
+                                       engine=engine)
     except KeyboardInterrupt:
         print(f'\ninterrupted: the finished runs are kept in {args.out / "runs"}; the same command resumes',
               file=sys.stderr)
         return 130
+    except EngineError as exc:
+        print(f'error: {exc}; the finished runs are kept in {args.out / "runs"}', file=sys.stderr)
+        return 1
     wall = time.monotonic() - started
     analysis = analyse(results, runs, slots, base.tracker.tracking_period_slots)
     computed = len(run_times)  # runs loaded from an earlier, stopped batch took no time here
-    meta = {'runs': runs, 'slots': slots, 'seed': args.seed, 'workers': args.workers, 'scenario': scenario_path,
+    meta = {'runs': runs, 'slots': slots, 'seed': args.seed, 'workers': args.workers, 'engine': engine.describe(),
+            'scenario': scenario_path,
             'wall_time_s': wall, 'runs_computed': computed, 'runs_total': len(jobs),
             'slots_per_second_per_worker': slots * computed / sum(run_times) if computed else None}
     write_figures(args.out, results, runs, slots, analysis, base.system.slot_s)
