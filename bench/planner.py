@@ -5,6 +5,7 @@ directly on the non-convex (17)."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -101,6 +102,9 @@ def measure(set_name: str, cases, variants: dict, reference: str, extra: dict | 
     objective = {name: np.empty(len(cases)) for name in names}
     iterations = {name: [] for name in variants}
     flagged = {name: 0 for name in variants}
+    restarted = {name: 0 for name in variants}
+    checked = {name: 0 for name in variants}
+    certified = {name: 0 for name in variants}
     for i, (q, b, w, a) in enumerate(cases):
         for name, plan in variants.items():
             start = time.perf_counter()
@@ -109,6 +113,9 @@ def measure(set_name: str, cases, variants: dict, reference: str, extra: dict | 
             objective[name][i] = result.objective_bps
             iterations[name].append(result.iterations)
             flagged[name] += bool(result.flagged)
+            restarted[name] += result.restarted
+            checked[name] += not math.isnan(result.upper_bound_bps)
+            certified[name] += result.certified
         for name, plan in extra.items():
             start = time.perf_counter()
             xy = plan(q, b, w, a)
@@ -117,10 +124,13 @@ def measure(set_name: str, cases, variants: dict, reference: str, extra: dict | 
     rows = []
     for name in names:
         gap = objective[name] - objective[reference]
-        note = f'vs {reference.split(",")[1].strip()}: mean {gap.mean():+.2f} bit/s, worst {gap.min():+.1f} bit/s'
+        note = (f'vs {reference.split(",")[1].strip()}: mean {gap.mean():+.2f} bit/s, worst {gap.min():+.1f}, '
+                f'best {gap.max():+.1f} bit/s')
         if name in iterations:
             note += (f'; SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
                      f'{flagged[name]} flagged')
+            if checked[name]:
+                note += f'; {certified[name]} certified within the tolerance, {restarted[name]} restarted'
         rows.append(Row(f'{set_name}: {name}', times[name], note))
     return rows
 
@@ -134,6 +144,7 @@ def run(count: int = 1000) -> None:
         'SCA, exact subproblem (default)': ScaPlanner(system, PlannerParams(solver='exact')).plan,
         'SCA, IPOPT, NLP built once': ScaPlanner(system, PlannerParams(solver='ipopt')).plan,
         'SCA, sqpmethod+qrqp, NLP built once': ScaPlanner(system, PlannerParams(solver='sqpmethod')).plan,
+        'SCA, exact, + global check (2000 boxes)': ScaPlanner(system, PlannerParams(certificate_max_boxes=2000)).plan,
     }
     reference = 'SCA, IPOPT, NLP built once'
     baselines = {'SCA, IPOPT, NLP rebuilt every iteration': ScaPlanner(system, PlannerParams(solver='ipopt'),

@@ -8,6 +8,7 @@ import signal
 import subprocess
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -241,4 +242,29 @@ def test_an_eve_path_from_outside_is_checked_before_it_is_believed():
         h.eve_pub.publish(later)
         spin_until(h.executor, lambda: h.node.eve_path is not in_use)
         assert len(h.node.eve_path.times_s) == 400
+        h.close()
+
+
+def test_the_global_check_publishes_its_gap_once_switched_on_at_run_time():
+    core = ScaPlanner(SYSTEM, PlannerParams(certificate_max_boxes=2000))
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        diagnostics = h.probe.received['/diagnostics']
+
+        def slot_status(n, uav_xy, bob_xy):
+            before = len(diagnostics)
+            got = h.slot(n, uav_xy, bob_xy)
+            spin_until(h.executor, lambda: len(diagnostics) > before)  # published right after the waypoint
+            return got, {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+
+        uav, bob = np.array([500.0, 420.0]), np.array([503.0, 424.0])
+        _, values = slot_status(0, uav, bob)
+        assert 'optimality_gap_bps' not in values  # off by default: the paper's planner
+        assert h.node.set_parameters([Parameter('certificate_max_boxes', value=2000)])[0].successful
+        got, values = slot_status(1, uav, bob)
+        want = core.plan(uav, bob, eve_at(2), alpha=0.5)
+        np.testing.assert_array_equal(got, want.uav_xy)
+        assert float(values['optimality_gap_bps']) == pytest.approx(want.optimality_gap_bps, rel=1e-8, abs=1e-3)
+        assert 0.0 <= float(values['optimality_gap_bps']) <= 1000.0 and values['certified'] == 'True'
+        assert float(values['upper_bound_bps']) >= want.objective_bps
         h.close()

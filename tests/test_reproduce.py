@@ -108,7 +108,11 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
 
 
 @pytest.mark.parametrize('args, text', [(['--runs', '0'], '--runs = 0'), (['--slots', '-5'], '--slots = -5'),
-                                         (['--scenario', '/nonexistent.yaml'], 'does not exist')])
+                                         (['--scenario', '/nonexistent.yaml'], 'does not exist'),
+                                         (['--set', 'planner.alpha=0.3'], '--set planner.alpha: isac-reproduce sets it'),
+                                         (['--set', 'planner.alhpa=0.3'], 'unknown parameter(s) alhpa'),
+                                         (['--set', 'alpha'], "--set 'alpha': expected SECTION.NAME=VALUE"),
+                                         (['--workers', '2', '--scheduler', 'localhost'], "scheduler = 'localhost'")])
 def test_bad_arguments_are_refused(tmp_path, args, text):
     result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
@@ -145,3 +149,13 @@ def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     assert result.returncode == 0, result.stderr
     assert f'{saved} of 36 runs loaded' in result.stderr
     assert json.loads((tmp_path / 'results.json').read_text())['meta']['runs_computed'] == 36 - saved
+
+
+def test_set_reaches_every_run_and_the_global_check_reports_its_largest_gap(tmp_path):
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--quick', '--runs', '1', '--slots', '30', '--workers', '1',
+                             '--set', 'planner.certificate_max_boxes=2000'], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    results = json.loads((tmp_path / 'results.json').read_text())
+    gap = results['largest_optimality_gap_bps']
+    assert gap is not None and 0.0 <= gap < 1e6
+    assert f'global bound on (17), over every slot: {gap:.0f} bit/s' in (tmp_path / 'results.md').read_text()

@@ -49,20 +49,29 @@ def test_sca_reaches_the_dense_grid_optimum_on_10000_instances(planner):
     # flagged, and the plan is within 1e-3 Mbit/s of the grid's best -- except where the paper's SCA
     # itself stops at a local optimum of the non-convex (17): there IPOPT's SCA stops at the same
     # point (so it is the algorithm, not the subproblem's solver). Measured: 3 of the 10 000, all in
-    # an area corner with Eve close and alpha < 0.3, 2.1-5.7 kbit/s below the grid.
+    # an area corner with Eve close and alpha < 0.3, 2.1-5.7 kbit/s below the grid. With the
+    # planner's global check on (certificate_max_boxes), no instance is more than 1e-3 Mbit/s below.
     from bench.planner import hard_instances
     rng = np.random.default_rng(20240501)
     cases = [random_instance(rng) for _ in range(5000)] + hard_instances(5000, seed=7)
     ipopt = ScaPlanner(SYSTEM, PlannerParams(solver='ipopt'))
+    # With the global check on, SCA restarts from the bound's better point: every instance then
+    # ends within 1e-3 Mbit/s of the grid.
+    checked = ScaPlanner(SYSTEM, PlannerParams(certificate_max_boxes=2000))
     local_optima = []
     for q, b, w, alpha in cases:
+        grid = grid_best(q, b, w, alpha)
+        final = checked.plan(q, b, w, alpha)
+        assert final.objective_bps >= grid - 1e3, (q, b, w, alpha, final)
+        assert final.upper_bound_bps >= grid - 1e-6
         result = planner.plan(q, b, w, alpha)
         trace = result.objective_trace_bps
         assert all(t1 >= t0 for t0, t1 in zip(trace, trace[1:])), trace
         assert not result.flagged, result.flagged
         assert result.objective_bps == pytest.approx(weighted_objective_bps(SYSTEM, alpha, result.uav_xy, b, w),
                                                      rel=1e-12, abs=1e-6)
-        gap = result.objective_bps - grid_best(q, b, w, alpha)
+        gap = result.objective_bps - grid
+        assert final.restarted == (final.objective_bps > result.objective_bps)
         if gap < -1e3:
             same = ipopt.plan(q, b, w, alpha)
             assert abs(same.objective_bps - result.objective_bps) <= 1.0, (q, b, w, alpha, result, same)

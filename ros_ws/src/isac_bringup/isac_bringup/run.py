@@ -80,16 +80,6 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
     return path
 
 
-def parse_overrides(items: list[str]) -> dict:
-    overrides = {}
-    for item in items:
-        key, sep, value = item.partition('=')
-        if not sep or '.' not in key:
-            raise ParameterError(f'--set {item!r}: expected SECTION.NAME=VALUE, e.g. planner.alpha=0.8')
-        overrides[key] = yaml.safe_load(value)
-    return overrides
-
-
 def _pump(proc: subprocess.Popen, log, echo: bool, marks: dict[str, threading.Event]) -> None:
     """Copy a child's output to its log, setting the event of each mark that a line carries."""
     for line in proc.stdout:
@@ -294,6 +284,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.lockstep_timeout_s is not None:
             from isac_sim.world import SimNodeParams
             SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
+        from isac_sim.world import parse_overrides
         overrides = parse_overrides(args.set)
         if args.slots is not None:
             overrides['run.slots'] = args.slots

@@ -239,6 +239,16 @@ class PlannerParams(Validated):
     solver: str = spec_field('exact', "Solver of the convex subproblem (30): 'exact' solves its optimality "
                              "conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are "
                              'CasADi NLP solvers', choices=('exact', 'ipopt', 'sqpmethod'))
+    certificate_max_boxes: int = spec_field(0, 'Global check of each slot (isac_planner.certificate): branch and '
+                                            'bound over the feasible disk for an upper bound on the optimum of (17), '
+                                            'at most this many boxes; the gap to the flown point goes to '
+                                            '/diagnostics as optimality_gap_bps, and where it finds a point better by '
+                                            'more than certificate_tolerance_bps, SCA runs again from there. '
+                                            "0: off (the paper's planner)", unit='boxes', low=0, high=1_000_000,
+                                            dynamic=True)
+    certificate_tolerance_bps: float = spec_field(1000.0, 'The global check stops once its bound is within this of '
+                                                  'the best point found (1e-3 Mbit/s)', unit='bit/s',
+                                                  low=0.0, low_open=True, high=1e9, dynamic=True)
     max_prediction_age_slots: int = spec_field(3, "Failsafe: once Bob's newest prediction is more than this many "
                                                'slots old, the planner stops waiting for it, holds position and '
                                                'reports ERROR until a fresh one arrives', unit='slots',

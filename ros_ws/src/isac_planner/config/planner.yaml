@@ -10,6 +10,10 @@ planner_node:
     sca_max_iterations: 20
     # Solver of the convex subproblem (30): 'exact' solves its optimality conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are CasADi NLP solvers; allowed one of 'exact', 'ipopt', 'sqpmethod'
     solver: 'exact'
+    # Global check of each slot (isac_planner.certificate): branch and bound over the feasible disk for an upper bound on the optimum of (17), at most this many boxes; the gap to the flown point goes to /diagnostics as optimality_gap_bps, and where it finds a point better by more than certificate_tolerance_bps, SCA runs again from there. 0: off (the paper's planner) [boxes]; allowed [0, 1000000]; may be changed while running
+    certificate_max_boxes: 0
+    # The global check stops once its bound is within this of the best point found (1e-3 Mbit/s) [bit/s]; allowed (0, 1e+09]; may be changed while running
+    certificate_tolerance_bps: 1000.0
     # Failsafe: once Bob's newest prediction is more than this many slots old, the planner stops waiting for it, holds position and reports ERROR until a fresh one arrives [slots]; allowed [1, 100000]; may be changed while running
     max_prediction_age_slots: 3
     # Longest Eve path accepted on /isac/eve/path (a longer one is refused before it is read; the simulator sends run.slots + 1 poses) [poses]; allowed [1, 10000000]

@@ -64,6 +64,9 @@ class PlannerNode(SlotNode):
         if params.alpha != self.params.alpha:
             self.get_logger().info(f'alpha {self.params.alpha:g} -> {params.alpha:g} from the next slot on')
         self.params = params
+        # The global check's settings are read by the core each slot; the solver is not dynamic,
+        # so the NLP built at configure stays valid.
+        self.planner.params = params
         self._release()  # a larger or smaller failsafe age may decide a waiting slot
 
 
@@ -146,6 +149,9 @@ class PlannerNode(SlotNode):
             figures.update(solve_time_s=result.solve_time_s, iterations=result.iterations, status=result.status,
                            predicted_rate_bob_bps=float(rate_bob), predicted_rate_eve_bps=float(rate_eve),
                            predicted_secrecy_bps=float(secrecy), start_projected=result.start_projected)
+            if self.params.certificate_max_boxes > 0:
+                figures.update(optimality_gap_bps=result.optimality_gap_bps, upper_bound_bps=result.upper_bound_bps,
+                               certified=result.certified, restarted=result.restarted)
             if result.flagged:
                 self._warn('solver_flagged', f'slot {slot}: ' + '; '.join(result.flagged))
                 reason = result.flagged[-1]

@@ -23,6 +23,7 @@ import numpy as np
 
 from isac_common.params import PlannerParams, SystemParams
 
+from .certificate import GlobalBound
 from .geometry import is_feasible, project_feasible_xy
 from .subproblem import ExactSubproblem
 
@@ -46,10 +47,27 @@ class PlanResult:
     solve_time_s: float
     start_projected: bool = False
     flagged: list[str] = field(default_factory=list)
+    # With the global check on (certificate_max_boxes > 0): no feasible point has a higher (17)
+    # than upper_bound_bps; restarted: SCA ran again from the check's better point (the trace is
+    # the paper's first pass, sca_objective_bps its end).
+    upper_bound_bps: float = math.nan
+    certified: bool = False
+    restarted: bool = False
+    sca_objective_bps: float = math.nan
+
+    final_objective_bps: float = math.nan
 
     @property
     def objective_bps(self) -> float:
-        return max(self.objective_trace_bps)
+        """(17) at uav_xy."""
+        return self.final_objective_bps if self.restarted else max(self.objective_trace_bps)
+
+    @property
+    def optimality_gap_bps(self) -> float:
+        """How far the flown point may be below the global optimum (NaN with the check off)."""
+        if math.isnan(self.upper_bound_bps):
+            return math.nan
+        return max(self.upper_bound_bps - self.objective_bps, 0.0)
 
 
 def solver_rate(snr_ref: float, bandwidth_hz: float, altitude_m: float, dist_sq):
@@ -118,6 +136,8 @@ class ScaPlanner:
         self._gamma_bob, self._gamma_eve = float(system.snr_ref_bob), float(system.snr_ref_eve)
         self._radius = float(system.step_m)
         self._area = (float(system.area_x_m), float(system.area_y_m))
+        self._bound = GlobalBound(system.altitude_m, system.bandwidth_hz, system.snr_ref_bob, system.snr_ref_eve,
+                                  system.step_m, system.area_x_m, system.area_y_m)
 
     def _objective(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float], alpha: float) -> float:
         """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
@@ -168,9 +188,36 @@ class ScaPlanner:
         start_projected = start != prev
         bob = (float(bob_xy[0]), float(bob_xy[1]))
         eve = (float(eve_xy[0]), float(eve_xy[1]))
+        best, trace, iterations, status, flagged = self._sca(start, start, bob, eve, alpha)
+        sca_value = max(trace)
+        upper, certified, restarted, final = math.nan, False, False, math.nan
+        if self.params.certificate_max_boxes > 0:
+            tolerance = self.params.certificate_tolerance_bps
+            bound = self._bound.bound(start, bob, eve, alpha, tolerance, self.params.certificate_max_boxes,
+                                      known=best)
+            upper, certified = bound.upper_bps, bound.certified
+            if bound.best_bps > sca_value + tolerance:
+                # The paper's SCA stopped at a local optimum: SCA again from the better point.
+                again, again_trace, _, _, again_flagged = self._sca(start, bound.best_xy, bob, eve, alpha)
+                flagged += [f'restart: {text}' for text in again_flagged]
+                restarted, best, final = True, again, max(again_trace)
+        best_xy = np.array(best)
+        if not is_feasible(best_xy, start, radius, area_x, area_y):
+            raise RuntimeError(f'planner produced an infeasible point {best_xy.tolist()}')  # a bug, never input
+        return PlanResult(uav_xy=best_xy, objective_trace_bps=trace, iterations=iterations, status=status,
+                          solve_time_s=time.perf_counter() - started, start_projected=start_projected,
+                          flagged=flagged, upper_bound_bps=upper, certified=certified, restarted=restarted,
+                          sca_objective_bps=sca_value, final_objective_bps=final)
+
+    def _sca(self, start: tuple[float, float], initial: tuple[float, float], bob: tuple[float, float],
+             eve: tuple[float, float], alpha: float) -> tuple[tuple[float, float], list[float], int, str, list[str]]:
+        """The paper's SCA over disk(start) ∩ area from the feasible point ``initial``: the best
+        point, the objective trace, iterations, status and what was flagged."""
+        area_x, area_y = self._area
+        radius = self._radius
         exact = self._solver is None
-        best = start
-        trace = [self._objective(*start, bob, eve, alpha)]
+        best = initial
+        trace = [self._objective(*initial, bob, eve, alpha)]
         flagged: list[str] = []
         status = 'max_iterations'
         iterations = 0
@@ -203,9 +250,4 @@ class ScaPlanner:
             if abs(trace[-1] - trace[-2]) <= self.params.sca_tolerance_bps:
                 status = 'converged'
                 break
-        best_xy = np.array(best)
-        if not is_feasible(best_xy, start, radius, area_x, area_y):
-            raise RuntimeError(f'planner produced an infeasible point {best_xy.tolist()}')  # a bug, never input
-        return PlanResult(uav_xy=best_xy, objective_trace_bps=trace, iterations=iterations, status=status,
-                          solve_time_s=time.perf_counter() - started, start_projected=start_projected,
-                          flagged=flagged)
+        return best, trace, iterations, status, flagged

@@ -1,7 +1,7 @@
 """isac-reproduce: the paper's Section V results (Figs. 2-5) from batch Monte-Carlo runs.
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
-                   [--scenario FILE] [--seed S]
+                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -26,7 +26,7 @@ from isac_common.params import ParameterError
 
 from .batch import Job, run_batch
 from .engine import Engine, EngineError
-from .world import default_scenario_path, load_scenario
+from .world import default_scenario_path, load_scenario, parse_overrides
 
 ALPHAS = (0.0, 0.2, 0.5, 0.8, 1.0)
 NOISE_RATIOS = (1.0, 2.0, 3.0, 5.0, 10.0)
@@ -42,7 +42,13 @@ def noise_eve_dbm_for(ratio: float, noise_bob_dbm: float) -> float:
     return noise_bob_dbm - 10.0 * math.log10(ratio)
 
 
-def build_jobs(scenario_path: str, runs: int, slots: int, seed: int, noise_bob_dbm: float) -> list[Job]:
+# What the figures set per run: --set may not change them.
+FIGURE_PARAMETERS = ('planner.alpha', 'run.seed', 'run.slots', 'system.noise_eve_dbm')
+
+
+def build_jobs(scenario_path: str, runs: int, slots: int, seed: int, noise_bob_dbm: float,
+               extra: dict | None = None) -> list[Job]:
+    """Every run of the figures; ``extra`` (from --set) goes into every run's overrides."""
     jobs = []
     for alpha in ALPHAS:
         for k in range(runs):
@@ -57,7 +63,7 @@ def build_jobs(scenario_path: str, runs: int, slots: int, seed: int, noise_bob_d
         jobs.append(Job(('zero', ratio, 0), scenario_path,
                         {'planner.alpha': 0.5, 'run.seed': seed, 'run.slots': slots,
                          'system.noise_eve_dbm': noise_eve_dbm_for(ratio, noise_bob_dbm)}))
-    return jobs
+    return [Job(job.key, job.scenario_path, {**(extra or {}), **job.overrides}) for job in jobs]
 
 
 def _pooled(results, kind, value, field, runs):
@@ -99,6 +105,10 @@ def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
         rs = _pooled(results, key[0], key[1], 'secrecy_bps', runs) / 1e6
         per_ratio[r] = {'mean_secrecy_mbps': float(np.mean(rs)), 'fraction_positive_secrecy': float(np.mean(rs > 0))}
     zero = {r: float(np.max(results[('zero', r, 0)]['secrecy_bps'])) for r in ZERO_SEARCH_RATIOS}
+    # The planner's global check (planner.certificate_max_boxes > 0): the largest gap between a
+    # flown point and the bound on (17), over every slot of every run.
+    gaps = np.concatenate([arrays['optimality_gap_bps'] for arrays in results.values()])
+    largest_gap = float(np.nanmax(gaps)) if np.any(np.isfinite(gaps)) else None
     first_zero = next((r for r in ZERO_SEARCH_RATIOS if zero[r] == 0.0), None)
     errors = np.stack([results[('alpha', 0.5, k)]['tracking_error_m'] for k in range(runs)])
     rmse = np.sqrt(np.nanmean(errors ** 2, axis=0))
@@ -151,7 +161,8 @@ def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
     ]
     return {'per_alpha': {f'{k:g}': v for k, v in per_alpha.items()},
             'per_noise_ratio': {f'{k:g}': v for k, v in per_ratio.items()},
-            'zero_secrecy_ratio': first_zero, 'rmse_per_slot_m': rmse.tolist(), 'claims': claims}
+            'zero_secrecy_ratio': first_zero, 'rmse_per_slot_m': rmse.tolist(), 'claims': claims,
+            'largest_optimality_gap_bps': largest_gap}
 
 
 def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analysis: dict, dt: float) -> None:
@@ -226,7 +237,11 @@ def results_markdown(analysis: dict, meta: dict) -> str:
     for r, v in analysis['per_noise_ratio'].items():
         lines.append(f"| {r} | {v['mean_secrecy_mbps']:.3f} | {v['fraction_positive_secrecy']:.0%} |")
     lines += ['', f"First searched ratio at which the secrecy rate stays zero for the whole run: "
-                  f"{analysis['zero_secrecy_ratio']}", '', '## The paper\'s claims', '',
+                  f"{analysis['zero_secrecy_ratio']}", '']
+    if analysis['largest_optimality_gap_bps'] is not None:
+        lines += [f"Largest gap between a flown point and the planner's global bound on (17), over every slot: "
+                  f"{analysis['largest_optimality_gap_bps']:.0f} bit/s", '']
+    lines += ['## The paper\'s claims', '',
               '| claim | holds here | measured |', '|---|---|---|']
     for c in analysis['claims']:
         lines.append(f"| {c['claim']} | {'yes' if c['holds'] else '**no**'} | `{json.dumps(c['measured'])}` |")
@@ -246,6 +261,8 @@ def main(argv: list[str] | None = None) -> int:
                         help='run on this existing Dask cluster instead of a local one')
     parser.add_argument('--scenario', type=pathlib.Path, default=None, help='scenario YAML (default: paper default)')
     parser.add_argument('--seed', type=int, default=1, help='seed of run 0; run k uses seed + k')
+    parser.add_argument('--set', action='append', default=[], metavar='SECTION.NAME=VALUE',
+                        help='change a parameter of every run (not ' + ', '.join(FIGURE_PARAMETERS) + ')')
     args = parser.parse_args(argv)
     scale = QUICK if args.quick else DEFAULTS
     runs = args.runs if args.runs is not None else scale['runs']
@@ -256,13 +273,17 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         engine = Engine(workers=args.workers, scheduler=args.scheduler)
+        extra = parse_overrides(args.set)
+        for name in extra:
+            if name in FIGURE_PARAMETERS:
+                raise ParameterError(f'--set {name}: isac-reproduce sets it per figure')
         scenario_path = str(args.scenario or default_scenario_path())
-        base = load_scenario(scenario_path, {'run.slots': slots})
+        base = load_scenario(scenario_path, {**extra, 'run.slots': slots})
     except (ParameterError, FileNotFoundError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm)
+    jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm, extra)
     print(f'{len(jobs)} runs of {slots} slots on {engine.describe()} -> {args.out}', file=sys.stderr)
     started = time.monotonic()
     try:

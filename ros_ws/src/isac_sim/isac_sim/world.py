@@ -253,6 +253,21 @@ def scenario_data(path: str | pathlib.Path | None = None, overrides: dict | None
     return data
 
 
+def parse_overrides(items: list[str]) -> dict:
+    """``--set SECTION.NAME=VALUE`` items (run, isac-reproduce) as dotted overrides, each value
+    read as YAML (``0.8``, ``[1, 2]``, ``true``)."""
+    overrides = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        if not sep or '.' not in key:
+            raise ParameterError(f'--set {item!r}: expected SECTION.NAME=VALUE, e.g. planner.alpha=0.8')
+        try:
+            overrides[key] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ParameterError(f'--set {item!r}: the value is not valid YAML') from None
+    return overrides
+
+
 def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> Scenario:
     path = pathlib.Path(path) if path else default_scenario_path()
     return scenario_from_dict(scenario_data(path, overrides), name=str(path))
