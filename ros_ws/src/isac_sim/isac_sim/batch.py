@@ -32,6 +32,17 @@ class Job:
     overrides: dict = field(default_factory=dict)
 
 
+def report_stop(runs_dir: pathlib.Path, error: Exception | None = None) -> int:
+    """What a batch command says and returns when it was stopped (Ctrl-C: 130) or its engine
+    failed (1): the finished runs are kept, and the same command resumes."""
+    kept = f'the finished runs are kept in {runs_dir}; the same command resumes'
+    if error is None:
+        print(f'\ninterrupted: {kept}', file=sys.stderr)
+        return 130
+    print(f'error: {error}; {kept}', file=sys.stderr)
+    return 1
+
+
 def slot_arrays(record: RunRecord) -> dict[str, np.ndarray]:
     """What the figures keep of a run: every per-slot array."""
     arrays = {name: getattr(record, name) for name in RECORD_FIELDS}

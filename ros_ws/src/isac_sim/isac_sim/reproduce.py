@@ -24,7 +24,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from .batch import Job, run_batch
+from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from .world import default_scenario_path, load_scenario, parse_overrides
 
@@ -290,12 +290,9 @@ def main(argv: list[str] | None = None) -> int:
         results, run_times = run_batch(jobs, args.workers, label='isac-reproduce', cache_dir=args.out / 'runs',
                                        engine=engine)
     except KeyboardInterrupt:
-        print(f'\ninterrupted: the finished runs are kept in {args.out / "runs"}; the same command resumes',
-              file=sys.stderr)
-        return 130
+        return report_stop(args.out / 'runs')
     except EngineError as exc:
-        print(f'error: {exc}; the finished runs are kept in {args.out / "runs"}', file=sys.stderr)
-        return 1
+        return report_stop(args.out / 'runs', exc)
     wall = time.monotonic() - started
     analysis = analyse(results, runs, slots, base.tracker.tracking_period_slots)
     computed = len(run_times)  # runs loaded from an earlier, stopped batch took no time here

@@ -41,7 +41,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from .batch import Job, run_batch, run_job
+from .batch import Job, report_stop, run_batch, run_job
 from .engine import Engine, EngineError
 from .loop import RunRecord
 from .world import default_scenario_path, load_scenario, read_scenario_file, short
@@ -346,12 +346,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         meta = run_sweep(sweep, args.out, engine, table=args.table)
     except KeyboardInterrupt:
-        print(f'\ninterrupted: the finished runs are kept in {args.out / "runs"}; the same command resumes',
-              file=sys.stderr)
-        return 130
+        return report_stop(args.out / 'runs')
     except EngineError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 1
+        return report_stop(args.out / 'runs', exc)
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
