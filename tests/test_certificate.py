@@ -15,9 +15,7 @@ from test_sca import grid_best, random_instance
 
 SYSTEM = SystemParams()
 TOLERANCE = 1000.0  # 1e-3 Mbit/s
-# Enough for every instance here: with Bob and Eve a few metres apart and alpha near 0.5 the two
-# rates nearly cancel, the objective is flat, and the per-term bounds need about 2500 boxes.
-BOXES = 10_000
+BOXES = 2000  # the README's setting; the most any instance here needs is about 150
 
 
 @pytest.fixture(scope='module')
@@ -58,11 +56,21 @@ def test_the_bound_is_never_below_a_dense_grid_optimum_and_certifies_global_sca_
     assert global_points >= 490 and certified == global_points
 
 
+def test_where_bob_and_eve_nearly_cancel_the_second_order_bound_certifies_in_few_boxes(bound):
+    # Bob and Eve 2.6 m apart, alpha near 0.5: the two rates nearly cancel and the objective is
+    # flat. The per-term bound alone needed about 2 500 boxes here; with the second-order one,
+    # far fewer.
+    q, b, w, alpha = instances(500, seed=11)[372]
+    assert np.linalg.norm(b - w) < 3.0 and 0.5 < alpha < 0.6
+    got = bound.bound(tuple(np.clip(q, 0, 1000)), tuple(b), tuple(w), alpha, TOLERANCE, BOXES)
+    assert got.certified and got.boxes < 500, got
+
+
 def test_more_boxes_never_loosen_the_bound(bound):
     for q, b, w, alpha in instances(60, seed=3):
         start = tuple(np.clip(q, 0, 1000))
         uppers = [bound.bound(start, tuple(b), tuple(w), alpha, 1e-9, boxes).upper_bps for boxes in (1, 10, 100, 1000)]
-        assert all(u1 <= u0 + 1e-9 for u0, u1 in zip(uppers, uppers[1:])), uppers
+        assert all(u1 <= u0 + 1e-12 * abs(u0) for u0, u1 in zip(uppers, uppers[1:])), uppers
 
 
 def test_the_planner_restarts_sca_where_the_bound_finds_a_better_point():

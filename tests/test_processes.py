@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import time
@@ -33,10 +34,22 @@ def exe(package, name):
 @pytest.fixture(scope='module')
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp('runs')
+    # Every node of this run also profiles its spin loop (ISAC_PROFILE_DIR): checked below.
+    env = {**os.environ, 'ISAC_PROFILE_DIR': str(out / 'profiles')}
     result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(out), '--slots', str(SLOTS)],
-                            capture_output=True, text=True, timeout=600, env=os.environ)
+                            capture_output=True, text=True, timeout=600, env=env)
     assert result.returncode == 0, result.stdout + result.stderr
     return out / 'latest'
+
+
+def test_isac_profile_dir_leaves_a_readable_profile_of_every_node(run_dir):
+    import pstats
+    profiles = sorted((run_dir.parent / 'profiles').glob('*.prof'))
+    names = sorted(p.name.rsplit('-', 1)[0] for p in profiles)
+    assert names == ['planner_node', 'recorder', 'sensing_node', 'sim_node', 'tracker_node'], names
+    planner = pstats.Stats(str(next(p for p in profiles if p.name.startswith('planner_node'))))
+    functions = {(pathlib.Path(file).name, name) for file, _, name in planner.stats}
+    assert ('planner_node.py', 'process') in functions and ('sca.py', 'plan') in functions
 
 
 def test_run_finishes_and_every_process_exits_cleanly(run_dir):

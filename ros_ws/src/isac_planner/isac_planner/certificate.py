@@ -8,8 +8,10 @@ through the disk: |b - c| - r and |w - c| + r). Boxes are split in two along the
 the one with the highest bound first; each box's centre, projected onto the feasible set, gives a
 feasible value. The search stops when the best bound is within ``tolerance_bps`` of the best value
 (a certificate: no feasible point beats the best by more) or after ``max_boxes`` boxes (then the
-bound stands as it is, honestly larger). The bound of a box only shrinks with it (first order in
-its size), so near a flat optimum many boxes stay open: hence the cap.
+bound stands as it is, honestly larger). That bound is first order in the box's size and loose
+where the two rates nearly cancel (Bob and Eve a few metres apart, alpha near 0.5); a second bound
+(the value and gradient at the box's centre plus a bound on the Hessian over the box, second order
+in its size) takes over there, and each box keeps the smaller of the two.
 
 Plain floats (isac_planner.subproblem explains why). Core code: no rclpy.
 """
@@ -61,15 +63,58 @@ class GlobalBound:
         d_bob_c = math.hypot(bx - cx, by - cy)
         d_eve_c = math.hypot(ex - cx, ey - cy)
         d_bob_floor = max(d_bob_c - radius, 0.0) ** 2
+        d_bob_ceiling = (d_bob_c + radius) ** 2
+        d_eve_floor = max(d_eve_c - radius, 0.0) ** 2
         d_eve_ceiling = (d_eve_c + radius) ** 2
 
+        h2, coef, g_bob, g_eve = self._h2, self._coef, self._gamma_bob, self._gamma_eve
+        w_bob, w_eve = coef * alpha, coef * (1.0 - alpha)
+
+        def slope(gamma: float, s: float) -> float:
+            """dR/ds of R(s) = log(1 + gamma / (H^2 + s)), per nat (R falls with s)."""
+            a = h2 + s
+            return -gamma / (a * (a + gamma))
+
+        def curvature(gamma: float, s: float) -> float:
+            """d2R/ds2 (> 0, falling with s)."""
+            a = h2 + s
+            return gamma * (2.0 * a + gamma) / (a * a * (a + gamma) ** 2)
+
         def upper(x0: float, x1: float, y0: float, y1: float) -> float:
+            # First bound: each rate at its best distance over the box.
             near_x = bx - min(max(bx, x0), x1)
             near_y = by - min(max(by, y0), y1)
             far_x = max(ex - x0, x1 - ex)
             far_y = max(ey - y0, y1 - ey)
-            return self.value(max(near_x * near_x + near_y * near_y, d_bob_floor),
-                              min(far_x * far_x + far_y * far_y, d_eve_ceiling), alpha)
+            s_bob_min = max(near_x * near_x + near_y * near_y, d_bob_floor)
+            s_eve_max = min(far_x * far_x + far_y * far_y, d_eve_ceiling)
+            monotone = self.value(s_bob_min, s_eve_max, alpha)
+            # Second bound, for where the two rates nearly cancel (the first is loose there): the
+            # value and gradient at the box's centre m plus the Hessian's largest eigenvalue over
+            # the box, M: f(q) <= f(m) + grad f(m) . (q - m) + M+ rho^2 / 2 for |q - m| <= rho.
+            # grad R(|q - p|^2) = 2 R'(s) (q - p); its Hessian's eigenvalues are 2 R'(s) and
+            # 2 R'(s) + 4 R''(s) s. R' < 0 rises to 0 with s, R'' > 0 falls: over s in
+            # [s_min, s_max], Bob's is at most 2 R'(s_max) + 4 R''(s_min) s_max, and minus Eve's
+            # at most -2 R'(s_min).
+            mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+            ubx, uby, uex, uey = mx - bx, my - by, mx - ex, my - ey
+            s_bob, s_eve = ubx * ubx + uby * uby, uex * uex + uey * uey
+            kb, ke = 2.0 * w_bob * slope(g_bob, s_bob), 2.0 * w_eve * slope(g_eve, s_eve)
+            gx, gy = kb * ubx - ke * uex, kb * uby - ke * uey
+            # The linear term's largest value over the box, and over the disk (which holds every
+            # feasible point): near an optimum on the circle the gradient points out of the disk,
+            # and the disk's bound is then second order in the box's distance from the circle.
+            linear = min(abs(gx) * 0.5 * (x1 - x0) + abs(gy) * 0.5 * (y1 - y0),
+                         gx * (cx - mx) + gy * (cy - my) + math.hypot(gx, gy) * radius)
+            fx, fy = max(bx - x0, x1 - bx), max(by - y0, y1 - by)
+            s_bob_max = min(fx * fx + fy * fy, d_bob_ceiling)
+            cx_, cy_ = ex - min(max(ex, x0), x1), ey - min(max(ey, y0), y1)
+            s_eve_min = max(cx_ * cx_ + cy_ * cy_, d_eve_floor)
+            hessian = (w_bob * (2.0 * slope(g_bob, s_bob_max) + 4.0 * curvature(g_bob, s_bob_min) * s_bob_max)
+                       - w_eve * 2.0 * slope(g_eve, s_eve_min))
+            rho_sq = 0.25 * ((x1 - x0) ** 2 + (y1 - y0) ** 2)
+            second = self.value(s_bob, s_eve, alpha) + linear + 0.5 * max(hessian, 0.0) * rho_sq
+            return min(monotone, second)
 
         def feasible_value(point: tuple[float, float]) -> tuple[tuple[float, float], float]:
             px, py = project_feasible_xy(point, center, radius, area_x, area_y)
@@ -98,7 +143,9 @@ class GlobalBound:
                 if gap_x * gap_x + gap_y * gap_y > radius * radius:
                     continue
                 boxes += 1
-                u = upper(*half)
+                # A half lies in its parent: the parent's bound holds for it too (and keeps the
+                # bound from growing as boxes split, the two bounds' centres moving).
+                u = min(upper(*half), -neg_upper)
                 if u <= best:
                     continue  # nothing in it beats the best: the bound below holds without it
                 point, value = feasible_value((0.5 * (hx0 + hx1), 0.5 * (hy0 + hy1)))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import re
+import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Sequence
 
@@ -78,14 +79,15 @@ def _chunks(items: Sequence[Any], size: int) -> Iterable[Sequence[Any]]:
 
 
 def connect(engine: Engine):
-    """A Dask client: to the scheduler named, or to a new LocalCluster on loopback only."""
+    """A Dask client and the LocalCluster it owns (None on an existing cluster): to the scheduler
+    named, or to a new LocalCluster on loopback only."""
     try:
         from distributed import Client, LocalCluster
     except ImportError as exc:  # pragma: no cover - installed by make setup
         raise EngineError(f'Dask is not installed ({exc}); run make setup, or use one worker') from exc
     if engine.scheduler:
         try:
-            return Client(engine.scheduler, timeout=CONNECT_TIMEOUT_S)
+            return Client(engine.scheduler, timeout=CONNECT_TIMEOUT_S), None
         except (OSError, TimeoutError) as exc:
             raise EngineError(f'cannot reach the Dask scheduler at {engine.scheduler} within '
                               f'{CONNECT_TIMEOUT_S:g} s: {exc}') from None
@@ -93,9 +95,7 @@ def connect(engine: Engine):
     # (it would need bokeh, and a port), and Dask's own logging kept to errors.
     cluster = LocalCluster(n_workers=engine.workers, threads_per_worker=1, processes=True, host='127.0.0.1',
                            dashboard_address=None, silence_logs=logging.ERROR)
-    client = Client(cluster)
-    client._isac_cluster = cluster  # closed with the client (see run_tasks)
-    return client
+    return Client(cluster), cluster
 
 
 def run_tasks(task: Callable[[Any], Any], jobs: Sequence[Any], engine: Engine,
@@ -109,9 +109,15 @@ def run_tasks(task: Callable[[Any], Any], jobs: Sequence[Any], engine: Engine,
             on_result(job, task(job))
         return
     from distributed import as_completed
-    client = connect(engine)
+    client, cluster = connect(engine)
     try:
-        workers = engine.workers if engine.scheduler is None else max(1, len(client.scheduler_info()['workers']))
+        workers = engine.workers
+        if engine.scheduler is not None:
+            workers = len(client.scheduler_info()['workers'])
+            if not workers:
+                print(f'{engine.describe()} has no workers yet: the runs wait for the first to join',
+                      file=sys.stderr)
+            workers = max(1, workers)
         size = engine.batch_runs or batch_size(len(jobs), workers)
         # pure=False: a batch is never taken for another with the same arguments from a cache.
         futures = [client.submit(_run_batch, task, list(batch), pure=False) for batch in _chunks(jobs, size)]
@@ -126,7 +132,6 @@ def run_tasks(task: Callable[[Any], Any], jobs: Sequence[Any], engine: Engine,
         finally:
             client.cancel(futures)
     finally:
-        cluster = getattr(client, '_isac_cluster', None)
         client.close()
         if cluster is not None:
             cluster.close()
