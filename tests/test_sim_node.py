@@ -131,3 +131,19 @@ def test_bad_scenario_file_is_refused_by_name(tmp_path):
         bad.write_text('run: {slots: -1}\n')
         with pytest.raises(ParameterError, match="'slots' = -1"):
             sim(ctx, bad)
+
+
+def test_malformed_diagnostics_are_counted_and_the_loop_goes_on(tmp_path):
+    from rclpy.serialization import serialize_message
+    whole = serialize_message(diagnostics('planner_node', 1))
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=0.2) as (node, _, _, executor):
+        hostile = Node('hostile', context=node.context)
+        diag = hostile.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        spin_until(executor, lambda: diag.get_subscription_count() > 0)
+        # Raw CDR from outside: cut short, the encapsulation header only, and a frame_id whose
+        # length (the 4 bytes after the stamp) runs far beyond the message.
+        for data in (whole[: len(whole) // 2], whole[:4], whole[:12] + b'\xff\xff\xff\x7f' + whole[16:]):
+            diag.publish(data)
+        spin_until(executor, lambda: node.malformed_diagnostics >= 3 and node.finished)
+        assert node.malformed_diagnostics == 3
+        hostile.destroy_node()
