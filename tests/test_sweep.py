@@ -235,3 +235,21 @@ def test_the_shipped_example_sweep_is_valid():
     loaded = load_sweep(TOP / 'sweeps' / 'power_alpha.yaml')
     assert list(loaded.axes) == ['system.tx_power_dbm', 'planner.alpha'] and len(loaded.jobs()) == 99
     assert os.path.basename(loaded.scenario_path) == 'paper_default.yaml'
+
+
+def test_an_axis_of_names_sweeps_and_plots_on_categorical_positions(tmp_path):
+    # planner.solver takes names: the exact subproblem and IPOPT's give the same runs to round-off.
+    spec = write_spec(tmp_path, {**SMALL, 'slots': 20, 'axes': {'planner.solver': ['exact', 'ipopt'],
+                                                                'planner.alpha': [0.3, 0.7]}})
+    result = sweep(spec, tmp_path / 'out', '--in-process')
+    assert result.returncode == 0, result.stderr
+    meta = json.loads((tmp_path / 'out' / 'sweep.json').read_text())
+    assert 'plots/mean_secrecy_mbps_vs_planner.solver.png' in meta['plots']
+    for name in meta['plots']:
+        assert (tmp_path / 'out' / name).stat().st_size > 10_000
+    import csv
+    rows = list(csv.DictReader(open(tmp_path / 'out' / 'runs.csv')))
+    by_solver = {}
+    for row in rows:
+        by_solver.setdefault(row['planner.solver'], []).append(float(row['mean_secrecy_mbps']))
+    np.testing.assert_allclose(by_solver['exact'], by_solver['ipopt'], rtol=1e-6)

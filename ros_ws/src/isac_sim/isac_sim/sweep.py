@@ -259,6 +259,10 @@ def write_table(out: pathlib.Path, rows: list[dict], table: str) -> pathlib.Path
     return path
 
 
+def _text(value: Any) -> str:
+    return f'{value:g}' if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+
+
 def write_plots(out: pathlib.Path, sweep: Sweep, rows: list[dict]) -> list[pathlib.Path]:
     """Each metric against each axis with its 95 % interval; one line per value of the next axis
     (the other axes and the seeds pooled)."""
@@ -279,16 +283,19 @@ def write_plots(out: pathlib.Path, sweep: Sweep, rows: list[dict]) -> list[pathl
                                        if r[axis] == x and (other is None or r[other] == value)])
                     mean, low, high = _ci95(picked)
                     xs.append(x), means.append(mean), lows.append(low), highs.append(high)
-                if all(isinstance(x, (int, float)) for x in xs):
-                    line, = ax.plot(xs, means, marker='o', label=f'{other} = {value:g}' if other else metric)
+                label = f'{other} = {_text(value)}' if other else metric
+                if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):
+                    line, = ax.plot(xs, means, marker='o', label=label)
                     if not np.all(np.isnan(lows)):
                         ax.fill_between(xs, lows, highs, color=line.get_color(), alpha=0.15)
-                else:  # non-numeric axis values (a vector, a name): categorical positions
-                    ax.plot(range(len(xs)), means, marker='o', label=f'{other} = {value}' if other else metric)
-                    ax.set_xticks(range(len(xs)), [str(x) for x in xs])
+                else:  # values that are not numbers (a solver's name): categorical positions
+                    line, = ax.plot(range(len(xs)), means, marker='o', label=label)
+                    if not np.all(np.isnan(lows)):
+                        ax.fill_between(range(len(xs)), lows, highs, color=line.get_color(), alpha=0.15)
+                    ax.set_xticks(range(len(xs)), [_text(x) for x in xs])
             path = plots / f'{metric}_vs_{axis}.png'
             finish(fig, ax, path, xlabel=axis, ylabel=METRIC_LABELS[metric], legend=other is not None,
-                   title=f'{metric} vs {axis} ({len(sweep.seeds)} seed(s) a point; band: 95 % CI)')
+                   title=f'{len(sweep.seeds)} seed(s) a point; band: 95 % CI')
             written.append(path)
     return written
 
