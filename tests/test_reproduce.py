@@ -23,7 +23,7 @@ def quick(tmp_path_factory):
     result = subprocess.run([str(EXE), '--out', str(out), '--quick', '--workers', '2'], capture_output=True,
                             text=True, timeout=600, env=os.environ)
     assert result.returncode == 0, result.stderr
-    assert '36/36 runs' in result.stderr  # the progress bar got to the end
+    assert '42/42 runs' in result.stderr  # the progress bar got to the end
     return out, json.loads((out / 'results.json').read_text())
 
 
@@ -137,7 +137,7 @@ def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     proc = subprocess.Popen([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '1'], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=os.environ)
     for line in proc.stderr:
-        if '/36 runs' in line and int(line.split('] ')[1].split('/')[0]) >= 4:
+        if '/42 runs' in line and int(line.split('] ')[1].split('/')[0]) >= 4:
             break
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
@@ -147,8 +147,8 @@ def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     result = subprocess.run([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '2'], capture_output=True,
                             text=True, timeout=600, env=os.environ)
     assert result.returncode == 0, result.stderr
-    assert f'{saved} of 36 runs loaded' in result.stderr
-    assert json.loads((tmp_path / 'results.json').read_text())['meta']['runs_computed'] == 36 - saved
+    assert f'{saved} of 42 runs loaded' in result.stderr
+    assert json.loads((tmp_path / 'results.json').read_text())['meta']['runs_computed'] == 42 - saved
 
 
 def test_set_reaches_every_run_and_the_global_check_reports_its_largest_gap(tmp_path):
@@ -159,3 +159,18 @@ def test_set_reaches_every_run_and_the_global_check_reports_its_largest_gap(tmp_
     gap = results['largest_optimality_gap_bps']
     assert gap is not None and 0.0 <= gap < 1e6
     assert f'global bound on (17), over every slot: {gap:.0f} bit/s' in (tmp_path / 'results.md').read_text()
+
+
+def test_a_filter_assuming_half_or_twice_the_true_noise_is_over_or_under_confident(quick):
+    out, results = quick
+    mismatch = results['filter_noise_mismatch']
+    assert list(mismatch) == ['0.5', '1', '2']
+    nees = [mismatch[f]['mean_nees'] for f in mismatch]
+    # Assuming less noise than there is shrinks P: the errors look larger against it, and the
+    # other way round. (The matched filter's mean is above 4 at this scale: Bob's turn at slot
+    # 75 is no part of the model; its median is near 4.)
+    assert nees[0] > nees[1] > nees[2] > 0
+    assert 2.0 < mismatch['1']['median_nees'] < 6.0
+    assert all(0 < mismatch[f]['tracking_rmse_m'] < 20 for f in mismatch)
+    text = (out / 'results.md').read_text()
+    assert '## The filter against the truth (alpha = 0.5)' in text and '| 0.5 |' in text

@@ -140,3 +140,26 @@ def test_a_long_value_is_never_echoed_in_full(tmp_path):
     path.write_text('name: ' + 'x' * 5000 + '\n')
     with pytest.raises(ParameterError, match="'name' = 'xxxx"):
         load_scenario(path)
+
+
+def test_the_truth_keeps_its_own_noise_when_the_filter_assumes_another():
+    from isac_sim.world import World
+    from isac_tracker.ekf import process_noise
+
+    def bob_path(overrides):
+        world = World(load_scenario(None, {'run.slots': 50, 'run.seed': 4, **overrides}))
+        path = []
+        for _ in range(50):
+            path.append(world.observe().bob_state)
+            world.advance(None)
+        return np.array(path)
+
+    default = bob_path({})
+    # The paper's truth is what the default filter assumes, to the bit.
+    np.testing.assert_array_equal(World(load_scenario()).__dict__['_q_std'],
+                                  np.sqrt(np.diag(process_noise(load_scenario().tracker))))
+    np.testing.assert_array_equal(bob_path({'tracker.sigma_x_m': 2.0, 'tracker.sigma_vx_mps': 0.1}), default)
+    noisier = bob_path({'run.bob_position_noise_std_m': 2.0})
+    assert not np.array_equal(noisier, default)
+    steps = np.diff(noisier[:, [0, 2]] - default[:, [0, 2]], axis=0)  # the extra position noise
+    assert 0.5 < np.std(steps) < 1.5

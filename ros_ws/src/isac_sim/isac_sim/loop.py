@@ -22,7 +22,8 @@ from isac_tracker.ekf import BobTracker
 from .world import Scenario, World
 
 RECORD_FIELDS = ('uav_xy', 'bob_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
-                 'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations', 'optimality_gap_bps')
+                 'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations', 'optimality_gap_bps',
+                 'nees')
 
 
 @dataclass
@@ -43,6 +44,7 @@ class RunRecord:
     solve_time_s: np.ndarray
     sca_iterations: np.ndarray
     optimality_gap_bps: np.ndarray  # NaN unless planner.certificate_max_boxes > 0
+    nees: np.ndarray  # (x - x_hat)^T P^-1 (x - x_hat) of the filtered 4-d state; NaN before the track starts
 
     @property
     def tracking_error_m(self) -> np.ndarray:
@@ -63,7 +65,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                              predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m), scenario.sensing)
         outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback)
         eve_next = scenario.eve_xy(n + 1)
-        gap = math.nan
+        gap = nees = math.nan
         if outcome is None:
             waypoint, solve_time, iterations = obs.uav_xy, 0.0, 0
             filtered = predicted = np.full(2, np.nan)
@@ -73,13 +75,16 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
             gap = result.optimality_gap_bps
             filtered, predicted = outcome.filtered.position_xy, outcome.predicted.position_xy
+            err = obs.bob_state - outcome.filtered.mean
+            nees = float(err @ np.linalg.solve(outcome.filtered.cov, err))
         bob_xy = model.state_position_xy(obs.bob_state)
         rate_bob, rate_eve, secrecy = model.link_rates_bps(scenario.system, obs.uav_xy, bob_xy, obs.eve_xy)
         for key, value in (('uav_xy', obs.uav_xy), ('bob_xy', bob_xy), ('eve_xy', obs.eve_xy),
                            ('range_m', pick.range_m), ('filtered_xy', filtered), ('predicted_next_xy', predicted),
                            ('waypoint_xy', waypoint), ('rate_bob_bps', float(rate_bob)),
                            ('rate_eve_bps', float(rate_eve)), ('secrecy_bps', float(secrecy)),
-                           ('solve_time_s', solve_time), ('sca_iterations', iterations), ('optimality_gap_bps', gap)):
+                           ('solve_time_s', solve_time), ('sca_iterations', iterations), ('optimality_gap_bps', gap),
+                           ('nees', nees)):
             rows[key].append(value)
         world.advance(waypoint)
         if progress is not None:

@@ -42,13 +42,19 @@ def noise_eve_dbm_for(ratio: float, noise_bob_dbm: float) -> float:
     return noise_bob_dbm - 10.0 * math.log10(ratio)
 
 
+# The filter's assumed process noise against the truth's (model mismatch, results.md): the
+# tracker's sigmas set to these multiples of the scenario's true ones (1: the alpha = 0.5 set).
+FILTER_NOISE_FACTORS = (0.5, 1.0, 2.0)
+
 # What the figures set per run: --set may not change them.
 FIGURE_PARAMETERS = ('planner.alpha', 'run.seed', 'run.slots', 'system.noise_eve_dbm')
 
 
 def build_jobs(scenario_path: str, runs: int, slots: int, seed: int, noise_bob_dbm: float,
-               extra: dict | None = None) -> list[Job]:
-    """Every run of the figures; ``extra`` (from --set) goes into every run's overrides."""
+               extra: dict | None = None, true_noise: tuple[float, float] | None = (1.0, 0.5)) -> list[Job]:
+    """Every run of the figures; ``extra`` (from --set) goes into every run's overrides.
+    ``true_noise``: the scenario's true (position, velocity) noise std, which the mismatch runs'
+    filters assume scaled by FILTER_NOISE_FACTORS (None: a truth without noise, no mismatch runs)."""
     jobs = []
     for alpha in ALPHAS:
         for k in range(runs):
@@ -59,6 +65,15 @@ def build_jobs(scenario_path: str, runs: int, slots: int, seed: int, noise_bob_d
             jobs.append(Job(('ratio', ratio, k), scenario_path,
                             {'planner.alpha': 0.5, 'run.seed': seed + k, 'run.slots': slots,
                              'system.noise_eve_dbm': noise_eve_dbm_for(ratio, noise_bob_dbm)}))
+    for factor in FILTER_NOISE_FACTORS if true_noise else ():
+        pos, vel = true_noise
+        if factor == 1.0:
+            continue  # the alpha = 0.5 set: the filter assumes the true noise
+        for k in range(runs):
+            jobs.append(Job(('mismatch', factor, k), scenario_path,
+                            {'planner.alpha': 0.5, 'run.seed': seed + k, 'run.slots': slots,
+                             'tracker.sigma_x_m': factor * pos, 'tracker.sigma_y_m': factor * pos,
+                             'tracker.sigma_vx_mps': factor * vel, 'tracker.sigma_vy_mps': factor * vel}))
     for ratio in ZERO_SEARCH_RATIOS:
         jobs.append(Job(('zero', ratio, 0), scenario_path,
                         {'planner.alpha': 0.5, 'run.seed': seed, 'run.slots': slots,
@@ -105,6 +120,15 @@ def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
         rs = _pooled(results, key[0], key[1], 'secrecy_bps', runs) / 1e6
         per_ratio[r] = {'mean_secrecy_mbps': float(np.mean(rs)), 'fraction_positive_secrecy': float(np.mean(rs > 0))}
     zero = {r: float(np.max(results[('zero', r, 0)]['secrecy_bps'])) for r in ZERO_SEARCH_RATIOS}
+    mismatch = {}
+    for factor in FILTER_NOISE_FACTORS if ('mismatch', FILTER_NOISE_FACTORS[0], 0) in results else ():
+        key = ('alpha', 0.5) if factor == 1.0 else ('mismatch', factor)
+        err = _pooled(results, key[0], key[1], 'tracking_error_m', runs)
+        nees = _pooled(results, key[0], key[1], 'nees', runs)
+        mismatch[f'{factor:g}'] = {'tracking_rmse_m': float(np.sqrt(np.nanmean(err ** 2))),
+                                   'mean_nees': float(np.nanmean(nees)), 'median_nees': float(np.nanmedian(nees)),
+                                   'mean_secrecy_mbps': float(np.mean(_pooled(results, key[0], key[1],
+                                                                              'secrecy_bps', runs)) / 1e6)}
     # The planner's global check (planner.certificate_max_boxes > 0): the largest gap between a
     # flown point and the bound on (17), over every slot of every run.
     gaps = np.concatenate([arrays['optimality_gap_bps'] for arrays in results.values()])
@@ -162,7 +186,7 @@ def analyse(results: dict, runs: int, slots: int, period: int) -> dict:
     return {'per_alpha': {f'{k:g}': v for k, v in per_alpha.items()},
             'per_noise_ratio': {f'{k:g}': v for k, v in per_ratio.items()},
             'zero_secrecy_ratio': first_zero, 'rmse_per_slot_m': rmse.tolist(), 'claims': claims,
-            'largest_optimality_gap_bps': largest_gap}
+            'largest_optimality_gap_bps': largest_gap, 'filter_noise_mismatch': mismatch}
 
 
 def write_figures(out: pathlib.Path, results: dict, runs: int, slots: int, analysis: dict, dt: float) -> None:
@@ -238,6 +262,16 @@ def results_markdown(analysis: dict, meta: dict) -> str:
         lines.append(f"| {r} | {v['mean_secrecy_mbps']:.3f} | {v['fraction_positive_secrecy']:.0%} |")
     lines += ['', f"First searched ratio at which the secrecy rate stays zero for the whole run: "
                   f"{analysis['zero_secrecy_ratio']}", '']
+    if analysis['filter_noise_mismatch']:
+        lines += ['## The filter against the truth (alpha = 0.5)', '',
+                  "The tracker's process noise (tracker.sigma_*) set to a multiple of the truth's "
+                  '(run.bob_*_noise_std); NEES of the 4-d filtered state, 4 when the filter is consistent.', '',
+                  "| filter's noise / true noise | tracking RMSE [m] | mean NEES | median NEES | mean secrecy [Mbit/s] |",
+                  '|---|---|---|---|---|']
+        for factor, v in analysis['filter_noise_mismatch'].items():
+            lines.append(f"| {factor} | {v['tracking_rmse_m']:.2f} | {v['mean_nees']:.2f} | {v['median_nees']:.2f} | "
+                         f"{v['mean_secrecy_mbps']:.3f} |")
+        lines.append('')
     if analysis['largest_optimality_gap_bps'] is not None:
         lines += [f"Largest gap between a flown point and the planner's global bound on (17), over every slot: "
                   f"{analysis['largest_optimality_gap_bps']:.0f} bit/s", '']
@@ -283,7 +317,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm, extra)
+    jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm, extra,
+                      (base.run.bob_position_noise_std_m, base.run.bob_velocity_noise_std_mps)
+                      if base.run.bob_process_noise and base.run.bob_position_noise_std_m > 0
+                      and base.run.bob_velocity_noise_std_mps > 0 else None)
     print(f'{len(jobs)} runs of {slots} slots on {engine.describe()} -> {args.out}', file=sys.stderr)
     started = time.monotonic()
     try:

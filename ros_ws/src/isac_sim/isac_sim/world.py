@@ -19,7 +19,7 @@ import yaml
 from isac_common import model
 from isac_common.params import (ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
 from isac_sensing.sensing import SensingParams
-from isac_tracker.ekf import FeedbackReport, process_noise
+from isac_tracker.ekf import FeedbackReport
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,14 @@ class ScenarioParams(Validated):
     seed: int = spec_field(1, 'Seed of every random draw of the run', low=0, high=2 ** 63 - 1)
     bob_process_noise: int = spec_field(1, "1: Bob's motion carries the paper's transition noise (sigma_x ...); "
                                         '0: he follows his road exactly', low=0, high=1)
+    # The truth's own noise, apart from the tracker's Q (tracker.sigma_*, the filter's assumption):
+    # the two default to the paper's values, and a model-mismatch study sets one without the other.
+    bob_position_noise_std_m: float = spec_field(1.0, "Std of Bob's true position noise per slot and axis (the "
+                                                 "truth's sigma_x; the filter assumes tracker.sigma_x_m)", unit='m',
+                                                 low=0.0, high=1e4)
+    bob_velocity_noise_std_mps: float = spec_field(0.5, "Std of Bob's true velocity noise per slot and axis (the "
+                                                   "truth's sigma_v; the filter assumes tracker.sigma_vx_mps)",
+                                                   unit='m/s', low=0.0, high=1e3)
     echo_noise_std_m: float = spec_field(2.0, 'Std of the range noise on Bob\'s echo (paper sigma_d)', unit='m',
                                          low=0.0, high=1e4)
     feedback_position_std_m: float = spec_field(1.0, "Std of Bob's reported position", unit='m',
@@ -302,7 +310,9 @@ class World:
         self._turns = {t.slot: t.velocity_mps for t in scenario.bob_turns}
         self._phi = np.eye(4)
         self._phi[model.IX, model.IVX] = self._phi[model.IY, model.IVY] = scenario.system.slot_s
-        self._q_std = np.sqrt(np.diag(process_noise(scenario.tracker)))
+        pos, vel = scenario.run.bob_position_noise_std_m, scenario.run.bob_velocity_noise_std_mps
+        self._q_std = np.zeros(4)
+        self._q_std[[model.IX, model.IY]], self._q_std[[model.IVX, model.IVY]] = pos, vel
 
     def is_feedback_slot(self, slot: int) -> bool:
         return slot % self.scenario.tracker.tracking_period_slots == 0

@@ -5,6 +5,10 @@ run:
   slots: 300
   seed: 1
   bob_process_noise: 1
+  # The truth's motion noise per slot and axis: the paper's sigma_x and sigma_v, as the tracker
+  # assumes (tracker.sigma_*); set one without the other to study a filter that is wrong.
+  bob_position_noise_std_m: 1.0
+  bob_velocity_noise_std_mps: 0.5
   echo_noise_std_m: 2.0
   feedback_position_std_m: 1.0
   feedback_velocity_std_mps: 0.5
