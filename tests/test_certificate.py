@@ -67,10 +67,12 @@ def test_where_bob_and_eve_nearly_cancel_the_second_order_bound_certifies_in_few
 
 
 def test_more_boxes_never_loosen_the_bound(bound):
-    for q, b, w, alpha in instances(60, seed=3):
+    for q, b, w, alpha in instances(150, seed=3):
         start = tuple(np.clip(q, 0, 1000))
         uppers = [bound.bound(start, tuple(b), tuple(w), alpha, 1e-9, boxes).upper_bps for boxes in (1, 10, 100, 1000)]
         assert all(u1 <= u0 + 1e-12 * abs(u0) for u0, u1 in zip(uppers, uppers[1:])), uppers
+        # Stopped early or late, what it returns is a bound: every box's own bound holds.
+        assert uppers[-1] >= grid_best(q, b, w, alpha) - 1e-6, (q, b, w, alpha, uppers)
 
 
 def test_the_planner_restarts_sca_where_the_bound_finds_a_better_point():

@@ -9,9 +9,10 @@ the one with the highest bound first; each box's centre, projected onto the feas
 feasible value. The search stops when the best bound is within ``tolerance_bps`` of the best value
 (a certificate: no feasible point beats the best by more) or after ``max_boxes`` boxes (then the
 bound stands as it is, honestly larger). That bound is first order in the box's size and loose
-where the two rates nearly cancel (Bob and Eve a few metres apart, alpha near 0.5); a second bound
-(the value and gradient at the box's centre plus a bound on the Hessian over the box, second order
-in its size) takes over there, and each box keeps the smaller of the two.
+where the two rates nearly cancel (Bob and Eve a few metres apart, alpha near 0.5), and near an
+optimum on the circle. A second bound takes over there: the value and gradient at the box's centre
+(the linear term maximised over the box and over the disk) plus a bound on the Hessian over the
+box, second order in its size. Each box keeps the smaller of the two, and at most its parent's.
 
 Plain floats (isac_planner.subproblem explains why). Core code: no rclpy.
 """
@@ -63,8 +64,6 @@ class GlobalBound:
         d_bob_c = math.hypot(bx - cx, by - cy)
         d_eve_c = math.hypot(ex - cx, ey - cy)
         d_bob_floor = max(d_bob_c - radius, 0.0) ** 2
-        d_bob_ceiling = (d_bob_c + radius) ** 2
-        d_eve_floor = max(d_eve_c - radius, 0.0) ** 2
         d_eve_ceiling = (d_eve_c + radius) ** 2
 
         h2, coef, g_bob, g_eve = self._h2, self._coef, self._gamma_bob, self._gamma_eve
@@ -106,12 +105,15 @@ class GlobalBound:
             # and the disk's bound is then second order in the box's distance from the circle.
             linear = min(abs(gx) * 0.5 * (x1 - x0) + abs(gy) * 0.5 * (y1 - y0),
                          gx * (cx - mx) + gy * (cy - my) + math.hypot(gx, gy) * radius)
+            # The Hessian is bounded over the whole box, not only its feasible part: the segment
+            # from m to a feasible point may leave the disk.
             fx, fy = max(bx - x0, x1 - bx), max(by - y0, y1 - by)
-            s_bob_max = min(fx * fx + fy * fy, d_bob_ceiling)
-            cx_, cy_ = ex - min(max(ex, x0), x1), ey - min(max(ey, y0), y1)
-            s_eve_min = max(cx_ * cx_ + cy_ * cy_, d_eve_floor)
-            hessian = (w_bob * (2.0 * slope(g_bob, s_bob_max) + 4.0 * curvature(g_bob, s_bob_min) * s_bob_max)
-                       - w_eve * 2.0 * slope(g_eve, s_eve_min))
+            box_bob_max = fx * fx + fy * fy
+            box_bob_min = near_x * near_x + near_y * near_y
+            nx, ny = ex - min(max(ex, x0), x1), ey - min(max(ey, y0), y1)
+            box_eve_min = nx * nx + ny * ny
+            hessian = (w_bob * (2.0 * slope(g_bob, box_bob_max) + 4.0 * curvature(g_bob, box_bob_min) * box_bob_max)
+                       - w_eve * 2.0 * slope(g_eve, box_eve_min))
             rho_sq = 0.25 * ((x1 - x0) ** 2 + (y1 - y0) ** 2)
             second = self.value(s_bob, s_eve, alpha) + linear + 0.5 * max(hessian, 0.0) * rho_sq
             return min(monotone, second)
