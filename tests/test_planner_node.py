@@ -6,6 +6,7 @@ import math
 import os
 import signal
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -200,6 +201,11 @@ def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
             spin_until(executor, planned)
             wp = probe.received['/isac/uav/waypoint'][0]
             assert np.hypot(wp.pose.position.x - 500.0, wp.pose.position.y - 500.0) <= SYSTEM.step_m + 1e-9
+            # SIGUSR1 (what run sends a node that does not stop in time, before it kills it): every
+            # thread's stack on stderr, and the node goes on.
+            proc.send_signal(signal.SIGUSR1)
+            time.sleep(1.0)
+            assert proc.poll() is None
             executor.shutdown()
             probe.destroy_node()
     finally:
@@ -207,6 +213,7 @@ def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
         out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
+    assert 'most recent call first' in err and 'ros_params.py' in err  # faulthandler's dump of the spin loop
 
 
 def test_an_integer_for_a_floating_point_parameter_is_taken_as_ros2_param_set_sends_it():

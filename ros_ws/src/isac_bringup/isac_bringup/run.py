@@ -35,6 +35,7 @@ import yaml
 
 from isac_common import topics
 from isac_common.params import ParameterError
+from isac_common.ros_params import STACK_DUMP_SIGNAL
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
@@ -227,7 +228,11 @@ class Supervisor:
                 try:
                     child.proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
                 except subprocess.TimeoutExpired:
-                    print(f'  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed', flush=True)
+                    # Where it hangs goes to its log first (run_node dumps its stacks on this signal).
+                    child.proc.send_signal(STACK_DUMP_SIGNAL)
+                    time.sleep(1.0)
+                    print(f'  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed (its threads\' '
+                          f'stacks are at the end of {self.logs}/{child.name}*.log)', flush=True)
                     child.proc.kill()
                     child.proc.wait()
         for child in self.children.values():

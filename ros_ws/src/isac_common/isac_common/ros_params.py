@@ -6,6 +6,7 @@ This is node-shell code (it imports rclpy); the specs themselves live in :mod:`i
 from __future__ import annotations
 
 import dataclasses
+import faulthandler
 import os
 import signal
 import sys
@@ -108,6 +109,9 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 # Set to a folder, every node's spin loop runs under cProfile and leaves <node>-<pid>.prof there on
 # its way out (README, "Where a slot's time goes").
 PROFILE_ENV = 'ISAC_PROFILE_DIR'
+SHUTDOWN_WAIT_S = 2.0  # for callbacks in flight when a node stops
+STACK_DUMP_SIGNAL = signal.SIGUSR1
+SHUTDOWN_TRACE_S = 5.0  # a teardown still going after this long dumps its threads' stacks (run kills at 10 s)
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -122,6 +126,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     ``exit_requested`` attribute (the simulator) returns once it turns true.
     """
     stop = threading.Event()
+    # SIGUSR1 dumps every thread's Python stack to stderr at once, even with the main thread stuck
+    # in C++: run sends it to a node that does not stop in time, before it kills it.
+    faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
     node = None
@@ -156,12 +163,20 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.try_shutdown()
+        # A stop must end: once (of hundreds of runs) sim_node did not exit within run's 10 s
+        # after SIGINT, and its log said nothing more. The executor waits for callbacks in flight
+        # for a bounded time only, and a teardown that still hangs dumps every thread's stack to
+        # the node's log, so that the next one says where.
+        faulthandler.dump_traceback_later(SHUTDOWN_TRACE_S, exit=False)
+        try:
+            if executor is not None:
+                executor.shutdown(timeout_sec=SHUTDOWN_WAIT_S)
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0
