@@ -72,7 +72,10 @@ def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):
     stalling, the planner holds and says ERROR; a new tracker comes, catches up, and all is OK again."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from isac_common.slots import slot_of
-    slots = 160
+    # While degraded the simulator moves on every dt of wall time, so the slots the tracker's
+    # return takes depend on this machine's speed (12 s, 116 slots, in one loaded CI run): enough
+    # slots that at least 20 are left after a return of up to 21 s.
+    slots = 260
     path = short_scenario(tmp_path, slots)
     on_sim_time = [Parameter('use_sim_time', value=True)]
     with ros_context() as ctx:
