@@ -142,7 +142,8 @@ def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
     assert proc.returncode == 130
-    saved = len(list((tmp_path / 'runs').glob('*.npz')))
+    # A run being written goes to NAME.partial.npz first (renamed when whole): not saved yet.
+    saved = len([p for p in (tmp_path / 'runs').glob('*.npz') if not p.name.endswith('.partial.npz')])
     assert saved >= 4
     result = subprocess.run([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '2'], capture_output=True,
                             text=True, timeout=600, env=os.environ)

@@ -169,7 +169,7 @@ def test_one_process_a_local_cluster_and_a_two_worker_cluster_with_a_worker_kill
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         runs_dir = tmp_path / 'cluster' / 'runs'
         deadline = time.monotonic() + 300
-        while len(list(runs_dir.glob('*.npz'))) < 3:
+        while len([p for p in runs_dir.glob('*.npz') if not p.name.endswith('.partial.npz')]) < 3:
             assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
             time.sleep(0.05)
         saved_at_kill = len(list(runs_dir.glob('*.npz')))
@@ -207,13 +207,17 @@ def test_a_killed_sweep_resumes_from_its_saved_runs_to_the_same_table(tmp_path):
     out = tmp_path / 'out'
     proc = subprocess.Popen([str(EXE), str(spec), '--out', str(out), '--in-process'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    def saved_runs():
+        # A run being written goes to NAME.partial.npz first (renamed when whole): not saved yet.
+        return [p for p in (out / 'runs').glob('*.npz') if not p.name.endswith('.partial.npz')]
+
     deadline = time.monotonic() + 300
-    while len(list((out / 'runs').glob('*.npz'))) < 2 and proc.poll() is None:
+    while len(saved_runs()) < 2 and proc.poll() is None:
         assert time.monotonic() < deadline
         time.sleep(0.02)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
-    saved = len(list((out / 'runs').glob('*.npz')))
+    saved = len(saved_runs())
     assert 2 <= saved < 16  # killed mid-sweep
     resumed = subprocess.run([str(EXE), str(spec), '--out', str(out), '--in-process'],
                              capture_output=True, text=True, timeout=600)
