@@ -108,6 +108,16 @@ def state_velocity_xy(state: Any) -> np.ndarray:
     return state[..., list(VELOCITY_INDICES)]
 
 
+def without_cross_covariance(cov: Any) -> np.ndarray:
+    """The 4x4 covariance over [x, v_x, y, v_y] with the position-velocity terms zeroed: what a
+    nav_msgs/Odometry carries of it (a pose covariance and a twist covariance, nothing between)."""
+    out = np.array(cov, dtype=float)
+    pos, vel = list(POSITION_INDICES), list(VELOCITY_INDICES)
+    out[np.ix_(pos, vel)] = 0.0
+    out[np.ix_(vel, pos)] = 0.0
+    return out
+
+
 def measurement_range_m(state: Any, uav_xy: Any, altitude_m: float) -> np.ndarray:
     """h(x): the range the UAV at q would measure to Bob in state x (the measurement model (18))."""
     return slant_range_m(uav_xy, state_position_xy(state), altitude_m)

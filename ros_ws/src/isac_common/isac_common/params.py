@@ -249,6 +249,20 @@ class PlannerParams(Validated):
     certificate_tolerance_bps: float = spec_field(1000.0, 'The global check stops once its bound is within this of '
                                                   'the best point found (1e-3 Mbit/s)', unit='bit/s',
                                                   low=0.0, low_open=True, high=1e9, dynamic=True)
+    # Beyond the paper (issue 14); each default is the paper's greedy planner, and any other value
+    # plans through isac_planner.horizon (one IPOPT NLP over the horizon, rebuilt off the slot path).
+    horizon_slots: int = spec_field(1, 'Receding horizon: plan q[n+1..n+H] at once, maximising the sum of the '
+                                    "slots' objectives, and fly the first (1: the paper's greedy slot)",
+                                    unit='slots', symbol='H_p', low=1, high=50, dynamic=True)
+    objective: str = spec_field('mean', "Bob's rate term: 'mean' at his predicted mean (the paper); 'expected' "
+                                'over his Gaussian prediction (5 unscented points of its position covariance)',
+                                choices=('mean', 'expected'), dynamic=True)
+    eve_position_std_m: float = spec_field(0.0, "The planner's assumed std of Eve's position about her known path, "
+                                           'per axis (0: the path is exact, as in the paper)', unit='m',
+                                           low=0.0, high=1e3, dynamic=True)
+    eve_model: str = spec_field('expected', "With eve_position_std_m > 0: 'expected' leakage over her Gaussian "
+                                "(5 unscented points) or 'worst_case' over her 95 % confidence disk (its centre "
+                                'and 8 points of its circle)', choices=('expected', 'worst_case'), dynamic=True)
     max_prediction_age_slots: int = spec_field(3, "Failsafe: once Bob's newest prediction is more than this many "
                                                'slots old, the planner stops waiting for it, holds position and '
                                                'reports ERROR until a fresh one arrives', unit='slots',

@@ -74,6 +74,10 @@ BOB_RANGE = Topic('isac/bob/range', 'sensor_msgs/msg/Range', 'slot', (SENSING,),
                   "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2; +inf: no detection (REP 117)")
 BOB_PREDICTED = Topic('isac/bob/predicted', 'geometry_msgs/msg/PoseStamped', 'slot', (TRACKER,),
                       (SENSING, PLANNER), 'b[n+1 given n], stamped t_{n+1}')
+BOB_PREDICTED_STATE = Topic('isac/bob/predicted_state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (PLANNER,),
+                            'x[n+1 given n] with its covariance (position and velocity blocks; an Odometry has no '
+                            'room for the terms between), stamped t_{n+1}: the receding-horizon and expected-rate '
+                            'planners forecast Bob from it')
 BOB_STATE = Topic('isac/bob/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
                   'filtered x[n] with its covariance (for viewers and the recorder)')
 EVE_PATH = Topic('isac/eve/path', 'nav_msgs/msg/Path', 'latched', (SIM,), (PLANNER,),
@@ -87,7 +91,8 @@ TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
                     'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat')
 
-CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_PREDICTED, BOB_STATE,
+CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_PREDICTED, BOB_PREDICTED_STATE,
+                               BOB_STATE,
                                EVE_PATH, WAYPOINT, TRUTH_BOB, TRUTH_EVE, DIAGNOSTICS)
 
 

@@ -8,20 +8,23 @@ goes out on isac/uav/waypoint stamped t_m, with the slot's figures on /diagnosti
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 
 from isac_common.model import link_rates_bps
 from isac_common.params import PlannerParams, SystemParams
 from isac_common import topics
-from isac_common.ros_convert import diagnostics_msg, pose_msg, pose_xy, slot_of_header, stamp_s
+from isac_common.ros_convert import diagnostics_msg, odometry_state, pose_msg, pose_xy, slot_of_header, stamp_s
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
 from .eve_path import EvePath
 from .geometry import clip_to_area, in_area, is_feasible
+from .horizon import HorizonPlanner, check_predicted_state, make_planner, mode_key, needs_forecast, plan_next
 from .sca import ScaPlanner
 
 
@@ -31,13 +34,18 @@ class PlannerNode(SlotNode):
         super().__init__(topics.PLANNER,
                          ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
                           'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict',
-                          'pose_not_finite', 'pose_jump',
+                          'pose_not_finite', 'pose_jump', 'predicted_state_invalid', 'predicted_state_missing',
                           'solver_flagged'], lead=1, **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
-        self.planner = ScaPlanner(self.system, self.params)  # builds the NLP: here, never inside a slot
+        self.planner = make_planner(self.system, self.params)  # builds the NLP: here, never inside a slot
+        # The paper's planner, for a slot whose predicted state did not come (a horizon mode's fallback).
+        self.greedy = self.planner if isinstance(self.planner, ScaPlanner) else ScaPlanner(self.system, self.params)
+        self._rebuild_lock = threading.Lock()
+        self._rebuild_generation = 0
+        self._rebuilt: tuple[int, object] | None = None
         self.watch_dynamic(lambda: self.params, self._set_params)
         self.eve_path: EvePath | None = None
         self.last_pose_xy: np.ndarray | None = None
@@ -48,9 +56,10 @@ class PlannerNode(SlotNode):
         self.subscribe(topics.BOB_PREDICTED, self.on_predicted)
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.EVE_PATH, self.on_eve_path)
+        self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state)
 
     def release(self) -> None:
-        self.planner = None
+        self.planner = self.greedy = None
         self.eve_path = None
 
     def _required(self, slot: int) -> set[str]:
@@ -58,17 +67,55 @@ class PlannerNode(SlotNode):
         # and holds. In lockstep the age is 1 whenever a slot is decided, so this never fires there.
         if self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
             return {'pose'}
-        return {'predicted', 'pose'}
+        return {'predicted', 'pose', 'predicted_state'} if needs_forecast(self.params) else {'predicted', 'pose'}
 
     def _set_params(self, params: PlannerParams) -> None:
         if params.alpha != self.params.alpha:
             self.get_logger().info(f'alpha {self.params.alpha:g} -> {params.alpha:g} from the next slot on')
+        rebuild = mode_key(params) != mode_key(self.params)
         self.params = params
         # The global check's settings are read by the core each slot; the solver is not dynamic,
-        # so the NLP built at configure stays valid.
-        self.planner.params = params
+        # so the NLP built at configure stays valid -- but for a new planning mode, whose NLP is
+        # built on a thread of its own while the slots go on with the planner in use.
+        self.greedy.params = params
+        if rebuild:
+            self._start_rebuild(params)
+        else:
+            self.planner.params = params
         self._release()  # a larger or smaller failsafe age may decide a waiting slot
 
+    def _start_rebuild(self, params: PlannerParams) -> None:
+        with self._rebuild_lock:
+            self._rebuild_generation += 1
+            generation = self._rebuild_generation
+        self.get_logger().info(f'planning mode {mode_key(params)}: building its NLP; the slots keep the planner '
+                               'in use until it is ready')
+
+        def build() -> None:
+            planner = make_planner(self.system, params)
+            with self._rebuild_lock:
+                if generation == self._rebuild_generation:  # a later change supersedes this one
+                    self._rebuilt = (generation, planner)
+
+        threading.Thread(target=build, name='planner-rebuild', daemon=True).start()
+
+    def _adopt_rebuilt(self) -> None:
+        with self._rebuild_lock:
+            rebuilt, self._rebuilt = self._rebuilt, None
+        if rebuilt is not None:
+            self.planner = rebuilt[1]
+            self.planner.params = self.params
+            self.get_logger().info(f'planning mode {mode_key(self.params)} in use')
+
+    def on_predicted_state(self, msg: Odometry) -> None:
+        if not needs_forecast(self.params):
+            return  # the paper's planner: its slot may be done before this arrives, which is no fault
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        position, velocity, cov = odometry_state(msg)
+        problem = check_predicted_state(position, velocity, cov)
+        if problem is not None:
+            self._warn('predicted_state_invalid', f"Bob's predicted state for slot {slot} refused: {problem}")
+        self._put(slot, 'predicted_state', None if problem else (position, velocity, cov))
 
     def on_eve_path(self, msg: Path) -> None:
         if len(msg.poses) > self.params.max_eve_path_poses:
@@ -99,6 +146,7 @@ class PlannerNode(SlotNode):
 
     def process(self, slot: int, inputs: dict) -> None:
         sys_ = self.system
+        self._adopt_rebuilt()
         uav_xy = inputs.get('pose')
         if uav_xy is None or not np.all(np.isfinite(uav_xy)):
             if uav_xy is not None:
@@ -142,11 +190,21 @@ class PlannerNode(SlotNode):
             bob_xy = clip_to_area(bob_xy, sys_.area_x_m, sys_.area_y_m)
         figures: dict = {'slot': slot, 'alpha': self.params.alpha}
         waypoint = hold
+        planner = self.planner
+        state = inputs.get('predicted_state')
+        if not reason and isinstance(planner, HorizonPlanner) and state is None and (
+                planner.horizon > 1 or planner.n_bob > 1):
+            self._warn('predicted_state_missing', f"no usable predicted state of Bob for slot {slot}: planning "
+                                                  "this slot with the paper's greedy planner")
+            planner = self.greedy
         if not reason:
-            result = self.planner.plan(uav_xy, bob_xy, eve_xy, alpha=self.params.alpha)
+            path = self.eve_path
+            result = plan_next(planner, uav_xy, bob_xy, state, lambda k: path.position_at(k * sys_.slot_s)[0], slot,
+                               sys_.slot_s, alpha=self.params.alpha)
             waypoint = result.uav_xy
             rate_bob, rate_eve, secrecy = link_rates_bps(sys_, waypoint, bob_xy, eve_xy)
             figures.update(solve_time_s=result.solve_time_s, iterations=result.iterations, status=result.status,
+                           horizon_slots=getattr(planner, 'horizon', 1),
                            predicted_rate_bob_bps=float(rate_bob), predicted_rate_eve_bps=float(rate_eve),
                            predicted_secrecy_bps=float(secrecy), start_projected=result.start_projected)
             if self.params.certificate_max_boxes > 0:

@@ -56,6 +56,8 @@ class PlanResult:
     sca_objective_bps: float = math.nan
 
     final_objective_bps: float = math.nan
+    # The receding-horizon planner's whole plan q[n+1..n+H], (H, 2); the first row is uav_xy.
+    plan_xy: np.ndarray | None = None
 
     @property
     def objective_bps(self) -> float:
@@ -128,23 +130,17 @@ class ScaPlanner:
         self._ubx = [float(area[0]), float(area[1]), big_s]
         self._ubg = [(system.step_m / LENGTH_UNIT_M) ** 2, 0.0]
         self._lbg = [-ca.inf, -ca.inf]
-        # (17) on plain floats: the loop evaluates it once an iteration, where numpy's per-call
-        # overhead would cost more than the arithmetic (isac_common.model.weighted_objective_bps is
-        # the reference; tests/test_sca.py holds the two together).
-        self._h2 = float(system.altitude_m) ** 2
-        self._rate_coef = float(system.bandwidth_hz) / LN2
-        self._gamma_bob, self._gamma_eve = float(system.snr_ref_bob), float(system.snr_ref_eve)
         self._radius = float(system.step_m)
         self._area = (float(system.area_x_m), float(system.area_y_m))
+        # (17) on plain floats, GlobalBound.value: the loop evaluates it once an iteration, where
+        # numpy's per-call overhead would cost more than the arithmetic
+        # (isac_common.model.weighted_objective_bps is the reference; tests/test_sca.py holds the two together).
         self._bound = GlobalBound(system.altitude_m, system.bandwidth_hz, system.snr_ref_bob, system.snr_ref_eve,
                                   system.step_m, system.area_x_m, system.area_y_m)
 
     def _objective(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float], alpha: float) -> float:
         """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
-        h2 = self._h2
-        rate_bob = math.log1p(self._gamma_bob / (h2 + (x - bob[0]) ** 2 + (y - bob[1]) ** 2))
-        rate_eve = math.log1p(self._gamma_eve / (h2 + (x - eve[0]) ** 2 + (y - eve[1]) ** 2))
-        return self._rate_coef * (alpha * rate_bob - (1.0 - alpha) * rate_eve)
+        return self._bound.value((x - bob[0]) ** 2 + (y - bob[1]) ** 2, (x - eve[0]) ** 2 + (y - eve[1]) ** 2, alpha)
 
     def _solve_casadi(self, q_r, bob, eve, start, alpha) -> tuple[tuple[float, float], str | None]:
         """(30) by the CasADi NLP: the point, and why the solve is not to be trusted (or None)."""
@@ -216,38 +212,53 @@ class ScaPlanner:
         area_x, area_y = self._area
         radius = self._radius
         exact = self._solver is None
-        best = initial
-        trace = [self._objective(*initial, bob, eve, alpha)]
-        flagged: list[str] = []
-        status = 'max_iterations'
-        iterations = 0
-        for iterations in range(1, self.params.sca_max_iterations + 1):
+
+        def step(q_r):
             if exact:
-                candidate, problem = self._exact.solve(best, bob, eve, start, alpha), None
+                candidate, problem = self._exact.solve(q_r, bob, eve, start, alpha), None
             else:
-                candidate, problem = self._solve_casadi(best, bob, eve, start, alpha)
+                candidate, problem = self._solve_casadi(q_r, bob, eve, start, alpha)
             if not (math.isfinite(candidate[0]) and math.isfinite(candidate[1])):
-                flagged.append(f'iteration {iterations}: solver returned a non-finite point')
-                status = 'solver_failed'
-                break
+                return None, problem
             # Solvers meet bounds to their own tolerance: make the point exactly feasible.
-            candidate = project_feasible_xy(candidate, start, radius, area_x, area_y)
-            value = self._objective(*candidate, bob, eve, alpha)
-            if problem is not None:
-                flagged.append(f'iteration {iterations}: {problem}')
-            if value < trace[-1]:
-                # A minorant step cannot lose in exact arithmetic. A loss within the tolerance is
-                # round-off at the optimum; a larger one means the solve fell short: flag it.
-                loss = trace[-1] - value
-                if loss > self.params.sca_tolerance_bps or problem is not None:
-                    flagged.append(f'iteration {iterations}: objective fell by {loss:.3g} bit/s; kept the best')
-                    status = 'solver_failed'
-                else:
-                    status = 'converged'
-                break
-            trace.append(value)
-            best = candidate
-            if abs(trace[-1] - trace[-2]) <= self.params.sca_tolerance_bps:
+            return project_feasible_xy(candidate, start, radius, area_x, area_y), problem
+
+        return sca_iterations(initial, step, lambda q: self._objective(*q, bob, eve, alpha), self.params)
+
+
+def sca_iterations(initial, step, objective, params: PlannerParams):
+    """The SCA loop of Algorithm 1 around any minorant step: ``step(q_r)`` returns the surrogate's
+    maximiser made exactly feasible (None when the solver returned a non-finite point) and why the
+    solve is not to be trusted (or None); ``objective(q)`` is the true objective. Returns the best
+    point, the objective trace, iterations, status and what was flagged. A minorant step cannot lose
+    in exact arithmetic: the trace is kept non-decreasing, and a loss beyond round-off is flagged."""
+    best = initial
+    trace = [objective(initial)]
+    flagged: list[str] = []
+    status = 'max_iterations'
+    iterations = 0
+    for iterations in range(1, params.sca_max_iterations + 1):
+        candidate, problem = step(best)
+        if candidate is None:
+            flagged.append(f'iteration {iterations}: solver returned a non-finite point')
+            status = 'solver_failed'
+            break
+        value = objective(candidate)
+        if problem is not None:
+            flagged.append(f'iteration {iterations}: {problem}')
+        if value < trace[-1]:
+            # A loss within the tolerance is round-off at the optimum; a larger one means the solve
+            # fell short: flag it.
+            loss = trace[-1] - value
+            if loss > params.sca_tolerance_bps or problem is not None:
+                flagged.append(f'iteration {iterations}: objective fell by {loss:.3g} bit/s; kept the best')
+                status = 'solver_failed'
+            else:
                 status = 'converged'
-                break
-        return best, trace, iterations, status, flagged
+            break
+        trace.append(value)
+        best = candidate
+        if abs(trace[-1] - trace[-2]) <= params.sca_tolerance_bps:
+            status = 'converged'
+            break
+    return best, trace, iterations, status, flagged

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from isac_planner.sca import ScaPlanner
+from isac_planner.horizon import make_planner, plan_next
 from isac_common import model
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, wire_range
 from isac_tracker.ekf import BobTracker
@@ -54,24 +54,32 @@ class RunRecord:
 def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> RunRecord:
     world = World(scenario)
     tracker = BobTracker(scenario.system, scenario.tracker)
-    planner = ScaPlanner(scenario.system, scenario.planner)
+    planner = make_planner(scenario.system, scenario.planner)
     variance = wire_range(scenario.sensing.sigma_range_m ** 2)
     n_slots = scenario.run.slots
     rows: dict[str, list] = {k: [] for k in RECORD_FIELDS}
+
+    def eve_known(slot: int) -> np.ndarray:
+        # Eve's known path as sim_node publishes it: slots 0..N, its last pose held beyond.
+        return scenario.eve_xy(min(slot, n_slots))
     for n in range(n_slots):
         obs = world.observe()
         prior = tracker.predicted.position_xy if tracker.predicted is not None and n > 0 else None
         pick = pick_bob_echo(obs.echo_delay_s, obs.echo_snr_db,
                              predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m), scenario.sensing)
         outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback)
-        eve_next = scenario.eve_xy(n + 1)
         gap = nees = math.nan
         if outcome is None:
             waypoint, solve_time, iterations = obs.uav_xy, 0.0, 0
             filtered = predicted = np.full(2, np.nan)
         else:
             started = time.perf_counter()
-            result = planner.plan(obs.uav_xy, outcome.predicted.position_xy, eve_next)
+            predicted_belief = outcome.predicted
+            # As the planner node gets it on isac/bob/predicted_state (an Odometry).
+            state = (predicted_belief.position_xy, predicted_belief.velocity_xy,
+                     model.without_cross_covariance(predicted_belief.cov))
+            result = plan_next(planner, obs.uav_xy, predicted_belief.position_xy, state, eve_known, n + 1,
+                               scenario.system.slot_s)
             waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
             gap = result.optimality_gap_bps
             filtered, predicted = outcome.filtered.position_xy, outcome.predicted.position_xy

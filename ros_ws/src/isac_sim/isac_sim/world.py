@@ -39,6 +39,9 @@ class ScenarioParams(Validated):
     bob_velocity_noise_std_mps: float = spec_field(0.5, "Std of Bob's true velocity noise per slot and axis (the "
                                                    "truth's sigma_v; the filter assumes tracker.sigma_vx_mps)",
                                                    unit='m/s', low=0.0, high=1e3)
+    eve_path_error_std_m: float = spec_field(0.0, "Std per axis of the offset between Eve's true position and her "
+                                             'known path (isac/eve/path), drawn once a run: the error the planner '
+                                             'assumes with planner.eve_position_std_m', unit='m', low=0.0, high=1e3)
     echo_noise_std_m: float = spec_field(2.0, 'Std of the range noise on Bob\'s echo (paper sigma_d)', unit='m',
                                          low=0.0, high=1e4)
     feedback_position_std_m: float = spec_field(1.0, "Std of Bob's reported position", unit='m',
@@ -300,8 +303,10 @@ class World:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        seeds = np.random.SeedSequence(scenario.run.seed).spawn(4)
-        self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng = (np.random.default_rng(s) for s in seeds)
+        seeds = np.random.SeedSequence(scenario.run.seed).spawn(5)
+        self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng, eve_rng = (
+            np.random.default_rng(s) for s in seeds)
+        self.eve_offset_xy = scenario.run.eve_path_error_std_m * eve_rng.standard_normal(2)
         self.slot = 0
         start = scenario.bob_start_xy
         self.bob_state = np.array([start[0], scenario.bob_velocity_mps[0], start[1], scenario.bob_velocity_mps[1]])
@@ -340,10 +345,17 @@ class World:
                 position_xy=bob_xy + pos_std * noise[[0, 2]],
                 velocity_xy=model.state_velocity_xy(self.bob_state) + vel_std * noise[[1, 3]],
                 cov=np.diag([pos_std ** 2, vel_std ** 2, pos_std ** 2, vel_std ** 2]))
-        return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=sc.eve_xy(n),
+        return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=self.eve_xy(n),
                          echo_delay_s=model.delay_from_range_s(np.array(ranges)),
                          echo_doppler_hz=np.array(dopplers), echo_snr_db=np.array(snrs, dtype=np.float32),
                          feedback=feedback)
+
+    def eve_xy(self, slot: int) -> np.ndarray:
+        """Where Eve truly is: her known path, off by the run's error, inside the area."""
+        if not np.any(self.eve_offset_xy):
+            return self.scenario.eve_xy(slot)
+        return np.clip(self.scenario.eve_xy(slot) + self.eve_offset_xy, 0.0,
+                       [self.scenario.system.area_x_m, self.scenario.system.area_y_m])
 
     def fly_to(self, waypoint_xy: np.ndarray | None) -> np.ndarray:
         """The flight controller: towards the waypoint, at most V_max dt, never out of the area."""

@@ -39,6 +39,7 @@ class TrackerNode(SlotNode):
         self.params = declare_params(self, TrackerParams)
         self.tracker = BobTracker(self.system, self.params)
         self.pub_predicted = self.publisher(topics.BOB_PREDICTED)
+        self.pub_predicted_state = self.publisher(topics.BOB_PREDICTED_STATE)
         self.pub_state = self.publisher(topics.BOB_STATE)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
         self.slots_without_range = 0  # predict-only slots in a row: the radar's health
@@ -97,7 +98,14 @@ class TrackerNode(SlotNode):
         if not np.all(np.isfinite(outcome.predicted.mean)):
             self.tracker.predicted = None
         elif self.is_current(slot + 1):
-            self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
+            self._publish_prediction(slot, outcome.predicted)
+
+    def _publish_prediction(self, slot: int, predicted) -> None:
+        """x[slot+1 | slot]: its position for sensing and the planner, its state for the planner's
+        forecast."""
+        self.pub_predicted.publish(pose_msg(predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
+        self.pub_predicted_state.publish(odometry_msg(predicted.position_xy, predicted.velocity_xy, predicted.cov,
+                                                      slot + 1, self.system.slot_s))
 
     def process(self, slot: int, inputs: dict) -> None:
         range_m = inputs.get('range', (None, None))[0]
@@ -118,7 +126,7 @@ class TrackerNode(SlotNode):
             self.tracker.predicted = None  # restart at the next feedback rather than propagate NaN
             return
         # The prediction first: sensing and the planner wait for it; the filtered state is for viewers.
-        self.pub_predicted.publish(pose_msg(outcome.predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
+        self._publish_prediction(slot, outcome.predicted)
         filtered = outcome.filtered
         self.pub_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
                                             self.system.slot_s))
