@@ -275,3 +275,42 @@ def test_the_global_check_publishes_its_gap_once_switched_on_at_run_time():
         assert 0.0 <= float(values['optimality_gap_bps']) <= 1000.0 and values['certified'] == 'True'
         assert float(values['upper_bound_bps']) >= want.objective_bps
         h.close()
+
+
+def test_a_horizon_switched_on_at_run_time_plans_from_the_predicted_state_and_refuses_a_bad_one():
+    from nav_msgs.msg import Odometry
+
+    from isac_common.ros_convert import odometry_msg
+    from isac_planner.horizon import HorizonPlanner, plan_next
+
+    horizon = PlannerParams(horizon_slots=5)
+    core, greedy = HorizonPlanner(SYSTEM, horizon), ScaPlanner(SYSTEM, PlannerParams())
+    with ros_context() as ctx:
+        h = Harness(ctx)
+        state_pub = h.probe.publisher('/isac/bob/predicted_state', Odometry)
+        h.probe.wait_for_subscribers(h.executor, ['/isac/bob/predicted_state'])
+        diagnostics = h.probe.received['/diagnostics']
+        assert h.node.set_parameters([Parameter('horizon_slots', value=5)])[0].successful
+        # The NLP is built on a thread of its own; the node takes it up at its next slot.
+        spin_until(h.executor, lambda: h.node._rebuilt is not None)
+        uav, bob, velocity = np.array([500.0, 420.0]), np.array([450.0, 470.0]), np.array([10.0, 10.0])
+        cov = np.array([[4.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 9.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+        state_pub.publish(odometry_msg(bob, velocity, cov, 1, DT))
+        got = h.slot(0, uav, bob)
+        spin_until(h.executor, lambda: diagnostics and diagnostics[-1].header.stamp.nanosec == 100_000_000)
+        want = plan_next(core, uav, bob, (bob, velocity, cov), eve_at, 1, DT, alpha=0.5)
+        np.testing.assert_allclose(got, want.uav_xy, rtol=0, atol=1e-6)
+        assert isinstance(h.node.planner, HorizonPlanner)
+        values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        assert values['horizon_slots'] == '5'
+        # A covariance that is no covariance: refused, counted, and the slot planned by the paper's planner.
+        bad = cov.copy()
+        bad[0, 0] = -4.0
+        state_pub.publish(odometry_msg(bob, velocity, bad, 2, DT))
+        got = h.slot(1, want.uav_xy, bob)
+        np.testing.assert_array_equal(got, greedy.plan(want.uav_xy, bob, eve_at(2), alpha=0.5).uav_xy)
+        spin_until(h.executor, lambda: diagnostics[-1].header.stamp.nanosec == 200_000_000)
+        values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        assert values['predicted_state_invalid'] == '1' and values['predicted_state_missing'] == '1'
+        assert values['horizon_slots'] == '1'
+        h.close()

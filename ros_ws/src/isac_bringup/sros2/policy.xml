@@ -74,6 +74,7 @@
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
             <topic>isac/bob/predicted</topic>
+            <topic>isac/bob/predicted_state</topic>
             <topic>isac/bob/state</topic>
             <topic>~/transition_event</topic>
           </topics>
@@ -113,6 +114,7 @@
           <topics subscribe="ALLOW">
             <topic>/clock</topic>
             <topic>isac/bob/predicted</topic>
+            <topic>isac/bob/predicted_state</topic>
             <topic>isac/eve/path</topic>
             <topic>isac/uav/pose</topic>
           </topics>
@@ -145,6 +147,7 @@
             <topic>/diagnostics</topic>
             <topic>isac/bob/feedback</topic>
             <topic>isac/bob/predicted</topic>
+            <topic>isac/bob/predicted_state</topic>
             <topic>isac/bob/range</topic>
             <topic>isac/bob/state</topic>
             <topic>isac/echoes</topic>

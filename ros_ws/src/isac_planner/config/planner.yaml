@@ -14,6 +14,14 @@ planner_node:
     certificate_max_boxes: 0
     # The global check stops once its bound is within this of the best point found (1e-3 Mbit/s) [bit/s]; allowed (0, 1e+09]; may be changed while running
     certificate_tolerance_bps: 1000.0
+    # Receding horizon: plan q[n+1..n+H] at once, maximising the sum of the slots' objectives, and fly the first (1: the paper's greedy slot) [slots]; allowed [1, 50]; may be changed while running
+    horizon_slots: 1
+    # Bob's rate term: 'mean' at his predicted mean (the paper); 'expected' over his Gaussian prediction (5 unscented points of its position covariance); allowed one of 'mean', 'expected'; may be changed while running
+    objective: 'mean'
+    # The planner's assumed std of Eve's position about her known path, per axis (0: the path is exact, as in the paper) [m]; allowed [0, 1000]; may be changed while running
+    eve_position_std_m: 0.0
+    # With eve_position_std_m > 0: 'expected' leakage over her Gaussian (5 unscented points) or 'worst_case' over her 95 % confidence disk (its centre and 8 points of its circle); allowed one of 'expected', 'worst_case'; may be changed while running
+    eve_model: 'expected'
     # Failsafe: once Bob's newest prediction is more than this many slots old, the planner stops waiting for it, holds position and reports ERROR until a fresh one arrives [slots]; allowed [1, 100000]; may be changed while running
     max_prediction_age_slots: 3
     # Longest Eve path accepted on /isac/eve/path (a longer one is refused before it is read; the simulator sends run.slots + 1 poses) [poses]; allowed [1, 10000000]
