@@ -135,6 +135,59 @@ def measure(set_name: str, cases, variants: dict, reference: str, extra: dict | 
     return rows
 
 
+# Each planning mode (issue 14), named as its parameters set it.
+MODES = {
+    "greedy, mean (the paper's; exact subproblem)": {},
+    'H = 5': {'horizon_slots': 5},
+    'H = 10': {'horizon_slots': 10},
+    'H = 20': {'horizon_slots': 20},
+    'H = 1, expected rate': {'objective': 'expected'},
+    'H = 1, Eve std 10 m, expected': {'eve_position_std_m': 10.0, 'eve_model': 'expected'},
+    'H = 1, Eve std 10 m, worst case': {'eve_position_std_m': 10.0, 'eve_model': 'worst_case'},
+    'H = 20, expected rate, Eve std 10 m worst case': {'horizon_slots': 20, 'objective': 'expected',
+                                                       'eve_position_std_m': 10.0, 'eve_model': 'worst_case'},
+}
+FLIGHT_SLOTS = 5
+
+
+def run_modes(count: int = 200) -> list[Row]:
+    """Every planning mode on the same hard instances, each the start of a FLIGHT_SLOTS-slot flight
+    (so that the horizon planners warm-start from their shifted plan, as they do in flight), the
+    modes interleaved instance by instance. Bob moves at a seeded velocity with a fixed covariance,
+    Eve along a seeded walk."""
+    from isac_common.params import PlannerParams, SystemParams
+    from isac_planner.horizon import make_planner, plan_next
+
+    system = SystemParams()
+    planners = {name: make_planner(system, PlannerParams(**mode)) for name, mode in MODES.items()}
+    times = {name: [] for name in MODES}
+    iterations = {name: [] for name in MODES}
+    rng = np.random.default_rng(3)
+    cov = np.diag([4.0, 1.0, 4.0, 1.0])
+    dt = system.slot_s
+    for q, b, w, alpha in hard_instances(count):
+        velocity, eve_velocity = rng.uniform(-15, 15, 2), rng.uniform(-5, 5, 2)
+        for name, planner in planners.items():
+            if hasattr(planner, 'reset'):
+                planner.reset()
+            uav = q
+            for n in range(FLIGHT_SLOTS):
+                bob = np.clip(b + n * dt * velocity, 0, AREA_M)
+
+                def eve_at(k, n=n):
+                    return np.clip(w + (k - 1) * dt * eve_velocity, 0, AREA_M)
+
+                start = time.perf_counter()
+                result = plan_next(planner, uav, bob, (bob, velocity, cov), eve_at, n + 1, dt, alpha)
+                times[name].append(time.perf_counter() - start)
+                iterations[name].append(result.iterations)
+                uav = result.uav_xy
+    return [Row(f'modes: {name}', np.array(times[name]),
+                f'SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
+                f'p99 {"below" if np.percentile(times[name], 99) < system.slot_s else "ABOVE"} the slot')
+            for name in MODES]
+
+
 def run(count: int = 1000) -> None:
     from isac_common.params import PlannerParams, SystemParams
     from isac_planner.sca import ScaPlanner
@@ -152,5 +205,7 @@ def run(count: int = 1000) -> None:
     rows = measure('uniform', uniform_instances(count), {**variants, **baselines}, reference,
                    extra={'IPOPT directly on non-convex (17)': direct_ipopt(system)})
     rows += measure('hard', hard_instances(count), variants, reference)
-    print_table(f'Planner: one slot, {count} seeded instances per set (epsilon = '
+    rows += run_modes(count // 5)
+    print_table(f'Planner: one slot, {count} seeded instances per set (modes: {count // 5} hard instances, each '
+                f'a {FLIGHT_SLOTS}-slot flight; epsilon = '
                 f'{PlannerParams().sca_tolerance_bps:g} bit/s; hard: {", ".join(HARD_KINDS)})', rows)

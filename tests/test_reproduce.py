@@ -112,7 +112,10 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
                                          (['--set', 'planner.alpha=0.3'], '--set planner.alpha: isac-reproduce sets it'),
                                          (['--set', 'planner.alhpa=0.3'], 'unknown parameter(s) alhpa'),
                                          (['--set', 'alpha'], "--set 'alpha': expected SECTION.NAME=VALUE"),
-                                         (['--workers', '2', '--scheduler', 'localhost'], "scheduler = 'localhost'")])
+                                         (['--workers', '2', '--scheduler', 'localhost'], "scheduler = 'localhost'"),
+                                         (['--planner-study', '--set', 'planner.horizon_slots=5'],
+                                          '--set planner.horizon_slots: isac-reproduce sets it per setting of the study'),
+                                         (['--planner-study', '--scenario', '/tmp/x.yaml'], '--scenario does not apply')])
 def test_bad_arguments_are_refused(tmp_path, args, text):
     result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
@@ -175,3 +178,34 @@ def test_a_filter_assuming_half_or_twice_the_true_noise_is_over_or_under_confide
     assert all(0 < mismatch[f]['tracking_rmse_m'] < 20 for f in mismatch)
     text = (out / 'results.md').read_text()
     assert '## The filter against the truth (alpha = 0.5)' in text and '| 0.5 |' in text
+
+
+def test_the_planner_study_compares_every_mode_with_the_papers_planner_on_the_same_seeds(tmp_path):
+    from isac_sim import planner_study
+    from isac_sim.world import load_scenario
+
+    runs, slots = 2, 40
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--planner-study', '--runs', str(runs), '--slots',
+                             str(slots), '--workers', '2'], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'fig7_planners.png').stat().st_size > 10_000
+    study = json.loads((tmp_path / 'planner_study.json').read_text())
+    table = (tmp_path / 'planner_study.md').read_text()
+    assert set(study['horizon']) == set(planner_study.HORIZON_SCENARIOS)
+    for scenario, by_h in study['horizon'].items():
+        assert list(by_h) == [str(h) for h in planner_study.HORIZONS]
+        assert by_h['1']['secrecy_gain_bps']['mean'] == 0.0  # the reference against itself
+        for h, v in by_h.items():
+            assert f'| {scenario} | {h} |' in table
+            assert 0.0 < v['solve_time_s']['median'] <= v['solve_time_s']['p99'] <= v['solve_time_s']['max']
+    assert set(study['objective']) == {'mean', 'expected'}
+    assert set(study['eve_error']) == {'0', '10', '30'} and set(study['eve_error']['30']) == set(planner_study.EVE_MODELS)
+    # The reference runs are the plain loop's runs of the paper's planner on those seeds.
+    for k in range(runs):
+        loop = run_closed_loop(load_scenario(planner_study.scenario_file('paper_default'),
+                                             {'run.seed': 1 + k, 'run.slots': slots}))
+        for reference in (study['horizon']['paper_default']['1'], study['objective']['mean']):
+            assert reference['secrecy_bps']['per_run'][k] == float(np.mean(loop.secrecy_bps))
+    # With Eve off her path the leakage the UAV meets changes: the realised R_w differs from r = 0.
+    assert study['eve_error']['30']['path']['rate_eve_bps']['mean'] != study['eve_error']['0']['path']['rate_eve_bps']['mean']
+    assert study['real_time'] == (study['largest_solve_p99_s'] < 0.1)

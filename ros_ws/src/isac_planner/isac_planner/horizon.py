@@ -279,7 +279,7 @@ class HorizonPlanner:
             plan, problem = self._solve(q_r, bob, eve, start, alpha)
             return (None if plan is None else self.feasible_chain(plan, start)), problem
 
-        best, trace, iterations, status, flagged = sca_iterations(initial, step, value, self.params)
+        best, trace, iterations, status, flagged = sca_iterations(initial, step, value, self.params, horizon)
         if not self.is_feasible(best, start):
             raise RuntimeError(f'planner produced an infeasible plan {best.tolist()}')  # a bug, never input
         self._previous_plan = best

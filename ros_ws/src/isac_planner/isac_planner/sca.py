@@ -226,12 +226,15 @@ class ScaPlanner:
         return sca_iterations(initial, step, lambda q: self._objective(*q, bob, eve, alpha), self.params)
 
 
-def sca_iterations(initial, step, objective, params: PlannerParams):
+def sca_iterations(initial, step, objective, params: PlannerParams, slots: int = 1):
     """The SCA loop of Algorithm 1 around any minorant step: ``step(q_r)`` returns the surrogate's
     maximiser made exactly feasible (None when the solver returned a non-finite point) and why the
     solve is not to be trusted (or None); ``objective(q)`` is the true objective. Returns the best
     point, the objective trace, iterations, status and what was flagged. A minorant step cannot lose
-    in exact arithmetic: the trace is kept non-decreasing, and a loss beyond round-off is flagged."""
+    in exact arithmetic: the trace is kept non-decreasing, and a loss beyond round-off is flagged.
+    ``slots``: how many slots' objectives the objective sums (a horizon's), each held to the paper's
+    epsilon, so the sum to ``slots`` times it."""
+    tolerance = params.sca_tolerance_bps * slots
     best = initial
     trace = [objective(initial)]
     flagged: list[str] = []
@@ -250,7 +253,7 @@ def sca_iterations(initial, step, objective, params: PlannerParams):
             # A loss within the tolerance is round-off at the optimum; a larger one means the solve
             # fell short: flag it.
             loss = trace[-1] - value
-            if loss > params.sca_tolerance_bps or problem is not None:
+            if loss > tolerance or problem is not None:
                 flagged.append(f'iteration {iterations}: objective fell by {loss:.3g} bit/s; kept the best')
                 status = 'solver_failed'
             else:
@@ -258,7 +261,7 @@ def sca_iterations(initial, step, objective, params: PlannerParams):
             break
         trace.append(value)
         best = candidate
-        if abs(trace[-1] - trace[-2]) <= params.sca_tolerance_bps:
+        if abs(trace[-1] - trace[-2]) <= tolerance:
             status = 'converged'
             break
     return best, trace, iterations, status, flagged
