@@ -9,7 +9,7 @@ import pytest
 from isac_common import model
 from isac_common.params import PlannerParams, SystemParams
 from isac_planner.horizon import (UNSCENTED_WEIGHTS, HorizonPlanner, bob_forecast, check_predicted_state, eve_points,
-                                  make_planner, plan_next, unscented_points)
+                                  make_planner, plan_next, unscented_points, worst_case_radius_m)
 from isac_planner.sca import ScaPlanner
 from isac_tracker.ekf import transition_matrix
 
@@ -70,14 +70,36 @@ def test_the_forecast_is_the_constant_velocity_prediction_of_eq_19_without_proce
         mean, p = phi @ mean, phi @ p @ phi.T
 
 
-def test_eves_worst_case_points_lie_in_her_95_percent_disk_and_include_her_path():
-    points, weights = eve_points(np.array([[100.0, 200.0], [110.0, 200.0]]), 10.0, 'worst_case')
-    assert weights is None and points.shape == (2, 9, 2)
-    dist = np.hypot(*(points - points[:, :1]).transpose(2, 0, 1))
-    np.testing.assert_allclose(dist[:, 1:], 24.477, atol=1e-3)
-    assert np.all(dist[:, 0] == 0.0)
-    points, weights = eve_points(np.array([[100.0, 200.0]]), 0.0, 'worst_case')
-    assert points.shape == (1, 1, 2) and weights.tolist() == [1.0]
+def test_eves_worst_case_is_the_leakage_at_the_nearest_point_of_her_95_percent_disk():
+    from isac_planner.horizon import CONFIDENCE_RADIUS_STD, slack_minorants, worst_case_radius_m
+
+    assert worst_case_radius_m(PlannerParams(eve_position_std_m=10.0, eve_model='worst_case')) == pytest.approx(24.477, abs=1e-3)
+    assert worst_case_radius_m(PlannerParams(eve_position_std_m=10.0, eve_model='expected')) == 0.0
+    assert 1.0 - np.exp(-CONFIDENCE_RADIUS_STD ** 2 / 2) == pytest.approx(0.95)  # an isotropic 2-D Gaussian
+    planner = HorizonPlanner(SYSTEM, PlannerParams(horizon_slots=1, eve_position_std_m=10.0, eve_model='worst_case'))
+    rng = np.random.default_rng(8)
+    rho = 24.477
+    angles = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)
+    ring = rho * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    for _ in range(30):
+        q, bob, eve = rng.uniform(400, 600, (3, 2))
+        alpha = float(rng.uniform(0, 1))
+        worst = planner.objective_bps(q[None], bob[None, None], eve[None, None], alpha, rho)
+        # Brute force over the disk: its circle, and q itself when q is inside (the leakage is
+        # largest at the disk's point nearest to q).
+        candidates = np.vstack([eve + ring] + ([q] if np.hypot(*(q - eve)) <= rho else []))
+        brute = min(float(model.weighted_objective_bps(SYSTEM, alpha, q, bob, w)) for w in candidates)
+        assert worst == pytest.approx(brute, rel=1e-6, abs=1.0)
+    # Each slack's affine bound lies below the squared distance to the disk everywhere, and is
+    # exact at the plan it was taken at.
+    for _ in range(30):
+        q_r, eve = rng.uniform(0, 200, (2, 2))
+        slope, offset = slack_minorants(q_r[None], eve[None, None], rho)
+        points = rng.uniform(-100, 300, (500, 2))
+        true = np.maximum(np.hypot(*(points - eve).T) - rho, 0.0) ** 2
+        bound = points @ slope[0, 0] + offset[0, 0]
+        assert np.all(bound <= true + 1e-6)
+        assert q_r @ slope[0, 0] + offset[0, 0] == pytest.approx(max(np.hypot(*(q_r - eve)) - rho, 0.0) ** 2, abs=1e-6)
 
 
 def test_one_slot_with_the_mean_is_the_papers_planner():
@@ -117,21 +139,21 @@ def test_every_plan_is_feasible_and_the_objective_never_decreases(params):
             bob_xy, bob_cov = bob_forecast(*state, params.horizon_slots, SYSTEM.slot_s)
             bob = unscented_points(bob_xy, bob_cov) if params.objective == 'expected' else bob_xy[:, None]
             eve_pts, _ = eve_points(eve, params.eve_position_std_m, params.eve_model)
-            assert result.objective_bps >= planner.objective_bps(hover, bob, eve_pts, alpha) - 1e-6
-            assert result.objective_bps == pytest.approx(planner.objective_bps(plan, bob, eve_pts, alpha))
+            rho = worst_case_radius_m(params)
+            assert result.objective_bps >= planner.objective_bps(hover, bob, eve_pts, alpha, rho) - 1e-6
+            assert result.objective_bps == pytest.approx(planner.objective_bps(plan, bob, eve_pts, alpha, rho))
             assert not result.flagged, result.flagged
             q = result.uav_xy
 
 
 def test_a_worst_case_eve_costs_the_plan_at_least_as_much_as_her_path_alone():
-    worst = HorizonPlanner(SYSTEM, PlannerParams(horizon_slots=3, eve_position_std_m=20.0, eve_model='worst_case'))
-    exact = HorizonPlanner(SYSTEM, PlannerParams(horizon_slots=3))
+    planner = HorizonPlanner(SYSTEM, PlannerParams(horizon_slots=3))
     rng = np.random.default_rng(7)
     for _ in range(50):
         plan, bob, eve = (rng.uniform(0, AREA, (3, 2)) for _ in range(3))
         alpha = float(rng.uniform(0, 1))
-        at_path = exact.objective_bps(plan, bob[:, None], eve[:, None], alpha)
-        assert worst.objective_bps(plan, bob[:, None], eve_points(eve, 20.0, 'worst_case')[0], alpha) <= at_path + 1e-9
+        at_path = planner.objective_bps(plan, bob[:, None], eve[:, None], alpha)
+        assert planner.objective_bps(plan, bob[:, None], eve[:, None], alpha, 48.9) <= at_path + 1e-9
 
 
 def test_a_predicted_state_from_outside_is_checked():

@@ -243,7 +243,8 @@ class PlannerParams(Validated):
                                             'bound over the feasible disk for an upper bound on the optimum of (17), '
                                             'at most this many boxes; the gap to the flown point goes to '
                                             '/diagnostics as optimality_gap_bps, and where it finds a point better by '
-                                            'more than certificate_tolerance_bps, SCA runs again from there. '
+                                            'more than certificate_tolerance_bps, SCA runs again from there '
+                                            "(the greedy planner's problem (17) only; a horizon mode reports NaN). "
                                             "0: off (the paper's planner)", unit='boxes', low=0, high=1_000_000,
                                             dynamic=True)
     certificate_tolerance_bps: float = spec_field(1000.0, 'The global check stops once its bound is within this of '
@@ -261,8 +262,8 @@ class PlannerParams(Validated):
                                            'per axis (0: the path is exact, as in the paper)', unit='m',
                                            low=0.0, high=1e3, dynamic=True)
     eve_model: str = spec_field('expected', "With eve_position_std_m > 0: 'expected' leakage over her Gaussian "
-                                "(5 unscented points) or 'worst_case' over her 95 % confidence disk (its centre "
-                                'and 8 points of its circle)', choices=('expected', 'worst_case'), dynamic=True)
+                                "(5 unscented points) or 'worst_case' over her 95 % confidence disk (radius "
+                                '2.45 eve_position_std_m: the leakage at its nearest point)', choices=('expected', 'worst_case'), dynamic=True)
     max_prediction_age_slots: int = spec_field(3, "Failsafe: once Bob's newest prediction is more than this many "
                                                'slots old, the planner stops waiting for it, holds position and '
                                                'reports ERROR until a fresh one arrives', unit='slots',

@@ -10,7 +10,7 @@ planner_node:
     sca_max_iterations: 20
     # Solver of the convex subproblem (30): 'exact' solves its optimality conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are CasADi NLP solvers; allowed one of 'exact', 'ipopt', 'sqpmethod'
     solver: 'exact'
-    # Global check of each slot (isac_planner.certificate): branch and bound over the feasible disk for an upper bound on the optimum of (17), at most this many boxes; the gap to the flown point goes to /diagnostics as optimality_gap_bps, and where it finds a point better by more than certificate_tolerance_bps, SCA runs again from there. 0: off (the paper's planner) [boxes]; allowed [0, 1000000]; may be changed while running
+    # Global check of each slot (isac_planner.certificate): branch and bound over the feasible disk for an upper bound on the optimum of (17), at most this many boxes; the gap to the flown point goes to /diagnostics as optimality_gap_bps, and where it finds a point better by more than certificate_tolerance_bps, SCA runs again from there (the greedy planner's problem (17) only; a horizon mode reports NaN). 0: off (the paper's planner) [boxes]; allowed [0, 1000000]; may be changed while running
     certificate_max_boxes: 0
     # The global check stops once its bound is within this of the best point found (1e-3 Mbit/s) [bit/s]; allowed (0, 1e+09]; may be changed while running
     certificate_tolerance_bps: 1000.0
@@ -20,7 +20,7 @@ planner_node:
     objective: 'mean'
     # The planner's assumed std of Eve's position about her known path, per axis (0: the path is exact, as in the paper) [m]; allowed [0, 1000]; may be changed while running
     eve_position_std_m: 0.0
-    # With eve_position_std_m > 0: 'expected' leakage over her Gaussian (5 unscented points) or 'worst_case' over her 95 % confidence disk (its centre and 8 points of its circle); allowed one of 'expected', 'worst_case'; may be changed while running
+    # With eve_position_std_m > 0: 'expected' leakage over her Gaussian (5 unscented points) or 'worst_case' over her 95 % confidence disk (radius 2.45 eve_position_std_m: the leakage at its nearest point); allowed one of 'expected', 'worst_case'; may be changed while running
     eve_model: 'expected'
     # Failsafe: once Bob's newest prediction is more than this many slots old, the planner stops waiting for it, holds position and reports ERROR until a fresh one arrives [slots]; allowed [1, 100000]; may be changed while running
     max_prediction_age_slots: 3

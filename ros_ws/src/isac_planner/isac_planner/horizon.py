@@ -9,16 +9,18 @@ with Bob's b_h from the tracker's prediction at constant velocity (eq. (19)) and
 path. ``objective: mean`` takes R_b at Bob's predicted mean (the paper), ``expected`` its average
 over the 5 unscented points of his predicted position's Gaussian. Eve's leakage L_h is R_w at her
 path when ``eve_position_std_m`` is 0; otherwise its average over her 5 unscented points
-(``eve_model: expected``) or its largest value over the centre and 8 points of the circle of her
-95 % confidence disk (``worst_case``: an octagon in that disk, its edges at most 7.6 % of the radius
-inside the circle; 16 points cost twice the solve time at H = 20, p99 above the slot).
+(``eve_model: expected``) or its largest value over her 95 % confidence disk of radius rho
+(``worst_case``): R_w at the squared distance [||q_h - w_h|| - rho]_+^2 to the disk's nearest point.
 
 SCA as in the paper, term by term: each R_b(q_h, b) is replaced by its first-order lower bound
-(26) in ||q_h - b||^2, each Eve distance by a slack below the linearisation (27)-(29); with the
-unscented weights all positive, a weighted sum (or a max through an epigraph variable) of
-minorants is a minorant of the whole, which touches it at the current plan, so the true
-objective never decreases over iterations (checked, as in :mod:`isac_planner.sca`). One CasADi
-NLP per (H, mode), built once and solved with IPOPT: 2H positions, a slack per Eve point and slot.
+(26) in ||q_h - b||^2, each squared Eve distance by a slack below an affine minorant of it at the
+current plan: the linearisation (27)-(29) of ||q_h - w||^2, or for the worst case the tangent of
+t -> [t]_+^2 at t^r = ||q^r_h - w|| - rho, taken at the linearisation of ||q_h - w|| - rho (which
+lies below it, ||.|| being convex; 0 while q^r_h is inside the disk). With the unscented weights
+all positive, the sum of minorants is a minorant of the whole, touching it at the current plan, so
+the true objective never decreases over iterations (checked, as in :mod:`isac_planner.sca`). One
+CasADi NLP per (H, mode), built once and solved with IPOPT: 2H positions and a slack per Eve point
+and slot, the affine minorants its parameters.
 
 The UAV flies the plan's first waypoint; the next slot starts from the previous plan shifted by
 one slot (or from hovering, whichever is better). Core code: no rclpy.
@@ -39,7 +41,6 @@ from .sca import LENGTH_UNIT_M, LN2, RATE_UNIT_BPS, PlanResult, ScaPlanner, sca_
 
 # An isotropic 2-D Gaussian puts 95 % of its mass within sqrt(-2 ln 0.05) = 2.448 std of its mean.
 CONFIDENCE_RADIUS_STD = math.sqrt(-2.0 * math.log(0.05))
-WORST_CASE_CIRCLE_POINTS = 8
 # The unscented transform of a 2-D Gaussian with kappa = 1: the mean and +-sqrt(3) along each
 # axis of a square root of the covariance; all weights positive (so that sums of minorants stay
 # minorants), and exact for the Gaussian's moments up to the fourth along each axis.
@@ -56,17 +57,38 @@ def unscented_points(mean_xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return np.concatenate([mean_xy[..., None, :], mean_xy[..., None, :] + axes, mean_xy[..., None, :] - axes], axis=-2)
 
 
-def eve_points(eve_xy: np.ndarray, std_m: float, model: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """Eve's points per slot, (H, K, 2), and their weights (None: the worst case over them)."""
+def eve_points(eve_xy: np.ndarray, std_m: float, model: str) -> tuple[np.ndarray, np.ndarray]:
+    """Eve's points per slot, (H, K, 2), and their weights: her path alone (std 0, or the worst
+    case, which is about the disk around it), or her 5 unscented points."""
     eve_xy = np.asarray(eve_xy, dtype=float)
-    if std_m == 0.0:
+    if std_m == 0.0 or model == 'worst_case':
         return eve_xy[:, None, :], np.ones(1)
-    if model == 'expected':
-        return unscented_points(eve_xy, np.broadcast_to(std_m ** 2 * np.eye(2), eve_xy.shape + (2,))), UNSCENTED_WEIGHTS
-    angles = 2.0 * math.pi * np.arange(WORST_CASE_CIRCLE_POINTS) / WORST_CASE_CIRCLE_POINTS
-    ring = CONFIDENCE_RADIUS_STD * std_m * np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    offsets = np.concatenate([np.zeros((1, 2)), ring])
-    return eve_xy[:, None, :] + offsets[None, :, :], None
+    return unscented_points(eve_xy, np.broadcast_to(std_m ** 2 * np.eye(2), eve_xy.shape + (2,))), UNSCENTED_WEIGHTS
+
+
+def worst_case_radius_m(params: PlannerParams) -> float:
+    """rho, the radius of Eve's confidence disk the worst case is taken over (0: no worst case)."""
+    if params.eve_model != 'worst_case':
+        return 0.0
+    return CONFIDENCE_RADIUS_STD * params.eve_position_std_m
+
+
+def slack_minorants(q_r: np.ndarray, eve: np.ndarray, rho_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Affine minorants a.q + c of each squared Eve distance at the plan ``q_r`` (H, 2), Eve's
+    points ``eve`` (H, K, 2): slopes (H, K, 2) and offsets (H, K), exact at q_r. rho 0: of
+    ||q - w||^2, eq. (29); rho > 0: of [||q - w|| - rho]_+^2 (see the module's docstring)."""
+    diff = q_r[:, None, :] - eve
+    if rho_m == 0.0:
+        slope = 2.0 * diff
+        return slope, np.sum(diff * diff, axis=2) - np.sum(slope * q_r[:, None, :], axis=2)
+    dist = np.hypot(diff[..., 0], diff[..., 1])
+    t_r = dist - rho_m
+    unit = diff / np.maximum(dist, 1e-12)[..., None]
+    outside = (t_r > 0.0)[..., None]
+    # t(q) = unit.(q - w) - rho <= ||q - w|| - rho; [t]_+^2 >= 2 t_r t - t_r^2 for t_r > 0.
+    slope = np.where(outside, 2.0 * t_r[..., None] * unit, 0.0)
+    offset = np.where(outside[..., 0], 2.0 * t_r * (-np.sum(unit * eve, axis=2) - rho_m) - t_r * t_r, 0.0)
+    return slope, offset
 
 
 def bob_forecast(position_xy: np.ndarray, velocity_xy: np.ndarray, cov: np.ndarray | None, horizon: int,
@@ -132,9 +154,8 @@ class HorizonPlanner:
         self.horizon = params.horizon_slots
         self.n_bob = len(UNSCENTED_WEIGHTS) if params.objective == 'expected' else 1
         self.bob_weights = UNSCENTED_WEIGHTS if self.n_bob > 1 else np.ones(1)
-        probe, weights = eve_points(np.zeros((1, 2)), params.eve_position_std_m, params.eve_model)
-        self.n_eve, self.eve_weights = probe.shape[1], weights
-        self.worst_case = weights is None
+        probe, self.eve_weights = eve_points(np.zeros((1, 2)), params.eve_position_std_m, params.eve_model)
+        self.n_eve = probe.shape[1]
         self._radius = float(system.step_m)
         self._area = (float(system.area_x_m), float(system.area_y_m))
         self._h2 = float(system.altitude_m) ** 2
@@ -147,17 +168,17 @@ class HorizonPlanner:
         sys_, horizon, n_bob, n_eve = self.system, self.horizon, self.n_bob, self.n_eve
         q = ca.SX.sym('q', 2, horizon)
         s = ca.SX.sym('s', n_eve, horizon)
-        tau = ca.SX.sym('tau', horizon) if self.worst_case else ca.SX(0, 1)
         q_r = ca.SX.sym('q_r', 2, horizon)
         bob = ca.SX.sym('bob', 2, n_bob * horizon)
-        eve = ca.SX.sym('eve', 2, n_eve * horizon)
+        slope = ca.SX.sym('slope', 2, n_eve * horizon)  # each slack's affine minorant, in solver units
+        offset = ca.SX.sym('offset', n_eve * horizon)
         q_0 = ca.SX.sym('q_0', 2)
         alpha = ca.SX.sym('alpha')
         h2 = (sys_.altitude_m / LENGTH_UNIT_M) ** 2
         g_bob = sys_.snr_ref_bob / LENGTH_UNIT_M ** 2
         bw = sys_.bandwidth_hz / RATE_UNIT_BPS
         objective = 0
-        g_move, g_slack, g_worst = [], [], []
+        g_move, g_slack = [], []
         for h in range(horizon):
             qh, qrh = q[:, h], q_r[:, h]
             bob_term = 0
@@ -168,48 +189,44 @@ class HorizonPlanner:
                 lower = (solver_rate(sys_.snr_ref_bob, sys_.bandwidth_hz, sys_.altitude_m, u_r)
                          - bw * snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))  # (26)
                 bob_term += float(self.bob_weights[i]) * lower
-            leak = []
+            eve_term = 0
             for j in range(n_eve):
-                w = eve[:, h * n_eve + j]
-                g_slack.append(s[j, h] - (ca.sumsqr(qrh - w) + 2 * ca.dot(qrh - w, qh - qrh)))  # (29)
-                leak.append(solver_rate(sys_.snr_ref_eve, sys_.bandwidth_hz, sys_.altitude_m,
-                                        ca.fmax(s[j, h], -(1 - 1e-6) * h2)))
-            if self.worst_case:
-                g_worst += [rate - tau[h] for rate in leak]
-                eve_term = tau[h]
-            else:
-                eve_term = sum(float(self.eve_weights[j]) * leak[j] for j in range(n_eve))
+                k = h * n_eve + j
+                g_slack.append(s[j, h] - (ca.dot(slope[:, k], qh) + offset[k]))  # (29), or its worst case
+                eve_term += float(self.eve_weights[j]) * solver_rate(sys_.snr_ref_eve, sys_.bandwidth_hz,
+                                                                     sys_.altitude_m, ca.fmax(s[j, h], -(1 - 1e-6) * h2))
             objective += alpha * bob_term - (1 - alpha) * eve_term
             g_move.append(ca.sumsqr(qh - (q_0 if h == 0 else q[:, h - 1])))
-        x = ca.vertcat(ca.vec(q), ca.vec(s), tau)
-        p = ca.vertcat(ca.vec(q_r), ca.vec(bob), ca.vec(eve), q_0, alpha)
-        g = ca.vertcat(*g_move, *g_slack, *g_worst)
-        self._n_x, self._n_g_move, self._n_g_rest = x.numel(), len(g_move), len(g_slack) + len(g_worst)
+        x = ca.vertcat(ca.vec(q), ca.vec(s))
+        p = ca.vertcat(ca.vec(q_r), ca.vec(bob), ca.vec(slope), offset, q_0, alpha)
+        g = ca.vertcat(*g_move, *g_slack)
+        self._n_g_move, self._n_g_slack = len(g_move), len(g_slack)
         # As the greedy planner's IPOPT: warm-started from a feasible plan close to the answer.
         opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-9,
                 'ipopt.acceptable_tol': 1e-7, 'ipopt.mu_strategy': 'monotone', 'ipopt.mu_init': 1e-5,
                 'ipopt.bound_push': 1e-6, 'ipopt.bound_frac': 1e-6, 'ipopt.max_iter': 200, 'error_on_fail': False}
         return ca.nlpsol(f'horizon_{horizon}', 'ipopt', {'x': x, 'p': p, 'f': -objective, 'g': g}, opts)
 
-    def _solve(self, q_r: np.ndarray, bob: np.ndarray, eve: np.ndarray, start: tuple[float, float],
+    def _solve(self, q_r: np.ndarray, bob: np.ndarray, eve: np.ndarray, rho_m: float, start: tuple[float, float],
                alpha: float) -> tuple[np.ndarray | None, str | None]:
         """The convex surrogate around the plan ``q_r`` (H, 2): its maximiser (metres) and a problem or None."""
         unit = LENGTH_UNIT_M
         horizon = self.horizon
-        rate_scale = self._coef / RATE_UNIT_BPS
-        dist_sq = np.sum((q_r[:, None, :] - eve) ** 2, axis=2) / unit ** 2  # (H, K): s at q_r
-        x0 = [q_r.ravel() / unit, dist_sq.ravel()]  # CasADi vec() is column-major: slot by slot
-        if self.worst_case:
-            x0.append(np.max(rate_scale * np.log1p(self.system.snr_ref_eve / unit ** 2 / (self._h2 / unit ** 2 + dist_sq)),
-                             axis=1))
-        p = np.concatenate([q_r.ravel() / unit, bob.reshape(-1) / unit, eve.reshape(-1) / unit,
-                            np.asarray(start) / unit, [alpha]])
+        slope, offset = slack_minorants(q_r, eve, rho_m)  # metres: s [m^2] <= slope . q [m] + offset [m^2]
+        at_q_r = np.sum(slope * q_r[:, None, :], axis=2) + offset  # = each squared distance at q_r
+        # CasADi's vec() is column-major: every (H, K, ...) array below goes slot by slot.
+        x0 = np.concatenate([q_r.ravel() / unit, at_q_r.ravel() / unit ** 2])
+        p = np.concatenate([q_r.ravel() / unit, bob.reshape(-1) / unit, slope.reshape(-1) / unit,
+                            offset.ravel() / unit ** 2, np.asarray(start) / unit, [alpha]])
         area_x, area_y = self._area[0] / unit, self._area[1] / unit
-        big_s = 4.0 * (area_x ** 2 + area_y ** 2)
-        lbx = [0.0] * (2 * horizon) + [0.0] * (self.n_eve * horizon) + [0.0] * (horizon if self.worst_case else 0)
-        ubx = [area_x, area_y] * horizon + [big_s] * (self.n_eve * horizon) + [ca.inf] * (horizon if self.worst_case else 0)
-        ubg = [(self._radius / unit) ** 2] * self._n_g_move + [0.0] * self._n_g_rest
-        sol = self._solver(x0=np.concatenate(x0), p=p, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=ubg)
+        # The worst case's minorant may go below 0 (the disk's distance is clamped at 0): s stays
+        # above -H^2, where R_w is defined.
+        s_low = -(1.0 - 1e-6) * self._h2 / unit ** 2 if rho_m > 0.0 else 0.0
+        n_s = self.n_eve * horizon
+        lbx = [0.0] * (2 * horizon) + [s_low] * n_s
+        ubx = [area_x, area_y] * horizon + [4.0 * (area_x ** 2 + area_y ** 2)] * n_s
+        ubg = [(self._radius / unit) ** 2] * self._n_g_move + [0.0] * self._n_g_slack
+        sol = self._solver(x0=np.maximum(x0, lbx), p=p, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=ubg)
         stats = self._solver.stats()
         self.ipopt_iterations = stats.get('iter_count', 0)
         plan = np.asarray(sol['x']).ravel()[:2 * horizon].reshape(horizon, 2) * unit
@@ -218,14 +235,17 @@ class HorizonPlanner:
         return plan, None if stats.get('success', False) else stats.get('return_status', 'solver failed')
 
     # -- the true objective and feasibility --------------------------------------------------------
-    def objective_bps(self, plan: np.ndarray, bob: np.ndarray, eve: np.ndarray, alpha: float) -> float:
-        """The horizon's true objective: bob (H, n_bob, 2), eve (H, n_eve, 2) points, in bit/s."""
+    def objective_bps(self, plan: np.ndarray, bob: np.ndarray, eve: np.ndarray, alpha: float,
+                      rho_m: float = 0.0) -> float:
+        """The horizon's true objective: bob (H, n_bob, 2), eve (H, n_eve, 2) points, Eve's
+        worst case over the disk of radius ``rho_m`` about each (0: at the points), in bit/s."""
         h2 = self._h2
         d2_bob = np.sum((plan[:, None, :] - bob) ** 2, axis=2)
         d2_eve = np.sum((plan[:, None, :] - eve) ** 2, axis=2)
+        if rho_m > 0.0:
+            d2_eve = np.maximum(np.sqrt(d2_eve) - rho_m, 0.0) ** 2  # to the disk's nearest point
         rate_bob = np.log1p(self.system.snr_ref_bob / (h2 + d2_bob)) @ self.bob_weights
-        leak = np.log1p(self.system.snr_ref_eve / (h2 + d2_eve))
-        rate_eve = leak.max(axis=1) if self.worst_case else leak @ self.eve_weights
+        rate_eve = np.log1p(self.system.snr_ref_eve / (h2 + d2_eve)) @ self.eve_weights
         return float(self._coef * np.sum(alpha * rate_bob - (1.0 - alpha) * rate_eve))
 
     def feasible_chain(self, plan: np.ndarray, start: tuple[float, float]) -> np.ndarray:
@@ -262,11 +282,12 @@ class HorizonPlanner:
         else:
             bob = bob_xy[:, None, :]
         eve, _ = eve_points(eve_xy, self.params.eve_position_std_m, self.params.eve_model)
+        rho = worst_case_radius_m(self.params)
         prev = (float(uav_prev_xy[0]), float(uav_prev_xy[1]))
         start = (min(max(prev[0], 0.0), self._area[0]), min(max(prev[1], 0.0), self._area[1]))
 
         def value(plan: np.ndarray) -> float:
-            return self.objective_bps(plan, bob, eve, alpha)
+            return self.objective_bps(plan, bob, eve, alpha, rho)
 
         hover = np.tile(np.asarray(start), (horizon, 1))
         initial = hover
@@ -276,7 +297,7 @@ class HorizonPlanner:
                 initial = shifted
 
         def step(q_r: np.ndarray):
-            plan, problem = self._solve(q_r, bob, eve, start, alpha)
+            plan, problem = self._solve(q_r, bob, eve, rho, start, alpha)
             return (None if plan is None else self.feasible_chain(plan, start)), problem
 
         best, trace, iterations, status, flagged = sca_iterations(initial, step, value, self.params, horizon)
