@@ -226,21 +226,21 @@ class ScaPlanner:
         return sca_iterations(initial, step, lambda q: self._objective(*q, bob, eve, alpha), self.params)
 
 
-def sca_iterations(initial, step, objective, params: PlannerParams, slots: int = 1):
+def sca_iterations(initial, step, objective, params: PlannerParams, slots: int = 1, max_iterations: int | None = None):
     """The SCA loop of Algorithm 1 around any minorant step: ``step(q_r)`` returns the surrogate's
     maximiser made exactly feasible (None when the solver returned a non-finite point) and why the
     solve is not to be trusted (or None); ``objective(q)`` is the true objective. Returns the best
     point, the objective trace, iterations, status and what was flagged. A minorant step cannot lose
     in exact arithmetic: the trace is kept non-decreasing, and a loss beyond round-off is flagged.
     ``slots``: how many slots' objectives the objective sums (a horizon's), each held to the paper's
-    epsilon, so the sum to ``slots`` times it."""
+    epsilon, so the sum to ``slots`` times it; ``max_iterations``: r_max (default the paper's)."""
     tolerance = params.sca_tolerance_bps * slots
     best = initial
     trace = [objective(initial)]
     flagged: list[str] = []
     status = 'max_iterations'
     iterations = 0
-    for iterations in range(1, params.sca_max_iterations + 1):
+    for iterations in range(1, (max_iterations or params.sca_max_iterations) + 1):
         candidate, problem = step(best)
         if candidate is None:
             flagged.append(f'iteration {iterations}: solver returned a non-finite point')
