@@ -258,7 +258,7 @@ class PlannerParams(Validated):
     horizon_sca_max_iterations: int = spec_field(5, 'SCA stop with horizon_slots > 1: most iterations per slot. The '
                                                  'plan carries over to the next slot as its start, so each slot goes '
                                                  "on with the last one's optimisation (20 instead of 5: p99 solve "
-                                                 'time 3x, secrecy no higher; README)',
+                                                 'time 3x, secrecy the same within its noise; README)',
                                                  low=1, high=1000, dynamic=True)
     objective: str = spec_field('mean', "Bob's rate term: 'mean' at his predicted mean (the paper); 'expected' "
                                 'over his Gaussian prediction (5 unscented points of its position covariance)',

@@ -26,7 +26,9 @@ The UAV flies the plan's first waypoint; the next slot starts from the previous 
 one slot (or from hovering, whichever is better), so that SCA goes on where the last slot left it:
 with H > 1 at most ``horizon_sca_max_iterations`` (5) iterations a slot. On eve_crossing.yaml at
 H = 20 (3 seeds): r_max 20, 10, 5 gave p99 solve times of 99, 58, 32 ms and mean secrecy 2.789147,
-2.789166, 2.789230 Mbit/s: the iterations cut short in one slot are made up in the next. Core code: no rclpy.
+2.789166, 2.789230 Mbit/s: the iterations cut short in one slot are made up in the next (over
+20 seeds the planner study's gain at H = 20 was +2.97 kbit/s with 20, +2.78 with 5, the
+difference well inside either's interval). Core code: no rclpy.
 """
 
 from __future__ import annotations
