@@ -161,6 +161,8 @@ def test_a_predicted_state_from_outside_is_checked():
     assert check_predicted_state([1, 2], [0, 0], good) is None
     assert 'not finite' in check_predicted_state([np.nan, 2], [0, 0], good)
     assert 'no covariance' in check_predicted_state([1, 2], [0, 0], None)
+    assert 'beyond' in check_predicted_state([1e9, 2], [0, 0], good)
+    assert 'speed 2e+03 m/s beyond' in check_predicted_state([1, 2], [2e3, 0], good)
     asym = good.copy()
     asym[0, 1] = 1.0
     assert 'not symmetric' in check_predicted_state([1, 2], [0, 0], asym)

@@ -7,14 +7,12 @@ import contextlib
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.params import ParameterError
-from isac_common.qos import LATCHED_QOS, SLOT_QOS
+from isac_common import topics
+from isac_common.qos import publisher, qos_of, subscription
 from isac_common.ros_convert import diagnostics_msg, pose_msg
 from isac_sim.sim_node import SimNode
 from rosutil import make_executor, ros_context, spin_until
@@ -22,22 +20,21 @@ from test_graph import short_scenario
 
 
 def silent_graph(ctx):
-    """sensing_node, tracker_node and planner_node with the contract's endpoints, publishing nothing:
-    sim_node sees its graph complete, and no waypoint ever comes unless the test sends one."""
-    nodes = {name: Node(name, context=ctx) for name in ('sensing_node', 'tracker_node', 'planner_node')}
+    """sensing_node, tracker_node and planner_node with the contract's endpoints (but /clock and
+    /diagnostics), publishing nothing: sim_node sees its graph complete, and no waypoint ever comes
+    unless the test sends one."""
+    nodes = {name: Node(name, context=ctx) for name in topics.ONBOARD}
     poses = {name: [] for name in nodes}
+    writers = {}
     for name, node in nodes.items():
-        node.create_subscription(PoseStamped, '/isac/uav/pose', poses[name].append, SLOT_QOS)
-    nodes['sensing_node'].create_subscription(PointCloud2, '/isac/echoes', lambda m: None, SLOT_QOS)
-    nodes['sensing_node'].create_subscription(PoseStamped, '/isac/bob/predicted', lambda m: None, SLOT_QOS)
-    nodes['sensing_node'].create_publisher(Range, '/isac/bob/range', SLOT_QOS)
-    nodes['tracker_node'].create_subscription(Odometry, '/isac/bob/feedback', lambda m: None, SLOT_QOS)
-    nodes['tracker_node'].create_subscription(Range, '/isac/bob/range', lambda m: None, SLOT_QOS)
-    nodes['tracker_node'].create_publisher(PoseStamped, '/isac/bob/predicted', SLOT_QOS)
-    nodes['planner_node'].create_subscription(PoseStamped, '/isac/bob/predicted', lambda m: None, SLOT_QOS)
-    nodes['planner_node'].create_subscription(Path, '/isac/eve/path', lambda m: None, LATCHED_QOS)
-    waypoint = nodes['planner_node'].create_publisher(PoseStamped, '/isac/uav/waypoint', SLOT_QOS)
-    return nodes, poses['planner_node'], waypoint
+        published, subscribed = topics.endpoints(name)
+        for topic in subscribed:
+            if topic not in (topics.CLOCK, topics.DIAGNOSTICS):
+                subscription(node, topic, poses[name].append if topic is topics.UAV_POSE else (lambda m: None))
+        for topic in published:
+            if topic is not topics.DIAGNOSTICS:
+                writers[topic.name] = publisher(node, topic)
+    return nodes, poses['planner_node'], writers[topics.WAYPOINT.name]
 
 
 def sim(ctx, path, **params):
@@ -90,7 +87,7 @@ def test_degraded_lockstep_resumes_once_every_node_reports_without_error(tmp_pat
     with ros_context() as ctx:
         node = sim(ctx, short_scenario(tmp_path, 400), lockstep_timeout_s=1.0)
         nodes, poses, waypoint = silent_graph(ctx)
-        diag = nodes['planner_node'].create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        diag = nodes['planner_node'].create_publisher(DiagnosticArray, '/diagnostics', qos_of(topics.DIAGNOSTICS))
         executor = make_executor(ctx, node, *nodes.values())
         try:
             spin_until(executor, lambda: node.degraded_reason is not None)
@@ -138,7 +135,7 @@ def test_malformed_diagnostics_are_counted_and_the_loop_goes_on(tmp_path):
     whole = serialize_message(diagnostics('planner_node', 1))
     with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=0.2) as (node, _, _, executor):
         hostile = Node('hostile', context=node.context)
-        diag = hostile.create_publisher(DiagnosticArray, '/diagnostics', SLOT_QOS)
+        diag = hostile.create_publisher(DiagnosticArray, '/diagnostics', qos_of(topics.DIAGNOSTICS))
         spin_until(executor, lambda: diag.get_subscription_count() > 0)
         # Raw CDR from outside: cut short, the encapsulation header only, and a frame_id whose
         # length (the 4 bytes after the stamp) runs far beyond the message.

@@ -39,6 +39,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from isac_common import model
 from isac_common.params import PlannerParams, SystemParams
 
 from .geometry import in_area, project_feasible_xy
@@ -62,11 +63,11 @@ def unscented_points(mean_xy: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return np.concatenate([mean_xy[..., None, :], mean_xy[..., None, :] + axes, mean_xy[..., None, :] - axes], axis=-2)
 
 
-def eve_points(eve_xy: np.ndarray, std_m: float, model: str) -> tuple[np.ndarray, np.ndarray]:
+def eve_points(eve_xy: np.ndarray, std_m: float, eve_model: str) -> tuple[np.ndarray, np.ndarray]:
     """Eve's points per slot, (H, K, 2), and their weights: her path alone (std 0, or the worst
     case, which is about the disk around it), or her 5 unscented points."""
     eve_xy = np.asarray(eve_xy, dtype=float)
-    if std_m == 0.0 or model == 'worst_case':
+    if std_m == 0.0 or eve_model == 'worst_case':
         return eve_xy[:, None, :], np.ones(1)
     return unscented_points(eve_xy, np.broadcast_to(std_m ** 2 * np.eye(2), eve_xy.shape + (2,))), UNSCENTED_WEIGHTS
 
@@ -106,21 +107,26 @@ def bob_forecast(position_xy: np.ndarray, velocity_xy: np.ndarray, cov: np.ndarr
     if cov is None:
         return xy, None
     cov = np.asarray(cov, dtype=float)
-    pos, vel = [0, 2], [1, 3]
+    pos, vel = list(model.POSITION_INDICES), list(model.VELOCITY_INDICES)
     p_pp, p_pv, p_vv = cov[np.ix_(pos, pos)], cov[np.ix_(pos, vel)], cov[np.ix_(vel, vel)]
     k = lead[:, None, None]
     return xy, p_pp[None] + k * (p_pv + p_pv.T)[None] + k * k * p_vv[None]
 
 
-# A predicted state from the wire is believed only with a covariance of plausible size: a std of
-# 10 km is beyond any track of a ground user in a 1 km area.
+# A predicted state from the wire is believed only within plausible sizes: a std of 10 km, a
+# position 10 000 km out or a ground speed of 1 km/s is beyond any track of a ground user.
 MAX_PREDICTED_VARIANCE = 1e8
+MAX_PREDICTED_POSITION_M = 1e7
+MAX_PREDICTED_SPEED_MPS = 1e3
 
 
 def check_predicted_state(position_xy, velocity_xy, cov) -> str | None:
     """Why Bob's predicted state (from isac/bob/predicted_state) cannot be planned from, or None."""
     if not (np.all(np.isfinite(position_xy)) and np.all(np.isfinite(velocity_xy))):
         return 'position or velocity not finite'
+    if np.max(np.abs(position_xy)) > MAX_PREDICTED_POSITION_M or np.hypot(*velocity_xy) > MAX_PREDICTED_SPEED_MPS:
+        return (f'position {np.round(position_xy, 1).tolist()} m or speed {np.hypot(*velocity_xy):.3g} m/s beyond '
+                f'{MAX_PREDICTED_POSITION_M:g} m, {MAX_PREDICTED_SPEED_MPS:g} m/s')
     if cov is None:
         return 'no covariance'
     cov = np.asarray(cov, dtype=float)
