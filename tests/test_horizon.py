@@ -143,6 +143,8 @@ def test_every_plan_is_feasible_and_the_objective_never_decreases(params):
             assert result.objective_bps >= planner.objective_bps(hover, bob, eve_pts, alpha, rho) - 1e-6
             assert result.objective_bps == pytest.approx(planner.objective_bps(plan, bob, eve_pts, alpha, rho))
             assert not result.flagged, result.flagged
+            if params.horizon_slots > 1:
+                assert result.iterations <= params.horizon_sca_max_iterations
             q = result.uav_xy
 
 

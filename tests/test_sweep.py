@@ -22,7 +22,7 @@ import yaml
 from conftest import INSTALL, TOP
 from isac_common.params import ParameterError
 from isac_sim.engine import Engine, batch_size
-from isac_sim.sweep import DEFAULT_METRICS, _ci95, load_sweep, point_rows, tidy_rows
+from isac_sim.sweep import DEFAULT_METRICS, mean_ci95, load_sweep, point_rows, tidy_rows
 
 EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-sweep'
 REPRODUCE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
@@ -92,7 +92,7 @@ def test_points_carry_the_mean_and_a_student_t_interval(tmp_path):
     assert point['runs'] == 3 and point['mean_secrecy_mbps_mean'] == 2.0
     assert point['mean_secrecy_mbps_ci95_low'] == pytest.approx(2.0 - half, rel=1e-12)
     assert point['mean_secrecy_mbps_ci95_high'] == pytest.approx(2.0 + half, rel=1e-12)
-    mean, low, high = _ci95(np.array([4.0]))
+    mean, low, high = mean_ci95(np.array([4.0]))
     assert mean == 4.0 and math.isnan(low) and math.isnan(high)  # one seed: no interval, not a zero one
 
 

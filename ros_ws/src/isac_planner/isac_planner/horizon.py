@@ -42,7 +42,7 @@ import numpy as np
 from isac_common import model
 from isac_common.params import PlannerParams, SystemParams
 
-from .geometry import in_area, project_feasible_xy
+from .geometry import is_feasible, project_feasible_xy
 from .sca import LENGTH_UNIT_M, LN2, RATE_UNIT_BPS, PlanResult, ScaPlanner, sca_iterations, solver_rate
 
 # An isotropic 2-D Gaussian puts 95 % of its mass within sqrt(-2 ln 0.05) = 2.448 std of its mean.
@@ -170,7 +170,6 @@ class HorizonPlanner:
         self._radius = float(system.step_m)
         self._area = (float(system.area_x_m), float(system.area_y_m))
         self._h2 = float(system.altitude_m) ** 2
-        self._coef = float(system.bandwidth_hz) / LN2
         self._solver = self._build()
         self._previous_plan: np.ndarray | None = None
 
@@ -239,7 +238,6 @@ class HorizonPlanner:
         ubg = [(self._radius / unit) ** 2] * self._n_g_move + [0.0] * self._n_g_slack
         sol = self._solver(x0=np.maximum(x0, lbx), p=p, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=ubg)
         stats = self._solver.stats()
-        self.ipopt_iterations = stats.get('iter_count', 0)
         plan = np.asarray(sol['x']).ravel()[:2 * horizon].reshape(horizon, 2) * unit
         if not np.all(np.isfinite(plan)):
             return None, stats.get('return_status', 'solver failed')
@@ -250,14 +248,15 @@ class HorizonPlanner:
                       rho_m: float = 0.0) -> float:
         """The horizon's true objective: bob (H, n_bob, 2), eve (H, n_eve, 2) points, Eve's
         worst case over the disk of radius ``rho_m`` about each (0: at the points), in bit/s."""
-        h2 = self._h2
+        sys_ = self.system
         d2_bob = np.sum((plan[:, None, :] - bob) ** 2, axis=2)
         d2_eve = np.sum((plan[:, None, :] - eve) ** 2, axis=2)
         if rho_m > 0.0:
             d2_eve = np.maximum(np.sqrt(d2_eve) - rho_m, 0.0) ** 2  # to the disk's nearest point
-        rate_bob = np.log1p(self.system.snr_ref_bob / (h2 + d2_bob)) @ self.bob_weights
-        rate_eve = np.log1p(self.system.snr_ref_eve / (h2 + d2_eve)) @ self.eve_weights
-        return float(self._coef * np.sum(alpha * rate_bob - (1.0 - alpha) * rate_eve))
+        # The rates of eqs. (5)-(8) from the squared ground distances (isac_common.model).
+        rate_bob = model.rate_bps(sys_.rho0 / (self._h2 + d2_bob), sys_.tx_power_w, sys_.noise_bob_w, sys_.bandwidth_hz)
+        rate_eve = model.rate_bps(sys_.rho0 / (self._h2 + d2_eve), sys_.tx_power_w, sys_.noise_eve_w, sys_.bandwidth_hz)
+        return float(np.sum(alpha * (rate_bob @ self.bob_weights) - (1.0 - alpha) * (rate_eve @ self.eve_weights)))
 
     def feasible_chain(self, plan: np.ndarray, start: tuple[float, float]) -> np.ndarray:
         """Each waypoint projected onto the disk around the one before (the first around ``start``)
@@ -270,9 +269,9 @@ class HorizonPlanner:
         return out
 
     def is_feasible(self, plan: np.ndarray, start: tuple[float, float], tol_m: float = 1e-9) -> bool:
-        steps = np.diff(np.vstack([np.asarray(start)[None, :], plan]), axis=0)
-        return bool(np.all(np.hypot(steps[:, 0], steps[:, 1]) <= self._radius + tol_m)
-                    and all(in_area(p, *self._area, tol_m) for p in plan))
+        """Every waypoint within V_max dt of the one before (the first of ``start``) and in the area."""
+        previous = np.vstack([np.asarray(start, dtype=float)[None, :], plan[:-1]])
+        return all(is_feasible(point, prev, self._radius, *self._area, tol_m) for point, prev in zip(plan, previous))
 
     # -- one slot ----------------------------------------------------------------------------------
     def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, bob_cov: np.ndarray | None, eve_xy: np.ndarray,

@@ -45,7 +45,7 @@ class PlannerNode(SlotNode):
         self.greedy = self.planner if isinstance(self.planner, ScaPlanner) else ScaPlanner(self.system, self.params)
         self._rebuild_lock = threading.Lock()
         self._rebuild_generation = 0
-        self._rebuilt: tuple[int, object] | None = None
+        self._rebuilt = None  # a planner built on the rebuild thread, not yet in use
         self.watch_dynamic(lambda: self.params, self._set_params)
         self.eve_path: EvePath | None = None
         self.last_pose_xy: np.ndarray | None = None
@@ -95,7 +95,7 @@ class PlannerNode(SlotNode):
             planner = make_planner(self.system, params)
             with self._rebuild_lock:
                 if generation == self._rebuild_generation:  # a later change supersedes this one
-                    self._rebuilt = (generation, planner)
+                    self._rebuilt = planner
 
         threading.Thread(target=build, name='planner-rebuild', daemon=True).start()
 
@@ -103,7 +103,7 @@ class PlannerNode(SlotNode):
         with self._rebuild_lock:
             rebuilt, self._rebuilt = self._rebuilt, None
         if rebuilt is not None:
-            self.planner = rebuilt[1]
+            self.planner = rebuilt
             self.planner.params = self.params
             self.get_logger().info(f'planning mode {mode_key(self.params)} in use')
 
@@ -192,8 +192,8 @@ class PlannerNode(SlotNode):
         waypoint = hold
         planner = self.planner
         state = inputs.get('predicted_state')
-        if not reason and isinstance(planner, HorizonPlanner) and state is None and (
-                planner.horizon > 1 or planner.n_bob > 1):
+        # The planner in use decides (a new mode's may still be building): its own parameters.
+        if not reason and isinstance(planner, HorizonPlanner) and state is None and needs_forecast(planner.params):
             self._warn('predicted_state_missing', f"no usable predicted state of Bob for slot {slot}: planning "
                                                   "this slot with the paper's greedy planner")
             planner = self.greedy

@@ -23,7 +23,7 @@ import numpy as np
 from .batch import Job, run_batch, run_job
 from .loop import RunRecord
 from .plots import plt
-from .sweep import _ci95
+from .sweep import mean_ci95
 from .world import default_scenario_path
 
 HORIZONS = (1, 5, 10, 20)
@@ -82,10 +82,10 @@ def _summary(results: dict, key: tuple, base: tuple, runs: int, period: int) -> 
     out = {}
     for name in ('secrecy_bps', 'rate_bob_bps', 'rate_eve_bps'):
         per_run = np.array([np.mean(r[name]) for r in these])
-        mean, lo, hi = _ci95(per_run)
+        mean, lo, hi = mean_ci95(per_run)
         out[name] = {'mean': mean, 'ci95': [lo, hi], 'per_run': per_run.tolist()}
     gain = np.array([np.mean(a['secrecy_bps']) - np.mean(b['secrecy_bps']) for a, b in zip(these, paper)])
-    mean, lo, hi = _ci95(gain)
+    mean, lo, hi = mean_ci95(gain)
     out['secrecy_gain_bps'] = {'mean': mean, 'ci95': [lo, hi]}
     solve = np.concatenate([r['solve_time_s'] for r in these])
     solve = solve[solve > 0]  # slots before the first feedback plan nothing
@@ -96,7 +96,7 @@ def _summary(results: dict, key: tuple, base: tuple, runs: int, period: int) -> 
     phase = np.arange(len(these[0]['secrecy_bps'])) % period
     by_phase = np.array([[np.mean((a['secrecy_bps'] - b['secrecy_bps'])[phase == k]) for k in range(period)]
                          for a, b in zip(these, paper)])
-    out['secrecy_gain_by_phase_bps'] = [dict(zip(('mean', 'lo', 'hi'), _ci95(by_phase[:, k]))) for k in range(period)]
+    out['secrecy_gain_by_phase_bps'] = [dict(zip(('mean', 'lo', 'hi'), mean_ci95(by_phase[:, k]))) for k in range(period)]
     return out
 
 

@@ -199,7 +199,7 @@ def load_sweep(path: pathlib.Path) -> Sweep:
     return Sweep(scenario_path, slots, tuple(seeds), axes, tuple(dict.fromkeys(metrics)))
 
 
-def _ci95(values: np.ndarray) -> tuple[float, float, float]:
+def mean_ci95(values: np.ndarray) -> tuple[float, float, float]:
     """Mean and the 95 % Student-t interval; a single run has no interval (NaN half-width)."""
     mean = float(np.mean(values))
     if len(values) < 2:
@@ -227,7 +227,7 @@ def point_rows(sweep: Sweep, rows: list[dict]) -> list[dict[str, Any]]:
         row = {name: group[0][name] for name in sweep.axes}
         row['runs'] = len(group)
         for metric in sweep.metrics:
-            mean, low, high = _ci95(np.array([r[metric] for r in group]))
+            mean, low, high = mean_ci95(np.array([r[metric] for r in group]))
             row.update({f'{metric}_mean': mean, f'{metric}_ci95_low': low, f'{metric}_ci95_high': high})
         out.append(row)
     return out
@@ -281,7 +281,7 @@ def write_plots(out: pathlib.Path, sweep: Sweep, rows: list[dict]) -> list[pathl
                 for x in sweep.axes[axis]:
                     picked = np.array([r[metric] for r in rows
                                        if r[axis] == x and (other is None or r[other] == value)])
-                    mean, low, high = _ci95(picked)
+                    mean, low, high = mean_ci95(picked)
                     xs.append(x), means.append(mean), lows.append(low), highs.append(high)
                 label = f'{other} = {_text(value)}' if other else metric
                 if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):

@@ -352,8 +352,6 @@ class World:
 
     def eve_xy(self, slot: int) -> np.ndarray:
         """Where Eve truly is: her known path, off by the run's error, inside the area."""
-        if not np.any(self.eve_offset_xy):
-            return self.scenario.eve_xy(slot)
         return np.clip(self.scenario.eve_xy(slot) + self.eve_offset_xy, 0.0,
                        [self.scenario.system.area_x_m, self.scenario.system.area_y_m])
 
