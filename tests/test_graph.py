@@ -26,18 +26,22 @@ def short_scenario(tmp_path, slots, **run):
     return path
 
 
-# The paper's planner, and a receding horizon with the expected rate and a worst-case Eve (which
-# reads Bob's predicted state off isac/bob/predicted_state, and Eve's path 5 slots ahead).
-PLANNER_MODES = {'paper': {}, 'horizon': {'horizon_slots': 5, 'objective': 'expected', 'eve_position_std_m': 10.0,
-                                          'eve_model': 'worst_case'}}
+# The paper's system; a receding horizon with the expected rate and a worst-case Eve (which reads
+# Bob's predicted state off isac/bob/predicted_state, and Eve's path 5 slots ahead); the
+# Doppler-aided tracker (which reads Bob's echo off isac/bob/echo). (planner, tracker) parameters.
+MODES = {'paper': ({}, {}),
+         'horizon': ({'horizon_slots': 5, 'objective': 'expected', 'eve_position_std_m': 10.0,
+                      'eve_model': 'worst_case'}, {}),
+         'doppler': ({}, {'measurement': 'range_doppler'})}
 
 
-@pytest.mark.parametrize('mode', PLANNER_MODES)
+@pytest.mark.parametrize('mode', MODES)
 def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
     slots = 100
-    planner = PLANNER_MODES[mode]
+    planner, tracker = MODES[mode]
     path = short_scenario(tmp_path, slots, clutter_echoes=3, eve_path_error_std_m=10.0 if planner else 0.0)
-    expected = run_closed_loop(load_scenario(path, {f'planner.{k}': v for k, v in planner.items()}))
+    expected = run_closed_loop(load_scenario(path, {**{f'planner.{k}': v for k, v in planner.items()},
+                                                    **{f'tracker.{k}': v for k, v in tracker.items()}}))
     with ros_context() as ctx:
         sim = SimNode(context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path)),
                                                         Parameter('start_delay_s', value=0.0),
@@ -45,8 +49,9 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         # On sim time, as run starts them: a lockstep graph is no real time, and only the simulator's
         # clock says how far the loop has come (a slot of this in-process graph may take 0.5 s).
         on_sim_time = [Parameter('use_sim_time', value=True)]
-        nodes = [sim] + [cls(context=ctx, autostart=True, parameter_overrides=on_sim_time)
-                         for cls in (SensingNode, TrackerNode)]
+        nodes = [sim, SensingNode(context=ctx, autostart=True, parameter_overrides=on_sim_time),
+                 TrackerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time + [
+                     Parameter(k, value=v) for k, v in tracker.items()])]
         nodes.append(PlannerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time + [
             Parameter(k, value=v) for k, v in planner.items()]))
         probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/isac/bob/predicted': PoseStamped,
@@ -76,10 +81,11 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
     from isac_common.model import link_rates_bps
     rb, rw, rs = link_rates_bps(expected.scenario.system, poses, expected.bob_xy, expected.eve_xy)
     np.testing.assert_allclose(rs, expected.secrecy_bps, rtol=0, atol=1e-9)
-    if planner:  # the world put Eve off her path, and the mode flew otherwise than the paper's planner
+    if planner:  # the world put Eve off her path
         assert np.max(np.hypot(*(expected.eve_xy - [expected.scenario.eve_xy(n) for n in range(slots)]).T)) > 1.0
-        greedy = run_closed_loop(load_scenario(path))
-        assert np.max(np.hypot(*(greedy.waypoint_xy - expected.waypoint_xy).T)) > 1.0
+    if planner or tracker:  # and the mode flew otherwise than the paper's system
+        paper = run_closed_loop(load_scenario(path))
+        assert np.max(np.hypot(*(paper.waypoint_xy - expected.waypoint_xy).T)) > 1.0
 
 
 def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):

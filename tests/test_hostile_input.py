@@ -143,6 +143,11 @@ NODES = {
                 {'/isac/bob/range': Range}),
     'tracker': (TrackerNode, {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
                 {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
+    # With the Doppler in its update, the tracker waits for Bob's echo as well.
+    'tracker_doppler': (lambda **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides'] + [
+        Parameter('measurement', value='range_doppler')])),
+                        {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds()},
+                        {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
     'planner': (PlannerNode, {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths()},
                 {'/isac/uav/waypoint': PoseStamped}),
 }

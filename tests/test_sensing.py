@@ -12,7 +12,7 @@ from sensor_msgs.msg import PointCloud2, PointField, Range
 from std_msgs.msg import Header
 
 from isac_common import model
-from isac_common.echo_cloud import MalformedCloud, echo_cloud, read_echoes
+from isac_common.echo_cloud import ECHO_DTYPE, MalformedCloud, echo_cloud, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_common.ros_convert import pose_msg, slot_stamp
 from isac_sensing.sensing import NO_DETECTION, SensingParams, pick_bob_echo, wire_range
@@ -62,10 +62,14 @@ def _cloud():
     return echo_cloud([model.delay_from_range_s(120.0)], [0.0], [20.0], Header(stamp=slot_stamp(0, 0.1)))
 
 
-def missing_field():
-    c = _cloud()
-    c.fields = [f for f in c.fields if f.name != 'doppler']
+def without(name, cloud=None):
+    c = cloud or _cloud()
+    c.fields = [f for f in c.fields if f.name != name]
     return c
+
+
+def missing_field():
+    return without('delay')
 
 
 def wrong_datatype():
@@ -81,18 +85,27 @@ def truncated():
     return c
 
 
-@pytest.mark.parametrize('make, text', [(missing_field, "no field 'doppler'"), (wrong_datatype, 'datatype'),
+@pytest.mark.parametrize('make, text', [(missing_field, "no field 'delay'"), (wrong_datatype, 'datatype'),
                                          (truncated, 'truncated')])
 def test_malformed_clouds_are_refused_with_a_reason(make, text):
     with pytest.raises(MalformedCloud, match=text):
         read_echoes(make())
 
 
+def test_a_cloud_without_doppler_reads_with_nan_there():
+    """A radar that measures no Doppler: ranges as before, the Doppler NaN (a range_doppler
+    tracker counts it and updates with the range alone)."""
+    rows = read_echoes(without('doppler'))
+    assert rows.dtype == ECHO_DTYPE and len(rows) == 1
+    assert rows['delay'][0] == pytest.approx(model.delay_from_range_s(120.0)) and np.isnan(rows['doppler'][0])
+    assert not has_doppler(without('doppler')) and has_doppler(_cloud())
+
+
 def _node_run(clouds):
     """Sends slot n's UAV pose and cloud (and a prediction from slot 1 on); returns ranges and counters."""
     with ros_context() as ctx:
         node = SensingNode(context=ctx, autostart=True)
-        probe = Probe(ctx, {'/isac/bob/range': Range, '/diagnostics': DiagnosticArray})
+        probe = Probe(ctx, {'/isac/bob/range': Range, '/isac/bob/echo': PointCloud2, '/diagnostics': DiagnosticArray})
         for topic, t in (('/isac/echoes', PointCloud2), ('/isac/uav/pose', PoseStamped),
                          ('/isac/bob/predicted', PoseStamped)):
             probe.publisher(topic, t)
@@ -106,13 +119,15 @@ def _node_run(clouds):
                 probe.publisher('/isac/bob/predicted', PoseStamped).publish(pose_msg(bob, 0.0, n, SYSTEM.slot_s))
             probe.publisher('/isac/uav/pose', PoseStamped).publish(pose_msg(uav, SYSTEM.altitude_m, n, SYSTEM.slot_s))
             probe.publisher('/isac/echoes', PointCloud2).publish(cloud)
-            spin_until(executor, lambda: len(probe.received['/isac/bob/range']) > n)
+            spin_until(executor, lambda: len(probe.received['/isac/bob/range']) > n
+                       and len(probe.received['/isac/bob/echo']) > n)
         ranges = [m.range for m in probe.received['/isac/bob/range']]
+        bob_echoes = [read_echoes(m) for m in probe.received['/isac/bob/echo']]
         counters = dict(node.bad_input)
         executor.shutdown()
         node.destroy_node()
         probe.destroy_node()
-    return ranges, counters
+    return ranges, counters, bob_echoes
 
 
 def good_cloud():
@@ -123,7 +138,7 @@ def good_cloud():
 @pytest.mark.parametrize('make, counter', [(missing_field, 'malformed_cloud'), (wrong_datatype, 'malformed_cloud'),
                                             (truncated, 'malformed_cloud')])
 def test_node_counts_malformed_clouds_and_carries_on(make, counter):
-    ranges, counters = _node_run([good_cloud(), make(), good_cloud()])
+    ranges, counters, _ = _node_run([good_cloud(), make(), good_cloud()])
     assert counters[counter] == 1
     assert math.isinf(ranges[1])  # "no detection" for the damaged slot, so the tracker does not wait
     d = float(model.slant_range_m([500.0, 500.0], [560.0, 480.0], SYSTEM.altitude_m))
@@ -135,6 +150,16 @@ def test_node_counts_nan_and_negative_delays():
     rows = read_echoes(cloud).copy()
     rows['delay'][1] = -1e-6
     bad = echo_cloud(np.array([math.nan, -1e-6]), [0.0, 0.0], [1.0, 1.0], Header(frame_id='uav'))
-    ranges, counters = _node_run([good_cloud(), bad, good_cloud()])
+    ranges, counters, _ = _node_run([good_cloud(), bad, good_cloud()])
     assert counters['bad_delay'] == 1 and counters['no_bob_echo'] == 1
     assert math.isinf(ranges[1]) and math.isfinite(ranges[2])
+
+
+def test_node_passes_on_bobs_echo_and_counts_a_cloud_without_doppler():
+    ranges, counters, bob_echoes = _node_run([good_cloud(), without('doppler', good_cloud()), good_cloud()])
+    assert counters['no_doppler_field'] == 1 and counters['malformed_cloud'] == 0
+    assert all(math.isfinite(r) for r in ranges)  # ranges as ever
+    assert [len(e) for e in bob_echoes] == [1, 1, 1]
+    assert bob_echoes[0]['doppler'][0] == 0.0 and np.isnan(bob_echoes[1]['doppler'][0])
+    # The echo is the one the range came from.
+    assert float(model.range_from_delay_m(bob_echoes[2]['delay'][0])) == pytest.approx(ranges[2], abs=1e-4)

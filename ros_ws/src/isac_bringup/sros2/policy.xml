@@ -40,6 +40,7 @@
             <topic>/diagnostics</topic>
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
+            <topic>isac/bob/echo</topic>
             <topic>isac/bob/range</topic>
             <topic>~/transition_event</topic>
           </topics>
@@ -80,6 +81,7 @@
           </topics>
           <topics subscribe="ALLOW">
             <topic>/clock</topic>
+            <topic>isac/bob/echo</topic>
             <topic>isac/bob/feedback</topic>
             <topic>isac/bob/range</topic>
             <topic>isac/uav/pose</topic>
@@ -145,6 +147,7 @@
           <topics subscribe="ALLOW">
             <topic>/clock</topic>
             <topic>/diagnostics</topic>
+            <topic>isac/bob/echo</topic>
             <topic>isac/bob/feedback</topic>
             <topic>isac/bob/predicted</topic>
             <topic>isac/bob/predicted_state</topic>

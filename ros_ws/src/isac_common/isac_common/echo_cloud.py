@@ -33,10 +33,14 @@ def echo_cloud(delay_s, doppler_hz, snr_db, header) -> PointCloud2:
 # before anything is allocated for it.
 MAX_ECHOES = 100_000
 _SIZES = {PointField.FLOAT64: 8, PointField.FLOAT32: 4}
+_FORMATS = {PointField.FLOAT64: '<f8', PointField.FLOAT32: '<f4'}
+# A cloud without Doppler is read with NaN there (counted by sensing, refused by a range_doppler tracker).
+OPTIONAL_FIELDS = frozenset({'doppler'})
 
 
 def read_echoes(msg: PointCloud2) -> np.ndarray:
-    """The echoes of a cloud as a structured array, or :class:`MalformedCloud` saying what is wrong.
+    """The echoes of a cloud as a structured array (ECHO_DTYPE; ``doppler`` NaN if the cloud has
+    none), or :class:`MalformedCloud` saying what is wrong.
 
     Everything is checked before anything is indexed: each field's datatype and its bytes inside
     ``point_step``, ``row_step`` equal to ``point_step * width``, the data as long as the layout
@@ -46,7 +50,8 @@ def read_echoes(msg: PointCloud2) -> np.ndarray:
     if count > MAX_ECHOES:
         raise MalformedCloud(f'echo cloud claims {msg.width} x {msg.height} points; at most {MAX_ECHOES} are read')
     step = int(msg.point_step)
-    for name, datatype, _ in _FIELDS:
+    present = [(name, datatype) for name, datatype, _ in _FIELDS if name in fields or name not in OPTIONAL_FIELDS]
+    for name, datatype in present:
         if name not in fields:
             raise MalformedCloud(f"echo cloud has no field '{name}' (fields: {sorted(fields)[:8]})")
         field = fields[name]
@@ -65,8 +70,19 @@ def read_echoes(msg: PointCloud2) -> np.ndarray:
     if count == 0:
         return np.zeros(0, dtype=ECHO_DTYPE)
     try:
-        dtype = np.dtype({'names': [n for n, _, _ in _FIELDS], 'formats': ['<f8', '<f8', '<f4'],
-                          'offsets': [fields[n].offset for n, _, _ in _FIELDS], 'itemsize': step})
+        dtype = np.dtype({'names': [n for n, _ in present], 'formats': [_FORMATS[t] for _, t in present],
+                          'offsets': [fields[n].offset for n, _ in present], 'itemsize': step})
     except (ValueError, TypeError) as exc:  # e.g. fields that overlap
         raise MalformedCloud(f'echo cloud layout is not readable: {exc}') from None
-    return np.frombuffer(bytes(msg.data[:needed]), dtype=dtype, count=count)
+    rows = np.frombuffer(bytes(msg.data[:needed]), dtype=dtype, count=count)
+    if len(present) == len(_FIELDS):
+        return rows
+    out = np.empty(count, dtype=ECHO_DTYPE)
+    out['doppler'] = np.nan  # a radar without Doppler: range-only tracking still works
+    for name, _ in present:
+        out[name] = rows[name]
+    return out
+
+
+def has_doppler(msg: PointCloud2) -> bool:
+    return any(f.name == 'doppler' for f in msg.fields)

@@ -132,3 +132,25 @@ def measurement_jacobian(state: Any, uav_xy: Any, altitude_m: float) -> np.ndarr
     jac[..., IX] = (state[..., IX] - uav_xy[..., 0]) / rng
     jac[..., IY] = (state[..., IY] - uav_xy[..., 1]) / rng
     return jac
+
+
+def measurement_range_rate_mps(state: Any, uav_xy: Any, uav_velocity_xy: Any, altitude_m: float) -> np.ndarray:
+    """The range rate ((b - q) . (v_b - v_q)) / d the UAV at q, flying at v_q, would measure to Bob
+    in state x (from the echo's Doppler)."""
+    return range_rate_mps(uav_xy, uav_velocity_xy, state_position_xy(state), state_velocity_xy(state), altitude_m)
+
+
+def range_rate_jacobian(state: Any, uav_xy: Any, uav_velocity_xy: Any, altitude_m: float) -> np.ndarray:
+    """d(range rate)/dx, shape (..., 4): with r = b - q, u = v_b - v_q and rho = r . u / d,
+    d rho / d b = (u - rho r / d) / d and d rho / d v_b = r / d."""
+    state = np.asarray(state, dtype=float)
+    rel = state_position_xy(state) - np.asarray(uav_xy, dtype=float)
+    rel_velocity = state_velocity_xy(state) - np.asarray(uav_velocity_xy, dtype=float)
+    rng = np.sqrt(altitude_m ** 2 + np.sum(rel * rel, axis=-1))[..., None]
+    rate = np.sum(rel * rel_velocity, axis=-1)[..., None] / rng
+    d_position = (rel_velocity - rate * rel / rng) / rng
+    d_velocity = rel / rng
+    jac = np.zeros(np.broadcast_shapes(state.shape, rel.shape[:-1] + (4,)))
+    jac[..., list(POSITION_INDICES)] = d_position
+    jac[..., list(VELOCITY_INDICES)] = d_velocity
+    return jac

@@ -199,6 +199,13 @@ class SystemParams(Validated):
         return math.sqrt(self.altitude_m ** 2 + self.area_x_m ** 2 + self.area_y_m ** 2)
 
 
+# The Doppler std of one slot's echo: coherent integration over dt = 0.1 s resolves 1 / dt = 10 Hz, and
+# a peak taken as its FFT bin (no interpolation) is off by a uniform error over the bin, std
+# (1 / dt) / sqrt(12) = 2.89 Hz. Interpolating between bins does better at high SNR (the single-tone
+# bound at 20 dB is about 0.4 Hz); the bin-limited value is the conservative default.
+DOPPLER_STD_ONE_SLOT_HZ = round(1.0 / (0.1 * math.sqrt(12.0)), 2)
+
+
 @dataclass(frozen=True)
 class TrackerParams(Validated):
     """EKF of Section IV-A and the uplink feedback of Section V."""
@@ -214,6 +221,14 @@ class TrackerParams(Validated):
     sigma_range_m: float = spec_field(2.0, 'Range measurement noise std (paper sigma_d); used when a Range '
                                       'message carries variance 0', unit='m', symbol='sigma_d',
                                       low=0.0, low_open=True, high=1e4)
+    measurement: str = spec_field('range', "What the EKF updates with: 'range' (the paper) or 'range_doppler' "
+                                  "(range and range rate from the echo's Doppler, a 2-d update; needs the UAV's "
+                                  'velocity, taken from its poses of this slot and the last)',
+                                  choices=('range', 'range_doppler'))
+    sigma_doppler_hz: float = spec_field(DOPPLER_STD_ONE_SLOT_HZ, "Doppler noise std the filter assumes "
+                                         '(range_doppler); the default is that of one slot\'s coherent '
+                                         'integration (run.echo_doppler_std_hz)', unit='Hz', symbol='sigma_f',
+                                         low=0.0, low_open=True, high=1e6)
     tracking_period_slots: int = spec_field(10, 'Slots per tracking period; Bob feeds back at each start',
                                             unit='slots', symbol='K', low=1, high=100000)
     gate_probability: float = spec_field(0.0, 'Innovation gate: chi-square probability (1 dof) above which a '

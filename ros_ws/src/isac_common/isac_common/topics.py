@@ -72,6 +72,9 @@ BOB_FEEDBACK = Topic('isac/bob/feedback', 'nav_msgs/msg/Odometry', 'slot', (SIM,
                      "Bob's uplink at the start of each tracking period: his reported position and velocity with covariance")
 BOB_RANGE = Topic('isac/bob/range', 'sensor_msgs/msg/Range', 'slot', (SENSING,), (TRACKER,),
                   "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2; +inf: no detection (REP 117)")
+BOB_ECHO = Topic('isac/bob/echo', 'sensor_msgs/msg/PointCloud2', 'slot', (SENSING,), (TRACKER,),
+                 "the row of `isac/echoes` the front end took as Bob's (same fields; no row: no detection): "
+                 'the range-rate measurement of `tracker.measurement: range_doppler` comes from its `doppler`')
 BOB_PREDICTED = Topic('isac/bob/predicted', 'geometry_msgs/msg/PoseStamped', 'slot', (TRACKER,),
                       (SENSING, PLANNER), 'b[n+1 given n], stamped t_{n+1}')
 BOB_PREDICTED_STATE = Topic('isac/bob/predicted_state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (PLANNER,),
@@ -91,7 +94,7 @@ TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
                     'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat')
 
-CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_PREDICTED, BOB_PREDICTED_STATE,
+CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_ECHO, BOB_PREDICTED, BOB_PREDICTED_STATE,
                                BOB_STATE,
                                EVE_PATH, WAYPOINT, TRUTH_BOB, TRUTH_EVE, DIAGNOSTICS)
 

@@ -1,4 +1,4 @@
-"""sensing_node: picks Bob's echo of each slot and publishes his range (thin shell over
+"""sensing_node: picks Bob's echo of each slot and publishes his range and the echo itself (thin shell over
 :mod:`isac_sensing.sensing`). Slot n runs once its echoes, the UAV pose q[n] and (after slot 0)
 the tracker's b[n|n-1] are in."""
 
@@ -9,7 +9,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, Range
 
-from isac_common.echo_cloud import MalformedCloud, read_echoes
+from isac_common.echo_cloud import MalformedCloud, echo_cloud, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
@@ -20,12 +20,14 @@ from isac_common.slot_node import SlotNode
 
 class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.SENSING, ['malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale'], **kwargs)
+        super().__init__(topics.SENSING, ['malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
+                                          'no_doppler_field'], **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, SensingParams)
         self.pub_range = self.publisher(topics.BOB_RANGE)
+        self.pub_echo = self.publisher(topics.BOB_ECHO)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
 
     def subscribe_inputs(self) -> None:
@@ -50,6 +52,10 @@ class SensingNode(SlotNode):
         except MalformedCloud as exc:
             self._warn('malformed_cloud', f'slot {slot}: {exc}')
             echoes = None  # the slot still completes: the tracker hears "no detection"
+        else:
+            if not has_doppler(msg):
+                self._warn('no_doppler_field', f'slot {slot}: the echo cloud has no doppler field: Bob\'s echo '
+                                               'goes on with a NaN Doppler (range-only tracking is unaffected)')
         self._put(slot, 'echoes', echoes)
 
     def on_pose(self, msg: PoseStamped) -> None:
@@ -63,10 +69,10 @@ class SensingNode(SlotNode):
         predicted = inputs.get('predicted')
         reason = ''
         if echoes is None or uav_xy is None or not np.all(np.isfinite(uav_xy)):
-            delays, snrs = np.empty(0), np.empty(0)
+            delays = dopplers = snrs = np.empty(0)
             reason = 'no usable echoes or UAV pose'
         else:
-            delays, snrs = echoes['delay'], echoes['snr']
+            delays, dopplers, snrs = echoes['delay'], echoes['doppler'], echoes['snr']
         if predicted is None and slot > 0 and self.prediction_stale(slot):
             self._warn('prediction_stale', f'slot {slot}: no prediction of Bob for '
                                            f"{self.input_age('predicted', slot)} slots: taking the strongest echo")
@@ -87,6 +93,8 @@ class SensingNode(SlotNode):
         msg.range = pick.range_m
         msg.variance = wire_range(self.params.sigma_range_m ** 2)
         self.pub_range.publish(msg)
+        chosen = slice(0, 0) if pick.index is None else slice(pick.index, pick.index + 1)
+        self.pub_echo.publish(echo_cloud(delays[chosen], dopplers[chosen], snrs[chosen], msg.header))
         self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
                                                **self.bad_input, **self.inbox_figures()},

@@ -21,7 +21,7 @@ from isac_tracker.ekf import BobTracker
 
 from .world import Scenario, World
 
-RECORD_FIELDS = ('uav_xy', 'bob_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
+RECORD_FIELDS = ('uav_xy', 'bob_xy', 'bob_velocity_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
                  'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations', 'optimality_gap_bps',
                  'nees')
 
@@ -33,6 +33,7 @@ class RunRecord:
     scenario: Scenario
     uav_xy: np.ndarray
     bob_xy: np.ndarray
+    bob_velocity_xy: np.ndarray  # the truth's, for the tracking bound (isac_tracker.pcrb)
     eve_xy: np.ndarray
     range_m: np.ndarray
     filtered_xy: np.ndarray
@@ -67,7 +68,11 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         prior = tracker.predicted.position_xy if tracker.predicted is not None and n > 0 else None
         pick = pick_bob_echo(obs.echo_delay_s, obs.echo_snr_db,
                              predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m), scenario.sensing)
-        outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback)
+        # The range rate of the chosen echo, as the tracker decodes it from isac/bob/echo (float64).
+        range_rate = (None if pick.index is None else
+                      float(model.range_rate_from_doppler_mps(obs.echo_doppler_hz[pick.index],
+                                                              scenario.system.carrier_hz)))
+        outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback, range_rate)
         gap = nees = math.nan
         if outcome is None:
             waypoint, solve_time, iterations = obs.uav_xy, 0.0, 0
@@ -87,7 +92,8 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             nees = float(err @ np.linalg.solve(outcome.filtered.cov, err))
         bob_xy = model.state_position_xy(obs.bob_state)
         rate_bob, rate_eve, secrecy = model.link_rates_bps(scenario.system, obs.uav_xy, bob_xy, obs.eve_xy)
-        for key, value in (('uav_xy', obs.uav_xy), ('bob_xy', bob_xy), ('eve_xy', obs.eve_xy),
+        for key, value in (('uav_xy', obs.uav_xy), ('bob_xy', bob_xy),
+                           ('bob_velocity_xy', model.state_velocity_xy(obs.bob_state)), ('eve_xy', obs.eve_xy),
                            ('range_m', pick.range_m), ('filtered_xy', filtered), ('predicted_next_xy', predicted),
                            ('waypoint_xy', waypoint), ('rate_bob_bps', float(rate_bob)),
                            ('rate_eve_bps', float(rate_eve)), ('secrecy_bps', float(secrecy)),

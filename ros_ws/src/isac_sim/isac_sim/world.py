@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from isac_common import model
-from isac_common.params import (ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
+from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
 from isac_sensing.sensing import SensingParams
 from isac_tracker.ekf import FeedbackReport
 
@@ -44,6 +44,10 @@ class ScenarioParams(Validated):
                                              'assumes with planner.eve_position_std_m', unit='m', low=0.0, high=1e3)
     echo_noise_std_m: float = spec_field(2.0, 'Std of the range noise on Bob\'s echo (paper sigma_d)', unit='m',
                                          low=0.0, high=1e4)
+    echo_doppler_std_hz: float = spec_field(DOPPLER_STD_ONE_SLOT_HZ, "Std of the noise on each echo's Doppler "
+                                            "(Bob's and the clutter's): one slot's coherent integration, its FFT bin "
+                                            '1/dt = 10 Hz wide, gives (1/dt)/sqrt(12); 0: exact', unit='Hz',
+                                            low=0.0, high=1e6)
     feedback_position_std_m: float = spec_field(1.0, "Std of Bob's reported position", unit='m',
                                                 low=0.0, low_open=True, high=1e4)
     feedback_velocity_std_mps: float = spec_field(0.5, "Std of Bob's reported velocity", unit='m/s',
@@ -303,8 +307,10 @@ class World:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        seeds = np.random.SeedSequence(scenario.run.seed).spawn(5)
-        self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng, eve_rng = (
+        # A sixth generator for the Doppler noise: the first five children are the same whatever the
+        # count, so adding it left every earlier draw (and the paper's figures) as it was.
+        seeds = np.random.SeedSequence(scenario.run.seed).spawn(6)
+        self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng, eve_rng, self.doppler_rng = (
             np.random.default_rng(s) for s in seeds)
         self.eve_offset_xy = scenario.run.eve_path_error_std_m * eve_rng.standard_normal(2)
         self.slot = 0
@@ -337,6 +343,9 @@ class World:
             ranges.append(float(self.clutter_rng.uniform(sys_.altitude_m, sys_.max_range_m)))
             dopplers.append(float(self.clutter_rng.normal(0.0, 50.0)))
             snrs.append(float(self.clutter_rng.uniform(0.0, sc.run.echo_snr_db)))
+        # Every echo's Doppler is measured with the same noise; drawn whatever the std, so that the
+        # stream does not shift with it.
+        dopplers = np.array(dopplers) + sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(len(dopplers))
         feedback = None
         if self.is_feedback_slot(n):
             noise = self.feedback_rng.standard_normal(4)
@@ -347,7 +356,7 @@ class World:
                 cov=np.diag([pos_std ** 2, vel_std ** 2, pos_std ** 2, vel_std ** 2]))
         return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=self.eve_xy(n),
                          echo_delay_s=model.delay_from_range_s(np.array(ranges)),
-                         echo_doppler_hz=np.array(dopplers), echo_snr_db=np.array(snrs, dtype=np.float32),
+                         echo_doppler_hz=dopplers, echo_snr_db=np.array(snrs, dtype=np.float32),
                          feedback=feedback)
 
     def eve_xy(self, slot: int) -> np.ndarray:

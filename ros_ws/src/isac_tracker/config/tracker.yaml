@@ -12,6 +12,10 @@ tracker_node:
     sigma_vy_mps: 0.5
     # Range measurement noise std (paper sigma_d); used when a Range message carries variance 0 [m]; allowed (0, 10000]
     sigma_range_m: 2.0
+    # What the EKF updates with: 'range' (the paper) or 'range_doppler' (range and range rate from the echo's Doppler, a 2-d update; needs the UAV's velocity, taken from its poses of this slot and the last); allowed one of 'range', 'range_doppler'
+    measurement: 'range'
+    # Doppler noise std the filter assumes (range_doppler); the default is that of one slot's coherent integration (run.echo_doppler_std_hz) [Hz]; allowed (0, 1e+06]
+    sigma_doppler_hz: 2.89
     # Slots per tracking period; Bob feeds back at each start [slots]; allowed [1, 100000]
     tracking_period_slots: 10
     # Innovation gate: chi-square probability (1 dof) above which a range is rejected; 0 turns the gate off; allowed [0, 1)

@@ -1,7 +1,8 @@
 """EKF tracking and one-slot prediction of Bob from echo ranges: the paper's eqs. (18)-(25).
 
 Components with one job each (in the spirit of Stone Soup): :class:`Predictor` (eqs. (22), (24)),
-:class:`RangeUpdater` (eqs. (23), (25)-(27) with the Joseph form), :class:`InnovationGate`,
+:class:`RangeUpdater` (eqs. (23), (25)-(27) with the Joseph form), :class:`RangeDopplerUpdater`
+(range and range rate together, ``tracker.measurement: range_doppler``), :class:`InnovationGate`,
 :class:`FeedbackInitiator` (the uplink report that restarts each tracking period, Section V), and
 :class:`BobTracker`, which runs one slot with them. Pure numpy: no rclpy.
 """
@@ -194,14 +195,86 @@ def update_matrix_form(updater: RangeUpdater, prior: Belief, range_m: float, uav
     return Belief(prior.mean + gain * residual, _symmetric(cov))
 
 
-class InnovationGate:
-    """Rejects a range whose NIS exceeds the chi-square (1 dof) quantile at ``probability``.
+@dataclass(frozen=True)
+class JointInnovation:
+    """What a range and range-rate update saw: the residual [range, range rate], its covariance S
+    (2 x 2) and the NIS r^T S^-1 r (2 dof). ``residual_m`` and ``variance_m2`` are the range part,
+    what the diagnostics report for either model."""
 
-    A probability of 0 turns the gate off (every range is accepted).
+    residual: np.ndarray
+    cov: np.ndarray
+
+    @property
+    def residual_m(self) -> float:
+        return float(self.residual[0])
+
+    @property
+    def variance_m2(self) -> float:
+        return float(self.cov[0, 0])
+
+    @property
+    def nis(self) -> float:
+        return float(self.residual @ np.linalg.solve(self.cov, self.residual))
+
+
+class RangeDopplerUpdater:
+    """The update with a range and a range rate together (``tracker.measurement: range_doppler``):
+    h(x) = [d, ((b - q) . (v_b - v_q)) / d], the EKF's 2-d update in Joseph form.
+
+    In matrix form: the 2 x 2 S is inverted by numpy, and the step is not on the per-slot budget
+    that made RangeUpdater's float path worth it (bench/tracker.py measures both)."""
+
+    def __init__(self, altitude_m: float) -> None:
+        self.altitude_m = altitude_m
+
+    def jacobian(self, state: np.ndarray, uav_xy, uav_velocity_xy) -> np.ndarray:
+        return np.vstack([model.measurement_jacobian(state, uav_xy, self.altitude_m),
+                          model.range_rate_jacobian(state, uav_xy, uav_velocity_xy, self.altitude_m)])
+
+    def predict_measurement(self, state: np.ndarray, uav_xy, uav_velocity_xy) -> np.ndarray:
+        return np.array([float(model.measurement_range_m(state, uav_xy, self.altitude_m)),
+                         float(model.measurement_range_rate_mps(state, uav_xy, uav_velocity_xy, self.altitude_m))])
+
+    def innovation(self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity_xy,
+                   noise_cov: np.ndarray) -> tuple[JointInnovation, np.ndarray]:
+        """The innovation and the Jacobian it was linearised with."""
+        jac = self.jacobian(prior.mean, uav_xy, uav_velocity_xy)
+        residual = np.asarray(measured, dtype=float) - self.predict_measurement(prior.mean, uav_xy, uav_velocity_xy)
+        return JointInnovation(residual, _symmetric(jac @ prior.cov @ jac.T + noise_cov)), jac
+
+    def update_with(self, prior: Belief, innov: JointInnovation, jac: np.ndarray, noise_cov: np.ndarray) -> Belief:
+        gain = np.linalg.solve(innov.cov, jac @ prior.cov).T  # K = P H^T S^-1 (S and P symmetric)
+        i_kh = np.eye(STATE_DIM) - gain @ jac
+        cov = i_kh @ prior.cov @ i_kh.T + gain @ noise_cov @ gain.T  # Joseph form, as RangeUpdater
+        return Belief(prior.mean + gain @ innov.residual, _symmetric(cov))
+
+
+def range_rate_variance_m2ps2(sigma_doppler_hz: float, carrier_hz: float) -> float:
+    """The range-rate variance of a Doppler std: (c sigma_f / (2 f_c))^2."""
+    return float(model.range_rate_from_doppler_mps(sigma_doppler_hz, carrier_hz)) ** 2
+
+
+# No UAV or ground user closes in faster than this: a range rate beyond it is not a measurement.
+MAX_RANGE_RATE_MPS = 1000.0
+
+
+def check_range_rate(range_rate_mps: float) -> str | None:
+    if not math.isfinite(range_rate_mps):
+        return f'range rate {range_rate_mps!r} (from the Doppler) is not finite'
+    if abs(range_rate_mps) > MAX_RANGE_RATE_MPS:
+        return f'range rate {range_rate_mps:g} m/s is beyond {MAX_RANGE_RATE_MPS:g} m/s'
+    return None
+
+
+class InnovationGate:
+    """Rejects a measurement whose NIS exceeds the chi-square quantile (``dof`` degrees of freedom,
+    the measurement's size) at ``probability``.
+
+    A probability of 0 turns the gate off (every measurement is accepted).
     """
 
-    def __init__(self, probability: float) -> None:
-        self.threshold = float(chi2.ppf(probability, df=1)) if probability > 0.0 else math.inf
+    def __init__(self, probability: float, dof: int = 1) -> None:
+        self.threshold = float(chi2.ppf(probability, df=dof)) if probability > 0.0 else math.inf
 
     def accepts(self, innovation: Innovation) -> bool:
         return innovation.nis <= self.threshold
@@ -286,6 +359,10 @@ class TrackerCounters:
     restarts: int = 0
     bad_range: int = 0
     no_detection: int = 0
+    # range_doppler only: a Doppler that came but was no measurement (NaN, missing, impossible),
+    # and the updates made with the range alone (no usable Doppler, or no UAV velocity yet).
+    bad_doppler: int = 0
+    range_only_updates: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -307,8 +384,21 @@ class BobTracker:
     def __post_init__(self) -> None:
         self.predictor = Predictor(self.system.slot_s, self.params)
         self.updater = RangeUpdater(self.system.altitude_m)
+        self.joint_updater = RangeDopplerUpdater(self.system.altitude_m)
         self.gate = InnovationGate(self.params.gate_probability)
+        self.joint_gate = InnovationGate(self.params.gate_probability, dof=2)
         self.initiator = FeedbackInitiator(self.params)
+        self.uses_doppler = self.params.measurement == 'range_doppler'
+        self.range_rate_variance = range_rate_variance_m2ps2(self.params.sigma_doppler_hz, self.system.carrier_hz)
+        self._last_pose: tuple[int, np.ndarray] | None = None  # (slot, q): the UAV's velocity from two poses
+
+    def uav_velocity_xy(self, slot: int, uav_xy) -> np.ndarray | None:
+        """(q[n] - q[n-1]) / dt, what the flight controller flew over the last slot; None without
+        the pose of the slot before. Records q[n] for the next slot."""
+        last, self._last_pose = self._last_pose, (slot, np.asarray(uav_xy, dtype=float)) if uav_xy is not None else None
+        if last is None or uav_xy is None or last[0] != slot - 1:
+            return None
+        return (self._last_pose[1] - last[1]) / self.system.slot_s
 
     @property
     def has_track(self) -> bool:
@@ -318,8 +408,11 @@ class BobTracker:
         return slot % self.params.tracking_period_slots == 0
 
     def step(self, slot: int, uav_xy: np.ndarray | None, range_m: float | None,
-             range_variance_m2: float | None = None, feedback: FeedbackReport | None = None) -> SlotOutcome | None:
-        """Run slot n. Returns None while there is no track yet (before the first feedback)."""
+             range_variance_m2: float | None = None, feedback: FeedbackReport | None = None,
+             range_rate_mps: float | None = None) -> SlotOutcome | None:
+        """Run slot n. Returns None while there is no track yet (before the first feedback).
+        ``range_rate_mps`` (from the echo's Doppler) is used with ``measurement: range_doppler``."""
+        uav_velocity = self.uav_velocity_xy(slot, uav_xy) if self.uses_doppler else None
         restarted = False
         if feedback is not None:
             prior = self.initiator.initiate(feedback)
@@ -343,17 +436,40 @@ class BobTracker:
             if reason is not None:
                 self.counters.bad_range += 1
             else:
-                innov, posterior = self._update(prior, range_m, uav_xy, variance)
+                rate = self._usable_range_rate(range_rate_mps, uav_velocity) if self.uses_doppler else None
+                if rate is None:
+                    innov, posterior = self._update(prior, range_m, uav_xy, variance)
+                else:
+                    innov, posterior = self._update_joint(prior, np.array([range_m, rate]), uav_xy, uav_velocity,
+                                                          np.diag([variance, self.range_rate_variance]))
                 if posterior is not None:
                     filtered = posterior
                     self.counters.updates += 1
                 else:
-                    reason = f'innovation {innov.residual_m:.2f} m has NIS {innov.nis:.1f} > {self.gate.threshold:.1f}'
+                    gate = self.joint_gate if isinstance(innov, JointInnovation) else self.gate
+                    reason = f'innovation {innov.residual_m:.2f} m has NIS {innov.nis:.1f} > {gate.threshold:.1f}'
                     self.counters.gated += 1
         if filtered is prior:
             self.counters.predict_only += 1
         self.predicted = self._predict(filtered)
         return SlotOutcome(slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason)
+
+    def _usable_range_rate(self, range_rate_mps: float | None, uav_velocity) -> float | None:
+        """The range rate if the slot's update can use it; else None, counted."""
+        if range_rate_mps is not None and check_range_rate(range_rate_mps) is not None:
+            self.counters.bad_doppler += 1
+            range_rate_mps = None
+        if range_rate_mps is None or uav_velocity is None:
+            self.counters.range_only_updates += 1
+            return None
+        return range_rate_mps
+
+    def _update_joint(self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity,
+                      noise_cov: np.ndarray) -> tuple[JointInnovation, Belief | None]:
+        innov, jac = self.joint_updater.innovation(prior, measured, uav_xy, uav_velocity, noise_cov)
+        if not self.joint_gate.accepts(innov):
+            return innov, None
+        return innov, self.joint_updater.update_with(prior, innov, jac, noise_cov)
 
     def _update(self, prior: Belief, range_m: float, uav_xy, variance: float) -> tuple[Innovation, Belief | None]:
         """The innovation, and the posterior if the gate lets the range in (else None)."""

@@ -1,6 +1,7 @@
 """tracker_node: EKF tracking of Bob on the ROS graph (a thin shell over :mod:`isac_tracker.ekf`).
 
-Subscribes isac/bob/range, isac/uav/pose, isac/bob/feedback; publishes isac/bob/predicted
+Subscribes isac/bob/range, isac/uav/pose, isac/bob/feedback (and, with ``measurement:
+range_doppler``, waits for isac/bob/echo too, for its Doppler); publishes isac/bob/predicted
 (b[n+1|n], stamped t_{n+1}), isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
 only once all of its inputs are in (see :class:`isac_common.slots.SlotInbox`).
 """
@@ -13,8 +14,10 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import Range
+from sensor_msgs.msg import PointCloud2, Range
 
+from isac_common.echo_cloud import MalformedCloud, read_echoes
+from isac_common.model import range_rate_from_doppler_mps
 from isac_common.params import SystemParams, TrackerParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
@@ -31,7 +34,8 @@ def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
 class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(topics.TRACKER, ['range_not_usable', 'pose_not_finite', 'feedback_invalid',
-                                          'range_without_pose', 'output_not_finite', 'no_track_yet', 'no_detection'],
+                                          'range_without_pose', 'output_not_finite', 'no_track_yet', 'no_detection',
+                                          'echo_malformed', 'doppler_not_usable'],
                          **kwargs)
 
     def configure(self) -> None:
@@ -48,6 +52,7 @@ class TrackerNode(SlotNode):
         self.subscribe(topics.BOB_RANGE, self.on_range)
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
+        self.subscribe(topics.BOB_ECHO, self.on_echo)
 
     def release(self) -> None:
         self.tracker = None
@@ -56,11 +61,27 @@ class TrackerNode(SlotNode):
         need = {'range', 'pose'}
         if self.tracker.is_feedback_slot(slot):
             need.add('feedback')
+        if self.tracker.uses_doppler:
+            need.add('echo')
         return need
 
     def on_range(self, msg: Range) -> None:
         variance = msg.variance if math.isfinite(msg.variance) and msg.variance > 0 else None
         self._put(slot_of_header(msg.header, self.system.slot_s), 'range', (float(msg.range), variance))
+
+    def on_echo(self, msg: PointCloud2) -> None:
+        """Bob's echo: its Doppler as a range rate (None: no row, no detection). A malformed cloud or
+        one without Doppler still completes the slot; the core counts a NaN range rate as bad."""
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        range_rate = None
+        try:
+            rows = read_echoes(msg)
+        except MalformedCloud as exc:
+            self._warn('echo_malformed', f"slot {slot}: Bob's echo: {exc}")
+            rows = None
+        if rows is not None and len(rows):
+            range_rate = float(range_rate_from_doppler_mps(rows['doppler'][0], self.system.carrier_hz))
+        self._put(slot, 'echo', range_rate)
 
     def on_pose(self, msg: PoseStamped) -> None:
         xy = pose_xy(msg)
@@ -81,7 +102,8 @@ class TrackerNode(SlotNode):
 
     def _step(self, slot: int, inputs: dict):
         range_m, variance = inputs.get('range', (None, None))
-        outcome = self.tracker.step(slot, inputs.get('pose'), range_m, variance, inputs.get('feedback'))
+        outcome = self.tracker.step(slot, inputs.get('pose'), range_m, variance, inputs.get('feedback'),
+                                    inputs.get('echo'))
         if outcome is not None:
             self.slots_without_range = 0 if outcome.range_used else self.slots_without_range + 1
         return outcome
@@ -113,12 +135,16 @@ class TrackerNode(SlotNode):
             self._warn('range_without_pose', f'range for slot {slot} came with no UAV pose: not used')
         bad_ranges_before = self.tracker.counters.bad_range
         no_detection_before = self.tracker.counters.no_detection
+        bad_doppler_before = self.tracker.counters.bad_doppler
         outcome = self._step(slot, inputs)
         if outcome is None:
             self._warn('no_track_yet', f'slot {slot}: no feedback received yet, nothing to track from')
             return
         if self.tracker.counters.bad_range > bad_ranges_before:
             self._warn('range_not_usable', f'slot {slot}: {outcome.rejected_reason}')
+        if self.tracker.counters.bad_doppler > bad_doppler_before:
+            self._warn('doppler_not_usable', f"slot {slot}: Bob's echo has no usable Doppler "
+                                             f'(range rate {inputs.get("echo")!r}): updated with the range alone')
         if self.tracker.counters.no_detection > no_detection_before:
             self._warn('no_detection', f'slot {slot}: the sensing front end found no echo of Bob (range +inf)')
         if not (np.all(np.isfinite(outcome.predicted.mean)) and np.all(np.isfinite(outcome.filtered.cov))):
