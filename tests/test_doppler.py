@@ -132,8 +132,7 @@ def test_the_bound_is_the_covariance_of_the_filter_linearised_at_the_truth():
     each linearised at the true state (for which its covariance recursion is the bound's)."""
     scenario = load_scenario(None, {'run.slots': 60, **DOPPLER})
     record = run_closed_loop(scenario)
-    truth = np.column_stack([record.bob_xy[:, 0], record.bob_velocity_xy[:, 0], record.bob_xy[:, 1],
-                             record.bob_velocity_xy[:, 1]])
+    truth = record.bob_state
     q = np.diag([1.0, 0.25, 1.0, 0.25])
     feedback = np.diag([1.0, 0.25, 1.0, 0.25])
     rate_var = range_rate_variance_m2ps2(2.0, SYSTEM.carrier_hz)
@@ -157,8 +156,7 @@ def test_the_bound_is_the_covariance_of_the_filter_linearised_at_the_truth():
 def test_doppler_adds_information_slot_by_slot():
     scenario = load_scenario(None, {'run.slots': 100})
     record = run_closed_loop(scenario)
-    truth = np.column_stack([record.bob_xy[:, 0], record.bob_velocity_xy[:, 0], record.bob_xy[:, 1],
-                             record.bob_velocity_xy[:, 1]])
+    truth = record.bob_state
     common = dict(slot_s=0.1, altitude_m=H, process_noise=np.diag([1.0, 0.25, 1.0, 0.25]),
                   feedback_cov=np.diag([1.0, 0.25, 1.0, 0.25]), tracking_period_slots=10, range_variance_m2=4.0)
     ranges_only = position_mse_bound_m2(posterior_crb(record.uav_xy, truth, **common))

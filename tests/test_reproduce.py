@@ -115,7 +115,10 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
                                          (['--workers', '2', '--scheduler', 'localhost'], "scheduler = 'localhost'"),
                                          (['--planner-study', '--set', 'planner.horizon_slots=5'],
                                           '--set planner.horizon_slots: isac-reproduce sets it per setting of the study'),
-                                         (['--planner-study', '--scenario', '/tmp/x.yaml'], '--scenario does not apply')])
+                                         (['--planner-study', '--scenario', '/tmp/x.yaml'], '--scenario does not apply'),
+                                         (['--doppler-study', '--set', 'tracker.measurement=range'],
+                                          '--set tracker.measurement: isac-reproduce sets it per setting of the study'),
+                                         (['--doppler-study', '--planner-study'], 'not allowed with argument')])
 def test_bad_arguments_are_refused(tmp_path, args, text):
     result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
@@ -209,3 +212,29 @@ def test_the_planner_study_compares_every_mode_with_the_papers_planner_on_the_sa
     # With Eve off her path the leakage the UAV meets changes: the realised R_w differs from r = 0.
     assert study['eve_error']['30']['path']['rate_eve_bps']['mean'] != study['eve_error']['0']['path']['rate_eve_bps']['mean']
     assert study['real_time'] == (study['largest_solve_p99_s'] < 0.1)
+
+
+def test_the_doppler_study_sets_each_measurement_and_bounds_each_run_on_its_own_geometry(tmp_path):
+    from isac_sim import doppler_study
+
+    runs, slots = 2, 30
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--doppler-study', '--runs', str(runs), '--slots',
+                             str(slots), '--workers', '1'], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'fig6_doppler_rmse.png').stat().st_size > 10_000
+    study = json.loads((tmp_path / 'doppler_study.json').read_text())
+    table = (tmp_path / 'doppler_study.md').read_text()
+    assert list(study['range_doppler']) == [f'{s:g}' for s in doppler_study.DOPPLER_STDS_HZ]
+    assert '| range | - |' in table and '| range_doppler | 2 |' in table
+    # The 2 Hz setting's numbers from the plain loop and the bound, computed here.
+    records = [run_closed_loop(load_scenario(default_scenario_path(), {
+        'tracker.measurement': 'range_doppler', 'run.echo_doppler_std_hz': 2.0, 'tracker.sigma_doppler_hz': 2.0,
+        'run.seed': 1 + k, 'run.slots': slots})) for k in range(runs)]
+    err = np.mean([r.tracking_error_m ** 2 for r in records])
+    bound = np.mean([doppler_study.position_bound_m2(r) for r in records])
+    at_2hz = study['range_doppler']['2']
+    assert at_2hz['rmse_m'] == pytest.approx(np.sqrt(err), rel=1e-12)
+    assert at_2hz['bound_m'] == pytest.approx(np.sqrt(bound), rel=1e-12)
+    assert at_2hz['bound_m'] < study['range']['bound_m']  # the Doppler adds information
+    assert set(study['targets_at_2hz']) == {'range_within_1.2x_bound', 'range_doppler_within_1.2x_bound',
+                                            'range_doppler_25pct_below_range'}

@@ -48,6 +48,14 @@ class RunRecord:
     nees: np.ndarray  # (x - x_hat)^T P^-1 (x - x_hat) of the filtered 4-d state; NaN before the track starts
 
     @property
+    def bob_state(self) -> np.ndarray:
+        """Bob's true x[n] = [x_b, v_x, y_b, v_y] per slot, shape (N, 4)."""
+        state = np.empty((len(self.bob_xy), 4))
+        state[:, list(model.POSITION_INDICES)] = self.bob_xy
+        state[:, list(model.VELOCITY_INDICES)] = self.bob_velocity_xy
+        return state
+
+    @property
     def tracking_error_m(self) -> np.ndarray:
         return np.hypot(*(self.filtered_xy - self.bob_xy).T)
 

@@ -1,12 +1,16 @@
 """isac-reproduce: the paper's Section V results (Figs. 2-5) from batch Monte-Carlo runs.
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
-                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study]
+                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
 fig3_secrecy_by_noise_ratio.csv, fig4_rmse.csv, fig5_trajectories.csv), results.json (the figures' numbers and
 the paper's claims checked against them) and results.md (the same as tables).
+
+With --doppler-study it runs the Doppler-aided tracking study instead (isac_sim.doppler_study:
+the EKF with ranges alone and with range and Doppler, each against its posterior Cramer-Rao bound):
+doppler_study.md, doppler_study.json and fig6_doppler_rmse.png.
 
 With --planner-study it runs the planner study instead (isac_sim.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
@@ -28,7 +32,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from . import planner_study
+from . import doppler_study, planner_study
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from .world import default_scenario_path, load_scenario, parse_overrides
@@ -292,24 +296,40 @@ STUDY_PARAMETERS = ('planner.horizon_slots', 'planner.objective', 'planner.eve_p
                     'run.eve_path_error_std_m', 'run.seed', 'run.slots')
 
 
-def _planner_study(args, runs: int, slots: int, engine: Engine, extra: dict, period: int) -> int:
-    print(f'planner study: {len(planner_study.build_jobs(runs, slots, args.seed, extra))} runs of {slots} slots on '
-          f'{engine.describe()} -> {args.out}', file=sys.stderr)
+def _study(args, name: str, jobs: int, slots: int, engine: Engine, run, report) -> int:
+    """Runs one of the studies: ``run()`` returns its analysis, ``report(analysis)`` the lines to print."""
+    print(f'{name} study: {jobs} runs of {slots} slots on {engine.describe()} -> {args.out}', file=sys.stderr)
     started = time.monotonic()
     try:
-        analysis = planner_study.run_study(args.out, runs, slots, args.seed, engine, args.workers, period, extra)
+        analysis = run()
     except KeyboardInterrupt:
         return report_stop(args.out / 'runs')
     except EngineError as exc:
         return report_stop(args.out / 'runs', exc)
+    for line in report(analysis):
+        print(line)
+    print(f'wrote {name}_study.md, {name}_study.json and its figure to {args.out} in {time.monotonic() - started:.1f} s')
+    return 0
+
+
+def _planner_report(analysis: dict) -> list[str]:
+    lines = []
     for scenario, by_h in analysis['horizon'].items():
         gains = ', '.join(f"H={h}: {v['secrecy_gain_bps']['mean'] / 1e3:+.2f}" for h, v in by_h.items())
-        print(f'{scenario}: secrecy gain over the greedy planner [kbit/s] {gains}')
-    print(f"largest p99 solve time {1e3 * analysis['largest_solve_p99_s']:.1f} ms "
-          f"({'within' if analysis['real_time'] else 'OVER'} the 100 ms slot)")
-    print(f'wrote planner_study.md, planner_study.json and fig7_planners.png to {args.out} in '
-          f'{time.monotonic() - started:.1f} s')
-    return 0
+        lines.append(f'{scenario}: secrecy gain over the greedy planner [kbit/s] {gains}')
+    lines.append(f"largest p99 solve time {1e3 * analysis['largest_solve_p99_s']:.1f} ms "
+                 f"({'within' if analysis['real_time'] else 'OVER'} the 100 ms slot)")
+    return lines
+
+
+def _doppler_report(analysis: dict) -> list[str]:
+    r = analysis['range']
+    lines = [f"range only: RMSE {r['rmse_m']:.3f} m, {r['ratio_to_bound']:.3f} x its bound"]
+    for std, s in analysis['range_doppler'].items():
+        lines.append(f"range + Doppler at {std} Hz: RMSE {s['rmse_m']:.3f} m, {s['ratio_to_bound']:.3f} x its bound, "
+                     f"{100 * s['reduction_vs_range']:.1f} % below range only")
+    lines += [f"{'met' if met else 'MISSED'}: {target}" for target, met in analysis['targets_at_2hz'].items()]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -327,8 +347,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seed', type=int, default=1, help='seed of run 0; run k uses seed + k')
     parser.add_argument('--set', action='append', default=[], metavar='SECTION.NAME=VALUE',
                         help='change a parameter of every run (not ' + ', '.join(FIGURE_PARAMETERS) + ')')
-    parser.add_argument('--planner-study', action='store_true',
-                        help="the planner study instead of the paper's figures (fig7_planners.png, planner_study.md)")
+    studies = parser.add_mutually_exclusive_group()
+    studies.add_argument('--planner-study', action='store_true',
+                         help="the planner study instead of the paper's figures (fig7_planners.png, planner_study.md)")
+    studies.add_argument('--doppler-study', action='store_true',
+                         help='the Doppler-aided tracking study, ranges alone against range and Doppler with their '
+                         'bounds, on --scenario (fig6_doppler_rmse.png, doppler_study.md)')
     args = parser.parse_args(argv)
     scale = QUICK if args.quick else DEFAULTS
     runs = args.runs if args.runs is not None else scale['runs']
@@ -340,10 +364,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         engine = Engine(workers=args.workers, scheduler=args.scheduler)
         extra = parse_overrides(args.set)
+        per_run = (STUDY_PARAMETERS if args.planner_study else doppler_study.PARAMETERS if args.doppler_study
+                   else FIGURE_PARAMETERS)
         for name in extra:
-            if name in (STUDY_PARAMETERS if args.planner_study else FIGURE_PARAMETERS):
+            if name in per_run:
                 raise ParameterError(f'--set {name}: isac-reproduce sets it per ' +
-                                     ('setting of the study' if args.planner_study else 'figure'))
+                                     ('figure' if per_run is FIGURE_PARAMETERS else 'setting of the study'))
         if args.planner_study and args.scenario is not None:
             raise ParameterError('--planner-study runs on its own scenarios (' +
                                  ', '.join(planner_study.HORIZON_SCENARIOS) + '): --scenario does not apply')
@@ -354,7 +380,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     if args.planner_study:
-        return _planner_study(args, runs, slots, engine, extra, base.tracker.tracking_period_slots)
+        return _study(args, 'planner', len(planner_study.build_jobs(runs, slots, args.seed, extra)), slots, engine,
+                      lambda: planner_study.run_study(args.out, runs, slots, args.seed, engine, args.workers,
+                                                      base.tracker.tracking_period_slots, extra), _planner_report)
+    if args.doppler_study:
+        return _study(args, 'doppler', len(doppler_study.settings()) * runs, slots, engine,
+                      lambda: doppler_study.run_study(args.out, runs, slots, args.seed, engine, args.workers, extra,
+                                                      scenario_path, base.system.slot_s), _doppler_report)
     jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm, extra,
                       (base.run.bob_position_noise_std_m, base.run.bob_velocity_noise_std_mps)
                       if base.run.bob_process_noise and base.run.bob_position_noise_std_m > 0
