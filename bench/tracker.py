@@ -15,14 +15,20 @@ def run() -> None:
     system, params = SystemParams(), TrackerParams()
     rng = np.random.default_rng(0)
     steps = 20000
-    uavs = rng.uniform(0, 1000, size=(steps, 2))
+    # The UAV on a random walk at up to V_max, so that its velocity from two poses is a UAV's.
+    walk = rng.uniform(-1.0, 1.0, size=(steps, 2)) * system.step_m / np.sqrt(2.0)
+    uavs = np.clip(np.array([300.0, 300.0]) + np.cumsum(walk, axis=0), 0.0, 1000.0)
     bob = np.array([500.0, 500.0])
     ranges = model.slant_range_m(uavs, bob, system.altitude_m) + rng.normal(0, 2, steps)
+    uav_velocity = np.vstack([np.zeros(2), np.diff(uavs, axis=0) / system.slot_s])
+    rates = model.range_rate_mps(uavs, uav_velocity, bob, np.zeros(2), system.altitude_m) + rng.normal(0, 0.125, steps)
     report = FeedbackReport(bob, np.zeros(2), None)
     trackers = {'BobTracker.step, range-only (float path, default)': BobTracker(system, params),
-                'BobTracker.step, range-only (numpy matrix form, before)': MatrixFormTracker(system, params)}
+                'BobTracker.step, range-only (numpy matrix form, before)': MatrixFormTracker(system, params),
+                'BobTracker.step, range + Doppler (measurement: range_doppler)':
+                    BobTracker(system, TrackerParams(measurement='range_doppler'))}
     for tracker in trackers.values():
-        tracker.step(0, uavs[0], float(ranges[0]), 4.0, report)
+        tracker.step(0, uavs[0], float(ranges[0]), 4.0, report, float(rates[0]))
     samples = {name: np.empty(steps - 1) for name in trackers}
     # Interleaved, slot by slot, so that both see the same machine load; one feedback per 10 slots
     # as in the paper (a restart instead of the update there).
@@ -31,7 +37,7 @@ def run() -> None:
         feedback = report if i % params.tracking_period_slots == 0 else None
         for name, tracker in trackers.items():
             start = time.perf_counter()
-            tracker.step(i, uavs[i], float(ranges[i]), 4.0, feedback)
+            tracker.step(i, uavs[i], float(ranges[i]), 4.0, feedback, float(rates[i]))
             samples[name][i - 1] = time.perf_counter() - start
     rows = [Row(name, samples[name], 'one slot: feedback or range update, then the prediction') for name in trackers]
     rows.append(Row('tracker_node slot: range in -> prediction out', node_slot_latencies(500),

@@ -98,6 +98,10 @@ def test_joint_update_is_the_kalman_update_and_keeps_the_covariance_positive_def
     np.testing.assert_allclose(posterior.mean, mean, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(posterior.cov, cov, rtol=1e-6, atol=1e-9)
     assert is_positive_definite(posterior.cov)
+    # The float path against the model's vectorised functions.
+    predicted, float_jac = updater._linearise(prior.mean, uav_xy, uav_velocity)
+    np.testing.assert_allclose(float_jac, updater.jacobian(prior.mean, uav_xy, uav_velocity), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(predicted, updater.predict_measurement(prior.mean, uav_xy, uav_velocity), rtol=1e-12)
     assert innov.nis == pytest.approx(float(innov.residual @ np.linalg.inv(innov.cov) @ innov.residual), rel=1e-9)
 
 

@@ -19,6 +19,7 @@ from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
 
 STATE_DIM = 4
+_IDENTITY = np.eye(STATE_DIM)
 
 
 @dataclass(frozen=True)
@@ -214,18 +215,32 @@ class JointInnovation:
 
     @property
     def nis(self) -> float:
-        return float(self.residual @ np.linalg.solve(self.cov, self.residual))
+        (a, b), (_, c) = self.cov.tolist()
+        r0, r1 = self.residual.tolist()
+        return (c * r0 * r0 - 2.0 * b * r0 * r1 + a * r1 * r1) / (a * c - b * b)  # r^T S^-1 r, S symmetric 2 x 2
 
 
 class RangeDopplerUpdater:
     """The update with a range and a range rate together (``tracker.measurement: range_doppler``):
     h(x) = [d, ((b - q) . (v_b - v_q)) / d], the EKF's 2-d update in Joseph form.
 
-    In matrix form: the 2 x 2 S is inverted by numpy, and the step is not on the per-slot budget
-    that made RangeUpdater's float path worth it (bench/tracker.py measures both)."""
+    h(x) and its Jacobian are computed on plain floats (:meth:`_linearise`; the model's vectorised
+    functions, :meth:`jacobian` and :meth:`predict_measurement`, are the reference the tests hold it
+    to), S^-1 in closed form; the 4 x 4 products stay numpy's."""
 
     def __init__(self, altitude_m: float) -> None:
         self.altitude_m = altitude_m
+        self._h2 = float(altitude_m) ** 2
+
+    def _linearise(self, state: np.ndarray, uav_xy, uav_velocity_xy) -> tuple[list[float], np.ndarray]:
+        x, vx, y, vy = state.tolist()
+        rx, ry = x - float(uav_xy[0]), y - float(uav_xy[1])
+        ux, uy = vx - float(uav_velocity_xy[0]), vy - float(uav_velocity_xy[1])
+        d = math.sqrt(self._h2 + rx * rx + ry * ry)
+        rate = (rx * ux + ry * uy) / d
+        jac = np.array([[rx / d, 0.0, ry / d, 0.0],
+                        [(ux - rate * rx / d) / d, rx / d, (uy - rate * ry / d) / d, ry / d]])
+        return [d, rate], jac
 
     def jacobian(self, state: np.ndarray, uav_xy, uav_velocity_xy) -> np.ndarray:
         return np.vstack([model.measurement_jacobian(state, uav_xy, self.altitude_m),
@@ -238,13 +253,16 @@ class RangeDopplerUpdater:
     def innovation(self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity_xy,
                    noise_cov: np.ndarray) -> tuple[JointInnovation, np.ndarray]:
         """The innovation and the Jacobian it was linearised with."""
-        jac = self.jacobian(prior.mean, uav_xy, uav_velocity_xy)
-        residual = np.asarray(measured, dtype=float) - self.predict_measurement(prior.mean, uav_xy, uav_velocity_xy)
+        predicted, jac = self._linearise(prior.mean, uav_xy, uav_velocity_xy)
+        residual = np.array([float(measured[0]) - predicted[0], float(measured[1]) - predicted[1]])
         return JointInnovation(residual, _symmetric(jac @ prior.cov @ jac.T + noise_cov)), jac
 
     def update_with(self, prior: Belief, innov: JointInnovation, jac: np.ndarray, noise_cov: np.ndarray) -> Belief:
-        gain = np.linalg.solve(innov.cov, jac @ prior.cov).T  # K = P H^T S^-1 (S and P symmetric)
-        i_kh = np.eye(STATE_DIM) - gain @ jac
+        (a, b), (_, c) = innov.cov.tolist()
+        det = a * c - b * b  # S is symmetric positive definite: det > 0
+        s_inv = np.array([[c / det, -b / det], [-b / det, a / det]])
+        gain = (prior.cov @ jac.T) @ s_inv  # K = P H^T S^-1
+        i_kh = _IDENTITY - gain @ jac
         cov = i_kh @ prior.cov @ i_kh.T + gain @ noise_cov @ gain.T  # Joseph form, as RangeUpdater
         return Belief(prior.mean + gain @ innov.residual, _symmetric(cov))
 
