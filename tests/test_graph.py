@@ -28,11 +28,13 @@ def short_scenario(tmp_path, slots, **run):
 
 # The paper's system; a receding horizon with the expected rate and a worst-case Eve (which reads
 # Bob's predicted state off isac/bob/predicted_state, and Eve's path 5 slots ahead); the
-# Doppler-aided tracker (which reads Bob's echo off isac/bob/echo). (planner, tracker) parameters.
+# Doppler-aided tracker (which reads Bob's echo off isac/bob/echo), with PDA over the echoes in
+# sensing's gate (the scenario has clutter). (planner, tracker) parameters.
 MODES = {'paper': ({}, {}),
          'horizon': ({'horizon_slots': 5, 'objective': 'expected', 'eve_position_std_m': 10.0,
                       'eve_model': 'worst_case'}, {}),
-         'doppler': ({}, {'measurement': 'range_doppler'})}
+         'doppler': ({}, {'measurement': 'range_doppler'}),
+         'doppler-pda': ({}, {'measurement': 'range_doppler', 'association': 'pda'})}
 
 
 @pytest.mark.parametrize('mode', MODES)

@@ -138,16 +138,20 @@ def finite_outputs(received: dict) -> list[str]:
     return bad
 
 
+TRACKER_MODES = {'doppler': [Parameter('measurement', value='range_doppler')],
+                 'pda': [Parameter('measurement', value='range_doppler'), Parameter('association', value='pda')]}
 NODES = {
     'sensing': (SensingNode, {'on_echoes': clouds(), 'on_pose': poses(), 'on_predicted': poses()},
                 {'/isac/bob/range': Range}),
     'tracker': (TrackerNode, {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
                 {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
-    # With the Doppler in its update, the tracker waits for Bob's echo as well.
-    'tracker_doppler': (lambda **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides'] + [
-        Parameter('measurement', value='range_doppler')])),
-                        {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds()},
-                        {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
+    # With the Doppler in its update, or PDA over Bob's candidate echoes, the tracker waits for
+    # isac/bob/echo as well.
+    **{f'tracker_{mode}': (lambda mode=mode, **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides']
+                                                                      + TRACKER_MODES[mode])),
+                           {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds()},
+                           {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry})
+       for mode in TRACKER_MODES},
     'planner': (PlannerNode, {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths()},
                 {'/isac/uav/waypoint': PoseStamped}),
 }

@@ -79,6 +79,18 @@ def delay_from_range_s(range_m: Any) -> np.ndarray:
     return 2.0 * np.asarray(range_m, dtype=float) / SPEED_OF_LIGHT_MPS
 
 
+# At most this many of a slot's echoes go on to the tracker as Bob's candidates: a gate of 25 m
+# holds a few in any scenario here; a flood of echoes in it is cut to the nearest.
+MAX_CANDIDATE_ECHOES = 32
+
+
+def echo_measurements(delay_s: Any, doppler_hz: Any, carrier_hz: float) -> np.ndarray:
+    """[range, range rate] of each echo, shape (K, 2): what the tracker's PDA takes, decoded from
+    isac/bob/echo in the graph and from the world's echoes in the batch loop alike."""
+    return np.column_stack([range_from_delay_m(delay_s),
+                            range_rate_from_doppler_mps(doppler_hz, carrier_hz)]).reshape(-1, 2)
+
+
 def doppler_from_range_rate_hz(range_rate_mps: Any, carrier_hz: float) -> np.ndarray:
     """Monostatic Doppler shift f_d = -2 f_c (dd/dt) / c: positive while the target closes in."""
     return -2.0 * carrier_hz * np.asarray(range_rate_mps, dtype=float) / SPEED_OF_LIGHT_MPS

@@ -204,6 +204,11 @@ class SystemParams(Validated):
 # (1 / dt) / sqrt(12) = 2.89 Hz. Interpolating between bins does better at high SNR (the single-tone
 # bound at 20 dB is about 0.4 Hz); the bin-limited value is the conservative default.
 DOPPLER_STD_ONE_SLOT_HZ = round(1.0 / (0.1 * math.sqrt(12.0)), 2)
+# PDA's clutter model by default, from what the simulator makes: cluttered.yaml's 5 echoes a slot at
+# uniform ranges over [H, sqrt(H^2 + L_x^2 + L_y^2)] = [50, 1415] m, and a Doppler of std 50 Hz
+# (3.1 m/s of range rate at 2.4 GHz), taken as uniform over 6 std.
+CLUTTER_DENSITY_PER_M = round(5.0 / (math.sqrt(50.0 ** 2 + 2 * 1000.0 ** 2) - 50.0), 5)
+CLUTTER_RANGE_RATE_WIDTH_MPS = round(6.0 * 50.0 * 299_792_458.0 / (2.0 * 2.4e9), 2)
 
 
 @dataclass(frozen=True)
@@ -229,6 +234,19 @@ class TrackerParams(Validated):
                                          '(range_doppler); the default is that of one slot\'s coherent '
                                          'integration (run.echo_doppler_std_hz)', unit='Hz', symbol='sigma_f',
                                          low=0.0, low_open=True, high=1e6)
+    association: str = spec_field('nearest', "Which echo updates Bob's track: 'nearest' (the one whose range "
+                                  "is nearest his predicted range, the paper's setting) or 'pda' (probabilistic "
+                                  "data association over every echo in sensing's gate, weighted by its likelihood "
+                                  'against clutter)', choices=('nearest', 'pda'))
+    clutter_density_per_m: float = spec_field(CLUTTER_DENSITY_PER_M, 'PDA: clutter echoes per metre of range '
+                                              "(default: cluttered.yaml's 5 a slot over the area's ranges)",
+                                              unit='1/m', symbol='lambda', low=0.0, low_open=True, high=1e3)
+    clutter_range_rate_width_mps: float = spec_field(CLUTTER_RANGE_RATE_WIDTH_MPS, 'PDA with range_doppler: the '
+                                                     'range-rate interval clutter spreads over (its density there '
+                                                     "is uniform); default: 6 std of the simulator's 50 Hz",
+                                                     unit='m/s', low=0.0, low_open=True, high=1e4)
+    detection_probability: float = spec_field(0.99, "PDA: probability that Bob's echo is among the slot's echoes",
+                                              symbol='P_D', low=0.0, low_open=True, high=1.0)
     tracking_period_slots: int = spec_field(10, 'Slots per tracking period; Bob feeds back at each start',
                                             unit='slots', symbol='K', low=1, high=100000)
     gate_probability: float = spec_field(0.0, 'Innovation gate: chi-square probability (1 dof) above which a '

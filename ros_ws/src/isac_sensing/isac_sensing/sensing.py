@@ -39,6 +39,10 @@ class Pick:
     index: int | None
     reason: str = ''
     bad_delays: int = 0  # echoes skipped for a NaN, infinite, negative or zero delay
+    # Every echo inside the gate, nearest first (the pick first; the pick alone before there is a
+    # prediction): the candidates of the tracker's PDA, published on isac/bob/echo.
+    in_gate: tuple[int, ...] = ()
+
 
 
 def wire_range(range_m: float) -> float:
@@ -58,14 +62,16 @@ def pick_bob_echo(delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: fl
     if predicted_range_m is None:
         snr = np.asarray(snr_db, dtype=float)[candidates]
         index = int(candidates[np.argmax(np.where(np.isnan(snr), -np.inf, snr))])  # a NaN SNR is never the strongest
-        return Pick(wire_range(ranges[index]), index, bad_delays=bad)
+        return Pick(wire_range(ranges[index]), index, bad_delays=bad, in_gate=(index,))
     miss = np.abs(ranges[candidates] - predicted_range_m)
-    best = int(np.argmin(miss))
+    order = np.argsort(miss, kind='stable')
+    best = int(order[0])
     if miss[best] > params.gate_m:
         return Pick(NO_DETECTION, None, f'nearest echo is {miss[best]:.1f} m from the predicted range '
                                         f'{predicted_range_m:.1f} m (gate {params.gate_m:g} m)', bad)
-    index = int(candidates[best])
-    return Pick(wire_range(ranges[index]), index, bad_delays=bad)
+    in_gate = tuple(int(candidates[k]) for k in order[:model.MAX_CANDIDATE_ECHOES] if miss[k] <= params.gate_m)
+    return Pick(wire_range(ranges[in_gate[0]]), in_gate[0], bad_delays=bad, in_gate=in_gate)
+
 
 
 def predicted_range_m(predicted_bob_xy: np.ndarray | None, uav_xy: np.ndarray, altitude_m: float) -> float | None:

@@ -93,7 +93,7 @@ class SensingNode(SlotNode):
         msg.range = pick.range_m
         msg.variance = wire_range(self.params.sigma_range_m ** 2)
         self.pub_range.publish(msg)
-        chosen = slice(0, 0) if pick.index is None else slice(pick.index, pick.index + 1)
+        chosen = list(pick.in_gate)
         self.pub_echo.publish(echo_cloud(delays[chosen], dopplers[chosen], snrs[chosen], msg.header))
         self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,

@@ -23,7 +23,7 @@ from .world import Scenario, World
 
 RECORD_FIELDS = ('uav_xy', 'bob_xy', 'bob_velocity_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
                  'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations', 'optimality_gap_bps',
-                 'nees')
+                 'nees', 'bob_echo_chosen')
 
 
 @dataclass
@@ -46,6 +46,9 @@ class RunRecord:
     sca_iterations: np.ndarray
     optimality_gap_bps: np.ndarray  # NaN unless planner.certificate_max_boxes > 0
     nees: np.ndarray  # (x - x_hat)^T P^-1 (x - x_hat) of the filtered 4-d state; NaN before the track starts
+    # 1 where the echo taken as Bob's (the nearest; with PDA the one of largest weight) was his, 0
+    # where it was clutter, NaN where none was taken.
+    bob_echo_chosen: np.ndarray
 
     @property
     def bob_state(self) -> np.ndarray:
@@ -76,12 +79,19 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         prior = tracker.predicted.position_xy if tracker.predicted is not None and n > 0 else None
         pick = pick_bob_echo(obs.echo_delay_s, obs.echo_snr_db,
                              predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m), scenario.sensing)
-        # The range rate of the chosen echo, as the tracker decodes it from isac/bob/echo (float64).
-        range_rate = (None if pick.index is None else
-                      float(model.range_rate_from_doppler_mps(obs.echo_doppler_hz[pick.index],
-                                                              scenario.system.carrier_hz)))
-        outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback, range_rate)
+        # The echoes in sensing's gate, nearest first, as the tracker decodes them from isac/bob/echo:
+        # row 0's range rate for the Doppler update, every row for PDA.
+        in_gate = list(pick.in_gate)
+        candidates = model.echo_measurements(obs.echo_delay_s[in_gate], obs.echo_doppler_hz[in_gate],
+                                             scenario.system.carrier_hz) if in_gate else None
+        range_rate = None if candidates is None else float(candidates[0, 1])
+        outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback, range_rate, candidates)
         gap = nees = math.nan
+        chosen = pick.index
+        if outcome is not None and outcome.association is not None:
+            best = outcome.association.best
+            chosen = None if best is None else in_gate[best]
+        chosen_is_bob = math.nan if chosen is None else float(chosen == World.BOB_ECHO)
         if outcome is None:
             waypoint, solve_time, iterations = obs.uav_xy, 0.0, 0
             filtered = predicted = np.full(2, np.nan)
@@ -106,7 +116,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                            ('waypoint_xy', waypoint), ('rate_bob_bps', float(rate_bob)),
                            ('rate_eve_bps', float(rate_eve)), ('secrecy_bps', float(secrecy)),
                            ('solve_time_s', solve_time), ('sca_iterations', iterations), ('optimality_gap_bps', gap),
-                           ('nees', nees)):
+                           ('nees', nees), ('bob_echo_chosen', chosen_is_bob)):
             rows[key].append(value)
         world.advance(waypoint)
         if progress is not None:

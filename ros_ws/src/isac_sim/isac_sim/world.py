@@ -305,6 +305,8 @@ class SlotWorld:
 class World:
     """Steps the world one slot at a time: :meth:`observe` slot n, then :meth:`advance` with q[n+1]."""
 
+    BOB_ECHO = 0  # Bob's echo is the first of a slot's echoes, the clutter after it
+
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         # A sixth generator for the Doppler noise: the first five children are the same whatever the

@@ -199,7 +199,7 @@ def update_matrix_form(updater: RangeUpdater, prior: Belief, range_m: float, uav
 @dataclass(frozen=True)
 class JointInnovation:
     """What a range and range-rate update saw: the residual [range, range rate], its covariance S
-    (2 x 2) and the NIS r^T S^-1 r (2 dof). ``residual_m`` and ``variance_m2`` are the range part,
+    (2 x 2) and the NIS r^T S^-1 r (2 dof); PDA's combined innovation on ranges alone is the 1-d case. ``residual_m`` and ``variance_m2`` are the range part,
     what the diagnostics report for either model."""
 
     residual: np.ndarray
@@ -215,6 +215,8 @@ class JointInnovation:
 
     @property
     def nis(self) -> float:
+        if self.cov.shape == (1, 1):  # PDA on ranges alone
+            return float(self.residual[0]) ** 2 / float(self.cov[0, 0])
         (a, b), (_, c) = self.cov.tolist()
         r0, r1 = self.residual.tolist()
         return (c * r0 * r0 - 2.0 * b * r0 * r1 + a * r1 * r1) / (a * c - b * b)  # r^T S^-1 r, S symmetric 2 x 2
@@ -267,10 +269,65 @@ class RangeDopplerUpdater:
         return Belief(prior.mean + gain @ innov.residual, _symmetric(cov))
 
 
+@dataclass(frozen=True)
+class PdaWeights:
+    """PDA's association of one slot: beta_i for each candidate echo (0 outside the gate) and
+    beta_0, the weight of "none of them is Bob's"."""
+
+    echoes: np.ndarray
+    none: float
+
+    @property
+    def best(self) -> int | None:
+        """The candidate most likely Bob's, or None when every one is outside the gate."""
+        return int(np.argmax(self.echoes)) if np.any(self.echoes > 0.0) else None
+
+
+def pda_update(prior: Belief, residuals: np.ndarray, jac: np.ndarray, noise_cov: np.ndarray, *,
+               clutter_density: float, detection_probability: float,
+               gate_threshold: float, gate_probability: float,
+               usable: np.ndarray | None = None) -> tuple[JointInnovation, Belief | None, PdaWeights]:
+    """Probabilistic data association (Bar-Shalom and Tse): one update with every candidate echo,
+    each innovation weighted by the probability that it is Bob's, against clutter of uniform
+    ``clutter_density`` (per unit of the measurement space) and a missed detection.
+
+    ``residuals`` (K, m): z_i - h(x[n|n-1]) of each candidate, one linearisation (``jac``, m x 4)
+    for all; ``usable`` (K,) False for a candidate that is no measurement at all. Returns the combined innovation, the posterior (None when no candidate is inside the
+    gate) and the weights. The covariance is beta_0 P + (1 - beta_0) P_c + K (sum beta_i v_i v_i^T
+    - v v^T) K^T, with P_c the Joseph form of a single update: the spread of the candidates widens
+    it, so a slot with two plausible echoes is not trusted like a slot with one."""
+    s = _symmetric(jac @ prior.cov @ jac.T + noise_cov)
+    s_inv = np.linalg.inv(s)
+    d2 = np.einsum('ki,ij,kj->k', residuals, s_inv, residuals)
+    inside = d2 <= gate_threshold
+    if usable is not None:
+        inside &= usable
+    dim = jac.shape[0]
+    density = np.exp(-0.5 * d2) / math.sqrt((2.0 * math.pi) ** dim * np.linalg.det(s))
+    ratio = np.where(inside, detection_probability * density / clutter_density, 0.0)
+    miss = 1.0 - detection_probability * gate_probability
+    total = miss + float(np.sum(ratio))
+    weights = PdaWeights(ratio / total, miss / total)
+    combined = weights.echoes @ residuals
+    innov = JointInnovation(combined, s)
+    if not np.any(inside):
+        return innov, None, weights
+    gain = prior.cov @ jac.T @ s_inv
+    i_kh = _IDENTITY - gain @ jac
+    single = i_kh @ prior.cov @ i_kh.T + gain @ noise_cov @ gain.T
+    spread = (residuals.T * weights.echoes) @ residuals - np.outer(combined, combined)
+    cov = weights.none * prior.cov + (1.0 - weights.none) * single + gain @ spread @ gain.T
+    return innov, Belief(prior.mean + gain @ combined, _symmetric(cov)), weights
+
+
 def range_rate_variance_m2ps2(sigma_doppler_hz: float, carrier_hz: float) -> float:
     """The range-rate variance of a Doppler std: (c sigma_f / (2 f_c))^2."""
     return float(model.range_rate_from_doppler_mps(sigma_doppler_hz, carrier_hz)) ** 2
 
+
+# Bob's report is taken as confirming the track unless it lies outside the prediction's region of
+# this probability: a miss of 0.1 % of the slots where the track was on Bob.
+IDENTITY_PROBABILITY = 0.999
 
 # No UAV or ground user closes in faster than this: a range rate beyond it is not a measurement.
 MAX_RANGE_RATE_MPS = 1000.0
@@ -366,6 +423,8 @@ class SlotOutcome:
     restarted: bool
     innovation: Innovation | None = None
     rejected_reason: str | None = None
+    association: PdaWeights | None = None  # association: pda
+    identity_confirmed: bool | None = None  # at a feedback slot with a track before it
 
 
 @dataclass
@@ -381,6 +440,10 @@ class TrackerCounters:
     # and the updates made with the range alone (no usable Doppler, or no UAV velocity yet).
     bad_doppler: int = 0
     range_only_updates: int = 0
+    # Bob's identity at each feedback slot: his report inside the track's prediction (confirmed), or
+    # not (lost: the track had followed another echo, and the report restarts it on Bob).
+    identity_confirmed: int = 0
+    identity_lost: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -407,6 +470,8 @@ class BobTracker:
         self.joint_gate = InnovationGate(self.params.gate_probability, dof=2)
         self.initiator = FeedbackInitiator(self.params)
         self.uses_doppler = self.params.measurement == 'range_doppler'
+        self.uses_pda = self.params.association == 'pda'
+        self.identity_gate = InnovationGate(IDENTITY_PROBABILITY, dof=2)
         self.range_rate_variance = range_rate_variance_m2ps2(self.params.sigma_doppler_hz, self.system.carrier_hz)
         self._last_pose: tuple[int, np.ndarray] | None = None  # (slot, q): the UAV's velocity from two poses
 
@@ -427,12 +492,16 @@ class BobTracker:
 
     def step(self, slot: int, uav_xy: np.ndarray | None, range_m: float | None,
              range_variance_m2: float | None = None, feedback: FeedbackReport | None = None,
-             range_rate_mps: float | None = None) -> SlotOutcome | None:
+             range_rate_mps: float | None = None, candidates: np.ndarray | None = None) -> SlotOutcome | None:
         """Run slot n. Returns None while there is no track yet (before the first feedback).
-        ``range_rate_mps`` (from the echo's Doppler) is used with ``measurement: range_doppler``."""
+        ``range_rate_mps`` (from the echo's Doppler) is used with ``measurement: range_doppler``;
+        ``candidates`` (K, 2), [range, range rate] of every echo in sensing's gate, nearest first
+        (so that row 0 is ``range_m``'s), with ``association: pda``."""
         uav_velocity = self.uav_velocity_xy(slot, uav_xy) if self.uses_doppler else None
-        restarted = False
+        restarted, identity = False, None
         if feedback is not None:
+            if self.predicted is not None:
+                identity = self._confirm_identity(self.predicted, feedback)
             prior = self.initiator.initiate(feedback)
             restarted = True
             self.counters.restarts += 1
@@ -442,7 +511,7 @@ class BobTracker:
             return None
         self.counters.slots += 1
         variance = range_variance_m2 if range_variance_m2 else self.params.sigma_range_m ** 2
-        filtered, innov, reason = prior, None, None
+        filtered, innov, reason, association = prior, None, None, None
         if range_m is None or uav_xy is None:
             reason = 'no range' if range_m is None else 'no UAV pose for the range'
         elif range_m == math.inf:
@@ -455,7 +524,11 @@ class BobTracker:
                 self.counters.bad_range += 1
             else:
                 rate = self._usable_range_rate(range_rate_mps, uav_velocity) if self.uses_doppler else None
-                if rate is None:
+                if self.uses_pda and candidates is not None and len(candidates):
+                    innov, posterior, association = self._update_pda(prior, np.asarray(candidates, dtype=float),
+                                                                     uav_xy, uav_velocity if rate is not None else
+                                                                     None, variance)
+                elif rate is None:
                     innov, posterior = self._update(prior, range_m, uav_xy, variance)
                 else:
                     innov, posterior = self._update_joint(prior, np.array([range_m, rate]), uav_xy, uav_velocity,
@@ -463,6 +536,9 @@ class BobTracker:
                 if posterior is not None:
                     filtered = posterior
                     self.counters.updates += 1
+                elif association is not None:
+                    reason = f'none of the {len(candidates)} candidate echoes is inside the PDA gate'
+                    self.counters.gated += 1
                 else:
                     gate = self.joint_gate if isinstance(innov, JointInnovation) else self.gate
                     reason = f'innovation {innov.residual_m:.2f} m has NIS {innov.nis:.1f} > {gate.threshold:.1f}'
@@ -470,7 +546,49 @@ class BobTracker:
         if filtered is prior:
             self.counters.predict_only += 1
         self.predicted = self._predict(filtered)
-        return SlotOutcome(slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason)
+        return SlotOutcome(slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason,
+                           association, identity)
+
+    def _confirm_identity(self, predicted: Belief, report: FeedbackReport) -> bool:
+        """Bob's report against the track's prediction for this slot (the paper's check of his
+        identity at each feedback): the track was on Bob if the report lies inside the
+        prediction's 99.9 % region (the two uncertainties added)."""
+        pos = list(model.POSITION_INDICES)
+        report_cov = (np.asarray(report.cov, dtype=float)[np.ix_(pos, pos)] if report.cov is not None
+                      else self.initiator.default_cov[np.ix_(pos, pos)])
+        miss = np.asarray(report.position_xy, dtype=float) - predicted.position_xy
+        confirmed = self.identity_gate.accepts(JointInnovation(miss, predicted.cov[np.ix_(pos, pos)] + report_cov))
+        if confirmed:
+            self.counters.identity_confirmed += 1
+        else:
+            self.counters.identity_lost += 1
+        return confirmed
+
+    def _update_pda(self, prior: Belief, candidates: np.ndarray, uav_xy, uav_velocity, variance: float):
+        """PDA over the candidates: on range and range rate when every candidate has a usable one
+        (``uav_velocity`` not None), else on their ranges alone. Candidates whose range cannot be
+        Bob's are dropped first (counted)."""
+        sigma = math.sqrt(variance)
+        usable = np.array([check_range(float(r), self.system, sigma) is None for r in candidates[:, 0]])
+        self.counters.bad_range += int(np.count_nonzero(~usable[1:]))  # row 0 was checked as range_m
+        rates_ok = uav_velocity is not None and all(check_range_rate(float(v)) is None
+                                                    for v in candidates[usable, 1])
+        measured = candidates[:, :2] if rates_ok else candidates[:, :1]
+        if rates_ok:
+            predicted, jac = self.joint_updater._linearise(prior.mean, uav_xy, uav_velocity)
+            noise = np.diag([variance, self.range_rate_variance])
+            density = self.params.clutter_density_per_m / self.params.clutter_range_rate_width_mps
+            gate = self.joint_gate
+        else:
+            predicted_range, hx, hy = self.updater._linearise(prior, uav_xy)
+            predicted, jac = [predicted_range], np.array([[hx, 0.0, hy, 0.0]])
+            noise, density, gate = np.array([[variance]]), self.params.clutter_density_per_m, self.gate
+        residuals = measured - np.asarray(predicted)
+        residuals[~usable] = 0.0  # masked out below; kept finite for the arithmetic
+        gate_probability = self.params.gate_probability if self.params.gate_probability > 0 else 1.0
+        return pda_update(prior, residuals, jac, noise, clutter_density=density,
+                          detection_probability=self.params.detection_probability, gate_threshold=gate.threshold,
+                          gate_probability=gate_probability, usable=usable)
 
     def _usable_range_rate(self, range_rate_mps: float | None, uav_velocity) -> float | None:
         """The range rate if the slot's update can use it; else None, counted."""

@@ -17,7 +17,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.echo_cloud import MalformedCloud, read_echoes
-from isac_common.model import range_rate_from_doppler_mps
+from isac_common.model import MAX_CANDIDATE_ECHOES, echo_measurements
 from isac_common.params import SystemParams, TrackerParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
@@ -61,7 +61,7 @@ class TrackerNode(SlotNode):
         need = {'range', 'pose'}
         if self.tracker.is_feedback_slot(slot):
             need.add('feedback')
-        if self.tracker.uses_doppler:
+        if self.tracker.uses_doppler or self.tracker.uses_pda:
             need.add('echo')
         return need
 
@@ -70,18 +70,21 @@ class TrackerNode(SlotNode):
         self._put(slot_of_header(msg.header, self.system.slot_s), 'range', (float(msg.range), variance))
 
     def on_echo(self, msg: PointCloud2) -> None:
-        """Bob's echo: its Doppler as a range rate (None: no row, no detection). A malformed cloud or
-        one without Doppler still completes the slot; the core counts a NaN range rate as bad."""
+        """Bob's candidate echoes, nearest first: row 0's Doppler as his range rate, every row as a
+        PDA candidate (None: no row, no detection). A malformed cloud or one without Doppler still
+        completes the slot; the core counts a NaN range rate as bad."""
         slot = slot_of_header(msg.header, self.system.slot_s)
-        range_rate = None
+        echo = (None, None)
         try:
             rows = read_echoes(msg)
         except MalformedCloud as exc:
             self._warn('echo_malformed', f"slot {slot}: Bob's echo: {exc}")
             rows = None
         if rows is not None and len(rows):
-            range_rate = float(range_rate_from_doppler_mps(rows['doppler'][0], self.system.carrier_hz))
-        self._put(slot, 'echo', range_rate)
+            candidates = echo_measurements(rows['delay'][:MAX_CANDIDATE_ECHOES],
+                                           rows['doppler'][:MAX_CANDIDATE_ECHOES], self.system.carrier_hz)
+            echo = (float(candidates[0, 1]), candidates)
+        self._put(slot, 'echo', echo)
 
     def on_pose(self, msg: PoseStamped) -> None:
         xy = pose_xy(msg)
@@ -102,8 +105,9 @@ class TrackerNode(SlotNode):
 
     def _step(self, slot: int, inputs: dict):
         range_m, variance = inputs.get('range', (None, None))
+        range_rate, candidates = inputs.get('echo', (None, None))
         outcome = self.tracker.step(slot, inputs.get('pose'), range_m, variance, inputs.get('feedback'),
-                                    inputs.get('echo'))
+                                    range_rate, candidates)
         if outcome is not None:
             self.slots_without_range = 0 if outcome.range_used else self.slots_without_range + 1
         return outcome
@@ -144,7 +148,7 @@ class TrackerNode(SlotNode):
             self._warn('range_not_usable', f'slot {slot}: {outcome.rejected_reason}')
         if self.tracker.counters.bad_doppler > bad_doppler_before:
             self._warn('doppler_not_usable', f"slot {slot}: Bob's echo has no usable Doppler "
-                                             f'(range rate {inputs.get("echo")!r}): updated with the range alone')
+                                             f'(range rate {inputs.get("echo", (None,))[0]!r}): updated with the range alone')
         if self.tracker.counters.no_detection > no_detection_before:
             self._warn('no_detection', f'slot {slot}: the sensing front end found no echo of Bob (range +inf)')
         if not (np.all(np.isfinite(outcome.predicted.mean)) and np.all(np.isfinite(outcome.filtered.cov))):
