@@ -118,7 +118,9 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
                                          (['--planner-study', '--scenario', '/tmp/x.yaml'], '--scenario does not apply'),
                                          (['--doppler-study', '--set', 'tracker.measurement=range'],
                                           '--set tracker.measurement: isac-reproduce sets it per setting of the study'),
-                                         (['--doppler-study', '--planner-study'], 'not allowed with argument')])
+                                         (['--doppler-study', '--planner-study'], 'not allowed with argument'),
+                                         (['--association-study', '--set', 'run.clutter_echoes=3'],
+                                          '--set run.clutter_echoes: isac-reproduce sets it per setting of the study')])
 def test_bad_arguments_are_refused(tmp_path, args, text):
     result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
@@ -238,3 +240,27 @@ def test_the_doppler_study_sets_each_measurement_and_bounds_each_run_on_its_own_
     assert at_2hz['bound_m'] < study['range']['bound_m']  # the Doppler adds information
     assert set(study['targets_at_2hz']) == {'range_within_1.2x_bound', 'range_doppler_within_1.2x_bound',
                                             'range_doppler_25pct_below_range'}
+
+
+def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
+    from isac_sim import association_study
+
+    runs, slots = 1, 40
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--association-study', '--runs', str(runs), '--slots',
+                             str(slots), '--workers', '1'], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'fig8_association.png').stat().st_size > 10_000
+    study = json.loads((tmp_path / 'association_study.json').read_text())
+    assert set(study) == {'meta', *association_study.MEASUREMENTS}
+    for m in association_study.MEASUREMENTS:
+        assert set(study[m]) == set(association_study.ASSOCIATIONS)
+        for a in association_study.ASSOCIATIONS:
+            assert list(study[m][a]) == [str(c) for c in association_study.CLUTTER_COUNTS]
+            clean = study[m][a]['0']
+            assert clean['bob_echo_chosen_fraction'] == 1.0 and clean['rmse_vs_clutter_free'] == 1.0
+    direct = run_closed_loop(load_scenario(default_scenario_path(), {
+        'tracker.measurement': 'range_doppler', 'tracker.association': 'pda', 'run.clutter_echoes': 20, 'run.seed': 1,
+        'run.slots': slots}))
+    v = study['range_doppler']['pda']['20']
+    assert v['bob_echo_chosen_fraction'] == pytest.approx(float(np.nanmean(direct.bob_echo_chosen)), rel=1e-12)
+    assert v['rmse_m'] == pytest.approx(float(np.sqrt(np.mean(direct.tracking_error_m ** 2))), rel=1e-12)

@@ -12,10 +12,8 @@ Writes doppler_study.md, doppler_study.json and fig6_doppler_rmse.png.
 
 from __future__ import annotations
 
-import json
 import math
 import pathlib
-import time
 
 import numpy as np
 
@@ -23,7 +21,7 @@ from isac_common.params import DOPPLER_STD_ONE_SLOT_HZ
 from isac_tracker.ekf import range_rate_variance_m2ps2
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
-from .batch import Job, run_batch, run_job
+from .batch import Job, run_job
 from .loop import RunRecord
 from .plots import plt
 from .sweep import mean_ci95
@@ -31,6 +29,7 @@ from .sweep import mean_ci95
 DOPPLER_STDS_HZ = (0.5, 1.0, 2.0, DOPPLER_STD_ONE_SLOT_HZ, 5.0)
 FIGURE_STD_HZ = 2.0  # issue 13's setting: the per-slot panel shows it
 # What the study sets per run (refused in --set).
+NAME, FIGURE = 'doppler', 'fig6_doppler_rmse.png'
 PARAMETERS = ('tracker.measurement', 'tracker.sigma_doppler_hz', 'run.echo_doppler_std_hz', 'run.seed', 'run.slots')
 TARGET_RATIO = 1.2  # issue 13: each EKF within 1.2x of its bound
 TARGET_REDUCTION = 0.25  # and the Doppler-aided one at least 25 % below ranges alone at 2 Hz
@@ -168,18 +167,3 @@ def write_figure(path: pathlib.Path, analysis: dict, slot_s: float) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def run_study(out: pathlib.Path, runs: int, slots: int, seed: int, engine, workers: int, extra: dict | None,
-              scenario_path: str, slot_s: float) -> dict:
-    jobs = build_jobs(runs, slots, seed, extra, scenario_path)
-    started = time.monotonic()
-    results, _ = run_batch(jobs, workers, label='doppler study', cache_dir=out / 'runs', engine=engine,
-                           task=study_task)
-    meta = {'runs': runs, 'slots': slots, 'seed': seed, 'engine': engine.describe(), 'scenario': scenario_path,
-            'wall_time_s': time.monotonic() - started, 'runs_total': len(jobs)}
-    analysis = analyse(results, runs)
-    (out / 'doppler_study.json').write_text(json.dumps({'meta': meta, **analysis}, indent=2))
-    (out / 'doppler_study.md').write_text(markdown(analysis, meta))
-    write_figure(out / 'fig6_doppler_rmse.png', analysis, slot_s)
-    return analysis

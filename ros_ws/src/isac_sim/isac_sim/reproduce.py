@@ -1,7 +1,7 @@
 """isac-reproduce: the paper's Section V results (Figs. 2-5) from batch Monte-Carlo runs.
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
-                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study]
+                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study | --association-study]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -11,6 +11,10 @@ the paper's claims checked against them) and results.md (the same as tables).
 With --doppler-study it runs the Doppler-aided tracking study instead (isac_sim.doppler_study:
 the EKF with ranges alone and with range and Doppler, each against its posterior Cramer-Rao bound):
 doppler_study.md, doppler_study.json and fig6_doppler_rmse.png.
+
+With --association-study, the data association study (isac_sim.association_study: the nearest
+echo against PDA among clutter): association_study.md, association_study.json and
+fig8_association.png.
 
 With --planner-study it runs the planner study instead (isac_sim.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
@@ -32,7 +36,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from . import doppler_study, planner_study
+from . import association_study, doppler_study, planner_study, studies
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from .world import default_scenario_path, load_scenario, parse_overrides
@@ -322,6 +326,12 @@ def _planner_report(analysis: dict) -> list[str]:
     return lines
 
 
+def _association_report(analysis: dict) -> list[str]:
+    return [f"{m}, {a}, {c} clutter echoes: Bob's echo chosen in {100 * v['bob_echo_chosen_fraction']:.2f} % of slots, "
+            f"RMSE {v['rmse_m']:.3f} m ({v['rmse_vs_clutter_free']:.3f} x clutter-free)"
+            for m, by_a in analysis.items() for a, by_c in by_a.items() for c, v in by_c.items()]
+
+
 def _doppler_report(analysis: dict) -> list[str]:
     r = analysis['range']
     lines = [f"range only: RMSE {r['rmse_m']:.3f} m, {r['ratio_to_bound']:.3f} x its bound"]
@@ -347,12 +357,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seed', type=int, default=1, help='seed of run 0; run k uses seed + k')
     parser.add_argument('--set', action='append', default=[], metavar='SECTION.NAME=VALUE',
                         help='change a parameter of every run (not ' + ', '.join(FIGURE_PARAMETERS) + ')')
-    studies = parser.add_mutually_exclusive_group()
-    studies.add_argument('--planner-study', action='store_true',
+    choice = parser.add_mutually_exclusive_group()
+    choice.add_argument('--planner-study', action='store_true',
                          help="the planner study instead of the paper's figures (fig7_planners.png, planner_study.md)")
-    studies.add_argument('--doppler-study', action='store_true',
+    choice.add_argument('--doppler-study', action='store_true',
                          help='the Doppler-aided tracking study, ranges alone against range and Doppler with their '
                          'bounds, on --scenario (fig6_doppler_rmse.png, doppler_study.md)')
+    choice.add_argument('--association-study', action='store_true',
+                         help="which echo is Bob's among 0-100 clutter echoes a slot, nearest against PDA, on "
+                         '--scenario (fig8_association.png, association_study.md)')
     args = parser.parse_args(argv)
     scale = QUICK if args.quick else DEFAULTS
     runs = args.runs if args.runs is not None else scale['runs']
@@ -365,7 +378,7 @@ def main(argv: list[str] | None = None) -> int:
         engine = Engine(workers=args.workers, scheduler=args.scheduler)
         extra = parse_overrides(args.set)
         per_run = (STUDY_PARAMETERS if args.planner_study else doppler_study.PARAMETERS if args.doppler_study
-                   else FIGURE_PARAMETERS)
+                   else association_study.PARAMETERS if args.association_study else FIGURE_PARAMETERS)
         for name in extra:
             if name in per_run:
                 raise ParameterError(f'--set {name}: isac-reproduce sets it per ' +
@@ -383,10 +396,11 @@ def main(argv: list[str] | None = None) -> int:
         return _study(args, 'planner', len(planner_study.build_jobs(runs, slots, args.seed, extra)), slots, engine,
                       lambda: planner_study.run_study(args.out, runs, slots, args.seed, engine, args.workers,
                                                       base.tracker.tracking_period_slots, extra), _planner_report)
-    if args.doppler_study:
-        return _study(args, 'doppler', len(doppler_study.settings()) * runs, slots, engine,
-                      lambda: doppler_study.run_study(args.out, runs, slots, args.seed, engine, args.workers, extra,
-                                                      scenario_path, base.system.slot_s), _doppler_report)
+    for study, report in ((doppler_study, _doppler_report), (association_study, _association_report)):
+        if getattr(args, f'{study.NAME}_study'):
+            return _study(args, study.NAME, len(study.settings()) * runs, slots, engine,
+                          lambda: studies.run_study(study, args.out, runs, slots, args.seed, engine, args.workers,
+                                                    extra, scenario_path, base.system.slot_s), report)
     jobs = build_jobs(scenario_path, runs, slots, args.seed, base.system.noise_bob_dbm, extra,
                       (base.run.bob_position_noise_std_m, base.run.bob_velocity_noise_std_mps)
                       if base.run.bob_process_noise and base.run.bob_position_noise_std_m > 0
