@@ -12,7 +12,8 @@ import argparse
 import pathlib
 import sys
 
-from isac_common.params import InboxParams, LifecycleParams, PlannerParams, SystemParams, TrackerParams, render_yaml
+from isac_common.params import (EVE_PARAM_PREFIX, EveParams, InboxParams, LifecycleParams, PlannerParams, SystemParams, TrackerParams,
+                                render_yaml)
 
 TOP = pathlib.Path(__file__).resolve().parent.parent
 SRC = TOP / 'ros_ws' / 'src'
@@ -23,6 +24,8 @@ def config_files() -> dict[pathlib.Path, list]:
         SRC / 'isac_common' / 'config' / 'system.yaml': [('/**', SystemParams)],
         SRC / 'isac_common' / 'config' / 'inbox.yaml': [('/**', InboxParams)],
         SRC / 'isac_common' / 'config' / 'lifecycle.yaml': [('/**', LifecycleParams)],
+        SRC / 'isac_common' / 'config' / 'eve.yaml': [('tracker_node', EveParams, EVE_PARAM_PREFIX),
+                                                      ('planner_node', EveParams, EVE_PARAM_PREFIX)],
         SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [('tracker_node', TrackerParams)],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
@@ -53,8 +56,8 @@ def readme_table() -> str:
     from isac_common.params import specs_of
     rows = [TABLE_START, '', '| file / node | parameter | default | unit | allowed | meaning |', '|---|---|---|---|---|---|']
     for path, sections in config_files().items():
-        for node, cls in sections:
-            for spec in specs_of(cls):
+        for node, cls, *prefix in sections:
+            for spec in specs_of(cls, *prefix):
                 default = repr(spec.default) if isinstance(spec.default, str) else f'{spec.default:g}'
                 meaning = spec.description.replace('|', '/') + (' (dynamic)' if spec.dynamic else '')
                 rows.append(f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '

@@ -82,6 +82,9 @@ def delay_from_range_s(range_m: Any) -> np.ndarray:
 # At most this many of a slot's echoes go on to the tracker as Bob's candidates: a gate of 25 m
 # holds a few in any scenario here; a flood of echoes in it is cut to the nearest.
 MAX_CANDIDATE_ECHOES = 32
+# And at most this many of the others go on to Eve's track (each costs her particle filter a
+# likelihood per particle): far more than any scenario here makes.
+MAX_OTHER_ECHOES = 256
 
 
 def echo_measurements(delay_s: Any, doppler_hz: Any, carrier_hz: float) -> np.ndarray:

@@ -100,9 +100,10 @@ def spec_field(default: Any, description: str, *, unit: str = '', symbol: str = 
     return field(default=default, metadata={'spec': spec})
 
 
-def specs_of(cls_or_obj: Any) -> list[ParamSpec]:
-    """The specs of a parameter dataclass, in declaration order, each named after its field."""
-    return [dataclasses.replace(f.metadata['spec'], name=f.name)
+def specs_of(cls_or_obj: Any, prefix: str = '') -> list[ParamSpec]:
+    """The specs of a parameter dataclass, in declaration order, each named after its field (with
+    ``prefix`` before it: the ROS name of a group that several nodes declare, ``eve_source``)."""
+    return [dataclasses.replace(f.metadata['spec'], name=prefix + f.name)
             for f in dataclasses.fields(cls_or_obj) if 'spec' in f.metadata]
 
 
@@ -311,6 +312,42 @@ class PlannerParams(Validated):
                                          unit='poses', low=1, high=10_000_000)
 
 
+EVE_PARAM_PREFIX = 'eve_'  # EveParams' ROS names on the nodes that declare them
+
+
+@dataclass(frozen=True)
+class EveParams(Validated):
+    """Where the planner's Eve comes from (issue 13, part 4): her known path (the paper), or a track
+    of her from her own echoes (``isac_tracker.eve``). A scenario's ``eve:`` section; on the tracker
+    and the planner the ROS parameters are these names with ``eve_`` before them (``eve_source``)."""
+
+    source: str = spec_field('known_path', "'known_path': Eve's trajectory is known (isac/eve/path, the paper); "
+                             "'tracked': she is tracked from her echoes and the planner uses her predicted position "
+                             '(isac/eve/predicted); the simulator then gives her an echo', choices=('known_path', 'tracked'))
+    prior_x_m: float = spec_field(0.0, "Centre of a prior region for Eve's start, x (with prior_std_m > 0)", unit='m',
+                                  low=-1e6, high=1e6)
+    prior_y_m: float = spec_field(0.0, "Centre of a prior region for Eve's start, y", unit='m', low=-1e6, high=1e6)
+    prior_std_m: float = spec_field(0.0, "Std per axis of the prior region for Eve's start; 0: none, she may be "
+                                    'anywhere in the area', unit='m', low=0.0, high=1e6)
+    particles: int = spec_field(2000, "Particles of Eve's track: a single moving radar sees her on a ring of "
+                                'ranges, which a Gaussian cannot hold', low=100, high=100_000)
+    particle_seed: int = spec_field(0, "Seed of the particle filter's draws (graph and batch loop alike)",
+                                    low=0, high=2 ** 31 - 1)
+    init_velocity_std_mps: float = spec_field(2.0, "Std per axis of Eve's velocity at the start (a pedestrian)",
+                                              unit='m/s', low=0.0, low_open=True, high=100.0)
+    position_noise_std_m: float = spec_field(0.3, "Std per axis and slot of Eve's position in the track's motion "
+                                             'model', unit='m', low=0.0, low_open=True, high=100.0)
+    velocity_noise_std_mps: float = spec_field(0.2, "Std per axis and slot of Eve's velocity in the track's motion "
+                                               'model', unit='m/s', low=0.0, low_open=True, high=100.0)
+    detection_probability: float = spec_field(0.9, "Probability that Eve's echo is among a slot's other echoes",
+                                              low=0.0, low_open=True, high=1.0, high_open=True)
+    max_position_std_m: float = spec_field(10.0, "Eve's track is used while its position std (largest axis) is "
+                                           'at most this; a track that grows past it is dropped (reported) and '
+                                           'started again', unit='m', low=0.0, low_open=True, high=1e4)
+    path_fallback: int = spec_field(1, "1: while Eve's track is not usable, the planner takes her known path if "
+                                    'it has one; 0 (or no path): her last usable estimate, held', low=0, high=1)
+
+
 @dataclass(frozen=True)
 class InboxParams(Validated):
     """How much a slot node buffers: inputs from outside may claim any slot."""
@@ -355,9 +392,9 @@ def render_yaml(sections: Iterable[tuple[str, Any]]) -> str:
     parameter from its spec. ``'/**'`` as the node name applies to every node (shared constants)."""
     lines = ['# Generated from the parameter specs in isac_common/params.py; the tests check it matches.',
              '# Every value here is the default. Copy this file and pass it with --params-file to change one.']
-    for node, cls in sections:
+    for node, cls, *prefix in sections:
         lines += [f'{node}:', '  ros__parameters:']
-        for spec in specs_of(cls):
+        for spec in specs_of(cls, *prefix):
             unit = f' [{spec.unit}]' if spec.unit else ''
             lines.append(f'    # {spec.description}{unit}; allowed {spec.range_text()}'
                          + ('; may be changed while running' if spec.dynamic else ''))

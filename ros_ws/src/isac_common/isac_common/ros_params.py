@@ -52,17 +52,19 @@ def descriptor_for(spec: ParamSpec) -> ParameterDescriptor:
     return desc
 
 
-def declare_params(node: Node, cls: type[T]) -> T:
-    """Declare one ROS parameter per field of ``cls`` and build a validated instance from them.
+def declare_params(node: Node, cls: type[T], prefix: str = '') -> T:
+    """Declare one ROS parameter per field of ``cls`` (named ``prefix`` + field) and build a
+    validated instance from them.
 
     Raises :class:`ParameterError` naming the parameter, the value and the allowed range. A
     parameter already declared (a managed node configured again after a cleanup) is read as it
     stands now, and checked again.
     """
     values: dict[str, Any] = {}
-    for spec in specs_of(cls):
+    for spec in specs_of(cls, prefix):
+        field_name = spec.name[len(prefix):]
         if node.has_parameter(spec.name):
-            values[spec.name] = spec.check(node.get_parameter(spec.name).value)
+            values[field_name] = spec.check(node.get_parameter(spec.name).value)
             continue
         try:
             param = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
@@ -73,7 +75,7 @@ def declare_params(node: Node, cls: type[T]) -> T:
             if override is not None:
                 spec.check(override.value)
             raise ParameterError(f"parameter '{spec.name}': {exc}; allowed {spec.range_text()}") from exc
-        values[spec.name] = param.value
+        values[field_name] = param.value
     return cls(**values)
 
 

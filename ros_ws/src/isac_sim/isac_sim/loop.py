@@ -14,16 +14,18 @@ from typing import Callable
 
 import numpy as np
 
+from isac_planner.eve_source import PlannerEve
 from isac_planner.horizon import make_planner, plan_next
 from isac_common import model
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, wire_range
 from isac_tracker.ekf import BobTracker
+from isac_tracker.eve import EveTracker
 
 from .world import Scenario, World
 
 RECORD_FIELDS = ('uav_xy', 'bob_xy', 'bob_velocity_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
                  'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations', 'optimality_gap_bps',
-                 'nees', 'bob_echo_chosen')
+                 'nees', 'bob_echo_chosen', 'eve_estimate_xy', 'eve_track_usable', 'eve_planned_xy')
 
 
 @dataclass
@@ -49,6 +51,11 @@ class RunRecord:
     # 1 where the echo taken as Bob's (the nearest; with PDA the one of largest weight) was his, 0
     # where it was clutter, NaN where none was taken.
     bob_echo_chosen: np.ndarray
+    # eve.source tracked: her filtered position and whether the track was usable (NaN otherwise);
+    # always: the Eve the planner planned slot n+1 against (NaN where it planned nothing).
+    eve_estimate_xy: np.ndarray
+    eve_track_usable: np.ndarray
+    eve_planned_xy: np.ndarray
 
     @property
     def bob_state(self) -> np.ndarray:
@@ -66,6 +73,8 @@ class RunRecord:
 def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> RunRecord:
     world = World(scenario)
     tracker = BobTracker(scenario.system, scenario.tracker)
+    eve_tracker = EveTracker(scenario.system, scenario.tracker, scenario.eve) if scenario.eve.source == 'tracked' else None
+    planner_eve = PlannerEve(scenario.system, scenario.eve)
     planner = make_planner(scenario.system, scenario.planner)
     variance = wire_range(scenario.sensing.sigma_range_m ** 2)
     n_slots = scenario.run.slots
@@ -87,6 +96,16 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         range_rate = None if candidates is None else float(candidates[0, 1])
         outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback, range_rate, candidates)
         gap = nees = math.nan
+        eve_estimate, eve_usable, eve_predicted, eve_planned = np.full(2, np.nan), math.nan, None, np.full(2, np.nan)
+        if eve_tracker is not None:
+            # Every echo but the one taken as Bob's, as sensing publishes them on isac/echoes/others.
+            others = [k for k in range(len(obs.echo_delay_s)) if k != pick.index][:model.MAX_OTHER_ECHOES]
+            eve = eve_tracker.step(n, obs.uav_xy, model.echo_measurements(
+                obs.echo_delay_s[others], obs.echo_doppler_hz[others], scenario.system.carrier_hz))
+            eve_estimate, eve_usable = eve.filtered.position_xy, float(eve.usable)
+            # As the planner gets it on isac/eve/predicted (an Odometry).
+            eve_predicted = (eve.predicted.position_xy, eve.predicted.velocity_xy,
+                             model.without_cross_covariance(eve.predicted.cov))
         chosen = pick.index
         if outcome is not None and outcome.association is not None:
             best = outcome.association.best
@@ -101,7 +120,9 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             # As the planner node gets it on isac/bob/predicted_state (an Odometry).
             state = (predicted_belief.position_xy, predicted_belief.velocity_xy,
                      model.without_cross_covariance(predicted_belief.cov))
-            result = plan_next(planner, obs.uav_xy, predicted_belief.position_xy, state, eve_known, n + 1,
+            eve_at, _ = planner_eve.choose(n + 1, eve_predicted, eve_known)
+            eve_planned = eve_at(n + 1)
+            result = plan_next(planner, obs.uav_xy, predicted_belief.position_xy, state, eve_at, n + 1,
                                scenario.system.slot_s)
             waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
             gap = result.optimality_gap_bps
@@ -116,7 +137,8 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                            ('waypoint_xy', waypoint), ('rate_bob_bps', float(rate_bob)),
                            ('rate_eve_bps', float(rate_eve)), ('secrecy_bps', float(secrecy)),
                            ('solve_time_s', solve_time), ('sca_iterations', iterations), ('optimality_gap_bps', gap),
-                           ('nees', nees), ('bob_echo_chosen', chosen_is_bob)):
+                           ('nees', nees), ('bob_echo_chosen', chosen_is_bob), ('eve_estimate_xy', eve_estimate),
+                           ('eve_track_usable', eve_usable), ('eve_planned_xy', eve_planned)):
             rows[key].append(value)
         world.advance(waypoint)
         if progress is not None:

@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from isac_common import model
-from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
+from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, EveParams, ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
 from isac_sensing.sensing import SensingParams
 from isac_tracker.ekf import FeedbackReport
 
@@ -55,6 +55,10 @@ class ScenarioParams(Validated):
     clutter_echoes: int = spec_field(0, 'Clutter echoes per slot, at uniform ranges across the area',
                                      low=0, high=1000)
     echo_snr_db: float = spec_field(20.0, "SNR reported with Bob's echo", unit='dB', low=-100.0, high=200.0)
+    eve_echo: int = spec_field(0, "1: Eve reflects the UAV's signal too, an echo a slot after Bob's (with the same "
+                               'range and Doppler noise); 0: no echo of hers (the paper\'s echo set). On whenever '
+                               'eve.source is tracked', low=0, high=1)
+    eve_echo_snr_db: float = spec_field(15.0, "SNR reported with Eve's echo", unit='dB', low=-100.0, high=200.0)
 
 
 @dataclass(frozen=True)
@@ -88,6 +92,7 @@ class Scenario:
     planner: PlannerParams = field(default_factory=PlannerParams)
     sensing: SensingParams = field(default_factory=SensingParams)
     run: ScenarioParams = field(default_factory=ScenarioParams)
+    eve: EveParams = field(default_factory=EveParams)
     bob_start_xy: np.ndarray = field(default_factory=lambda: np.array([350.0, 470.0]))
     bob_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([10.0, 10.0]))
     bob_turns: tuple[Turn, ...] = (Turn(75, np.array([10.0 * math.sqrt(2.0), 0.0])),)
@@ -102,6 +107,10 @@ class Scenario:
             return np.asarray(self.uav_start_xy, dtype=float)
         return 0.5 * (self.bob_start_xy + self.eve_start_xy)
 
+    @property
+    def has_eve_echo(self) -> bool:
+        return bool(self.run.eve_echo) or self.eve.source == 'tracked'
+
     def eve_xy(self, slot: int) -> np.ndarray:
         """Eve's known trajectory: a straight walk at constant velocity, held inside the area."""
         xy = self.eve_start_xy + slot * self.system.slot_s * self.eve_velocity_mps
@@ -109,7 +118,7 @@ class Scenario:
 
 
 _SECTIONS = {'system': SystemParams, 'tracker': TrackerParams, 'planner': PlannerParams, 'sensing': SensingParams,
-             'run': ScenarioParams}
+             'run': ScenarioParams, 'eve': EveParams}
 _VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy')
 
 
@@ -305,15 +314,17 @@ class SlotWorld:
 class World:
     """Steps the world one slot at a time: :meth:`observe` slot n, then :meth:`advance` with q[n+1]."""
 
-    BOB_ECHO = 0  # Bob's echo is the first of a slot's echoes, the clutter after it
+    BOB_ECHO = 0  # Bob's echo is the first of a slot's echoes, then Eve's (if she has one), then the clutter
+    EVE_ECHO = 1
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        # A sixth generator for the Doppler noise: the first five children are the same whatever the
-        # count, so adding it left every earlier draw (and the paper's figures) as it was.
-        seeds = np.random.SeedSequence(scenario.run.seed).spawn(6)
-        self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng, eve_rng, self.doppler_rng = (
-            np.random.default_rng(s) for s in seeds)
+        # A sixth generator for the Doppler noise, a seventh for Eve's echo: the first five children
+        # are the same whatever the count, so adding them left every earlier draw (and the paper's
+        # figures) as it was.
+        seeds = np.random.SeedSequence(scenario.run.seed).spawn(7)
+        (self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng, eve_rng, self.doppler_rng,
+         self.eve_echo_rng) = (np.random.default_rng(s) for s in seeds)
         self.eve_offset_xy = scenario.run.eve_path_error_std_m * eve_rng.standard_normal(2)
         self.slot = 0
         start = scenario.bob_start_xy
@@ -341,13 +352,31 @@ class World:
         ranges = [measured]
         dopplers = [float(model.doppler_from_range_rate_hz(rate, sys_.carrier_hz))]
         snrs = [sc.run.echo_snr_db]
+        eve_xy = self.eve_xy(n)
+        eve_doppler_noise = 0.0
+        if sc.has_eve_echo:  # second, after Bob's (World.EVE_ECHO)
+            noise = self.eve_echo_rng.standard_normal(2)
+            ranges.append(float(model.slant_range_m(self.uav_xy, eve_xy, sys_.altitude_m)) + sc.run.echo_noise_std_m
+                          * noise[0])
+            eve_rate = model.range_rate_mps(self.uav_xy, self.uav_velocity_xy, eve_xy, self.eve_velocity_xy(n),
+                                            sys_.altitude_m)
+            dopplers.append(float(model.doppler_from_range_rate_hz(eve_rate, sys_.carrier_hz)))
+            snrs.append(sc.run.eve_echo_snr_db)
+            eve_doppler_noise = sc.run.echo_doppler_std_hz * noise[1]
         for _ in range(sc.run.clutter_echoes):
             ranges.append(float(self.clutter_rng.uniform(sys_.altitude_m, sys_.max_range_m)))
             dopplers.append(float(self.clutter_rng.normal(0.0, 50.0)))
             snrs.append(float(self.clutter_rng.uniform(0.0, sc.run.echo_snr_db)))
         # Every echo's Doppler is measured with the same noise; drawn whatever the std, so that the
         # stream does not shift with it.
-        dopplers = np.array(dopplers) + sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(len(dopplers))
+        # Eve's echo's noise comes from her generator, so that turning her echo on shifts no other draw.
+        first = [0] + ([1] if sc.has_eve_echo else [])
+        others = [k for k in range(len(dopplers)) if k not in first]
+        noise = sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(1 + len(others))
+        dopplers = np.array(dopplers)
+        dopplers[[0] + others] += noise
+        if sc.has_eve_echo:
+            dopplers[self.EVE_ECHO] += eve_doppler_noise
         feedback = None
         if self.is_feedback_slot(n):
             noise = self.feedback_rng.standard_normal(4)
@@ -356,10 +385,14 @@ class World:
                 position_xy=bob_xy + pos_std * noise[[0, 2]],
                 velocity_xy=model.state_velocity_xy(self.bob_state) + vel_std * noise[[1, 3]],
                 cov=np.diag([pos_std ** 2, vel_std ** 2, pos_std ** 2, vel_std ** 2]))
-        return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=self.eve_xy(n),
+        return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=eve_xy,
                          echo_delay_s=model.delay_from_range_s(np.array(ranges)),
                          echo_doppler_hz=dopplers, echo_snr_db=np.array(snrs, dtype=np.float32),
                          feedback=feedback)
+
+    def eve_velocity_xy(self, slot: int) -> np.ndarray:
+        """Eve's true velocity over slot n: her path is straight, held at the area's edge."""
+        return (self.eve_xy(slot + 1) - self.eve_xy(slot)) / self.scenario.system.slot_s
 
     def eve_xy(self, slot: int) -> np.ndarray:
         """Where Eve truly is: her known path, off by the run's error, inside the area."""

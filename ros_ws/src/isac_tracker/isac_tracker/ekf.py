@@ -412,6 +412,22 @@ def check_feedback(report: FeedbackReport) -> str | None:
     return None
 
 
+class PoseVelocity:
+    """The UAV's velocity from its poses: (q[n] - q[n-1]) / dt, what the flight controller flew
+    over the last slot."""
+
+    def __init__(self, slot_s: float) -> None:
+        self.slot_s = slot_s
+        self._last: tuple[int, np.ndarray] | None = None
+
+    def update(self, slot: int, uav_xy) -> np.ndarray | None:
+        """Records q[n]; returns the velocity, or None without the pose of the slot before."""
+        last, self._last = self._last, (slot, np.asarray(uav_xy, dtype=float)) if uav_xy is not None else None
+        if last is None or self._last is None or last[0] != slot - 1:
+            return None
+        return (self._last[1] - last[1]) / self.slot_s
+
+
 @dataclass
 class SlotOutcome:
     """What one slot of tracking produced."""
@@ -473,15 +489,10 @@ class BobTracker:
         self.uses_pda = self.params.association == 'pda'
         self.identity_gate = InnovationGate(IDENTITY_PROBABILITY, dof=2)
         self.range_rate_variance = range_rate_variance_m2ps2(self.params.sigma_doppler_hz, self.system.carrier_hz)
-        self._last_pose: tuple[int, np.ndarray] | None = None  # (slot, q): the UAV's velocity from two poses
+        self.pose_velocity = PoseVelocity(self.system.slot_s)
 
     def uav_velocity_xy(self, slot: int, uav_xy) -> np.ndarray | None:
-        """(q[n] - q[n-1]) / dt, what the flight controller flew over the last slot; None without
-        the pose of the slot before. Records q[n] for the next slot."""
-        last, self._last_pose = self._last_pose, (slot, np.asarray(uav_xy, dtype=float)) if uav_xy is not None else None
-        if last is None or uav_xy is None or last[0] != slot - 1:
-            return None
-        return (self._last_pose[1] - last[1]) / self.system.slot_s
+        return self.pose_velocity.update(slot, uav_xy)
 
     @property
     def has_track(self) -> bool:

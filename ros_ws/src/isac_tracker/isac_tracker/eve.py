@@ -1,0 +1,174 @@
+"""Eve tracked from her own echoes (``eve.source: tracked``): a particle filter. Core code, numpy only.
+
+Eve is a passive ground node, but she reflects the UAV's signal. One radar on one UAV measures
+her range (and, from the Doppler, her range rate), never her bearing: a single range puts her on a
+ring around the UAV, which no Gaussian describes. A particle filter holds the ring as it is, and
+the UAV's own motion, seeing her from other points, shrinks it to her position; an optional prior
+region (``eve.prior_*``) starts it near her instead of anywhere in the area.
+
+Each slot: the particles move at constant velocity with the model's noise, then are weighted by
+the likelihood of the slot's echoes that were not taken as Bob's, against clutter and a missed
+detection: p(Z | x) is proportional to (1 - P_D) + (P_D / lambda) sum_i N(z_i; h(x), R), so no
+echo has to be named hers. The estimate is the particles' weighted mean and covariance; it is
+*usable* while its position std (largest axis) is at most ``eve.max_position_std_m``. A usable
+track that grows past the bound (diverges) is dropped, reported, and started again from the prior.
+
+Deterministic for its seed (``eve.particle_seed``): the graph's tracker node and the batch loop
+draw the same numbers in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from isac_common import model
+from isac_common.params import EveParams, SystemParams, TrackerParams
+
+from .ekf import Belief, PoseVelocity, range_rate_variance_m2ps2, transition_matrix
+
+
+@dataclass
+class EveOutcome:
+    """Eve's track after slot n: x[n], x[n+1|n], whether the planner may use it, and what happened."""
+
+    filtered: Belief
+    predicted: Belief
+    usable: bool
+    dropped: bool  # the track diverged in this slot and was started again
+    echoes_used: int
+
+
+@dataclass
+class EveCounters:
+    slots: int = 0
+    usable_slots: int = 0
+    dropped: int = 0
+    restarts: int = 0
+    no_echoes: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {f'eve_{k}': v for k, v in self.__dict__.items()}
+
+
+class EveTracker:
+    def __init__(self, system: SystemParams, tracker: TrackerParams, params: EveParams) -> None:
+        self.system, self.params = system, params
+        self.rng = np.random.default_rng(params.particle_seed)
+        self.phi = transition_matrix(system.slot_s)
+        self.q = np.diag([params.position_noise_std_m ** 2, params.velocity_noise_std_mps ** 2] * 2)
+        self.range_variance = tracker.sigma_range_m ** 2
+        self.uses_doppler = tracker.measurement == 'range_doppler'
+        self.range_rate_variance = range_rate_variance_m2ps2(tracker.sigma_doppler_hz, system.carrier_hz)
+        self.clutter_density_per_m = tracker.clutter_density_per_m
+        self.clutter_range_rate_width_mps = tracker.clutter_range_rate_width_mps
+        self.counters = EveCounters()
+        self.pose_velocity = PoseVelocity(system.slot_s)
+        self.was_usable = False
+        self._initialise()
+
+    def _initialise(self) -> None:
+        p, n = self.params, self.params.particles
+        area = np.array([self.system.area_x_m, self.system.area_y_m])
+        if p.prior_std_m > 0:
+            xy = np.array([p.prior_x_m, p.prior_y_m]) + p.prior_std_m * self.rng.standard_normal((n, 2))
+        else:
+            xy = self.rng.uniform(0.0, 1.0, (n, 2)) * area
+        velocity = p.init_velocity_std_mps * self.rng.standard_normal((n, 2))
+        self.particles = np.empty((n, 4))
+        self.particles[:, list(model.POSITION_INDICES)] = np.clip(xy, 0.0, area)
+        self.particles[:, list(model.VELOCITY_INDICES)] = velocity
+        self.log_weights = np.full(n, -math.log(n))
+        self.counters.restarts += 1
+        self.was_usable = False
+
+    def _move(self) -> None:
+        """Constant velocity with the model's noise; Eve stays on the ground inside the area."""
+        noise = self.rng.standard_normal(self.particles.shape) * np.sqrt(np.diag(self.q))
+        self.particles = self.particles @ self.phi.T + noise
+        pos = list(model.POSITION_INDICES)
+        self.particles[:, pos] = np.clip(self.particles[:, pos], 0.0, [self.system.area_x_m, self.system.area_y_m])
+
+    def _weigh(self, uav_xy: np.ndarray, uav_velocity_xy: np.ndarray | None, echoes: np.ndarray) -> int:
+        """Multiplies in the likelihood of the slot's echoes (K, 2: range, range rate); returns how
+        many were finite measurements."""
+        ranges = echoes[:, 0]
+        finite = np.isfinite(ranges)
+        doppler = self.uses_doppler and uav_velocity_xy is not None and np.all(np.isfinite(echoes[finite, 1]))
+        z = echoes[finite]
+        if len(z) == 0:
+            self.counters.no_echoes += 1
+            return 0
+        pos = self.particles[:, list(model.POSITION_INDICES)]
+        predicted_range = model.slant_range_m(uav_xy, pos, self.system.altitude_m)
+        log_lik = (-0.5 * (z[None, :, 0] - predicted_range[:, None]) ** 2 / self.range_variance
+                   - 0.5 * math.log(2.0 * math.pi * self.range_variance))
+        density = self.clutter_density_per_m
+        if doppler:
+            predicted_rate = model.measurement_range_rate_mps(self.particles, uav_xy, uav_velocity_xy,
+                                                              self.system.altitude_m)
+            log_lik += (-0.5 * (z[None, :, 1] - predicted_rate[:, None]) ** 2 / self.range_rate_variance
+                        - 0.5 * math.log(2.0 * math.pi * self.range_rate_variance))
+            density /= self.clutter_range_rate_width_mps
+        p_d = self.params.detection_probability
+        echo_term = math.log(p_d / density) + _logsumexp(log_lik, axis=1)
+        self.log_weights += np.logaddexp(math.log(1.0 - p_d), echo_term)
+        self.log_weights -= _logsumexp(self.log_weights)
+        return len(z)
+
+    def _resample_if_degenerate(self) -> None:
+        weights = np.exp(self.log_weights)
+        n = len(weights)
+        if 1.0 / float(np.sum(weights ** 2)) >= 0.5 * n:
+            return
+        positions = (self.rng.random() + np.arange(n)) / n  # systematic resampling
+        index = np.minimum(np.searchsorted(np.cumsum(weights), positions), n - 1)
+        self.particles = self.particles[index]
+        self.log_weights = np.full(n, -math.log(n))
+
+    def estimate(self) -> Belief:
+        weights = np.exp(self.log_weights)
+        mean = weights @ self.particles
+        centred = self.particles - mean
+        cov = (centred.T * weights) @ centred
+        return Belief(mean, 0.5 * (cov + cov.T))
+
+    def position_std_m(self, belief: Belief) -> float:
+        pos = list(model.POSITION_INDICES)
+        return math.sqrt(max(float(np.max(np.linalg.eigvalsh(belief.cov[np.ix_(pos, pos)]))), 0.0))
+
+    def step(self, slot: int, uav_xy: np.ndarray | None, echoes: np.ndarray | None) -> EveOutcome:
+        """Slot n: move the particles to it (from slot 1 on), weigh them by its echoes that were
+        not taken as Bob's ([range, range rate] rows; None or none: a slot without her echo),
+        estimate, and predict n+1."""
+        uav_velocity_xy = self.pose_velocity.update(slot, uav_xy)
+        self.counters.slots += 1
+        if slot > 0:
+            self._move()
+        used = 0
+        if uav_xy is not None and np.all(np.isfinite(uav_xy)) and echoes is not None and len(echoes):
+            used = self._weigh(np.asarray(uav_xy, dtype=float), uav_velocity_xy, np.asarray(echoes, dtype=float))
+        elif echoes is None or not len(echoes):
+            self.counters.no_echoes += 1
+        belief = self.estimate()
+        usable = self.position_std_m(belief) <= self.params.max_position_std_m
+        dropped = self.was_usable and not usable
+        if dropped:
+            self.counters.dropped += 1
+            self._initialise()
+            belief = self.estimate()
+        else:
+            self.was_usable = usable
+            self._resample_if_degenerate()
+        self.counters.usable_slots += int(usable and not dropped)
+        predicted = Belief(self.phi @ belief.mean, self.phi @ belief.cov @ self.phi.T + self.q)
+        return EveOutcome(belief, predicted, usable and not dropped, dropped, used)
+
+
+def _logsumexp(values: np.ndarray, axis: int | None = None) -> np.ndarray:
+    top = np.max(values, axis=axis, keepdims=True)
+    top = np.where(np.isfinite(top), top, 0.0)
+    out = np.log(np.sum(np.exp(values - top), axis=axis, keepdims=True)) + top
+    return np.squeeze(out, axis=axis) if axis is not None else float(out.squeeze())
