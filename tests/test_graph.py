@@ -30,20 +30,30 @@ def short_scenario(tmp_path, slots, **run):
 # Bob's predicted state off isac/bob/predicted_state, and Eve's path 5 slots ahead); the
 # Doppler-aided tracker (which reads Bob's echo off isac/bob/echo), with PDA over the echoes in
 # sensing's gate (the scenario has clutter). (planner, tracker) parameters.
-MODES = {'paper': ({}, {}),
+MODES = {'paper': ({}, {}, {}),
          'horizon': ({'horizon_slots': 5, 'objective': 'expected', 'eve_position_std_m': 10.0,
-                      'eve_model': 'worst_case'}, {}),
-         'doppler': ({}, {'measurement': 'range_doppler'}),
-         'doppler-pda': ({}, {'measurement': 'range_doppler', 'association': 'pda'})}
+                      'eve_model': 'worst_case'}, {}, {}),
+         'doppler': ({}, {'measurement': 'range_doppler'}, {}),
+         'doppler-pda': ({}, {'measurement': 'range_doppler', 'association': 'pda'}, {}),
+         # Eve tracked from her echoes (tracker and planner both take the eve_ group), with a
+         # horizon planner that carries her predicted state forward.
+         'eve-tracked': ({'horizon_slots': 3}, {'measurement': 'range_doppler'},
+                         {'source': 'tracked', 'prior_x_m': 650.0, 'prior_y_m': 300.0, 'prior_std_m': 30.0,
+                          'particles': 500, 'path_fallback': 0})}
 
 
 @pytest.mark.parametrize('mode', MODES)
 def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
     slots = 100
-    planner, tracker = MODES[mode]
+    planner, tracker, eve = MODES[mode]
     path = short_scenario(tmp_path, slots, clutter_echoes=3, eve_path_error_std_m=10.0 if planner else 0.0)
+    if eve:  # the scenario's eve section: the simulator gives Eve an echo
+        data = yaml.safe_load(path.read_text())
+        data['eve'] = eve
+        path.write_text(yaml.safe_dump(data))
     expected = run_closed_loop(load_scenario(path, {**{f'planner.{k}': v for k, v in planner.items()},
                                                     **{f'tracker.{k}': v for k, v in tracker.items()}}))
+    eve_params = [Parameter(f'eve_{k}', value=v) for k, v in eve.items()]
     with ros_context() as ctx:
         sim = SimNode(context=ctx, parameter_overrides=[Parameter('scenario_file', value=str(path)),
                                                         Parameter('start_delay_s', value=0.0),
@@ -52,9 +62,9 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         # clock says how far the loop has come (a slot of this in-process graph may take 0.5 s).
         on_sim_time = [Parameter('use_sim_time', value=True)]
         nodes = [sim, SensingNode(context=ctx, autostart=True, parameter_overrides=on_sim_time),
-                 TrackerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time + [
+                 TrackerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time + eve_params + [
                      Parameter(k, value=v) for k, v in tracker.items()])]
-        nodes.append(PlannerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time + [
+        nodes.append(PlannerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time + eve_params + [
             Parameter(k, value=v) for k, v in planner.items()]))
         probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped, '/isac/bob/predicted': PoseStamped,
                             '/isac/uav/pose': PoseStamped})
@@ -85,6 +95,10 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
     np.testing.assert_allclose(rs, expected.secrecy_bps, rtol=0, atol=1e-9)
     if planner:  # the world put Eve off her path
         assert np.max(np.hypot(*(expected.eve_xy - [expected.scenario.eve_xy(n) for n in range(slots)]).T)) > 1.0
+    if eve:  # the planner flew against the track, which was usable for most of the run
+        assert np.nanmean(expected.eve_track_usable) > 0.5
+        np.testing.assert_allclose(expected.eve_planned_xy[expected.eve_track_usable == 1],
+                                   expected.eve_estimate_xy[expected.eve_track_usable == 1], atol=2.0)
     if planner or tracker:  # and the mode flew otherwise than the paper's system
         paper = run_closed_loop(load_scenario(path))
         assert np.max(np.hypot(*(paper.waypoint_xy - expected.waypoint_xy).T)) > 1.0

@@ -139,7 +139,10 @@ def finite_outputs(received: dict) -> list[str]:
 
 
 TRACKER_MODES = {'doppler': [Parameter('measurement', value='range_doppler')],
-                 'pda': [Parameter('measurement', value='range_doppler'), Parameter('association', value='pda')]}
+                 'pda': [Parameter('measurement', value='range_doppler'), Parameter('association', value='pda')],
+                 'eve': [Parameter('measurement', value='range_doppler'), Parameter('eve_source', value='tracked'),
+                         Parameter('eve_particles', value=200)]}
+EVE_TRACKED = [Parameter('eve_source', value='tracked')]
 NODES = {
     'sensing': (SensingNode, {'on_echoes': clouds(), 'on_pose': poses(), 'on_predicted': poses()},
                 {'/isac/bob/range': Range}),
@@ -149,9 +152,15 @@ NODES = {
     # isac/bob/echo as well.
     **{f'tracker_{mode}': (lambda mode=mode, **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides']
                                                                       + TRACKER_MODES[mode])),
-                           {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds()},
-                           {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry})
+                           {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds(),
+                            'on_others': clouds()},
+                           {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry,
+                            '/isac/eve/predicted': Odometry, '/isac/eve/state': Odometry})
        for mode in TRACKER_MODES},
+    # Eve from her track: the planner waits for isac/eve/predicted, whatever it holds.
+    'planner_eve': (lambda **kw: PlannerNode(**dict(kw, parameter_overrides=kw['parameter_overrides'] + EVE_TRACKED)),
+                    {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths(),
+                     'on_eve_predicted': odometries()}, {'/isac/uav/waypoint': PoseStamped}),
     'planner': (PlannerNode, {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths()},
                 {'/isac/uav/waypoint': PoseStamped}),
 }

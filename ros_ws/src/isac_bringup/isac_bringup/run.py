@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import yaml
 
 from isac_common import topics
-from isac_common.params import ParameterError
+from isac_common.params import EVE_PARAM_PREFIX, ParameterError
 from isac_common.ros_params import STACK_DUMP_SIGNAL
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
@@ -71,9 +71,10 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
     onboard = {'use_sim_time': True}
     def key(node: str) -> str:  # a node's section, by its fully qualified name when namespaced
         return node if namespace == '/' else f'{namespace}/{node}'
+    eve = {f'{EVE_PARAM_PREFIX}{k}': v for k, v in scenario.eve.to_dict().items()}  # both take Eve's group
     params = {'/**': {'ros__parameters': shared},
-              key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **onboard}},
-              key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **onboard}},
+              key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **eve, **onboard}},
+              key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **eve, **onboard}},
               key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
               key(topics.SIM): {'ros__parameters': sim}}
     path = out / 'params.yaml'

@@ -38,6 +38,7 @@ def generate_launch_description():
     share = {p: get_package_share_directory(p) for p in ('isac_common', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')}
     default_params = [os.path.join(share['isac_common'], 'config', 'system.yaml'),
                       os.path.join(share['isac_common'], 'config', 'inbox.yaml'),
+                      os.path.join(share['isac_common'], 'config', 'eve.yaml'),
                       os.path.join(share['isac_sensing'], 'config', 'sensing.yaml'),
                       os.path.join(share['isac_tracker'], 'config', 'tracker.yaml'),
                       os.path.join(share['isac_planner'], 'config', 'planner.yaml')]

@@ -42,6 +42,7 @@
             <topic>/rosout</topic>
             <topic>isac/bob/echo</topic>
             <topic>isac/bob/range</topic>
+            <topic>isac/echoes/others</topic>
             <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -77,6 +78,8 @@
             <topic>isac/bob/predicted</topic>
             <topic>isac/bob/predicted_state</topic>
             <topic>isac/bob/state</topic>
+            <topic>isac/eve/predicted</topic>
+            <topic>isac/eve/state</topic>
             <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -84,6 +87,7 @@
             <topic>isac/bob/echo</topic>
             <topic>isac/bob/feedback</topic>
             <topic>isac/bob/range</topic>
+            <topic>isac/echoes/others</topic>
             <topic>isac/uav/pose</topic>
           </topics>
           <services reply="ALLOW">
@@ -118,6 +122,7 @@
             <topic>isac/bob/predicted</topic>
             <topic>isac/bob/predicted_state</topic>
             <topic>isac/eve/path</topic>
+            <topic>isac/eve/predicted</topic>
             <topic>isac/uav/pose</topic>
           </topics>
           <services reply="ALLOW">
@@ -154,7 +159,10 @@
             <topic>isac/bob/range</topic>
             <topic>isac/bob/state</topic>
             <topic>isac/echoes</topic>
+            <topic>isac/echoes/others</topic>
             <topic>isac/eve/path</topic>
+            <topic>isac/eve/predicted</topic>
+            <topic>isac/eve/state</topic>
             <topic>isac/truth/bob</topic>
             <topic>isac/truth/eve</topic>
             <topic>isac/uav/pose</topic>

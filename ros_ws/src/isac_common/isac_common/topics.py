@@ -75,6 +75,9 @@ BOB_RANGE = Topic('isac/bob/range', 'sensor_msgs/msg/Range', 'slot', (SENSING,),
 BOB_ECHO = Topic('isac/bob/echo', 'sensor_msgs/msg/PointCloud2', 'slot', (SENSING,), (TRACKER,),
                  "the row of `isac/echoes` the front end took as Bob's (same fields; no row: no detection): "
                  'the range-rate measurement of `tracker.measurement: range_doppler` comes from its `doppler`')
+OTHER_ECHOES = Topic('isac/echoes/others', 'sensor_msgs/msg/PointCloud2', 'slot', (SENSING,), (TRACKER,),
+                     "the slot's echoes but the one taken as Bob's (same fields, at most 256): Eve's track "
+                     '(`eve_source: tracked`) is initiated and updated from them')
 BOB_PREDICTED = Topic('isac/bob/predicted', 'geometry_msgs/msg/PoseStamped', 'slot', (TRACKER,),
                       (SENSING, PLANNER), 'b[n+1 given n], stamped t_{n+1}')
 BOB_PREDICTED_STATE = Topic('isac/bob/predicted_state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (PLANNER,),
@@ -85,6 +88,12 @@ BOB_STATE = Topic('isac/bob/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,),
                   'filtered x[n] with its covariance (for viewers and the recorder)')
 EVE_PATH = Topic('isac/eve/path', 'nav_msgs/msg/Path', 'latched', (SIM,), (PLANNER,),
                  "Eve's known trajectory, one stamped pose per slot, published once")
+EVE_STATE = Topic('isac/eve/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
+                  "Eve's tracked x[n] with its covariance (`eve_source: tracked`), for viewers and the recorder; "
+                  '`child_frame_id` `eve` while the track is usable, `eve_unusable` while not')
+EVE_PREDICTED = Topic('isac/eve/predicted', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (PLANNER,),
+                      "Eve's tracked x[n+1 given n] with its covariance, stamped t_{n+1}: the planner's Eve with "
+                      '`eve_source: tracked` while the covariance says the track is usable')
 WAYPOINT = Topic('isac/uav/waypoint', 'geometry_msgs/msg/PoseStamped', 'slot', (PLANNER,), (SIM,),
                  'q[n+1], stamped t_{n+1}; the same type MAVROS takes on `setpoint_position/local`')
 TRUTH_BOB = Topic('isac/truth/bob', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
@@ -94,9 +103,9 @@ TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
                     'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat')
 
-CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_ECHO, BOB_PREDICTED, BOB_PREDICTED_STATE,
-                               BOB_STATE,
-                               EVE_PATH, WAYPOINT, TRUTH_BOB, TRUTH_EVE, DIAGNOSTICS)
+CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, OTHER_ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_ECHO, BOB_PREDICTED,
+                               BOB_PREDICTED_STATE, BOB_STATE, EVE_PATH, EVE_STATE, EVE_PREDICTED, WAYPOINT, TRUTH_BOB,
+                               TRUTH_EVE, DIAGNOSTICS)
 
 
 def normalise_namespace(namespace: str | None) -> str:

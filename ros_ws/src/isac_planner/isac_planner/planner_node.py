@@ -2,7 +2,8 @@
 :mod:`isac_planner.sca`).
 
 Slot m = n + 1 is planned once both b[m|n] (isac/bob/predicted, stamped t_m) and q[n]
-(isac/uav/pose, stamped t_n) are in; Eve's w[m] comes from isac/eve/path. The waypoint q[m]
+(isac/uav/pose, stamped t_n) are in; Eve's w[m] comes from isac/eve/path, or with
+``eve_source: tracked`` from isac/eve/predicted (isac_planner.eve_source). The waypoint q[m]
 goes out on isac/uav/waypoint stamped t_m, with the slot's figures on /diagnostics.
 """
 
@@ -16,13 +17,14 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 
 from isac_common.model import link_rates_bps
-from isac_common.params import PlannerParams, SystemParams
+from isac_common.params import EVE_PARAM_PREFIX, EveParams, PlannerParams, SystemParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, odometry_state, pose_msg, pose_xy, slot_of_header, stamp_s
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
 from .eve_path import EvePath
+from .eve_source import PlannerEve
 from .geometry import clip_to_area, in_area, is_feasible
 from .horizon import HorizonPlanner, check_predicted_state, make_planner, mode_key, needs_forecast, plan_next
 from .sca import ScaPlanner
@@ -35,11 +37,12 @@ class PlannerNode(SlotNode):
                          ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
                           'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict',
                           'pose_not_finite', 'pose_jump', 'predicted_state_invalid', 'predicted_state_missing',
-                          'solver_flagged'], lead=1, **kwargs)
+                          'solver_flagged', 'eve_track_unusable'], lead=1, **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
+        self.planner_eve = PlannerEve(self.system, declare_params(self, EveParams, EVE_PARAM_PREFIX))
         self.planner = make_planner(self.system, self.params)  # builds the NLP: here, never inside a slot
         # The paper's planner, for a slot whose predicted state did not come (a horizon mode's fallback).
         self.greedy = self.planner if isinstance(self.planner, ScaPlanner) else ScaPlanner(self.system, self.params)
@@ -57,6 +60,7 @@ class PlannerNode(SlotNode):
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.EVE_PATH, self.on_eve_path)
         self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state)
+        self.subscribe(topics.EVE_PREDICTED, self.on_eve_predicted)
 
     def release(self) -> None:
         self.planner = self.greedy = None
@@ -67,7 +71,15 @@ class PlannerNode(SlotNode):
         # and holds. In lockstep the age is 1 whenever a slot is decided, so this never fires there.
         if self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
             return {'pose'}
-        return {'predicted', 'pose', 'predicted_state'} if needs_forecast(self.params) else {'predicted', 'pose'}
+        need = {'predicted', 'pose', 'predicted_state'} if needs_forecast(self.params) else {'predicted', 'pose'}
+        return need | {'eve_predicted'} if self.planner_eve.tracked else need
+
+    def on_eve_predicted(self, msg: Odometry) -> None:
+        """Eve's predicted state from her track; whether it is usable is decided when the slot is
+        planned (PlannerEve), where the fallback is chosen too."""
+        if not self.planner_eve.tracked:
+            return
+        self._put(slot_of_header(msg.header, self.system.slot_s), 'eve_predicted', odometry_state(msg))
 
     def _set_params(self, params: PlannerParams) -> None:
         if params.alpha != self.params.alpha:
@@ -163,13 +175,18 @@ class PlannerNode(SlotNode):
         t_s = slot * sys_.slot_s
         reason = ''
         eve_xy = None
-        if self.eve_path is None:
+        path = self.eve_path
+        path_at = None if path is None else (lambda k: path.position_at(k * sys_.slot_s)[0])
+        eve_at, eve_source = self.planner_eve.choose(slot, inputs.get('eve_predicted'), path_at)
+        if eve_at is None:
             self._warn('eve_path_missing', f'no Eve path yet at slot {slot}: holding position')
             reason = 'no Eve path: holding'
         else:
-            eve_xy, covered = self.eve_path.position_at(t_s)
-            if not covered:
+            eve_xy = eve_at(slot)
+            if eve_source.startswith('path') and not path.position_at(t_s)[1]:
                 self._warn('eve_path_stale', f'Eve path ends before t = {t_s:.2f} s: using her last known position')
+            if eve_source not in ('path', 'track'):
+                self._warn('eve_track_unusable', f"slot {slot}: Eve's track is not usable: planning against {eve_source}")
         failsafe = False
         if bob_xy is None and self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
             failsafe = True
@@ -188,7 +205,7 @@ class PlannerNode(SlotNode):
             self._warn('prediction_outside_area', f'prediction {bob_xy.round(2).tolist()} is outside the area: '
                                                   'planning towards its nearest point inside')
             bob_xy = clip_to_area(bob_xy, sys_.area_x_m, sys_.area_y_m)
-        figures: dict = {'slot': slot, 'alpha': self.params.alpha}
+        figures: dict = {'slot': slot, 'alpha': self.params.alpha, 'eve_source': eve_source}
         waypoint = hold
         planner = self.planner
         state = inputs.get('predicted_state')
@@ -198,9 +215,7 @@ class PlannerNode(SlotNode):
                                                   "this slot with the paper's greedy planner")
             planner = self.greedy
         if not reason:
-            path = self.eve_path
-            result = plan_next(planner, uav_xy, bob_xy, state, lambda k: path.position_at(k * sys_.slot_s)[0], slot,
-                               sys_.slot_s, alpha=self.params.alpha)
+            result = plan_next(planner, uav_xy, bob_xy, state, eve_at, slot, sys_.slot_s, alpha=self.params.alpha)
             waypoint = result.uav_xy
             rate_bob, rate_eve, secrecy = link_rates_bps(sys_, waypoint, bob_xy, eve_xy)
             figures.update(solve_time_s=result.solve_time_s, iterations=result.iterations, status=result.status,

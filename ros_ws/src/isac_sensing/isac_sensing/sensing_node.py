@@ -1,4 +1,5 @@
-"""sensing_node: picks Bob's echo of each slot and publishes his range and the echo itself (thin shell over
+"""sensing_node: picks Bob's echo of each slot and publishes his range, his candidate echoes and the
+others, for Eve's track (thin shell over
 :mod:`isac_sensing.sensing`). Slot n runs once its echoes, the UAV pose q[n] and (after slot 0)
 the tracker's b[n|n-1] are in."""
 
@@ -10,6 +11,7 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.echo_cloud import MalformedCloud, echo_cloud, has_doppler, read_echoes
+from isac_common.model import MAX_OTHER_ECHOES
 from isac_common.params import SystemParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
@@ -28,6 +30,7 @@ class SensingNode(SlotNode):
         self.params = declare_params(self, SensingParams)
         self.pub_range = self.publisher(topics.BOB_RANGE)
         self.pub_echo = self.publisher(topics.BOB_ECHO)
+        self.pub_others = self.publisher(topics.OTHER_ECHOES)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
 
     def subscribe_inputs(self) -> None:
@@ -95,6 +98,8 @@ class SensingNode(SlotNode):
         self.pub_range.publish(msg)
         chosen = list(pick.in_gate)
         self.pub_echo.publish(echo_cloud(delays[chosen], dopplers[chosen], snrs[chosen], msg.header))
+        others = [k for k in range(len(delays)) if k != pick.index][:MAX_OTHER_ECHOES]
+        self.pub_others.publish(echo_cloud(delays[others], dopplers[others], snrs[others], msg.header))
         self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
                                                **self.bad_input, **self.inbox_figures()},

@@ -16,6 +16,14 @@ tracker_node:
     measurement: 'range'
     # Doppler noise std the filter assumes (range_doppler); the default is that of one slot's coherent integration (run.echo_doppler_std_hz) [Hz]; allowed (0, 1e+06]
     sigma_doppler_hz: 2.89
+    # Which echo updates Bob's track: 'nearest' (the one whose range is nearest his predicted range, the paper's setting) or 'pda' (probabilistic data association over every echo in sensing's gate, weighted by its likelihood against clutter); allowed one of 'nearest', 'pda'
+    association: 'nearest'
+    # PDA: clutter echoes per metre of range (default: cluttered.yaml's 5 a slot over the area's ranges) [1/m]; allowed (0, 1000]
+    clutter_density_per_m: 0.00366
+    # PDA with range_doppler: the range-rate interval clutter spreads over (its density there is uniform); default: 6 std of the simulator's 50 Hz [m/s]; allowed (0, 10000]
+    clutter_range_rate_width_mps: 18.74
+    # PDA: probability that Bob's echo is among the slot's echoes; allowed (0, 1]
+    detection_probability: 0.99
     # Slots per tracking period; Bob feeds back at each start [slots]; allowed [1, 100000]
     tracking_period_slots: 10
     # Innovation gate: chi-square probability (1 dof) above which a range is rejected; 0 turns the gate off; allowed [0, 1)

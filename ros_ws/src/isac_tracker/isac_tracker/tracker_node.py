@@ -1,7 +1,9 @@
 """tracker_node: EKF tracking of Bob on the ROS graph (a thin shell over :mod:`isac_tracker.ekf`).
 
 Subscribes isac/bob/range, isac/uav/pose, isac/bob/feedback (and, with ``measurement:
-range_doppler``, waits for isac/bob/echo too, for its Doppler); publishes isac/bob/predicted
+range_doppler`` or ``association: pda``, waits for isac/bob/echo too; with ``eve_source: tracked``,
+for isac/echoes/others, from which it tracks Eve); publishes isac/eve/predicted and isac/eve/state
+then too, and isac/bob/predicted
 (b[n+1|n], stamped t_{n+1}), isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
 only once all of its inputs are in (see :class:`isac_common.slots.SlotInbox`).
 """
@@ -17,14 +19,15 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.echo_cloud import MalformedCloud, read_echoes
-from isac_common.model import MAX_CANDIDATE_ECHOES, echo_measurements
-from isac_common.params import SystemParams, TrackerParams
+from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
+from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
 from .ekf import BobTracker, FeedbackReport, check_feedback
+from .eve import EveTracker
 
 def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
     position_xy, velocity_xy, cov = odometry_state(msg)
@@ -35,13 +38,18 @@ class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(topics.TRACKER, ['range_not_usable', 'pose_not_finite', 'feedback_invalid',
                                           'range_without_pose', 'output_not_finite', 'no_track_yet', 'no_detection',
-                                          'echo_malformed', 'doppler_not_usable'],
+                                          'echo_malformed', 'doppler_not_usable', 'others_malformed',
+                                          'eve_track_dropped'],
                          **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, TrackerParams)
         self.tracker = BobTracker(self.system, self.params)
+        self.eve_params = declare_params(self, EveParams, EVE_PARAM_PREFIX)
+        self.eve = EveTracker(self.system, self.params, self.eve_params) if self.eve_params.source == 'tracked' else None
+        self.pub_eve_state = self.publisher(topics.EVE_STATE)
+        self.pub_eve_predicted = self.publisher(topics.EVE_PREDICTED)
         self.pub_predicted = self.publisher(topics.BOB_PREDICTED)
         self.pub_predicted_state = self.publisher(topics.BOB_PREDICTED_STATE)
         self.pub_state = self.publisher(topics.BOB_STATE)
@@ -53,9 +61,10 @@ class TrackerNode(SlotNode):
         self.subscribe(topics.UAV_POSE, self.on_pose)
         self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
         self.subscribe(topics.BOB_ECHO, self.on_echo)
+        self.subscribe(topics.OTHER_ECHOES, self.on_others)
 
     def release(self) -> None:
-        self.tracker = None
+        self.tracker = self.eve = None
 
     def _required(self, slot: int) -> set[str]:
         need = {'range', 'pose'}
@@ -63,7 +72,23 @@ class TrackerNode(SlotNode):
             need.add('feedback')
         if self.tracker.uses_doppler or self.tracker.uses_pda:
             need.add('echo')
+        if self.eve is not None:
+            need.add('others')
         return need
+
+    def on_others(self, msg: PointCloud2) -> None:
+        """The echoes not taken as Bob's, for Eve's track ([range, range rate] rows; a malformed
+        cloud is a slot without her echo)."""
+        if self.eve is None:
+            return
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        echoes = None
+        try:
+            rows = read_echoes(msg)[:MAX_OTHER_ECHOES]
+            echoes = echo_measurements(rows['delay'], rows['doppler'], self.system.carrier_hz)
+        except MalformedCloud as exc:
+            self._warn('others_malformed', f'slot {slot}: the echoes not taken as Bob\'s: {exc}')
+        self._put(slot, 'others', echoes)
 
     def on_range(self, msg: Range) -> None:
         variance = msg.variance if math.isfinite(msg.variance) and msg.variance > 0 else None
@@ -103,6 +128,25 @@ class TrackerNode(SlotNode):
             report = None
         self._put(slot, 'feedback', report)
 
+    def _step_eve(self, slot: int, inputs: dict):
+        """Eve's track, every slot it runs (before Bob's: his may not have started yet)."""
+        if self.eve is None:
+            return None
+        outcome = self.eve.step(slot, inputs.get('pose'), inputs.get('others'))
+        if outcome.dropped:
+            self._warn('eve_track_dropped', f"slot {slot}: Eve's track grew past eve_max_position_std_m = "
+                                            f'{self.eve_params.max_position_std_m:g} m: dropped and started again')
+        return outcome
+
+    def _publish_eve(self, slot: int, outcome) -> None:
+        """Eve's x[n+1|n] first (the planner waits for it), then x[n]."""
+        frame = 'eve' if outcome.usable else 'eve_unusable'
+        predicted, filtered = outcome.predicted, outcome.filtered
+        self.pub_eve_predicted.publish(odometry_msg(predicted.position_xy, predicted.velocity_xy, predicted.cov,
+                                                    slot + 1, self.system.slot_s, child_frame=frame))
+        self.pub_eve_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
+                                                self.system.slot_s, child_frame=frame))
+
     def _step(self, slot: int, inputs: dict):
         range_m, variance = inputs.get('range', (None, None))
         range_rate, candidates = inputs.get('echo', (None, None))
@@ -118,12 +162,15 @@ class TrackerNode(SlotNode):
         process that died may have been killed between sending it to one reader and the next
         (the recorder has it, sensing not), and sensing would then wait for it until the clock
         moved, which in lockstep it does not. A reader that has it already drops the repeat."""
+        eve = self._step_eve(slot, inputs)
         outcome = self._step(slot, inputs)
         if outcome is None:
             return
         if not np.all(np.isfinite(outcome.predicted.mean)):
             self.tracker.predicted = None
         elif self.is_current(slot + 1):
+            if eve is not None:
+                self._publish_eve(slot, eve)
             self._publish_prediction(slot, outcome.predicted)
 
     def _publish_prediction(self, slot: int, predicted) -> None:
@@ -140,6 +187,7 @@ class TrackerNode(SlotNode):
         bad_ranges_before = self.tracker.counters.bad_range
         no_detection_before = self.tracker.counters.no_detection
         bad_doppler_before = self.tracker.counters.bad_doppler
+        eve = self._step_eve(slot, inputs)
         outcome = self._step(slot, inputs)
         if outcome is None:
             self._warn('no_track_yet', f'slot {slot}: no feedback received yet, nothing to track from')
@@ -155,7 +203,9 @@ class TrackerNode(SlotNode):
             self._warn('output_not_finite', f'slot {slot}: the filter produced a non-finite state; not published')
             self.tracker.predicted = None  # restart at the next feedback rather than propagate NaN
             return
-        # The prediction first: sensing and the planner wait for it; the filtered state is for viewers.
+        # The predictions first: sensing and the planner wait for them; the filtered state is for viewers.
+        if eve is not None:
+            self._publish_eve(slot, eve)
         self._publish_prediction(slot, outcome.predicted)
         filtered = outcome.filtered
         self.pub_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
@@ -165,6 +215,8 @@ class TrackerNode(SlotNode):
                    'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
                    'slots_without_range': self.slots_without_range,
                    **self.tracker.counters.as_dict(), **self.bad_input, **self.inbox_figures()}
+        if eve is not None:
+            figures.update(eve_usable=eve.usable, eve_echoes_used=eve.echoes_used, **self.eve.counters.as_dict())
         level, message = self._health(outcome)
         self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s, figures, level, message))
 

@@ -1,0 +1,117 @@
+"""Eve tracked from her echoes (issue 13 part 4): her echo in the world, the particle filter's ring
+and convergence, a diverged track dropped, and the planner's choice of Eve with its fallbacks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from isac_common import model
+from isac_common.params import EveParams, SystemParams, TrackerParams
+from isac_planner.eve_source import PlannerEve
+from isac_sim.loop import run_closed_loop
+from isac_sim.world import World, load_scenario
+from isac_tracker.eve import EveTracker
+
+SYSTEM = SystemParams()
+TRACKED = {'eve.source': 'tracked', 'eve.path_fallback': 0}
+PRIOR = {'eve.prior_x_m': 650.0, 'eve.prior_y_m': 300.0, 'eve.prior_std_m': 30.0}
+
+
+def test_the_world_gives_eve_an_echo_when_she_is_tracked_and_shifts_no_other_draw():
+    plain, tracked = World(load_scenario(None, {'run.clutter_echoes': 2})), \
+        World(load_scenario(None, {'run.clutter_echoes': 2, **TRACKED}))
+    for _ in range(50):
+        a, b = plain.observe(), tracked.observe()
+        assert len(b.echo_delay_s) == len(a.echo_delay_s) + 1
+        keep = [0, 2, 3]  # Bob's and the clutter's: the same draws
+        np.testing.assert_array_equal(b.echo_delay_s[keep], a.echo_delay_s)
+        np.testing.assert_array_equal(b.echo_doppler_hz[keep], a.echo_doppler_hz)
+        eve_range = float(model.range_from_delay_m(b.echo_delay_s[World.EVE_ECHO]))
+        assert abs(eve_range - float(model.slant_range_m(b.uav_xy, b.eve_xy, SYSTEM.altitude_m))) < 5 * 2.0
+        plain.advance(np.array([600.0, 500.0]))
+        tracked.advance(np.array([600.0, 500.0]))
+
+
+def test_one_range_leaves_her_on_its_ring_and_unusable():
+    eve = EveTracker(SYSTEM, TrackerParams(), EveParams(source='tracked', particles=4000))
+    uav, truth = np.array([500.0, 500.0]), np.array([650.0, 300.0])
+    measured = float(model.slant_range_m(uav, truth, SYSTEM.altitude_m))
+    outcome = eve.step(0, uav, np.array([[measured, np.nan]]))
+    assert not outcome.usable
+    weights = np.exp(eve.log_weights)
+    ranges = model.slant_range_m(uav, eve.particles[:, [0, 2]], SYSTEM.altitude_m)
+    # Most of the weight on the ring (within 3 sigma of the range): with P_D = 0.9 the echo may be
+    # clutter, so the rest of the area keeps some. The ring is under 2 % of the area.
+    on_ring = np.abs(ranges - measured) < 3 * 2.0
+    ring_share = 2 * math.pi * math.sqrt(measured ** 2 - SYSTEM.altitude_m ** 2) * 12.0 / 1e6
+    assert ring_share < 0.02 and weights[on_ring].sum() > 0.6
+    # Spread all round the ring, not collapsed to a side of it.
+    bearings = np.arctan2(*(eve.particles[on_ring][:, [2, 0]] - uav).T)
+    assert np.histogram(bearings, bins=8, range=(-math.pi, math.pi))[0].min() > 0.05 * on_ring.sum() / 8
+    assert eve.position_std_m(outcome.filtered) > 50.0
+
+
+def slots_to_10m(record):
+    error = np.hypot(*(record.eve_estimate_xy - record.eve_xy).T)
+    below = np.flatnonzero(error < 10.0)
+    return (int(below[0]) if len(below) else None), error
+
+
+def test_with_doppler_and_a_prior_region_the_track_converges_and_the_planner_uses_it():
+    record = run_closed_loop(load_scenario(None, {**TRACKED, **PRIOR, 'tracker.measurement': 'range_doppler',
+                                                  'run.slots': 150}))
+    first, error = slots_to_10m(record)
+    assert first is not None and first < 60
+    assert np.median(error[100:]) < 5.0
+    assert np.mean(record.eve_track_usable[100:]) > 0.9
+    usable = record.eve_track_usable == 1
+    # Slot n+1's Eve from x[n+1|n]: her estimate moved on by a slot (she walks 0.5 m a slot).
+    assert np.max(np.hypot(*(record.eve_planned_xy[usable] - record.eve_estimate_xy[usable]).T)) < 2.0
+
+
+def test_a_track_that_grows_past_its_bound_is_dropped_and_started_again():
+    eve = EveTracker(SYSTEM, TrackerParams(measurement='range_doppler'),
+                     EveParams(source='tracked', prior_x_m=650.0, prior_y_m=300.0, prior_std_m=3.0, particles=500))
+    uav = np.array([500.0, 500.0])
+    truth = np.array([650.0, 300.0])
+    for n in range(5):
+        measured = float(model.slant_range_m(uav + [n, 0.0], truth, SYSTEM.altitude_m))
+        outcome = eve.step(n, uav + [n, 0.0], np.array([[measured, np.nan]]))
+    assert outcome.usable and eve.counters.restarts == 1
+    eve.particles[:, [0, 2]] = np.random.default_rng(3).uniform(0, 1000, (500, 2))  # the cloud blown apart
+    dropped = eve.step(5, uav + [5.0, 0.0], None)
+    assert dropped.dropped and not dropped.usable
+    assert eve.counters.dropped == 1 and eve.counters.restarts == 2
+    assert np.all(np.isfinite(dropped.predicted.mean)) and np.all(np.isfinite(dropped.predicted.cov))
+
+
+def predicted(xy, std):
+    cov = np.diag([std ** 2, 0.01, std ** 2, 0.01])
+    return np.array(xy, dtype=float), np.array([1.0, 0.0]), cov
+
+
+def path_at(k):
+    return np.array([100.0, 100.0 + k])
+
+
+def test_the_planner_takes_the_track_while_usable_then_the_path_or_the_last_good_estimate():
+    eve = PlannerEve(SYSTEM, EveParams(source='tracked', max_position_std_m=10.0, path_fallback=1))
+    at, source = eve.choose(10, predicted([600.0, 300.0], 2.0), path_at)
+    assert source == 'track'
+    np.testing.assert_allclose(at(10), [600.0, 300.0])
+    np.testing.assert_allclose(at(12), [600.0 + 2 * SYSTEM.slot_s, 300.0])  # carried at her velocity
+    at, source = eve.choose(11, predicted([610.0, 300.0], 50.0), path_at)
+    assert source == 'path: track not usable' and at(11).tolist() == [100.0, 111.0]
+    no_path = PlannerEve(SYSTEM, EveParams(source='tracked', max_position_std_m=10.0, path_fallback=0))
+    no_path.choose(10, predicted([600.0, 300.0], 2.0), path_at)
+    for bad in (predicted([np.nan, 300.0], 2.0), predicted([5000.0, 300.0], 2.0), predicted([600.0, 300.0], 50.0), None):
+        at, source = no_path.choose(11, bad, path_at)
+        assert source == 'last usable estimate' and at(11).tolist() == [600.0, 300.0]
+    fresh = PlannerEve(SYSTEM, EveParams(source='tracked', path_fallback=0))
+    at, source = fresh.choose(0, predicted([np.nan, np.nan], 2.0), None)
+    assert source == 'track not yet usable' and np.all(np.isfinite(at(0)))  # never NaN
+    known = PlannerEve(SYSTEM, EveParams())
+    assert known.choose(3, predicted([600.0, 300.0], 1.0), path_at)[1] == 'path'
