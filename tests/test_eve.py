@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from isac_common import model
 from isac_common.params import EveParams, SystemParams, TrackerParams

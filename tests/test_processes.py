@@ -216,3 +216,21 @@ def test_interrupted_run_stops_every_process_and_keeps_the_bag(tmp_path):
     summary = json.loads((run_dir / 'summary.json').read_text())
     assert 50 <= summary['slots'] < 5000
     assert all(code == 0 for name, code in summary['process_exit_codes'].items()), summary['process_exit_codes']
+
+
+def test_a_run_with_eve_tracked_publishes_her_track_and_summarises_it(tmp_path):
+    """The installed entry points with eve.source tracked: the tracker's isac/eve/* each slot, the
+    planner flying against them, and the summary's Eve figures from the bag."""
+    slots = 150  # her track takes a few dozen slots to settle (docs/figures/eve_study.md)
+    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path), '--slots', str(slots),
+                             '--set', 'eve.source=tracked', '--set', 'tracker.measurement=range_doppler',
+                             '--set', 'eve.prior_x_m=650', '--set', 'eve.prior_y_m=300', '--set', 'eve.prior_std_m=30'],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    run_dir = tmp_path / 'latest'
+    summary = json.loads((run_dir / 'summary.json').read_text())
+    assert summary['messages_per_topic']['/isac/eve/predicted'] == slots
+    assert summary['messages_per_topic']['/isac/eve/state'] == slots
+    assert summary['eve_tracking_median_error_m'] < 10.0  # from a 30 m prior
+    assert 0.0 <= summary['eve_track_usable_fraction'] <= 1.0
+    assert "Eve's track: median error" in result.stdout

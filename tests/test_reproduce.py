@@ -119,6 +119,8 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
                                          (['--doppler-study', '--set', 'tracker.measurement=range'],
                                           '--set tracker.measurement: isac-reproduce sets it per setting of the study'),
                                          (['--doppler-study', '--planner-study'], 'not allowed with argument'),
+                                         (['--eve-study', '--set', 'eve.source=tracked'],
+                                          '--set eve.source: isac-reproduce sets it per setting of the study'),
                                          (['--association-study', '--set', 'run.clutter_echoes=3'],
                                           '--set run.clutter_echoes: isac-reproduce sets it per setting of the study')])
 def test_bad_arguments_are_refused(tmp_path, args, text):
@@ -264,3 +266,25 @@ def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
     v = study['range_doppler']['pda']['20']
     assert v['bob_echo_chosen_fraction'] == pytest.approx(float(np.nanmean(direct.bob_echo_chosen)), rel=1e-12)
     assert v['rmse_m'] == pytest.approx(float(np.sqrt(np.mean(direct.tracking_error_m ** 2))), rel=1e-12)
+
+
+def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(tmp_path):
+    from isac_sim import eve_study
+
+    runs, slots = 2, 40
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--eve-study', '--runs', str(runs), '--slots',
+                             str(slots), '--workers', '1'], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'fig9_eve_tracking.png').stat().st_size > 10_000
+    study = json.loads((tmp_path / 'eve_study.json').read_text())
+    assert set(study['known_path']) == set(eve_study.MEASUREMENTS)
+    assert {k for k in study if k not in ('meta', 'known_path')} == {f'{m}/{p}' for m in eve_study.MEASUREMENTS
+                                                                     for p in ('none', 'prior')}
+    # The paired difference against the known-path runs of the same seeds, recomputed here.
+    def secrecy(overrides, k):
+        return float(np.mean(run_closed_loop(load_scenario(default_scenario_path(), {
+            'tracker.measurement': 'range_doppler', 'run.seed': 1 + k, 'run.slots': slots, **overrides})).secrecy_bps))
+    prior = {'eve.source': 'tracked', 'eve.path_fallback': 0, 'eve.prior_x_m': 650.0, 'eve.prior_y_m': 300.0,
+             'eve.prior_std_m': eve_study.PRIOR_STD_M}
+    gain = np.mean([secrecy(prior, k) - secrecy({}, k) for k in range(runs)])
+    assert study['range_doppler/prior']['secrecy_vs_known_bps']['mean'] == pytest.approx(gain, rel=1e-9, abs=1e-6)

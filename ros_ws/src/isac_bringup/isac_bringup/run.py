@@ -425,6 +425,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{summary['mean_rate_eve_mbps']:.3f}, R_s {summary['mean_secrecy_mbps']:.3f} Mbit/s; secrecy > 0 in "
               f"{summary['fraction_positive_secrecy']:.0%} of slots; tracking RMSE "
               + (f'{rmse:.2f} m' if rmse is not None else 'none (no tracked slot)')
+              + (f"; Eve's track: median error {summary['eve_tracking_median_error_m']:.1f} m, usable in "
+                 f"{summary['eve_track_usable_fraction']:.0%} of slots"
+                 if summary['eve_tracking_median_error_m'] is not None else '')
               + (f'; restarted: {restarted}' if restarted else ''))
     else:
         print(f'done in {elapsed:.1f} s: the bag holds no whole slot to summarise')

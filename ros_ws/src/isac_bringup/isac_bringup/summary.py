@@ -121,7 +121,7 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     dt = system.slot_s
     namespace = bag_namespace(bag, namespace)
     node_of = {topics.node_key(namespace, name): name for name in topics.NODES}
-    poses, truth, state, eve, eve_path, waypoints = {}, {}, {}, {}, {}, {}
+    poses, truth, state, eve, eve_path, waypoints, eve_track = {}, {}, {}, {}, {}, {}, {}
     solve_times, iterations, counters = [], [], _LifeCounters()
     counts: dict[str, int] = {}
     clock_log: list[tuple[int, int]] = []
@@ -145,6 +145,8 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
             waypoints[_slot(msg, dt)] = _xy(msg)
         elif kind is topics.TRUTH_EVE:
             eve[_slot(msg, dt)] = _xy(msg)
+        elif kind is topics.EVE_STATE:  # eve_source: tracked
+            eve_track[_slot(msg, dt)] = (_xy(msg), msg.child_frame_id == 'eve')
         elif kind is topics.EVE_PATH and not eve_path:
             eve_path = {_slot(p, dt): _xy(p) for p in msg.poses}
         elif kind is topics.DIAGNOSTICS:
@@ -173,6 +175,8 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
                                    (np.full(0, np.nan), np.full(0, np.nan), np.full(0, np.nan)))
     tracked = [n for n in slots if n in state]
     err = np.array([np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1]) for n in tracked])
+    eve_tracked = [n for n in sorted(eve_track) if n in eve]
+    eve_err = np.array([np.hypot(*np.subtract(eve_track[n][0], eve[n])) for n in eve_tracked])
     st = np.array(solve_times) if solve_times else np.array([np.nan])
     flown = sorted(poses)
     last_slot = flown[-1] if flown else 0
@@ -186,6 +190,10 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
         'mean_secrecy_mbps': mean(secrecy / 1e6),
         'fraction_positive_secrecy': mean(secrecy > 0),
         'tracking_rmse_m': float(np.sqrt(np.mean(err ** 2))) if len(err) else None,
+        # Eve's track against her truth, when she was tracked (isac/eve/state in the bag).
+        'eve_tracking_rmse_m': float(np.sqrt(np.mean(eve_err ** 2))) if len(eve_err) else None,
+        'eve_tracking_median_error_m': float(np.median(eve_err)) if len(eve_err) else None,
+        'eve_track_usable_fraction': mean([eve_track[n][1] for n in eve_tracked]),
         'planner_solve_time_ms': {'median': float(np.median(st) * 1e3), 'p99': float(np.percentile(st, 99) * 1e3),
                                   'max': float(np.max(st) * 1e3)},
         'planner_sca_iterations_mean': float(np.mean(iterations)) if iterations else None,

@@ -1,7 +1,8 @@
 """isac-reproduce: the paper's Section V results (Figs. 2-5) from batch Monte-Carlo runs.
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
-                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study | --association-study]
+                   [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study | --association-study |
+                   --eve-study]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -15,6 +16,9 @@ doppler_study.md, doppler_study.json and fig6_doppler_rmse.png.
 With --association-study, the data association study (isac_sim.association_study: the nearest
 echo against PDA among clutter): association_study.md, association_study.json and
 fig8_association.png.
+
+With --eve-study, Eve tracked from her echoes against her known path (isac_sim.eve_study):
+eve_study.md, eve_study.json and fig9_eve_tracking.png.
 
 With --planner-study it runs the planner study instead (isac_sim.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
@@ -36,7 +40,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from . import association_study, doppler_study, planner_study, studies
+from . import association_study, doppler_study, eve_study, planner_study, studies
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from .world import default_scenario_path, load_scenario, parse_overrides
@@ -332,6 +336,16 @@ def _association_report(analysis: dict) -> list[str]:
             for m, by_a in analysis.items() for a, by_c in by_a.items() for c, v in by_c.items()]
 
 
+def _eve_report(analysis: dict) -> list[str]:
+    lines = []
+    for name, v in analysis.items():
+        if name != 'known_path':
+            g = v['secrecy_vs_known_bps']['mean']
+            lines.append(f"Eve tracked, {name}: median error in the last half {v['median_error_last_half_m']:.1f} m, "
+                         f"below 10 m in {v['runs_below_10m']} runs, secrecy {g / 1e3:+.1f} kbit/s against her known path")
+    return lines
+
+
 def _doppler_report(analysis: dict) -> list[str]:
     r = analysis['range']
     lines = [f"range only: RMSE {r['rmse_m']:.3f} m, {r['ratio_to_bound']:.3f} x its bound"]
@@ -366,6 +380,9 @@ def main(argv: list[str] | None = None) -> int:
     choice.add_argument('--association-study', action='store_true',
                          help="which echo is Bob's among 0-100 clutter echoes a slot, nearest against PDA, on "
                          '--scenario (fig8_association.png, association_study.md)')
+    choice.add_argument('--eve-study', action='store_true',
+                        help="Eve tracked from her echoes against her known path, on --scenario "
+                        '(fig9_eve_tracking.png, eve_study.md)')
     args = parser.parse_args(argv)
     scale = QUICK if args.quick else DEFAULTS
     runs = args.runs if args.runs is not None else scale['runs']
@@ -377,8 +394,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         engine = Engine(workers=args.workers, scheduler=args.scheduler)
         extra = parse_overrides(args.set)
-        per_run = (STUDY_PARAMETERS if args.planner_study else doppler_study.PARAMETERS if args.doppler_study
-                   else association_study.PARAMETERS if args.association_study else FIGURE_PARAMETERS)
+        per_run = next((study.PARAMETERS for study in (doppler_study, association_study, eve_study)
+                        if getattr(args, f'{study.NAME}_study')),
+                       STUDY_PARAMETERS if args.planner_study else FIGURE_PARAMETERS)
         for name in extra:
             if name in per_run:
                 raise ParameterError(f'--set {name}: isac-reproduce sets it per ' +
@@ -396,7 +414,8 @@ def main(argv: list[str] | None = None) -> int:
         return _study(args, 'planner', len(planner_study.build_jobs(runs, slots, args.seed, extra)), slots, engine,
                       lambda: planner_study.run_study(args.out, runs, slots, args.seed, engine, args.workers,
                                                       base.tracker.tracking_period_slots, extra), _planner_report)
-    for study, report in ((doppler_study, _doppler_report), (association_study, _association_report)):
+    for study, report in ((doppler_study, _doppler_report), (association_study, _association_report),
+                          (eve_study, _eve_report)):
         if getattr(args, f'{study.NAME}_study'):
             return _study(args, study.NAME, len(study.settings()) * runs, slots, engine,
                           lambda: studies.run_study(study, args.out, runs, slots, args.seed, engine, args.workers,
