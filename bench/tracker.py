@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.common import Row, print_table
+from bench.common import Row, print_table, timed
 
 
 def run() -> None:
@@ -40,9 +40,66 @@ def run() -> None:
             tracker.step(i, uavs[i], float(ranges[i]), 4.0, feedback, float(rates[i]))
             samples[name][i - 1] = time.perf_counter() - start
     rows = [Row(name, samples[name], 'one slot: feedback or range update, then the prediction') for name in trackers]
+    rows += association_rows(system) + eve_rows(system)
     rows.append(Row('tracker_node slot: range in -> prediction out', node_slot_latencies(500),
                     'in-process, SingleThreadedExecutor, rmw_fastrtps'))
     print_table('Tracker', rows)
+
+
+CLUTTER = (0, 5, 20)
+
+
+def association_rows(system) -> list:
+    """Sensing's gate over a slot of 1 + k echoes, and BobTracker's PDA slot with all of them as
+    candidates (the worst case: a 25 m gate holds about one of 20 clutter echoes spread over the
+    area's 1365 m of ranges), on range and range rate."""
+    from isac_common import model
+    from isac_common.params import TrackerParams
+    from isac_sensing.sensing import SensingParams, pick_bob_echo
+    from isac_tracker.ekf import BobTracker, FeedbackReport
+
+    rng = np.random.default_rng(1)
+    slots = 3000
+    rows = []
+    uav, bob = np.array([400.0, 420.0]), np.array([450.0, 470.0])
+    true_range = float(model.slant_range_m(uav, bob, system.altitude_m))
+    for clutter in CLUTTER:
+        ranges = np.concatenate([[true_range], rng.uniform(system.altitude_m, system.max_range_m, clutter)])
+        delays = model.delay_from_range_s(ranges)
+        snrs = np.concatenate([[20.0], rng.uniform(0.0, 20.0, clutter)])
+        rows.append(Row(f'sensing gate, 1 + {clutter} clutter echoes', timed(
+            lambda i: pick_bob_echo(delays, snrs, true_range + 1.0, SensingParams()), slots), 'pick_bob_echo'))
+        tracker = BobTracker(system, TrackerParams(measurement='range_doppler', association='pda'))
+        report = FeedbackReport(bob, np.array([10.0, 0.0]), None)
+        candidates = np.column_stack([true_range + rng.normal(0, 2.0, 1 + clutter), rng.normal(0, 3.0, 1 + clutter)])
+        tracker.step(0, uav, true_range, 4.0, report, 0.0, candidates)
+        samples = timed(lambda i: tracker.step(i + 1, uav + [0.1 * i, 0.0], float(candidates[0, 0]), 4.0,
+                                               report if (i + 1) % 10 == 0 else None, float(candidates[0, 1]),
+                                               candidates), slots)
+        rows.append(Row(f'BobTracker.step, PDA on range + Doppler, {1 + clutter} candidates', samples,
+                        'every echo inside the gate'))
+    return rows
+
+
+def eve_rows(system) -> list:
+    """Eve's particle filter, one slot (move, weigh, resample when degenerate, estimate, predict)."""
+    from isac_common import model
+    from isac_common.params import EveParams, TrackerParams
+    from isac_tracker.eve import EveTracker
+
+    rng = np.random.default_rng(2)
+    slots = 500
+    rows = []
+    eve_xy = np.array([650.0, 300.0])
+    for clutter in CLUTTER:
+        tracker = EveTracker(system, TrackerParams(measurement='range_doppler'), EveParams(source='tracked'))
+        uavs = np.array([400.0, 420.0]) + np.outer(np.arange(slots), [3.0, 1.0])
+        echoes = [np.column_stack([np.concatenate([[float(model.slant_range_m(q, eve_xy, system.altitude_m))],
+                                                   rng.uniform(system.altitude_m, system.max_range_m, clutter)]),
+                                   rng.normal(0.0, 3.0, 1 + clutter)]) for q in uavs]
+        rows.append(Row(f'EveTracker.step, {tracker.params.particles} particles, 1 + {clutter} other echoes',
+                        timed(lambda i: tracker.step(i, uavs[i], echoes[i]), slots), 'range + Doppler'))
+    return rows
 
 
 def node_slot_latencies(slots: int) -> np.ndarray:
