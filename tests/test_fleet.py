@@ -22,6 +22,7 @@ def test_every_node_endpoint_comes_from_the_contract():
     published, subscribed = topics.endpoints(topics.PLANNER)
     assert {t.name for t in published} == {'isac/uav/waypoint', '/diagnostics'}
     assert {t.name for t in subscribed} == {'/clock', 'isac/bob/predicted', 'isac/bob/predicted_state', 'isac/uav/pose',
+                                              'isac/eve/predicted',
                                               'isac/eve/path'}
     # Every topic but the truth and the state (for the recorder and viewers) links two nodes.
     for t in topics.CONTRACT:

@@ -40,15 +40,20 @@ MODES = {'paper': ({}, {}, {}),
          'eve-tracked': ({'horizon_slots': 3}, {'measurement': 'range_doppler'},
                          {'source': 'tracked', 'prior_x_m': 650.0, 'prior_y_m': 300.0, 'prior_std_m': 30.0,
                           'particles': 500, 'path_fallback': 0}),
-         # With the three above, every pair of the sensing switches' values (measurement x
-         # association x Eve's source) runs on the graph at least once.
          'eve-tracked-range-pda': ({}, {'association': 'pda'}, {'source': 'tracked', 'particles': 500,
-                                                                'path_fallback': 0})}
+                                                                'path_fallback': 0}),
+         # With the ones above, every combination of the sensing switches (measurement x association
+         # x Eve's source) runs on the graph; these three on fewer slots (SHORT_MODES).
+         'range-pda': ({}, {'association': 'pda'}, {}),
+         'eve-tracked-range': ({}, {}, {'source': 'tracked', 'particles': 500, 'path_fallback': 0}),
+         'eve-tracked-doppler-pda': ({}, {'measurement': 'range_doppler', 'association': 'pda'},
+                                     {'source': 'tracked', 'particles': 500, 'path_fallback': 0})}
+SHORT_MODES = {'range-pda', 'eve-tracked-range', 'eve-tracked-doppler-pda'}
 
 
 @pytest.mark.parametrize('mode', MODES)
 def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
-    slots = 100
+    slots = 40 if mode in SHORT_MODES else 100
     planner, tracker, eve = MODES[mode]
     path = short_scenario(tmp_path, slots, clutter_echoes=3, eve_path_error_std_m=10.0 if planner else 0.0)
     if eve:  # the scenario's eve section: the simulator gives Eve an echo
@@ -103,7 +108,9 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         assert np.nanmean(expected.eve_track_usable) > 0.5
         np.testing.assert_allclose(expected.eve_planned_xy[expected.eve_track_usable == 1],
                                    expected.eve_estimate_xy[expected.eve_track_usable == 1], atol=2.0)
-    if planner or tracker:  # and the mode flew otherwise than the paper's system
+    if eve:  # Eve's track ran in the loop the graph equals
+        assert np.all(np.isfinite(expected.eve_estimate_xy)) and not np.any(np.isnan(expected.eve_track_usable))
+    if (planner or tracker) and mode not in SHORT_MODES:  # and the mode flew otherwise than the paper's system
         paper = run_closed_loop(load_scenario(path))
         assert np.max(np.hypot(*(paper.waypoint_xy - expected.waypoint_xy).T)) > 0.01  # the graph matched to 1e-9
 

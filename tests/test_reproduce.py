@@ -187,17 +187,21 @@ def test_a_filter_assuming_half_or_twice_the_true_noise_is_over_or_under_confide
     assert '## The filter against the truth (alpha = 0.5)' in text and '| 0.5 |' in text
 
 
+def run_study(tmp_path, flag: str, runs: int, slots: int, workers: int, name: str, figure: str) -> tuple[dict, str]:
+    """isac-reproduce FLAG at a small scale: its NAME_study.json and the table's text (and the figure)."""
+    result = subprocess.run([str(EXE), '--out', str(tmp_path), flag, '--runs', str(runs), '--slots', str(slots),
+                             '--workers', str(workers)], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / figure).stat().st_size > 10_000
+    return json.loads((tmp_path / f'{name}_study.json').read_text()), (tmp_path / f'{name}_study.md').read_text()
+
+
 def test_the_planner_study_compares_every_mode_with_the_papers_planner_on_the_same_seeds(tmp_path):
     from isac_sim import planner_study
     from isac_sim.world import load_scenario
 
     runs, slots = 2, 40
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--planner-study', '--runs', str(runs), '--slots',
-                             str(slots), '--workers', '2'], capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
-    assert (tmp_path / 'fig7_planners.png').stat().st_size > 10_000
-    study = json.loads((tmp_path / 'planner_study.json').read_text())
-    table = (tmp_path / 'planner_study.md').read_text()
+    study, table = run_study(tmp_path, '--planner-study', runs, slots, 2, 'planner', 'fig7_planners.png')
     assert set(study['horizon']) == set(planner_study.HORIZON_SCENARIOS)
     for scenario, by_h in study['horizon'].items():
         assert list(by_h) == [str(h) for h in planner_study.HORIZONS]
@@ -222,12 +226,7 @@ def test_the_doppler_study_sets_each_measurement_and_bounds_each_run_on_its_own_
     from isac_sim import doppler_study
 
     runs, slots = 2, 30
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--doppler-study', '--runs', str(runs), '--slots',
-                             str(slots), '--workers', '1'], capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
-    assert (tmp_path / 'fig6_doppler_rmse.png').stat().st_size > 10_000
-    study = json.loads((tmp_path / 'doppler_study.json').read_text())
-    table = (tmp_path / 'doppler_study.md').read_text()
+    study, table = run_study(tmp_path, '--doppler-study', runs, slots, 1, 'doppler', 'fig6_doppler_rmse.png')
     assert list(study['range_doppler']) == [f'{s:g}' for s in doppler_study.DOPPLER_STDS_HZ]
     assert '| range | - |' in table and '| range_doppler | 2 |' in table
     # The 2 Hz setting's numbers from the plain loop and the bound, computed here.
@@ -248,11 +247,7 @@ def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
     from isac_sim import association_study
 
     runs, slots = 1, 40
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--association-study', '--runs', str(runs), '--slots',
-                             str(slots), '--workers', '1'], capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
-    assert (tmp_path / 'fig8_association.png').stat().st_size > 10_000
-    study = json.loads((tmp_path / 'association_study.json').read_text())
+    study, _ = run_study(tmp_path, '--association-study', runs, slots, 1, 'association', 'fig8_association.png')
     assert set(study) == {'meta', *association_study.MEASUREMENTS}
     for m in association_study.MEASUREMENTS:
         assert set(study[m]) == set(association_study.ASSOCIATIONS)
@@ -272,11 +267,8 @@ def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(
     from isac_sim import eve_study
 
     runs, slots = 2, 40
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--eve-study', '--runs', str(runs), '--slots',
-                             str(slots), '--workers', '1'], capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
-    assert (tmp_path / 'fig9_eve_tracking.png').stat().st_size > 10_000
-    study = json.loads((tmp_path / 'eve_study.json').read_text())
+    study, table = run_study(tmp_path, '--eve-study', runs, slots, 1, 'eve', 'fig9_eve_tracking.png')
+    assert '| range_doppler/prior |' in table
     assert set(study['known_path']) == set(eve_study.MEASUREMENTS)
     assert {k for k in study if k not in ('meta', 'known_path')} == {f'{m}/{p}' for m in eve_study.MEASUREMENTS
                                                                      for p in ('none', 'prior')}

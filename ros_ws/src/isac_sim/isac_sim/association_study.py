@@ -19,6 +19,7 @@ import numpy as np
 from .batch import Job, run_job
 from .loop import RunRecord
 from .plots import plt
+from .studies import setting_line
 from .sweep import mean_ci95
 
 CLUTTER_COUNTS = (0, 5, 20, 100)
@@ -69,9 +70,7 @@ def analyse(results: dict, runs: int) -> dict:
 
 def markdown(analysis: dict, meta: dict) -> str:
     lines = ['# Data association among Bob\'s echo and clutter (issue 13, part 3)', '',
-             f"{meta['runs']} runs of {meta['slots']} slots per setting on {pathlib.Path(meta['scenario']).name}, "
-             f"seeds {meta['seed']}..{meta['seed'] + meta['runs'] - 1} (the same in every setting), on "
-             f"{meta['engine']}, {meta['wall_time_s']:.0f} s. Clutter: echoes at uniform ranges over the area, "
+             setting_line(meta) + " Clutter: echoes at uniform ranges over the area, "
              'Doppler of std 50 Hz. Bob\'s echo chosen: the slots where the echo taken as his (the nearest range; '
              'with PDA the largest weight) was his, of the slots where one was taken. RMSE ratio: against the '
              'clutter-free run of the same seed and tracker (per-run ratios, 95 % CI).', '',

@@ -24,6 +24,7 @@ from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 from .batch import Job, run_job
 from .loop import RunRecord
 from .plots import plt
+from .studies import setting_line
 from .sweep import mean_ci95
 
 DOPPLER_STDS_HZ = (0.5, 1.0, 2.0, DOPPLER_STD_ONE_SLOT_HZ, 5.0)
@@ -114,9 +115,7 @@ def analyse(results: dict, runs: int) -> dict:
 def markdown(analysis: dict, meta: dict) -> str:
     r = analysis['range']
     lines = ['# Doppler-aided tracking (issue 13, part 2)', '',
-             f"{meta['runs']} runs of {meta['slots']} slots per setting on {pathlib.Path(meta['scenario']).name}, seeds "
-             f"{meta['seed']}..{meta['seed'] + meta['runs'] - 1} (the same in every setting), on {meta['engine']}, "
-             f"{meta['wall_time_s']:.0f} s. RMSE: of Bob's filtered position over every slot and run; bound: the "
+             setting_line(meta) + " RMSE: of Bob's filtered position over every slot and run; bound: the "
              'posterior Cramer-Rao bound (isac_tracker.pcrb) on each run\'s own closed-loop geometry, averaged as '
              'the MSE is. The world\'s Doppler noise and the filter\'s assumed one are set alike.', '',
              '| measurement | Doppler std [Hz] | RMSE [m] (per-run 95 % CI) | bound [m] | RMSE / bound | '

@@ -18,6 +18,7 @@ import numpy as np
 from .batch import Job, run_job
 from .loop import RunRecord
 from .plots import plt
+from .studies import setting_line
 from .sweep import mean_ci95
 from .world import load_scenario
 
@@ -105,9 +106,7 @@ def analyse(results: dict, runs: int) -> dict:
 
 def markdown(analysis: dict, meta: dict) -> str:
     lines = ["# Eve tracked from her echoes (issue 13, part 4)", '',
-             f"{meta['runs']} runs of {meta['slots']} slots per setting on {pathlib.Path(meta['scenario']).name}, "
-             f"seeds {meta['seed']}..{meta['seed'] + meta['runs'] - 1} (the same in every setting), on "
-             f"{meta['engine']}, {meta['wall_time_s']:.0f} s. Tracked: the planner has Eve's track only (no "
+             setting_line(meta) + " Tracked: the planner has Eve's track only (no "
              f'fallback to her path). Prior: a region of std {PRIOR_STD_M:g} m around her true start. Error: '
              "of Eve's filtered position; 'below 10 m': the first slot with an error under 10 m, and the first "
              'from which it stays there (median over the runs that get there; how many do). Usable: slots whose '

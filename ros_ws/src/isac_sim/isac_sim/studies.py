@@ -12,6 +12,13 @@ import time
 from .batch import run_batch
 
 
+def setting_line(meta: dict) -> str:
+    """The first sentence of a study's table: how many runs of what, where, on what, how long."""
+    return (f"{meta['runs']} runs of {meta['slots']} slots per setting on {pathlib.Path(meta['scenario']).name}, "
+            f"seeds {meta['seed']}..{meta['seed'] + meta['runs'] - 1} (the same in every setting), on "
+            f"{meta['engine']}, {meta['wall_time_s']:.0f} s.")
+
+
 def run_study(study, out: pathlib.Path, runs: int, slots: int, seed: int, engine, workers: int, extra: dict | None,
               scenario_path: str, slot_s: float) -> dict:
     jobs = study.build_jobs(runs, slots, seed, extra, scenario_path)

@@ -98,6 +98,8 @@ class TrackerNode(SlotNode):
         """Bob's candidate echoes, nearest first: row 0's Doppler as his range rate, every row as a
         PDA candidate (None: no row, no detection). A malformed cloud or one without Doppler still
         completes the slot; the core counts a NaN range rate as bad."""
+        if not (self.tracker.uses_doppler or self.tracker.uses_pda):
+            return  # ranges alone: not an input (a slot may be done before it arrives, which is no fault)
         slot = slot_of_header(msg.header, self.system.slot_s)
         echo = (None, None)
         try:
