@@ -271,7 +271,7 @@ def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(
     assert '| range_doppler/prior |' in table
     assert set(study['known_path']) == set(eve_study.MEASUREMENTS)
     assert {k for k in study if k not in ('meta', 'known_path')} == {f'{m}/{p}' for m in eve_study.MEASUREMENTS
-                                                                     for p in ('none', 'prior')}
+                                                                     for p in ('none', 'prior', 'prior_off')}
     # The paired difference against the known-path runs of the same seeds, recomputed here.
     def secrecy(overrides, k):
         return float(np.mean(run_closed_loop(load_scenario(default_scenario_path(), {

@@ -3,7 +3,8 @@
 On the same seeds, for each measurement model (ranges alone; range and Doppler): the paper's
 planner with Eve's known path, and with Eve tracked from her echoes (``eve.source: tracked``, no
 fallback to the path: the planner has only the track), without and with a prior region for her start
-(PRIOR_STD_M around her true start: what a rough earlier sighting would give). Each run keeps
+(PRIOR_STD_M around her true start, and around a point one std off it on each axis: what a rough
+earlier sighting would give). Each run keeps
 Eve's position error per slot, whether the track was usable, and the secrecy rate.
 
 Writes eve_study.md, eve_study.json and fig9_eve_tracking.png.
@@ -24,6 +25,8 @@ from .world import load_scenario
 
 MEASUREMENTS = ('range', 'range_doppler')
 PRIOR_STD_M = 30.0
+# 'prior_off': the region's centre off her true start by one std along each axis (42 m).
+PRIOR_OFFSET_M = np.array([PRIOR_STD_M, -PRIOR_STD_M])
 CONVERGED_M = 10.0  # issue 13: slots until Eve's error is below 10 m
 PARAMETERS = ('eve.source', 'eve.path_fallback', 'eve.prior_x_m', 'eve.prior_y_m', 'eve.prior_std_m',
               'tracker.measurement', 'run.seed', 'run.slots')
@@ -43,7 +46,8 @@ def study_task(job: Job) -> tuple[dict, float]:
 def settings() -> list[tuple]:
     """Per measurement model (which changes Bob's track too): the known path, then the track
     without and with a prior."""
-    return [key for m in MEASUREMENTS for key in (('known_path', m), ('tracked', m, 'none'), ('tracked', m, 'prior'))]
+    return [key for m in MEASUREMENTS for key in (('known_path', m), ('tracked', m, 'none'), ('tracked', m, 'prior'),
+                                                  ('tracked', m, 'prior_off'))]
 
 
 def build_jobs(runs: int, slots: int, seed: int, extra: dict | None, scenario_path: str | None) -> list[Job]:
@@ -53,8 +57,9 @@ def build_jobs(runs: int, slots: int, seed: int, extra: dict | None, scenario_pa
         overrides = {'tracker.measurement': key[1]}
         if key[0] == 'tracked':
             overrides.update({'eve.source': 'tracked', 'eve.path_fallback': 0})
-            if key[2] == 'prior':
-                overrides.update({'eve.prior_x_m': float(start[0]), 'eve.prior_y_m': float(start[1]),
+            if key[2] != 'none':
+                centre = start + (PRIOR_OFFSET_M if key[2] == 'prior_off' else 0.0)
+                overrides.update({'eve.prior_x_m': float(centre[0]), 'eve.prior_y_m': float(centre[1]),
                                   'eve.prior_std_m': PRIOR_STD_M})
         jobs += [Job(key + (k,), scenario_path, {**(extra or {}), **overrides, 'run.seed': seed + k, 'run.slots': slots})
                  for k in range(runs)]
@@ -107,7 +112,8 @@ def analyse(results: dict, runs: int) -> dict:
 def markdown(analysis: dict, meta: dict) -> str:
     lines = ["# Eve tracked from her echoes (issue 13, part 4)", '',
              setting_line(meta) + " Tracked: the planner has Eve's track only (no "
-             f'fallback to her path). Prior: a region of std {PRIOR_STD_M:g} m around her true start. Error: '
+             f'fallback to her path). Prior: a region of std {PRIOR_STD_M:g} m around her true start; prior_off: '
+             f'around a point {PRIOR_STD_M:g} m off it on each axis. Error: '
              "of Eve's filtered position; 'below 10 m': the first slot with an error under 10 m, and the first "
              'from which it stays there (median over the runs that get there; how many do). Usable: slots whose '
              'track the planner took; of them, the share where it was 10 m or more off (confidently wrong). '

@@ -17,7 +17,8 @@ import numpy as np
 import yaml
 
 from isac_common import model
-from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, EveParams, ParameterError, PlannerParams, SystemParams, TrackerParams, Validated, spec_field)
+from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, EveParams, ParameterError, PlannerParams, SystemParams,
+                                TrackerParams, Validated, spec_field)
 from isac_sensing.sensing import SensingParams
 from isac_tracker.ekf import FeedbackReport
 
@@ -367,14 +368,11 @@ class World:
             ranges.append(float(self.clutter_rng.uniform(sys_.altitude_m, sys_.max_range_m)))
             dopplers.append(float(self.clutter_rng.normal(0.0, 50.0)))
             snrs.append(float(self.clutter_rng.uniform(0.0, sc.run.echo_snr_db)))
-        # Every echo's Doppler is measured with the same noise; drawn whatever the std, so that the
-        # stream does not shift with it.
-        # Eve's echo's noise comes from her generator, so that turning her echo on shifts no other draw.
-        first = [0] + ([1] if sc.has_eve_echo else [])
-        others = [k for k in range(len(dopplers)) if k not in first]
-        noise = sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(1 + len(others))
+        # Every echo's Doppler carries the same noise, drawn whatever the std so that the stream does
+        # not shift with it; Eve's from her own generator, so that her echo shifts no other draw.
         dopplers = np.array(dopplers)
-        dopplers[[0] + others] += noise
+        not_eve = [k for k in range(len(dopplers)) if not (sc.has_eve_echo and k == self.EVE_ECHO)]
+        dopplers[not_eve] += sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(len(not_eve))
         if sc.has_eve_echo:
             dopplers[self.EVE_ECHO] += eve_doppler_noise
         feedback = None

@@ -199,8 +199,9 @@ def update_matrix_form(updater: RangeUpdater, prior: Belief, range_m: float, uav
 @dataclass(frozen=True)
 class JointInnovation:
     """What a range and range-rate update saw: the residual [range, range rate], its covariance S
-    (2 x 2) and the NIS r^T S^-1 r (2 dof); PDA's combined innovation on ranges alone is the 1-d case. ``residual_m`` and ``variance_m2`` are the range part,
-    what the diagnostics report for either model."""
+    (2 x 2) and the NIS r^T S^-1 r (2 dof); PDA's combined innovation on ranges alone is the 1-d
+    case. ``residual_m`` and ``variance_m2`` are the range part, what the diagnostics report for
+    either model."""
 
     residual: np.ndarray
     cov: np.ndarray
@@ -292,8 +293,8 @@ def pda_update(prior: Belief, residuals: np.ndarray, jac: np.ndarray, noise_cov:
     ``clutter_density`` (per unit of the measurement space) and a missed detection.
 
     ``residuals`` (K, m): z_i - h(x[n|n-1]) of each candidate, one linearisation (``jac``, m x 4)
-    for all; ``usable`` (K,) False for a candidate that is no measurement at all. Returns the combined innovation, the posterior (None when no candidate is inside the
-    gate) and the weights. The covariance is beta_0 P + (1 - beta_0) P_c + K (sum beta_i v_i v_i^T
+    for all; ``usable`` (K,) False for a candidate that is no measurement at all. Returns the
+    combined innovation, the posterior (None when no candidate is inside the gate) and the weights. The covariance is beta_0 P + (1 - beta_0) P_c + K (sum beta_i v_i v_i^T
     - v v^T) K^T, with P_c the Joseph form of a single update: the spread of the candidates widens
     it, so a slot with two plausible echoes is not trusted like a slot with one."""
     s = _symmetric(jac @ prior.cov @ jac.T + noise_cov)

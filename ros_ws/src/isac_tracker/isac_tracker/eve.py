@@ -43,6 +43,8 @@ class EveOutcome:
 
 @dataclass
 class EveCounters:
+    """On /diagnostics as eve_*: ``restarts`` counts every start of the track, the first included."""
+
     slots: int = 0
     usable_slots: int = 0
     dropped: int = 0
