@@ -1,11 +1,11 @@
 """tracker_node: EKF tracking of Bob on the ROS graph (a thin shell over :mod:`isac_tracker.ekf`).
 
-Subscribes isac/bob/range, isac/uav/pose, isac/bob/feedback (and, with ``measurement:
-range_doppler`` or ``association: pda``, waits for isac/bob/echo too; with ``eve_source: tracked``,
-for isac/echoes/others, from which it tracks Eve); publishes isac/eve/predicted and isac/eve/state
-then too, and isac/bob/predicted
-(b[n+1|n], stamped t_{n+1}), isac/bob/state (x[n] with covariance) and /diagnostics. Slot n runs
-only once all of its inputs are in (see :class:`isac_common.slots.SlotInbox`).
+Subscribes isac/bob/range, isac/uav/pose and isac/bob/feedback; publishes isac/bob/predicted
+(b[n+1|n], stamped t_{n+1}), isac/bob/state (x[n] with covariance) and /diagnostics. With
+``measurement: range_doppler`` or ``association: pda`` it waits for isac/bob/echo too. With
+``eve_source: tracked`` it also tracks Eve from isac/echoes/others (:mod:`isac_tracker.eve`) and
+publishes isac/eve/predicted and isac/eve/state. Slot n runs only once all of its inputs are in
+(see :class:`isac_common.slots.SlotInbox`).
 """
 
 from __future__ import annotations
