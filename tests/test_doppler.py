@@ -14,8 +14,8 @@ from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import World, load_scenario
-from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, Predictor, RangeDopplerUpdater, is_positive_definite,
-                              range_rate_variance_m2ps2)
+from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, PoseVelocity, Predictor, RangeDopplerUpdater,
+                              is_positive_definite, range_rate_variance_m2ps2)
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
 SYSTEM = SystemParams()
@@ -107,6 +107,14 @@ def test_joint_update_is_the_kalman_update_and_keeps_the_covariance_positive_def
 
 def feedback_for(state):
     return FeedbackReport(model.state_position_xy(state), model.state_velocity_xy(state), np.diag([1.0, 0.25, 1.0, 0.25]))
+
+
+def test_the_uavs_velocity_comes_from_the_poses_of_consecutive_slots_only():
+    velocity = PoseVelocity(0.1)
+    assert velocity.update(0, np.array([0.0, 0.0])) is None  # no slot before
+    np.testing.assert_allclose(velocity.update(1, np.array([1.0, -2.0])), [10.0, -20.0])
+    assert velocity.update(3, np.array([2.0, -2.0])) is None  # slot 2's pose is missing
+    assert velocity.update(4, None) is None and velocity.update(5, np.array([3.0, 0.0])) is None
 
 
 def test_first_slot_and_bad_doppler_fall_back_to_the_range_alone_and_are_counted():

@@ -34,6 +34,12 @@ def test_the_world_gives_eve_an_echo_when_she_is_tracked_and_shifts_no_other_dra
         tracked.advance(np.array([600.0, 500.0]))
 
 
+def test_run_eve_echo_gives_her_an_echo_with_her_known_path_too():
+    with_echo = World(load_scenario(None, {'run.eve_echo': 1})).observe()
+    assert len(with_echo.echo_delay_s) == 2 and with_echo.echo_snr_db[World.EVE_ECHO] == 15.0
+    assert len(World(load_scenario(None)).observe().echo_delay_s) == 1  # the paper's echo set
+
+
 def test_one_range_leaves_her_on_its_ring_and_unusable():
     eve = EveTracker(SYSTEM, TrackerParams(), EveParams(source='tracked', particles=4000))
     uav, truth = np.array([500.0, 500.0]), np.array([650.0, 300.0])
@@ -50,7 +56,7 @@ def test_one_range_leaves_her_on_its_ring_and_unusable():
     # Spread all round the ring, not collapsed to a side of it.
     bearings = np.arctan2(*(eve.particles[on_ring][:, [2, 0]] - uav).T)
     assert np.histogram(bearings, bins=8, range=(-math.pi, math.pi))[0].min() > 0.05 * on_ring.sum() / 8
-    assert eve.position_std_m(outcome.filtered) > 50.0
+    assert model.position_std_m(outcome.filtered.cov) > 50.0
 
 
 def slots_to_10m(record):

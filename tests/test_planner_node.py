@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rclpy.parameter import Parameter
 
 from conftest import INSTALL
@@ -20,7 +20,7 @@ from isac_planner.planner_node import PlannerNode
 from isac_planner.sca import ScaPlanner
 from isac_common.params import PlannerParams, SystemParams
 from isac_common.qos import LATCHED_QOS
-from isac_common.ros_convert import pose_msg
+from isac_common.ros_convert import odometry_msg, pose_msg
 from rosutil import Probe, make_executor, ros_context, spin_until
 
 SYSTEM = SystemParams()
@@ -314,3 +314,34 @@ def test_a_horizon_switched_on_at_run_time_plans_from_the_predicted_state_and_re
         assert values['predicted_state_invalid'] == '1' and values['predicted_state_missing'] == '1'
         assert values['horizon_slots'] == '1'
         h.close()
+
+
+def test_a_tracked_eve_is_planned_against_while_usable_and_her_path_taken_while_not():
+    """eve_source: tracked: the planner waits for isac/eve/predicted each slot and plans against it
+    while its covariance says the track is usable; then her known path (eve_path_fallback 1)."""
+    core = ScaPlanner(SYSTEM, PlannerParams())
+    eve_xy = np.array([600.0, 350.0])
+    with ros_context() as ctx:
+        h = Harness(ctx, overrides=[Parameter('eve_source', value='tracked')])
+        eve_pub = h.probe.publisher('/isac/eve/predicted', Odometry)
+        h.probe.wait_for_subscribers(h.executor, ['/isac/eve/predicted'])
+        uav, bob = np.array([500.0, 420.0]), np.array([380.0, 500.0])
+        eve_pub.publish(odometry_msg(eve_xy, [0.0, 0.0], np.diag([4.0, 0.01, 4.0, 0.01]), 1, DT))
+        got = h.slot(0, uav, bob)
+        np.testing.assert_array_equal(got, core.plan(uav, bob, eve_xy, alpha=0.5).uav_xy)
+        assert diagnostics(h, 1)['eve_source'] == 'track'
+        eve_pub.publish(odometry_msg(eve_xy, [0.0, 0.0], np.diag([2500.0, 0.01, 2500.0, 0.01]), 2, DT))  # 50 m
+        again = h.slot(1, got, bob)
+        np.testing.assert_array_equal(again, core.plan(got, bob, eve_at(2), alpha=0.5).uav_xy)
+        assert diagnostics(h, 2)['eve_source'] == 'path: track not usable'
+        assert h.node.bad_input['eve_track_unusable'] == 1
+        h.close()
+
+
+def diagnostics(h, slot: int) -> dict:
+    """The planner's /diagnostics figures of the slot it planned (published after its waypoint)."""
+    def of_slot():
+        return [m for m in h.probe.received['/diagnostics']
+                if any(kv.key == 'slot' and kv.value == str(slot) for kv in m.status[0].values)]
+    spin_until(h.executor, of_slot)
+    return {kv.key: kv.value for kv in of_slot()[-1].status[0].values}

@@ -34,6 +34,21 @@ def test_strongest_echo_before_any_prediction():
     assert pick_bob_echo(delays, np.array([5.0, 30.0, 10.0]), None, PARAMS).index == 1
 
 
+def test_the_gate_passes_every_echo_inside_it_nearest_first_and_bounded():
+    ranges = np.array([300.0, 310.0, 290.0, 600.0, 305.0])
+    pick = pick_bob_echo(model.delay_from_range_s(ranges), np.full(5, 10.0), 304.0, SensingParams(gate_m=25.0))
+    assert pick.index == 4 and pick.in_gate == (4, 0, 1, 2)  # 600 m is outside the gate
+    assert pick.others(5) == [0, 1, 2, 3]  # all but Bob's, for Eve's track
+    # A flood of echoes in the gate is cut to the nearest MAX_CANDIDATE_ECHOES; the others to MAX_OTHER_ECHOES.
+    flood = 304.0 + np.linspace(-20.0, 20.0, 1001)
+    pick = pick_bob_echo(model.delay_from_range_s(flood), np.zeros(1001), 304.0, SensingParams(gate_m=25.0))
+    assert len(pick.in_gate) == model.MAX_CANDIDATE_ECHOES and pick.in_gate[0] == 500
+    misses = np.abs(model.range_from_delay_m(model.delay_from_range_s(flood[list(pick.in_gate)])) - 304.0)
+    assert np.all(np.diff(misses) >= 0)
+    others = pick.others(1001)
+    assert len(others) == model.MAX_OTHER_ECHOES and 500 not in others
+
+
 def test_nothing_in_the_gate_is_no_detection():
     delays = model.delay_from_range_s(np.array([180.0, 400.0]))
     pick = pick_bob_echo(delays, np.array([5.0, 10.0]), 300.0, PARAMS)

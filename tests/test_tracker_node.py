@@ -11,9 +11,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Range
+from sensor_msgs.msg import PointCloud2, Range
+from std_msgs.msg import Header
 
 from isac_common import model
+from isac_common.echo_cloud import echo_cloud
 from isac_common.params import ParameterError, SystemParams, TrackerParams
 from isac_common.ros_convert import odometry_msg, pose_msg, slot_stamp
 from isac_tracker.ekf import BobTracker, FeedbackReport
@@ -67,16 +69,16 @@ INPUT_TOPICS = {'pose': ('/isac/uav/pose', PoseStamped), 'range': ('/isac/bob/ra
 
 
 @contextlib.contextmanager
-def tracker_graph():
+def tracker_graph(overrides=(), topics=INPUT_TOPICS):
     """A tracker_node and a test probe, matched and spinning on one executor."""
     with ros_context() as ctx:
-        node = TrackerNode(context=ctx, autostart=True)
+        node = TrackerNode(context=ctx, autostart=True, parameter_overrides=list(overrides))
         probe = Probe(ctx, OUT)
-        for topic, msg_type in INPUT_TOPICS.values():
+        for topic, msg_type in topics.values():
             probe.publisher(topic, msg_type)
         executor = make_executor(ctx, node, probe)
         try:
-            probe.wait_for_subscribers(executor, [topic for topic, _ in INPUT_TOPICS.values()])
+            probe.wait_for_subscribers(executor, [topic for topic, _ in topics.values()])
             spin_until(executor, lambda: probe.count_publishers('/isac/bob/predicted') > 0)
             yield node, probe, executor
         finally:
@@ -242,3 +244,45 @@ def test_a_restarted_tracker_sends_again_the_prediction_for_the_current_slot():
     assert (sent.header.stamp.sec, sent.header.stamp.nanosec) == (1, 200_000_000)
     assert [sent.pose.position.x, sent.pose.position.y] == core_predictions(inputs)[-1].tolist()
     assert probe.received['/isac/bob/state'] == []
+
+
+WITH_ECHO = {**INPUT_TOPICS, 'echo': ('/isac/bob/echo', PointCloud2)}
+
+
+def bob_echo(slot, d, doppler_hz):
+    return echo_cloud([float(model.delay_from_range_s(d))], [doppler_hz], [20.0],
+                      Header(stamp=slot_stamp(slot, SYSTEM.slot_s), frame_id='uav'))
+
+
+def run_with_echoes(overrides, doppler_of, echo_after_slot):
+    """The scenario with Bob's echo on isac/bob/echo each slot (Doppler ``doppler_of(n)``), sent
+    with the slot's other inputs or, with ``echo_after_slot``, once the slot is done."""
+    inputs = scenario(slots=12)
+    with tracker_graph(overrides, WITH_ECHO) as (node, probe, executor):
+        for n, (uav, d, report) in enumerate(inputs):
+            echo = probe.publisher(*WITH_ECHO['echo'])
+            if not echo_after_slot:
+                echo.publish(bob_echo(n, d, doppler_of(n)))
+            publish_slot(probe, n, uav, d, report, ['pose', 'range', 'feedback'])
+            spin_until(executor, lambda: len(probe.received['/isac/bob/predicted']) > n)
+            if echo_after_slot:
+                echo.publish(bob_echo(n, d, doppler_of(n)))
+        spin_until(executor, lambda: len(probe.received['/diagnostics']) >= len(inputs))
+        if echo_after_slot:  # the last echoes delivered too
+            for _ in range(20):
+                executor.spin_once(timeout_sec=0.02)
+        return dict(node.bad_input), {kv.key: kv.value for kv in probe.received['/diagnostics'][-1].status[0].values}
+
+
+def test_with_ranges_alone_bobs_echo_is_no_input_even_when_it_comes_late():
+    counters, _ = run_with_echoes([], lambda n: 0.0, echo_after_slot=True)
+    assert all(v == 0 for v in counters.values()), counters  # not counted stale: it is not waited for
+
+
+def test_a_nan_doppler_is_counted_and_the_slot_updates_with_the_range_alone():
+    counters, diagnostics = run_with_echoes([Parameter('measurement', value='range_doppler')],
+                                            lambda n: math.nan if n == 5 else 0.0, echo_after_slot=False)
+    assert counters['doppler_not_usable'] == 1
+    assert diagnostics['bad_doppler'] == '1'
+    assert diagnostics['updates'] == '12'  # every slot updated ...
+    assert diagnostics['range_only_updates'] == '2'  # ... slot 0 (no UAV velocity yet) and slot 5 with the range alone

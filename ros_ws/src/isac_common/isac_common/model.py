@@ -133,6 +133,13 @@ def without_cross_covariance(cov: Any) -> np.ndarray:
     return out
 
 
+def position_std_m(cov: Any) -> float:
+    """The std of a 4x4 covariance over [x, v_x, y, v_y] along its position block's widest axis:
+    what decides whether Eve's track is usable, in her tracker and in the planner alike."""
+    pos = list(POSITION_INDICES)
+    return float(np.sqrt(max(float(np.max(np.linalg.eigvalsh(np.asarray(cov, dtype=float)[np.ix_(pos, pos)]))), 0.0)))
+
+
 def measurement_range_m(state: Any, uav_xy: Any, altitude_m: float) -> np.ndarray:
     """h(x): the range the UAV at q would measure to Bob in state x (the measurement model (18))."""
     return slant_range_m(uav_xy, state_position_xy(state), altitude_m)

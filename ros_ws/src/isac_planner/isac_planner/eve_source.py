@@ -11,7 +11,6 @@ is, inside the area. Never NaN.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -31,8 +30,7 @@ def eve_track_problem(position_xy, velocity_xy, cov, system: SystemParams, param
         return problem
     if not in_area(position_xy, system.area_x_m, system.area_y_m):
         return f'position {np.round(position_xy, 1).tolist()} is outside the area'
-    pos = list(model.POSITION_INDICES)
-    std = math.sqrt(max(float(np.max(np.linalg.eigvalsh(np.asarray(cov)[np.ix_(pos, pos)]))), 0.0))
+    std = model.position_std_m(cov)
     if std > params.max_position_std_m:
         return f'position std {std:.1f} m above eve_max_position_std_m = {params.max_position_std_m:g} m'
     return None

@@ -43,6 +43,11 @@ class Pick:
     # prediction): the candidates of the tracker's PDA, published on isac/bob/echo.
     in_gate: tuple[int, ...] = ()
 
+    def others(self, count: int) -> list[int]:
+        """The indices of a slot's ``count`` echoes but the one taken as Bob's, at most
+        MAX_OTHER_ECHOES: what Eve's track is given (isac/echoes/others; the batch loop alike)."""
+        return [k for k in range(count) if k != self.index][:model.MAX_OTHER_ECHOES]
+
 
 
 def wire_range(range_m: float) -> float:

@@ -11,7 +11,6 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.echo_cloud import MalformedCloud, echo_cloud, has_doppler, read_echoes
-from isac_common.model import MAX_OTHER_ECHOES
 from isac_common.params import SystemParams
 from isac_common import topics
 from isac_common.ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
@@ -98,7 +97,7 @@ class SensingNode(SlotNode):
         self.pub_range.publish(msg)
         chosen = list(pick.in_gate)
         self.pub_echo.publish(echo_cloud(delays[chosen], dopplers[chosen], snrs[chosen], msg.header))
-        others = [k for k in range(len(delays)) if k != pick.index][:MAX_OTHER_ECHOES]
+        others = pick.others(len(delays))
         self.pub_others.publish(echo_cloud(delays[others], dopplers[others], snrs[others], msg.header))
         self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,

@@ -99,7 +99,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         eve_estimate, eve_usable, eve_predicted, eve_planned = np.full(2, np.nan), math.nan, None, np.full(2, np.nan)
         if eve_tracker is not None:
             # Every echo but the one taken as Bob's, as sensing publishes them on isac/echoes/others.
-            others = [k for k in range(len(obs.echo_delay_s)) if k != pick.index][:model.MAX_OTHER_ECHOES]
+            others = pick.others(len(obs.echo_delay_s))
             eve = eve_tracker.step(n, obs.uav_xy, model.echo_measurements(
                 obs.echo_delay_s[others], obs.echo_doppler_hz[others], scenario.system.carrier_hz))
             eve_estimate, eve_usable = eve.filtered.position_xy, float(eve.usable)

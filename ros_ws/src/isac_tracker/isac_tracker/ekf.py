@@ -492,9 +492,6 @@ class BobTracker:
         self.range_rate_variance = range_rate_variance_m2ps2(self.params.sigma_doppler_hz, self.system.carrier_hz)
         self.pose_velocity = PoseVelocity(self.system.slot_s)
 
-    def uav_velocity_xy(self, slot: int, uav_xy) -> np.ndarray | None:
-        return self.pose_velocity.update(slot, uav_xy)
-
     @property
     def has_track(self) -> bool:
         return self.predicted is not None
@@ -509,7 +506,7 @@ class BobTracker:
         ``range_rate_mps`` (from the echo's Doppler) is used with ``measurement: range_doppler``;
         ``candidates`` (K, 2), [range, range rate] of every echo in sensing's gate, nearest first
         (so that row 0 is ``range_m``'s), with ``association: pda``."""
-        uav_velocity = self.uav_velocity_xy(slot, uav_xy) if self.uses_doppler else None
+        uav_velocity = self.pose_velocity.update(slot, uav_xy) if self.uses_doppler else None
         restarted, identity = False, None
         if feedback is not None:
             if self.predicted is not None:

@@ -137,10 +137,6 @@ class EveTracker:
         cov = (centred.T * weights) @ centred
         return Belief(mean, 0.5 * (cov + cov.T))
 
-    def position_std_m(self, belief: Belief) -> float:
-        pos = list(model.POSITION_INDICES)
-        return math.sqrt(max(float(np.max(np.linalg.eigvalsh(belief.cov[np.ix_(pos, pos)]))), 0.0))
-
     def step(self, slot: int, uav_xy: np.ndarray | None, echoes: np.ndarray | None) -> EveOutcome:
         """Slot n: move the particles to it (from slot 1 on), weigh them by its echoes that were
         not taken as Bob's ([range, range rate] rows; None or none: a slot without her echo),
@@ -155,7 +151,7 @@ class EveTracker:
         elif echoes is None or not len(echoes):
             self.counters.no_echoes += 1
         belief = self.estimate()
-        usable = self.position_std_m(belief) <= self.params.max_position_std_m
+        usable = model.position_std_m(belief.cov) <= self.params.max_position_std_m
         dropped = self.was_usable and not usable
         if dropped:
             self.counters.dropped += 1
