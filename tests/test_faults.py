@@ -143,8 +143,10 @@ def test_a_killed_recorder_continues_the_bag_in_a_second_file(tmp_path):
     assert meta['relative_file_paths'] == ['bag_0.mcap', 'bag_1.mcap']
     assert [f['path'] for f in meta['files']] == ['bag_0.mcap', 'bag_1.mcap']
     poses = bag_by_slot(bag)['/isac/uav/pose']
-    assert all(len(v) == 1 for v in poses.values())  # the second file does not repeat the first
-    assert min(poses) == 0 and max(poses) == SLOTS - 1  # a gap, not an end
+    # What the restarted recorder said, for a failure to show: it matched, and how much it wrote.
+    said = run.output + ''.join(p.read_text(errors='replace') for p in sorted((run.run_dir / 'logs').glob('record*.log')))
+    assert all(len(v) == 1 for v in poses.values()), said  # the second file does not repeat the first
+    assert min(poses) == 0 and max(poses) == SLOTS - 1, said  # a gap, not an end
     assert meta['message_count'] == sum(1 for _ in read_messages(bag))
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     assert [r['node'] for r in summary['restarts']] == ['record']

@@ -31,6 +31,7 @@ class Recorder(Node):
     def __init__(self, writer: BagWriter, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
         self.writer = writer
+        self.messages_taken = 0  # run_node takes what is still queued on a stop until this stops growing
         self.subscriptions_by_topic = {}
         for topic in CONTRACT:
             # Relative names resolve in the recorder's namespace: run --namespace uav1 records
@@ -55,6 +56,7 @@ class Recorder(Node):
             self.match_timer.cancel()
 
     def on_message(self, topic: str, data: bytes) -> None:
+        self.messages_taken += 1
         self.writer.write(topic, data, self.get_clock().now().nanoseconds)
 
 

@@ -11,6 +11,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from typing import Any, Callable, TypeVar
 
 import rclpy
@@ -18,6 +19,7 @@ import rclpy.executors
 import rclpy.task
 from rclpy.experimental import EventsExecutor
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -113,7 +115,41 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PROFILE_ENV = 'ISAC_PROFILE_DIR'
 SHUTDOWN_WAIT_S = 2.0  # for callbacks in flight when a node stops
 STACK_DUMP_SIGNAL = signal.SIGUSR1
-SHUTDOWN_TRACE_S = 5.0  # a teardown still going after this long dumps its threads' stacks (run kills at 10 s)
+# A stopping node first lets its matched readers acknowledge what it published (its history
+# included, which a recorder restarted late is still being sent), for at most this long: a reader
+# killed without a goodbye stays matched until its lease runs out and never acknowledges.
+ACK_WAIT_S = 2.0
+# A stopping node that counts what it takes (the recorder's messages_taken) first takes what is
+# already queued for it, until a spin of DRAIN_STEP_S takes nothing, for at most DRAIN_S.
+DRAIN_S = 2.0
+DRAIN_STEP_S = 0.2
+SHUTDOWN_TRACE_S = 7.0  # a teardown still going after this long dumps its threads' stacks (run kills at 10 s)
+
+
+def take_what_is_queued(executor, node: Node, never: rclpy.task.Future) -> None:
+    """Spin on until a step takes nothing (bounded by DRAIN_S), for a node with messages_taken.
+
+    What a stopping recorder has been sent but not yet taken would otherwise be lost with it: the
+    nodes it records have waited for its acknowledgement, which it gives on receipt, not on write."""
+    if not hasattr(node, 'messages_taken'):
+        return
+    deadline = time.monotonic() + DRAIN_S
+    while rclpy.ok() and time.monotonic() < deadline:
+        before = node.messages_taken
+        executor.spin_until_future_complete(never, timeout_sec=DRAIN_STEP_S)
+        if node.messages_taken == before:
+            return
+
+
+def wait_for_acknowledgements(node: Node) -> None:
+    """Wait (at most ACK_WAIT_S in all) until every matched reliable reader has acknowledged
+    every message of every publisher of ``node``."""
+    deadline = time.monotonic() + ACK_WAIT_S
+    for publisher in node.publishers:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return
+        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -135,6 +171,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
     node = None
     executor = None
+    never = rclpy.task.Future()
     try:
         node = factory()
         # The events executor wakes on each message instead of rebuilding a wait set: several
@@ -150,7 +187,6 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # Spin in the executor's own (C++) loop for up to 0.1 s at a time, not one event per
         # Python call: about a tenth less CPU per message (bench/graph.py), and the stop flag and
         # exit_requested are still read at least every 0.1 s. The future never completes.
-        never = rclpy.task.Future()
         try:
             while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
                 executor.spin_until_future_complete(never, timeout_sec=0.1)
@@ -171,6 +207,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # the node's log, so that the next one says where.
         faulthandler.dump_traceback_later(SHUTDOWN_TRACE_S, exit=False)
         try:
+            if executor is not None and node is not None:
+                take_what_is_queued(executor, node, never)
+                wait_for_acknowledgements(node)
             if executor is not None:
                 executor.shutdown(timeout_sec=SHUTDOWN_WAIT_S)
             if node is not None:
