@@ -16,7 +16,7 @@ import pytest
 from conftest import INSTALL, TOP
 from procutil import RunProcess
 from isac_bringup.bag import read_messages
-from isac_bringup.view import (METRICS_TOPIC, PENDING_SLOTS, SCENE_TOPIC, TRAIL_SLOTS, FlightView, ellipse,
+from isac_bringup.view import (HOLD_S, METRICS_TOPIC, PENDING_SLOTS, SCENE_TOPIC, TRAIL_SLOTS, FlightView, ellipse,
                                layout_json)
 from isac_common import topics
 from isac_common.model import POSITION_INDICES, link_rates_bps
@@ -40,19 +40,54 @@ def test_a_slot_is_shown_once_complete_with_its_rates():
     assert view.add('pose', 3, q) == []  # a slot already shown is not shown again
 
 
-def test_an_incomplete_slot_is_shown_once_newer_slots_pass_it_and_bad_input_is_dropped():
-    view = FlightView(SYSTEM)
-    view.add('pose', 0, [1.0, 1.0])
-    view.add('bob', 0, [2.0, 2.0])
-    view.add('eve', 0, [3.0, 3.0])  # no state, no waypoint yet
-    assert view.add('pose', 1, [np.nan, 1.0]) == []
+def slot_inputs(view, n, kinds=FlightView.KINDS, now_s=None):
+    """Every input of ``kinds`` for slot n (the waypoint planned in n is stamped n + 1)."""
     shown = []
-    for n in range(1, PENDING_SLOTS + 1):
-        shown += view.add('pose', n, [1.0, 1.0 + n])
-    assert [f.slot for f in shown] == [0] and shown[0].estimate_xy is None
+    for kind in kinds:
+        shown += view.add(kind, n + 1 if kind == 'waypoint' else n, [1.0 + n, 2.0], now_s=now_s)
+    return shown
+
+
+def test_an_incomplete_slot_is_shown_once_a_newer_slot_has_what_it_lacks_and_bad_input_is_dropped():
+    view = FlightView(SYSTEM)
+    assert slot_inputs(view, 0, ('pose', 'bob', 'eve')) == []  # no state, no waypoint yet
+    assert view.add('pose', 1, [np.nan, 1.0]) == []
+    # Newer poses alone do not give it up: the tracker's topic may just be behind the UAV's.
+    for n in range(1, 30):
+        assert slot_inputs(view, n, ('pose', 'bob', 'eve')) == []
+    assert view.add('state', 5, [0.0, 0.0]) == []  # a newer state, but no newer waypoint yet
+    # Planned in slot 3: slots 0-3 lack only kinds that newer slots have; slot 4 still waits for
+    # a newer waypoint.
+    shown = view.add('waypoint', 4, [0.0, 0.0])
+    assert [f.slot for f in shown] == [0, 1, 2, 3] and shown[0].estimate_xy is None
+    assert shown[3].waypoint_xy is not None and min(view.pending) == 4
     assert shown[0].metrics['tracking_error_m'] is None
     with pytest.raises(ValueError, match='unknown kind'):
         view.add('rumour', 0, [0.0, 0.0])
+
+
+def test_a_view_that_gets_each_topic_in_turn_still_pairs_every_slot():
+    """A view that joins late gets each topic's history one after another."""
+    view = FlightView(SYSTEM)
+    shown = []
+    for kind in FlightView.KINDS:
+        for n in range(60):
+            shown += slot_inputs(view, n, (kind,))
+    assert [f.slot for f in shown] == list(range(60)) and not view.pending
+    assert all(f.estimate_xy is not None and f.waypoint_xy is not None for f in shown)
+
+
+def test_a_slot_is_given_up_after_the_hold_time_or_when_far_behind():
+    live = FlightView(SYSTEM)
+    slot_inputs(live, 0, ('pose', 'bob', 'eve'), now_s=100.0)  # the tracker and the planner are down
+    assert slot_inputs(live, 1, ('pose', 'bob', 'eve'), now_s=100.0 + HOLD_S - 0.01) == []
+    shown = slot_inputs(live, 2, ('pose', 'bob', 'eve'), now_s=100.0 + HOLD_S)
+    assert [f.slot for f in shown] == [0]
+    from_bag = FlightView(SYSTEM)  # no time: held until it is PENDING_SLOTS behind
+    shown = []
+    for n in range(PENDING_SLOTS + 1):
+        shown += slot_inputs(from_bag, n, ('pose', 'bob', 'eve'))
+    assert [f.slot for f in shown] == [0] and len(from_bag.pending) == PENDING_SLOTS
 
 
 def test_trails_stay_bounded():

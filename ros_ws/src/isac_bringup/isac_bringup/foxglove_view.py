@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,15 +48,15 @@ VIEW_INPUTS = {topics.UAV_POSE: 'pose', topics.TRUTH_BOB: 'bob', topics.TRUTH_EV
                topics.BOB_STATE: 'state', topics.WAYPOINT: 'waypoint'}
 
 
-def feed(view: FlightView, kind: str, msg):
+def feed(view: FlightView, kind: str, msg, now_s: float | None = None):
     """One of the graph's messages into the view: a PoseStamped, or an Odometry (the tracker's
-    state carries the covariance of its position)."""
+    state carries the covariance of its position). ``now_s``: the live view's monotonic time."""
     slot = slot_of_header(msg.header, view.system.slot_s)
     if kind == 'pose' or kind == 'waypoint':
-        return view.add(kind, slot, pose_xy(msg))
+        return view.add(kind, slot, pose_xy(msg), now_s=now_s)
     position_xy, _, cov = odometry_state(msg)
     position_cov = cov[np.ix_(POSITION, POSITION)] if cov is not None and kind == 'state' else None
-    return view.add(kind, slot, position_xy, position_cov)
+    return view.add(kind, slot, position_xy, position_cov, now_s=now_s)
 
 
 def of_namespace(msg, namespace: str) -> bool:
@@ -85,7 +86,7 @@ class FoxgloveView(Node):
         self.get_logger().info(f'Foxglove view on ws://127.0.0.1:{self.server.port}')
 
     def on_input(self, kind: str, msg) -> None:
-        for frame in feed(self.view, kind, msg):
+        for frame in feed(self.view, kind, msg, time.monotonic()):
             self.channels.log_frame(self.view, frame)
 
     def on_diagnostics(self, msg) -> None:

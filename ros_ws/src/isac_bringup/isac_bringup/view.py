@@ -31,7 +31,15 @@ METRICS_TOPIC = '/isac/view/metrics'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 FRAME = 'map'
 TRAIL_SLOTS = 2000  # points kept per trail: a long flight's view stays bounded
-PENDING_SLOTS = 10  # slots held while their last inputs come; older ones are shown with what they have
+# When a slot that lacks an input is given up and shown with what it has. Each topic arrives in
+# order, so once a newer slot has an input of a kind this one lacks, this one's will not come.
+# Topics do not arrive in step with each other: a view that joins a flight late gets each topic's
+# history (200 slots deep) in turn, the UAV's poses before the tracker's states. So a slot is held
+# (not merely until some newer slot has input) until a newer slot has each kind it lacks, or for
+# HOLD_S of the live view's time (a node that is down sends nothing newer), or until it is
+# PENDING_SLOTS older than the newest slot (bounded memory).
+PENDING_SLOTS = 400
+HOLD_S = 3.0
 
 METRICS_SCHEMA = {
     'type': 'object',
@@ -69,36 +77,52 @@ class FlightView:
     def __init__(self, system: SystemParams) -> None:
         self.system = system
         self.pending: dict[int, dict] = {}
+        self.first_input_s: dict[int, float | None] = {}  # when each held slot had its first input
+        self.newest_slot_of: dict[str, int] = {}  # by kind: the newest slot with an input of it
         self.trails = {name: collections.deque(maxlen=TRAIL_SLOTS) for name in ('uav', 'bob', 'eve', 'estimate')}
         self.last_done = -1
 
-    def add(self, kind: str, slot: int, xy, cov=None) -> list[SlotFrame]:
-        """One input (``cov``: the 2 x 2 covariance of the tracker's position estimate); returns
-        the frames it completes, oldest first. Inputs of a slot already shown, or not finite, are
-        dropped (the graph's own checks count those)."""
+    def add(self, kind: str, slot: int, xy, cov=None, now_s: float | None = None) -> list[SlotFrame]:
+        """One input (``cov``: the 2 x 2 covariance of the tracker's position estimate; ``now_s``:
+        the live view's monotonic time, None from a bag); returns the frames it completes, oldest
+        first. Inputs of a slot already shown, or not finite, are dropped (the graph's own checks
+        count those)."""
         if kind not in self.KINDS:
             raise ValueError(f'unknown kind {kind!r}')
         if kind == 'waypoint':
             slot -= 1  # q[n+1] is shown with slot n, where it was planned
         xy = np.asarray(xy, dtype=float)
         if slot <= self.last_done or xy.shape != (2,) or not np.all(np.isfinite(xy)):
-            return []
-        entry = self.pending.setdefault(slot, {})
+            return self._ready(now_s)
+        if slot not in self.pending:
+            self.pending[slot] = {}
+            self.first_input_s[slot] = now_s
+        entry = self.pending[slot]
         entry[kind] = xy
+        self.newest_slot_of[kind] = max(self.newest_slot_of.get(kind, slot), slot)
         if kind == 'state' and cov is not None:
             entry['cov'] = np.asarray(cov, dtype=float)
-        return self._ready()
+        return self._ready(now_s)
 
-    def _ready(self) -> list[SlotFrame]:
+    def _given_up(self, slot: int, entry: dict, now_s: float | None) -> bool:
+        """An incomplete slot whose missing inputs will not come (see PENDING_SLOTS)."""
+        if max(self.pending) - slot >= PENDING_SLOTS:
+            return True
+        since = self.first_input_s.get(slot)
+        if now_s is not None and since is not None and now_s - since >= HOLD_S:
+            return True
+        return all(self.newest_slot_of.get(k, slot) > slot for k in self.KINDS if k not in entry)
+
+    def _ready(self, now_s: float | None = None) -> list[SlotFrame]:
         out = []
         while self.pending:
             slot = min(self.pending)
             entry = self.pending[slot]
             complete = all(k in entry for k in self.KINDS)
-            superseded = max(self.pending) - slot >= PENDING_SLOTS
-            if not (complete or superseded):
+            if not (complete or self._given_up(slot, entry, now_s)):
                 break
             del self.pending[slot]
+            self.first_input_s.pop(slot, None)
             self.last_done = slot
             if all(k in entry for k in ('pose', 'bob', 'eve')):
                 out.append(self._frame(slot, entry))
@@ -109,6 +133,7 @@ class FlightView:
         out = []
         for slot in sorted(self.pending):
             entry = self.pending.pop(slot)
+            self.first_input_s.pop(slot, None)
             self.last_done = slot
             if all(k in entry for k in ('pose', 'bob', 'eve')):
                 out.append(self._frame(slot, entry))
