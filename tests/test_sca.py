@@ -128,8 +128,9 @@ def test_bob_and_eve_at_the_same_spot_with_equal_noise_give_zero_secrecy(planner
 def test_exact_subproblem_agrees_with_ipopt_and_sqpmethod(planner, instance_set):
     # The default (exact) SCA against the CasADi NLP solvers on the same slots. IPOPT: never more
     # than 1 bit/s (the SCA tolerance) apart. sqpmethod + qrqp: never better than exact; it flags
-    # some solves (stuck outside the disk, isac_planner.sca) and then keeps the best point so far,
-    # never worse than the start; unflagged, it is within 1 kbit/s of exact.
+    # a few solves (stuck outside the disk, ScaPlanner._sqp_start: 1 and 3 of these 150 with its
+    # start off the centre, 15 and 9 without) and then keeps the best point so far, never worse
+    # than the start; unflagged, it is within the SCA tolerance of exact.
     from bench.planner import hard_instances, uniform_instances
     cases = (uniform_instances if instance_set == 'uniform' else hard_instances)(150, seed=11)
     assert planner.params.solver == 'exact'
@@ -147,8 +148,37 @@ def test_exact_subproblem_agrees_with_ipopt_and_sqpmethod(planner, instance_set)
         if other.flagged:
             flagged += 1
         else:
-            assert exact.objective_bps - other.objective_bps <= 1e3, (q, b, w, alpha)
-    assert flagged <= 0.15 * len(cases), f'{flagged} of {len(cases)} sqpmethod plans flagged'
+            assert exact.objective_bps - other.objective_bps <= 1.0, (q, b, w, alpha)
+    assert flagged <= 0.03 * len(cases), f'{flagged} of {len(cases)} sqpmethod plans flagged'
+
+
+def test_sqpmethod_starts_a_slot_just_inside_the_circle_along_the_ascent():
+    from isac_planner.sca import SQP_START_FRACTION
+    sqp = ScaPlanner(SYSTEM, PlannerParams(solver='sqpmethod'))
+    bound = sqp._bound
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        start = tuple(rng.uniform(0.0, 1000.0, 2))
+        bob, eve, alpha = tuple(rng.uniform(0.0, 1000.0, 2)), tuple(rng.uniform(0.0, 1000.0, 2)), rng.uniform()
+        # The gradient against central differences of (17), relative to its size.
+        h = 1e-4
+        numeric = [(bound.value(*sq(start, bob, eve, dx, dy), alpha) - bound.value(*sq(start, bob, eve, -dx, -dy), alpha))
+                   / (2 * h) for dx, dy in ((h, 0.0), (0.0, h))]
+        grad = bound.gradient(*start, bob, eve, alpha)
+        assert np.allclose(grad, numeric, rtol=1e-5, atol=1e-6 * np.hypot(*numeric)), (start, bob, eve, alpha)
+        x0 = sqp._sqp_start(start, bob, eve, alpha)
+        step = np.subtract(x0, start)
+        assert np.hypot(*step) <= SQP_START_FRACTION * SYSTEM.step_m + 1e-9
+        assert 0.0 <= x0[0] <= SYSTEM.area_x_m and 0.0 <= x0[1] <= SYSTEM.area_y_m
+        assert np.dot(step, grad) >= 0.0  # uphill (clipping to the area only shortens it)
+        if 20.0 < min(start) and max(start) < 980.0:
+            assert np.hypot(*step) == pytest.approx(SQP_START_FRACTION * SYSTEM.step_m)
+
+
+def sq(q, bob, eve, dx, dy):
+    """The squared distances to Bob and Eve from q + (dx, dy)."""
+    x, y = q[0] + dx, q[1] + dy
+    return (x - bob[0]) ** 2 + (y - bob[1]) ** 2, (x - eve[0]) ** 2 + (y - eve[1]) ** 2
 
 
 def test_exact_subproblem_is_the_optimum_of_problem_30():

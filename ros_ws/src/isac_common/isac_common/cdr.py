@@ -70,22 +70,38 @@ class _Reader:
         return n
 
 
+_UINT32 = {'>': struct.Struct('>I').unpack_from, '<': struct.Struct('<I').unpack_from}
+
+
 def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | None:
     """(stamp sec, stamp nanosec, [(status name, level), ...]) of a serialized
-    diagnostic_msgs/msg/DiagnosticArray, or None if the bytes are no such message."""
+    diagnostic_msgs/msg/DiagnosticArray, or None if the bytes are no such message.
+
+    The key-value pairs, most of the message, are skipped in one tight loop of offsets (a method
+    call per field cost the simulator about 40 us a status of 30 pairs, four statuses a slot)."""
     try:
         reader = _Reader(data)
         sec, nanosec = reader.int32(), reader.uint32()
         reader.skip_string()  # header.frame_id
         statuses = []
+        size = len(data)
+        uint32 = _UINT32[reader.order]
         for _ in range(reader.count(min_bytes_each=20)):  # level, 3 strings, a sequence length
             level = reader.octet()
             name = reader.string()
             reader.skip_string()  # message
             reader.skip_string()  # hardware_id
-            for _ in range(reader.count(min_bytes_each=10)):  # two strings
-                reader.skip_string()
-                reader.skip_string()
+            strings = 2 * reader.count(min_bytes_each=10)  # two a pair
+            pos = reader.pos
+            for _ in range(strings):
+                pos += -pos % 4  # aligned from the encapsulation header's end, which is at 4
+                if pos + 4 > size:
+                    raise ValueError('truncated')
+                length = uint32(data, pos)[0]
+                pos += 4 + length
+                if length == 0 or pos > size:
+                    raise ValueError('bad string length')
+            reader.pos = pos
             statuses.append((name, level))
     except (ValueError, KeyError, IndexError, struct.error):
         return None

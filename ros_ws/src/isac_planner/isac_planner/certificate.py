@@ -52,6 +52,19 @@ class GlobalBound:
         return self._coef * (alpha * math.log1p(self._gamma_bob / (h2 + d2_bob))
                              - (1.0 - alpha) * math.log1p(self._gamma_eve / (h2 + d2_eve)))
 
+    def gradient(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float],
+                 alpha: float) -> tuple[float, float]:
+        """The gradient of (17) in q at (x, y), in bit/s per metre."""
+        h2 = self._h2
+
+        def slope(gamma: float, s: float) -> float:  # dR/ds per nat, as in bound()
+            a = h2 + s
+            return -gamma / (a * (a + gamma))
+        dbx, dby, dex, dey = x - bob[0], y - bob[1], x - eve[0], y - eve[1]
+        k_bob = 2.0 * self._coef * alpha * slope(self._gamma_bob, dbx * dbx + dby * dby)
+        k_eve = -2.0 * self._coef * (1.0 - alpha) * slope(self._gamma_eve, dex * dex + dey * dey)
+        return k_bob * dbx + k_eve * dex, k_bob * dby + k_eve * dey
+
     def bound(self, center: tuple[float, float], bob: tuple[float, float], eve: tuple[float, float], alpha: float,
               tolerance_bps: float, max_boxes: int, known: tuple[float, float] | None = None) -> Bound:
         """``known``: a feasible point already at hand (the SCA's), whose value prunes from the start."""

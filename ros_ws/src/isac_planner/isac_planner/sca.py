@@ -115,6 +115,11 @@ def _subproblem(system: SystemParams, solver: str) -> ca.Function:
     return ca.nlpsol('sca_subproblem', solver, nlp, opts)
 
 
+# sqpmethod's start in the first subproblem of a slot: this fraction of the step radius from the
+# disk's centre (see ScaPlanner._sqp_start; 0.5 left 11 and 44 flagged, 0.9 6 and 7, 0.99 6 and 4).
+SQP_START_FRACTION = 0.99
+
+
 class ScaPlanner:
     """Designs q[n] from q[n-1], the predicted b[n|n-1] and Eve's w[n] (Algorithm 1's inner loop)."""
 
@@ -157,21 +162,42 @@ class ScaPlanner:
         sc = (start[0] / LENGTH_UNIT_M, start[1] / LENGTH_UNIT_M)
         lbx = [max(sc[0] - reach, 0.0), max(sc[1] - reach, 0.0), 0.0]
         ubx = [min(sc[0] + reach, self._ubx[0]), min(sc[1] + reach, self._ubx[1]), self._ubx[2]]
-        sol = solver(x0=[q_r[0] / LENGTH_UNIT_M, q_r[1] / LENGTH_UNIT_M, s_r], p=p, lbx=lbx, ubx=ubx,
+        x0 = q_r
+        if self.params.solver == 'sqpmethod' and q_r == start:
+            x0 = self._sqp_start(start, bob, eve, alpha)
+            s_r = ((x0[0] - eve[0]) ** 2 + (x0[1] - eve[1]) ** 2) / LENGTH_UNIT_M ** 2
+        sol = solver(x0=[x0[0] / LENGTH_UNIT_M, x0[1] / LENGTH_UNIT_M, s_r], p=p, lbx=lbx, ubx=ubx,
                      lbg=self._lbg, ubg=self._ubg)
         stats = solver.stats()
         x = np.asarray(sol['x']).ravel()
         xy = (float(x[0]) * LENGTH_UNIT_M, float(x[1]) * LENGTH_UNIT_M)
         # sqpmethod stops with Search_Direction_Becomes_Too_Small where it cannot improve: at the
-        # optimum of this convex subproblem, but also stuck outside the disk: its first QP, from
-        # the disk's centre where the disk constraint's linearisation is void (its gradient is
-        # zero there), leaps to a corner of the bounds, and the line search does not come back.
-        # Only a stop inside the disk counts. (A start multiplier for the disk, which would give
-        # that QP the disk's curvature, made sqpmethod report success at the start point instead.)
+        # optimum of this convex subproblem, but also stuck outside the disk (see _sqp_start).
+        # Only a stop inside the disk counts.
         ok = bool(stats.get('success', False)) or (
             stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
             and math.hypot(xy[0] - start[0], xy[1] - start[1]) <= self._radius * (1.0 + 1e-6))
         return xy, None if ok else stats.get('return_status', 'solver failed')
+
+    def _sqp_start(self, start, bob, eve, alpha) -> tuple[float, float]:
+        """Where sqpmethod starts the first subproblem of a slot, whose q^r is the disk's centre.
+
+        From the centre itself the disk constraint's linearisation is void (its gradient is zero
+        there): the first QP, with no curvature but the disk's multiplier (0 at the start), leapt
+        to a corner of the bounds outside the disk, and the line search did not come back
+        (Search_Direction_Becomes_Too_Small on 34 of the 1000 hard and 91 of the 1000 uniform
+        instances of bench/planner.py). A start just inside the circle along the objective's
+        ascent gives that linearisation its direction (6 and 4 left). The minorant is still taken
+        at q^r: only the solver's start moves. (A start multiplier for the disk instead made
+        sqpmethod report success at the start point.)"""
+        gx, gy = self._bound.gradient(*start, bob, eve, alpha)
+        norm = math.hypot(gx, gy)
+        if not norm > 0.0:
+            return start
+        reach = SQP_START_FRACTION * self._radius / norm
+        area_x, area_y = self._area
+        # Clipping a coordinate to the area only shortens the step: the start stays in the disk.
+        return (min(max(start[0] + reach * gx, 0.0), area_x), min(max(start[1] + reach * gy, 0.0), area_y))
 
     def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray,
              alpha: float | None = None) -> PlanResult:
