@@ -134,7 +134,7 @@ def take_what_is_queued(executor, node: Node, never: rclpy.task.Future) -> None:
     if not hasattr(node, 'messages_taken'):
         return
     deadline = time.monotonic() + DRAIN_S
-    while rclpy.ok() and time.monotonic() < deadline:
+    while node.context.ok() and time.monotonic() < deadline:
         before = node.messages_taken
         executor.spin_until_future_complete(never, timeout_sec=DRAIN_STEP_S)
         if node.messages_taken == before:
@@ -149,7 +149,10 @@ def wait_for_acknowledgements(node: Node) -> None:
         left = deadline - time.monotonic()
         if left <= 0:
             return
-        publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        try:
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except Exception:  # a publisher destroyed meanwhile (InvalidHandle): nothing left to send
+            continue
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
