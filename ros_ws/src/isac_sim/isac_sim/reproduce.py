@@ -437,7 +437,9 @@ def main(argv: list[str] | None = None) -> int:
     analysis = analyse(results, runs, slots, base.tracker.tracking_period_slots)
     computed = len(run_times)  # runs loaded from an earlier, stopped batch took no time here
     meta = {'runs': runs, 'slots': slots, 'seed': args.seed, 'workers': args.workers, 'engine': engine.describe(),
-            'scenario': scenario_path,
+            # The shipped default by its name in the package (not this machine's install path).
+            'scenario': (f'isac_sim/scenarios/{pathlib.Path(scenario_path).name}' if args.scenario is None
+                         else scenario_path),
             'wall_time_s': wall, 'runs_computed': computed, 'runs_total': len(jobs),
             'slots_per_second_per_worker': slots * computed / sum(run_times) if computed else None}
     write_figures(args.out, results, runs, slots, analysis, base.system.slot_s)
