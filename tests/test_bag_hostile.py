@@ -214,6 +214,9 @@ def test_appending_to_a_closed_bag_lists_every_file(good_bag, tmp_path):
     bag = tmp_path / 'bag'
     shutil.copytree(folder, bag)  # closed: its metadata.yaml lists bag_0.mcap only
     writer = BagWriter(bag, append=True)
+    # What a restarted recorder waits to hear again (record.HISTORY_TEXT): the earlier file's topics.
+    assert writer.earlier_topics == {topic for topic, *_ in read_messages(folder, allow_truncated=True)}
+    assert '/isac/uav/pose' in writer.earlier_topics
     writer.add_topic('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped')
     writer.write('/isac/uav/pose', written[0], 5)  # already in bag_0: skipped
     writer.write('/isac/uav/pose', serialize_message(pose_msg([1.0, 2.0], 50.0, 999, DT)), 6)

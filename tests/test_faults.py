@@ -150,7 +150,8 @@ def test_a_killed_recorder_continues_the_bag_in_a_second_file(tmp_path):
     assert meta['message_count'] == sum(1 for _ in read_messages(bag))
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     assert [r['node'] for r in summary['restarts']] == ['record']
-    assert 'the restarted recorder matched every writer' in run.output  # waited for it, not for a guess
+    # Waited for it, not for a guess: the match, and a message again on every topic recorded before.
+    assert "the restarted recorder matched every writer and received every topic's history" in run.output
 
 
 @pytest.mark.slow

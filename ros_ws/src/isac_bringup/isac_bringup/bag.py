@@ -161,6 +161,11 @@ class BagWriter:
         self._writer.start(profile='ros2', library='isac-uav')
         self._channels: dict[str, int] = {}
 
+    @property
+    def earlier_topics(self) -> set[str]:
+        """The topics of which the bag's earlier files hold a message (appending only)."""
+        return set(self._known)
+
     def add_topic(self, topic: str, type_name: str) -> None:
         schema_id = self._writer.register_schema(name=type_name, encoding='ros2msg',
                                                  data=message_definition(type_name).encode())

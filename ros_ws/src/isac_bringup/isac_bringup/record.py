@@ -21,9 +21,12 @@ from isac_common.topics import CONTRACT
 from .bag import BagError, BagWriter
 
 
-# What the recorder logs once every writer of the contract is matched (run waits for it before it
-# stops the nodes of a run whose recorder was restarted: their histories go with them).
+# What a restarted recorder logs once every writer of the contract is matched, and then once
+# every topic of the bag's earlier files has handed it a message again: each writer has matched
+# it from its side too and is sending its history. run waits for both before it stops the nodes
+# (their histories go with them), which then wait for the recorder's acknowledgements.
 MATCHED_TEXT = 'matched every writer'
+HISTORY_TEXT = 'received the history of every topic'
 MATCH_POLL_S = 0.1
 
 
@@ -44,12 +47,16 @@ class Recorder(Node):
             self.subscriptions_by_topic[topic] = subscription(
                 self, topic, lambda data, t=name: self.on_message(t, data), raw=True, min_depth=SLOT_QOS.depth)
         self.match_timer = self.create_timer(MATCH_POLL_S, self.check_matched)
+        # Every contract topic is transient local: each one recorded before comes again.
+        self.awaiting_history = writer.earlier_topics & set(writer.types)
+        if writer.append and not self.awaiting_history:
+            self.get_logger().info(f'{HISTORY_TEXT} (the earlier files hold none)')
 
     def check_matched(self) -> None:
         """Log MATCHED_TEXT once each topic has matched as many writers as the contract names.
 
-        A matched reliable transient-local writer then sends its history at once, so from here
-        a node may be stopped without losing what it published while the recorder was away."""
+        This is the recorder's side of each match; a writer sends its history once it has matched
+        the recorder from its own side, which HISTORY_TEXT shows."""
         if all(sub.get_publisher_count() >= len(topic.publishers)
                for topic, sub in self.subscriptions_by_topic.items()):
             self.get_logger().info(f'{MATCHED_TEXT} of {len(self.subscriptions_by_topic)} topics')
@@ -57,6 +64,10 @@ class Recorder(Node):
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.messages_taken += 1
+        if self.awaiting_history and topic in self.awaiting_history:
+            self.awaiting_history.discard(topic)
+            if not self.awaiting_history:
+                self.get_logger().info(HISTORY_TEXT)
         self.writer.write(topic, data, self.get_clock().now().nanoseconds)
 
 
@@ -72,11 +83,20 @@ def main(args=None) -> int:
     except BagError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    recorder = None
+
+    def make() -> Recorder:
+        nonlocal recorder
+        recorder = Recorder(writer)
+        return recorder
     try:
-        status = run_node(lambda: Recorder(writer), args)
+        status = run_node(make, args)
     finally:
         writer.close()
     repeats = f' ({writer.repeats_skipped} repeats of earlier files skipped)' if writer.repeats_skipped else ''
+    if recorder is not None and recorder.awaiting_history:
+        print(f'warning: no message came again on {", ".join(sorted(recorder.awaiting_history))}, recorded '
+              'in the earlier files: their history may be missing from this one', file=sys.stderr)
     print(f'recorded {sum(writer.counts.values())} messages to {options.out}/{writer.file_name}{repeats}',
           file=sys.stderr)
     return status

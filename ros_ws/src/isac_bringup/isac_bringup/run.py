@@ -44,9 +44,12 @@ STOP_WAIT_S = 10.0  # a child still there this long after its SIGINT is killed
 # (it logs record.MATCHED_TEXT then): until then stopping a node would lose its history. The
 # matching can take a few seconds on a loaded machine; past this bound run stops anyway, warning.
 RECORDER_MATCH_TIMEOUT_S = 60.0
-# From the match to the history's arrival: one reliable heartbeat and resend over loopback.
-RECORDER_HISTORY_S = 1.0
+# Then each writer has to match it from its side and send its history: the recorder logs
+# record.HISTORY_TEXT once every topic of the earlier files has a message again. Past this bound
+# run stops anyway, warning (a topic whose writer is gone never comes again).
+RECORDER_HISTORY_TIMEOUT_S = 30.0
 MATCHED_MARK = 'recorder]: matched every writer'  # [recorder] or [uav1.recorder]
+HISTORY_MARK = 'recorder]: received the history of every topic'
 DONE_MARK = 'sim_node]: done:'  # [sim_node] or [uav1.sim_node]
 
 
@@ -116,6 +119,7 @@ class Child:
     restart_due: float | None = None
     done: threading.Event = field(default_factory=threading.Event)  # the simulator's last slot
     matched: threading.Event = field(default_factory=threading.Event)  # this recorder process's match
+    history: threading.Event = field(default_factory=threading.Event)  # and its writers' histories
     threads: list[threading.Thread] = field(default_factory=list)
 
 
@@ -144,7 +148,8 @@ class Supervisor:
         child.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                       env=child.env, start_new_session=True)
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
-        marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched}
+        child.history = threading.Event()
+        marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
         thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo, marks), daemon=True)
         thread.start()
         child.threads.append(thread)
@@ -210,13 +215,16 @@ class Supervisor:
             self._respawn(recorder)
         if recorder is not None and recorder.restarts and recorder.proc.poll() is None:
             waited = time.monotonic()
-            if recorder.matched.wait(RECORDER_MATCH_TIMEOUT_S):
-                time.sleep(RECORDER_HISTORY_S)
-                print(f'  run: the restarted recorder matched every writer {time.monotonic() - waited:.1f} s '
-                      'after the run ended', flush=True)
-            else:
+            if not recorder.matched.wait(RECORDER_MATCH_TIMEOUT_S):
                 print(f'warning: the restarted recorder did not match every writer within '
                       f'{RECORDER_MATCH_TIMEOUT_S:g} s; the bag may miss what was published while it was down',
+                      file=sys.stderr, flush=True)
+            elif recorder.history.wait(RECORDER_HISTORY_TIMEOUT_S):
+                print(f'  run: the restarted recorder matched every writer and received every topic\'s history '
+                      f'{time.monotonic() - waited:.1f} s after the run ended', flush=True)
+            else:
+                print(f'warning: the restarted recorder matched every writer but not every topic\'s history '
+                      f'came within {RECORDER_HISTORY_TIMEOUT_S:g} s; see {self.logs}/record.*.log',
                       file=sys.stderr, flush=True)
         groups = ([c for c in self.children.values() if c.name != 'record'],
                   [c for c in self.children.values() if c.name == 'record'])
