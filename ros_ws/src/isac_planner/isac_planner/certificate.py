@@ -19,6 +19,7 @@ Plain floats (isac_planner.subproblem explains why). Core code: no rclpy.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from dataclasses import dataclass
@@ -33,6 +34,12 @@ class Bound:
     best_bps: float
     boxes: int  # boxes bounded
     certified: bool  # upper_bps - best_bps <= tolerance_bps
+
+
+def rate_slope(h2: float, gamma: float, s: float) -> float:
+    """dR/ds of R(s) = log(1 + gamma / (H^2 + s)), per nat (R falls with s); ``h2`` is H^2."""
+    a = h2 + s
+    return -gamma / (a * (a + gamma))
 
 
 class GlobalBound:
@@ -55,11 +62,7 @@ class GlobalBound:
     def gradient(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float],
                  alpha: float) -> tuple[float, float]:
         """The gradient of (17) in q at (x, y), in bit/s per metre."""
-        h2 = self._h2
-
-        def slope(gamma: float, s: float) -> float:  # dR/ds per nat, as in bound()
-            a = h2 + s
-            return -gamma / (a * (a + gamma))
+        slope = functools.partial(rate_slope, self._h2)
         dbx, dby, dex, dey = x - bob[0], y - bob[1], x - eve[0], y - eve[1]
         k_bob = 2.0 * self._coef * alpha * slope(self._gamma_bob, dbx * dbx + dby * dby)
         k_eve = -2.0 * self._coef * (1.0 - alpha) * slope(self._gamma_eve, dex * dex + dey * dey)
@@ -82,10 +85,7 @@ class GlobalBound:
         h2, coef, g_bob, g_eve = self._h2, self._coef, self._gamma_bob, self._gamma_eve
         w_bob, w_eve = coef * alpha, coef * (1.0 - alpha)
 
-        def slope(gamma: float, s: float) -> float:
-            """dR/ds of R(s) = log(1 + gamma / (H^2 + s)), per nat (R falls with s)."""
-            a = h2 + s
-            return -gamma / (a * (a + gamma))
+        slope = functools.partial(rate_slope, h2)
 
         def curvature(gamma: float, s: float) -> float:
             """d2R/ds2 (> 0, falling with s)."""
