@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from nav_msgs.msg import Odometry, Path
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2, PointField, Range
 
 from isac_planner.planner_node import PlannerNode
@@ -138,6 +139,16 @@ def finite_outputs(received: dict) -> list[str]:
     return bad
 
 
+# Callbacks of subscriptions taken raw (the node reads the fields it needs from the bytes): they get
+# the serialized message, whole, cut short or replaced by arbitrary bytes.
+RAW_CALLBACKS = {'on_pose', 'on_predicted'}
+
+
+def damaged(data: bytes):
+    return st.one_of(st.just(data), st.integers(0, max(len(data) - 1, 0)).map(lambda cut: data[:cut]),
+                     st.binary(max_size=96))
+
+
 TRACKER_MODES = {'doppler': [Parameter('measurement', value='range_doppler')],
                  'pda': [Parameter('measurement', value='range_doppler'), Parameter('association', value='pda')],
                  'eve': [Parameter('measurement', value='range_doppler'), Parameter('eve_source', value='tracked'),
@@ -199,6 +210,8 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
                     if method == 'on_feedback':
                         slot -= slot % 10  # feedback belongs to a period's first slot
                     header.stamp = Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000)
+                if method in RAW_CALLBACKS:
+                    msg = data.draw(damaged(serialize_message(msg)))
                 getattr(node, method)(msg)
 
         feed()

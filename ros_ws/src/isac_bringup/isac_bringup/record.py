@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 import rclpy
 from rclpy.node import Node
@@ -68,7 +69,10 @@ class Recorder(Node):
             self.awaiting_history.discard(topic)
             if not self.awaiting_history:
                 self.get_logger().info(HISTORY_TEXT)
-        self.writer.write(topic, data, self.get_clock().now().nanoseconds)
+        # The receive time on the node's clock, as rosbag2 logs it. On wall time that clock is the
+        # system clock, read here without the Time object rclpy builds (about 15 us a message).
+        clock = self.get_clock()
+        self.writer.write(topic, data, clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns())
 
 
 def main(args=None) -> int:

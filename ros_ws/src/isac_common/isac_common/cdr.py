@@ -13,6 +13,7 @@ raised. No rclpy.
 
 from __future__ import annotations
 
+import math
 import struct
 
 _ENCAPSULATION = {b'\x00\x00': '>', b'\x00\x01': '<'}  # CDR_BE, CDR_LE
@@ -108,3 +109,172 @@ def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | N
     if nanosec >= 1_000_000_000:
         return None
     return sec, nanosec, statuses
+
+
+
+_POSITION_XY = {'>': struct.Struct('>2d'), '<': struct.Struct('<2d')}
+
+
+def pose_stamped_xy(data: bytes) -> tuple[int, int, float, float] | None:
+    """(stamp sec, stamp nanosec, x, y) of a serialized geometry_msgs/msg/PoseStamped, or None if
+    the bytes are no such message (too short for the whole pose, a bad frame_id length, a stamp's
+    nanoseconds of a second or more). Receiving a pose as Python objects cost each of the three
+    onboard nodes about 50 us a message more than these two numbers."""
+    try:
+        reader = _Reader(data)
+        sec, nanosec = reader.int32(), reader.uint32()
+        reader.skip_string()  # header.frame_id
+        reader._align(8)
+        if reader.pos + 7 * 8 > len(data):  # position and orientation, as rclpy would insist
+            return None
+        x, y = _POSITION_XY[reader.order].unpack_from(data, reader.pos)
+    except (ValueError, KeyError, IndexError, struct.error):
+        return None
+    if nanosec >= 1_000_000_000:
+        return None
+    return sec, nanosec, x, y
+
+
+# -- writing -----------------------------------------------------------------------------------
+#
+# The nodes publish their per-slot messages as the CDR bytes rclpy would make of them (Publisher
+# accepts bytes): building a message as Python objects and having rclpy convert it field by field
+# cost up to 0.25 ms a message on this machine, against tens of microseconds for the bytes, and a
+# slot publishes sixteen of them. Little-endian, as rmw_fastrtps writes on this hardware; padding
+# is zeros. Every encoder is tested byte for byte against rclpy's serialize_message.
+
+_LE_HEADER = b'\x00\x01\x00\x00'  # CDR_LE, no options
+_U32 = struct.Struct('<I')
+_TIME = struct.Struct('<iI')
+_POSE_IDENTITY = struct.Struct('<7d')  # position x, y, z; orientation x, y, z, w
+_COVARIANCE = struct.Struct('<36d')
+_ZERO_COVARIANCE = bytes(_COVARIANCE.size)
+_TWIST = struct.Struct('<6d')  # linear x, y, z; angular x, y, z
+_RANGE_FIELDS = struct.Struct('<5f')  # field_of_view, min_range, max_range, range, variance
+_FLOAT32_MAX = 3.4028234663852886e38
+_POINT_FIELD_TAIL = struct.Struct('<IB3xI')  # offset, datatype, padding, count (string before it)
+
+
+class Writer:
+    """Appends CDR primitives to a buffer, each aligned to its size from the end of the 4-byte
+    encapsulation header."""
+
+    __slots__ = ('buf',)
+
+    def __init__(self) -> None:
+        self.buf = bytearray(_LE_HEADER)
+
+    def align(self, size: int) -> None:
+        pad = -(len(self.buf) - 4) % size
+        if pad:
+            self.buf += bytes(pad)
+
+    def packed(self, alignment: int, packer: struct.Struct, *values) -> None:
+        self.align(alignment)
+        self.buf += packer.pack(*values)
+
+    def raw(self, alignment: int, data: bytes) -> None:
+        self.align(alignment)
+        self.buf += data
+
+    def uint32(self, value: int) -> None:
+        self.packed(4, _U32, value)
+
+    def string(self, text: str) -> None:
+        # A lone surrogate (text from outside, quoted in a diagnostic) becomes '?' rather than an
+        # exception in the middle of a slot.
+        data = text.encode('utf-8', errors='replace')
+        self.packed(4, _U32, len(data) + 1)
+        self.buf += data
+        self.buf += b'\x00'
+
+    def header(self, stamp_ns: int, frame_id: str) -> None:
+        self.packed(4, _TIME, *divmod(int(stamp_ns), 1_000_000_000))
+        self.string(frame_id)
+
+    def octets(self, data: bytes) -> None:
+        self.uint32(len(data))
+        self.buf += data
+
+    def done(self) -> bytes:
+        return bytes(self.buf)
+
+
+def clock_cdr(stamp_ns: int) -> bytes:
+    """rosgraph_msgs/msg/Clock."""
+    return _LE_HEADER + _TIME.pack(*divmod(int(stamp_ns), 1_000_000_000))
+
+
+def pose_stamped_cdr(stamp_ns: int, frame_id: str, x: float, y: float, z: float) -> bytes:
+    """geometry_msgs/msg/PoseStamped at (x, y, z) with the identity orientation."""
+    out = Writer()
+    out.header(stamp_ns, frame_id)
+    out.packed(8, _POSE_IDENTITY, x, y, z, 0.0, 0.0, 0.0, 1.0)
+    return out.done()
+
+
+def odometry_cdr(stamp_ns: int, frame_id: str, child_frame_id: str, position: tuple[float, float, float],
+                 linear: tuple[float, float, float], pose_covariance=None, twist_covariance=None) -> bytes:
+    """nav_msgs/msg/Odometry with the identity orientation and no angular velocity; a covariance is
+    36 floats (row-major 6x6) or None for zeros."""
+    out = Writer()
+    out.header(stamp_ns, frame_id)
+    out.string(child_frame_id)
+    out.packed(8, _POSE_IDENTITY, *position, 0.0, 0.0, 0.0, 1.0)
+    out.raw(8, _ZERO_COVARIANCE if pose_covariance is None else _COVARIANCE.pack(*pose_covariance))
+    out.packed(8, _TWIST, *linear, 0.0, 0.0, 0.0)
+    out.raw(8, _ZERO_COVARIANCE if twist_covariance is None else _COVARIANCE.pack(*twist_covariance))
+    return out.done()
+
+
+def range_cdr(stamp_ns: int, frame_id: str, radiation_type: int, field_of_view: float, min_range: float,
+              max_range: float, range_m: float, variance: float) -> bytes:
+    """sensor_msgs/msg/Range (float32 fields, rounded to nearest; beyond float32's range: +-inf, as
+    a C cast gives, where struct would raise)."""
+    floats = (field_of_view, min_range, max_range, range_m, variance)
+    try:
+        packed = _RANGE_FIELDS.pack(*floats)
+    except OverflowError:
+        packed = _RANGE_FIELDS.pack(*(math.copysign(math.inf, v) if abs(v) > _FLOAT32_MAX else v for v in floats))
+    out = Writer()
+    out.header(stamp_ns, frame_id)
+    out.buf += bytes((radiation_type,))
+    out.raw(4, packed)
+    return out.done()
+
+
+def point_cloud_cdr(stamp_ns: int, frame_id: str, fields: tuple[tuple[str, int, int], ...], point_step: int,
+                    width: int, data: bytes, is_dense: bool = True) -> bytes:
+    """sensor_msgs/msg/PointCloud2, one row of ``width`` points, little-endian; ``fields`` are
+    (name, datatype, offset), each of count 1."""
+    out = Writer()
+    out.header(stamp_ns, frame_id)
+    out.packed(4, _U32, 1)
+    out.uint32(width)
+    out.uint32(len(fields))
+    for name, datatype, offset in fields:
+        out.string(name)
+        out.packed(4, _POINT_FIELD_TAIL, offset, datatype, 1)
+    out.buf += b'\x00'  # is_bigendian
+    out.uint32(point_step)
+    out.uint32(point_step * width)
+    out.octets(data)
+    out.buf += b'\x01' if is_dense else b'\x00'
+    return out.done()
+
+
+def diagnostic_array_cdr(stamp_ns: int, level: int, name: str, message: str, hardware_id: str,
+                         values: list[tuple[str, str]]) -> bytes:
+    """diagnostic_msgs/msg/DiagnosticArray with one status (header frame_id empty)."""
+    out = Writer()
+    out.header(stamp_ns, '')
+    out.uint32(1)
+    out.buf += bytes((level,))
+    out.string(name)
+    out.string(message)
+    out.string(hardware_id)
+    out.uint32(len(values))
+    for key, value in values:
+        out.string(key)
+        out.string(value)
+    return out.done()

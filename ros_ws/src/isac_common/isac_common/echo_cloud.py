@@ -4,29 +4,30 @@
 from __future__ import annotations
 
 import numpy as np
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
+
+from .cdr import point_cloud_cdr
 
 ECHO_DTYPE = np.dtype([('delay', '<f8'), ('doppler', '<f8'), ('snr', '<f4')])
 _FIELDS = (('delay', PointField.FLOAT64, 0), ('doppler', PointField.FLOAT64, 8), ('snr', PointField.FLOAT32, 16))
+_FIELDS_CDR = tuple((name, int(datatype), offset) for name, datatype, offset in _FIELDS)
 
 
 class MalformedCloud(ValueError):
     """An echo cloud that does not follow the topic contract; the message says how."""
 
 
-def echo_cloud(delay_s, doppler_hz, snr_db, header) -> PointCloud2:
+def echo_cloud_cdr(delay_s, doppler_hz, snr_db, stamp_ns: int, frame_id: str) -> bytes:
+    """The cloud of these echoes as the CDR bytes a publisher takes (the per-slot form)."""
     rows = np.zeros(len(delay_s), dtype=ECHO_DTYPE)
     rows['delay'], rows['doppler'], rows['snr'] = delay_s, doppler_hz, snr_db
-    msg = PointCloud2()
-    msg.header = header
-    msg.height, msg.width = 1, len(rows)
-    msg.fields = [PointField(name=n, offset=o, datatype=t, count=1) for n, t, o in _FIELDS]
-    msg.is_bigendian = False
-    msg.point_step = ECHO_DTYPE.itemsize
-    msg.row_step = msg.point_step * msg.width
-    msg.data = rows.tobytes()
-    msg.is_dense = True
-    return msg
+    return point_cloud_cdr(stamp_ns, frame_id, _FIELDS_CDR, ECHO_DTYPE.itemsize, len(rows), rows.tobytes())
+
+
+def echo_cloud(delay_s, doppler_hz, snr_db, header) -> PointCloud2:
+    stamp_ns = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+    return deserialize_message(echo_cloud_cdr(delay_s, doppler_hz, snr_db, stamp_ns, header.frame_id), PointCloud2)
 
 
 # More echoes than any scenario makes (clutter is at most 1000 a slot): a cloud beyond this is refused

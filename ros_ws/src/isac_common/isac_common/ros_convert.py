@@ -6,14 +6,17 @@ from typing import Iterable
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
 
-from . import model
+from . import cdr, model
 from .slots import slot_of, stamp_ns_of
 
 WORLD_FRAME = 'map'
+UAV_FRAME = 'uav'  # the UAV's body frame: what its radar's messages are in
+HARDWARE_ID = 'isac-uav'  # every node's DiagnosticStatus.hardware_id
 
 
 def time_msg(stamp_ns: int) -> Time:
@@ -36,14 +39,15 @@ def pose_xy(msg: PoseStamped) -> np.ndarray:
     return np.array([msg.pose.position.x, msg.pose.position.y], dtype=float)
 
 
-def pose_msg(xy: Iterable[float], z: float, slot: int, slot_s: float, frame: str = WORLD_FRAME) -> PoseStamped:
+def pose_cdr(xy: Iterable[float], z: float, slot: int, slot_s: float, frame: str = WORLD_FRAME) -> bytes:
+    """A PoseStamped of slot ``slot`` at (x, y, z), as the CDR bytes a publisher takes (the per-slot
+    form: see :mod:`isac_common.cdr`)."""
     x, y = (float(v) for v in xy)
-    msg = PoseStamped()
-    msg.header.stamp = slot_stamp(slot, slot_s)
-    msg.header.frame_id = frame
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = x, y, float(z)
-    msg.pose.orientation.w = 1.0
-    return msg
+    return cdr.pose_stamped_cdr(stamp_ns_of(slot, slot_s), frame, x, y, float(z))
+
+
+def pose_msg(xy: Iterable[float], z: float, slot: int, slot_s: float, frame: str = WORLD_FRAME) -> PoseStamped:
+    return deserialize_message(pose_cdr(xy, z, slot, slot_s, frame), PoseStamped)
 
 
 # Odometry covariances are 6x6 row-major over (x, y, z, rot x, rot y, rot z); the tracker's state
@@ -53,22 +57,24 @@ _STATE_POS = list(model.POSITION_INDICES)
 _STATE_VEL = list(model.VELOCITY_INDICES)
 
 
-def odometry_msg(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_frame: str = 'bob') -> Odometry:
-    """An Odometry of a ground target; ``cov`` is 4x4 over [x, v_x, y, v_y], or None for none."""
-    msg = Odometry()
-    msg.header.stamp = slot_stamp(slot, slot_s)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = child_frame
-    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in position_xy)
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in velocity_xy)
+def odometry_cdr(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_frame: str = 'bob') -> bytes:
+    """An Odometry of a ground target as CDR bytes; ``cov`` is 4x4 over [x, v_x, y, v_y], or None
+    for none."""
+    pose_cov = twist_cov = None
     if cov is not None:
         cov = np.asarray(cov, dtype=float)
         pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
         pose_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = cov[np.ix_(_STATE_POS, _STATE_POS)]
         twist_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = cov[np.ix_(_STATE_VEL, _STATE_VEL)]
-        msg.pose.covariance, msg.twist.covariance = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
-    return msg
+        pose_cov, twist_cov = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
+    x, y = (float(v) for v in position_xy)
+    v_x, v_y = (float(v) for v in velocity_xy)
+    return cdr.odometry_cdr(stamp_ns_of(slot, slot_s), WORLD_FRAME, child_frame, (x, y, 0.0), (v_x, v_y, 0.0),
+                            pose_cov, twist_cov)
+
+
+def odometry_msg(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_frame: str = 'bob') -> Odometry:
+    return deserialize_message(odometry_cdr(position_xy, velocity_xy, cov, slot, slot_s, child_frame), Odometry)
 
 
 def odometry_state(msg: Odometry) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -84,13 +90,13 @@ def odometry_state(msg: Odometry) -> tuple[np.ndarray, np.ndarray, np.ndarray | 
             np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y]), cov)
 
 
+def diagnostics_cdr(node_name: str, slot: int, slot_s: float, values: dict, level: bytes = DiagnosticStatus.OK,
+                    message: str = '') -> bytes:
+    """A DiagnosticArray of one status (figures as text, floats to 9 digits) as CDR bytes."""
+    pairs = [(str(k), f'{v:.9g}' if isinstance(v, float) else str(v)) for k, v in values.items()]
+    return cdr.diagnostic_array_cdr(stamp_ns_of(slot, slot_s), level[0], node_name, message, HARDWARE_ID, pairs)
+
+
 def diagnostics_msg(node_name: str, slot: int, slot_s: float, values: dict, level: bytes = DiagnosticStatus.OK,
                     message: str = '') -> DiagnosticArray:
-    status = DiagnosticStatus(level=level, name=node_name,
-                              message=message, hardware_id='isac-uav')
-    status.values = [KeyValue(key=str(k), value=f'{v:.9g}' if isinstance(v, float) else str(v))
-                     for k, v in values.items()]
-    out = DiagnosticArray()
-    out.header.stamp = slot_stamp(slot, slot_s)
-    out.status = [status]
-    return out
+    return deserialize_message(diagnostics_cdr(node_name, slot, slot_s, values, level, message), DiagnosticArray)

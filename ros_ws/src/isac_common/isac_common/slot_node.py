@@ -14,10 +14,12 @@ import math
 import time
 from typing import Any
 
+import numpy as np
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rosgraph_msgs.msg import Clock
 
 from . import topics
+from .cdr import pose_stamped_xy
 from .fast_log import log_warning
 from .params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
@@ -80,7 +82,7 @@ class SlotNode(LifecycleNode):
         self._first_arrival: float | None = None
         self._arrived_at: dict[str, float] = {}
         self.bad_input: dict[str, int] = {c: 0 for c in self.counter_names + [
-            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow']}
+            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_pose']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._matched_at_clock: int | None = None
         self._warned_at: dict[str, float] = {}  # counter -> when its warning was last logged
@@ -173,11 +175,22 @@ class SlotNode(LifecycleNode):
 
     # -- endpoints ---------------------------------------------------------------------------------
 
-    def subscribe(self, topic: topics.Topic, callback):
-        """An input subscription: the node is synchronised once every input has had a publisher."""
-        sub = subscription(self, topic, callback)
+    def subscribe(self, topic: topics.Topic, callback, raw: bool = False):
+        """An input subscription: the node is synchronised once every input has had a publisher.
+        ``raw``: the callback gets the serialized bytes."""
+        sub = subscription(self, topic, callback, raw=raw)
         self._inputs.append(sub)
         return sub
+
+    def read_pose(self, data: bytes, topic: topics.Topic) -> tuple[int, np.ndarray] | None:
+        """(slot of the stamp, x-y) of a PoseStamped taken raw (:func:`isac_common.cdr.pose_stamped_xy`),
+        or None, counted as ``malformed_pose``, when the bytes are no PoseStamped."""
+        parsed = pose_stamped_xy(data)
+        if parsed is None:
+            self._warn('malformed_pose', f'{topic.name}: {len(data)} bytes that are no geometry_msgs/PoseStamped')
+            return None
+        sec, nanosec, x, y = parsed
+        return slot_of(sec + nanosec * 1e-9, self.slot_s), np.array([x, y])
 
     def publisher(self, topic: topics.Topic):
         """A lifecycle publisher: it sends only while the node is active."""

@@ -13,13 +13,12 @@ import threading
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 
 from isac_common.model import link_rates_bps
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, PlannerParams, SystemParams
 from isac_common import topics
-from isac_common.ros_convert import diagnostics_msg, odometry_state, pose_msg, pose_xy, slot_of_header, stamp_s
+from isac_common.ros_convert import diagnostics_cdr, odometry_state, pose_cdr, slot_of_header, stamp_s
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
@@ -56,8 +55,9 @@ class PlannerNode(SlotNode):
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
 
     def subscribe_inputs(self) -> None:
-        self.subscribe(topics.BOB_PREDICTED, self.on_predicted)
-        self.subscribe(topics.UAV_POSE, self.on_pose)
+        # Poses raw: their x-y read straight from the bytes (SlotNode.read_pose).
+        self.subscribe(topics.BOB_PREDICTED, self.on_predicted, raw=True)
+        self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)
         self.subscribe(topics.EVE_PATH, self.on_eve_path)
         self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state)
         self.subscribe(topics.EVE_PREDICTED, self.on_eve_predicted)
@@ -149,12 +149,13 @@ class PlannerNode(SlotNode):
             return
         self.eve_path = path
 
-    def on_predicted(self, msg: PoseStamped) -> None:
-        self._put(slot_of_header(msg.header, self.system.slot_s), 'predicted', pose_xy(msg))
+    def on_predicted(self, data: bytes) -> None:
+        if (pose := self.read_pose(data, topics.BOB_PREDICTED)) is not None:
+            self._put(pose[0], 'predicted', pose[1])
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        # q[n] serves the plan of slot n + 1.
-        self._put(slot_of_header(msg.header, self.system.slot_s) + 1, 'pose', pose_xy(msg))
+    def on_pose(self, data: bytes) -> None:
+        if (pose := self.read_pose(data, topics.UAV_POSE)) is not None:
+            self._put(pose[0] + 1, 'pose', pose[1])  # q[n] serves the plan of slot n + 1
 
     def process(self, slot: int, inputs: dict) -> None:
         sys_ = self.system
@@ -231,10 +232,10 @@ class PlannerNode(SlotNode):
         if not (np.all(np.isfinite(waypoint)) and is_feasible(waypoint, hold, sys_.step_m, sys_.area_x_m,
                                                                sys_.area_y_m)):
             waypoint, reason = hold, 'planned point failed the final check: holding'
-        self.pub_waypoint.publish(pose_msg(waypoint, sys_.altitude_m, slot, sys_.slot_s))
+        self.pub_waypoint.publish(pose_cdr(waypoint, sys_.altitude_m, slot, sys_.slot_s))
         figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.inbox_figures())
         level = DiagnosticStatus.ERROR if failsafe else DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
-        self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, sys_.slot_s, figures, level, reason))
+        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, sys_.slot_s, figures, level, reason))
 
 
 def main(args=None) -> int:

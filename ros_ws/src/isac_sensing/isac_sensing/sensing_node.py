@@ -7,14 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2, Range
 
-from isac_common.echo_cloud import MalformedCloud, echo_cloud, has_doppler, read_echoes
+from isac_common.cdr import range_cdr
+from isac_common.echo_cloud import MalformedCloud, echo_cloud_cdr, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_common import topics
-from isac_common.ros_convert import diagnostics_msg, pose_xy, slot_of_header, slot_stamp
+from isac_common.ros_convert import UAV_FRAME, diagnostics_cdr, slot_of_header
 from isac_common.ros_params import declare_params, run_node
+from isac_common.slots import stamp_ns_of
 from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
 from isac_common.slot_node import SlotNode
 
@@ -34,8 +35,9 @@ class SensingNode(SlotNode):
 
     def subscribe_inputs(self) -> None:
         self.subscribe(topics.ECHOES, self.on_echoes)
-        self.subscribe(topics.UAV_POSE, self.on_pose)
-        self.subscribe(topics.BOB_PREDICTED, self.on_predicted)
+        # Poses raw: their x-y read straight from the bytes (SlotNode.read_pose).
+        self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)
+        self.subscribe(topics.BOB_PREDICTED, self.on_predicted, raw=True)
 
     def _required(self, slot: int) -> set[str]:
         # Slot 0 has no prediction; neither has a slot after the tracker has been silent for more
@@ -60,11 +62,13 @@ class SensingNode(SlotNode):
                                                'goes on with a NaN Doppler (range-only tracking is unaffected)')
         self._put(slot, 'echoes', echoes)
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        self._put(slot_of_header(msg.header, self.system.slot_s), 'pose', pose_xy(msg))
+    def on_pose(self, data: bytes) -> None:
+        if (pose := self.read_pose(data, topics.UAV_POSE)) is not None:
+            self._put(pose[0], 'pose', pose[1])
 
-    def on_predicted(self, msg: PoseStamped) -> None:
-        self._put(slot_of_header(msg.header, self.system.slot_s), 'predicted', pose_xy(msg))
+    def on_predicted(self, data: bytes) -> None:
+        if (pose := self.read_pose(data, topics.BOB_PREDICTED)) is not None:
+            self._put(pose[0], 'predicted', pose[1])
 
     def process(self, slot: int, inputs: dict) -> None:
         echoes, uav_xy = inputs.get('echoes'), inputs.get('pose')
@@ -85,21 +89,17 @@ class SensingNode(SlotNode):
         if pick.index is None:
             reason = reason or pick.reason
             self._warn('no_bob_echo', f'slot {slot}: {reason}; publishing "no detection" (+inf, REP 117)')
-        msg = Range()
-        msg.header.stamp = slot_stamp(slot, self.system.slot_s)
-        msg.header.frame_id = 'uav'
-        msg.radiation_type = Range.INFRARED  # neither type fits a radar; the field is informational
-        msg.field_of_view = 3.14159
-        msg.min_range = float(self.system.altitude_m)
-        msg.max_range = float(self.system.max_range_m)
-        msg.range = pick.range_m
-        msg.variance = wire_range(self.params.sigma_range_m ** 2)
-        self.pub_range.publish(msg)
+        stamp_ns = stamp_ns_of(slot, self.system.slot_s)
+        # Published as CDR bytes (isac_common.cdr): rclpy's conversion of message objects cost more
+        # than the rest of the slot. Range.INFRARED: neither radiation type fits a radar; informational.
+        self.pub_range.publish(range_cdr(stamp_ns, UAV_FRAME, Range.INFRARED, 3.14159, float(self.system.altitude_m),
+                                         float(self.system.max_range_m), pick.range_m,
+                                         wire_range(self.params.sigma_range_m ** 2)))
         chosen = list(pick.in_gate)
-        self.pub_echo.publish(echo_cloud(delays[chosen], dopplers[chosen], snrs[chosen], msg.header))
+        self.pub_echo.publish(echo_cloud_cdr(delays[chosen], dopplers[chosen], snrs[chosen], stamp_ns, UAV_FRAME))
         others = pick.others(len(delays))
-        self.pub_others.publish(echo_cloud(delays[others], dopplers[others], snrs[others], msg.header))
-        self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s,
+        self.pub_others.publish(echo_cloud_cdr(delays[others], dopplers[others], snrs[others], stamp_ns, UAV_FRAME))
+        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, self.system.slot_s,
                                               {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
                                                **self.bad_input, **self.inbox_figures()},
                                               DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason))

@@ -19,16 +19,15 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 
 from isac_common import model, topics
-from isac_common.echo_cloud import echo_cloud
+from isac_common.echo_cloud import echo_cloud_cdr
 from isac_common.qos import publisher, subscription
-from isac_common.ros_convert import (WORLD_FRAME, diagnostics_msg, odometry_msg, pose_msg, pose_xy, slot_of_header,
-                                      slot_stamp)
+from isac_common.ros_convert import (UAV_FRAME, WORLD_FRAME, diagnostics_cdr, odometry_cdr, pose_cdr, pose_msg, pose_xy,
+                                      slot_of_header, slot_stamp)
 from isac_common.ros_params import declare_params, run_node
-from isac_common.cdr import diagnostic_levels
-from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
+from isac_common.cdr import clock_cdr, diagnostic_levels
+from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
 
 from .world import SimNodeParams, World, load_scenario
 
@@ -221,27 +220,27 @@ class SimNode(Node):
     def publish_slot(self) -> None:
         obs = self.world.observe()
         n, sys_ = obs.slot, self.scenario.system
-        stamp = slot_stamp(n, self.dt)
-        self.pub_clock.publish(Clock(clock=stamp))
-        header = pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt).header
-        header.frame_id = 'uav'
+        # Every per-slot message goes out as its CDR bytes (isac_common.cdr): rclpy's conversion of
+        # the Python objects cost more than the rest of the slot.
+        self.pub_clock.publish(clock_cdr(stamp_ns_of(n, self.dt)))
         if obs.feedback is not None:
             fb = obs.feedback
-            self.pub_feedback.publish(odometry_msg(fb.position_xy, fb.velocity_xy, fb.cov, n, self.dt))
-        self.pub_echoes.publish(echo_cloud(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, header))
+            self.pub_feedback.publish(odometry_cdr(fb.position_xy, fb.velocity_xy, fb.cov, n, self.dt))
+        self.pub_echoes.publish(echo_cloud_cdr(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db,
+                                               stamp_ns_of(n, self.dt), UAV_FRAME))
         # The onboard loop's inputs first, then what only the recorder reads: a slot's chain starts
         # as soon as sensing has its echoes and pose.
-        self.pub_pose.publish(pose_msg(obs.uav_xy, sys_.altitude_m, n, self.dt))
+        self.pub_pose.publish(pose_cdr(obs.uav_xy, sys_.altitude_m, n, self.dt))
         self.slot_published_at = time.monotonic()
-        self.pub_truth.publish(odometry_msg(model.state_position_xy(obs.bob_state),
+        self.pub_truth.publish(odometry_cdr(model.state_position_xy(obs.bob_state),
                                             model.state_velocity_xy(obs.bob_state), None, n, self.dt))
         # Eve where the world has her: what the summary computes her leakage from (never from
         # /isac/eve/path, which anyone on the domain could publish to).
-        self.pub_truth_eve.publish(odometry_msg(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt,
+        self.pub_truth_eve.publish(odometry_cdr(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt,
                                                 child_frame='eve'))
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
-        self.pub_diag.publish(diagnostics_msg(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
+        self.pub_diag.publish(diagnostics_cdr(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
                                                                         'late_slots': self.late_slots,
                                                                         'malformed_diagnostics': self.malformed_diagnostics,
                                                                         'degraded_slots': self.degraded_slots},

@@ -14,7 +14,6 @@ import math
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2, Range
 
@@ -22,7 +21,7 @@ from isac_common.echo_cloud import MalformedCloud, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import topics
-from isac_common.ros_convert import diagnostics_msg, odometry_msg, odometry_state, pose_msg, pose_xy, slot_of_header
+from isac_common.ros_convert import diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, slot_of_header
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
@@ -58,7 +57,7 @@ class TrackerNode(SlotNode):
 
     def subscribe_inputs(self) -> None:
         self.subscribe(topics.BOB_RANGE, self.on_range)
-        self.subscribe(topics.UAV_POSE, self.on_pose)
+        self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)  # x-y read from the bytes (read_pose)
         self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
         self.subscribe(topics.BOB_ECHO, self.on_echo)
         self.subscribe(topics.OTHER_ECHOES, self.on_others)
@@ -113,9 +112,10 @@ class TrackerNode(SlotNode):
             echo = (float(candidates[0, 1]), candidates)
         self._put(slot, 'echo', echo)
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        xy = pose_xy(msg)
-        slot = slot_of_header(msg.header, self.system.slot_s)
+    def on_pose(self, data: bytes) -> None:
+        if (pose := self.read_pose(data, topics.UAV_POSE)) is None:
+            return
+        slot, xy = pose
         if not np.all(np.isfinite(xy)):
             self._warn('pose_not_finite', f'UAV pose for slot {slot} is not finite: {xy.tolist()}')
             xy = None  # the slot still completes, so it runs predict-only instead of stalling
@@ -144,9 +144,9 @@ class TrackerNode(SlotNode):
         """Eve's x[n+1|n] first (the planner waits for it), then x[n]."""
         frame = 'eve' if outcome.usable else 'eve_unusable'
         predicted, filtered = outcome.predicted, outcome.filtered
-        self.pub_eve_predicted.publish(odometry_msg(predicted.position_xy, predicted.velocity_xy, predicted.cov,
+        self.pub_eve_predicted.publish(odometry_cdr(predicted.position_xy, predicted.velocity_xy, predicted.cov,
                                                     slot + 1, self.system.slot_s, child_frame=frame))
-        self.pub_eve_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
+        self.pub_eve_state.publish(odometry_cdr(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
                                                 self.system.slot_s, child_frame=frame))
 
     def _step(self, slot: int, inputs: dict):
@@ -178,8 +178,8 @@ class TrackerNode(SlotNode):
     def _publish_prediction(self, slot: int, predicted) -> None:
         """x[slot+1 | slot]: its position for sensing and the planner, its state for the planner's
         forecast."""
-        self.pub_predicted.publish(pose_msg(predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
-        self.pub_predicted_state.publish(odometry_msg(predicted.position_xy, predicted.velocity_xy, predicted.cov,
+        self.pub_predicted.publish(pose_cdr(predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
+        self.pub_predicted_state.publish(odometry_cdr(predicted.position_xy, predicted.velocity_xy, predicted.cov,
                                                       slot + 1, self.system.slot_s))
 
     def process(self, slot: int, inputs: dict) -> None:
@@ -210,7 +210,7 @@ class TrackerNode(SlotNode):
             self._publish_eve(slot, eve)
         self._publish_prediction(slot, outcome.predicted)
         filtered = outcome.filtered
-        self.pub_state.publish(odometry_msg(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
+        self.pub_state.publish(odometry_cdr(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
                                             self.system.slot_s))
         figures = {'slot': slot, 'range_used': outcome.range_used, 'restarted': outcome.restarted,
                    'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
@@ -220,7 +220,7 @@ class TrackerNode(SlotNode):
         if eve is not None:
             figures.update(eve_usable=eve.usable, eve_echoes_used=eve.echoes_used, **self.eve.counters.as_dict())
         level, message = self._health(outcome)
-        self.pub_diag.publish(diagnostics_msg(self.diagnostics_key, slot, self.system.slot_s, figures, level, message))
+        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, self.system.slot_s, figures, level, message))
 
     def _health(self, outcome) -> tuple[bytes, str]:
         """OK on a range update or a feedback fix; WARN predict-only; ERROR once predict-only has
