@@ -152,6 +152,7 @@ _ZERO_COVARIANCE = bytes(_COVARIANCE.size)
 _TWIST = struct.Struct('<6d')  # linear x, y, z; angular x, y, z
 _RANGE_FIELDS = struct.Struct('<5f')  # field_of_view, min_range, max_range, range, variance
 _FLOAT32_MAX = 3.4028234663852886e38
+_PADDING = tuple(bytes(n) for n in range(4))
 _POINT_FIELD_TAIL = struct.Struct('<IB3xI')  # offset, datatype, padding, count (string before it)
 
 
@@ -274,7 +275,14 @@ def diagnostic_array_cdr(stamp_ns: int, level: int, name: str, message: str, har
     out.string(message)
     out.string(hardware_id)
     out.uint32(len(values))
-    for key, value in values:
-        out.string(key)
-        out.string(value)
+    # The key-value pairs, most of the message (some 30 a node a slot), in one loop without a call
+    # per string.
+    buf, pack = out.buf, _U32.pack
+    for pair in values:
+        for text in pair:
+            data = text.encode('utf-8', errors='replace')
+            buf += _PADDING[-(len(buf) - 4) % 4]
+            buf += pack(len(data) + 1)
+            buf += data
+            buf += b'\x00'
     return out.done()

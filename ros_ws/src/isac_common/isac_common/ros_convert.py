@@ -55,6 +55,10 @@ def pose_msg(xy: Iterable[float], z: float, slot: int, slot_s: float, frame: str
 _ODOM_XY = (0, 1)
 _STATE_POS = list(model.POSITION_INDICES)
 _STATE_VEL = list(model.VELOCITY_INDICES)
+# (index in the row-major 6x6, row and column in the 4x4 state covariance) of each cell an Odometry
+# carries: the position block in pose.covariance, the velocity block in twist.covariance.
+_POSE_CELLS = [(6 * i + j, _STATE_POS[a], _STATE_POS[b]) for a, i in enumerate(_ODOM_XY) for b, j in enumerate(_ODOM_XY)]
+_TWIST_CELLS = [(6 * i + j, _STATE_VEL[a], _STATE_VEL[b]) for a, i in enumerate(_ODOM_XY) for b, j in enumerate(_ODOM_XY)]
 
 
 def odometry_cdr(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_frame: str = 'bob') -> bytes:
@@ -62,11 +66,12 @@ def odometry_cdr(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_
     for none."""
     pose_cov = twist_cov = None
     if cov is not None:
-        cov = np.asarray(cov, dtype=float)
-        pose_cov, twist_cov = np.zeros((6, 6)), np.zeros((6, 6))
-        pose_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = cov[np.ix_(_STATE_POS, _STATE_POS)]
-        twist_cov[np.ix_(_ODOM_XY, _ODOM_XY)] = cov[np.ix_(_STATE_VEL, _STATE_VEL)]
-        pose_cov, twist_cov = pose_cov.ravel().tolist(), twist_cov.ravel().tolist()
+        state_cov = np.asarray(cov, dtype=float).tolist()
+        pose_cov, twist_cov = [0.0] * 36, [0.0] * 36
+        for flat, row, col in _POSE_CELLS:
+            pose_cov[flat] = state_cov[row][col]
+        for flat, row, col in _TWIST_CELLS:
+            twist_cov[flat] = state_cov[row][col]
     x, y = (float(v) for v in position_xy)
     v_x, v_y = (float(v) for v in velocity_xy)
     return cdr.odometry_cdr(stamp_ns_of(slot, slot_s), WORLD_FRAME, child_frame, (x, y, 0.0), (v_x, v_y, 0.0),
