@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField, Range
 
 from isac_common import cdr, model
-from isac_common.cdr import diagnostic_levels, pose_stamped_xy
+from isac_common.cdr import clock_stamp, diagnostic_levels, pose_stamped_xy, range_reading
 from isac_common.echo_cloud import ECHO_DTYPE, echo_cloud_cdr, read_echoes
 from isac_common.ros_convert import diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, pose_xy
 
@@ -202,3 +202,39 @@ def test_pose_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, n
 def test_pose_reader_refuses_or_reads_arbitrary_bytes_never_raises(data):
     got = pose_stamped_xy(data)
     assert got is None or (len(got) == 4 and 0 <= got[1] < 1_000_000_000)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999), TEXT, st.integers(0, 255),
+       st.floats(width=32), st.floats(width=32))
+def test_range_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, nanosec, frame, radiation, range_m,
+                                                                           variance):
+    msg = Range()
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nanosec, frame
+    msg.radiation_type, msg.min_range, msg.range, msg.variance = radiation, 1.5, range_m, variance
+    data = serialize_message(msg)
+    got = range_reading(data)
+    assert got[:2] == (sec, nanosec)
+    assert np.array_equal(got[2:], (range_m, variance), equal_nan=True)
+    for cut in range(len(data)):
+        assert range_reading(data[:cut]) is None, cut
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999))
+def test_clock_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, nanosec):
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = sec, nanosec
+    data = serialize_message(msg)
+    assert clock_stamp(data) == (sec, nanosec)
+    for cut in range(len(data)):
+        assert clock_stamp(data[:cut]) is None, cut
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=120))
+def test_range_and_clock_readers_refuse_or_read_arbitrary_bytes_never_raise(data):
+    got = range_reading(data)
+    assert got is None or (len(got) == 4 and 0 <= got[1] < 1_000_000_000)
+    stamp = clock_stamp(data)
+    assert stamp is None or 0 <= stamp[1] < 1_000_000_000

@@ -141,7 +141,7 @@ def finite_outputs(received: dict) -> list[str]:
 
 # Callbacks of subscriptions taken raw (the node reads the fields it needs from the bytes): they get
 # the serialized message, whole, cut short or replaced by arbitrary bytes.
-RAW_CALLBACKS = {'on_pose', 'on_predicted'}
+RAW_CALLBACKS = {'on_pose', 'on_predicted', 'on_range_bytes'}
 
 
 def damaged(data: bytes):
@@ -157,13 +157,13 @@ EVE_TRACKED = [Parameter('eve_source', value='tracked')]
 NODES = {
     'sensing': (SensingNode, {'on_echoes': clouds(), 'on_pose': poses(), 'on_predicted': poses()},
                 {'/isac/bob/range': Range}),
-    'tracker': (TrackerNode, {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
+    'tracker': (TrackerNode, {'on_range_bytes': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
                 {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
     # With the Doppler in its update, or PDA over Bob's candidate echoes, the tracker waits for
     # isac/bob/echo as well.
     **{f'tracker_{mode}': (lambda mode=mode, **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides']
                                                                       + TRACKER_MODES[mode])),
-                           {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds(),
+                           {'on_range_bytes': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds(),
                             'on_others': clouds()},
                            {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry,
                             '/isac/eve/predicted': Odometry, '/isac/eve/state': Odometry})
@@ -189,7 +189,7 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
         spin_until(executor, lambda: node.pub_diag.get_subscription_count() > 0)
         if sim_time:
             from rosgraph_msgs.msg import Clock
-            node.on_clock(Clock(clock=Time(sec=2, nanosec=0)))  # slot 20: the examples' slots are current
+            node.on_clock(serialize_message(Clock(clock=Time(sec=2, nanosec=0))))  # slot 20: the examples' slots are current
 
         example = {'base': 20}
 
@@ -201,7 +201,8 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
             example['base'] += 5
             if sim_time:
                 from rosgraph_msgs.msg import Clock
-                node.on_clock(Clock(clock=Time(sec=example['base'] // 10, nanosec=(example['base'] % 10) * 100_000_000)))
+                node.on_clock(serialize_message(Clock(clock=Time(sec=example['base'] // 10,
+                                                                   nanosec=(example['base'] % 10) * 100_000_000))))
             for method, data in calls:
                 msg = data.draw(callbacks[method])
                 header = getattr(msg, 'header', None)
@@ -295,3 +296,29 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     assert int(values['future_input']) >= 1000
     assert int(values['pending_slots']) <= 200 + 4 * 10  # history depth + 4 x max_future_slots
     assert int(values['updates']) >= 10  # the real ranges were used: the loop went on
+
+
+# The raw input subscriptions a mode leaves unread: what comes on them is dropped as bytes.
+UNREAD_IN_MODE = {'tracker': {'/isac/bob/echo', '/isac/echoes/others'},
+                  'planner': {'/isac/bob/predicted_state', '/isac/eve/predicted'},
+                  'planner_eve': {'/isac/bob/predicted_state'}}
+
+
+@pytest.mark.parametrize('name', ['sensing', 'tracker', 'tracker_eve', 'planner', 'planner_eve'])
+def test_every_raw_subscription_counts_bytes_that_are_no_message_and_never_raises(name):
+    """Through the subscriptions' own callbacks, as DDS delivers: the raw readers (poses, the range,
+    the clock) and the inputs a mode reads only when it uses them."""
+    factory = NODES[name][0]
+    with ros_context() as ctx:
+        node = factory(context=ctx, autostart=True, parameter_overrides=[Parameter('use_sim_time', value=True)])
+        raw = [sub for sub in node._inputs + [node._clock_sub] if sub.raw]
+        assert len(raw) >= 2
+        for sub in raw:
+            before = node.bad_input['malformed_input']
+            for data in (b'', b'\x00\x01\x00\x00', b'\x00\x01\x00\x00' + bytes(3)):  # none is a whole message
+                sub.callback(data)
+            unread = sub.topic_name in UNREAD_IN_MODE.get(name, set())
+            assert node.bad_input['malformed_input'] - before == (0 if unread else 3), sub.topic_name
+            for data in (bytes(range(40)), b'\xff' * 64, b'\x00\x00\x00\x00' + b'\x7f' * 60):
+                sub.callback(data)  # read or refused, never raised
+        node.destroy_node()

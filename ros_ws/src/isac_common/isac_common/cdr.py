@@ -135,6 +135,37 @@ def pose_stamped_xy(data: bytes) -> tuple[int, int, float, float] | None:
     return sec, nanosec, x, y
 
 
+
+_RANGE_VALUES = {'>': struct.Struct('>5f'), '<': struct.Struct('<5f')}
+_STAMP = {'>': struct.Struct('>iI'), '<': struct.Struct('<iI')}
+
+
+def clock_stamp(data: bytes) -> tuple[int, int] | None:
+    """(sec, nanosec) of a serialized rosgraph_msgs/msg/Clock, or None."""
+    if len(data) < 12 or bytes(data[0:2]) not in _ENCAPSULATION:
+        return None
+    sec, nanosec = _STAMP[_ENCAPSULATION[bytes(data[0:2])]].unpack_from(data, 4)
+    return None if nanosec >= 1_000_000_000 else (sec, nanosec)
+
+
+def range_reading(data: bytes) -> tuple[int, int, float, float] | None:
+    """(stamp sec, stamp nanosec, range, variance) of a serialized sensor_msgs/msg/Range, or None."""
+    try:
+        reader = _Reader(data)
+        sec, nanosec = reader.int32(), reader.uint32()
+        reader.skip_string()  # header.frame_id
+        reader.octet()  # radiation_type
+        reader._align(4)
+        if reader.pos + 20 > len(data):
+            return None
+        _, _, _, range_m, variance = _RANGE_VALUES[reader.order].unpack_from(data, reader.pos)
+    except (ValueError, KeyError, IndexError, struct.error):
+        return None
+    if nanosec >= 1_000_000_000:
+        return None
+    return sec, nanosec, range_m, variance
+
+
 # -- writing -----------------------------------------------------------------------------------
 #
 # The nodes publish their per-slot messages as the CDR bytes rclpy would make of them (Publisher

@@ -35,6 +35,20 @@ def slot_of_header(header, slot_s: float) -> int:
     return slot_of(stamp_s(header.stamp), slot_s)
 
 
+def slot_of_stamp(sec: int, nanosec: int, slot_s: float) -> int:
+    """The slot of a stamp read raw, by the same arithmetic as :func:`slot_of_header`."""
+    return slot_of(sec + nanosec * 1e-9, slot_s)
+
+
+def pose_slot_xy(data: bytes, slot_s: float) -> tuple[int, np.ndarray] | None:
+    """(slot of the stamp, x-y) of a PoseStamped's serialized bytes, or None if they are none."""
+    parsed = cdr.pose_stamped_xy(data)
+    if parsed is None:
+        return None
+    sec, nanosec, x, y = parsed
+    return slot_of_stamp(sec, nanosec, slot_s), np.array([x, y])
+
+
 def pose_xy(msg: PoseStamped) -> np.ndarray:
     return np.array([msg.pose.position.x, msg.pose.position.y], dtype=float)
 

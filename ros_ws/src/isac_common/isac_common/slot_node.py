@@ -16,13 +16,14 @@ from typing import Any
 
 import numpy as np
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rosgraph_msgs.msg import Clock
+from rclpy.serialization import deserialize_message
 
 from . import topics
-from .cdr import pose_stamped_xy
+from .cdr import clock_stamp
 from .fast_log import log_warning
 from .params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
+from .ros_convert import pose_slot_xy, slot_of_stamp
 from .ros_params import declare_params, on_dynamic_change
 from .slots import SlotInbox, slot_of
 
@@ -82,7 +83,7 @@ class SlotNode(LifecycleNode):
         self._first_arrival: float | None = None
         self._arrived_at: dict[str, float] = {}
         self.bad_input: dict[str, int] = {c: 0 for c in self.counter_names + [
-            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_pose']}
+            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._matched_at_clock: int | None = None
         self._warned_at: dict[str, float] = {}  # counter -> when its warning was last logged
@@ -105,7 +106,7 @@ class SlotNode(LifecycleNode):
         self.inbox = SlotInbox(self._required, lead=self.lead, follows_clock=self.follows_clock, window=window,
                                max_pending=SLOT_QOS.depth + 4 * window)
         if self.follows_clock:
-            self._clock_sub = subscription(self, topics.CLOCK, self.on_clock)
+            self._clock_sub = subscription(self, topics.CLOCK, self.on_clock, raw=True)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -175,22 +176,40 @@ class SlotNode(LifecycleNode):
 
     # -- endpoints ---------------------------------------------------------------------------------
 
-    def subscribe(self, topic: topics.Topic, callback, raw: bool = False):
+    def subscribe(self, topic: topics.Topic, callback, raw: bool = False, wanted=None):
         """An input subscription: the node is synchronised once every input has had a publisher.
-        ``raw``: the callback gets the serialized bytes."""
-        sub = subscription(self, topic, callback, raw=raw)
+
+        ``raw``: the callback gets the serialized bytes. ``wanted``: a test of whether the node's
+        mode uses the topic now; while it does not, a message is dropped as bytes, never turned into
+        Python objects (the subscription stays, so a mode changed at run time gets its input)."""
+        if wanted is not None:
+            def take(data: bytes) -> None:
+                if wanted() and (msg := self.read_message(data, topic)) is not None:
+                    callback(msg)
+            sub = subscription(self, topic, take, raw=True)
+        else:
+            sub = subscription(self, topic, callback, raw=raw)
         self._inputs.append(sub)
         return sub
 
+    def _malformed(self, data: bytes, topic: topics.Topic) -> None:
+        self._warn('malformed_input', f'{topic.name}: {len(data)} bytes that are no {topic.type_name}')
+
+    def read_message(self, data: bytes, topic: topics.Topic):
+        """A message of the topic's type from its bytes, or None, counted as ``malformed_input``."""
+        try:
+            return deserialize_message(data, topic.message_class())
+        except RuntimeError:  # rclpy's RMWError: the bytes are no such message
+            self._malformed(data, topic)
+            return None
+
     def read_pose(self, data: bytes, topic: topics.Topic) -> tuple[int, np.ndarray] | None:
         """(slot of the stamp, x-y) of a PoseStamped taken raw (:func:`isac_common.cdr.pose_stamped_xy`),
-        or None, counted as ``malformed_pose``, when the bytes are no PoseStamped."""
-        parsed = pose_stamped_xy(data)
-        if parsed is None:
-            self._warn('malformed_pose', f'{topic.name}: {len(data)} bytes that are no geometry_msgs/PoseStamped')
-            return None
-        sec, nanosec, x, y = parsed
-        return slot_of(sec + nanosec * 1e-9, self.slot_s), np.array([x, y])
+        or None, counted as ``malformed_input``, when the bytes are no PoseStamped."""
+        pose = pose_slot_xy(data, self.slot_s)
+        if pose is None:
+            self._malformed(data, topic)
+        return pose
 
     def publisher(self, topic: topics.Topic):
         """A lifecycle publisher: it sends only while the node is active."""
@@ -206,8 +225,13 @@ class SlotNode(LifecycleNode):
     def slot_s(self) -> float:
         return self.system.slot_s  # every subclass declares its SystemParams as self.system
 
-    def on_clock(self, msg: Clock) -> None:
-        slot = slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, self.slot_s)
+    def on_clock(self, data: bytes) -> None:
+        # Raw: the stamp is the message (isac_common.cdr.clock_stamp), read without rclpy's objects.
+        stamp = clock_stamp(data)
+        if stamp is None:
+            self._malformed(data, topics.CLOCK)
+            return
+        slot = slot_of_stamp(*stamp, self.slot_s)
         if not self.inbox.set_clock(slot):
             self._warn('future_input', f'/clock jumped to slot {slot} from {self.inbox.clock_slot}: ignored')
             return

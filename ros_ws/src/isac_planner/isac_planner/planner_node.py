@@ -59,8 +59,9 @@ class PlannerNode(SlotNode):
         self.subscribe(topics.BOB_PREDICTED, self.on_predicted, raw=True)
         self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)
         self.subscribe(topics.EVE_PATH, self.on_eve_path)
-        self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state)
-        self.subscribe(topics.EVE_PREDICTED, self.on_eve_predicted)
+        # Taken as objects only in a mode that uses them: the paper's planner reads neither.
+        self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state, wanted=lambda: needs_forecast(self.params))
+        self.subscribe(topics.EVE_PREDICTED, self.on_eve_predicted, wanted=lambda: self.planner_eve.tracked)
 
     def release(self) -> None:
         self.planner = self.greedy = None

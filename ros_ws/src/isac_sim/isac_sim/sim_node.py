@@ -16,15 +16,14 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
 
 from isac_common import model, topics
 from isac_common.echo_cloud import echo_cloud_cdr
 from isac_common.qos import publisher, subscription
-from isac_common.ros_convert import (UAV_FRAME, WORLD_FRAME, diagnostics_cdr, odometry_cdr, pose_cdr, pose_msg, pose_xy,
-                                      slot_of_header, slot_stamp)
+from isac_common.ros_convert import (UAV_FRAME, WORLD_FRAME, diagnostics_cdr, odometry_cdr, pose_cdr, pose_msg,
+                                      pose_slot_xy, slot_stamp)
 from isac_common.ros_params import declare_params, run_node
 from isac_common.cdr import clock_cdr, diagnostic_levels
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
@@ -69,9 +68,10 @@ class SimNode(Node):
         self.pub_feedback = publisher(self, topics.BOB_FEEDBACK)
         self.pub_eve = publisher(self, topics.EVE_PATH)
         self.pub_diag = publisher(self, topics.DIAGNOSTICS)
-        subscription(self, topics.WAYPOINT, self.on_waypoint)
+        subscription(self, topics.WAYPOINT, self.on_waypoint, raw=True)
         subscription(self, topics.DIAGNOSTICS, self.on_diagnostics, raw=True)
         self.malformed_diagnostics = 0  # raw /diagnostics messages that did not parse
+        self.malformed_waypoints = 0  # raw waypoints that are no PoseStamped
         # The onboard nodes of this UAV, as their statuses on the global /diagnostics name them.
         self.onboard_keys = {topics.node_key(self.get_namespace(), name): name for name in DIAGNOSTICS_LEAD}
         self.start_at = time.monotonic() + self.params.start_delay_s
@@ -182,9 +182,13 @@ class SimNode(Node):
             if name is not None and level != _ERROR_LEVEL and slot > self.reported.get(name, -1):
                 self.reported[name] = slot
 
-    def on_waypoint(self, msg: PoseStamped) -> None:
-        slot = slot_of_header(msg.header, self.dt)
-        xy = pose_xy(msg)
+    def on_waypoint(self, data: bytes) -> None:
+        # Raw: the stamp and x-y read from the bytes (isac_common.cdr), not rclpy's objects.
+        waypoint = pose_slot_xy(data, self.dt)
+        if waypoint is None:
+            self.malformed_waypoints += 1
+            return
+        slot, xy = waypoint
         if slot <= self.world.slot:
             return  # late for its slot: real time moved on (counted there)
         self.waypoints[slot] = xy
@@ -243,6 +247,7 @@ class SimNode(Node):
         self.pub_diag.publish(diagnostics_cdr(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
                                                                         'late_slots': self.late_slots,
                                                                         'malformed_diagnostics': self.malformed_diagnostics,
+                                                                        'malformed_waypoints': self.malformed_waypoints,
                                                                         'degraded_slots': self.degraded_slots},
                                               DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
                                               self.degraded_reason or ''))

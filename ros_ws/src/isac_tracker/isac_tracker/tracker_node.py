@@ -15,13 +15,15 @@ import math
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import PointCloud2, Range
+from sensor_msgs.msg import PointCloud2
 
+from isac_common.cdr import range_reading
 from isac_common.echo_cloud import MalformedCloud, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import topics
-from isac_common.ros_convert import diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, slot_of_header
+from isac_common.ros_convert import (diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, slot_of_header,
+                                     slot_of_stamp)
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
@@ -56,11 +58,13 @@ class TrackerNode(SlotNode):
         self.slots_without_range = 0  # predict-only slots in a row: the radar's health
 
     def subscribe_inputs(self) -> None:
-        self.subscribe(topics.BOB_RANGE, self.on_range)
-        self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)  # x-y read from the bytes (read_pose)
+        # The range and the pose raw: the few numbers used are read from the bytes (isac_common.cdr).
+        self.subscribe(topics.BOB_RANGE, self.on_range_bytes, raw=True)
+        self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)
         self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
-        self.subscribe(topics.BOB_ECHO, self.on_echo)
-        self.subscribe(topics.OTHER_ECHOES, self.on_others)
+        # Taken as objects only in a mode that uses them: the paper's filter reads neither.
+        self.subscribe(topics.BOB_ECHO, self.on_echo, wanted=lambda: self.tracker.uses_doppler or self.tracker.uses_pda)
+        self.subscribe(topics.OTHER_ECHOES, self.on_others, wanted=lambda: self.eve is not None)
 
     def release(self) -> None:
         self.tracker = self.eve = None
@@ -89,9 +93,14 @@ class TrackerNode(SlotNode):
             self._warn('others_malformed', f'slot {slot}: the echoes not taken as Bob\'s: {exc}')
         self._put(slot, 'others', echoes)
 
-    def on_range(self, msg: Range) -> None:
-        variance = msg.variance if math.isfinite(msg.variance) and msg.variance > 0 else None
-        self._put(slot_of_header(msg.header, self.system.slot_s), 'range', (float(msg.range), variance))
+    def on_range_bytes(self, data: bytes) -> None:
+        reading = range_reading(data)
+        if reading is None:
+            self._malformed(data, topics.BOB_RANGE)
+            return
+        sec, nanosec, range_m, variance = reading
+        usable_variance = variance if math.isfinite(variance) and variance > 0 else None
+        self._put(slot_of_stamp(sec, nanosec, self.system.slot_s), 'range', (range_m, usable_variance))
 
     def on_echo(self, msg: PointCloud2) -> None:
         """Bob's candidate echoes, nearest first: row 0's Doppler as his range rate, every row as a
