@@ -1,7 +1,10 @@
 """Whole-graph benchmark, every node its own process (the `run` entry point): lockstep slots per
-second, and in real-time mode the latency from echoes published to waypoint received.
+second, the CPU time a slot costs each process, and in real-time mode the latency from echoes
+published to waypoint received.
 
-Both are read off the recorder's receive times in the bag, one clock for every topic."""
+Slot times are read off the recorder's receive times in the bag, one clock for every topic. CPU
+times are sampled from /proc (utime + stime of each of run's child processes) every 0.25 s during
+the lockstep run, and taken between the samples nearest slot 10 % and slot 90 % of the run."""
 
 from __future__ import annotations
 
@@ -10,19 +13,60 @@ import pathlib
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 
 from bench.common import Row, print_table
 
 
-def _run(out: pathlib.Path, slots: int, realtime: bool) -> pathlib.Path:
+CPU_SAMPLE_S = 0.25
+_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
+
+
+def _children_cpu_s(parent: int) -> dict[str, float]:
+    """CPU seconds so far of each child process of ``parent``, by its program's name."""
+    out = {}
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = pathlib.Path(f'/proc/{entry}/stat').read_text()
+            argv = pathlib.Path(f'/proc/{entry}/cmdline').read_bytes().split(b'\0')
+        except OSError:
+            continue  # ended meanwhile
+        fields = stat[stat.rindex(')') + 2:].split()  # after the command name, which may hold spaces
+        # The node's program: the first argument after the interpreter that is no option.
+        program = next((a for a in argv[1:] if a and not a.startswith(b'-')), argv[0])
+        if int(fields[1]) == parent:
+            out[pathlib.Path(program.decode(errors='replace')).name] = (int(fields[11]) + int(fields[12])) / _TICKS_PER_S
+    return out
+
+
+def _run(out: pathlib.Path, slots: int, realtime: bool) -> tuple[pathlib.Path, list]:
     cmd = [sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(slots)]
     if realtime:
         cmd.append('--realtime')
-    subprocess.run(cmd, check=True, env=dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '88')),
-                   stdout=subprocess.DEVNULL)
-    return out / 'latest' / 'bag'
+    proc = subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '88')),
+                            stdout=subprocess.DEVNULL)
+    samples = []  # (wall ns, {process: CPU s})
+    while proc.poll() is None:
+        samples.append((time.time_ns(), _children_cpu_s(proc.pid)))
+        time.sleep(CPU_SAMPLE_S)
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, cmd)
+    return out / 'latest' / 'bag', samples
+
+
+def _cpu_per_slot(samples: list, slot_times_ns: np.ndarray) -> tuple[dict[str, float], int]:
+    """CPU ms a slot of each process between the samples nearest 10 % and 90 % of the slots."""
+    lo, hi = slot_times_ns[len(slot_times_ns) // 10], slot_times_ns[len(slot_times_ns) * 9 // 10]
+    inside = [s for s in samples if lo <= s[0] <= hi]
+    if len(inside) < 2:
+        return {}, 0
+    (t0, first), (t1, last) = inside[0], inside[-1]
+    slots = int(np.searchsorted(slot_times_ns, t1) - np.searchsorted(slot_times_ns, t0))
+    return {name: (last[name] - first[name]) * 1e3 / slots for name in last if name in first}, slots
 
 
 def _by_slot(bag, topic, dt):
@@ -38,16 +82,17 @@ def _by_slot(bag, topic, dt):
 def run(slots: int = 500) -> None:
     dt = 0.1
     with tempfile.TemporaryDirectory() as tmp:
-        bag = _run(pathlib.Path(tmp) / 'lockstep', slots, realtime=False)
+        bag, samples = _run(pathlib.Path(tmp) / 'lockstep', slots, realtime=False)
         clock = _by_slot(bag, '/clock', dt)
         ordered = np.array([clock[n] for n in sorted(clock)], dtype=float) * 1e-9
+        cpu_ms, cpu_slots = _cpu_per_slot(samples, np.array([clock[n] for n in sorted(clock)]))
         # Slot 0 -> 1 also waits for the last DDS endpoint matches of start-up (now and then ~2 s
         # between processes); it is reported on its own row, not mixed into the steady state.
         startup = np.diff(ordered[:2])
         per_slot = np.diff(ordered[1:])
         rate = (len(ordered) - 2) / (ordered[-1] - ordered[1])
         rt_slots = min(slots, 300)
-        bag_rt = _run(pathlib.Path(tmp) / 'realtime', rt_slots, realtime=True)
+        bag_rt, _ = _run(pathlib.Path(tmp) / 'realtime', rt_slots, realtime=True)
         echoes = _by_slot(bag_rt, '/isac/echoes', dt)
         waypoints = _by_slot(bag_rt, '/isac/uav/waypoint', dt)
         latency_by_slot = {n: (waypoints[n + 1] - echoes[n]) * 1e-9 for n in echoes if n + 1 in waypoints}
@@ -59,3 +104,8 @@ def run(slots: int = 500) -> None:
                 f'{len(latency_by_slot)} of {len(echoes)} slots got their waypoint'),
             Row('real time start-up: the same, slots 0-9', latency_startup, 'includes the end of DDS discovery')]
     print_table('Whole graph (sim, sensing, tracker, planner, recorder as processes)', rows)
+    if cpu_ms:
+        print(f'\nCPU time a lockstep slot, from /proc over {cpu_slots} slots of the steady state:')
+        for name, ms in sorted(cpu_ms.items()):
+            print(f'  {name:<16} {ms:5.2f} ms')
+        print(f'  {"all":<16} {sum(cpu_ms.values()):5.2f} ms')
