@@ -7,6 +7,7 @@ import contextlib
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -143,4 +144,23 @@ def test_malformed_diagnostics_are_counted_and_the_loop_goes_on(tmp_path):
             diag.publish(data)
         spin_until(executor, lambda: node.malformed_diagnostics >= 3 and node.finished)
         assert node.malformed_diagnostics == 3
+        hostile.destroy_node()
+
+
+def test_malformed_waypoints_are_counted_and_a_whole_one_is_still_flown(tmp_path):
+    """Waypoints are read raw (isac_common.cdr.pose_stamped_xy): bytes that are no PoseStamped are
+    counted and dropped; the lockstep loop then goes on with the next whole waypoint."""
+    from rclpy.serialization import serialize_message
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=30.0) as (node, poses, _, executor):
+        hostile = Node('hostile', context=node.context)
+        writer = hostile.create_publisher(PoseStamped, topics.WAYPOINT.name, qos_of(topics.WAYPOINT))
+        spin_until(executor, lambda: writer.get_subscription_count() > 0 and node.started)
+        whole = serialize_message(pose_msg([510.0, 480.0], 100.0, 1, 0.1))
+        for data in (whole[:len(whole) - 1], whole[:4], whole[:12] + b'\xff\xff\xff\x7f' + whole[16:]):
+            writer.publish(data)
+        spin_until(executor, lambda: node.malformed_waypoints >= 3)
+        assert node.world.slot == 0  # none of them advanced the loop
+        writer.publish(whole)
+        spin_until(executor, lambda: node.world.slot == 1)
+        assert node.malformed_waypoints == 3
         hostile.destroy_node()
