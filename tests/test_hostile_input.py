@@ -141,7 +141,7 @@ def finite_outputs(received: dict) -> list[str]:
 
 # Callbacks of subscriptions taken raw (the node reads the fields it needs from the bytes): they get
 # the serialized message, whole, cut short or replaced by arbitrary bytes.
-RAW_CALLBACKS = {'on_pose', 'on_predicted', 'on_range_bytes'}
+RAW_CALLBACKS = {'on_pose', 'on_predicted', 'on_range'}
 
 
 def damaged(data: bytes):
@@ -157,13 +157,13 @@ EVE_TRACKED = [Parameter('eve_source', value='tracked')]
 NODES = {
     'sensing': (SensingNode, {'on_echoes': clouds(), 'on_pose': poses(), 'on_predicted': poses()},
                 {'/isac/bob/range': Range}),
-    'tracker': (TrackerNode, {'on_range_bytes': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
+    'tracker': (TrackerNode, {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
                 {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
     # With the Doppler in its update, or PDA over Bob's candidate echoes, the tracker waits for
     # isac/bob/echo as well.
     **{f'tracker_{mode}': (lambda mode=mode, **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides']
                                                                       + TRACKER_MODES[mode])),
-                           {'on_range_bytes': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds(),
+                           {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds(),
                             'on_others': clouds()},
                            {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry,
                             '/isac/eve/predicted': Odometry, '/isac/eve/state': Odometry})

@@ -59,7 +59,7 @@ class TrackerNode(SlotNode):
 
     def subscribe_inputs(self) -> None:
         # The range and the pose raw: the few numbers used are read from the bytes (isac_common.cdr).
-        self.subscribe(topics.BOB_RANGE, self.on_range_bytes, raw=True)
+        self.subscribe(topics.BOB_RANGE, self.on_range, raw=True)
         self.subscribe(topics.UAV_POSE, self.on_pose, raw=True)
         self.subscribe(topics.BOB_FEEDBACK, self.on_feedback)
         # Taken as objects only in a mode that uses them: the paper's filter reads neither.
@@ -93,7 +93,7 @@ class TrackerNode(SlotNode):
             self._warn('others_malformed', f'slot {slot}: the echoes not taken as Bob\'s: {exc}')
         self._put(slot, 'others', echoes)
 
-    def on_range_bytes(self, data: bytes) -> None:
+    def on_range(self, data: bytes) -> None:
         reading = range_reading(data)
         if reading is None:
             self._malformed(data, topics.BOB_RANGE)
