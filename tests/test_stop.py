@@ -84,3 +84,30 @@ def test_a_restarted_recorder_names_a_topic_that_never_came_again(tmp_path):
     assert proc.returncode == 0, out
     assert 'received the history of every topic' not in out
     assert 'no message came again on /isac/uav/pose' in out, out
+
+
+def test_the_recorder_logs_receive_times_on_the_node_clock(tmp_path):
+    """On wall time the system clock (read without an rclpy Time); on sim time the simulated one,
+    which is 0 until a /clock has come."""
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from isac_bringup.bag import BagWriter, read_messages
+    from isac_bringup.record import Recorder
+    data = serialize_message(Clock())
+    for sim_time in (False, True):
+        bag = tmp_path / f'sim_time_{sim_time}'
+        writer = BagWriter(bag)
+        with ros_context() as context:
+            recorder = Recorder(writer, context=context, parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+            before = time.time_ns()
+            recorder.on_message('/clock', data)
+            after = time.time_ns()
+            recorder.destroy_node()
+        writer.close()
+        [log_ns] = [log for _, _, log, _, _ in read_messages(bag)]
+        if sim_time:
+            assert log_ns == 0
+        else:
+            assert before <= log_ns <= after

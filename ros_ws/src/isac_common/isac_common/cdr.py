@@ -1,14 +1,16 @@
-"""Reads the few fields a node needs straight from a message's serialized CDR bytes.
+"""Serialized CDR bytes of the graph's per-slot messages: the few fields a node needs read straight
+from them, and the whole messages written as them.
 
-rclpy turns every received message into Python objects, field by field: for a DiagnosticArray of
-one status with a dozen key-value pairs that costs about as much as the whole rest of the
-simulator's slot. The simulator reads /diagnostics only as the loop's heartbeat (each status's name
-and level, and the slot of the stamp), so it subscribes raw and reads just that here.
+rclpy turns every received message into Python objects, field by field, and every published one
+back: for a DiagnosticArray of one status with a few dozen key-value pairs that costs about as much
+as the whole rest of a node's slot. So the nodes read only the stamp and the numbers they use
+(/diagnostics as the simulator's heartbeat, poses, the clock, the range) and publish bytes written
+here.
 
-Plain CDR (XCDR1, the encoding rmw_fastrtps writes), either byte order: a 4-byte encapsulation
-header, then each primitive aligned to its size from the end of that header. The bytes come from
-outside: every read is bounds-checked, and anything that does not parse is refused (None), never
-raised. No rclpy.
+Plain CDR (XCDR1, the encoding rmw_fastrtps writes): a 4-byte encapsulation header, then each
+primitive aligned to its size from the end of that header. Read in either byte order; the bytes
+come from outside: every read is bounds-checked, and anything that does not parse is refused
+(None), never raised. Written little-endian. No rclpy.
 """
 
 from __future__ import annotations
@@ -17,6 +19,16 @@ import math
 import struct
 
 _ENCAPSULATION = {b'\x00\x00': '>', b'\x00\x01': '<'}  # CDR_BE, CDR_LE
+
+
+def _in_both_orders(fmt: str) -> dict[str, struct.Struct]:
+    return {order: struct.Struct(order + fmt) for order in _ENCAPSULATION.values()}
+
+
+_UINT32 = _in_both_orders('I')
+_STAMP = _in_both_orders('iI')  # builtin_interfaces/Time: sec, nanosec
+_POSITION_XY = _in_both_orders('2d')
+_RANGE_VALUES = _in_both_orders('5f')  # field_of_view, min_range, max_range, range, variance
 
 
 class _Reader:
@@ -71,9 +83,6 @@ class _Reader:
         return n
 
 
-_UINT32 = {'>': struct.Struct('>I').unpack_from, '<': struct.Struct('<I').unpack_from}
-
-
 def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | None:
     """(stamp sec, stamp nanosec, [(status name, level), ...]) of a serialized
     diagnostic_msgs/msg/DiagnosticArray, or None if the bytes are no such message.
@@ -86,7 +95,7 @@ def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | N
         reader.skip_string()  # header.frame_id
         statuses = []
         size = len(data)
-        uint32 = _UINT32[reader.order]
+        uint32 = _UINT32[reader.order].unpack_from
         for _ in range(reader.count(min_bytes_each=20)):  # level, 3 strings, a sequence length
             level = reader.octet()
             name = reader.string()
@@ -111,10 +120,6 @@ def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | N
     return sec, nanosec, statuses
 
 
-
-_POSITION_XY = {'>': struct.Struct('>2d'), '<': struct.Struct('<2d')}
-
-
 def pose_stamped_xy(data: bytes) -> tuple[int, int, float, float] | None:
     """(stamp sec, stamp nanosec, x, y) of a serialized geometry_msgs/msg/PoseStamped, or None if
     the bytes are no such message (too short for the whole pose, a bad frame_id length, a stamp's
@@ -133,11 +138,6 @@ def pose_stamped_xy(data: bytes) -> tuple[int, int, float, float] | None:
     if nanosec >= 1_000_000_000:
         return None
     return sec, nanosec, x, y
-
-
-
-_RANGE_VALUES = {'>': struct.Struct('>5f'), '<': struct.Struct('<5f')}
-_STAMP = {'>': struct.Struct('>iI'), '<': struct.Struct('<iI')}
 
 
 def clock_stamp(data: bytes) -> tuple[int, int] | None:
@@ -172,16 +172,17 @@ def range_reading(data: bytes) -> tuple[int, int, float, float] | None:
 # accepts bytes): building a message as Python objects and having rclpy convert it field by field
 # cost up to 0.25 ms a message on this machine, against tens of microseconds for the bytes, and a
 # slot publishes sixteen of them. Little-endian, as rmw_fastrtps writes on this hardware; padding
-# is zeros. Every encoder is tested byte for byte against rclpy's serialize_message.
+# is zeros. tests/test_cdr.py holds every encoder to rclpy: the length of rclpy's own bytes and
+# what rclpy reads back (rclpy leaves its padding uninitialised, so the bytes differ there).
 
 _LE_HEADER = b'\x00\x01\x00\x00'  # CDR_LE, no options
-_U32 = struct.Struct('<I')
-_TIME = struct.Struct('<iI')
+_U32 = _UINT32['<']
+_TIME = _STAMP['<']
 _POSE_IDENTITY = struct.Struct('<7d')  # position x, y, z; orientation x, y, z, w
 _COVARIANCE = struct.Struct('<36d')
 _ZERO_COVARIANCE = bytes(_COVARIANCE.size)
 _TWIST = struct.Struct('<6d')  # linear x, y, z; angular x, y, z
-_RANGE_FIELDS = struct.Struct('<5f')  # field_of_view, min_range, max_range, range, variance
+_RANGE_FIELDS = _RANGE_VALUES['<']
 _FLOAT32_MAX = 3.4028234663852886e38
 _PADDING = tuple(bytes(n) for n in range(4))
 _POINT_FIELD_TAIL = struct.Struct('<IB3xI')  # offset, datatype, padding, count (string before it)
