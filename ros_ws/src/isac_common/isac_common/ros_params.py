@@ -142,9 +142,21 @@ def take_what_is_queued(executor, node: Node, never: rclpy.task.Future) -> None:
 
 
 def wait_for_acknowledgements(node: Node) -> None:
-    """Wait (at most ACK_WAIT_S in all) until every matched reliable reader has acknowledged
-    every message of every publisher of ``node``."""
+    """Wait (at most ACK_WAIT_S in all) until every reader the graph shows for a publisher of
+    ``node`` is matched to it, and then until every matched reliable reader has acknowledged every
+    message of every publisher.
+
+    The first wait is for a node that stops soon after it (re)started: a reader already in the
+    graph may not have matched its writer yet (discovery goes endpoint by endpoint), and a reader
+    matched only after the writer is gone never gets its history."""
     deadline = time.monotonic() + ACK_WAIT_S
+    while time.monotonic() < deadline:
+        try:
+            if all(pub.get_subscription_count() >= node.count_subscribers(pub.topic_name) for pub in node.publishers):
+                break
+        except Exception:  # a publisher destroyed meanwhile (InvalidHandle): nothing left to match
+            break
+        time.sleep(0.05)
     for publisher in node.publishers:
         left = deadline - time.monotonic()
         if left <= 0:
