@@ -124,11 +124,103 @@ def test_an_input_far_ahead_is_refused_and_the_inbox_stays_bounded():
     assert inbox.future_dropped == 1 + (5000 - 61)
 
 
-def test_a_clock_that_jumps_far_ahead_is_ignored():
-    inbox = SlotInbox(lambda s: {'a'}, follows_clock=True, window=50)
+def test_a_clock_that_jumps_far_ahead_is_held_and_dropped_when_nothing_vouches_for_it():
+    now = [0.0]
+    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True, window=50, claim_ttl_s=3.0,
+                      monotonic=lambda: now[0])
     inbox.set_clock(10)
-    assert not inbox.set_clock(10_000) and inbox.clock_slot == 10
-    assert inbox.set_clock(11) and inbox.clock_slot == 11
+    inbox.enable_give_up()
+    assert inbox.set_clock(10_000) == 'claimed' and inbox.clock_slot == 10
+    assert inbox.resyncing() and not inbox.give_up_enabled  # fallen behind, or a forgery
+    inbox.put(11, 'a', 1)
+    inbox.put(11, 'b', 1)
+    assert inbox.pop_ready() == [(11, {'a': 1, 'b': 1})]  # no slot waits for the claim
+    now[0] = 3.1
+    inbox.pop_ready()
+    assert inbox.clock_unwitnessed == 1 and not inbox.claims and not inbox.resyncing()
+    assert inbox.set_clock(11) is None and inbox.clock_slot == 11
+    assert inbox.set_clock(12) is None and inbox.give_up_enabled  # give-ups resume a tick later
+
+
+def test_a_tick_is_taken_only_once_the_witness_stream_vouches_for_it():
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=10, witness='pose')
+    assert inbox.set_clock(0) == 'claimed' and inbox.clock_slot is None  # tick 0 comes before pose 0
+    inbox.put(0, 'pose', 'q0')
+    assert inbox.clock_slot == 0 and inbox.pop_ready() == [(0, {'pose': 'q0'})]
+    assert inbox.set_clock(1) is None and inbox.clock_slot == 1  # pose 0 vouches for tick 1
+    assert inbox.set_clock(5) == 'claimed' and inbox.clock_slot == 1
+    for slot in (1, 2, 3):
+        inbox.put(slot, 'pose', slot)
+    assert inbox.clock_slot == 1
+    inbox.put(4, 'pose', 4)
+    assert inbox.clock_slot == 5 and not inbox.claims
+
+
+def test_a_forged_ramp_of_ticks_never_runs_the_clock_ahead_of_the_simulators_stream():
+    """Ticks in steps inside the window (+9 each) from a second writer, between real slots."""
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=10, witness='pose', max_claims=8)
+    forged = 0
+    for slot in range(300):
+        inbox.set_clock(slot)
+        forged += 9
+        inbox.set_clock(forged)
+        inbox.put(slot, 'pose', slot)
+        assert inbox.clock_slot <= slot + 1
+        assert [s for s, _ in inbox.pop_ready()] == [slot]  # every real slot runs, in order
+    assert len(inbox.claims) <= 8 and inbox.clock_unwitnessed >= 300 - 8 - 10
+
+
+def test_ticks_from_the_past_never_move_the_clock_and_are_counted():
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=10, witness='pose')
+    inbox.put(9, 'pose', 9)
+    inbox.set_clock(9)
+    assert inbox.set_clock(3) == 'behind' and inbox.set_clock(9) is None
+    assert inbox.clock_slot == 9 and inbox.clock_behind == 1
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.integers(11, 200), st.integers(0, 10 ** 6), st.data())
+def test_a_node_that_missed_hundreds_of_ticks_catches_up_slot_by_slot(missed, seed, data):
+    """A tracker stopped (SIGSTOP) or deprived of ticks at slot 20 comes back to the clock of slot
+    20 + missed and its inputs' history: the tick may arrive anywhere in the history's burst. Every
+    missed slot is released once, in order, with exactly its inputs; once the tick is witnessed every
+    older one as past (caught up, not published), and the slot of the new tick as current."""
+    wall = [0.0]
+    inbox = SlotInbox(tracker_required, follows_clock=True, window=10, max_pending=240, witness='pose',
+                      slot_s=0.1, monotonic=lambda: wall[0])
+    inbox.enable_give_up()
+    for slot in range(20):
+        wall[0] += 0.1
+        inbox.set_clock(slot)
+        for kind in tracker_required(slot):
+            inbox.put(slot, kind, (kind, slot))
+        assert [s for s, _ in inbox.pop_ready()] == [slot]
+    now = 20 + missed
+    wall[0] += missed * 0.1  # stopped while the simulator went on without it, in real time
+    pending = {kind: list(slots) for kind, slots in streams(20, now).items() if slots}
+    order = []
+    while pending:
+        kind = data.draw(st.sampled_from(sorted(pending)))
+        order.append((kind, pending[kind].pop(0)))
+        if not pending[kind]:
+            del pending[kind]
+    order.insert(data.draw(st.integers(0, len(order))), ('clock', now))
+    released = []
+    for kind, slot in order:
+        if kind == 'clock':
+            inbox.set_clock(slot)
+        else:
+            assert inbox.put(slot, kind, (kind, slot)) is None  # nothing refused as 'ahead'
+        released += [(s, inputs, inbox.is_behind(s), inbox.clock_slot == now) for s, inputs in inbox.pop_ready()]
+    assert inbox.clock_slot == now and not inbox.claims
+    assert [s for s, *_ in released] == list(range(20, now + 1))
+    for slot, inputs, past, clock_taken in released:
+        assert inputs == {kind: (kind, slot) for kind in tracker_required(slot)}
+        if clock_taken:
+            assert past == (slot < now)
+    assert released[-1][2] is False  # the new tick's slot runs as current
+    inbox.set_clock(now + 1)
+    assert inbox.give_up_enabled  # one tick later the node is synchronised again
 
 
 def test_a_bogus_first_input_from_far_ahead_is_pruned_and_does_not_mark_streams_done():

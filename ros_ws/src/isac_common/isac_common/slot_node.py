@@ -28,6 +28,12 @@ from .ros_params import declare_params, on_dynamic_change
 from .slots import SlotInbox, slot_of
 
 WARN_THROTTLE_S = 2.0  # one log line per kind of bad input at most this often; every one is counted
+# The inbox's own /clock reader keeps this many ticks (the writer's history is still the newest
+# tick alone): a flood of ticks from a second writer must not push the simulator's out unread.
+CLOCK_READER_DEPTH = 100
+# The input kind that vouches for the clock: the UAV pose, which the simulator publishes every slot
+# right after its tick and which every onboard node reads (isac_common.slots).
+CLOCK_WITNESS = 'pose'
 
 
 class SlotNode(LifecycleNode):
@@ -83,7 +89,8 @@ class SlotNode(LifecycleNode):
         self._first_arrival: float | None = None
         self._arrived_at: dict[str, float] = {}
         self.bad_input: dict[str, int] = {c: 0 for c in self.counter_names + [
-            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input']}
+            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input',
+            'stale_clock']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._matched_at_clock: int | None = None
         self._warned_at: dict[str, float] = {}  # counter -> when its warning was last logged
@@ -104,9 +111,10 @@ class SlotNode(LifecycleNode):
         self._reset_slot_state()
         # Room for what a restarted node is handed again (the topics' history) and the window.
         self.inbox = SlotInbox(self._required, lead=self.lead, follows_clock=self.follows_clock, window=window,
-                               max_pending=SLOT_QOS.depth + 4 * window)
+                               max_pending=SLOT_QOS.depth + 4 * window, witness=CLOCK_WITNESS,
+                               slot_s=self.slot_s)
         if self.follows_clock:
-            self._clock_sub = subscription(self, topics.CLOCK, self.on_clock, raw=True)
+            self._clock_sub = subscription(self, topics.CLOCK, self.on_clock, raw=True, min_depth=CLOCK_READER_DEPTH)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -232,25 +240,28 @@ class SlotNode(LifecycleNode):
             self._malformed(data, topics.CLOCK)
             return
         slot = slot_of_stamp(*stamp, self.slot_s)
-        if not self.inbox.set_clock(slot):
-            self._warn('future_input', f'/clock jumped to slot {slot} from {self.inbox.clock_slot}: ignored')
+        if self.inbox.set_clock(slot) == 'behind':
+            self._warn('stale_clock', f'/clock went back to slot {slot} from {self.inbox.clock_slot}: ignored '
+                                      '(a second writer on /clock?)')
             return
-        if self.active and not self.inbox.give_up_enabled:
+        clock = self.inbox.clock_slot  # the tick may be held until the UAV pose vouches for it
+        if self.active and not self.inbox.give_up_enabled and clock is not None:
             # Give up nothing until the history of every input has had a chance to arrive: every
             # input matched a publisher (its history follows the match), then one clock tick later.
             if self._matched_at_clock is None:
                 if all(sub.get_publisher_count() > 0 for sub in self._inputs):
-                    self._matched_at_clock = slot
-            elif slot > self._matched_at_clock:
+                    self._matched_at_clock = clock
+            elif clock > self._matched_at_clock:
                 self.inbox.enable_give_up()
         self._release()
 
     def inbox_figures(self) -> dict[str, int]:
         """What every slot node reports on /diagnostics about its inputs besides the bad ones."""
-        return {'pending_slots': len(self.inbox.pending), **self.catch_up_counts}
+        return {'pending_slots': len(self.inbox.pending), 'clock_unwitnessed': self.inbox.clock_unwitnessed,
+                **self.catch_up_counts}
 
     def is_current(self, slot: int) -> bool:
-        return not self.inbox.is_past(slot)
+        return not self.inbox.is_behind(slot)
 
     def input_age(self, kind: str, slot: int) -> int:
         """How many slots the newest input of ``kind`` is old, seen from ``slot`` (counted from the

@@ -18,11 +18,30 @@ When is an incomplete slot given up?
   advanced without the loop (a node down, real time running on). It is enabled only once the node
   is synchronised (:meth:`enable_give_up`): a restarted node must first receive the history it is
   about to catch up from.
+
+Which clock ticks are believed? Anyone on the domain can publish on /clock, and the middleware does
+not say who sent a message (rclpy's message info holds timestamps and sequence numbers, no
+writer), so a tick is believed only as far as the simulator's own per-slot stream (the ``witness``,
+the UAV pose, which the simulator publishes right after each tick) shows it has come: a tick t is
+taken once the witness has delivered slot t - 1, the witness itself counting only as far as its
+stream has come in steps within the window (one forged pose from far ahead vouches for nothing). A
+tick ahead of that is held as a *claim* until the witness reaches it, and dropped, counted, after
+``claim_ttl_s`` if it never does. A slot is past once the witness has delivered a later one, too:
+the simulator sends slot n + 1's pose only after slot n + 1's tick.
+
+A node that missed many ticks (stopped for seconds, starved of CPU, its ticks lost) is handed its
+inputs' history, which may run far past its clock: an input counts as "ahead" only beyond the window
+plus the slots of wall time since the clock last moved (:meth:`SlotInbox.ahead_limit`). When the
+new tick comes, far beyond the clock, the node gives up no slot until the tick is witnessed or
+dropped (a tick after that), as a restarted node before it is synchronised, and so catches up slot
+by slot, exactly. A forged tick costs only that pause of give-ups: no slot waits for it. A tick behind the clock
+never moves it and is counted.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -57,12 +76,12 @@ class SlotInbox:
     (the planner plans slot n + 1 from the pose of slot n: lead 1); a slot is past once
     ``slot - lead`` is older than the clock.
 
-    Inputs come from outside and may claim any slot, so what is held is bounded: an input more than
-    ``window`` slots ahead of the current slot (:meth:`reference`) is refused, as is a new slot
-    ``max_pending`` slots are held (room for the history a restarted node replays, plus the
-    window): a new slot then evicts the oldest one, the least use to anyone, or is refused if it
-    is older still; slots that fall out of the window are dropped; a clock that
-    jumps ahead by more than the window is ignored. A second input of a kind for a slot never
+    Inputs come from outside and may claim any slot, so what is held is bounded: an input beyond
+    :meth:`ahead_limit` (``window`` slots past the current slot, :meth:`reference`, plus the wall
+    time since the clock moved) is refused, and at most ``max_pending`` slots are held (room for the
+    history a restarted node replays, plus the window): a new slot then evicts the oldest one, the
+    least use to anyone, or is refused if it is older still; slots beyond the limit are dropped;
+    clock ticks are taken as the module docstring says. A second input of a kind for a slot never
     replaces the first; one that differs from it is counted as conflicting (a slot pre-filled by
     someone else shows up there).
     """
@@ -78,11 +97,25 @@ class SlotInbox:
     max_pending: int = 200
     give_up_enabled: bool = False
     last_released: int | None = None
+    # The kind whose stream vouches for the clock (see the module docstring); None: every tick within
+    # the window is believed (a core without a simulator stream, as in some tests).
+    witness: str | None = None
+    witness_slot: int | None = None  # the simulator slot the witness's stream has come to, stepwise
+    claims: dict[int, float] = field(default_factory=dict)  # unwitnessed tick -> when it came
+    # A resync paused give-ups: 'resync' while it lasts, then the tick they resume after.
+    regain_give_up_after: int | str | None = None
+    claim_ttl_s: float = 3.0
+    slot_s: float | None = None  # dt, for ahead_limit(); None: no allowance for wall time
+    clock_since: float | None = None  # when the clock last moved (monotonic)
+    max_claims: int = 8
+    monotonic: Callable[[], float] = time.monotonic
     stale_dropped: int = 0
     duplicates: int = 0
     conflicting: int = 0
     future_dropped: int = 0
     overflow_dropped: int = 0
+    clock_behind: int = 0  # ticks older than the clock: never taken
+    clock_unwitnessed: int = 0  # claims dropped because the witness never reached them
 
     def reference(self) -> int | None:
         """The slot the window is counted from, in this node's slot index: the simulator clock's (None
@@ -100,18 +133,33 @@ class SlotInbox:
             return self.last_released
         return min(self.pending) if self.pending else None
 
+    def ahead_limit(self) -> int | None:
+        """The newest slot an input may claim: the window past the reference, plus, on the
+        simulator's clock, the slots of wall time since the clock last moved (the simulator runs no
+        faster than real time while any onboard node is not doing its part, so a node stopped for
+        20 s may rightly be handed 200 slots of history before it hears the clock again)."""
+        reference = self.reference()
+        if reference is None:
+            return None
+        lag = 0
+        if self.slot_s and self.clock_since is not None and self.clock_slot is not None:
+            lag = int((self.monotonic() - self.clock_since) / self.slot_s)
+        return reference + self.window + lag
+
     def put(self, slot: int, kind: str, value: Any) -> str | None:
         """Takes an input; returns None, or why it was refused: 'future', 'stale', 'duplicate',
         'conflicting' (a duplicate that differs from the first), 'overflow' (older than all a full
         inbox holds)."""
-        reference = self.reference()
-        if reference is not None and slot > reference + self.window:
+        limit = self.ahead_limit()
+        if limit is not None and slot > limit:
             self.future_dropped += 1
             return 'future'
         # Even a stale input shows how far its stream has come (a failsafe that stopped waiting for
         # a prediction must see the predictions come back).
         if slot > self.newest.get(kind, slot - 1):
             self.newest[kind] = slot
+        if kind == self.witness:
+            self._witness_came(slot - self.lead)
         if self.last_released is not None and slot <= self.last_released:
             self.stale_dropped += 1
             return 'stale'
@@ -133,34 +181,101 @@ class SlotInbox:
 
     def newest_of(self, kind: str) -> int | None:
         """The newest slot a kind's stream has delivered, if it is a plausible one (within the window)."""
-        newest, reference = self.newest.get(kind), self.reference()
-        if newest is not None and reference is not None and newest > reference + self.window:
+        newest, limit = self.newest.get(kind), self.ahead_limit()
+        if newest is not None and limit is not None and newest > limit:
             return None  # a claim from far ahead (the first input of a run, before any reference)
         return newest
 
-    def set_clock(self, slot: int) -> bool:
-        """The simulator's newest slot; it never goes back, nor jumps ahead by more than the window."""
-        if self.clock_slot is not None and slot > self.clock_slot + self.window:
-            self.future_dropped += 1
-            return False
-        if self.clock_slot is None or slot > self.clock_slot:
-            self.clock_slot = slot
-        return True
+    def set_clock(self, slot: int) -> str | None:
+        """A tick of the simulator's clock: None if taken now, else 'behind' (older than the clock,
+        never taken) or 'claimed' (ahead of what the witness shows: taken once it does)."""
+        if self.clock_slot is not None and slot <= self.clock_slot:
+            if slot < self.clock_slot:
+                self.clock_behind += 1
+                return 'behind'
+            return None  # the same tick again
+        if self._witnessed(slot):
+            self._take_clock(slot)
+            return None
+        if self.clock_slot is not None and slot > self.clock_slot + 1 and self.give_up_enabled:
+            # Ticks were missed (a stop, a starved CPU, lost ticks), or this one is forged: until it
+            # is known which, give nothing up: the history being caught up from is on its way.
+            self.give_up_enabled = False
+            self.regain_give_up_after = 'resync'
+        if slot not in self.claims and len(self.claims) >= self.max_claims:
+            del self.claims[min(self.claims, key=self.claims.get)]  # the oldest claim makes room
+            self.clock_unwitnessed += 1
+        self.claims.setdefault(slot, self.monotonic())
+        self._settle_clock()
+        return None if self.clock_slot == slot else 'claimed'
+
+    def _witnessed(self, slot: int) -> bool:
+        """The simulator's own stream shows it has come as far as tick ``slot`` (it publishes the
+        tick of slot n just before the witness of slot n)."""
+        if self.witness is None:
+            return self.clock_slot is None or slot <= self.clock_slot + self.window
+        return self.witness_slot is not None and slot <= self.witness_slot + 1
+
+    def _witness_came(self, sim_slot: int) -> None:
+        if self.witness_slot is None or self.witness_slot < sim_slot <= self.witness_slot + self.window:
+            self.witness_slot = sim_slot
+            if self.claims:
+                self._settle_clock()
+
+    def _take_clock(self, slot: int) -> None:
+        self.clock_slot, self.clock_since = slot, self.monotonic()
+        for claim in [c for c in self.claims if c <= slot]:
+            del self.claims[claim]
+        self._end_resync()
+
+    def _end_resync(self) -> None:
+        """Give-ups resume one tick after the resync is over: every input's history has come."""
+        if self.regain_give_up_after == 'resync':
+            if not self.resyncing():
+                self.regain_give_up_after = self.clock_slot
+        elif self.regain_give_up_after is not None and self.clock_slot > self.regain_give_up_after:
+            self.give_up_enabled = True
+            self.regain_give_up_after = None
+
+    def _settle_clock(self) -> None:
+        """Takes the newest witnessed claim; drops, counted, the claims too old to be believed."""
+        witnessed = [c for c in self.claims if self._witnessed(c)]
+        if witnessed and (self.clock_slot is None or max(witnessed) > self.clock_slot):
+            self._take_clock(max(witnessed))
+        expired = [c for c, at in self.claims.items() if self.monotonic() - at > self.claim_ttl_s]
+        for claim in expired:
+            del self.claims[claim]
+            self.clock_unwitnessed += 1
+        if expired:
+            self._end_resync()  # a forgery: give-ups resume at the next tick
+
+    def resyncing(self) -> bool:
+        """A tick beyond the next one is claimed and not yet witnessed: the node has fallen behind
+        (or someone forged the tick)."""
+        return self.clock_slot is not None and any(c > self.clock_slot + 1 for c in self.claims)
 
     def _prune(self) -> None:
-        reference = self.reference()
-        if reference is None:
+        limit = self.ahead_limit()
+        if limit is None:
             return
-        for slot in [s for s in self.pending if s > reference + self.window]:
+        for slot in [s for s in self.pending if s > limit]:
             del self.pending[slot]
             self.future_dropped += 1
 
     def enable_give_up(self) -> None:
         self.give_up_enabled = True
+        self.regain_give_up_after = None
 
     def is_past(self, slot: int) -> bool:
         """The clock has moved beyond the simulator slot this slot's data belongs to."""
         return self.clock_slot is not None and slot - self.lead < self.clock_slot
+
+    def is_behind(self, slot: int) -> bool:
+        """Past, or the witness stream has delivered a later slot: the simulator sends slot n + 1's
+        pose only after slot n + 1's tick, so a slot whose newer tick is still unwitnessed is not
+        taken for current (a stopped node being handed its history). Not a reason to give a slot
+        up: its other inputs' history may still be on its way."""
+        return self.is_past(slot) or (self.witness_slot is not None and slot - self.lead < self.witness_slot)
 
     def missing(self, slot: int) -> set[str]:
         return self.required(slot) - set(self.pending.get(slot, {}))
@@ -176,6 +291,8 @@ class SlotInbox:
 
     def pop_ready(self) -> list[tuple[int, dict[str, Any]]]:
         """The slots that may run now, oldest first; a slot that must still wait holds back every later one."""
+        if self.claims:
+            self._settle_clock()
         if self.follows_clock and self.clock_slot is None:
             return []  # not yet told which slot is current: act on nothing
         self._prune()
