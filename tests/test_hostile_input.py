@@ -187,9 +187,15 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)
         spin_until(executor, lambda: node.pub_diag.get_subscription_count() > 0)
-        if sim_time:
+        def tick(slot):
+            """The simulator's tick of a slot and its UAV pose right after, which vouches for it."""
             from rosgraph_msgs.msg import Clock
-            node.on_clock(serialize_message(Clock(clock=Time(sec=2, nanosec=0))))  # slot 20: the examples' slots are current
+            from isac_common.ros_convert import pose_msg
+            node.on_clock(serialize_message(Clock(clock=Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000))))
+            node.on_pose(serialize_message(pose_msg([500.0, 500.0], 50.0, slot, 0.1)))
+
+        if sim_time:
+            tick(20)  # slot 20: the examples' slots are current
 
         example = {'base': 20}
 
@@ -200,9 +206,7 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
             # a stamp drawn as a small slot is moved there; an arbitrary time stays as drawn.
             example['base'] += 5
             if sim_time:
-                from rosgraph_msgs.msg import Clock
-                node.on_clock(serialize_message(Clock(clock=Time(sec=example['base'] // 10,
-                                                                   nanosec=(example['base'] % 10) * 100_000_000))))
+                tick(example['base'])
             for method, data in calls:
                 msg = data.draw(callbacks[method])
                 header = getattr(msg, 'header', None)

@@ -164,3 +164,67 @@ def test_malformed_waypoints_are_counted_and_a_whole_one_is_still_flown(tmp_path
         spin_until(executor, lambda: node.world.slot == 1)
         assert node.malformed_waypoints == 3
         hostile.destroy_node()
+
+
+def test_a_status_stamped_ahead_of_the_simulator_is_no_heartbeat(tmp_path):
+    """A forged OK status for every onboard node, stamped far ahead, does not end a degraded run;
+    it is counted. Statuses for the slot being flown do."""
+    with ros_context() as ctx:
+        node = sim(ctx, short_scenario(tmp_path, 400), lockstep_timeout_s=1.0)
+        nodes, poses, waypoint = silent_graph(ctx)
+        diag = nodes['planner_node'].create_publisher(DiagnosticArray, '/diagnostics', qos_of(topics.DIAGNOSTICS))
+        executor = make_executor(ctx, node, *nodes.values())
+        try:
+            spin_until(executor, lambda: node.degraded_reason is not None)
+
+            def answer(stamp_slot_of):
+                n = node.world.slot
+                for name, ahead in (('sensing_node', 0), ('tracker_node', 0), ('planner_node', 1)):
+                    diag.publish(diagnostics(name, stamp_slot_of(n, ahead)))
+                xy = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y])
+                waypoint.publish(pose_msg(xy, 50.0, n + 1, 0.1))
+                return n
+
+            for _ in range(3):
+                n = answer(lambda n, ahead: 1_000_000)
+                spin_until(executor, lambda: node.world.slot > n)
+            assert node.degraded_reason is not None and node.implausible_statuses >= 3 * 3
+            # One slot further than the node can have done is refused as well.
+            n = answer(lambda n, ahead: n + ahead + 1)
+            spin_until(executor, lambda: node.world.slot > n)
+            assert node.degraded_reason is not None
+            n = answer(lambda n, ahead: n + ahead)
+            spin_until(executor, lambda: node.world.slot > n)
+            assert node.degraded_reason is None
+        finally:
+            executor.shutdown()
+            for n in [node, *nodes.values()]:
+                n.destroy_node()
+
+
+def test_an_array_of_too_many_statuses_is_refused_unread(tmp_path):
+    many = DiagnosticArray()
+    many.status = [DiagnosticStatus(name='tracker_node', level=DiagnosticStatus.OK) for _ in range(9)]
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=0.2) as (node, _, _, executor):
+        hostile = Node('hostile', context=node.context)
+        diag = hostile.create_publisher(DiagnosticArray, '/diagnostics', qos_of(topics.DIAGNOSTICS))
+        spin_until(executor, lambda: diag.get_subscription_count() > 0)
+        diag.publish(many)
+        spin_until(executor, lambda: node.malformed_diagnostics >= 1 and node.finished)
+        assert node.malformed_diagnostics == 1 and 'tracker_node' not in node.reported
+        hostile.destroy_node()
+
+
+def test_a_second_waypoint_for_a_slot_does_not_replace_the_first(tmp_path):
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=30.0) as (node, poses, _, executor):
+        hostile = Node('hostile', context=node.context)
+        writer = hostile.create_publisher(PoseStamped, topics.WAYPOINT.name, qos_of(topics.WAYPOINT))
+        spin_until(executor, lambda: writer.get_subscription_count() > 0 and node.started)
+        # Slot 2 is ahead of the slot the loop waits for (1): held, not flown yet.
+        writer.publish(pose_msg([510.0, 480.0], 50.0, 2, 0.1))
+        writer.publish(pose_msg([510.0, 480.0], 50.0, 2, 0.1))  # a repeat: no conflict
+        writer.publish(pose_msg([900.0, 900.0], 50.0, 2, 0.1))
+        spin_until(executor, lambda: node.conflicting_waypoints >= 1)
+        assert node.world.slot == 0
+        assert node.conflicting_waypoints == 1 and node.waypoints[2].tolist() == [510.0, 480.0]
+        hostile.destroy_node()

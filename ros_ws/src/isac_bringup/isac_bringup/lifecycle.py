@@ -96,6 +96,19 @@ class LifecycleDriver:
         self.change(node, 'configure')
         self.change(node, 'activate')
 
+    def nodes_already_running(self, names: set[str], wait_s: float) -> list[str]:
+        """Which of ``names`` the ROS graph already shows in the driver's namespace, watched for up
+        to ``wait_s`` (discovery of the processes already there takes a moment)."""
+        namespace = self.node.get_namespace()
+        deadline = time.monotonic() + wait_s
+        while True:
+            with self._lock:
+                found = sorted({name for name, ns in self.node.get_node_names_and_namespaces()
+                                if ns == namespace and name in names})
+            if found or time.monotonic() >= deadline:
+                return found
+            time.sleep(0.05)
+
     def close(self) -> None:
         self.context.try_shutdown()
         self._thread.join(timeout=5)

@@ -51,6 +51,9 @@ RECORDER_HISTORY_TIMEOUT_S = 30.0
 MATCHED_MARK = 'recorder]: matched every writer'  # [recorder] or [uav1.recorder]
 HISTORY_MARK = 'recorder]: received the history of every topic'
 DONE_MARK = 'sim_node]: done:'  # [sim_node] or [uav1.sim_node]
+# Before it starts anything, run looks this long for a graph of the same names on the domain (a
+# second run without a namespace would configure the first's nodes and fly its waypoints).
+TAKEN_CHECK_S = 1.0
 
 
 def executable(package: str, name: str) -> str:
@@ -85,17 +88,43 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
     return path
 
 
-def _pump(proc: subprocess.Popen, log, echo: bool, marks: dict[str, threading.Event]) -> None:
-    """Copy a child's output to its log, setting the event of each mark that a line carries."""
-    for line in proc.stdout:
-        log.write(line)
-        log.flush()
-        for mark, event in marks.items():
-            if mark in line:
-                event.set()
-        if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
-            print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
-    log.close()
+def _follow(proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: dict[str, threading.Event]) -> None:
+    """Read a child's log as it writes it, setting the event of each mark that a line carries. The
+    child writes the file itself: its log survives run, and a full disk or a dead reader never
+    blocks it on a pipe."""
+    with open(log_path, errors='replace') as log:
+        partial = ''
+        while True:
+            chunk = log.readline()
+            if not chunk:
+                if proc.poll() is not None:
+                    chunk = log.read()  # what it wrote before it exited
+                    if not chunk:
+                        return
+                else:
+                    time.sleep(0.05)
+                    continue
+            partial += chunk
+            if not partial.endswith('\n') and proc.poll() is None:
+                continue
+            line, partial = partial, ''
+            for mark, event in marks.items():
+                if mark in line:
+                    event.set()
+            if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
+                print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
+
+
+def _die_with_supervisor(supervisor_pid: int):
+    """A child's pre-exec step: the kernel sends it SIGTERM when run dies, even by SIGKILL, so that
+    no node outlives its supervisor (each stops cleanly on SIGTERM, the recorder closing its bag)."""
+    def prepare() -> None:
+        import ctypes
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != supervisor_pid:  # run died before the request took: stop at once
+            os.kill(os.getpid(), signal.SIGTERM)
+    return prepare
 
 
 def exit_text(code: int | None) -> str:
@@ -142,20 +171,22 @@ class Supervisor:
 
     def _spawn(self, child: Child, cmd: list[str]) -> None:
         suffix = f'.{child.restarts}' if child.restarts else ''
-        log = open(self.logs / f'{child.name}{suffix}.log', 'w')
+        log_path = self.logs / f'{child.name}{suffix}.log'
         # A session of its own: a Ctrl-C in the terminal reaches run alone, which then stops the
         # children in order (nodes first, the recorder last) instead of all at once.
-        child.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                      env=child.env, start_new_session=True)
+        with open(log_path, 'w') as log:
+            child.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                          text=True, env=child.env, start_new_session=True,
+                                          preexec_fn=_die_with_supervisor(os.getpid()))
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
         marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
-        thread = threading.Thread(target=_pump, args=(child.proc, log, child.echo, marks), daemon=True)
+        thread = threading.Thread(target=_follow, args=(child.proc, log_path, child.echo, marks), daemon=True)
         thread.start()
         child.threads.append(thread)
         if child.managed and self.driver is not None:
             # A managed node starts unconfigured, and so does one restarted after a crash.
-            drive = threading.Thread(target=self._bring_up, args=(child, child.proc, log.name), daemon=True)
+            drive = threading.Thread(target=self._bring_up, args=(child, child.proc, str(log_path)), daemon=True)
             drive.start()
             child.threads.append(drive)
 
@@ -356,6 +387,17 @@ def main(argv: list[str] | None = None) -> int:
         # The driver is a node of run's own process: on the children's domain, on loopback.
         os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
         driver = LifecycleDriver(namespace)
+        ours = {topics.SIM, 'recorder', 'foxglove_view', *(name for _, name in NODES)}
+        taken = driver.nodes_already_running(ours, TAKEN_CHECK_S)
+        if taken:
+            driver.close()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            where = f'namespace {namespace}' if namespace != '/' else 'no namespace'
+            print(f"error: {', '.join(taken)} already run on ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']} with {where}: "
+                  'another graph is flying there. Give this run a namespace of its own (--namespace uav2) or '
+                  'another ROS_DOMAIN_ID', file=sys.stderr)
+            return 2
     supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
     started = time.monotonic()
     status = 0

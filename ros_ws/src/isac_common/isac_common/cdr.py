@@ -83,9 +83,10 @@ class _Reader:
         return n
 
 
-def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | None:
+def diagnostic_levels(data: bytes, max_statuses: int | None = None) -> tuple[int, int, list[tuple[str, int]]] | None:
     """(stamp sec, stamp nanosec, [(status name, level), ...]) of a serialized
-    diagnostic_msgs/msg/DiagnosticArray, or None if the bytes are no such message.
+    diagnostic_msgs/msg/DiagnosticArray, or None if the bytes are no such message, or hold more than
+    ``max_statuses`` statuses (refused before any is read: the work a message costs is bounded).
 
     The key-value pairs, most of the message, are skipped in one tight loop of offsets (a method
     call per field cost the simulator about 40 us a status of 30 pairs, four statuses a slot)."""
@@ -96,7 +97,10 @@ def diagnostic_levels(data: bytes) -> tuple[int, int, list[tuple[str, int]]] | N
         statuses = []
         size = len(data)
         uint32 = _UINT32[reader.order].unpack_from
-        for _ in range(reader.count(min_bytes_each=20)):  # level, 3 strings, a sequence length
+        count = reader.count(min_bytes_each=20)  # level, 3 strings, a sequence length each
+        if max_statuses is not None and count > max_statuses:
+            raise ValueError('too many statuses')
+        for _ in range(count):
             level = reader.octet()
             name = reader.string()
             reader.skip_string()  # message

@@ -23,8 +23,9 @@ Which clock ticks are believed? Anyone on the domain can publish on /clock, and 
 not say who sent a message (rclpy's message info holds timestamps and sequence numbers, no
 writer), so a tick is believed only as far as the simulator's own per-slot stream (the ``witness``,
 the UAV pose, which the simulator publishes right after each tick) shows it has come: a tick t is
-taken once the witness has delivered slot t - 1, the witness itself counting only as far as its
-stream has come in steps within the window (one forged pose from far ahead vouches for nothing). A
+taken once the witness has delivered slot t - 1, the witness itself counting only up to the newest
+tick heard (a forged pose from far ahead vouches for nothing, and a forged tick alone is never
+witnessed). A
 tick ahead of that is held as a *claim* until the witness reaches it, and dropped, counted, after
 ``claim_ttl_s`` if it never does. A slot is past once the witness has delivered a later one, too:
 the simulator sends slot n + 1's pose only after slot n + 1's tick.
@@ -158,7 +159,7 @@ class SlotInbox:
         # a prediction must see the predictions come back).
         if slot > self.newest.get(kind, slot - 1):
             self.newest[kind] = slot
-        if kind == self.witness:
+        if kind == self.witness and self.follows_clock:
             self._witness_came(slot - self.lead)
         if self.last_released is not None and slot <= self.last_released:
             self.stale_dropped += 1
@@ -206,6 +207,9 @@ class SlotInbox:
             del self.claims[min(self.claims, key=self.claims.get)]  # the oldest claim makes room
             self.clock_unwitnessed += 1
         self.claims.setdefault(slot, self.monotonic())
+        if self.witness is not None and self.witness in self.newest:
+            # A pose that came before its tick (topics are not ordered among each other) vouches now.
+            self._witness_came(min(self.newest[self.witness] - self.lead, slot))
         self._settle_clock()
         return None if self.clock_slot == slot else 'claimed'
 
@@ -217,7 +221,11 @@ class SlotInbox:
         return self.witness_slot is not None and slot <= self.witness_slot + 1
 
     def _witness_came(self, sim_slot: int) -> None:
-        if self.witness_slot is None or self.witness_slot < sim_slot <= self.witness_slot + self.window:
+        # The simulator sends slot n's pose after slot n's tick: a pose from beyond every tick heard
+        # (the clock and the claims) vouches for nothing, so one forged pose cannot move the clock.
+        ticks = [*self.claims, *([] if self.clock_slot is None else [self.clock_slot])]
+        if (ticks and sim_slot <= max(ticks)
+                and (self.witness_slot is None or sim_slot > self.witness_slot)):
             self.witness_slot = sim_slot
             if self.claims:
                 self._settle_clock()

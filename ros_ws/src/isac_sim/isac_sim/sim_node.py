@@ -38,6 +38,9 @@ _ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw
 # node that reports nothing yet is still in the loop; what only the recorder reads is none either).
 _LOOP = [t for t in topics.CONTRACT if t.subscribers and t not in (topics.CLOCK, topics.DIAGNOSTICS)]
 _GRAPH_CHECK_S = 0.25
+# Each node of the graph sends one status an array; a few more leave room for a node of someone
+# else's. An array with more is refused unread: a flood of large arrays must not slow the loop.
+MAX_STATUSES = 8
 
 
 class SimNode(Node):
@@ -70,8 +73,10 @@ class SimNode(Node):
         self.pub_diag = publisher(self, topics.DIAGNOSTICS)
         subscription(self, topics.WAYPOINT, self.on_waypoint, raw=True)
         subscription(self, topics.DIAGNOSTICS, self.on_diagnostics, raw=True)
-        self.malformed_diagnostics = 0  # raw /diagnostics messages that did not parse
+        self.malformed_diagnostics = 0  # raw /diagnostics messages that did not parse (or too large)
+        self.implausible_statuses = 0  # an onboard node's status stamped ahead of what it can have done
         self.malformed_waypoints = 0  # raw waypoints that are no PoseStamped
+        self.conflicting_waypoints = 0  # a second, different waypoint for a slot ahead (the first stands)
         # The onboard nodes of this UAV, as their statuses on the global /diagnostics name them.
         self.onboard_keys = {topics.node_key(self.get_namespace(), name): name for name in DIAGNOSTICS_LEAD}
         self.start_at = time.monotonic() + self.params.start_delay_s
@@ -169,7 +174,7 @@ class SimNode(Node):
     def on_diagnostics(self, data: bytes) -> None:
         # Raw: only the stamp and each status's name and level are read (isac_common.cdr), not the
         # key-value figures, which rclpy would otherwise turn into Python objects four times a slot.
-        parsed = diagnostic_levels(data)
+        parsed = diagnostic_levels(data, MAX_STATUSES)
         if parsed is None:
             self.malformed_diagnostics += 1
             return
@@ -179,7 +184,14 @@ class SimNode(Node):
             # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
             # blind for a period): it does not count as back.
             name = self.onboard_keys.get(status_name)  # another UAV's nodes report here too
-            if name is not None and level != _ERROR_LEVEL and slot > self.reported.get(name, -1):
+            if name is None:
+                continue
+            if slot > self.world.slot + DIAGNOSTICS_LEAD[name]:
+                # No node can have done a slot the simulator has not published yet: a status from
+                # further ahead is no heartbeat (anyone may publish on /diagnostics).
+                self.implausible_statuses += 1
+                continue
+            if level != _ERROR_LEVEL and slot > self.reported.get(name, -1):
                 self.reported[name] = slot
 
     def on_waypoint(self, data: bytes) -> None:
@@ -191,6 +203,12 @@ class SimNode(Node):
         slot, xy = waypoint
         if slot <= self.world.slot:
             return  # late for its slot: real time moved on (counted there)
+        if slot in self.waypoints:
+            # The first waypoint for a slot stands, as an onboard node's first input does: a second
+            # writer on the topic must not steer the UAV by sending later.
+            if not np.array_equal(self.waypoints[slot], xy, equal_nan=True):
+                self.conflicting_waypoints += 1
+            return
         self.waypoints[slot] = xy
         if not (self.params.lockstep and self.started and slot == self.world.slot + 1):
             return
@@ -248,6 +266,8 @@ class SimNode(Node):
                                                                         'late_slots': self.late_slots,
                                                                         'malformed_diagnostics': self.malformed_diagnostics,
                                                                         'malformed_waypoints': self.malformed_waypoints,
+                                                                        'implausible_statuses': self.implausible_statuses,
+                                                                        'conflicting_waypoints': self.conflicting_waypoints,
                                                                         'degraded_slots': self.degraded_slots},
                                               DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
                                               self.degraded_reason or ''))

@@ -1,0 +1,128 @@
+"""Faults beyond `kill -9`, through the installed entry points: a node stopped (SIGSTOP) for
+seconds while the simulator flies on, a forged heartbeat while a node is down, `run` itself killed,
+and a second graph started on the same names.
+
+Every test here is bounded in time, signals only processes it started (by PID), and leaves none
+running (a stopped process is always continued before it is ended)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+
+from isac_common import topics
+from isac_common.qos import qos_of
+from isac_common.ros_convert import diagnostics_msg
+from procutil import RunProcess, alive, bag_by_slot, child_pids, last_rmse
+from rosutil import ros_context
+from test_faults import MODES, SLOTS, check_flight, reference  # noqa: F401  (the module's fault-free run)
+
+STALL_AT = 100
+STALL_S = 3.0  # 30 slots of real time: three times the inbox's window
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('mode, victim', [('lockstep', 'tracker_node'), ('realtime', 'planner_node')])
+def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, reference, mode, victim):  # noqa: F811
+    """SIGSTOP for 3 s, then SIGCONT: the node hears a clock 30 or more slots past its own and its
+    inputs' history. It must take the new clock, catch up and act again; nobody restarts it."""
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
+    run.wait_for(f'sim: slot {STALL_AT}/')
+    pid = child_pids(run.proc.pid)[victim]
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(STALL_S)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert run.finish() == 0, run.output
+    by_slot = bag_by_slot(run.run_dir / 'bag')
+    summary = check_flight(run.run_dir, SLOTS, by_slot)
+    assert summary['restarts'] == []
+    counters = summary['late_or_dropped']
+    if mode == 'lockstep':
+        assert counters['sim_node.degraded_slots'] >= 10, counters  # the simulator flew on without it
+        assert 'lockstep again' in run.output
+    else:
+        assert counters['sim_node.late_slots'] >= 10, counters
+    # It acts again: its output for (nearly) every one of the last 100 slots, and tracking as good
+    # as without the fault.
+    output = topics.WAYPOINT.name if victim == 'planner_node' else topics.BOB_STATE.name
+    assert sum(1 for n in range(SLOTS - 100, SLOTS) if n in by_slot[output]) >= 95, sorted(by_slot[output])[-20:]
+    assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
+
+
+def _forge_heartbeats(stop_at: float, names: list[str]) -> int:
+    """OK statuses for ``names`` stamped at slot 10^6, 20 a second, until ``stop_at``."""
+    sent = 0
+    with ros_context() as ctx:
+        from rclpy.node import Node
+        node = Node('forger', context=ctx)
+        pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS))
+        while time.monotonic() < stop_at:
+            for name in names:
+                pub.publish(diagnostics_msg(name, 1_000_000, 0.1, {'slot': 1_000_000}))
+                sent += 1
+            time.sleep(0.05)
+        node.destroy_node()
+    return sent
+
+
+@pytest.mark.slow
+def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
+    """The tracker is killed and restarted 4 s later; meanwhile someone sends OK statuses in its
+    name (and the others') stamped far ahead. Lockstep must resume only once the real tracker is
+    back: the run stays degraded for about the respawn delay, and the forgeries are counted."""
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '1', '--respawn-delay-s', '4',
+                     timeout_s=240.0)
+    run.wait_for(f'sim: slot {STALL_AT}/')
+    run.kill_child('tracker_node')
+    sent = _forge_heartbeats(time.monotonic() + 3.0, list(topics.ONBOARD))
+    assert run.finish() == 0, run.output
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    counters = summary['late_or_dropped']
+    assert sent > 0 and counters['sim_node.implausible_statuses'] > 0, counters
+    # 4 s of respawn delay at 10 slots a second, less the lockstep timeout: no early "back".
+    assert counters['sim_node.degraded_slots'] >= 25, counters
+    [restart] = summary['restarts']
+    assert restart['node'] == 'tracker_node' and restart['back_at_slot'] is not None
+
+
+@pytest.mark.slow
+def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
+    """`kill -9` of run: every child notices its supervisor is gone and stops cleanly (the recorder
+    closes its bag), and the children's logs go on to their end."""
+    run = RunProcess(tmp_path, '--slots', '100000', timeout_s=120.0)
+    run.wait_for('sim: slot 50/')
+    children = child_pids(run.proc.pid)
+    assert set(children) >= {'sim_node', 'record', *topics.ONBOARD}, children
+    run.proc.kill()
+    run.proc.wait()
+    deadline = time.monotonic() + 30.0
+    while any(alive(pid) for pid in children.values()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = {name: pid for name, pid in children.items() if alive(pid)}
+    for pid in left.values():  # never leave a process behind, even when the test fails
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f'still running after their supervisor died: {left}'
+    assert (run.run_dir / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
+    assert 'slot 50/' in (run.run_dir / 'logs' / 'sim_node.log').read_text()
+
+
+@pytest.mark.slow
+def test_a_second_run_on_the_same_names_is_refused(tmp_path):
+    first = RunProcess(tmp_path / 'first', '--slots', str(SLOTS), timeout_s=240.0)
+    try:
+        first.wait_for('sim: slot 20/')
+        second = RunProcess(tmp_path / 'second', '--slots', str(SLOTS), timeout_s=60.0)
+        assert second.finish() == 2, second.output
+        assert 'already run on ROS_DOMAIN_ID' in second.output and '--namespace' in second.output
+    finally:
+        status = first.finish()
+    assert status == 0, first.output
+    summary = json.loads((first.run_dir / 'summary.json').read_text())
+    assert summary['restarts'] == [] and summary['slots_without_waypoint'] == 0
