@@ -51,7 +51,7 @@ def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, refer
         assert counters['sim_node.late_slots'] >= 10, counters
     # It acts again: its output for (nearly) every one of the last 100 slots, and tracking as good
     # as without the fault.
-    output = topics.WAYPOINT.name if victim == 'planner_node' else topics.BOB_STATE.name
+    output = (topics.WAYPOINT if victim == 'planner_node' else topics.BOB_STATE).resolved('/')
     assert sum(1 for n in range(SLOTS - 100, SLOTS) if n in by_slot[output]) >= 95, sorted(by_slot[output])[-20:]
     assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
 
@@ -115,9 +115,9 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
 
 @pytest.mark.slow
 def test_a_second_run_on_the_same_names_is_refused(tmp_path):
-    first = RunProcess(tmp_path / 'first', '--slots', str(SLOTS), timeout_s=240.0)
+    first = RunProcess(tmp_path / 'first', '--slots', str(SLOTS), '--realtime', timeout_s=240.0)  # 30 s
     try:
-        first.wait_for('sim: slot 20/')
+        first.wait_for('sim: slot 50/')
         second = RunProcess(tmp_path / 'second', '--slots', str(SLOTS), timeout_s=60.0)
         assert second.finish() == 2, second.output
         assert 'already run on ROS_DOMAIN_ID' in second.output and '--namespace' in second.output

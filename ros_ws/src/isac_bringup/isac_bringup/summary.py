@@ -48,7 +48,8 @@ def _level(status) -> int:
 # the simulator's pacing, and every refusal of an onboard node's bad-input counters.
 COUNTERS = ('lockstep_timeouts', 'late_slots', 'degraded_slots', 'catch_up_slots',
             'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'stale_clock', 'clock_unwitnessed',
-            'malformed_input', 'malformed_waypoints', 'malformed_diagnostics',
+            'malformed_input', 'malformed_waypoints', 'malformed_diagnostics', 'implausible_statuses',
+            'conflicting_waypoints',
             'malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
             'range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose', 'output_not_finite',
             'no_track_yet', 'no_detection',
