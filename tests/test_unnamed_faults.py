@@ -115,7 +115,7 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
 
 @pytest.mark.slow
 def test_a_second_run_on_the_same_names_is_refused(tmp_path):
-    first = RunProcess(tmp_path / 'first', '--slots', str(SLOTS), '--realtime', timeout_s=240.0)  # 30 s
+    first = RunProcess(tmp_path / 'first', '--slots', '150', '--realtime', timeout_s=240.0)  # 15 s
     try:
         first.wait_for('sim: slot 50/')
         second = RunProcess(tmp_path / 'second', '--slots', str(SLOTS), timeout_s=60.0)
