@@ -3,6 +3,7 @@ of the folder. Every case gives a clear BagError or a clearly partial read, neve
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 import shutil
@@ -224,3 +225,43 @@ def test_appending_to_a_closed_bag_lists_every_file(good_bag, tmp_path):
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['relative_file_paths'] == ['bag_0.mcap', 'bag_1.mcap'] and writer.repeats_skipped == 1
     assert sum(1 for _ in read_messages(bag)) == len(written) + 1
+
+
+def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_the_future(tmp_path):
+    """A second writer's later pose for a slot, and statuses stamped far past every tick, must not
+    rewrite summary.json: the first message of a slot stands (counted otherwise), the statuses are
+    ignored and counted, and the simulator's own counts come from its file, apart."""
+    import json
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+    from builtin_interfaces.msg import Time
+    from isac_common.ros_convert import diagnostics_msg
+    folder = tmp_path / 'run' / 'bag'
+    writer = BagWriter(folder)
+    types = {'/clock': 'rosgraph_msgs/msg/Clock', '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
+             '/isac/truth/bob': 'nav_msgs/msg/Odometry', '/isac/truth/eve': 'nav_msgs/msg/Odometry',
+             '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+    for topic, type_name in types.items():
+        writer.add_topic(topic, type_name)
+    t = 1_000_000_000
+    for n in range(20):
+        t += 1000
+        writer.write('/clock', serialize_message(Clock(clock=Time(sec=n // 10, nanosec=(n % 10) * 100_000_000))), t)
+        for topic, msg in (('/isac/uav/pose', pose_msg([500.0 + n, 500.0], 50.0, n, DT)),
+                           ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
+                           ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
+                           ('/diagnostics', diagnostics_msg('sim_node', n, DT, {'degraded_slots': 1}))):
+            writer.write(topic, serialize_message(msg), t)
+    writer.write('/isac/uav/pose', serialize_message(pose_msg([2.6e278, 0.0], 50.0, 5, DT)), t + 1)
+    writer.write('/diagnostics', serialize_message(diagnostics_msg('sim_node', 1_000_000, DT,
+                                                                   {'degraded_slots': 14782})), t + 2)
+    writer.close()
+    (folder.parent / 'sim_counters.json').write_text(json.dumps({'degraded_slots': 1, 'slots_flown': 20,
+                                                                 'not_a_count': 'x'}))
+    summary = summarize(folder, SystemParams(), folder.parent)
+    assert summary['slots'] == 20 and math.isfinite(summary['mean_rate_bob_mbps'])
+    assert summary['conflicting_messages'] == {'/isac/uav/pose': 1}
+    assert summary['ignored_statuses'] == 1
+    assert summary['late_or_dropped']['sim_node.degraded_slots'] == 1
+    assert summary['simulator_counted'] == {'degraded_slots': 1, 'slots_flown': 20}
+    assert set(summary['figures_from']) >= {'late_or_dropped', 'simulator_counted'}

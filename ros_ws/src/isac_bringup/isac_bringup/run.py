@@ -10,7 +10,10 @@ the scenario and parameters it ran with, summary.json, trajectories.png and rate
 run supervises its children, as ``launch`` does with ``respawn=True``: an onboard node (sensing,
 tracker, planner) that exits or is killed is started again with the same arguments after
 ``--respawn-delay-s``, at most ``--max-restarts`` times each; a recorder that dies is started again
-into the next storage file of the same bag. Every restart is logged and listed in summary.json. If
+into the next storage file of the same bag. An onboard node that is alive but silent (stopped,
+deadlocked, finalized from outside) is killed and restarted the same way once sim_node declares it
+stalled (no status for ``--stall-restart-slots``, 200). Every restart is logged and listed in
+summary.json. If
 sim_node fails, or a node has used up its restarts, run stops everything and exits 1 naming it.
 SIGINT, SIGTERM and SIGHUP all stop a run cleanly: nodes first, the recorder last, each given a
 bounded time before it is killed; the bag is closed and summary.json written for the slots that
@@ -69,8 +72,9 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
     """One ROS parameter file giving every node (in ``namespace``) the scenario's values."""
     # run stops the simulator itself once it is done: a recorder started late still gets what the
     # simulator's writers hold, which would go with them if it exited at once.
+    from .summary import SIM_COUNTERS_FILE
     sim = {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1, 'exit_when_done': 0,
-           **(sim_params or {})}
+           'counters_file': str(out / SIM_COUNTERS_FILE), **(sim_params or {})}
     shared = scenario.system.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
     # alone, and the clock tells a (re)started node which slot is current (isac_common.slot_node).
@@ -88,7 +92,8 @@ def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, r
     return path
 
 
-def _follow(proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: dict[str, threading.Event]) -> None:
+def _follow(proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: dict[str, threading.Event],
+            on_line=None) -> None:
     """Read a child's log as it writes it, setting the event of each mark that a line carries. The
     child writes the file itself: its log survives run, and a full disk or a dead reader never
     blocks it on a pipe."""
@@ -111,6 +116,8 @@ def _follow(proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: d
             for mark, event in marks.items():
                 if mark in line:
                     event.set()
+            if on_line is not None:
+                on_line(line)
             if echo and any(word in line for word in ('slot ', 'done:', 'rror', 'degraded', 'lockstep again')):
                 print('  sim: ' + line.split(']: ', 1)[-1].rstrip(), flush=True)
 
@@ -146,6 +153,7 @@ class Child:
     drive_error: str | None = None
     restarts: int = 0
     restart_due: float | None = None
+    stalled: str | None = None  # why the simulator asked for a restart of this live process
     done: threading.Event = field(default_factory=threading.Event)  # the simulator's last slot
     matched: threading.Event = field(default_factory=threading.Event)  # this recorder process's match
     history: threading.Event = field(default_factory=threading.Event)  # and its writers' histories
@@ -181,7 +189,8 @@ class Supervisor:
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
         marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
-        thread = threading.Thread(target=_follow, args=(child.proc, log_path, child.echo, marks), daemon=True)
+        on_line = self._on_simulator_line if child.name == topics.SIM else None
+        thread = threading.Thread(target=_follow, args=(child.proc, log_path, child.echo, marks, on_line), daemon=True)
         thread.start()
         child.threads.append(thread)
         if child.managed and self.driver is not None:
@@ -189,6 +198,16 @@ class Supervisor:
             drive = threading.Thread(target=self._bring_up, args=(child, child.proc, str(log_path)), daemon=True)
             drive.start()
             child.threads.append(drive)
+
+    def _on_simulator_line(self, line: str) -> None:
+        """sim_node names an onboard node that has gone silent (alive or not): it is restarted."""
+        from isac_sim.sim_node import STALL_TEXT
+        if f']: {STALL_TEXT}' not in line:
+            return
+        words = line.split(f']: {STALL_TEXT}', 1)[1].split()
+        child = self.children.get(words[0]) if words else None
+        if child is not None and child.managed:
+            child.stalled = line.split(f']: {STALL_TEXT}', 1)[1].strip()
 
     def _respawn(self, child: Child) -> None:
         child.restart_due = None
@@ -223,6 +242,12 @@ class Supervisor:
                     self._respawn(child)
                 continue
             code = child.proc.poll()
+            if code is None and child.stalled is not None and child.respawn:
+                # Alive but not doing its part (stopped, deadlocked, finalized from outside):
+                # killed by its PID (SIGKILL ends a stopped process too) and restarted as if it died.
+                print(f'  run: {child.name} stalled ({child.stalled}): killed', flush=True)
+                child.proc.kill()
+                continue
             if code is None or not child.respawn:
                 continue
             if child.restarts >= self.max_restarts:
@@ -230,7 +255,8 @@ class Supervisor:
                          f'has used all {self.max_restarts} restarts (--max-restarts)')
                 return f'{child.name} exited with {exit_text(code)} and {limit}; see {self.logs}'
             self.events.append({'node': child.name, 'exit_code': code, 'restart': child.restarts + 1,
-                                'died_at_unix_s': time.time()})
+                                'died_at_unix_s': time.time(), 'stalled': child.stalled is not None})
+            child.stalled = None
             print(f'  run: {child.name} exited with {exit_text(code)}: restart {child.restarts + 1} of '
                   f'{self.max_restarts} in {self.respawn_delay_s:g} s', flush=True)
             child.restart_due = now + self.respawn_delay_s
@@ -296,6 +322,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--lockstep-timeout-s', type=float, default=None,
                         help="lockstep: after this long without a waypoint the run goes degraded (sim_node's "
                              'lockstep_timeout_s)')
+    parser.add_argument('--stall-restart-slots', type=int, default=None, metavar='N',
+                        help="restart an onboard node that has sent no status for N slots while the simulator "
+                             "flies on (sim_node's stall_restart_slots, default 200; 0: never)")
     parser.add_argument('--no-graph-check', action='store_true',
                         help='lockstep: only the timeout makes the run degraded, not a node missing from the graph')
     parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
@@ -329,6 +358,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.lockstep_timeout_s is not None:
             from isac_sim.world import SimNodeParams
             SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
+        if args.stall_restart_slots is not None:
+            from isac_sim.world import SimNodeParams
+            SimNodeParams(stall_restart_slots=args.stall_restart_slots)
         from isac_sim.world import parse_overrides
         overrides = parse_overrides(args.set)
         if args.slots is not None:
@@ -349,6 +381,8 @@ def main(argv: list[str] | None = None) -> int:
     sim_params = {'graph_check': 0 if args.no_graph_check else 1}
     if args.lockstep_timeout_s is not None:
         sim_params['lockstep_timeout_s'] = args.lockstep_timeout_s
+    if args.stall_restart_slots is not None:
+        sim_params['stall_restart_slots'] = args.stall_restart_slots
     params = node_params_file(scenario, scenario_path, out, args.realtime, sim_params, namespace)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')

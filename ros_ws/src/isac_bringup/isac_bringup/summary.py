@@ -36,6 +36,19 @@ def _xy(msg):
 
 
 ERROR_LEVEL = 2  # diagnostic_msgs/DiagnosticStatus.ERROR
+# A node's status for slot n follows the simulator's tick of slot n, but the recorder may get the
+# two in either order (other writers, other readers): a status is taken up to this many slots past
+# the newest tick recorded before it, and beyond that ignored and counted.
+_STATUS_SLACK_SLOTS = 10
+# Where summary.json's figures come from: what the reader can trust each for.
+FIGURES_FROM = {
+    'rates_and_tracking': 'the simulator\'s truth topics and the UAV pose in the bag, the first message of each '
+                          'slot (later, different ones are counted in conflicting_messages)',
+    'late_or_dropped': 'the counters the nodes\' statuses on /diagnostics claim; /diagnostics is not '
+                       'authenticated, and statuses stamped beyond the slots flown are ignored (ignored_statuses)',
+    'simulator_counted': "sim_node's own counts, written by it to sim_counters.json beside the bag, not sent "
+                         'over DDS (absent when the simulator did not get to write them)',
+}
 
 
 def _level(status) -> int:
@@ -49,7 +62,7 @@ def _level(status) -> int:
 COUNTERS = ('lockstep_timeouts', 'late_slots', 'degraded_slots', 'catch_up_slots',
             'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'stale_clock', 'clock_unwitnessed',
             'malformed_input', 'malformed_waypoints', 'malformed_diagnostics', 'implausible_statuses',
-            'conflicting_waypoints',
+            'conflicting_waypoints', 'stalled_nodes',
             'malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
             'range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose', 'output_not_finite',
             'no_track_yet', 'no_detection',
@@ -88,7 +101,8 @@ def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], repor
         end = back if back is not None else last_slot + 1
         missed = sum(1 for n in range(slot + 1, end) if n + lead not in seen)
         out.append({'node': event['node'], 'slot': slot, 'slots_missed': missed, 'back_at_slot': back,
-                    'exit_code': event['exit_code'], 'restart': event['restart']})
+                    'exit_code': event['exit_code'], 'restart': event['restart'],
+                    'stalled': bool(event.get('stalled', False))})
     return out
 
 
@@ -132,30 +146,45 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     reports: list[FileRead] = []
     # Whatever the bag holds is summarised: a damaged or cut-short bag gives a summary of what is
     # readable, with the damage listed, never a traceback.
+    conflicting: dict[str, int] = {}  # topic -> later messages of a slot that differ from its first
+    ignored_statuses = 0  # statuses stamped beyond any slot the simulator had published
+
+    def first(table: dict, slot: int, value, topic: str) -> None:
+        """The first message of a slot stands, as in the nodes' inboxes: a second writer on a
+        topic cannot rewrite the flight after the fact; each differing repeat is counted."""
+        if slot not in table:
+            table[slot] = value
+        elif table[slot] != value:
+            conflicting[topic] = conflicting.get(topic, 0) + 1
+
     for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports):
         counts[topic] = counts.get(topic, 0) + 1
         kind = _contract_topic(topic, namespace)
         if kind is topics.CLOCK:
             clock_log.append((log_ns, slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, dt)))
         elif kind is topics.UAV_POSE:
-            poses[_slot(msg, dt)] = _xy(msg)
+            first(poses, _slot(msg, dt), _xy(msg), topic)
         elif kind is topics.TRUTH_BOB:
-            truth[_slot(msg, dt)] = _xy(msg)
+            first(truth, _slot(msg, dt), _xy(msg), topic)
         elif kind is topics.BOB_STATE:
-            state[_slot(msg, dt)] = _xy(msg)
+            first(state, _slot(msg, dt), _xy(msg), topic)
         elif kind is topics.WAYPOINT:
-            waypoints[_slot(msg, dt)] = _xy(msg)
+            first(waypoints, _slot(msg, dt), _xy(msg), topic)
         elif kind is topics.TRUTH_EVE:
-            eve[_slot(msg, dt)] = _xy(msg)
+            first(eve, _slot(msg, dt), _xy(msg), topic)
         elif kind is topics.EVE_STATE:  # eve_source: tracked
-            eve_track[_slot(msg, dt)] = (_xy(msg), msg.child_frame_id == 'eve')
+            first(eve_track, _slot(msg, dt), (_xy(msg), msg.child_frame_id == 'eve'), topic)
         elif kind is topics.EVE_PATH and not eve_path:
             eve_path = {_slot(p, dt): _xy(p) for p in msg.poses}
         elif kind is topics.DIAGNOSTICS:
+            newest_clock = clock_log[-1][1] if clock_log else 0
             for status in msg.status:
                 name = node_of.get(status.name)
                 if name is None:
                     continue  # another UAV's node (or no node of ours) on the global topic
+                if _slot(msg, dt) > newest_clock + DIAGNOSTICS_LEAD.get(name, 0) + _STATUS_SLACK_SLOTS:
+                    ignored_statuses += 1  # from a slot not yet flown: no node of ours sent it
+                    continue
                 values = {kv.key: kv.value for kv in status.values}
                 reported.setdefault(name, set()).add(_slot(msg, dt))
                 if name == topics.PLANNER and _number(values.get('solve_time_s')) is not None:
@@ -206,6 +235,10 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
         'restarts': restart_report(restarts or [], clock_log, reported, last_slot),
         'messages_per_topic': counts,
         'bag_problems': {str(r.path.name): r.problems() for r in reports if r.problems()},
+        'conflicting_messages': conflicting,
+        'ignored_statuses': ignored_statuses,
+        'simulator_counted': _simulator_counted(bag.parent / SIM_COUNTERS_FILE),
+        'figures_from': FIGURES_FROM,
     }
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
     if not slots:
@@ -213,6 +246,22 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     _plots(out_dir, q, b, w, np.array([state[n] for n in tracked]), np.array(slots), rate_bob, rate_eve, secrecy,
            np.array(tracked), err, system)
     return summary
+
+
+SIM_COUNTERS_FILE = 'sim_counters.json'  # beside the bag: where run has sim_node write its own counts
+
+
+def _simulator_counted(path: pathlib.Path) -> dict | None:
+    """sim_node's counts from its own file (bounded and checked: it is a file like any other)."""
+    try:
+        if path.stat().st_size > 64 * 1024:
+            return None
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict):
+        return None
+    return {str(k): v for k, v in data.items() if isinstance(v, int) and not isinstance(v, bool)}
 
 
 def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, err, system) -> None:

@@ -12,5 +12,9 @@ sim_node:
     start_delay_s: 3.0
     # Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded at once; 0: only the lockstep timeout does; allowed [0, 1]
     graph_check: 1
+    # Where to write the simulator's own counts (JSON) when it is done or stopped: a record that does not go over DDS, for the run summary. Empty: none; allowed any string
+    counters_file: ''
+    # An onboard node that sends no status for this many slots while the simulator flies on is declared stalled (logged, for run to restart it): past the 200 slots of its inputs' history it could not catch up exactly. 0: never [slots]; allowed [0, 1000000]
+    stall_restart_slots: 200
     # 1: exit after the last slot; 0: stay up, its topics' history still there for a late recorder, until stopped (run does the stopping); allowed [0, 1]
     exit_when_done: 1

@@ -31,6 +31,8 @@ from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
 from .world import SimNodeParams, World, load_scenario
 
 _ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw reader gives it
+# What sim_node logs when an onboard node has gone silent; run restarts the node it names.
+STALL_TEXT = 'stalled: '
 
 
 # The links of the loop, from the topic contract: every topic some node reads, with its readers and
@@ -59,7 +61,10 @@ class SimNode(Node):
         self.late_slots = 0
         self.degraded_slots = 0
         self.degraded_reason: str | None = None
-        self.reported: dict[str, int] = {}  # the newest slot each onboard node reported on
+        self.reported: dict[str, int] = {}  # the newest slot each onboard node reported on, not in ERROR
+        self.heard: dict[str, int] = {}  # the newest slot each onboard node sent any status for
+        self.stall_declared: dict[str, int] = {}  # node -> the slot it was last declared stalled at
+        self.stalled_nodes = 0
         self.missing_nodes: set[str] = set()
         self.graph_checked_at = 0.0
         self.slot_published_at = 0.0
@@ -191,6 +196,7 @@ class SimNode(Node):
                 # further ahead is no heartbeat (anyone may publish on /diagnostics).
                 self.implausible_statuses += 1
                 continue
+            self.heard[name] = max(slot, self.heard.get(name, -1))
             if level != _ERROR_LEVEL and slot > self.reported.get(name, -1):
                 self.reported[name] = slot
 
@@ -226,11 +232,56 @@ class SimNode(Node):
         if self.run_complete():
             self.finished = True
             self.exit_requested = bool(self.params.exit_when_done)
+            self.write_counters()
             self.get_logger().info(f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
                                    f'{self.degraded_slots} degraded slots, {self.late_slots} late slots')
             return
         self.world.advance(waypoint_xy)
         self.publish_slot()
+        self.check_stalls()
+
+    def check_stalls(self) -> None:
+        """An onboard node that has sent no status for ``stall_restart_slots`` slots while the
+        simulator flew on is alive or not, but not doing its part: stopped, deadlocked, or left
+        inactive or finalized by a lifecycle call from outside. Logged once a period, with the
+        node's name, for run to restart it."""
+        limit = self.params.stall_restart_slots
+        if not limit:
+            return
+        n = self.world.slot
+        for name, ahead in DIAGNOSTICS_LEAD.items():
+            since = max(self.heard.get(name, -1), self.stall_declared.get(name, -1))
+            if n + ahead - since > limit:
+                self.stall_declared[name] = n + ahead
+                self.stalled_nodes += 1
+                self.get_logger().warning(f'{STALL_TEXT}{name} has sent no status for {n + ahead - since} slots '
+                                          f'(limit stall_restart_slots = {limit}): it needs a restart')
+
+    def counters(self) -> dict[str, int]:
+        """What the simulator itself counted (also on its /diagnostics status)."""
+        return {'slots_flown': self.world.slot + 1 if self.started else 0, 'lockstep_timeouts': self.timeouts,
+                'late_slots': self.late_slots, 'degraded_slots': self.degraded_slots,
+                'malformed_diagnostics': self.malformed_diagnostics, 'malformed_waypoints': self.malformed_waypoints,
+                'implausible_statuses': self.implausible_statuses, 'conflicting_waypoints': self.conflicting_waypoints,
+                'stalled_nodes': self.stalled_nodes}
+
+    def write_counters(self) -> None:
+        """Into ``counters_file``, whole or not at all (a full disk loses the file, not the run)."""
+        if not self.params.counters_file:
+            return
+        import json
+        import os
+        path = self.params.counters_file
+        try:
+            with open(path + '.tmp', 'w') as f:
+                json.dump(self.counters(), f)
+            os.replace(path + '.tmp', path)
+        except OSError as exc:
+            self.get_logger().error(f'could not write {path}: {exc}')
+
+    def destroy_node(self) -> None:
+        self.write_counters()
+        super().destroy_node()
 
     def eve_path(self) -> Path:
         msg = Path()
@@ -262,13 +313,10 @@ class SimNode(Node):
                                                 child_frame='eve'))
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
-        self.pub_diag.publish(diagnostics_cdr(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt, {'slot': n, 'lockstep_timeouts': self.timeouts,
-                                                                        'late_slots': self.late_slots,
-                                                                        'malformed_diagnostics': self.malformed_diagnostics,
-                                                                        'malformed_waypoints': self.malformed_waypoints,
-                                                                        'implausible_statuses': self.implausible_statuses,
-                                                                        'conflicting_waypoints': self.conflicting_waypoints,
-                                                                        'degraded_slots': self.degraded_slots},
+        counters = self.counters()
+        del counters['slots_flown']
+        self.pub_diag.publish(diagnostics_cdr(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt,
+                                              {'slot': n, **counters},
                                               DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
                                               self.degraded_reason or ''))
 

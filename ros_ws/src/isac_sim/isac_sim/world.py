@@ -76,6 +76,13 @@ class SimNodeParams(Validated):
                                       'take about 2 s to complete on all pairs', unit='s', low=0.0, high=600.0)
     graph_check: int = spec_field(1, 'Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded '
                                   'at once; 0: only the lockstep timeout does', low=0, high=1)
+    counters_file: str = spec_field('', "Where to write the simulator's own counts (JSON) when it is done or "
+                                    'stopped: a record that does not go over DDS, for the run summary. Empty: '
+                                    'none')
+    stall_restart_slots: int = spec_field(200, 'An onboard node that sends no status for this many slots while '
+                                          'the simulator flies on is declared stalled (logged, for run to restart '
+                                          'it): past the 200 slots of its inputs\' history it could not catch up '
+                                          'exactly. 0: never', unit='slots', low=0, high=1_000_000)
     exit_when_done: int = spec_field(1, '1: exit after the last slot; 0: stay up, its topics\' history still there '
                                      'for a late recorder, until stopped (run does the stopping)', low=0, high=1)
 
