@@ -6,7 +6,9 @@ Every test here is bounded in time, kills only processes it started (by PID), an
 from __future__ import annotations
 
 import json
+import os
 import signal
+import sys
 import subprocess
 import time
 
@@ -16,6 +18,7 @@ import yaml
 
 from isac_bringup.bag import read_messages
 from isac_common.params import SystemParams
+from isac_common import topics
 from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, xy
 
 SYSTEM = SystemParams()
@@ -92,6 +95,54 @@ def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim
     if victim == 'tracker_node':
         assert summary['planner_failsafe_slots'] > 0  # the planner held while Bob's prediction was gone
     # Tracking is back to normal well before the end.
+    assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
+
+
+STALL_S = 3.0  # 30 slots of real time: three times the inbox's window
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('mode, victim, starved', [('lockstep', 'tracker_node', False),
+                                                   ('realtime', 'planner_node', True)])
+def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, reference, mode, victim, starved):
+    """SIGSTOP for 3 s, then SIGCONT: the node hears a clock 30 or more slots past its own and its
+    inputs' history. It must take the new clock, catch up and act again; nobody restarts it. In
+    real time the cores are also kept busy by two other processes throughout: every slot is still
+    flown, and each late one counted by the simulator as its statuses say."""
+    spin = [sys.executable, '-c', 'import time\nend = time.monotonic() + 120\nwhile time.monotonic() < end: pass']
+    spinners = [subprocess.Popen(spin) for _ in range(2 if starved else 0)]
+    try:
+        run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
+        run.wait_for(f'sim: slot {KILL_AT}/')
+        pid = child_pids(run.proc.pid)[victim]
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            time.sleep(STALL_S)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        status = run.finish()
+    finally:
+        for spinner in spinners:
+            spinner.kill()
+            spinner.wait()
+    assert status == 0, run.output
+    by_slot = bag_by_slot(run.run_dir / 'bag')
+    summary = check_flight(run.run_dir, SLOTS, by_slot)
+    assert summary['restarts'] == []
+    counters = summary['late_or_dropped']
+    if mode == 'lockstep':
+        assert counters['sim_node.degraded_slots'] >= 10, counters  # the simulator flew on without it
+        assert 'lockstep again' in run.output
+    else:
+        assert counters['sim_node.late_slots'] >= 10, counters
+    for key, value in summary['simulator_counted'].items():  # the simulator's own record agrees
+        if f'sim_node.{key}' in counters:
+            assert counters[f'sim_node.{key}'] == value, (key, summary['simulator_counted'], counters)
+    assert summary['simulator_counted']['slots_flown'] == SLOTS
+    # It acts again: its output for (nearly) every one of the last 100 slots, and tracking as good
+    # as without the fault.
+    output = (topics.WAYPOINT if victim == 'planner_node' else topics.BOB_STATE).resolved('/')
+    assert sum(1 for n in range(SLOTS - 100, SLOTS) if n in by_slot[output]) >= 95, sorted(by_slot[output])[-20:]
     assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
 
 

@@ -228,3 +228,14 @@ def test_a_second_waypoint_for_a_slot_does_not_replace_the_first(tmp_path):
         assert node.world.slot == 0
         assert node.conflicting_waypoints == 1 and node.waypoints[2].tolist() == [510.0, 480.0]
         hostile.destroy_node()
+
+
+def test_a_second_graph_of_the_same_names_stops_the_simulator_before_slot_0(tmp_path):
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=30.0) as (node, _, _, executor):
+        twin = Node('tracker_node', context=node.context)  # another graph's tracker, same namespace
+        try:
+            with pytest.raises(ParameterError, match=r'tracker_node run twice in namespace / .*--namespace'):
+                spin_until(executor, lambda: node.started)
+            assert not node.started
+        finally:
+            twin.destroy_node()

@@ -1,6 +1,7 @@
-"""Faults beyond `kill -9`, through the installed entry points: a node stopped (SIGSTOP) for
-seconds while the simulator flies on, a forged heartbeat while a node is down, `run` itself killed,
-and a second graph started on the same names.
+"""Faults beyond `kill -9`, through the installed entry points: a node stopped (SIGSTOP) for good
+or finalized from outside, a forged heartbeat while a node is down, `run` itself killed, and a
+second graph started on the same names (a node stopped for seconds: test_faults.py, beside the
+kills it is compared with).
 
 Every test here is bounded in time, signals only processes it started (by PID), and leaves none
 running (a stopped process is always continued before it is ended)."""
@@ -20,40 +21,9 @@ from isac_common.qos import qos_of
 from isac_common.ros_convert import diagnostics_msg
 from procutil import RunProcess, alive, bag_by_slot, child_pids, last_rmse
 from rosutil import ros_context
-from test_faults import MODES, SLOTS, check_flight, reference  # noqa: F401  (the module's fault-free run)
+from test_faults import SLOTS, check_flight
 
 STALL_AT = 100
-STALL_S = 3.0  # 30 slots of real time: three times the inbox's window
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize('mode, victim', [('lockstep', 'tracker_node'), ('realtime', 'planner_node')])
-def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, reference, mode, victim):  # noqa: F811
-    """SIGSTOP for 3 s, then SIGCONT: the node hears a clock 30 or more slots past its own and its
-    inputs' history. It must take the new clock, catch up and act again; nobody restarts it."""
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
-    run.wait_for(f'sim: slot {STALL_AT}/')
-    pid = child_pids(run.proc.pid)[victim]
-    os.kill(pid, signal.SIGSTOP)
-    try:
-        time.sleep(STALL_S)
-    finally:
-        os.kill(pid, signal.SIGCONT)
-    assert run.finish() == 0, run.output
-    by_slot = bag_by_slot(run.run_dir / 'bag')
-    summary = check_flight(run.run_dir, SLOTS, by_slot)
-    assert summary['restarts'] == []
-    counters = summary['late_or_dropped']
-    if mode == 'lockstep':
-        assert counters['sim_node.degraded_slots'] >= 10, counters  # the simulator flew on without it
-        assert 'lockstep again' in run.output
-    else:
-        assert counters['sim_node.late_slots'] >= 10, counters
-    # It acts again: its output for (nearly) every one of the last 100 slots, and tracking as good
-    # as without the fault.
-    output = (topics.WAYPOINT if victim == 'planner_node' else topics.BOB_STATE).resolved('/')
-    assert sum(1 for n in range(SLOTS - 100, SLOTS) if n in by_slot[output]) >= 95, sorted(by_slot[output])[-20:]
-    assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
 
 
 def _forge_heartbeats(stop_at: float, names: list[str]) -> int:
@@ -171,3 +141,17 @@ def test_a_node_finalized_from_outside_is_restarted(tmp_path):
     [restart] = summary['restarts']
     assert restart['node'] == 'planner_node' and restart['stalled'] and restart['back_at_slot'] is not None
     assert 'run: planner_node configured and active again' in run.output
+
+
+@pytest.mark.slow
+def test_two_runs_started_together_on_the_same_names_do_not_both_fly(tmp_path):
+    """Started at once, neither sees the other before it starts its nodes: then the simulators
+    see every name twice and neither flies (or one saw the other first and refused). Never do both
+    fly, taking each other's inputs."""
+    runs = [RunProcess(tmp_path / name, '--slots', str(SLOTS), timeout_s=120.0) for name in ('a', 'b')]
+    statuses = [run.finish() for run in runs]
+    assert statuses.count(0) <= 1, [run.output for run in runs]
+    for run, status in zip(runs, statuses):
+        if status != 0:
+            assert any(text in run.output for text in ('run twice in namespace /', 'run twice on this ROS domain',
+                                                       'already run on ROS_DOMAIN_ID')), run.output

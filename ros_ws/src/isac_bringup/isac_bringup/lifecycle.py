@@ -109,6 +109,19 @@ class LifecycleDriver:
                 return found
             time.sleep(0.05)
 
+    def nodes_twice(self, wait_s: float = 1.0) -> list[str]:
+        """Node names the graph shows more than once in the driver's namespace (watched for up to
+        ``wait_s``): a second graph of the same names, whose services answer for ours."""
+        namespace = self.node.get_namespace()
+        deadline = time.monotonic() + wait_s
+        while True:
+            with self._lock:
+                names = [name for name, ns in self.node.get_node_names_and_namespaces() if ns == namespace]
+            twice = sorted({name for name in names if names.count(name) > 1})
+            if twice or time.monotonic() >= deadline:
+                return twice
+            time.sleep(0.05)
+
     def close(self) -> None:
         self.context.try_shutdown()
         self._thread.join(timeout=5)

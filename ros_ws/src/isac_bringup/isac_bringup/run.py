@@ -225,6 +225,10 @@ class Supervisor:
             reason = next((line.split('configure failed: ', 1)[1].strip() for line in open(log_path, errors='replace')
                            if 'configure failed: ' in line), None)
             text = str(exc) if isinstance(exc, LifecycleError) else f'{child.managed}: bringing it up failed: {exc!r}'
+            twice = self.driver.nodes_twice()
+            if twice:
+                reason = (f"{', '.join(twice)} run twice on this ROS domain with the same namespace: another graph "
+                          'answers for ours; give each run its own namespace (--namespace uav2) or ROS_DOMAIN_ID')
             child.drive_error = text + (f': {reason}' if reason else '')
             return
         if child.restarts:

@@ -24,6 +24,7 @@ from isac_common.echo_cloud import echo_cloud_cdr
 from isac_common.qos import publisher, subscription
 from isac_common.ros_convert import (UAV_FRAME, WORLD_FRAME, diagnostics_cdr, odometry_cdr, pose_cdr, pose_msg,
                                       pose_slot_xy, slot_stamp)
+from isac_common.params import ParameterError
 from isac_common.ros_params import declare_params, run_node
 from isac_common.cdr import clock_cdr, diagnostic_levels
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
@@ -110,9 +111,21 @@ class SimNode(Node):
                 return False
         return True
 
+    def refuse_a_second_graph(self) -> None:
+        """Two graphs of the same names on one domain (two runs without a namespace started together)
+        would take each other's inputs: neither starts, each naming the problem."""
+        ns = self.get_namespace()
+        names = [name for name, node_ns in self.get_node_names_and_namespaces() if node_ns == ns]
+        twice = sorted({name for name in names if names.count(name) > 1} & {topics.SIM, *DIAGNOSTICS_LEAD})
+        if twice:
+            raise ParameterError(f"{', '.join(twice)} run twice in namespace {ns} on this ROS domain: another "
+                                 'graph of the same names is starting; give each its own namespace '
+                                 '(run --namespace uav2) or ROS_DOMAIN_ID')
+
     def on_timer(self) -> None:
         now = time.monotonic()
         if not self.started:
+            self.refuse_a_second_graph()
             if self.ready_since is None and self.graph_ready():
                 self.ready_since = now
             # Discovery is pairwise: what the simulator sees, the other nodes see a moment later.
