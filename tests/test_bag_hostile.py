@@ -255,13 +255,17 @@ def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_th
     writer.write('/isac/uav/pose', serialize_message(pose_msg([2.6e278, 0.0], 50.0, 5, DT)), t + 1)
     writer.write('/diagnostics', serialize_message(diagnostics_msg('sim_node', 1_000_000, DT,
                                                                    {'degraded_slots': 14782})), t + 2)
+    flood = DiagnosticArray()  # more statuses than any node sends: not even decoded
+    flood.header = diagnostics_msg('sim_node', 19, DT, {}).header
+    flood.status = [diagnostics_msg('sim_node', 19, DT, {'degraded_slots': 999}).status[0] for _ in range(9)]
+    writer.write('/diagnostics', serialize_message(flood), t + 3)
     writer.close()
     (folder.parent / 'sim_counters.json').write_text(json.dumps({'degraded_slots': 1, 'slots_flown': 20,
                                                                  'not_a_count': 'x'}))
     summary = summarize(folder, SystemParams(), folder.parent)
     assert summary['slots'] == 20 and math.isfinite(summary['mean_rate_bob_mbps'])
     assert summary['conflicting_messages'] == {'/isac/uav/pose': 1}
-    assert summary['ignored_statuses'] == 1
+    assert summary['ignored_statuses'] == 2
     assert summary['late_or_dropped']['sim_node.degraded_slots'] == 1
     assert summary['simulator_counted'] == {'degraded_slots': 1, 'slots_flown': 20}
     assert set(summary['figures_from']) >= {'late_or_dropped', 'simulator_counted'}

@@ -402,7 +402,7 @@ class _Position:
         return True
 
 
-def _scan(path: pathlib.Path, report: FileRead, decoded: bool):
+def _scan(path: pathlib.Path, report: FileRead, decoded):
     """(topic, type name, log time, cdr, decoded or None) of one storage file, record by record:
     a damaged chunk is reported with its offset and skipped; damaged framing ends the file there."""
     from mcap.records import Channel, Chunk, Footer, Message, Schema, Statistics
@@ -449,13 +449,13 @@ def _scan(path: pathlib.Path, report: FileRead, decoded: bool):
                 report.damage.append(f'unreadable from offset {start} on ({type(exc).__name__}): the rest is lost')
 
 
-def _message(rec, channels, schemas, decoders, factory, decoded: bool):
+def _message(rec, channels, schemas, decoders, factory, decoded):
     channel = channels.get(rec.channel_id)
     schema = schemas.get(channel.schema_id) if channel is not None else None
     if channel is None or schema is None:
         return None
     msg = None
-    if decoded:
+    if decoded is True or (callable(decoded) and decoded(channel.topic, rec.data)):
         try:
             if channel.id not in decoders:
                 decoders[channel.id] = factory.decoder_for(channel.message_encoding, schema)
@@ -465,7 +465,7 @@ def _message(rec, channels, schemas, decoders, factory, decoded: bool):
     return channel.topic, schema.name, rec.log_time, rec.data, msg
 
 
-def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded: bool = False, expected: int | None = None,
+def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded=False, expected: int | None = None,
               reports: list[FileRead] | None = None):
     """One storage file's messages. Unless ``allow_truncated``, a file that is cut short, damaged,
     or short of the messages announced (by its summary or by metadata.yaml: ``expected``) raises
@@ -486,7 +486,7 @@ def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded: bool = Fals
 
 
 def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False,
-                  reports: list[FileRead] | None = None):
+                  reports: list[FileRead] | None = None, decode_if=None):
     """Yields (topic, type_name, log_time_ns, decoded message, raw cdr) from a bag folder (every
     storage file, in order) or one .mcap file.
 
@@ -494,7 +494,9 @@ def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_t
     file cut short or damaged, unless ``allow_truncated``: then it reads what is readable, skipping
     damaged chunks. A storage file that metadata.yaml lists is read as far as it goes when the
     metadata counted it so (a recorder that was restarted left it short). ``reports`` receives one
-    :class:`FileRead` per file: what was read, skipped, and announced.
+    :class:`FileRead` per file: what was read, skipped, and announced. ``decode_if(topic, cdr)``,
+    if given, says which messages to decode: the others come with None for the message (a reader
+    bounds what a hostile bag costs it before it pays for decoding).
     """
     bag = pathlib.Path(bag)
     if not bag.exists():
@@ -506,7 +508,8 @@ def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_t
     wanted = set(topics) if topics else None
     for path in files:
         expected = listed.get(path.name) if listed else None
-        for topic, type_name, log_ns, raw, msg in _iter_raw(path, allow_truncated=allow_truncated, decoded=True,
+        for topic, type_name, log_ns, raw, msg in _iter_raw(path, allow_truncated=allow_truncated,
+                                                            decoded=decode_if or True,
                                                             expected=expected, reports=reports):
             if wanted is None or topic in wanted:
                 yield topic, type_name, log_ns, msg, raw

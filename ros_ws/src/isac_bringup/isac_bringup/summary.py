@@ -9,6 +9,7 @@ import numpy as np
 
 from isac_common.model import link_rates_bps
 from isac_common.params import SystemParams
+from isac_common.cdr import diagnostic_levels
 from isac_common.ros_convert import slot_of_header
 from isac_common import topics
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
@@ -157,9 +158,16 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
         elif table[slot] != value:
             conflicting[topic] = conflicting.get(topic, 0) + 1
 
-    for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports):
+    def small_enough(topic: str, cdr: bytes) -> bool:
+        return (not topic.endswith(topics.DIAGNOSTICS.name)
+                or diagnostic_levels(cdr, topics.DIAGNOSTICS_MAX_STATUSES) is not None)
+
+    for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports, decode_if=small_enough):
         counts[topic] = counts.get(topic, 0) + 1
         kind = _contract_topic(topic, namespace)
+        if msg is None:
+            ignored_statuses += 1  # an array of more statuses than any node sends: not decoded
+            continue
         if kind is topics.CLOCK:
             clock_log.append((log_ns, slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, dt)))
         elif kind is topics.UAV_POSE:

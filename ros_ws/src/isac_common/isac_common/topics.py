@@ -31,6 +31,10 @@ QOS_POLICIES = {
 }
 
 SIM = 'sim_node'
+# Each node of the graph sends one status a DiagnosticArray; a few more leave room for someone
+# else's node. An array with more is refused unread, by the simulator and by the run summary: a
+# flood of large arrays must not slow the loop or the summary.
+DIAGNOSTICS_MAX_STATUSES = 8
 SENSING = 'sensing_node'
 TRACKER = 'tracker_node'
 PLANNER = 'planner_node'

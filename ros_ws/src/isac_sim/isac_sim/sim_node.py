@@ -41,9 +41,6 @@ STALL_TEXT = 'stalled: '
 # node that reports nothing yet is still in the loop; what only the recorder reads is none either).
 _LOOP = [t for t in topics.CONTRACT if t.subscribers and t not in (topics.CLOCK, topics.DIAGNOSTICS)]
 _GRAPH_CHECK_S = 0.25
-# Each node of the graph sends one status an array; a few more leave room for a node of someone
-# else's. An array with more is refused unread: a flood of large arrays must not slow the loop.
-MAX_STATUSES = 8
 
 
 class SimNode(Node):
@@ -192,7 +189,7 @@ class SimNode(Node):
     def on_diagnostics(self, data: bytes) -> None:
         # Raw: only the stamp and each status's name and level are read (isac_common.cdr), not the
         # key-value figures, which rclpy would otherwise turn into Python objects four times a slot.
-        parsed = diagnostic_levels(data, MAX_STATUSES)
+        parsed = diagnostic_levels(data, topics.DIAGNOSTICS_MAX_STATUSES)
         if parsed is None:
             self.malformed_diagnostics += 1
             return
