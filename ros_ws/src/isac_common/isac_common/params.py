@@ -353,7 +353,8 @@ class InboxParams(Validated):
     """How much a slot node buffers: inputs from outside may claim any slot."""
 
     max_future_slots: int = spec_field(10, 'An input more than this many slots ahead of the current slot (the clock, '
-                                       'or the newest slot done) is refused and counted as future_input; the inbox '
+                                       'or the newest slot done; on sim time plus the slots of wall time since the '
+                                       'clock last moved) is refused and counted as future_input; the inbox '
                                        'holds at most 200 (the topics\' history depth) + 4x this many slots, a new one '
                                        'evicting the oldest. No '
                                        'input of the graph runs more than 2 slots ahead', unit='slots', low=1, high=10000)

@@ -25,18 +25,17 @@ writer), so a tick is believed only as far as the simulator's own per-slot strea
 the UAV pose, which the simulator publishes right after each tick) shows it has come: a tick t is
 taken once the witness has delivered slot t - 1, the witness itself counting only up to the newest
 tick heard (a forged pose from far ahead vouches for nothing, and a forged tick alone is never
-witnessed). A
-tick ahead of that is held as a *claim* until the witness reaches it, and dropped, counted, after
-``claim_ttl_s`` if it never does. A slot is past once the witness has delivered a later one, too:
-the simulator sends slot n + 1's pose only after slot n + 1's tick.
+witnessed). A tick ahead of that is held as a *claim* until the witness reaches it, and dropped,
+counted, after ``claim_ttl_s`` if it never does. A tick behind the clock never moves it and is
+counted. A slot is *behind* (caught up, not published) once the witness has delivered a later one,
+too: the simulator sends slot n + 1's pose only after slot n + 1's tick.
 
 A node that missed many ticks (stopped for seconds, starved of CPU, its ticks lost) is handed its
 inputs' history, which may run far past its clock: an input counts as "ahead" only beyond the window
 plus the slots of wall time since the clock last moved (:meth:`SlotInbox.ahead_limit`). When the
-new tick comes, far beyond the clock, the node gives up no slot until the tick is witnessed or
-dropped (a tick after that), as a restarted node before it is synchronised, and so catches up slot
-by slot, exactly. A forged tick costs only that pause of give-ups: no slot waits for it. A tick behind the clock
-never moves it and is counted.
+new tick comes, beyond the next one, the node gives up no slot until the tick is witnessed or
+dropped (and one tick after that), as a restarted node before it is synchronised, and so catches up
+slot by slot, exactly. A forged tick costs only that pause of give-ups: no slot waits for it.
 """
 
 from __future__ import annotations
@@ -101,7 +100,7 @@ class SlotInbox:
     # The kind whose stream vouches for the clock (see the module docstring); None: every tick within
     # the window is believed (a core without a simulator stream, as in some tests).
     witness: str | None = None
-    witness_slot: int | None = None  # the simulator slot the witness's stream has come to, stepwise
+    witness_slot: int | None = None  # the simulator slot the witness's stream has come to (<= a tick heard)
     claims: dict[int, float] = field(default_factory=dict)  # unwitnessed tick -> when it came
     # A resync paused give-ups: 'resync' while it lasts, then the tick they resume after.
     regain_give_up_after: int | str | None = None
