@@ -84,41 +84,50 @@ def diagnostics(name, slot, level=DiagnosticStatus.OK):
     return diagnostics_msg(name, slot, 0.1, {'slot': slot}, level)
 
 
-def test_degraded_lockstep_resumes_once_every_node_reports_without_error(tmp_path):
+@contextlib.contextmanager
+def degraded_sim(path):
+    """sim_node gone degraded in a silent graph (its first waypoint never came), and ``answer``:
+    the onboard nodes' statuses for the current slot (the planner's a slot ahead) stamped by
+    ``stamp(slot, lead)`` at ``planner_level``, and the planner's waypoint; it returns the slot."""
     with ros_context() as ctx:
-        node = sim(ctx, short_scenario(tmp_path, 400), lockstep_timeout_s=1.0)
+        node = sim(ctx, path, lockstep_timeout_s=1.0)
         nodes, poses, waypoint = silent_graph(ctx)
         diag = nodes['planner_node'].create_publisher(DiagnosticArray, '/diagnostics', qos_of(topics.DIAGNOSTICS))
         executor = make_executor(ctx, node, *nodes.values())
+
+        def answer(stamp=lambda n, lead: n + lead, planner_level=DiagnosticStatus.OK) -> int:
+            n = node.world.slot
+            for name, lead in (('sensing_node', 0), ('tracker_node', 0), ('planner_node', 1)):
+                diag.publish(diagnostics(name, stamp(n, lead),
+                                         planner_level if name == 'planner_node' else DiagnosticStatus.OK))
+            xy = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y])
+            waypoint.publish(pose_msg(xy, 50.0, n + 1, 0.1))
+            return n
         try:
             spin_until(executor, lambda: node.degraded_reason is not None)
-            assert 'no waypoint for slot 1' in node.degraded_reason
-
-            def answer(level):
-                n = node.world.slot
-                for name, ahead in (('sensing_node', 0), ('tracker_node', 0), ('planner_node', 1)):
-                    diag.publish(diagnostics(name, n + ahead, level if name == 'planner_node' else DiagnosticStatus.OK))
-                xy = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y])
-                waypoint.publish(pose_msg(xy, 50.0, n + 1, 0.1))
-                return n
-
-            # A planner in ERROR (its failsafe holding) is not back: the run stays degraded.
-            for _ in range(5):
-                n = answer(DiagnosticStatus.ERROR)
-                spin_until(executor, lambda: node.world.slot > n)
-            assert node.degraded_reason is not None
-            degraded = node.degraded_slots
-            n = answer(DiagnosticStatus.OK)
-            spin_until(executor, lambda: node.world.slot > n)
-            assert node.degraded_reason is None and node.degraded_slots == degraded
-            for _ in range(5):  # lockstep again: each waypoint moves the simulator on at once
-                n = answer(DiagnosticStatus.OK)
-                spin_until(executor, lambda: node.world.slot > n)
-            assert node.degraded_reason is None and node.timeouts == 1
+            yield node, answer, executor
         finally:
             executor.shutdown()
             for n in [node, *nodes.values()]:
                 n.destroy_node()
+
+
+def test_degraded_lockstep_resumes_once_every_node_reports_without_error(tmp_path):
+    with degraded_sim(short_scenario(tmp_path, 400)) as (node, answer, executor):
+        assert 'no waypoint for slot 1' in node.degraded_reason
+        # A planner in ERROR (its failsafe holding) is not back: the run stays degraded.
+        for _ in range(5):
+            n = answer(planner_level=DiagnosticStatus.ERROR)
+            spin_until(executor, lambda: node.world.slot > n)
+        assert node.degraded_reason is not None
+        degraded = node.degraded_slots
+        n = answer()
+        spin_until(executor, lambda: node.world.slot > n)
+        assert node.degraded_reason is None and node.degraded_slots == degraded
+        for _ in range(5):  # lockstep again: each waypoint moves the simulator on at once
+            n = answer()
+            spin_until(executor, lambda: node.world.slot > n)
+        assert node.degraded_reason is None and node.timeouts == 1
 
 
 def test_bad_scenario_file_is_refused_by_name(tmp_path):
@@ -169,37 +178,18 @@ def test_malformed_waypoints_are_counted_and_a_whole_one_is_still_flown(tmp_path
 def test_a_status_stamped_ahead_of_the_simulator_is_no_heartbeat(tmp_path):
     """A forged OK status for every onboard node, stamped far ahead, does not end a degraded run;
     it is counted. Statuses for the slot being flown do."""
-    with ros_context() as ctx:
-        node = sim(ctx, short_scenario(tmp_path, 400), lockstep_timeout_s=1.0)
-        nodes, poses, waypoint = silent_graph(ctx)
-        diag = nodes['planner_node'].create_publisher(DiagnosticArray, '/diagnostics', qos_of(topics.DIAGNOSTICS))
-        executor = make_executor(ctx, node, *nodes.values())
-        try:
-            spin_until(executor, lambda: node.degraded_reason is not None)
-
-            def answer(stamp_slot_of):
-                n = node.world.slot
-                for name, ahead in (('sensing_node', 0), ('tracker_node', 0), ('planner_node', 1)):
-                    diag.publish(diagnostics(name, stamp_slot_of(n, ahead)))
-                xy = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y])
-                waypoint.publish(pose_msg(xy, 50.0, n + 1, 0.1))
-                return n
-
-            for _ in range(3):
-                n = answer(lambda n, ahead: 1_000_000)
-                spin_until(executor, lambda: node.world.slot > n)
-            assert node.degraded_reason is not None and node.implausible_statuses >= 3 * 3
-            # One slot further than the node can have done is refused as well.
-            n = answer(lambda n, ahead: n + ahead + 1)
+    with degraded_sim(short_scenario(tmp_path, 400)) as (node, answer, executor):
+        for _ in range(3):
+            n = answer(stamp=lambda n, lead: 1_000_000)
             spin_until(executor, lambda: node.world.slot > n)
-            assert node.degraded_reason is not None
-            n = answer(lambda n, ahead: n + ahead)
-            spin_until(executor, lambda: node.world.slot > n)
-            assert node.degraded_reason is None
-        finally:
-            executor.shutdown()
-            for n in [node, *nodes.values()]:
-                n.destroy_node()
+        assert node.degraded_reason is not None and node.implausible_statuses >= 3 * 3
+        # One slot further than the node can have done is refused as well.
+        n = answer(stamp=lambda n, lead: n + lead + 1)
+        spin_until(executor, lambda: node.world.slot > n)
+        assert node.degraded_reason is not None
+        n = answer()
+        spin_until(executor, lambda: node.world.slot > n)
+        assert node.degraded_reason is None
 
 
 def test_an_array_of_too_many_statuses_is_refused_unread(tmp_path):
