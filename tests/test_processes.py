@@ -94,6 +94,21 @@ def test_bag_decodes_with_its_embedded_schemas(run_dir):
     assert len(decoded['/isac/eve/path'].poses) == SLOTS + 1
 
 
+def test_rosbags_reads_every_message_of_the_bag_through_its_folder(run_dir):
+    """rosbags, the reader people use without ROS, matches each MCAP channel to metadata.yaml's topic
+    by its QoS: every message metadata.yaml announces must come out, each equal to ours."""
+    from rosbags.highlevel import AnyReader
+    meta = yaml.safe_load((run_dir / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    ours = [(topic, raw) for topic, _, _, _, raw in read_messages(run_dir / 'bag')]
+    with AnyReader([run_dir / 'bag']) as reader:
+        theirs = [(conn.topic, bytes(raw)) for conn, _, raw in reader.messages()]
+        pose = next(reader.deserialize(raw, conn.msgtype) for conn, _, raw in reader.messages()
+                    if conn.topic == '/isac/uav/pose')
+    assert len(theirs) == meta['message_count'] == len(ours)
+    assert sorted(theirs) == sorted(ours)
+    assert pose.pose.position.z == 50.0
+
+
 def recorded_xy(run_dir, topic):
     out = {}
     for _, _, _, msg, _ in read_messages(run_dir / 'bag', [topic]):

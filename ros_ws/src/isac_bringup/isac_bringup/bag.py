@@ -169,8 +169,13 @@ class BagWriter:
     def add_topic(self, topic: str, type_name: str) -> None:
         schema_id = self._writer.register_schema(name=type_name, encoding='ros2msg',
                                                  data=message_definition(type_name).encode())
+        # As rosbag2's MCAP storage writes a channel (the ros2 profile): its QoS as a YAML string, and
+        # the type's hash. A reader of bag folders (rosbags) matches each channel to metadata.yaml's
+        # topic by them; without them it reads none of the channel's messages.
+        metadata = {'offered_qos_profiles': yaml.safe_dump(offered_qos_profiles(topic), sort_keys=False),
+                    'topic_type_hash': type_description_hash(type_name)}
         self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding='cdr',
-                                                              schema_id=schema_id)
+                                                              schema_id=schema_id, metadata=metadata)
         self.types[topic] = type_name
         self.counts[topic] = 0
 
