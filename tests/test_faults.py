@@ -255,6 +255,44 @@ def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
     assert 'Traceback' not in out and 'RuntimeError' not in out, out
 
 
+def _catches(pid: int, signum: int) -> bool:
+    """The process has a handler of its own for ``signum`` (its SigCgt mask in /proc)."""
+    try:
+        with open(f'/proc/{pid}/status') as f:
+            mask = next(int(line.split()[1], 16) for line in f if line.startswith('SigCgt:'))
+    except (FileNotFoundError, StopIteration):
+        return False
+    return bool(mask >> (signum - 1) & 1)
+
+
+@pytest.mark.parametrize('package, name', [('isac_tracker', 'tracker_node'), ('isac_sim', 'sim_node'),
+                                           ('isac_bringup', 'record')])
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+def test_an_entry_point_signalled_while_it_starts_exits_cleanly(tmp_path, package, name, signum):
+    """The signal comes the moment the process takes it, while it is still importing numpy, scipy
+    and rclpy (seconds on a loaded machine): it must exit with status 0 and no traceback, not by
+    the signal's default action."""
+    args = ['--out', str(tmp_path / 'bag')] if name == 'record' else ['--ros-args', '-p', 'autostart:=1']
+    proc = subprocess.Popen([exe(package, name), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 30.0
+        # SIGTERM: Python itself takes SIGINT from its first moment (KeyboardInterrupt); the entry
+        # point takes all three stop signals at once.
+        while not _catches(proc.pid, signal.SIGTERM) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.001)
+        imported = 'rclpy' in open(f'/proc/{proc.pid}/maps').read() if proc.poll() is None else None
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out, out
+    assert imported is False, 'the signal came only after the imports: the test did not test start-up'
+
+
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP])
 def test_the_recorder_closes_its_bag_on_a_stop_signal(tmp_path, signum):
     status, out = stop_with([exe('isac_bringup', 'record'), '--out', str(tmp_path / 'bag')], signum)

@@ -25,10 +25,10 @@ setup(
     entry_points={
         'console_scripts': [
             'run = isac_bringup.run:main',
-            'record = isac_bringup.record:main',
-            'replay = isac_bringup.replay:main',
+            'record = isac_bringup.entry:record',
+            'replay = isac_bringup.entry:replay',
             'sros2-policy = isac_bringup.sros2:main',
-            'foxglove_view = isac_bringup.foxglove_view:main',
+            'foxglove_view = isac_bringup.entry:foxglove_view',
             'foxglove-mcap = isac_bringup.foxglove_view:mcap_main',
         ],
     },

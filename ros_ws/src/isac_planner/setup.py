@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'planner_node = isac_planner.planner_node:main',
+            'planner_node = isac_planner.entry:planner_node',
         ],
     },
 )

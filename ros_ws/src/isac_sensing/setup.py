@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sensing_node = isac_sensing.sensing_node:main',
+            'sensing_node = isac_sensing.entry:sensing_node',
         ],
     },
 )

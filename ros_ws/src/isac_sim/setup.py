@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sim_node = isac_sim.sim_node:main',
+            'sim_node = isac_sim.entry:sim_node',
             'isac-reproduce = isac_sim.reproduce:main',
             'isac-sweep = isac_sim.sweep:main',
         ],

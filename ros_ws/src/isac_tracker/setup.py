@@ -21,7 +21,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'tracker_node = isac_tracker.tracker_node:main',
+            'tracker_node = isac_tracker.entry:tracker_node',
         ],
     },
 )

@@ -24,6 +24,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from . import stop_signal
 from .params import ParameterError, ParamSpec, specs_of
 
 T = TypeVar('T')
@@ -109,7 +110,7 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
     return callback  # what remove_on_set_parameters_callback takes
 
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+STOP_SIGNALS = stop_signal.STOP_SIGNALS
 # Set to a folder, every node's spin loop runs under cProfile and leaves <node>-<pid>.prof there on
 # its way out (README, "Where a slot's time goes").
 PROFILE_ENV = 'ISAC_PROFILE_DIR'
@@ -178,12 +179,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     A node whose parameters are invalid exits with status 2 and a one-line reason. A node with an
     ``exit_requested`` attribute (the simulator) returns once it turns true.
     """
-    stop = threading.Event()
+    previous = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
+    # The entry point took the stop signals before its imports (stop_signal.start): a stop that
+    # came meanwhile is still set here, and the node leaves at once, cleanly.
+    stop = stop_signal.install()
     # SIGUSR1 dumps every thread's Python stack to stderr at once, even with the main thread stuck
     # in C++: run sends it to a node that does not stop in time, before it kills it.
     faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in STOP_SIGNALS}
     node = None
     executor = None
     never = rclpy.task.Future()
