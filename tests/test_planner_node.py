@@ -222,11 +222,16 @@ def test_an_integer_for_a_floating_point_parameter_is_taken_as_ros2_param_set_se
         assert h.node.params.alpha == 1.0 and isinstance(h.node.params.alpha, float)
         result = h.node.set_parameters([Parameter('alpha', value=0)])  # ros2 param set /planner_node alpha 0
         assert result[0].successful and h.node.params.alpha == 0.0
-        for bad, text in ((Parameter('alpha', value=2), "'alpha' = 2"), (Parameter('alpha', value='high'), 'str'),
-                          (Parameter('alpha', value=True), 'bool')):
+        for bad, text in ((Parameter('alpha', value=2), 'alpha out of range Min: 0.0, Max: 1.0, value: 2.0'),
+                          (Parameter('alpha', value='high'), 'STRING'), (Parameter('alpha', value=True), 'BOOL')):
             refused = h.node.set_parameters([bad])[0]
             assert not refused.successful and text in refused.reason, refused.reason
+            # A refusal leaves the parameter a double (ros2 param describe said integer after one).
+            assert h.node.describe_parameter('alpha').type == Parameter.Type.DOUBLE.value
         assert h.node.params.alpha == 0.0
+        assert h.node.set_parameters([Parameter('alpha', value=1)])[0].successful
+        stored = h.node.get_parameter('alpha')  # what ros2 param get reads back: a double
+        assert stored.type_ == Parameter.Type.DOUBLE and stored.value == 1.0 and h.node.params.alpha == 1.0
         h.close()
 
 

@@ -22,6 +22,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from . import stop_signal
@@ -41,11 +42,11 @@ def descriptor_for(spec: ParamSpec) -> ParameterDescriptor:
         description=f'{spec.description}{unit}',
         additional_constraints=f'allowed {spec.range_text()}',
         read_only=not spec.dynamic,
-        # A floating-point parameter must take an integer too: `ros2 param set /planner_node alpha 1`
-        # sends an INTEGER, which rclpy refuses for its type unless typing is dynamic. rclpy then
-        # range-checks doubles only; ParamSpec.check converts and range-checks every value (and
-        # still refuses a string or a bool, by name).
-        dynamic_typing=spec.kind is float,
+        # Static typing: a floating-point parameter stays a double, whatever is set or refused
+        # (with dynamic typing rclpy retypes the descriptor to each value tried, before any check,
+        # so that a refused `alpha 2` left `ros2 param describe` saying integer). The integer that
+        # `ros2 param set /planner_node alpha 1` sends is made a double first (_integers_as_doubles).
+        dynamic_typing=False,
     )
     if spec.low is not None and spec.high is not None and spec.choices is None:
         if spec.kind is int:
@@ -69,6 +70,11 @@ def declare_params(node: Node, cls: type[T], prefix: str = '') -> T:
         if node.has_parameter(spec.name):
             values[field_name] = spec.check(node.get_parameter(spec.name).value)
             continue
+        if spec.kind is float:
+            _integers_as_doubles(node).add(spec.name)
+            override = node._parameter_overrides.get(spec.name)  # no public accessor in Jazzy
+            if override is not None and override.type_ == Parameter.Type.INTEGER:
+                node._parameter_overrides[spec.name] = Parameter(spec.name, value=float(override.value))
         try:
             param = node.declare_parameter(spec.name, spec.default, descriptor_for(spec))
         except ParameterException as exc:
@@ -80,6 +86,20 @@ def declare_params(node: Node, cls: type[T], prefix: str = '') -> T:
             raise ParameterError(f"parameter '{spec.name}': {exc}; allowed {spec.range_text()}") from exc
         values[field_name] = param.value
     return cls(**values)
+
+
+def _integers_as_doubles(node: Node) -> set[str]:
+    """The node's floating-point parameters, whose integer values (`-p alpha:=1`, `ros2 param set
+    ... alpha 1`) are made doubles before rclpy checks their type; registered once per node."""
+    names = getattr(node, '_isac_double_params', None)
+    if names is None:
+        names = node._isac_double_params = set()
+
+        def as_doubles(parameters: list) -> list:
+            return [Parameter(p.name, value=float(p.value)) if p.name in names and p.type_ == Parameter.Type.INTEGER
+                    else p for p in parameters]
+        node.add_pre_set_parameters_callback(as_doubles)
+    return names
 
 
 def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T], None]):
