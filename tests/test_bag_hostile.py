@@ -107,10 +107,25 @@ def test_every_damage_gives_a_clear_error_or_a_clearly_partial_read(good_bag, tm
     assert errors >= 25 and partial >= 25  # the damage reached the messages: the checks above were exercised
 
 
+def middle_of_a_chunk(data: bytes) -> int:
+    """An offset inside the middle chunk of an MCAP file (the summary at its end, with the schemas
+    and the channels' QoS, can be most of a small file: a third of the way in may be no chunk)."""
+    import io
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+    stream, start, chunks = io.BytesIO(data), 0, []
+    for record in StreamReader(stream, emit_chunks=True).records:
+        if isinstance(record, Chunk):
+            chunks.append((start, stream.tell()))
+        start = stream.tell()
+    begin, end = chunks[len(chunks) // 2]
+    return (begin + end) // 2
+
+
 def test_a_damaged_chunk_is_skipped_and_named_by_offset(good_bag, tmp_path):
     folder, written = good_bag
     data = bytearray((folder / 'bag_0.mcap').read_bytes())
-    middle = len(data) // 3
+    middle = middle_of_a_chunk(bytes(data))
     data[middle:middle + 16] = bytes(16)  # inside a compressed chunk: its CRC no longer holds
     bag = tmp_path / 'bag_0.mcap'
     bag.write_bytes(bytes(data))
@@ -171,7 +186,8 @@ def test_replay_says_when_it_cannot_play_all_the_bag_announces(good_bag, tmp_pat
     from procutil import exe
     folder, _ = good_bag
     data = bytearray((folder / 'bag_0.mcap').read_bytes())
-    data[len(data) // 3:len(data) // 3 + 16] = bytes(16)
+    middle = middle_of_a_chunk(bytes(data))
+    data[middle:middle + 16] = bytes(16)
     bag = tmp_path / 'bag'
     bag.mkdir()
     (bag / 'bag_0.mcap').write_bytes(bytes(data))
@@ -269,3 +285,33 @@ def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_th
     assert summary['late_or_dropped']['sim_node.degraded_slots'] == 1
     assert summary['simulator_counted'] == {'degraded_slots': 1, 'slots_flown': 20}
     assert set(summary['figures_from']) >= {'late_or_dropped', 'simulator_counted'}
+
+
+def _one_topic_mcap(path: pathlib.Path, topic: str, schema_name: str, schema_text: str, data: bytes) -> None:
+    """An MCAP file written by hand, with whatever names a hostile file may carry."""
+    from mcap.writer import Writer
+    with open(path, 'wb') as f:
+        writer = Writer(f)
+        writer.start(profile='ros2', library='hostile')
+        schema = writer.register_schema(name=schema_name, encoding='ros2msg', data=schema_text.encode())
+        channel = writer.register_channel(topic=topic, message_encoding='cdr', schema_id=schema)
+        writer.add_message(channel, log_time=1, data=data, publish_time=1)
+        writer.finish()
+
+
+@pytest.mark.parametrize('topic, schema_name, text', [
+    ('/clock', 'this/msg/Clock', "no message type of the known interface packages"),  # Python's `this`
+    ('/clock', 'os/msg/System', 'no message type of the known interface packages'),
+    ('/clock', 'std_msgs/msg/NoSuchType', 'std_msgs/msg has no message NoSuchType'),
+    ('/bad topic name!', 'rosgraph_msgs/msg/Clock', 'is no valid ROS topic name'),
+])
+def test_replay_imports_nothing_a_bag_names_and_refuses_bad_names(tmp_path, topic, schema_name, text):
+    import subprocess
+    from rosgraph_msgs.msg import Clock
+    from procutil import exe
+    path = tmp_path / 'hostile.mcap'
+    _one_topic_mcap(path, topic, schema_name, 'builtin_interfaces/Time clock\n', serialize_message(Clock()))
+    result = subprocess.run([exe('isac_bringup', 'replay'), str(path), '--wait-s', '0'], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2 and text in result.stderr, result.stderr
+    assert 'Traceback' not in result.stderr and 'Beautiful is better than ugly' not in result.stdout + result.stderr

@@ -20,7 +20,7 @@ import rclpy
 import rclpy.executors
 from rclpy.node import Node
 
-from isac_common import topics
+from isac_common import stop_signal, topics
 from isac_common.qos import SLOT_QOS, qos_of
 
 from .bag import BagError, FileRead, read_messages
@@ -39,11 +39,32 @@ def load(bag: str, topics: list[str] | None, allow_truncated: bool = False,
     return messages
 
 
+def check_topics(messages) -> None:
+    """Every topic's name and type, before any publisher is made: a BagError naming the first that
+    is no valid topic name or no known message type (a bag is a file from outside)."""
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    seen = set()
+    for topic, type_name, _, _ in messages:
+        if topic in seen:
+            continue
+        seen.add(topic)
+        try:
+            validate_full_topic_name(topic)
+        except Exception as exc:  # rclpy's InvalidTopicNameException and its kin
+            raise BagError(f'topic {topic[:80]!r} is no valid ROS topic name: {exc}') from None
+        try:
+            topics.message_class(type_name)
+        except (ValueError, ImportError) as exc:
+            raise BagError(f'topic {topic!r}: {exc}') from None
+
+
 class Replayer(Node):
     def __init__(self, messages, **kwargs) -> None:
         super().__init__('replayer', **kwargs)
         self.messages = messages
         self.pubs = {}
+        self.unpublishable = 0  # recorded bytes the middleware would not send (counted, skipped)
+        self.stop = stop_signal.install()  # SIGINT, SIGTERM, SIGHUP end the replay between messages
         for topic, type_name, _, _ in messages:
             if topic not in self.pubs:
                 # A topic of the contract goes out under its own name in the replayer's namespace,
@@ -55,7 +76,7 @@ class Replayer(Node):
 
     def wait_for_subscribers(self, timeout_s: float) -> list[str]:
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.stop.is_set():
             waiting = [t for t, p in self.pubs.items() if p.get_subscription_count() == 0]
             if not waiting:
                 return []
@@ -65,12 +86,20 @@ class Replayer(Node):
     def play(self, rate: float) -> int:
         start_wall = time.monotonic()
         start_log = self.messages[0][2]
+        played = 0
         for topic, _, log_ns, raw in self.messages:
             due = start_wall + (log_ns - start_log) * 1e-9 / rate
-            while (delay := due - time.monotonic()) > 0:
+            while (delay := due - time.monotonic()) > 0 and not self.stop.is_set():
                 rclpy.spin_once(self, timeout_sec=min(delay, 0.05))
-            self.pubs[topic].publish(raw)  # serialized bytes go out as they were recorded
-        return len(self.messages)
+            if self.stop.is_set():
+                break
+            try:
+                self.pubs[topic].publish(raw)  # serialized bytes go out as they were recorded
+            except RuntimeError:  # rclpy's RCLError: bytes that are no such message (a hostile bag)
+                self.unpublishable += 1
+                continue
+            played += 1
+        return played
 
 
 def main(args=None) -> int:
@@ -102,6 +131,11 @@ def main(args=None) -> int:
     if not messages:
         print(f'error: {options.bag} holds no messages', file=sys.stderr)
         return 2
+    try:
+        check_topics(messages)
+    except BagError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     rclpy.init(args=args)
     node = Replayer(messages)
     try:
@@ -116,6 +150,10 @@ def main(args=None) -> int:
             rclpy.spin_once(node, timeout_sec=0.05)
         print(f'replayed {count} messages from {options.bag}' + (' (not all it announces)' if short else ''),
               file=sys.stderr)
+        if node.unpublishable:
+            print(f'warning: {node.unpublishable} recorded messages could not be sent (bytes that are no message '
+                  'of their type): skipped', file=sys.stderr)
+            short = True
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:

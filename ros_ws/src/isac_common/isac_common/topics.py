@@ -14,6 +14,7 @@ No rclpy here: the summary reads bags with this module alone. ``qos`` names a pr
 from __future__ import annotations
 
 import importlib
+import re
 from dataclasses import dataclass
 
 # The QoS of each kind of topic, as rmw names its policies (rosbag2 metadata writes them so).
@@ -152,10 +153,29 @@ def endpoints(node: str) -> tuple[list[Topic], list[Topic]]:
     return ([t for t in CONTRACT if node in t.publishers], [t for t in CONTRACT if node in t.subscribers])
 
 
+# The interface packages a message type may come from when a file names it (a bag's schema): the
+# contract's and the rest of common_interfaces. A type name is never imported from anywhere else:
+# `this/msg/Clock` in a bag must not run Python's `this` module.
+INTERFACE_PACKAGES = frozenset({t.type_name.split('/')[0] for t in CONTRACT} | {
+    'std_msgs', 'builtin_interfaces', 'geometry_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
+    'rosgraph_msgs', 'visualization_msgs', 'shape_msgs', 'stereo_msgs', 'trajectory_msgs', 'actionlib_msgs',
+    'std_srvs', 'lifecycle_msgs', 'rcl_interfaces', 'tf2_msgs'})
+_TYPE_NAME = re.compile(r'([a-z][a-z0-9_]{0,63})/msg/([A-Z][A-Za-z0-9]{0,63})')
+
+
 def message_class(type_name: str):
-    """'pkg/msg/Type' -> the Python message class."""
-    pkg, _, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+    """'pkg/msg/Type' -> the Python message class; ValueError, naming it, for a name that is no
+    message type of :data:`INTERFACE_PACKAGES`."""
+    match = _TYPE_NAME.fullmatch(type_name) if isinstance(type_name, str) else None
+    if match is None or match.group(1) not in INTERFACE_PACKAGES:
+        shown = repr(type_name[:80] + ('...' if len(type_name) > 80 else '')) if isinstance(type_name, str) else '?'
+        raise ValueError(f'{shown} is no message type of the known interface packages '
+                         f"({', '.join(sorted(INTERFACE_PACKAGES))})")
+    pkg, name = match.groups()
+    cls = getattr(importlib.import_module(f'{pkg}.msg'), name, None)
+    if cls is None:
+        raise ValueError(f'{pkg}/msg has no message {name}')
+    return cls
 
 
 def markdown_table() -> str:
