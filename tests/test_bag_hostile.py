@@ -152,7 +152,12 @@ def test_metadata_is_checked(good_bag, tmp_path):
     escaping = dict(info['rosbag2_bagfile_information'], relative_file_paths=['../../etc/passwd'])
     absolute = dict(info['rosbag2_bagfile_information'], relative_file_paths=['/etc/passwd'])
     future = dict(info['rosbag2_bagfile_information'], version=99)
-    cases = {'garbage': ('{{{ not yaml', 'not valid YAML'),
+    # One file listed tens of thousands of times (under the size limit) made replay read it again and again.
+    repeated = dict(info['rosbag2_bagfile_information'], relative_file_paths=['bag_0.mcap'] * 50_000)
+    respelled = dict(info['rosbag2_bagfile_information'], relative_file_paths=['bag_0.mcap', './bag_0.mcap'])
+    cases = {'repeated': (yaml.safe_dump({'rosbag2_bagfile_information': repeated}), 'listed more than once'),
+             'respelled': (yaml.safe_dump({'rosbag2_bagfile_information': respelled}), 'listed more than once'),
+             'garbage': ('{{{ not yaml', 'not valid YAML'),
              'no-info': ('just: text\n', "no 'rosbag2_bagfile_information'"),
              'escaping': (yaml.safe_dump({'rosbag2_bagfile_information': escaping}), 'not a plain file name'),
              'absolute': (yaml.safe_dump({'rosbag2_bagfile_information': absolute}), 'not a plain file name'),

@@ -232,7 +232,8 @@ def read_metadata(folder: pathlib.Path) -> dict | None:
     """The checked ``rosbag2_bagfile_information`` of a bag folder, None without a metadata.yaml.
 
     Raises :class:`BagError` for one that cannot be trusted: too large, not YAML, a version not
-    read here, or storage files that are absolute, climb out with '..', or are links leaving the folder.
+    read here, or storage files that are absolute, climb out with '..', are links leaving the folder,
+    or are listed more than once.
     """
     folder = pathlib.Path(folder)
     meta = folder / 'metadata.yaml'
@@ -255,12 +256,19 @@ def read_metadata(folder: pathlib.Path) -> dict | None:
     names = info.get('relative_file_paths')
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise BagError(f'{where}: relative_file_paths must be a list of file names')
+    seen: set = set()
     for name in names:
         rel = pathlib.PurePosixPath(name)
         if rel.is_absolute() or '..' in rel.parts or len(rel.parts) != 1:
             raise BagError(f'{where}: storage file {name[:80]!r} is not a plain file name inside the bag folder')
         if not _inside(folder, folder / name):
             raise BagError(f'{where}: storage file {name[:80]!r} is missing, or a link that leaves the bag folder')
+        # Listed twice (under one spelling or another, or as a second link to the same file), a
+        # file would be read again and again: 86 424 listings of one file made replay never play.
+        stat = (folder / name).stat()
+        if (stat.st_dev, stat.st_ino) in seen:
+            raise BagError(f'{where}: storage file {name[:80]!r} is listed more than once')
+        seen.add((stat.st_dev, stat.st_ino))
     return info
 
 
