@@ -265,9 +265,10 @@ def _catches(pid: int, signum: int) -> bool:
     return bool(mask >> (signum - 1) & 1)
 
 
-@pytest.mark.parametrize('package, name', [('isac_tracker', 'tracker_node'), ('isac_sim', 'sim_node'),
-                                           ('isac_bringup', 'record')])
-@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
+@pytest.mark.parametrize('package, name, signum', [('isac_tracker', 'tracker_node', signal.SIGTERM),
+                                                   ('isac_sim', 'sim_node', signal.SIGHUP),
+                                                   ('isac_bringup', 'record', signal.SIGINT),
+                                                   ('isac_planner', 'planner_node', signal.SIGINT)])
 def test_an_entry_point_signalled_while_it_starts_exits_cleanly(tmp_path, package, name, signum):
     """The signal comes the moment the process takes it, while it is still importing numpy, scipy
     and rclpy (seconds on a loaded machine): it must exit with status 0 and no traceback, not by

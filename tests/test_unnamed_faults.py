@@ -99,13 +99,25 @@ def test_a_second_run_on_the_same_names_is_refused(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_node_stopped_past_the_limit_is_killed_and_restarted(tmp_path):
-    """Stopped for good (SIGSTOP, never continued): after --stall-restart-slots of silence sim_node
-    declares it stalled and run kills it by PID and starts it again; the flight goes on."""
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '1', '--stall-restart-slots', '30',
-                     timeout_s=240.0)
-    run.wait_for(f'sim: slot {STALL_AT}/')
-    pid = child_pids(run.proc.pid)['planner_node']
+def test_a_node_alive_but_silent_is_killed_and_restarted(tmp_path):
+    """Two nodes that live on but do nothing, one after the other in one run: the planner finalized
+    by a lifecycle shutdown from outside (alive, no waypoint ever again), then sensing stopped for
+    good (SIGSTOP, never continued). After --stall-restart-slots of silence sim_node declares each
+    stalled, run kills it by PID and starts it again, and the flight goes on."""
+    from isac_bringup.lifecycle import LifecycleDriver
+    slots = 400
+    outsider = LifecycleDriver(name='outsider')  # discovered by slot 0 (sim_node waits for the graph)
+    try:
+        run = RunProcess(tmp_path, '--slots', str(slots), '--lockstep-timeout-s', '1', '--stall-restart-slots',
+                         '30', timeout_s=240.0)
+        run.wait_for(f'sim: slot {STALL_AT}/')
+        outsider.change('planner_node', 'shutdown')
+        assert outsider.state('planner_node') == 'finalized'
+    finally:
+        outsider.close()
+    run.wait_for('run: planner_node configured and active again')
+    run.wait_for('sim: slot 250/')
+    pid = child_pids(run.proc.pid)['sensing_node']
     os.kill(pid, signal.SIGSTOP)
     try:
         status = run.finish()
@@ -113,34 +125,15 @@ def test_a_node_stopped_past_the_limit_is_killed_and_restarted(tmp_path):
         if alive(pid):  # the test failed before run ended it: never leave a stopped process
             os.kill(pid, signal.SIGKILL)
     assert status == 0, run.output
-    assert 'run: planner_node stalled (planner_node has sent no status for 31 slots' in run.output
-    by_slot = bag_by_slot(run.run_dir / 'bag')
-    summary = check_flight(run.run_dir, SLOTS, by_slot)
-    [restart] = summary['restarts']
-    assert restart['node'] == 'planner_node' and restart['stalled'] and restart['exit_code'] == -signal.SIGKILL
-    assert restart['back_at_slot'] is not None
-    assert summary['late_or_dropped']['sim_node.stalled_nodes'] == 1
-
-
-@pytest.mark.slow
-def test_a_node_finalized_from_outside_is_restarted(tmp_path):
-    """A lifecycle shutdown sent from outside leaves the planner alive and finalized: no waypoint
-    ever again. sim_node declares it stalled, run restarts it, and it is configured and active again."""
-    from isac_bringup.lifecycle import LifecycleDriver
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '1', '--stall-restart-slots', '30',
-                     timeout_s=240.0)
-    run.wait_for(f'sim: slot {STALL_AT}/')
-    outsider = LifecycleDriver(name='outsider')
-    try:
-        outsider.change('planner_node', 'shutdown')
-        assert outsider.state('planner_node') == 'finalized'
-    finally:
-        outsider.close()
-    assert run.finish() == 0, run.output
-    summary = check_flight(run.run_dir, SLOTS, bag_by_slot(run.run_dir / 'bag'))
-    [restart] = summary['restarts']
-    assert restart['node'] == 'planner_node' and restart['stalled'] and restart['back_at_slot'] is not None
-    assert 'run: planner_node configured and active again' in run.output
+    for name in ('planner_node', 'sensing_node'):
+        assert f'run: {name} stalled ({name} has sent no status for 31 slots' in run.output, run.output
+    summary = check_flight(run.run_dir, slots, bag_by_slot(run.run_dir / 'bag'))
+    planner, sensing = summary['restarts']
+    assert planner['node'] == 'planner_node' and sensing['node'] == 'sensing_node'
+    assert planner['stalled'] and sensing['stalled'] and sensing['exit_code'] == -signal.SIGKILL
+    assert planner['back_at_slot'] is not None and sensing['back_at_slot'] is not None
+    # Declared again while its restart came up (run leaves that one be): at least once each.
+    assert summary['simulator_counted']['stall_declarations'] >= 2
 
 
 @pytest.mark.slow

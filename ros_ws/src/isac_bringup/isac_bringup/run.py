@@ -54,6 +54,9 @@ RECORDER_HISTORY_TIMEOUT_S = 30.0
 MATCHED_MARK = 'recorder]: matched every writer'  # [recorder] or [uav1.recorder]
 HISTORY_MARK = 'recorder]: received the history of every topic'
 DONE_MARK = 'sim_node]: done:'  # [sim_node] or [uav1.sim_node]
+# Without a lifecycle driver (the two-host split) run cannot see a restarted node come up: it takes
+# a stall declared within this long of the node's start for its start-up.
+STARTUP_GRACE_S = 20.0
 # Before it starts anything, run looks this long for a graph of the same names on the domain (a
 # second run without a namespace would configure the first's nodes and fly its waypoints).
 TAKEN_CHECK_S = 1.0
@@ -154,6 +157,10 @@ class Child:
     restarts: int = 0
     restart_due: float | None = None
     stalled: str | None = None  # why the simulator asked for a restart of this live process
+    # This process is configured and active (or, with no driver, has had the time to be): a stall
+    # declared before that is its start-up, not a stall, and a kill then would only start it over.
+    up: threading.Event = field(default_factory=threading.Event)
+    spawned_at: float = 0.0
     done: threading.Event = field(default_factory=threading.Event)  # the simulator's last slot
     matched: threading.Event = field(default_factory=threading.Event)  # this recorder process's match
     history: threading.Event = field(default_factory=threading.Event)  # and its writers' histories
@@ -188,6 +195,7 @@ class Supervisor:
                                           preexec_fn=_die_with_supervisor(os.getpid()))
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
+        child.up, child.spawned_at = threading.Event(), time.monotonic()
         marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
         on_line = self._on_simulator_line if child.name == topics.SIM else None
         thread = threading.Thread(target=_follow, args=(child.proc, log_path, child.echo, marks, on_line), daemon=True)
@@ -206,8 +214,13 @@ class Supervisor:
             return
         words = line.split(f']: {STALL_TEXT}', 1)[1].split()
         child = self.children.get(words[0]) if words else None
-        if child is not None and child.managed:
+        if child is None or not child.managed:
+            return
+        started = child.up.is_set() or (self.driver is None and time.monotonic() - child.spawned_at > STARTUP_GRACE_S)
+        if started:
             child.stalled = line.split(f']: {STALL_TEXT}', 1)[1].strip()
+        else:
+            print(f'  run: {child.name} is silent but still starting up: left to come up', flush=True)
 
     def _respawn(self, child: Child) -> None:
         child.restart_due = None
@@ -231,6 +244,8 @@ class Supervisor:
                           'answers for ours; give each run its own namespace (--namespace uav2) or ROS_DOMAIN_ID')
             child.drive_error = text + (f': {reason}' if reason else '')
             return
+        if proc is child.proc:
+            child.up.set()
         if child.restarts:
             print(f'  run: {child.name} configured and active again {time.monotonic() - started:.1f} s after its '
                   'restart', flush=True)

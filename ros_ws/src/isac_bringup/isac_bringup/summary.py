@@ -37,6 +37,7 @@ def _xy(msg):
 
 
 ERROR_LEVEL = 2  # diagnostic_msgs/DiagnosticStatus.ERROR
+STALE_LEVEL = 3  # DiagnosticStatus.STALE: an onboard node's heartbeat while it waits for its inputs
 # A node's status for slot n follows the simulator's tick of slot n, but the recorder may get the
 # two in either order (other writers, other readers): a status is taken up to this many slots past
 # the newest tick recorded before it, and beyond that ignored and counted.
@@ -63,7 +64,7 @@ def _level(status) -> int:
 COUNTERS = ('lockstep_timeouts', 'late_slots', 'degraded_slots', 'catch_up_slots',
             'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'stale_clock', 'clock_unwitnessed',
             'malformed_input', 'malformed_waypoints', 'malformed_diagnostics', 'implausible_statuses',
-            'conflicting_waypoints', 'stalled_nodes',
+            'conflicting_waypoints', 'stall_declarations',
             'malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
             'range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose', 'output_not_finite',
             'no_track_yet', 'no_detection',
@@ -194,7 +195,8 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
                     ignored_statuses += 1  # from a slot not yet flown: no node of ours sent it
                     continue
                 values = {kv.key: kv.value for kv in status.values}
-                reported.setdefault(name, set()).add(_slot(msg, dt))
+                if _level(status) != STALE_LEVEL:  # a STALE status: alive, but no slot done
+                    reported.setdefault(name, set()).add(_slot(msg, dt))
                 if name == topics.PLANNER and _number(values.get('solve_time_s')) is not None:
                     solve_times.append(_number(values['solve_time_s']))
                     iterations.append(_number(values.get('iterations')) or 0)

@@ -23,7 +23,7 @@ from .cdr import clock_stamp
 from .fast_log import log_warning
 from .params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
-from .ros_convert import pose_slot_xy, slot_of_stamp
+from .ros_convert import diagnostics_cdr, pose_slot_xy, slot_of_stamp
 from .ros_params import declare_params, on_dynamic_change
 from .slots import SlotInbox, slot_of
 
@@ -34,6 +34,11 @@ CLOCK_READER_DEPTH = 100
 # The input kind that vouches for the clock: the UAV pose, which the simulator publishes every slot
 # right after its tick and which every onboard node reads (isac_common.slots).
 CLOCK_WITNESS = 'pose'
+# A node that has done no slot for more than this many of the simulator's ticks (its inputs are
+# missing: an upstream node is down) still says it is alive, once a tick, with a STALE status:
+# sim_node then tells the node that stopped (silent) from the nodes waiting on it (stale).
+HEARTBEAT_AFTER_SLOTS = 2
+STALE_LEVEL = b'\x03'  # diagnostic_msgs/DiagnosticStatus.STALE
 
 
 class SlotNode(LifecycleNode):
@@ -92,6 +97,8 @@ class SlotNode(LifecycleNode):
             'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input',
             'stale_clock']}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
+        self._status_slot: int | None = None  # the simulator slot of the last status published
+        self._heartbeat_since: int | None = None  # the clock a silence is counted from
         self._matched_at_clock: int | None = None
         self._warned_at: dict[str, float] = {}  # counter -> when its warning was last logged
 
@@ -245,6 +252,8 @@ class SlotNode(LifecycleNode):
                                       '(a second writer on /clock?)')
             return
         clock = self.inbox.clock_slot  # the tick may be held until the UAV pose vouches for it
+        if clock is not None and self.active:
+            self._heartbeat(clock)
         if self.active and not self.inbox.give_up_enabled and clock is not None:
             # Give up nothing until the history of every input has had a chance to arrive: every
             # input matched a publisher (its history follows the match), then one clock tick later.
@@ -254,6 +263,21 @@ class SlotNode(LifecycleNode):
             elif clock > self._matched_at_clock:
                 self.inbox.enable_give_up()
         self._release()
+
+    def publish_status(self, slot: int, figures: dict, level: bytes, message: str = '') -> None:
+        """The node's status of a slot (in its own slot index) on /diagnostics: what sim_node reads
+        as the node having done its part of the slot."""
+        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, self.slot_s, figures, level, message))
+        self._status_slot = slot - self.lead
+
+    def _heartbeat(self, clock: int) -> None:
+        since = self._status_slot if self._status_slot is not None else self._heartbeat_since
+        if since is None:
+            self._heartbeat_since = clock
+        elif clock - since > HEARTBEAT_AFTER_SLOTS:
+            self.pub_diag.publish(diagnostics_cdr(
+                self.diagnostics_key, clock + self.lead, self.slot_s, {**self.bad_input, **self.inbox_figures()},
+                STALE_LEVEL, f'alive, but no slot done since slot {since}: waiting for its inputs'))
 
     def inbox_figures(self) -> dict[str, int]:
         """What every slot node reports on /diagnostics about its inputs besides the bad ones."""

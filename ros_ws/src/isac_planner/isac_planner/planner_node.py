@@ -18,7 +18,7 @@ from nav_msgs.msg import Odometry, Path
 from isac_common.model import link_rates_bps
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, PlannerParams, SystemParams
 from isac_common import topics
-from isac_common.ros_convert import diagnostics_cdr, odometry_state, pose_cdr, slot_of_header, stamp_s
+from isac_common.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
@@ -236,7 +236,7 @@ class PlannerNode(SlotNode):
         self.pub_waypoint.publish(pose_cdr(waypoint, sys_.altitude_m, slot, sys_.slot_s))
         figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.inbox_figures())
         level = DiagnosticStatus.ERROR if failsafe else DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
-        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, sys_.slot_s, figures, level, reason))
+        self.publish_status(slot, figures, level, reason)
 
 
 def main(args=None) -> int:

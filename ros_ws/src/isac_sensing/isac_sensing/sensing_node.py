@@ -13,7 +13,7 @@ from isac_common.cdr import range_cdr
 from isac_common.echo_cloud import MalformedCloud, echo_cloud_cdr, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_common import topics
-from isac_common.ros_convert import UAV_FRAME, diagnostics_cdr, slot_of_header
+from isac_common.ros_convert import UAV_FRAME, slot_of_header
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slots import stamp_ns_of
 from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
@@ -99,10 +99,9 @@ class SensingNode(SlotNode):
         self.pub_echo.publish(echo_cloud_cdr(delays[chosen], dopplers[chosen], snrs[chosen], stamp_ns, UAV_FRAME))
         others = pick.others(len(delays))
         self.pub_others.publish(echo_cloud_cdr(delays[others], dopplers[others], snrs[others], stamp_ns, UAV_FRAME))
-        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, self.system.slot_s,
-                                              {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
-                                               **self.bad_input, **self.inbox_figures()},
-                                              DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason))
+        self.publish_status(slot, {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
+                                   **self.bad_input, **self.inbox_figures()},
+                            DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason)
 
 
 def main(args=None) -> int:

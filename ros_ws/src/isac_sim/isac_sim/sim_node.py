@@ -32,6 +32,7 @@ from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
 from .world import SimNodeParams, World, load_scenario
 
 _ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw reader gives it
+_STALE_LEVEL = DiagnosticStatus.STALE[0]  # an onboard node alive but waiting for its inputs
 # What sim_node logs when an onboard node has gone silent; run restarts the node it names.
 STALL_TEXT = 'stalled: '
 
@@ -62,7 +63,7 @@ class SimNode(Node):
         self.reported: dict[str, int] = {}  # the newest slot each onboard node reported on, not in ERROR
         self.heard: dict[str, int] = {}  # the newest slot each onboard node sent any status for
         self.stall_declared: dict[str, int] = {}  # node -> the slot it was last declared stalled at
-        self.stalled_nodes = 0
+        self.stall_declarations = 0
         self.missing_nodes: set[str] = set()
         self.graph_checked_at = 0.0
         self.slot_published_at = 0.0
@@ -197,7 +198,8 @@ class SimNode(Node):
         slot = slot_of(sec + nanosec * 1e-9, self.dt)
         for status_name, level in statuses:
             # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
-            # blind for a period): it does not count as back.
+            # blind for a period), nor one in STALE (alive, waiting for its inputs): neither counts
+            # as back.
             name = self.onboard_keys.get(status_name)  # another UAV's nodes report here too
             if name is None:
                 continue
@@ -206,8 +208,8 @@ class SimNode(Node):
                 # further ahead is no heartbeat (anyone may publish on /diagnostics).
                 self.implausible_statuses += 1
                 continue
-            self.heard[name] = max(slot, self.heard.get(name, -1))
-            if level != _ERROR_LEVEL and slot > self.reported.get(name, -1):
+            self.heard[name] = max(slot, self.heard.get(name, -1))  # alive (a stall is silence)
+            if level not in (_ERROR_LEVEL, _STALE_LEVEL) and slot > self.reported.get(name, -1):
                 self.reported[name] = slot
 
     def on_waypoint(self, data: bytes) -> None:
@@ -263,7 +265,7 @@ class SimNode(Node):
             since = max(self.heard.get(name, -1), self.stall_declared.get(name, -1))
             if n + ahead - since > limit:
                 self.stall_declared[name] = n + ahead
-                self.stalled_nodes += 1
+                self.stall_declarations += 1
                 self.get_logger().warning(f'{STALL_TEXT}{name} has sent no status for {n + ahead - since} slots '
                                           f'(limit stall_restart_slots = {limit}): it needs a restart')
 
@@ -273,7 +275,7 @@ class SimNode(Node):
                 'late_slots': self.late_slots, 'degraded_slots': self.degraded_slots,
                 'malformed_diagnostics': self.malformed_diagnostics, 'malformed_waypoints': self.malformed_waypoints,
                 'implausible_statuses': self.implausible_statuses, 'conflicting_waypoints': self.conflicting_waypoints,
-                'stalled_nodes': self.stalled_nodes}
+                'stall_declarations': self.stall_declarations}
 
     def write_counters(self) -> None:
         """Into ``counters_file``, whole or not at all (a full disk loses the file, not the run)."""

@@ -22,7 +22,7 @@ from isac_common.echo_cloud import MalformedCloud, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import topics
-from isac_common.ros_convert import (diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, slot_of_header,
+from isac_common.ros_convert import (odometry_cdr, odometry_state, pose_cdr, slot_of_header,
                                      slot_of_stamp)
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
@@ -229,7 +229,7 @@ class TrackerNode(SlotNode):
         if eve is not None:
             figures.update(eve_usable=eve.usable, eve_echoes_used=eve.echoes_used, **self.eve.counters.as_dict())
         level, message = self._health(outcome)
-        self.pub_diag.publish(diagnostics_cdr(self.diagnostics_key, slot, self.system.slot_s, figures, level, message))
+        self.publish_status(slot, figures, level, message)
 
     def _health(self, outcome) -> tuple[bytes, str]:
         """OK on a range update or a feedback fix; WARN predict-only; ERROR once predict-only has
