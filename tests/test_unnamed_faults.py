@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -81,6 +83,11 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
     assert not left, f'still running after their supervisor died: {left}'
     assert (run.run_dir / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
     assert 'slot 50/' in (run.run_dir / 'logs' / 'sim_node.log').read_text()
+    # What run did not get to write, the summary of the bag, comes from one command.
+    result = subprocess.run([sys.executable, '-m', 'isac_bringup.summary', str(run.run_dir)], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert json.loads((run.run_dir / 'summary.json').read_text())['slots'] >= 50
 
 
 @pytest.mark.slow

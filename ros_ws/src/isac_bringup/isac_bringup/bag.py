@@ -282,6 +282,18 @@ def storage_files(folder: pathlib.Path) -> list[pathlib.Path]:
     return mcap_files(folder)
 
 
+def ensure_metadata(folder: pathlib.Path) -> bool:
+    """Writes the metadata.yaml of a bag whose recorder was killed before it closed it, from its
+    storage files; True if it had to. BagError for a folder with no storage file."""
+    folder = pathlib.Path(folder)
+    if not (folder.is_dir() and storage_files(folder)):
+        raise BagError(f'{folder} holds no storage file: no bag was written')
+    if (folder / 'metadata.yaml').is_file():
+        return False
+    (folder / 'metadata.yaml').write_text(yaml.safe_dump(bag_metadata(folder), sort_keys=False))
+    return True
+
+
 def mcap_files(folder: pathlib.Path) -> list[pathlib.Path]:
     """Every .mcap file in the folder, by index; a link that leaves the folder is refused."""
     files = sorted(pathlib.Path(folder).glob('*.mcap'), key=lambda f: (_file_index(f), f.name))

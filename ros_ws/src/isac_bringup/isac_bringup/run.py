@@ -505,16 +505,15 @@ def main(argv: list[str] | None = None) -> int:
     if status == 0 and any(code != 0 for code in exits.values()):
         print(f'error: not every process exited cleanly: {exits}', file=sys.stderr)
         status = 1
-    from .bag import bag_metadata, storage_files
+    from .bag import BagError, ensure_metadata
     bag = out / 'bag'
-    if not (bag.is_dir() and storage_files(bag)):
+    try:
+        if ensure_metadata(bag):  # the last recorder was killed before it could close the bag
+            print(f'warning: the recorder did not close {bag}; metadata.yaml written from its storage files',
+                  file=sys.stderr)
+    except BagError:
         print('error: no bag was written', file=sys.stderr)
         return status or 1
-    if not (bag / 'metadata.yaml').is_file():
-        # The last recorder was killed before it could close the bag: write what it would have.
-        (bag / 'metadata.yaml').write_text(yaml.safe_dump(bag_metadata(bag), sort_keys=False))
-        print(f'warning: the recorder did not close {bag}; metadata.yaml written from its storage files',
-              file=sys.stderr)
     from .summary import summarize
     summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
     summary['wall_time_s'] = elapsed

@@ -1,4 +1,11 @@
-"""summary.json and plots of one recorded run, computed from its bag alone (no rclpy)."""
+"""summary.json and plots of one recorded run, computed from its bag alone (no rclpy).
+
+    python -m isac_bringup.summary RUN_DIR [--namespace NS]
+
+writes them again for a run folder of ``run`` (its bag/ and scenario.yaml): for a run whose
+``run`` was killed before it could (the bag's metadata.yaml is written first if the recorder did
+not get to). What only ``run`` knew, the restarts, is then missing.
+"""
 
 from __future__ import annotations
 
@@ -14,7 +21,7 @@ from isac_common.ros_convert import slot_of_header
 from isac_common import topics
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 
-from .bag import BagError, FileRead, bag_metadata, read_messages
+from .bag import BagError, FileRead, bag_metadata, ensure_metadata, read_messages
 
 
 def _number(text) -> float | None:
@@ -329,3 +336,31 @@ def recovery_slot(errors: dict[int, float], normal: dict[int, float], after: int
         if all(ok[i:]):
             return k
     return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import sys
+    from isac_common.params import ParameterError
+    parser = argparse.ArgumentParser(prog='python -m isac_bringup.summary', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('run_dir', type=pathlib.Path, help="a run folder of run (OUT/<date-time>, or OUT/latest)")
+    parser.add_argument('--namespace', default=None, help="the flight to read (default: the bag's only one)")
+    options = parser.parse_args(argv)
+    from isac_sim.world import load_scenario
+    try:
+        scenario = load_scenario(options.run_dir / 'scenario.yaml')
+        if ensure_metadata(options.run_dir / 'bag'):
+            print(f'warning: {options.run_dir}/bag was not closed; metadata.yaml written from its storage files',
+                  file=sys.stderr)
+        summary = summarize(options.run_dir / 'bag', scenario.system, options.run_dir, namespace=options.namespace)
+    except (BagError, ParameterError, FileNotFoundError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    print(f"wrote {options.run_dir}/summary.json ({summary['slots']} slots; the restarts are not in the bag, only run "
+          'knew them)')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
