@@ -320,3 +320,38 @@ def test_replay_imports_nothing_a_bag_names_and_refuses_bad_names(tmp_path, topi
                             text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
     assert 'Traceback' not in result.stderr and 'Beautiful is better than ugly' not in result.stdout + result.stderr
+
+
+def _bomb(path: pathlib.Path, announced: int, payload: bytes) -> None:
+    """An MCAP file of one zstd chunk holding ``payload`` (its CRC right) that announces ``announced``."""
+    import zlib
+    import zstandard
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import Chunk, DataEnd, Footer, Header
+    from mcap.writer import MCAP0_MAGIC
+    builder = RecordBuilder()
+    Header(profile='ros2', library='hostile').write(builder)
+    Chunk(compression='zstd', data=zstandard.ZstdCompressor().compress(payload), message_end_time=0,
+          message_start_time=0, uncompressed_crc=zlib.crc32(payload), uncompressed_size=announced).write(builder)
+    DataEnd(data_section_crc=0).write(builder)
+    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(builder)
+    path.write_bytes(MCAP0_MAGIC + builder.end() + MCAP0_MAGIC)
+
+
+@pytest.mark.parametrize('announced, size, text', [
+    (4 << 30, 1 << 20, 'announces 4294967296 bytes'),  # a header that asks for 4 GiB
+    (1 << 20, 80 << 20, 'decompresses to more than'),  # 80 MiB of zeros behind a 1 MiB claim
+])
+def test_a_decompression_bomb_is_refused_before_its_memory_is_taken(tmp_path, announced, size, text):
+    import resource
+    path = tmp_path / 'bomb.mcap'
+    _bomb(path, announced, bytes(size))
+    assert path.stat().st_size < 64 * 1024
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    reports: list[FileRead] = []
+    assert list(read_messages(path, allow_truncated=True, reports=reports)) == []
+    assert any(text in d for d in reports[0].damage), reports[0].damage
+    with pytest.raises(BagError, match='is damaged'):
+        list(read_messages(path))
+    grown_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
+    assert grown_kib < 200 * 1024  # well under the 4 GiB announced (the test's own 80 MiB payload aside)

@@ -386,6 +386,35 @@ def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:
 
 
 MAX_RECORD_BYTES = 256 << 20  # no record of a bag of this graph comes near; a damaged length must not allocate
+# What one chunk may hold once decompressed: the recorder writes 64 KiB chunks, rosbag2's MCAP
+# storage a few MiB. A chunk that announces or decompresses to more is refused before the memory
+# is taken (a 131 KB chunk with a correct CRC decompressed to 4 GiB).
+MAX_CHUNK_BYTES = 64 << 20
+
+
+def _bounded_chunk(chunk):
+    """The chunk with its records decompressed, at most MAX_CHUNK_BYTES of them whatever its header
+    or its compressed frames claim; ValueError beyond."""
+    from mcap.records import Chunk
+    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
+        raise ValueError(f'it announces {chunk.uncompressed_size} bytes, more than {MAX_CHUNK_BYTES}')
+    if chunk.compression == 'zstd':
+        import zstandard
+        reader = zstandard.ZstdDecompressor().stream_reader(chunk.data)
+        data = reader.read(MAX_CHUNK_BYTES + 1)
+    elif chunk.compression == 'lz4':
+        import lz4.frame
+        data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=MAX_CHUNK_BYTES + 1)
+    elif chunk.compression == '':
+        data = chunk.data
+    else:
+        raise ValueError(f'unknown compression {chunk.compression[:20]!r}')
+    if len(data) > MAX_CHUNK_BYTES or len(data) != chunk.uncompressed_size:
+        raise ValueError(f'it decompresses to {"more than " if len(data) > MAX_CHUNK_BYTES else ""}{len(data)} '
+                         f'bytes where it announces {chunk.uncompressed_size}')
+    return Chunk(compression='', data=data, message_end_time=chunk.message_end_time,
+                 message_start_time=chunk.message_start_time, uncompressed_crc=chunk.uncompressed_crc,
+                 uncompressed_size=chunk.uncompressed_size)
 
 
 @dataclass
@@ -446,9 +475,10 @@ def _scan(path: pathlib.Path, report: FileRead, decoded):
             for record in records:
                 if isinstance(record, Chunk):
                     try:
-                        inner = list(breakup_chunk(record, validate_crc=True))
+                        inner = list(breakup_chunk(_bounded_chunk(record), validate_crc=True))
                     except Exception as exc:  # decompression and parsing of damaged bytes: any error
-                        report.damage.append(f'chunk at offset {start} is damaged ({type(exc).__name__}): skipped')
+                        why = f': {exc}' if isinstance(exc, ValueError) else ''  # our own bounds say what
+                        report.damage.append(f'chunk at offset {start} is damaged ({type(exc).__name__}{why}): skipped')
                         inner = []
                 else:
                     inner = [record]
