@@ -62,12 +62,23 @@ def base():
     (lambda d: d.update(planner={'alfa': 0.5}), 'unknown parameter.*alfa'),
     (lambda d: d.update(bob_turns=[{'slot': 'x', 'velocity_mps': [1, 1]}]), 'bob_turns\\[0\\].slot'),
     (lambda d: d.update(wind=3), 'unknown field.*wind'),
+    (lambda d: d.update(uav_start_xy=[1e308, 1e308]), "'uav_start_xy' = \\[1e\\+308, 1e\\+308\\] lies outside"),
 ])
 def test_invalid_scenario_names_the_field(edit, text):
     data = base()
     edit(data)
     with pytest.raises(ParameterError, match=text):
         scenario_from_dict(data)
+
+
+def test_a_key_given_twice_is_refused_not_overwritten(tmp_path):
+    path = tmp_path / 'twice.yaml'
+    path.write_text('planner:\n  alpha: 0.2\n  alpha: 0.9\n')  # it flew with the second
+    with pytest.raises(ParameterError, match="the key 'alpha' appears twice"):
+        load_scenario(path)
+    path.write_text('run: {slots: 10}\nrun: {slots: 20}\n')
+    with pytest.raises(ParameterError, match="the key 'run' appears twice"):
+        load_scenario(path)
 
 
 def test_missing_and_unparsable_files(tmp_path):

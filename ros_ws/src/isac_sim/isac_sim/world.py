@@ -184,9 +184,9 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
     kwargs['name'] = scenario_name
     scenario = Scenario(**kwargs)
     area = np.array([scenario.system.area_x_m, scenario.system.area_y_m])
-    for key in ('bob_start_xy', 'eve_start_xy'):
+    for key in ('bob_start_xy', 'eve_start_xy', 'uav_start_xy'):
         xy = getattr(scenario, key)
-        if np.any(xy < 0) or np.any(xy > area):
+        if xy is not None and (np.any(xy < 0) or np.any(xy > area)):
             raise ParameterError(f"{name}: '{key}' = {xy.tolist()} lies outside the area [0, {area[0]:g}] x [0, {area[1]:g}]")
     return scenario
 
@@ -236,6 +236,25 @@ def _check_nesting(text: str, path: pathlib.Path) -> None:
         raise ParameterError(f'scenario file {path} is not valid YAML: {exc}') from None
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a key repeated within one mapping (it would keep the last
+    silently: a file with two `alpha`s flew with the second)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                repeated = key in seen
+            except TypeError:  # an unhashable key: construct_mapping below says so
+                break
+            if repeated:
+                raise yaml.constructor.ConstructorError(None, None, f'the key {short(key)} appears twice',
+                                                        key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
 def read_scenario_file(path: pathlib.Path) -> dict:
     """A scenario file's mapping, refusing a file over MAX_SCENARIO_BYTES or nested too deeply."""
     try:
@@ -256,7 +275,7 @@ def read_scenario_file(path: pathlib.Path) -> dict:
         raise ParameterError(f'scenario file {path} is not UTF-8 text') from None
     _check_nesting(text, path)
     try:
-        data = yaml.safe_load(text) or {}
+        data = yaml.load(text, Loader=_UniqueKeyLoader) or {}  # noqa: S506 (a safe loader)
     except yaml.YAMLError as exc:
         raise ParameterError(f'scenario file {path} is not valid YAML: {exc}') from None
     if not isinstance(data, dict):
