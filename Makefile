@@ -8,9 +8,14 @@ OUT ?= runs/demo
 PYTEST_ARGS ?=
 VENV_STAMP := $(VENV)/.requirements-installed
 BUILD_STAMP := ros_ws/install/.isac-built
+# The real ros2 CLI, launch and launch_ros (from their public sources), for the tests of what the
+# README promises on a ROS install; installed into the venv where this folder exists (a machine
+# with a ROS 2 install has them already, and without either those tests skip, saying why).
+ROS2TOOLS ?= ../shared/ros2tools
+ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup test demo figures bench clean
+.PHONY: setup ros2-tools test demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -25,7 +30,14 @@ $(BUILD_STAMP): $(VENV_STAMP) $(SOURCES)
 	source $(VENV)/bin/activate && cd ros_ws && colcon build --event-handlers console_direct-
 	@touch $@
 
-test: setup
+ros2-tools: $(VENV_STAMP)
+	@if [ -f $(ROS2TOOLS)/install.sh ] && [ ! -f $(ROS2_STAMP) ]; then \
+	  bash $(ROS2TOOLS)/install.sh $(VENV) && touch $(ROS2_STAMP); \
+	elif [ ! -f $(ROS2TOOLS)/install.sh ]; then \
+	  echo "note: no $(ROS2TOOLS)/install.sh: the tests of ros2 launch and the ros2 CLI use a ROS install, or skip"; \
+	fi
+
+test: setup ros2-tools
 	$(ENV) python -m pytest tests $(PYTEST_ARGS)
 
 demo: setup

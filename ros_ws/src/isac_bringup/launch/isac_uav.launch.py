@@ -8,9 +8,12 @@ and feed isac/uav/pose from /mavros/local_position/pose), namespace:=uav1 (the w
 /uav1, as `run --namespace uav1`; the simulator's clock goes there too, so that two simulated
 UAVs on one domain keep two times).
 
-The onboard nodes are managed (lifecycle) nodes: launch_ros's LifecycleNode with autostart
-configures and activates each as it starts; `ros2 lifecycle set /uav1/planner_node deactivate`
-and `activate` pause and resume one by hand.
+The onboard nodes are managed (lifecycle) nodes that configure and activate themselves as they
+start (their own `autostart: 1` parameter), so that a node respawned by launch comes back active
+too: launch_ros's `LifecycleNode(autostart=True)` drives the transitions once, when the action
+first runs, and launch's respawn restarts only the process (a respawned tracker stayed
+unconfigured). `ros2 lifecycle set /uav1/planner_node deactivate` and `activate` pause and resume
+one by hand. Needs launch 3.4 and launch_ros 0.26 (ROS 2 Jazzy) or newer; nothing of 0.26.7.
 
 The onboard nodes are respawned by launch when they die (respawn:=true, after RESPAWN_DELAY_S = 1 s,
 as `run` does for the pip install), and follow the simulator's /clock when sim:=true, so that a
@@ -18,8 +21,9 @@ restarted node catches up from its inputs' history without acting on past slots.
 failsafes (the planner holds and reports ERROR on /diagnostics when Bob's prediction goes stale)
 need no supervisor.
 
-Needs the launch and launch_ros packages of a ROS install; the pip-installed toolchain of this
-repository has neither, which is why `run` (isac_bringup/run.py) exists beside this file.
+Needs the launch and launch_ros packages of a ROS install (or, for the pip install, the real ones
+put into the venv by `make ros2-tools`); `run` (isac_bringup/run.py) is the same graph without
+them, with a recorder, a summary and a supervisor that also restarts a stalled node.
 """
 
 import os
@@ -55,8 +59,8 @@ def generate_launch_description():
 
     def onboard(package, executable):
         return LifecycleNode(package=package, executable=executable, name=executable, namespace=namespace,
-                             output='screen', autostart=True, remappings=remappings,
-                             parameters=default_params + extra + [{'use_sim_time': use_sim_time}],
+                             output='screen', remappings=remappings,
+                             parameters=default_params + extra + [{'use_sim_time': use_sim_time, 'autostart': 1}],
                              respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
                              respawn_delay=RESPAWN_DELAY_S)
 
