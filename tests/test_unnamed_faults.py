@@ -80,7 +80,8 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
     left = {name: pid for name, pid in children.items() if alive(pid)}
     for pid in left.values():  # never leave a process behind, even when the test fails
         os.kill(pid, signal.SIGKILL)
-    assert not left, f'still running after their supervisor died: {left}'
+    logs = {name: (run.run_dir / 'logs' / f'{name}.log').read_text()[-2000:] for name in left}
+    assert not left, f'still running after their supervisor died: {left}; their logs end:\n{logs}'
     assert (run.run_dir / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
     assert 'slot 50/' in (run.run_dir / 'logs' / 'sim_node.log').read_text()
     # What run did not get to write, the summary of the bag, comes from one command.
@@ -118,8 +119,7 @@ def test_a_node_alive_but_silent_is_killed_and_restarted(tmp_path):
         run = RunProcess(tmp_path, '--slots', str(slots), '--lockstep-timeout-s', '1', '--stall-restart-slots',
                          '30', timeout_s=240.0)
         run.wait_for(f'sim: slot {STALL_AT}/')
-        outsider.change('planner_node', 'shutdown')
-        assert outsider.state('planner_node') == 'finalized'
+        outsider.change('planner_node', 'shutdown')  # raises unless it took
     finally:
         outsider.close()
     run.wait_for('run: planner_node configured and active again')

@@ -38,7 +38,7 @@ import yaml
 
 from isac_common import topics
 from isac_common.params import EVE_PARAM_PREFIX, ParameterError
-from isac_common.ros_params import STACK_DUMP_SIGNAL
+from isac_common.ros_params import STACK_DUMP_SIGNAL, SUPERVISOR_ENV
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
@@ -127,7 +127,8 @@ def _follow(proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: d
 
 def _die_with_supervisor(supervisor_pid: int):
     """A child's pre-exec step: the kernel sends it SIGTERM when run dies, even by SIGKILL, so that
-    no node outlives its supervisor (each stops cleanly on SIGTERM, the recorder closing its bag)."""
+    no node outlives its supervisor (each stops cleanly on SIGTERM, the recorder closing its bag).
+    Each child also watches its parent itself (ros_params.SUPERVISOR_ENV)."""
     def prepare() -> None:
         import ctypes
         PR_SET_PDEATHSIG = 1
@@ -191,8 +192,8 @@ class Supervisor:
         # children in order (nodes first, the recorder last) instead of all at once.
         with open(log_path, 'w') as log:
             child.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                          text=True, env=child.env, start_new_session=True,
-                                          preexec_fn=_die_with_supervisor(os.getpid()))
+                                          text=True, env=dict(child.env, **{SUPERVISOR_ENV: str(os.getpid())}),
+                                          start_new_session=True, preexec_fn=_die_with_supervisor(os.getpid()))
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
         child.up, child.spawned_at = threading.Event(), time.monotonic()

@@ -144,6 +144,10 @@ ACK_WAIT_S = 2.0
 # already queued for it, until a spin of DRAIN_STEP_S takes nothing, for at most DRAIN_S.
 DRAIN_S = 2.0
 DRAIN_STEP_S = 0.2
+# Set by run for its children: the supervisor's PID. A child whose parent is no longer it stops,
+# cleanly (the kernel's parent-death signal that run also asks for is the first line; this one
+# holds where a signal was lost).
+SUPERVISOR_ENV = 'ISAC_SUPERVISOR_PID'
 SHUTDOWN_TRACE_S = 7.0  # a teardown still going after this long dumps its threads' stacks (run kills at 10 s)
 
 
@@ -226,8 +230,12 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # Python call: about a tenth less CPU per message (bench/graph.py), and the stop flag and
         # exit_requested are still read at least every 0.1 s. The future never completes.
         try:
+            supervisor = os.environ.get(SUPERVISOR_ENV)
             while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
                 executor.spin_until_future_complete(never, timeout_sec=0.1)
+                if supervisor is not None and str(os.getppid()) != supervisor:
+                    node.get_logger().warning(f'the supervisor (pid {supervisor}) is gone: stopping')
+                    break
         finally:
             if profiler is not None:
                 profiler.disable()
