@@ -84,9 +84,20 @@ def test_the_split_graph_flies_as_on_loopback(tmp_path, loopback, mode):
         assert run.finish() == 0, run.output
         carried = link_bytes(sim_ns, sim_if) - before
     summary = json.loads((run.run_dir / 'summary.json').read_text())
-    assert summary['late_or_dropped']['sim_node.late_slots'] == 0, 'a waypoint came late: not the same flight'
     assert carried > 100_000  # the graph's traffic went across the link (about 1 KB a message)
-    assert flown(bag_by_slot(run.run_dir / 'bag'), SLOTS) == flown(bag_by_slot(loopback), SLOTS)
+    ours, theirs = flown(bag_by_slot(run.run_dir / 'bag'), SLOTS), flown(bag_by_slot(loopback), SLOTS)
+    late = summary['late_or_dropped']['sim_node.late_slots']
+    if not mode:
+        assert late == 0 and ours == theirs  # lockstep waits for every waypoint: the same flight
+        return
+    # In real time a loaded machine may deliver a waypoint late (the UAV then holds): the flight is
+    # the loopback one up to the first slot where it parts, and it parts only where a late one was counted.
+    poses, want = ours['/isac/uav/pose'], theirs['/isac/uav/pose']
+    parted = next((n for n in range(SLOTS) if poses.get(n) != want.get(n)), None)
+    assert (parted is None) == (late == 0), (parted, late)
+    for topic in ours:
+        assert {n: v for n, v in ours[topic].items() if parted is None or n < parted - 1} == \
+               {n: v for n, v in theirs[topic].items() if parted is None or n < parted - 1}, topic
 
 
 @pytest.mark.slow

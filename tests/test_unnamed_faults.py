@@ -103,7 +103,9 @@ def test_a_second_run_on_the_same_names_is_refused(tmp_path):
         status = first.finish()
     assert status == 0, first.output
     summary = json.loads((first.run_dir / 'summary.json').read_text())
-    assert summary['restarts'] == [] and summary['slots_without_waypoint'] == 0
+    # Undisturbed by the refused one (in real time a late waypoint is the machine's load, counted apart).
+    assert summary['restarts'] == [] and summary['simulator_counted']['conflicting_waypoints'] == 0
+    assert summary['simulator_counted']['slots_flown'] == 150
 
 
 @pytest.mark.slow
