@@ -54,16 +54,16 @@ def alive(pid: int) -> bool:
         return False
 
 
-class RunProcess:
-    """`run` as a process of its own session, its output collected by a thread."""
+class WatchedProcess:
+    """A command as a process of its own session, its output collected by a thread; ``wait_for``
+    waits for a line until the deadline ``timeout_s`` from the start."""
 
-    def __init__(self, out: pathlib.Path, *args: str, timeout_s: float = 300.0) -> None:
-        self.proc = subprocess.Popen([exe('isac_bringup', 'run'), '--out', str(out), *args], stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True, env=os.environ, start_new_session=True)
+    def __init__(self, cmd: list[str], timeout_s: float = 300.0) -> None:
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ,
+                                     start_new_session=True)
         self.lines: list[str] = []
         self._queue: queue.Queue = queue.Queue()
         self.deadline = time.monotonic() + timeout_s
-        self.run_dir = out / 'latest'
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
@@ -83,7 +83,31 @@ class RunProcess:
             if line is None:
                 raise AssertionError(f'run ended before a line with {text!r}; output:\n' + ''.join(self.lines))
             if text in line:
-                return
+                return line
+
+    @property
+    def output(self) -> str:
+        return ''.join(self.lines)
+
+    def kill(self) -> None:
+        """Ends the process and every child of ours it still has, by PID."""
+        if self.proc.poll() is None:
+            kids = child_pids(self.proc.pid)
+            self.proc.kill()
+            for pid in kids.values():
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            self.proc.wait()
+
+
+class RunProcess(WatchedProcess):
+    """`run` as a process of its own session, its output collected by a thread."""
+
+    def __init__(self, out: pathlib.Path, *args: str, timeout_s: float = 300.0) -> None:
+        super().__init__([exe('isac_bringup', 'run'), '--out', str(out), *args], timeout_s)
+        self.run_dir = out / 'latest'
 
     def kill_child(self, name: str) -> int:
         pid = child_pids(self.proc.pid)[name]
@@ -99,21 +123,6 @@ class RunProcess:
         time.sleep(0.1)  # the reader thread takes the last lines
         return self.proc.returncode
 
-    @property
-    def output(self) -> str:
-        return ''.join(self.lines)
-
-    def kill(self) -> None:
-        """Ends this run and every child it still has, by PID."""
-        if self.proc.poll() is None:
-            kids = child_pids(self.proc.pid)
-            self.proc.kill()
-            for pid in kids.values():
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-            self.proc.wait()
 
 
 def bag_by_slot(bag: pathlib.Path) -> dict[str, dict[int, list]]:

@@ -7,17 +7,15 @@ saying so. No ros2 daemon is started (`--no-daemon`). Every process is ended by 
 from __future__ import annotations
 
 import os
-import queue
 import shutil
 import signal
 import subprocess
-import threading
 import time
 
 import pytest
 import yaml
 
-from procutil import alive
+from procutil import WatchedProcess, alive
 
 ROS2 = shutil.which('ros2')
 try:
@@ -31,33 +29,11 @@ pytestmark = pytest.mark.skipif(ROS2 is None or not HAVE_LAUNCH,
 SLOTS = 400
 
 
-class Process:
+class Process(WatchedProcess):
     """A ros2 command in a session of its own, its output read line by line."""
 
     def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen([ROS2, *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                     env=os.environ, start_new_session=True)
-        self.lines: list[str] = []
-        self._queue: queue.Queue = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line)
-            self._queue.put(line)
-        self._queue.put(None)
-
-    def wait_for(self, text: str, timeout_s: float = 120.0) -> str:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                line = self._queue.get(timeout=max(deadline - time.monotonic(), 0.01))
-            except queue.Empty:
-                raise AssertionError(f'no line with {text!r} in time:\n' + ''.join(self.lines)) from None
-            if line is None:
-                raise AssertionError(f'ended before a line with {text!r}:\n' + ''.join(self.lines))
-            if text in line:
-                return line
+        super().__init__([ROS2, *args], timeout_s=240.0)
 
     def children(self) -> dict[str, int]:
         """The processes launch started, by executable name."""
@@ -90,10 +66,6 @@ class Process:
             if alive(pid):
                 os.kill(pid, signal.SIGKILL)
         return self.proc.returncode
-
-    @property
-    def output(self) -> str:
-        return ''.join(self.lines)
 
 
 def scenario(tmp_path, slots: int = SLOTS) -> str:

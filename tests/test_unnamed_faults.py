@@ -28,20 +28,32 @@ from test_faults import SLOTS, check_flight
 STALL_AT = 100
 
 
-def _forge_heartbeats(stop_at: float, names: list[str]) -> int:
-    """OK statuses for ``names`` stamped at slot 10^6, 20 a second, until ``stop_at``."""
+def _forge(msg_type, topic: str, qos, messages, for_s: float, period_s: float) -> int:
+    """A second writer on ``topic``: once every reader has matched it, each ``period_s`` the
+    messages that ``messages(k)`` gives for step k, for ``for_s``; returns how many it sent."""
+    from rclpy.node import Node
     sent = 0
     with ros_context() as ctx:
-        from rclpy.node import Node
         node = Node('forger', context=ctx)
-        pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS))
-        while time.monotonic() < stop_at:
-            for name in names:
-                pub.publish(diagnostics_msg(name, 1_000_000, 0.1, {'slot': 1_000_000}))
-                sent += 1
+        pub = node.create_publisher(msg_type, topic, qos)
+        matched_by = time.monotonic() + 10.0
+        while time.monotonic() < matched_by and not 0 < node.count_subscribers(topic) <= pub.get_subscription_count():
             time.sleep(0.05)
+        stop_at, step = time.monotonic() + for_s, 0
+        while time.monotonic() < stop_at:
+            for msg in messages(step):
+                pub.publish(msg)
+                sent += 1
+            step += 1
+            time.sleep(period_s)
         node.destroy_node()
     return sent
+
+
+def _forge_heartbeats(for_s: float, names: list[str]) -> int:
+    """OK statuses for ``names`` stamped at slot 10^6, 20 a second."""
+    return _forge(DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS),
+                  lambda _: [diagnostics_msg(name, 1_000_000, 0.1, {'slot': 1_000_000}) for name in names], for_s, 0.05)
 
 
 @pytest.mark.slow
@@ -53,7 +65,7 @@ def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
                      timeout_s=240.0)
     run.wait_for(f'sim: slot {STALL_AT}/')
     run.kill_child('tracker_node')
-    sent = _forge_heartbeats(time.monotonic() + 3.0, list(topics.ONBOARD))
+    sent = _forge_heartbeats(3.0, list(topics.ONBOARD))
     assert run.finish() == 0, run.output
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     counters = summary['late_or_dropped']
@@ -160,32 +172,18 @@ def test_two_runs_started_together_on_the_same_names_do_not_both_fly(tmp_path):
 
 
 def _forge_clock(for_s: float) -> int:
-    """Ticks from a second writer on /clock for ``for_s`` once every reader has matched it, 100 a
-    second: a ramp far ahead in steps of 9 slots (each inside the inbox's window), and an old time
-    over and over."""
-    from rosgraph_msgs.msg import Clock
+    """Ticks from a second writer on /clock, 100 a second: a ramp far ahead in steps of 9 slots
+    (each inside the inbox's window), and an old time over and over."""
     from builtin_interfaces.msg import Time
-    sent, ramp = 0, 0
-    with ros_context() as ctx:
-        from rclpy.node import Node
-        node = Node('clock_forger', context=ctx)
-        from rclpy.qos import QoSProfile
-        clock_qos = qos_of(topics.CLOCK)  # as the simulator's, but deep: a forger sends every tick it makes
-        pub = node.create_publisher(Clock, topics.CLOCK.name, QoSProfile(
-            history=clock_qos.history, depth=100, reliability=clock_qos.reliability, durability=clock_qos.durability))
-        matched_by = time.monotonic() + 10.0  # until every reader of /clock has matched the forger
-        while time.monotonic() < matched_by and not 0 < node.count_subscribers(topics.CLOCK.name) <= \
-                pub.get_subscription_count():
-            time.sleep(0.05)
-        stop_at = time.monotonic() + for_s
-        while time.monotonic() < stop_at:
-            ramp += 9
-            for slot in (10_000 + ramp, 5):
-                pub.publish(Clock(clock=Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000)))
-                sent += 1
-            time.sleep(0.01)
-        node.destroy_node()
-    return sent
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+    clock_qos = qos_of(topics.CLOCK)  # as the simulator's, but deep: a forger sends every tick it makes
+    deep = QoSProfile(history=clock_qos.history, depth=100, reliability=clock_qos.reliability,
+                      durability=clock_qos.durability)
+
+    def ticks(step: int) -> list:
+        return [Clock(clock=Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000)) for slot in (10_009 + 9 * step, 5)]
+    return _forge(Clock, topics.CLOCK.name, deep, ticks, for_s, 0.01)
 
 
 @pytest.mark.slow
