@@ -92,15 +92,41 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
     left = {name: pid for name, pid in children.items() if alive(pid)}
     for pid in left.values():  # never leave a process behind, even when the test fails
         os.kill(pid, signal.SIGKILL)
-    logs = {name: (run.run_dir / 'logs' / f'{name}.log').read_text()[-2000:] for name in left}
+    logs = {name: (run.run_dir / 'logs' / f'{name}.log').read_text() for name in children}
     assert not left, f'still running after their supervisor died: {left}; their logs end:\n{logs}'
-    assert (run.run_dir / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
+    # The recorder closed its bag, unless it was stuck and the kernel ended it: then its log holds
+    # the stacks of where it was stuck (and the summary command below restores the bag's metadata).
+    assert (run.run_dir / 'bag' / 'metadata.yaml').is_file() or 'Thread 0x' in logs['record'], logs['record']
     assert 'slot 50/' in (run.run_dir / 'logs' / 'sim_node.log').read_text()
     # What run did not get to write, the summary of the bag, comes from one command.
     result = subprocess.run([sys.executable, '-m', 'isac_bringup.summary', str(run.run_dir)], capture_output=True,
                             text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert json.loads((run.run_dir / 'summary.json').read_text())['slots'] >= 50
+
+
+STUCK_ORPHAN = '''
+import sys, threading, time
+from isac_common.ros_params import watch_supervisor
+stop = threading.Event()
+watch_supervisor(sys.argv[1], stop)
+print('stuck', flush=True)
+time.sleep(120)  # a main loop that never reads the stop flag again
+'''
+
+
+def test_an_orphan_whose_loop_is_stuck_is_ended_by_the_kernel_and_says_where(tmp_path):
+    """The last line behind a child that outlives its supervisor: its main thread never reads the
+    stop flag, yet it ends within ORPHAN_EXIT_S, by SIGALRM, its stacks in its log."""
+    from isac_common.ros_params import ORPHAN_EXIT_S
+    started = time.monotonic()
+    # Its parent (this test) is not the supervisor it is told of: an orphan from its first moment.
+    result = subprocess.run([sys.executable, '-c', STUCK_ORPHAN, str(os.getpid() + 10**6)], capture_output=True,
+                            text=True, timeout=ORPHAN_EXIT_S + 60)
+    took = time.monotonic() - started
+    assert result.returncode == -signal.SIGALRM, (result.returncode, result.stderr)
+    assert took >= ORPHAN_EXIT_S - 1, took  # it had its time to stop cleanly first
+    assert 'is gone: stopping' in result.stderr and 'in <module>' in result.stderr, result.stderr
 
 
 @pytest.mark.slow
@@ -111,6 +137,9 @@ def test_a_second_run_on_the_same_names_is_refused(tmp_path):
         second = RunProcess(tmp_path / 'second', '--slots', str(SLOTS), timeout_s=60.0)
         assert second.finish() == 2, second.output
         assert 'already run on ROS_DOMAIN_ID' in second.output and '--namespace' in second.output
+        # Refused before its start, or at configure when discovery was slow: either way nothing of the
+        # other graph's flight is summarised as its own.
+        assert not list((tmp_path / 'second').glob('*/summary.json')), second.output
     finally:
         status = first.finish()
     assert status == 0, first.output
@@ -167,8 +196,8 @@ def test_two_runs_started_together_on_the_same_names_do_not_both_fly(tmp_path):
     assert statuses.count(0) <= 1, [run.output for run in runs]
     for run, status in zip(runs, statuses):
         if status != 0:
-            assert any(text in run.output for text in ('run twice in namespace /', 'run twice on this ROS domain',
-                                                       'already run on ROS_DOMAIN_ID')), run.output
+            assert any(text in run.output for text in ('run twice in namespace /', 'already run on ROS_DOMAIN_ID')), \
+                run.output
 
 
 def _forge_clock(for_s: float) -> int:

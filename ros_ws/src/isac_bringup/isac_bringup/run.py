@@ -60,6 +60,15 @@ STARTUP_GRACE_S = 20.0
 # Before it starts anything, run looks this long for a graph of the same names on the domain (a
 # second run without a namespace would configure the first's nodes and fly its waypoints).
 TAKEN_CHECK_S = 1.0
+# run's exit status when it refuses to fly: a bad argument, or names another graph already answers for.
+REFUSED = 2
+
+
+def names_taken_text(names, domain_id: str, namespace: str) -> str:
+    """Why a run on names another graph holds is refused, and what to do (before start and at configure)."""
+    where = f'namespace {namespace}' if namespace != '/' else 'no namespace'
+    return (f"{', '.join(names)} already run on ROS_DOMAIN_ID {domain_id} with {where}: another graph is flying "
+            'there. Give this run a namespace of its own (--namespace uav2) or another ROS_DOMAIN_ID')
 
 
 def executable(package: str, name: str) -> str:
@@ -155,6 +164,7 @@ class Child:
     managed: str | None = None  # a lifecycle node's name: driven to active at each start
     proc: subprocess.Popen | None = None
     drive_error: str | None = None
+    names_taken: list[str] | None = None  # configure found another graph's nodes of our names
     restarts: int = 0
     restart_due: float | None = None
     stalled: str | None = None  # why the simulator asked for a restart of this live process
@@ -240,9 +250,9 @@ class Supervisor:
                            if 'configure failed: ' in line), None)
             text = str(exc) if isinstance(exc, LifecycleError) else f'{child.managed}: bringing it up failed: {exc!r}'
             twice = self.driver.nodes_twice()
-            if twice:
-                reason = (f"{', '.join(twice)} run twice on this ROS domain with the same namespace: another graph "
-                          'answers for ours; give each run its own namespace (--namespace uav2) or ROS_DOMAIN_ID')
+            if twice:  # the check before start missed the other graph (discovery is slow under load)
+                child.names_taken = twice
+                reason = names_taken_text(twice, os.environ.get('ROS_DOMAIN_ID', '0'), self.driver.node.get_namespace())
             child.drive_error = text + (f': {reason}' if reason else '')
             return
         if proc is child.proc:
@@ -250,6 +260,9 @@ class Supervisor:
         if child.restarts:
             print(f'  run: {child.name} configured and active again {time.monotonic() - started:.1f} s after its '
                   'restart', flush=True)
+
+    def names_taken(self) -> list[str]:
+        return sorted({name for child in self.children.values() for name in child.names_taken or ()})
 
     def poll(self) -> str | None:
         """Restart what died (after the respawn delay); return why the run must stop, or None."""
@@ -389,7 +402,7 @@ def main(argv: list[str] | None = None) -> int:
         scenario = load_scenario(source, overrides)
     except (ParameterError, FileNotFoundError) as exc:
         print(f'error: {exc}', file=sys.stderr)
-        return 2
+        return REFUSED
     out = args.out / datetime.datetime.now().strftime('%Y%m%d-%H%M%S-%f')
     out.mkdir(parents=True)
     latest = args.out / 'latest'
@@ -447,11 +460,8 @@ def main(argv: list[str] | None = None) -> int:
             driver.close()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-            where = f'namespace {namespace}' if namespace != '/' else 'no namespace'
-            print(f"error: {', '.join(taken)} already run on ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']} with {where}: "
-                  'another graph is flying there. Give this run a namespace of its own (--namespace uav2) or '
-                  'another ROS_DOMAIN_ID', file=sys.stderr)
-            return 2
+            print(f"error: {names_taken_text(taken, env['ROS_DOMAIN_ID'], namespace)}", file=sys.stderr)
+            return REFUSED
     supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
     started = time.monotonic()
     status = 0
@@ -488,7 +498,7 @@ def main(argv: list[str] | None = None) -> int:
             problem = supervisor.poll()
             if problem is not None:
                 print(f'error: {problem}: stopping the run', file=sys.stderr, flush=True)
-                status = 1
+                status = REFUSED if supervisor.names_taken() else 1
                 break
             if time.monotonic() - started > timeout:
                 print(f'error: the run did not finish within {timeout:g} s', file=sys.stderr)
@@ -506,6 +516,11 @@ def main(argv: list[str] | None = None) -> int:
     if status == 0 and any(code != 0 for code in exits.values()):
         print(f'error: not every process exited cleanly: {exits}', file=sys.stderr)
         status = 1
+    if supervisor.names_taken():
+        # What our recorder heard is the other graph's flight: nothing of it is this run's to summarise.
+        print(f"refused: the bag in {out} holds the other graph's messages, not a flight of this run",
+              file=sys.stderr)
+        return REFUSED
     from .bag import BagError, ensure_metadata
     bag = out / 'bag'
     try:

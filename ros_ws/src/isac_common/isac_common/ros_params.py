@@ -149,6 +149,28 @@ DRAIN_STEP_S = 0.2
 # holds where a signal was lost).
 SUPERVISOR_ENV = 'ISAC_SUPERVISOR_PID'
 SHUTDOWN_TRACE_S = 7.0  # a teardown still going after this long dumps its threads' stacks (run kills at 10 s)
+# An orphan (its supervisor gone) has this long to stop cleanly; then the kernel ends it (SIGALRM,
+# default action), with no Python code needed: once in CI a recorder and a sensing node outlived a
+# killed run by 30 s and more, neither logging its stop, so nothing in them ran any more.
+ORPHAN_EXIT_S = 12
+ORPHAN_WATCH_S = 0.5
+
+
+def watch_supervisor(supervisor_pid: str, stop: threading.Event) -> threading.Thread:
+    """A thread that, once the parent is no longer ``supervisor_pid``, sets the stop flag and arms
+    the kernel's alarm (ORPHAN_EXIT_S) and a C-level stack dump two seconds before it, so that an
+    orphan whose main loop is stuck still ends and its log says where it was stuck."""
+    def watch() -> None:
+        while str(os.getppid()) == supervisor_pid:
+            time.sleep(ORPHAN_WATCH_S)
+        print(f'the supervisor (pid {supervisor_pid}) is gone: stopping, by force in {ORPHAN_EXIT_S} s if need be',
+              file=sys.stderr, flush=True)
+        faulthandler.dump_traceback_later(ORPHAN_EXIT_S - 2, exit=False)
+        signal.alarm(ORPHAN_EXIT_S)
+        stop.set()
+    thread = threading.Thread(target=watch, name='supervisor-watch', daemon=True)
+    thread.start()
+    return thread
 
 
 def take_what_is_queued(executor, node: Node, never: rclpy.task.Future) -> None:
@@ -210,6 +232,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     # SIGUSR1 dumps every thread's Python stack to stderr at once, even with the main thread stuck
     # in C++: run sends it to a node that does not stop in time, before it kills it.
     faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
+    supervisor = os.environ.get(SUPERVISOR_ENV)
+    if supervisor is not None:
+        watch_supervisor(supervisor, stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     executor = None
@@ -230,12 +255,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         # Python call: about a tenth less CPU per message (bench/graph.py), and the stop flag and
         # exit_requested are still read at least every 0.1 s. The future never completes.
         try:
-            supervisor = os.environ.get(SUPERVISOR_ENV)
             while rclpy.ok() and not stop.is_set() and not getattr(node, 'exit_requested', False):
                 executor.spin_until_future_complete(never, timeout_sec=0.1)
-                if supervisor is not None and str(os.getppid()) != supervisor:
-                    node.get_logger().warning(f'the supervisor (pid {supervisor}) is gone: stopping')
-                    break
         finally:
             if profiler is not None:
                 profiler.disable()
