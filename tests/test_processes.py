@@ -201,7 +201,10 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
                                          (['--max-restarts', '-1'], '--max-restarts = -1'),
                                          (['--respawn-delay-s', 'nan'], '--respawn-delay-s = nan'),
                                          (['--lockstep-timeout-s', '0'], "'lockstep_timeout_s' = 0"),
-                                         (['--sim-netns', 'a'], 'go together')])
+                                         (['--sim-netns', 'a'], 'go together'),
+                                         # Valid for the batch loop, too long for one Eve-path message:
+                                         # refused at once, not after minutes of building her path.
+                                         (['--slots', '10000000'], 'run.slots = 10000000: a run of the node graph')])
 def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text):
     result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True,
                             text=True, timeout=60)

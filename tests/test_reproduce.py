@@ -142,6 +142,31 @@ def test_a_stopped_batch_keeps_its_finished_runs_and_resumes(tmp_path):
     assert len(times) == 1  # a different run under the same key is not mistaken for a saved one
 
 
+@pytest.mark.parametrize('damage', ['emptied', 'half', 'not a zip', 'a pickled object'])
+def test_a_saved_run_that_does_not_load_is_computed_again(tmp_path, damage, capsys):
+    path = str(default_scenario_path())
+    jobs = [Job(('a', k), path, {'run.slots': 20, 'run.seed': k}) for k in range(2)]
+    first, _ = run_batch(jobs, workers=1, progress=False, cache_dir=tmp_path)
+    saved = sorted(tmp_path.glob('*.npz'), key=lambda p: p.stat().st_mtime)[0]
+    whole = saved.read_bytes()
+    if damage == 'emptied':
+        saved.write_bytes(b'')
+    elif damage == 'half':
+        saved.write_bytes(whole[:len(whole) // 2])
+    elif damage == 'not a zip':
+        saved.write_bytes(b'\x93NUMPY garbage' * 10)
+    else:  # an object array: loading it would unpickle, i.e. run what the file names
+        np.savez(saved, waypoint_xy=np.array([{'x': 1}], dtype=object))
+    resumed, times = run_batch(jobs, workers=1, progress=False, cache_dir=tmp_path)
+    assert len(times) == 1, times  # the damaged one computed again, the other loaded
+    err = capsys.readouterr().err
+    assert f'{saved} does not load' in err and '1 saved runs did not load' in err, err
+    for k in range(2):
+        np.testing.assert_array_equal(resumed[('a', k)]['waypoint_xy'], first[('a', k)]['waypoint_xy'])
+    _, times = run_batch(jobs, workers=1, progress=False, cache_dir=tmp_path)
+    assert times == []  # and saved whole again
+
+
 def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     import signal
     proc = subprocess.Popen([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '1'], stdout=subprocess.PIPE,

@@ -138,6 +138,10 @@ def test_bad_scenario_file_is_refused_by_name(tmp_path):
         bad.write_text('run: {slots: -1}\n')
         with pytest.raises(ParameterError, match="'slots' = -1"):
             sim(ctx, bad)
+        long = tmp_path / 'long.yaml'
+        long.write_text('run: {slots: 10000000}\n')  # a batch run may be this long; the graph may not
+        with pytest.raises(ParameterError, match='run.slots = 10000000: a run of the node graph flies at most 49999'):
+            sim(ctx, long)
 
 
 def test_malformed_diagnostics_are_counted_and_the_loop_goes_on(tmp_path):

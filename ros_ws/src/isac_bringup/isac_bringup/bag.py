@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import collections
 import hashlib
+import json
+import os
 import pathlib
 import re
 from dataclasses import dataclass, field
@@ -17,6 +19,7 @@ import yaml
 from mcap.writer import CompressionType, Writer
 
 from isac_common import topics
+from isac_common.cdr import clock_stamp
 
 _BUILTINS = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
              'int64', 'uint64', 'string', 'wstring'}
@@ -111,22 +114,37 @@ def message_definition(type_name: str) -> str:
 
 
 class _FlushingFile:
-    """A buffered file that flushes after every write: the MCAP writer writes whole chunks (and
-    the records between them) at once, so each completed chunk is on disk when the call returns."""
+    """An unbuffered file: the MCAP writer writes whole chunks (and the records between them) at
+    once, so each completed chunk is on disk when the call returns. A write that fails (a full
+    disk) is cut back to the end of the last whole write, so that the file holds whole records
+    only, and the error is raised."""
 
-    def __init__(self, raw) -> None:
-        self._raw = raw
+    def __init__(self, path: pathlib.Path) -> None:
+        self._raw = open(path, 'wb', buffering=0)
+        self.good_end = 0
 
     def write(self, data) -> int:
-        written = self._raw.write(data)
-        self._raw.flush()
-        return written
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[self._raw.write(view):]
+        except OSError:
+            os.ftruncate(self._raw.fileno(), self.good_end)
+            self._raw.seek(self.good_end)
+            raise
+        self.good_end = self._raw.tell()
+        return len(data)
 
     def tell(self) -> int:
         return self._raw.tell()
 
     def close(self) -> None:
         self._raw.close()
+
+
+# metadata.yaml's custom_data key (rosbag2's field for a writer's own strings) under which the
+# recorder names what it received but could not keep: JSON, per topic.
+LOST_KEY = 'isac_uav.lost_messages'
 
 
 @dataclass
@@ -145,6 +163,10 @@ class BagWriter:
     counts: dict[str, int] = field(default_factory=dict)
     types: dict[str, str] = field(default_factory=dict)
     repeats_skipped: int = 0
+    # Why writing stopped (a full disk, say): from then on each message is counted lost, not kept.
+    write_error: str | None = None
+    # Per topic: messages received but not in the bag, the span of their receive times, and why.
+    lost: dict[str, dict] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.folder = pathlib.Path(self.folder)
@@ -152,14 +174,23 @@ class BagWriter:
         if self.folder.exists() and any(self.folder.iterdir()) and not (self.append and earlier):
             raise BagError(f'bag folder {self.folder} exists and is not empty'
                            + (' and holds no storage file to append to' if self.append else ''))
-        self.folder.mkdir(parents=True, exist_ok=True)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BagError(f'cannot create the bag folder {self.folder}: {exc.strerror or exc}') from None
         self._known = _recent_digests(earlier) if self.append else {}
         index = 1 + max((_file_index(f) for f in mcap_files(self.folder)), default=-1)
         self.file_name = f'{self.folder.name}_{index}.mcap'
-        self._stream = _FlushingFile(open(self.folder / self.file_name, 'wb'))
-        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile='ros2', library='isac-uav')
+        path = self.folder / self.file_name
+        try:
+            self._stream = _FlushingFile(path)
+            self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
+            self._writer.start(profile='ros2', library='isac-uav')
+        except OSError as exc:  # a full or read-only disk: no empty storage file left behind
+            path.unlink(missing_ok=True)
+            raise BagError(f'cannot write {path}: {exc.strerror or exc}') from None
         self._channels: dict[str, int] = {}
+        self._unflushed: list[tuple[str, int]] = []  # (topic, receive time) of the chunk being built
 
     @property
     def earlier_topics(self) -> set[str]:
@@ -184,14 +215,73 @@ class BagWriter:
         if known and _digest(cdr) in known:
             self.repeats_skipped += 1
             return
-        self._writer.add_message(self._channels[topic], log_time=log_time_ns, data=cdr, publish_time=log_time_ns,
-                                 sequence=self.counts[topic])
+        if self.write_error is not None:
+            self.count_lost(topic, 1, _stamp_ns(cdr), 'not written: ' + self.write_error)
+            return
+        self._unflushed.append((topic, cdr))
+        end = self._stream.good_end
         self.counts[topic] += 1
+        try:
+            self._writer.add_message(self._channels[topic], log_time=log_time_ns, data=cdr,
+                                     publish_time=log_time_ns, sequence=self.counts[topic] - 1)
+        except OSError as exc:
+            self._stop_writing(exc)
+            return
+        if self._stream.good_end != end:  # a chunk went to disk, with every message added so far
+            self._unflushed.clear()
+
+    def _stop_writing(self, exc: OSError) -> None:
+        """The disk refused a write: the chunk being built is lost with its messages (the file is
+        cut back to its last whole record), and so is every message after it."""
+        self.write_error = f'{self.file_name}: {exc.strerror or exc}'
+        for topic, cdr in self._unflushed:
+            self.count_lost(topic, 1, _stamp_ns(cdr), 'not written: ' + self.write_error)
+            self.counts[topic] -= 1
+        self._unflushed.clear()
+
+    def count_lost(self, topic: str, count: int, stamp_ns: int | None, cause: str) -> None:
+        """``count`` messages of ``topic`` not in the bag, stamped ``stamp_ns`` (their header's:
+        every topic of the contract starts with one; None where it does not read)."""
+        entry = self.lost.setdefault(topic, {'messages': 0, 'first_stamp_ns': stamp_ns, 'last_stamp_ns': stamp_ns,
+                                             'causes': {}})
+        entry['messages'] += count
+        if stamp_ns is not None:
+            entry['first_stamp_ns'] = min(entry['first_stamp_ns'] if entry['first_stamp_ns'] is not None
+                                          else stamp_ns, stamp_ns)
+            entry['last_stamp_ns'] = max(entry['last_stamp_ns'] or 0, stamp_ns)
+        entry['causes'][cause] = entry['causes'].get(cause, 0) + count
 
     def close(self) -> None:
-        self._writer.finish()
+        """Finishes the file and writes metadata.yaml, with what was lost in its custom_data. A
+        disk that is still full makes the last chunk lost too; BagError if metadata.yaml cannot
+        be written (the bag is then readable as one whose recorder was killed)."""
+        if self.write_error is None:
+            try:
+                self._writer.finish()
+            except OSError as exc:
+                self._stop_writing(exc)
         self._stream.close()
-        (self.folder / 'metadata.yaml').write_text(yaml.safe_dump(bag_metadata(self.folder), sort_keys=False))
+        try:
+            earlier = recorded_losses(self.folder)  # a recorder before this one (append) counted these
+        except BagError:
+            earlier = {}
+        for topic, entry in earlier.items():
+            for cause, count in entry['causes'].items():
+                self.count_lost(topic, count, entry['first_stamp_ns'], cause)
+                self.count_lost(topic, 0, entry['last_stamp_ns'], cause)
+        metadata = bag_metadata(self.folder)
+        if self.lost:
+            metadata['rosbag2_bagfile_information']['custom_data'][LOST_KEY] = json.dumps(self.lost, sort_keys=True)
+        try:
+            (self.folder / 'metadata.yaml').write_text(yaml.safe_dump(metadata, sort_keys=False))
+        except OSError as exc:
+            (self.folder / 'metadata.yaml').unlink(missing_ok=True)
+            raise BagError(f'cannot write {self.folder / "metadata.yaml"}: {exc.strerror or exc}') from None
+
+
+def _stamp_ns(cdr: bytes) -> int | None:
+    stamp = clock_stamp(cdr)  # the leading Time of a Clock, or of any message's Header
+    return None if stamp is None or stamp[0] < 0 else stamp[0] * 1_000_000_000 + stamp[1]
 
 
 def _digest(cdr: bytes) -> bytes:
@@ -226,6 +316,32 @@ def _inside(folder: pathlib.Path, path: pathlib.Path) -> bool:
         return path.resolve(strict=True).parent == folder.resolve(strict=True) and path.resolve().is_file()
     except (OSError, RuntimeError):
         return False
+
+
+def recorded_losses(folder: pathlib.Path) -> dict[str, dict]:
+    """What the recorder named as lost (metadata.yaml's custom_data, LOST_KEY), checked field by
+    field as any file from outside: BagError for one that is not what the recorder writes."""
+    custom = (read_metadata(folder) or {}).get('custom_data')
+    text = custom.get(LOST_KEY) if isinstance(custom, dict) else None
+    if text is None:
+        return {}
+    try:
+        lost = json.loads(text) if isinstance(text, str) else None
+    except (ValueError, RecursionError):
+        lost = None
+
+    def count(value) -> bool:
+        return isinstance(value, int) and not isinstance(value, bool) and 0 <= value < 2 ** 63
+
+    def valid(entry) -> bool:
+        stamps = (entry.get('first_stamp_ns'), entry.get('last_stamp_ns')) if isinstance(entry, dict) else (-1, -1)
+        return (isinstance(entry, dict) and count(entry.get('messages')) and isinstance(entry.get('causes'), dict)
+                and (stamps == (None, None) or (count(stamps[0]) and count(stamps[1])))
+                and all(isinstance(c, str) and count(n) for c, n in entry['causes'].items()))
+    if not isinstance(lost, dict) or not all(isinstance(t, str) and valid(e) for t, e in lost.items()):
+        raise BagError(f'{pathlib.Path(folder) / "metadata.yaml"}: custom_data {LOST_KEY} is not what a recorder '
+                       'writes')
+    return lost
 
 
 def read_metadata(folder: pathlib.Path) -> dict | None:

@@ -29,6 +29,7 @@ from .bag import BagError, BagWriter
 MATCHED_TEXT = 'matched every writer'
 HISTORY_TEXT = 'received the history of every topic'
 MATCH_POLL_S = 0.1
+WRITE_ERROR_TEXT = 'cannot write the bag: '
 
 
 class Recorder(Node):
@@ -36,6 +37,7 @@ class Recorder(Node):
         super().__init__('recorder', **kwargs)
         self.writer = writer
         self.messages_taken = 0  # run_node takes what is still queued on a stop until this stops growing
+        self.write_error_said = False
         self.subscriptions_by_topic = {}
         for topic in CONTRACT:
             # Relative names resolve in the recorder's namespace: run --namespace uav1 records
@@ -73,6 +75,11 @@ class Recorder(Node):
         # system clock, read here without the Time object rclpy builds (about 15 us a message).
         clock = self.get_clock()
         self.writer.write(topic, data, clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns())
+        if self.writer.write_error is not None and not self.write_error_said:
+            # Once: the flight goes on untouched, and every message from here on is counted lost.
+            self.write_error_said = True
+            self.get_logger().error(f'{WRITE_ERROR_TEXT}{self.writer.write_error}: the messages from here on are '
+                                    'counted as lost, not kept')
 
 
 def main(args=None) -> int:
@@ -96,7 +103,13 @@ def main(args=None) -> int:
     try:
         status = run_node(make, args)
     finally:
-        writer.close()
+        try:
+            writer.close()
+        except BagError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            status = 1
+    for topic, entry in sorted(writer.lost.items()):
+        print(f"lost {entry['messages']} messages of {topic} ({', '.join(entry['causes'])})", file=sys.stderr)
     repeats = f' ({writer.repeats_skipped} repeats of earlier files skipped)' if writer.repeats_skipped else ''
     if recorder is not None and recorder.awaiting_history:
         print(f'warning: no message came again on {", ".join(sorted(recorder.awaiting_history))}, recorded '

@@ -27,6 +27,7 @@ import datetime
 import json
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -60,6 +61,11 @@ STARTUP_GRACE_S = 20.0
 # Before it starts anything, run looks this long for a graph of the same names on the domain (a
 # second run without a namespace would configure the first's nodes and fly its waypoints).
 TAKEN_CHECK_S = 1.0
+# Kept free in the run folder for what the end of a run writes (the recorder's last chunk and its
+# metadata.yaml, sim_node's counters, summary.json, the figures): when the bag fills the disk, run
+# gives this back before it stops the nodes. About a tenth of it is used.
+RESERVE_BYTES = 512 * 1024
+RESERVE_FILE = '.space-reserve'
 # run's exit status when it refuses to fly: a bad argument, or names another graph already answers for.
 REFUSED = 2
 
@@ -394,23 +400,30 @@ def main(argv: list[str] | None = None) -> int:
         if args.stall_restart_slots is not None:
             from isac_sim.world import SimNodeParams
             SimNodeParams(stall_restart_slots=args.stall_restart_slots)
-        from isac_sim.world import parse_overrides
+        from isac_sim.world import check_graph_run_length, parse_overrides
         overrides = parse_overrides(args.set)
         if args.slots is not None:
             overrides['run.slots'] = args.slots
         source = args.scenario or default_scenario_path()
         scenario = load_scenario(source, overrides)
+        check_graph_run_length(scenario)
     except (ParameterError, FileNotFoundError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return REFUSED
     out = args.out / datetime.datetime.now().strftime('%Y%m%d-%H%M%S-%f')
-    out.mkdir(parents=True)
-    latest = args.out / 'latest'
-    if latest.is_symlink() or not latest.exists():
-        latest.unlink(missing_ok=True)
-        latest.symlink_to(out.name)
     scenario_path = out / 'scenario.yaml'
-    scenario_path.write_text(yaml.safe_dump(scenario_data(source, overrides), sort_keys=False))
+    try:
+        out.mkdir(parents=True)
+        (out / RESERVE_FILE).write_bytes(bytes(RESERVE_BYTES))
+        scenario_path.write_text(yaml.safe_dump(scenario_data(source, overrides), sort_keys=False))
+        latest = args.out / 'latest'
+        if latest.is_symlink() or not latest.exists():
+            latest.unlink(missing_ok=True)
+            latest.symlink_to(out.name)
+    except OSError as exc:  # a read-only or full --out: said in one line, before anything starts
+        print(f'error: cannot write the run folder {out}: {exc.strerror or exc}', file=sys.stderr)
+        shutil.rmtree(out, ignore_errors=True)
+        return REFUSED
     sim_params = {'graph_check': 0 if args.no_graph_check else 1}
     if args.lockstep_timeout_s is not None:
         sim_params['lockstep_timeout_s'] = args.lockstep_timeout_s
@@ -506,6 +519,7 @@ def main(argv: list[str] | None = None) -> int:
                 break
             time.sleep(0.05)
     finally:
+        (out / RESERVE_FILE).unlink(missing_ok=True)  # room for what the stopping nodes write
         supervisor.stop_all()
         if driver is not None:
             driver.close()
@@ -531,11 +545,26 @@ def main(argv: list[str] | None = None) -> int:
         print('error: no bag was written', file=sys.stderr)
         return status or 1
     from .summary import summarize
-    summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
-    summary['wall_time_s'] = elapsed
-    summary['process_exit_codes'] = exits
-    summary['exit_status'] = status
-    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    try:
+        summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
+        lost = summary['recording_lost']
+        if lost:
+            status = status or 1
+            total = sum(entry['messages'] for entry in lost.values())
+            spans = [entry['slots'] for entry in lost.values() if None not in entry['slots']]
+            first = min((span[0] for span in spans), default='?')
+            last = max((span[1] for span in spans), default='?')
+            causes = sorted({cause for entry in lost.values() for cause in entry['causes']})
+            print(f"error: the bag lacks {total} messages of {len(lost)} topics, slots {first}-{last}, that the "
+                  f"recorder received ({'; '.join(causes)}): per topic in summary.json's recording_lost",
+                  file=sys.stderr)
+        summary['wall_time_s'] = elapsed
+        summary['process_exit_codes'] = exits
+        summary['exit_status'] = status
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    except OSError as exc:
+        print(f'error: cannot write the summary in {out}: {exc.strerror or exc}', file=sys.stderr)
+        return status or 1
     restarted = ', '.join(f"{e['node']} at slot {e['slot']}" for e in summary['restarts'])
     if summary['slots']:
         rmse = summary['tracking_rmse_m']

@@ -21,7 +21,7 @@ from isac_common.ros_convert import slot_of_header
 from isac_common import topics
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 
-from .bag import BagError, FileRead, bag_metadata, ensure_metadata, read_messages
+from .bag import BagError, FileRead, bag_metadata, ensure_metadata, read_messages, recorded_losses
 
 
 def _number(text) -> float | None:
@@ -231,6 +231,14 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     def mean(values):
         return float(np.mean(values)) if len(values) else None
 
+    bag_problems = {str(r.path.name): r.problems() for r in reports if r.problems()}
+    recording_lost, lost_problem = recording_losses(bag, dt)
+    if lost_problem is not None:
+        bag_problems.setdefault('metadata.yaml', []).append(lost_problem)
+    for name, problems in bag_problems.items():  # a file cut short where the disk refused it: say so
+        refusals = sorted({cause for entry in recording_lost.values() for cause in entry['causes']
+                           if cause.startswith(f'not written: {name}: ')})
+        problems += [f'the recorder stopped writing it ({cause[len("not written: "):]})' for cause in refusals]
     summary = {
         'slots': len(slots),
         'mean_rate_bob_mbps': mean(rate_bob / 1e6),
@@ -251,7 +259,8 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
         'namespace': namespace,
         'restarts': restart_report(restarts or [], clock_log, reported, last_slot),
         'messages_per_topic': counts,
-        'bag_problems': {str(r.path.name): r.problems() for r in reports if r.problems()},
+        'bag_problems': bag_problems,
+        'recording_lost': recording_lost,
         'conflicting_messages': conflicting,
         'ignored_statuses': ignored_statuses,
         'simulator_counted': _simulator_counted(bag.parent / SIM_COUNTERS_FILE),
@@ -266,6 +275,20 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
 
 
 SIM_COUNTERS_FILE = 'sim_counters.json'  # beside the bag: where run has sim_node write its own counts
+
+
+def recording_losses(bag: pathlib.Path, dt: float) -> tuple[dict, str | None]:
+    """What the recorder received but could not keep, per topic, with the slots it spans (its
+    receive times on the simulated clock), and a problem with the record itself, if any."""
+    try:
+        lost = recorded_losses(bag)
+    except BagError as exc:
+        return {}, str(exc)
+    def slot(stamp_ns):
+        return None if stamp_ns is None else round(stamp_ns * 1e-9 / dt)
+    return {topic: {'messages': entry['messages'], 'causes': entry['causes'],
+                    'slots': [slot(entry['first_stamp_ns']), slot(entry['last_stamp_ns'])]}
+            for topic, entry in lost.items()}, None
 
 
 def _simulator_counted(path: pathlib.Path) -> dict | None:

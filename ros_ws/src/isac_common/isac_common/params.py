@@ -23,6 +23,8 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from . import topics
+
 
 class ParameterError(ValueError):
     """A parameter value outside its allowed range; the message names parameter, value and range."""
@@ -307,7 +309,7 @@ class PlannerParams(Validated):
                                                'slots old, the planner stops waiting for it, holds position and '
                                                'reports ERROR until a fresh one arrives', unit='slots',
                                                low=1, high=100000, dynamic=True)
-    max_eve_path_poses: int = spec_field(50_000, "Longest Eve path accepted on /isac/eve/path (a longer one is "
+    max_eve_path_poses: int = spec_field(topics.EVE_PATH_MAX_POSES, "Longest Eve path accepted on /isac/eve/path (a longer one is "
                                          'refused before it is read; the simulator sends run.slots + 1 poses)',
                                          unit='poses', low=1, high=10_000_000)
 

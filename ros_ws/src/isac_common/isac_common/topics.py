@@ -91,6 +91,9 @@ BOB_PREDICTED_STATE = Topic('isac/bob/predicted_state', 'nav_msgs/msg/Odometry',
                             'planners forecast Bob from it')
 BOB_STATE = Topic('isac/bob/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
                   'filtered x[n] with its covariance (for viewers and the recorder)')
+# Eve's path is one message of run.slots + 1 poses: a graph run is bounded by what one message
+# may carry (about 5 MB at this length); longer runs belong to the batch loop, which needs no message.
+EVE_PATH_MAX_POSES = 50_000
 EVE_PATH = Topic('isac/eve/path', 'nav_msgs/msg/Path', 'latched', (SIM,), (PLANNER,),
                  "Eve's known trajectory, one stamped pose per slot, published once")
 EVE_STATE = Topic('isac/eve/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),

@@ -13,6 +13,8 @@ import json
 import pathlib
 import sys
 import time
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from typing import Callable, TextIO
 
@@ -105,6 +107,19 @@ def _cache_file(cache_dir: pathlib.Path, job: Job) -> pathlib.Path:
     return cache_dir / f'{hashlib.sha256(spec.encode()).hexdigest()[:20]}.npz'
 
 
+def load_saved_run(path: pathlib.Path) -> dict[str, np.ndarray] | str:
+    """A saved run's arrays, or why it does not load (emptied, truncated, not an archive, a member
+    that is not a plain array): a sweep resumes past such a file by computing that run again.
+    Never unpickles (``allow_pickle=False``): the file is data, not code."""
+    try:
+        with np.load(path, allow_pickle=False) as saved:
+            if not isinstance(saved, np.lib.npyio.NpzFile):
+                return 'not an .npz archive'
+            return {name: np.asarray(saved[name]) for name in saved.files}
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        return f'{type(exc).__name__}: {exc}'[:200]
+
+
 def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool = True,
               cache_dir: pathlib.Path | None = None, engine: Engine | None = None,
               task: Callable[[Job], tuple[dict, float]] = run_job) -> tuple[dict[tuple, dict], list[float]]:
@@ -122,15 +137,21 @@ def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool
     if cache_dir is not None:
         cache_dir.mkdir(parents=True, exist_ok=True)
         pending = []
+        unreadable = 0
         for job in jobs:
             path = _cache_file(cache_dir, job)
-            if path.is_file():
-                with np.load(path) as saved:
-                    results[job.key] = {name: saved[name] for name in saved.files}
+            saved = load_saved_run(path) if path.is_file() else None
+            if isinstance(saved, str):
+                unreadable += 1
+                print(f'{label}: {path} does not load ({saved}): its run is computed again', file=sys.stderr)
+            if isinstance(saved, dict):
+                results[job.key] = saved
             else:
                 pending.append(job)
         if len(pending) < len(jobs):
             print(f'{label}: {len(jobs) - len(pending)} of {len(jobs)} runs loaded from {cache_dir}', file=sys.stderr)
+        if unreadable:
+            print(f'{label}: {unreadable} saved runs did not load and are computed again', file=sys.stderr)
     bar = Progress(len(pending), label) if progress and pending else None
 
     def finished(job: Job, outcome: tuple[dict, float]) -> None:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from isac_common import model
+from isac_common import model, topics
 from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, EveParams, ParameterError, PlannerParams, SystemParams,
                                 TrackerParams, Validated, spec_field)
 from isac_sensing.sensing import SensingParams
@@ -317,6 +317,16 @@ def parse_overrides(items: list[str]) -> dict:
         except yaml.YAMLError:
             raise ParameterError(f'--set {item!r}: the value is not valid YAML') from None
     return overrides
+
+
+def check_graph_run_length(scenario: Scenario) -> None:
+    """A run of the node graph carries Eve's whole path in one message (topics.EVE_PATH_MAX_POSES):
+    a longer run is refused before anything is built, naming the value and the way out."""
+    most = topics.EVE_PATH_MAX_POSES - 1
+    if scenario.run.slots > most:
+        raise ParameterError(f'run.slots = {scenario.run.slots}: a run of the node graph flies at most {most} slots '
+                             f"(Eve's path goes out as one message of a pose per slot); set run.slots (run --slots N) "
+                             'or use the batch loop (isac-reproduce), which has no such bound')
 
 
 def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> Scenario:
