@@ -186,11 +186,11 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     assert not (bag / 'metadata.yaml').exists()  # it never got to close the bag
     with pytest.raises(BagError, match='truncated'):
         list(read_messages(bag))
-    poses = [msg for topic, _, _, msg, _ in read_messages(bag, allow_truncated=True)]
+    poses = [msg for topic, _, _, msg, _ in read_messages(bag, allow_truncated=True) if topic == '/isac/uav/pose']
     assert len(poses) > 1000
     xs = np.array([p.pose.position.x for p in poses])
-    # In publish order and all whole. (Not every one of a burst of 8000 reaches a Python subscriber
-    # with a 200-deep queue; the graph's own rate, a few dozen messages a slot, loses none.)
+    # In publish order and all whole. (Of a burst of 8000 some may be lost at the probe's writer,
+    # which keeps 200: the recorder then says so on /diagnostics, also in this bag.)
     assert np.all(np.diff(xs) > 0)
     np.testing.assert_allclose(xs / 0.01, np.round(xs / 0.01), atol=1e-6)
 
@@ -252,3 +252,62 @@ def test_a_run_with_eve_tracked_publishes_her_track_and_summarises_it(tmp_path):
     assert summary['eve_tracking_median_error_m'] < 10.0  # from a 30 m prior
     assert 0.0 <= summary['eve_track_usable_fraction'] <= 1.0
     assert "Eve's track: median error" in result.stdout
+
+
+def test_a_recorder_stopped_under_a_burst_keeps_or_counts_every_message(tmp_path):
+    """The recorder is stopped (SIGSTOP) while 5000 ticks are sent by a writer that keeps the last
+    200, then continued: most are gone before it can take them. Every tick is then either in the
+    bag or counted lost, with the span it lies in, in metadata.yaml, on the recorder's log and on
+    /diagnostics (before the recorder kept all it was sent, its own queue overwrote them unsaid)."""
+    from rosgraph_msgs.msg import Clock
+    from isac_common.qos import SLOT_QOS
+    from diagnostic_msgs.msg import DiagnosticArray
+    from isac_bringup.bag import recorded_losses
+    from isac_common.qos import qos_of
+    from builtin_interfaces.msg import Time
+    from isac_common import topics
+
+    def stamp_of(n: int) -> Time:  # slot n of 0.1 s, exactly
+        return Time(sec=n // 10, nanosec=(n % 10) * 100_000_000)
+    bag = tmp_path / 'bag'
+    log = tmp_path / 'record.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stdout=out, stderr=subprocess.STDOUT,
+                                env=os.environ)
+    sent = 5001
+    try:
+        with ros_context() as ctx:
+            probe = Probe(ctx, {'/diagnostics': DiagnosticArray}, qos=qos_of(topics.DIAGNOSTICS))
+            pub = probe.publisher('/clock', Clock, SLOT_QOS)  # a slot topic's writer: keeps the last 200
+            from rosutil import make_executor
+            executor = make_executor(ctx, probe)
+            probe.wait_for_subscribers(executor, ['/clock'])
+            pub.publish(Clock(clock=stamp_of(0)))
+            pub.wait_for_all_acked()  # the first tick is with the recorder before it stops
+            time.sleep(1.0)
+            os.kill(proc.pid, signal.SIGSTOP)
+            try:
+                for n in range(1, sent):
+                    pub.publish(Clock(clock=stamp_of(n)))
+            finally:
+                os.kill(proc.pid, signal.SIGCONT)
+            pub.wait_for_all_acked()
+            spin_until(executor, lambda: any(s.name == 'recorder' for m in probe.received['/diagnostics']
+                                             for s in m.status), timeout_s=60.0)
+            [status] = [s for m in probe.received['/diagnostics'] for s in m.status if s.name == 'recorder'][-1:]
+            executor.shutdown()
+            probe.destroy_node()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 0, log.read_text()
+    ticks = [round((msg.clock.sec + msg.clock.nanosec * 1e-9) / 0.1) for topic, _, _, msg, _ in read_messages(bag)
+             if topic == '/clock']
+    lost = recorded_losses(bag).get('/clock', {'messages': 0})
+    assert ticks == sorted(ticks) and len(set(ticks)) == len(ticks) and ticks[0] == 0
+    assert len(ticks) + lost['messages'] == sent, (len(ticks), lost)
+    assert lost['messages'] > 0, 'no tick was lost: the burst did not overflow the queue, nothing was tested'
+    # Where DDS reported them: inside the burst (its report may come after later ticks were taken,
+    # so the span is where the loss was noticed, not the lost ticks' own stamps).
+    assert 0 <= lost['first_stamp_ns'] <= lost['last_stamp_ns'] < sent * 100_000_000, lost
+    assert status.level == b'\x01' and dict((v.key, v.value) for v in status.values)['/clock'] != '0'
+    assert 'messages not in the bag so far' in log.read_text()

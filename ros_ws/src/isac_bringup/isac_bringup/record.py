@@ -13,9 +13,12 @@ import sys
 import time
 
 import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
-from isac_common.qos import SLOT_QOS, subscription
+from isac_common import cdr, topics
+from isac_common.qos import publisher, subscription
+from isac_common.ros_convert import HARDWARE_ID
 from isac_common.ros_params import run_node
 from isac_common.topics import CONTRACT
 
@@ -30,6 +33,9 @@ MATCHED_TEXT = 'matched every writer'
 HISTORY_TEXT = 'received the history of every topic'
 MATCH_POLL_S = 0.1
 WRITE_ERROR_TEXT = 'cannot write the bag: '
+LOST_CAUSE = 'not received: dropped by its writer before the recorder took it (DDS sample lost)'
+LOSS_STATUS_PERIOD_S = 1.0  # the recorder's status on /diagnostics, while it has lost anything
+_WARN = 1
 
 
 class Recorder(Node):
@@ -39,6 +45,7 @@ class Recorder(Node):
         self.messages_taken = 0  # run_node takes what is still queued on a stop until this stops growing
         self.write_error_said = False
         self.subscriptions_by_topic = {}
+        self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)
         for topic in CONTRACT:
             # Relative names resolve in the recorder's namespace: run --namespace uav1 records
             # /uav1/isac/..., and /diagnostics (global) with every UAV's statuses.
@@ -47,26 +54,77 @@ class Recorder(Node):
             # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise. The
             # reader's history is as deep as the slot topics' for every topic: with the clock's
             # depth of 1, a fast lockstep run overwrote ticks before the recorder took them.
+            #
+            # Its history keeps all: a queue of ours that overwrote what the recorder had not yet
+            # taken lost messages without a word under load. Kept all, a message can only be lost at
+            # its writer (whose history of 200 overwrites what this reader has not acknowledged),
+            # and DDS reports each such loss to this reader: counted below, none unnamed.
             self.subscriptions_by_topic[topic] = subscription(
-                self, topic, lambda data, t=name: self.on_message(t, data), raw=True, min_depth=SLOT_QOS.depth)
+                self, topic, lambda data, t=name: self.on_message(t, data), raw=True, keep_all=True,
+                event_callbacks=SubscriptionEventCallbacks(message_lost=lambda event, t=name: self.on_lost(t, event)))
         self.match_timer = self.create_timer(MATCH_POLL_S, self.check_matched)
+        self.dds_lost: dict[str, int] = {}  # per topic: the reader's running total of lost samples
+        self.newest_stamp_ns: dict[str, int] = {}
+        self.lost_awaiting_next: set[str] = set()  # their span ends at the next message heard
+        # What it lost, said on /diagnostics too (a viewer sees it live), stamped with the newest tick.
+        self.status_name = topics.node_key(self.get_namespace(), 'recorder')
+        self.pub_status = publisher(self, topics.DIAGNOSTICS)
+        self.newest_clock_ns = 0
+        self.lost_said = 0
+        self.create_timer(LOSS_STATUS_PERIOD_S, self.publish_losses)
         # Every contract topic is transient local: each one recorded before comes again.
         self.awaiting_history = writer.earlier_topics & set(writer.types)
         if writer.append and not self.awaiting_history:
             self.get_logger().info(f'{HISTORY_TEXT} (the earlier files hold none)')
+
+    @property
+    def lost_total(self) -> int:
+        return sum(entry['messages'] for entry in self.writer.lost.values())
+
+    def publish_losses(self) -> None:
+        total = self.lost_total
+        if total == self.lost_said:
+            return
+        self.lost_said = total
+        pairs = [(topic, str(entry['messages'])) for topic, entry in sorted(self.writer.lost.items())]
+        self.pub_status.publish(cdr.diagnostic_array_cdr(
+            self.newest_clock_ns, _WARN, self.status_name, f'{total} messages not in the bag (received but not written, or sent but not received)',
+            HARDWARE_ID, pairs))
+        self.get_logger().warning(f'{total} messages not in the bag so far: '
+                                  + ', '.join(f'{topic} {count}' for topic, count in pairs))
 
     def check_matched(self) -> None:
         """Log MATCHED_TEXT once each topic has matched as many writers as the contract names.
 
         This is the recorder's side of each match; a writer sends its history once it has matched
         the recorder from its own side, which HISTORY_TEXT shows."""
-        if all(sub.get_publisher_count() >= len(topic.publishers)
+        # The recorder's own status writer is one of the /diagnostics writers it sees.
+        if all(sub.get_publisher_count() >= len(topic.publishers) + (topic is topics.DIAGNOSTICS)
                for topic, sub in self.subscriptions_by_topic.items()):
             self.get_logger().info(f'{MATCHED_TEXT} of {len(self.subscriptions_by_topic)} topics')
             self.match_timer.cancel()
 
+    def on_lost(self, topic: str, event) -> None:
+        """DDS says samples of ``topic`` were lost to this reader: counted, with the span where the
+        loss was noticed (the newest message heard so far, and the next one). The report can come
+        after later messages were taken, so it is no exact slot range of the lost ones."""
+        change = int(event.total_count) - self.dds_lost.get(topic, 0)
+        self.dds_lost[topic] = int(event.total_count)
+        if change > 0:
+            self.writer.count_lost(topic, change, self.newest_stamp_ns.get(topic), LOST_CAUSE)
+            self.lost_awaiting_next.add(topic)
+
     def on_message(self, topic: str, data: bytes) -> None:
         self.messages_taken += 1
+        stamp = cdr.clock_stamp(data)  # the leading Time of a Clock, or of any contract message's header
+        if stamp is not None and stamp[0] >= 0:
+            stamp_ns = stamp[0] * 1_000_000_000 + stamp[1]
+            self.newest_stamp_ns[topic] = max(self.newest_stamp_ns.get(topic, 0), stamp_ns)
+            if topic == self.clock_topic:
+                self.newest_clock_ns = max(self.newest_clock_ns, stamp_ns)
+            if topic in self.lost_awaiting_next:
+                self.lost_awaiting_next.discard(topic)
+                self.writer.count_lost(topic, 0, stamp_ns, LOST_CAUSE)
         if self.awaiting_history and topic in self.awaiting_history:
             self.awaiting_history.discard(topic)
             if not self.awaiting_history:

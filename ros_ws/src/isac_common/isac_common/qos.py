@@ -28,13 +28,18 @@ def publisher(node, topic):
     return node.create_publisher(topic.message_class(), topic.name, qos_of(topic))
 
 
-def subscription(node, topic, callback, raw: bool = False, min_depth: int = 0):
+def subscription(node, topic, callback, raw: bool = False, min_depth: int = 0, keep_all: bool = False,
+                 event_callbacks=None):
     """A subscription of ``node`` to a topic of the contract (``raw``: serialized CDR bytes).
 
-    ``min_depth`` deepens the reader's own history (depth is not matched against the writer's): a
-    recorder must keep every clock tick that arrives while it is busy, where a node wants only the
-    newest."""
+    ``min_depth`` deepens the reader's own history and ``keep_all`` keeps every sample until taken
+    (a reader's history is not matched against the writer's): a recorder must keep every message
+    that arrives while it is busy, and a node's clock reader every tick, where a node wants only
+    the newest input."""
     qos = qos_of(topic)
     if qos.depth < min_depth:
         qos = QoSProfile(history=qos.history, depth=min_depth, reliability=qos.reliability, durability=qos.durability)
-    return node.create_subscription(topic.message_class(), topic.name, callback, qos, raw=raw)
+    if keep_all:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=qos.reliability, durability=qos.durability)
+    return node.create_subscription(topic.message_class(), topic.name, callback, qos, raw=raw,
+                                    event_callbacks=event_callbacks)

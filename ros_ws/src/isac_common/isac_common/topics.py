@@ -109,7 +109,7 @@ TRUTH_BOB = Topic('isac/truth/bob', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
 TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
                   'where the world has Eve each slot: the summary\'s leakage comes from it, never from `isac/eve/path`')
 DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
-                    'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat')
+                    'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat. The recorder adds a WARN status `<namespace>/recorder` once a second while messages are missing from its bag, the count per topic')
 
 CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, OTHER_ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_ECHO, BOB_PREDICTED,
                                BOB_PREDICTED_STATE, BOB_STATE, EVE_PATH, EVE_STATE, EVE_PREDICTED, WAYPOINT, TRUTH_BOB,
