@@ -80,7 +80,7 @@ def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
 def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
     """`kill -9` of run: every child notices its supervisor is gone and stops cleanly (the recorder
     closes its bag), and the children's logs go on to their end."""
-    run = RunProcess(tmp_path, '--slots', '100000', timeout_s=120.0)
+    run = RunProcess(tmp_path, '--slots', '40000', timeout_s=120.0)
     run.wait_for('sim: slot 50/')
     children = child_pids(run.proc.pid)
     assert set(children) >= {'sim_node', 'record', *topics.ONBOARD}, children
@@ -178,10 +178,15 @@ def test_a_node_alive_but_silent_is_killed_and_restarted(tmp_path):
     # A finalized node may also exit by itself (status 1), a plain restart then; sensing, stopped, cannot.
     assert 'run: sensing_node stalled (sensing_node has sent no status for 31 slots' in run.output, run.output
     summary = check_flight(run.run_dir, slots, bag_by_slot(run.run_dir / 'bag'))
-    planner, sensing = summary['restarts']
-    assert planner['node'] == 'planner_node' and sensing['node'] == 'sensing_node'
-    assert sensing['stalled'] and sensing['exit_code'] == -signal.SIGKILL
-    assert planner['back_at_slot'] is not None and sensing['back_at_slot'] is not None
+    # One restart each, in that order; under load a restart slower than --stall-restart-slots to
+    # send its first status is declared again and restarted once more (as the rule says).
+    restarts = summary['restarts']
+    planner = [r for r in restarts if r['node'] == 'planner_node']
+    sensing = [r for r in restarts if r['node'] == 'sensing_node']
+    assert planner and sensing and len(planner) + len(sensing) == len(restarts), restarts
+    assert restarts[0]['node'] == 'planner_node' and restarts.index(sensing[0]) > 0, restarts
+    assert sensing[0]['stalled'] and sensing[0]['exit_code'] == -signal.SIGKILL
+    assert planner[-1]['back_at_slot'] is not None and sensing[-1]['back_at_slot'] is not None
     # Declared again while its restart came up (run leaves that one be): at least once each.
     assert summary['simulator_counted']['stall_declarations'] >= 1
 

@@ -34,6 +34,7 @@ class LifecycleDriver:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._lock = threading.Lock()
+        self.seen_twice: set[str] = set()
         self._clients: dict[str, object] = {}  # kept: one per service, as the SROS2 policy lists them
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
@@ -111,16 +112,24 @@ class LifecycleDriver:
 
     def nodes_twice(self, wait_s: float = 1.0) -> list[str]:
         """Node names the graph shows more than once in the driver's namespace (watched for up to
-        ``wait_s``): a second graph of the same names, whose services answer for ours."""
-        namespace = self.node.get_namespace()
+        ``wait_s``), or has shown at any earlier look (:meth:`look_for_twins`): a second graph of
+        the same names, whose services answer for ours. It may be gone again by the time a
+        transition it answered has failed."""
         deadline = time.monotonic() + wait_s
         while True:
-            with self._lock:
-                names = [name for name, ns in self.node.get_node_names_and_namespaces() if ns == namespace]
-            twice = sorted({name for name in names if names.count(name) > 1})
+            twice = self.look_for_twins()
             if twice or time.monotonic() >= deadline:
-                return twice
+                return sorted(twice | self.seen_twice)
             time.sleep(0.05)
+
+    def look_for_twins(self) -> set[str]:
+        """The names shown more than once right now; each is remembered in ``seen_twice``."""
+        namespace = self.node.get_namespace()
+        with self._lock:
+            names = [name for name, ns in self.node.get_node_names_and_namespaces() if ns == namespace]
+        twice = {name for name in names if names.count(name) > 1}
+        self.seen_twice |= twice
+        return twice
 
     def close(self) -> None:
         self.context.try_shutdown()

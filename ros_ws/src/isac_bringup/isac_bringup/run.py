@@ -273,6 +273,12 @@ class Supervisor:
     def poll(self) -> str | None:
         """Restart what died (after the respawn delay); return why the run must stop, or None."""
         now = time.monotonic()
+        if self.driver is not None and any(c.managed and not c.restarts and not c.up.is_set()
+                                           for c in self.children.values()):
+            # Until the first bring-up is done (later, a restarted node's dead twin lingers in the
+            # graph until its lease ends): a second graph seen even briefly is remembered, and
+            # named if a transition fails because one of its nodes answered.
+            self.driver.look_for_twins()
         for child in self.children.values():
             if child.drive_error is not None:
                 return f'{child.drive_error}; see {self.logs}'
