@@ -15,7 +15,7 @@ ROS2TOOLS ?= ../shared/ros2tools
 ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup ros2-tools test demo figures bench clean
+.PHONY: setup ros2-tools test test-unit demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -37,8 +37,15 @@ ros2-tools: $(VENV_STAMP)
 	  echo "note: no $(ROS2TOOLS)/install.sh: the tests of ros2 launch and the ros2 CLI use a ROS install, or skip"; \
 	fi
 
+# The whole suite, in parallel: a test file's tests stay on one worker (they share its fixtures),
+# and each worker has a DDS domain of its own. TEST_WORKERS=0 runs it in this process alone.
+TEST_WORKERS ?= 3
 test: setup ros2-tools
-	$(ENV) python -m pytest tests $(PYTEST_ARGS)
+	$(ENV) python -m pytest tests $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) $(PYTEST_ARGS)
+
+# The tests that need no rclpy context and no process (tests/conftest.py holds each to its tier).
+test-unit: setup
+	$(ENV) python -m pytest tests --tier unit $(PYTEST_ARGS)
 
 demo: setup
 	$(ENV) python -m isac_bringup.run --out $(OUT)

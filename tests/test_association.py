@@ -16,6 +16,8 @@ from isac_sim.loop import run_closed_loop
 from isac_sim.world import load_scenario
 from isac_tracker.ekf import Belief, BobTracker, FeedbackReport, InnovationGate, is_positive_definite, pda_update
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 PRIOR = Belief(np.array([350.0, 10.0, 470.0, 10.0]), np.diag([9.0, 1.0, 16.0, 1.0]))
 UAV = np.array([400.0, 420.0])

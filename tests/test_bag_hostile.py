@@ -18,6 +18,8 @@ from isac_bringup.summary import summarize
 from isac_common.params import SystemParams
 from isac_common.ros_convert import odometry_msg, pose_msg
 
+pytestmark = pytest.mark.unit
+
 DT = 0.1
 SLOTS = 150
 
@@ -186,6 +188,7 @@ def test_a_non_mcap_file_is_refused_without_showing_its_bytes(tmp_path):
     assert 'secret' not in str(err.value) and 'root:x' not in str(err.value)
 
 
+@pytest.mark.process
 def test_replay_says_when_it_cannot_play_all_the_bag_announces(good_bag, tmp_path):
     import subprocess
     from procutil import exe
@@ -310,6 +313,7 @@ def _one_topic_mcap(path: pathlib.Path, topic: str, schema_name: str, schema_tex
     ('/clock', 'std_msgs/msg/NoSuchType', 'std_msgs/msg has no message NoSuchType'),
     ('/bad topic name!', 'rosgraph_msgs/msg/Clock', 'is no valid ROS topic name'),
 ])
+@pytest.mark.process
 def test_replay_imports_nothing_a_bag_names_and_refuses_bad_names(tmp_path, topic, schema_name, text):
     import subprocess
     from rosgraph_msgs.msg import Clock

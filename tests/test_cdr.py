@@ -7,6 +7,8 @@ bytes are left uninitialised, so the bytes themselves differ there."""
 
 from __future__ import annotations
 
+import pytest
+
 import math
 
 import numpy as np
@@ -23,6 +25,8 @@ from isac_common import cdr, model
 from isac_common.cdr import clock_stamp, diagnostic_levels, pose_stamped_xy, range_reading
 from isac_common.echo_cloud import ECHO_DTYPE, echo_cloud_cdr, read_echoes
 from isac_common.ros_convert import diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, pose_xy
+
+pytestmark = pytest.mark.unit
 
 TEXT = st.text(max_size=12)
 # Names as the encoders get them: any character that UTF-8 can carry but NUL (rclpy keeps C strings).

@@ -13,6 +13,8 @@ from isac_planner.certificate import GlobalBound
 from isac_planner.sca import ScaPlanner
 from test_sca import grid_best, random_instance
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 TOLERANCE = 1000.0  # 1e-3 Mbit/s
 BOXES = 2000  # the README's setting; the most any instance here needs is about 150

@@ -17,6 +17,8 @@ from isac_bringup.bag import BagError, BagWriter, read_messages, recorded_losses
 from isac_common.cdr import pose_stamped_cdr
 from procutil import RunProcess, exe
 
+pytestmark = pytest.mark.process
+
 
 @contextlib.contextmanager
 def small_disk(where: pathlib.Path, size: str, read_only: bool = False):

@@ -18,6 +18,8 @@ from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, PoseVelocity, 
                               is_positive_definite, range_rate_variance_m2ps2)
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 H = SYSTEM.altitude_m
 DOPPLER = {'tracker.measurement': 'range_doppler'}

@@ -16,6 +16,8 @@ from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, InnovationGate
                               RangeUpdater,
                               check_feedback, is_positive_definite, process_noise, transition_matrix)
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 PARAMS = TrackerParams()
 P0 = np.diag([1.0, 0.25, 1.0, 0.25])  # feedback accuracy: 1 m and 0.5 m/s per axis

@@ -3,6 +3,8 @@ and convergence, a diverged track dropped, and the planner's choice of Eve with 
 
 from __future__ import annotations
 
+import pytest
+
 import math
 
 import numpy as np
@@ -13,6 +15,8 @@ from isac_planner.eve_source import PlannerEve
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import World, load_scenario
 from isac_tracker.eve import EveTracker
+
+pytestmark = pytest.mark.unit
 
 SYSTEM = SystemParams()
 TRACKED = {'eve.source': 'tracked', 'eve.path_fallback': 0}

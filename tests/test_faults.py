@@ -21,6 +21,8 @@ from isac_common.params import SystemParams
 from isac_common import topics
 from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, xy
 
+pytestmark = pytest.mark.process
+
 SYSTEM = SystemParams()
 SLOTS = 300
 KILL_AT = 100

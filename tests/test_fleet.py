@@ -17,6 +17,8 @@ from isac_bringup.summary import bag_namespace
 from isac_common import topics
 from isac_common.ros_convert import pose_msg
 
+pytestmark = pytest.mark.unit
+
 
 def test_every_node_endpoint_comes_from_the_contract():
     published, subscribed = topics.endpoints(topics.PLANNER)
@@ -54,6 +56,7 @@ def test_an_invalid_namespace_is_refused_by_name(bad):
         topics.normalise_namespace(bad)
 
 
+@pytest.mark.process
 def test_run_refuses_an_invalid_namespace_before_starting_anything(tmp_path):
     result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'run'), '--out', str(tmp_path),
                              '--namespace', 'uav-1'], capture_output=True, text=True, timeout=60, env=os.environ)
@@ -155,6 +158,7 @@ def fleet(tmp_path_factory):
     return {ns: base / ns / 'latest' for ns in SEEDS}, {ns: base / f'solo-{ns}' / 'latest' for ns in SEEDS}
 
 
+@pytest.mark.process
 def test_two_graphs_on_one_domain_each_fly_as_they_do_alone(fleet):
     together, solo = fleet
     flights = {}
@@ -167,6 +171,7 @@ def test_two_graphs_on_one_domain_each_fly_as_they_do_alone(fleet):
     assert flights['uav1'] != flights['uav2']  # different seeds: different flights, so the check has teeth
 
 
+@pytest.mark.process
 def test_no_message_crosses_between_the_two_graphs(fleet):
     together, _ = fleet
     for ns, other in (('uav1', 'uav2'), ('uav2', 'uav1')):

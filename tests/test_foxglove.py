@@ -23,6 +23,8 @@ from isac_common.model import POSITION_INDICES, link_rates_bps
 from isac_common.params import SystemParams
 from isac_common.ros_convert import odometry_state
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 POSITION = list(POSITION_INDICES)
 
@@ -238,6 +240,7 @@ def live(tmp_path_factory):
             'channels': channels, 'legacy_status': legacy_status}
 
 
+@pytest.mark.process
 def test_a_client_sees_the_channels_with_their_schemas(live):
     channels = live['channels']
     assert channels[SCENE_TOPIC]['schemaName'] == 'foxglove.SceneUpdate'
@@ -249,10 +252,12 @@ def test_a_client_sees_the_channels_with_their_schemas(live):
     assert live['diagnostics'] > 0
 
 
+@pytest.mark.process
 def test_live_scene_and_metrics_show_the_flight_the_bag_recorded(live):
     _check_against_the_flight(live['scenes'], live['metrics'], _flight(live['run'] / 'bag'))
 
 
+@pytest.mark.process
 def test_a_bag_becomes_the_same_view_as_an_mcap_file(live, tmp_path):
     from mcap.reader import make_reader
     out = tmp_path / 'view.mcap'
@@ -273,6 +278,7 @@ def test_a_bag_becomes_the_same_view_as_an_mcap_file(live, tmp_path):
         assert metrics[slot] == m
 
 
+@pytest.mark.process
 def test_foxglove_mcap_names_a_bad_bag(tmp_path):
     result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
                              str(tmp_path / 'nope'), '--out', str(tmp_path / 'v.mcap')],

@@ -17,6 +17,8 @@ from isac_sim.world import default_scenario_path, load_scenario
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, ros_context, spin_until
 
+pytestmark = pytest.mark.ros
+
 
 def short_scenario(tmp_path, slots, **run):
     data = yaml.safe_load(default_scenario_path().read_text())

@@ -13,6 +13,8 @@ from isac_planner.horizon import (UNSCENTED_WEIGHTS, HorizonPlanner, bob_forecas
 from isac_planner.sca import ScaPlanner
 from isac_tracker.ekf import transition_matrix
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 AREA = SYSTEM.area_x_m
 

@@ -26,6 +26,8 @@ from isac_sensing.sensing_node import SensingNode
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, ros_context, spin_until
 
+pytestmark = pytest.mark.ros
+
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
 plausible = st.floats(-100.0, 1100.0)  # mostly inside the area, so that the nodes act on them
 coordinate = st.one_of(plausible, floats)
@@ -111,6 +113,7 @@ def paths(draw) -> Path:
 
 @settings(max_examples=500, deadline=None, derandomize=True)
 @given(clouds())
+@pytest.mark.unit
 def test_reading_an_echo_cloud_never_raises_anything_but_malformed(msg):
     try:
         echoes = read_echoes(msg)
@@ -236,6 +239,7 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
     assert not bad, bad[:5]
 
 
+@pytest.mark.process
 def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     """5000 Ranges in about 2 s, stamped 50 to 5049 slots ahead, then the loop's own inputs: the
     installed tracker_node goes on tracking, refuses and counts the flood, and holds a bounded inbox."""

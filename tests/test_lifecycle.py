@@ -30,6 +30,8 @@ from rosutil import Probe, make_executor, ros_context, spin_until
 from test_planner_node import eve_path_msg
 from test_tracker_node import P0, feedback_msg, range_msg
 
+pytestmark = pytest.mark.ros
+
 SYSTEM = SystemParams()
 DT = SYSTEM.slot_s
 UAV = np.array([500.0, 500.0])

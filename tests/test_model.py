@@ -10,6 +10,8 @@ import pytest
 from isac_common import model
 from isac_common.params import SystemParams, db_to_linear, dbm_to_watt, linear_to_db, watt_to_dbm
 
+pytestmark = pytest.mark.unit
+
 C = 299_792_458.0
 
 

@@ -17,6 +17,8 @@ import pytest
 
 from procutil import RunProcess, bag_by_slot, last_rmse, xy
 
+pytestmark = pytest.mark.process
+
 SLOTS = 100
 # TEST-NET-1 (RFC 5737): reserved for documentation, routed nowhere; here it exists only on the
 # veth pair inside the two namespaces.

@@ -12,6 +12,8 @@ import pytest
 from conftest import TOP
 from isac_common.params import ParameterError, PlannerParams, SystemParams, TrackerParams, specs_of
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize('name, value', [
     ('bandwidth_hz', -1e6),
@@ -76,6 +78,7 @@ def test_every_spec_default_passes_its_own_check():
             assert spec.description and re.match(r'^[a-z][a-z0-9_]*$', spec.name)
 
 
+@pytest.mark.process
 def test_shipped_yaml_files_match_the_specs():
     # The YAML under each package's config/ is rendered from the specs; a hand edit or a
     # changed default without re-rendering fails here.

@@ -23,6 +23,8 @@ from isac_common.qos import LATCHED_QOS
 from isac_common.ros_convert import odometry_msg, pose_msg
 from rosutil import Probe, make_executor, ros_context, spin_until
 
+pytestmark = pytest.mark.ros
+
 SYSTEM = SystemParams()
 DT = SYSTEM.slot_s
 
@@ -169,6 +171,7 @@ def test_pose_jump_is_counted_and_waypoint_stays_feasible():
         h.close()
 
 
+@pytest.mark.process
 def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
     exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
     result = subprocess.run([str(exe), '--ros-args', '-p', 'autostart:=1', '-p', 'v_max_mps:=-3.0'], capture_output=True, text=True,
@@ -177,6 +180,7 @@ def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
     assert "parameter 'v_max_mps' = -3" in result.stderr
 
 
+@pytest.mark.process
 def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
     exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
     proc = subprocess.Popen([str(exe), '--ros-args', '-p', 'autostart:=1'], stdout=subprocess.PIPE,

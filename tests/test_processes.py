@@ -24,6 +24,8 @@ from isac_sensing.sensing_node import SensingNode
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, ros_context, spin_until
 
+pytestmark = pytest.mark.process
+
 SLOTS = 50
 
 
@@ -212,6 +214,7 @@ def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text)
     assert not any(tmp_path.iterdir())  # no run folder for a run that never started
 
 
+@pytest.mark.unit
 def test_bag_writer_refuses_a_used_folder(tmp_path):
     (tmp_path / 'x').mkdir()
     (tmp_path / 'x' / 'file').write_text('')

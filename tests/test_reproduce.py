@@ -14,6 +14,8 @@ from isac_sim.batch import Job, run_batch
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import default_scenario_path, load_scenario
 
+pytestmark = pytest.mark.process
+
 EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
 
 
@@ -128,6 +130,7 @@ def test_bad_arguments_are_refused(tmp_path, args, text):
     assert result.returncode == 2 and text in result.stderr, result.stderr
 
 
+@pytest.mark.unit
 def test_a_stopped_batch_keeps_its_finished_runs_and_resumes(tmp_path):
     path = str(default_scenario_path())
     jobs = [Job(('a', k), path, {'run.slots': 20, 'run.seed': k}) for k in range(3)]
@@ -143,6 +146,7 @@ def test_a_stopped_batch_keeps_its_finished_runs_and_resumes(tmp_path):
 
 
 @pytest.mark.parametrize('damage', ['emptied', 'half', 'not a zip', 'a pickled object'])
+@pytest.mark.unit
 def test_a_saved_run_that_does_not_load_is_computed_again(tmp_path, damage, capsys):
     path = str(default_scenario_path())
     jobs = [Job(('a', k), path, {'run.slots': 20, 'run.seed': k}) for k in range(2)]

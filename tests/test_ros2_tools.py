@@ -23,9 +23,9 @@ try:
     HAVE_LAUNCH = True
 except ImportError:
     HAVE_LAUNCH = False
-pytestmark = pytest.mark.skipif(ROS2 is None or not HAVE_LAUNCH,
+pytestmark = [pytest.mark.process, pytest.mark.skipif(ROS2 is None or not HAVE_LAUNCH,
                                 reason='no ros2 CLI with launch_ros here: install a ROS 2 Jazzy, or the real tools '
-                                       'into the venv with `make ros2-tools` (needs ../shared/ros2tools)')
+                                       'into the venv with `make ros2-tools` (needs ../shared/ros2tools)')]
 SLOTS = 400
 
 

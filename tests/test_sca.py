@@ -12,6 +12,8 @@ from isac_planner.sca import ScaPlanner
 from isac_common.model import weighted_objective_bps
 from isac_common.params import PlannerParams, SystemParams
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 STEP = SYSTEM.step_m  # 5 m
 

@@ -9,6 +9,8 @@ import yaml
 from isac_common.params import ParameterError
 from isac_sim.world import World, default_scenario_path, load_scenario, scenario_from_dict
 
+pytestmark = pytest.mark.unit
+
 SHIPPED = sorted(default_scenario_path().parent.glob('*.yaml'))
 
 

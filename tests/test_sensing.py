@@ -19,6 +19,8 @@ from isac_sensing.sensing import NO_DETECTION, SensingParams, pick_bob_echo, wir
 from isac_sensing.sensing_node import SensingNode
 from rosutil import Probe, make_executor, ros_context, spin_until
 
+pytestmark = pytest.mark.unit
+
 SYSTEM = SystemParams()
 PARAMS = SensingParams()
 
@@ -152,6 +154,7 @@ def good_cloud():
 
 @pytest.mark.parametrize('make, counter', [(missing_field, 'malformed_cloud'), (wrong_datatype, 'malformed_cloud'),
                                             (truncated, 'malformed_cloud')])
+@pytest.mark.ros
 def test_node_counts_malformed_clouds_and_carries_on(make, counter):
     ranges, counters, _ = _node_run([good_cloud(), make(), good_cloud()])
     assert counters[counter] == 1
@@ -160,6 +163,7 @@ def test_node_counts_malformed_clouds_and_carries_on(make, counter):
     assert ranges[2] == pytest.approx(d + 1.0, abs=1e-4)
 
 
+@pytest.mark.ros
 def test_node_counts_nan_and_negative_delays():
     cloud = good_cloud()
     rows = read_echoes(cloud).copy()
@@ -170,6 +174,7 @@ def test_node_counts_nan_and_negative_delays():
     assert math.isinf(ranges[1]) and math.isfinite(ranges[2])
 
 
+@pytest.mark.ros
 def test_node_passes_on_bobs_echo_and_counts_a_cloud_without_doppler():
     ranges, counters, bob_echoes = _node_run([good_cloud(), without('doppler', good_cloud()), good_cloud()])
     assert counters['no_doppler_field'] == 1 and counters['malformed_cloud'] == 0

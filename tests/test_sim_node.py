@@ -19,6 +19,8 @@ from isac_sim.sim_node import SimNode
 from rosutil import make_executor, ros_context, spin_until
 from test_graph import short_scenario
 
+pytestmark = pytest.mark.ros
+
 
 def silent_graph(ctx):
     """sensing_node, tracker_node and planner_node with the contract's endpoints (but /clock and

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import pytest
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from isac_common.slots import SlotInbox
+
+pytestmark = pytest.mark.unit
 
 PERIOD = 10
 

@@ -24,6 +24,8 @@ from isac_sim.sim_node import SimNode
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import make_executor, ros_context, spin_until
 
+pytestmark = pytest.mark.unit
+
 
 def parse(text):
     """{node: {'publish': set, 'subscribe': set, 'reply': set, 'request': set}} of fully qualified
@@ -50,6 +52,7 @@ def test_the_shipped_policy_is_the_one_the_contract_makes():
 
 
 @pytest.mark.parametrize('namespace', ['/', '/uav1'])
+@pytest.mark.process
 def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
     policy = parse(policy_xml(namespace))
     # The graph as run starts it: on sim time, the clock remapped into the namespace.

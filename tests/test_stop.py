@@ -4,6 +4,8 @@ it. Real rclpy over rmw_fastrtps, in-process."""
 
 from __future__ import annotations
 
+import pytest
+
 import time
 
 import rclpy.task
@@ -14,6 +16,8 @@ from rclpy.node import Node
 from isac_common.qos import SLOT_QOS
 from isac_common.ros_params import take_what_is_queued, wait_for_acknowledgements
 from rosutil import WAIT_S, ros_context
+
+pytestmark = pytest.mark.ros
 
 TOPIC = '/test_stop/pose'
 SENT = 150
@@ -55,6 +59,7 @@ def test_a_late_reader_gets_the_whole_history_before_the_writer_and_the_reader_s
         executor.shutdown()
 
 
+@pytest.mark.process
 def test_a_restarted_recorder_names_a_topic_that_never_came_again(tmp_path):
     """record --append waits to hear again every topic of the bag's earlier files
     (record.HISTORY_TEXT); with no writer left it logs no such mark and names the topic at its close."""

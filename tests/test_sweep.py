@@ -24,6 +24,8 @@ from isac_common.params import ParameterError
 from isac_sim.engine import Engine, batch_size
 from isac_sim.sweep import DEFAULT_METRICS, mean_ci95, load_sweep, point_rows, tidy_rows
 
+pytestmark = pytest.mark.process
+
 EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-sweep'
 REPRODUCE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
 DASK = pathlib.Path(sys.executable).parent / 'dask'
@@ -68,6 +70,7 @@ def test_a_bad_spec_is_refused_before_anything_runs_with_the_field_named(tmp_pat
     assert not (tmp_path / 'out').exists()  # refused before anything ran
 
 
+@pytest.mark.unit
 def test_the_grid_expands_in_the_spec_order_with_linspace_values(tmp_path):
     spec = write_spec(tmp_path, {**SMALL, 'axes': {'system.tx_power_dbm': [10, 30],
                                                    'planner.alpha': {'linspace': [0, 1, 11]}}})
@@ -81,6 +84,7 @@ def test_the_grid_expands_in_the_spec_order_with_linspace_values(tmp_path):
     assert loaded.metrics == DEFAULT_METRICS
 
 
+@pytest.mark.unit
 def test_points_carry_the_mean_and_a_student_t_interval(tmp_path):
     loaded = load_sweep(write_spec(tmp_path, {**SMALL, 'seeds': [1, 2, 3], 'axes': {'planner.alpha': [0.5]},
                                               'metrics': ['mean_secrecy_mbps']}))
@@ -96,6 +100,7 @@ def test_points_carry_the_mean_and_a_student_t_interval(tmp_path):
     assert mean == 4.0 and math.isnan(low) and math.isnan(high)  # one seed: no interval, not a zero one
 
 
+@pytest.mark.unit
 def test_batches_keep_every_worker_busy_and_stay_small():
     assert batch_size(1000, 2) == 20 and batch_size(40, 2) == 2 and batch_size(3, 2) == 1
     assert batch_size(100_000, 64) == 20
@@ -235,6 +240,7 @@ def test_a_killed_sweep_resumes_from_its_saved_runs_to_the_same_table(tmp_path):
         assert (out / name).stat().st_size > 10_000
 
 
+@pytest.mark.unit
 def test_the_shipped_example_sweep_is_valid():
     loaded = load_sweep(TOP / 'sweeps' / 'power_alpha.yaml')
     assert list(loaded.axes) == ['system.tx_power_dbm', 'planner.alpha'] and len(loaded.jobs()) == 99

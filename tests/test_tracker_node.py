@@ -22,6 +22,8 @@ from isac_tracker.ekf import BobTracker, FeedbackReport
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, make_executor, ros_context, spin_until
 
+pytestmark = pytest.mark.ros
+
 SYSTEM = SystemParams()
 P0 = np.diag([1.0, 0.25, 1.0, 0.25])
 OUT = {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry, '/diagnostics': DiagnosticArray}

@@ -25,6 +25,8 @@ from procutil import RunProcess, alive, bag_by_slot, child_pids, last_rmse
 from rosutil import ros_context
 from test_faults import SLOTS, check_flight
 
+pytestmark = pytest.mark.process
+
 STALL_AT = 100
 
 

@@ -10,6 +10,8 @@ import pytest
 
 from conftest import INSTALL, LIBRARY_PACKAGES, PACKAGES, TOP
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize('pkg', PACKAGES)
 def test_install_layout_has_lib_dir_and_ament_marker(pkg):
@@ -43,12 +45,14 @@ def test_package_xml_is_valid_for_catkin_pkg(pkg):
     assert 'rclpy' in {d.name for d in package.exec_depends}
 
 
+@pytest.mark.process
 def test_colcon_sees_every_package_as_ament_python():
     out = subprocess.run(['colcon', 'list'], cwd=TOP / 'ros_ws', capture_output=True, text=True, check=True).stdout
     types = dict((line.split()[0], line.split()[-1]) for line in out.splitlines() if line.strip())
     assert types == {pkg: '(ros.ament_python)' for pkg in PACKAGES}
 
 
+@pytest.mark.process
 def test_fresh_clone_builds_with_tracked_files_only(tmp_path):
     # What CI does from scratch, minus the pip download: clone what git tracks (HEAD plus the
     # working tree's tracked changes are not included, so this checks committed state), build.
