@@ -15,7 +15,7 @@ ROS2TOOLS ?= ../shared/ros2tools
 ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup ros2-tools test test-unit demo figures bench clean
+.PHONY: setup ros2-tools test test-unit lint docs demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -53,8 +53,17 @@ demo: setup
 figures: setup
 	$(ENV) isac-reproduce --out runs/figures
 
+# ruff, configured once in ruff.toml: the linter, and the formatter's check (ruff format to apply).
+lint: $(VENV_STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+# The docs as a site in site/ (mkdocs, README.md as the home page); a broken link fails it.
+docs: $(VENV_STAMP)
+	$(VENV)/bin/python scripts/build_docs.py
+
 bench: setup
 	$(ENV) python -m bench
 
 clean:
-	rm -rf ros_ws/build ros_ws/install ros_ws/log $(VENV)
+	rm -rf ros_ws/build ros_ws/install ros_ws/log $(VENV) build site

@@ -28,13 +28,27 @@ def run() -> None:
     rows = []
     for solver, parts in per_slot.items():
         times = np.concatenate(parts)
-        rows.append(Row(f'batch loop slot (world, sensing, EKF, SCA), one worker, planner.solver {solver}', times,
-                        f'{1.0 / times.mean():.0f} slots/s per worker'))
+        rows.append(
+            Row(
+                f'batch loop slot (world, sensing, EKF, SCA), one worker, planner.solver {solver}',
+                times,
+                f'{1.0 / times.mean():.0f} slots/s per worker',
+            )
+        )
     with tempfile.TemporaryDirectory() as tmp:
         started = time.perf_counter()
-        subprocess.run([sys.executable, '-m', 'isac_sim.reproduce', '--out', tmp], check=True,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(
+            [sys.executable, '-m', 'isac_sim.reproduce', '--out', tmp],
+            check=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         wall = time.perf_counter() - started
-    rows.append(Row(f'isac-reproduce, defaults, {os.cpu_count()} workers', np.array([wall]),
-                    'one run: median = p99 = max = wall time'))
+    rows.append(
+        Row(
+            f'isac-reproduce, defaults, {os.cpu_count()} workers',
+            np.array([wall]),
+            'one run: median = p99 = max = wall time',
+        )
+    )
     print_table('Batch runner', rows)

@@ -21,8 +21,14 @@ class Row:
 
     def cells(self) -> list[str]:
         us = np.asarray(self.samples_s) * 1e6
-        return [self.name, str(len(us)), f'{np.median(us):.1f}', f'{np.percentile(us, 99):.1f}', f'{us.max():.1f}',
-                self.note]
+        return [
+            self.name,
+            str(len(us)),
+            f'{np.median(us):.1f}',
+            f'{np.percentile(us, 99):.1f}',
+            f'{us.max():.1f}',
+            self.note,
+        ]
 
 
 def timed(fn, repeats: int) -> np.ndarray:

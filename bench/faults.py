@@ -32,8 +32,11 @@ SLOTS, KILL_AT, PERIOD, DT = 300, 100, 10, 0.1
 VICTIMS = ['sensing_node', 'tracker_node', 'planner_node', 'record']
 FAULTS = {'kill -9': signal.SIGKILL, 'stop 3 s': signal.SIGSTOP}
 STOP_S = 3.0
-MODES = {'lockstep': [], 'lockstep, late restart': ['--lockstep-timeout-s', '1', '--respawn-delay-s', '3'],
-         'real time': ['--realtime']}
+MODES = {
+    'lockstep': [],
+    'lockstep, late restart': ['--lockstep-timeout-s', '1', '--respawn-delay-s', '3'],
+    'real time': ['--realtime'],
+}
 
 
 def _child_pid(parent: int, name: str) -> int:
@@ -49,8 +52,13 @@ def _child_pid(parent: int, name: str) -> int:
 def _run(out: pathlib.Path, args: list[str], victim: str | None, signum: int = signal.SIGKILL) -> pathlib.Path:
     """One `run`; sends ``signum`` to ``victim`` (by PID, a child of this run) when slot KILL_AT is
     announced; a stopped victim is continued STOP_S later."""
-    proc = subprocess.Popen([sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(SLOTS)]
-                            + args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(SLOTS)] + args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 600
     stopped = None
     for line in proc.stdout:
@@ -72,6 +80,7 @@ def _run(out: pathlib.Path, args: list[str], victim: str | None, signum: int = s
 
 def measure(repeats: int) -> list[list[str]]:
     from isac_bringup.summary import recovery_slot, tracking_errors
+
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
@@ -101,8 +110,17 @@ def measure(repeats: int) -> list[list[str]]:
                         start = summary['restarts'][0]['slot'] if summary['restarts'] else KILL_AT
                         back = recovery_slot(tracking_errors(run_dir / 'bag', DT), normal, start, SLOTS - 1, PERIOD)
                         recovery.append(np.inf if back is None else back - start)
-                    rows.append([f'{fault} {victim}', mode, str(repeats), _stat(lost), _stat(held), _stat(recovery),
-                                 _stat(gaps)])
+                    rows.append(
+                        [
+                            f'{fault} {victim}',
+                            mode,
+                            str(repeats),
+                            _stat(lost),
+                            _stat(held),
+                            _stat(recovery),
+                            _stat(gaps),
+                        ]
+                    )
     return rows
 
 
@@ -114,13 +132,22 @@ def _stat(values) -> str:
 def run() -> None:
     repeats = int(os.environ.get('ISAC_BENCH_FAULT_REPEATS', '3'))
     rows = measure(repeats)
-    header = ['fault', 'mode', 'n', 'slots without waypoint', 'failsafe holds', 'recovery slots',
-              'poses missing in bag']
+    header = [
+        'fault',
+        'mode',
+        'n',
+        'slots without waypoint',
+        'failsafe holds',
+        'recovery slots',
+        'poses missing in bag',
+    ]
     table = [header] + rows
     widths = [max(len(r[i]) for r in table) for i in range(len(header))]
-    print(f'\nFaults: {SLOTS}-slot runs, kill or stop at slot {KILL_AT}; cells are median / p99 over n runs; '
-          f'recovery: slots until the tracking RMSE of every later {PERIOD}-slot period is within 2x the '
-          'fault-free run (inf: not within the run)')
+    print(
+        f'\nFaults: {SLOTS}-slot runs, kill or stop at slot {KILL_AT}; cells are median / p99 over n runs; '
+        f'recovery: slots until the tracking RMSE of every later {PERIOD}-slot period is within 2x the '
+        'fault-free run (inf: not within the run)'
+    )
     for k, r in enumerate(table):
         print('  '.join(c.ljust(w) for c, w in zip(r, widths)))
         if k == 0:

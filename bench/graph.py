@@ -35,11 +35,13 @@ def _children_cpu_s(parent: int) -> dict[str, float]:
             argv = pathlib.Path(f'/proc/{entry}/cmdline').read_bytes().split(b'\0')
         except OSError:
             continue  # ended meanwhile
-        fields = stat[stat.rindex(')') + 2:].split()  # after the command name, which may hold spaces
+        fields = stat[stat.rindex(')') + 2 :].split()  # after the command name, which may hold spaces
         # The node's program: the first argument after the interpreter that is no option.
         program = next((a for a in argv[1:] if a and not a.startswith(b'-')), argv[0])
         if int(fields[1]) == parent:
-            out[pathlib.Path(program.decode(errors='replace')).name] = (int(fields[11]) + int(fields[12])) / _TICKS_PER_S
+            out[pathlib.Path(program.decode(errors='replace')).name] = (
+                int(fields[11]) + int(fields[12])
+            ) / _TICKS_PER_S
     return out
 
 
@@ -47,8 +49,9 @@ def _run(out: pathlib.Path, slots: int, realtime: bool) -> tuple[pathlib.Path, l
     cmd = [sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(slots)]
     if realtime:
         cmd.append('--realtime')
-    proc = subprocess.Popen(cmd, env=dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '88')),
-                            stdout=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        cmd, env=dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '88')), stdout=subprocess.DEVNULL
+    )
     samples = []  # (wall ns, {process: CPU s})
     while proc.poll() is None:
         samples.append((time.time_ns(), _children_cpu_s(proc.pid)))
@@ -73,6 +76,7 @@ def _by_slot(bag, topic, dt):
     from isac_bringup.bag import read_messages
     from isac_common.ros_convert import stamp_s
     from isac_common.slots import slot_of
+
     times = {}
     for _, _, log_ns, msg, _ in read_messages(bag, [topic]):
         times[slot_of(stamp_s(msg.clock if topic == '/clock' else msg.header.stamp), dt)] = log_ns
@@ -98,11 +102,16 @@ def run(slots: int = 500) -> None:
         latency_by_slot = {n: (waypoints[n + 1] - echoes[n]) * 1e-9 for n in echoes if n + 1 in waypoints}
         latency = np.array([v for n, v in latency_by_slot.items() if n >= 10])
         latency_startup = np.array([v for n, v in latency_by_slot.items() if n < 10])
-    rows = [Row(f'lockstep slot, {slots} slots as processes', per_slot, f'{rate:.1f} slots/s from slot 1 on'),
-            Row('lockstep start-up: slot 0 -> slot 1', startup, 'includes the end of DDS discovery'),
-            Row(f'real time: echoes out -> waypoint in, slots 10-{rt_slots - 1}', latency,
-                f'{len(latency_by_slot)} of {len(echoes)} slots got their waypoint'),
-            Row('real time start-up: the same, slots 0-9', latency_startup, 'includes the end of DDS discovery')]
+    rows = [
+        Row(f'lockstep slot, {slots} slots as processes', per_slot, f'{rate:.1f} slots/s from slot 1 on'),
+        Row('lockstep start-up: slot 0 -> slot 1', startup, 'includes the end of DDS discovery'),
+        Row(
+            f'real time: echoes out -> waypoint in, slots 10-{rt_slots - 1}',
+            latency,
+            f'{len(latency_by_slot)} of {len(echoes)} slots got their waypoint',
+        ),
+        Row('real time start-up: the same, slots 0-9', latency_startup, 'includes the end of DDS discovery'),
+    ]
     print_table('Whole graph (sim, sensing, tracker, planner, recorder as processes)', rows)
     if cpu_ms:
         print(f'\nCPU time a lockstep slot, from /proc over {cpu_slots} slots of the steady state:')

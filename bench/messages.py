@@ -50,7 +50,9 @@ def _typed_builders():
 
     def diagnostics(n, values):
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name='planner_node', message='', hardware_id='isac-uav')
-        status.values = [KeyValue(key=k, value=f'{v:.9g}' if isinstance(v, float) else str(v)) for k, v in values.items()]
+        status.values = [
+            KeyValue(key=k, value=f'{v:.9g}' if isinstance(v, float) else str(v)) for k, v in values.items()
+        ]
         msg = DiagnosticArray()
         msg.header.stamp = slot_stamp(n, 0.1)
         msg.status = [status]
@@ -61,9 +63,11 @@ def _typed_builders():
         msg.header.stamp = slot_stamp(n, 0.1)
         msg.header.frame_id = 'uav'
         msg.height, msg.width = 1, len(rows)
-        msg.fields = [PointField(name='delay', offset=0, datatype=PointField.FLOAT64, count=1),
-                      PointField(name='doppler', offset=8, datatype=PointField.FLOAT64, count=1),
-                      PointField(name='snr', offset=16, datatype=PointField.FLOAT32, count=1)]
+        msg.fields = [
+            PointField(name='delay', offset=0, datatype=PointField.FLOAT64, count=1),
+            PointField(name='doppler', offset=8, datatype=PointField.FLOAT64, count=1),
+            PointField(name='snr', offset=16, datatype=PointField.FLOAT32, count=1),
+        ]
         msg.point_step = ECHO_DTYPE.itemsize
         msg.row_step = msg.point_step * msg.width
         msg.data = rows.tobytes()
@@ -95,14 +99,30 @@ def run(samples: int = 600) -> None:
     rclpy.init(context=ctx)
     node = rclpy.create_node('bench_messages', context=ctx)
     cases = [
-        ('PoseStamped', publisher(node, topics.UAV_POSE), lambda n: pose(n),
-         lambda n: pose_cdr((500.0, 400.0), 100.0, n, 0.1)),
-        ('Odometry with covariance', publisher(node, topics.BOB_STATE), lambda n: odometry(n, cov),
-         lambda n: odometry_cdr((350.0, 470.0), (10.0, 10.0), cov, n, 0.1)),
-        ('DiagnosticArray, 31 values', publisher(node, topics.DIAGNOSTICS), lambda n: diagnostics(n, values),
-         lambda n: diagnostics_cdr('planner_node', n, 0.1, values)),
-        ('PointCloud2, 6 echoes', publisher(node, topics.ECHOES), lambda n: cloud(n, rows),
-         lambda n: echo_cloud_cdr(rows['delay'], rows['doppler'], rows['snr'], stamp_ns_of(n, 0.1), 'uav')),
+        (
+            'PoseStamped',
+            publisher(node, topics.UAV_POSE),
+            lambda n: pose(n),
+            lambda n: pose_cdr((500.0, 400.0), 100.0, n, 0.1),
+        ),
+        (
+            'Odometry with covariance',
+            publisher(node, topics.BOB_STATE),
+            lambda n: odometry(n, cov),
+            lambda n: odometry_cdr((350.0, 470.0), (10.0, 10.0), cov, n, 0.1),
+        ),
+        (
+            'DiagnosticArray, 31 values',
+            publisher(node, topics.DIAGNOSTICS),
+            lambda n: diagnostics(n, values),
+            lambda n: diagnostics_cdr('planner_node', n, 0.1, values),
+        ),
+        (
+            'PointCloud2, 6 echoes',
+            publisher(node, topics.ECHOES),
+            lambda n: cloud(n, rows),
+            lambda n: echo_cloud_cdr(rows['delay'], rows['doppler'], rows['snr'], stamp_ns_of(n, 0.1), 'uav'),
+        ),
     ]
     table = []
     for name, pub, typed, raw in cases:
@@ -128,9 +148,16 @@ def run(samples: int = 600) -> None:
                 pose_stamped_xy(data)
             read[kind][n] = time.perf_counter() - start
     for kind, t in read.items():
-        table.append(Row(f'read a PoseStamped (slot, x-y): {kind}', t,
-                         'rclpy deserialises, then fields' if kind == 'objects' else 'cdr.pose_stamped_xy'))
+        table.append(
+            Row(
+                f'read a PoseStamped (slot, x-y): {kind}',
+                t,
+                'rclpy deserialises, then fields' if kind == 'objects' else 'cdr.pose_stamped_xy',
+            )
+        )
     node.destroy_node()
     ctx.try_shutdown()
-    print_table(f'A message of a slot, built and published (or read), the two ways alternating, {PAUSE_S * 1e3:g} ms '
-                'apart', table)
+    print_table(
+        f'A message of a slot, built and published (or read), the two ways alternating, {PAUSE_S * 1e3:g} ms apart',
+        table,
+    )

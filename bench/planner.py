@@ -20,8 +20,10 @@ HARD_KINDS = ('uav_within_5m_of_bob', 'eve_within_30m_of_bob', 'uav_right_above_
 def uniform_instances(count: int, seed: int = 1):
     """q[n-1], b, w uniform over the area, alpha uniform in [0, 1]."""
     rng = np.random.default_rng(seed)
-    return [(rng.uniform(0, AREA_M, 2), rng.uniform(0, AREA_M, 2), rng.uniform(0, AREA_M, 2), float(rng.uniform(0, 1)))
-            for _ in range(count)]
+    return [
+        (rng.uniform(0, AREA_M, 2), rng.uniform(0, AREA_M, 2), rng.uniform(0, AREA_M, 2), float(rng.uniform(0, 1)))
+        for _ in range(count)
+    ]
 
 
 def hard_instances(count: int, seed: int = 2):
@@ -73,19 +75,23 @@ def direct_ipopt(system):
     b, w, q_prev, alpha = p[0:2], p[2:4], p[4:6], p[6]
     rb = solver_rate(system.snr_ref_bob, system.bandwidth_hz, system.altitude_m, ca.sumsqr(q - b))
     rw = solver_rate(system.snr_ref_eve, system.bandwidth_hz, system.altitude_m, ca.sumsqr(q - w))
-    solver = ca.nlpsol('direct', 'ipopt', {'x': q, 'p': p, 'f': -(alpha * rb - (1 - alpha) * rw),
-                                           'g': ca.sumsqr(q - q_prev)},
-                       {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-10,
-                        'error_on_fail': False})
+    solver = ca.nlpsol(
+        'direct',
+        'ipopt',
+        {'x': q, 'p': p, 'f': -(alpha * rb - (1 - alpha) * rw), 'g': ca.sumsqr(q - q_prev)},
+        {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-10, 'error_on_fail': False},
+    )
     ub = [system.area_x_m / LENGTH_UNIT_M, system.area_y_m / LENGTH_UNIT_M]
 
     def plan(q0, bob, eve, a):
         par = np.concatenate([bob, eve, q0, [0.0]]) / LENGTH_UNIT_M
         par[6] = a
-        sol = solver(x0=q0 / LENGTH_UNIT_M, p=par, lbx=[0, 0], ubx=ub, lbg=-ca.inf,
-                     ubg=(system.step_m / LENGTH_UNIT_M) ** 2)
+        sol = solver(
+            x0=q0 / LENGTH_UNIT_M, p=par, lbx=[0, 0], ubx=ub, lbg=-ca.inf, ubg=(system.step_m / LENGTH_UNIT_M) ** 2
+        )
         xy = np.asarray(sol['x']).ravel() * LENGTH_UNIT_M
         return project_feasible(xy, q0, system.step_m, system.area_x_m, system.area_y_m)
+
     return plan
 
 
@@ -124,11 +130,15 @@ def measure(set_name: str, cases, variants: dict, reference: str, extra: dict | 
     rows = []
     for name in names:
         gap = objective[name] - objective[reference]
-        note = (f'vs {reference.split(",")[1].strip()}: mean {gap.mean():+.2f} bit/s, worst {gap.min():+.1f}, '
-                f'best {gap.max():+.1f} bit/s')
+        note = (
+            f'vs {reference.split(",")[1].strip()}: mean {gap.mean():+.2f} bit/s, worst {gap.min():+.1f}, '
+            f'best {gap.max():+.1f} bit/s'
+        )
         if name in iterations:
-            note += (f'; SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
-                     f'{flagged[name]} flagged')
+            note += (
+                f'; SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
+                f'{flagged[name]} flagged'
+            )
             if checked[name]:
                 note += f'; {certified[name]} certified within the tolerance, {restarted[name]} restarted'
         rows.append(Row(f'{set_name}: {name}', times[name], note))
@@ -144,8 +154,12 @@ MODES = {
     'H = 1, expected rate': {'objective': 'expected'},
     'H = 1, Eve std 10 m, expected': {'eve_position_std_m': 10.0, 'eve_model': 'expected'},
     'H = 1, Eve std 10 m, worst case': {'eve_position_std_m': 10.0, 'eve_model': 'worst_case'},
-    'H = 20, expected rate, Eve std 10 m worst case': {'horizon_slots': 20, 'objective': 'expected',
-                                                       'eve_position_std_m': 10.0, 'eve_model': 'worst_case'},
+    'H = 20, expected rate, Eve std 10 m worst case': {
+        'horizon_slots': 20,
+        'objective': 'expected',
+        'eve_position_std_m': 10.0,
+        'eve_model': 'worst_case',
+    },
 }
 FLIGHT_SLOTS = 5
 
@@ -182,10 +196,15 @@ def run_modes(count: int = 200) -> list[Row]:
                 times[name].append(time.perf_counter() - start)
                 iterations[name].append(result.iterations)
                 uav = result.uav_xy
-    return [Row(f'modes: {name}', np.array(times[name]),
-                f'SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
-                f'p99 {"below" if np.percentile(times[name], 99) < system.slot_s else "ABOVE"} the slot')
-            for name in MODES]
+    return [
+        Row(
+            f'modes: {name}',
+            np.array(times[name]),
+            f'SCA iterations mean {np.mean(iterations[name]):.2f}, max {max(iterations[name])}; '
+            f'p99 {"below" if np.percentile(times[name], 99) < system.slot_s else "ABOVE"} the slot',
+        )
+        for name in MODES
+    ]
 
 
 def run(count: int = 1000) -> None:
@@ -200,12 +219,23 @@ def run(count: int = 1000) -> None:
         'SCA, exact, + global check (2000 boxes)': ScaPlanner(system, PlannerParams(certificate_max_boxes=2000)).plan,
     }
     reference = 'SCA, IPOPT, NLP built once'
-    baselines = {'SCA, IPOPT, NLP rebuilt every iteration': ScaPlanner(system, PlannerParams(solver='ipopt'),
-                                                                       rebuild_every_iteration=True).plan}
-    rows = measure('uniform', uniform_instances(count), {**variants, **baselines}, reference,
-                   extra={'IPOPT directly on non-convex (17)': direct_ipopt(system)})
+    baselines = {
+        'SCA, IPOPT, NLP rebuilt every iteration': ScaPlanner(
+            system, PlannerParams(solver='ipopt'), rebuild_every_iteration=True
+        ).plan
+    }
+    rows = measure(
+        'uniform',
+        uniform_instances(count),
+        {**variants, **baselines},
+        reference,
+        extra={'IPOPT directly on non-convex (17)': direct_ipopt(system)},
+    )
     rows += measure('hard', hard_instances(count), variants, reference)
     rows += run_modes(count // 5)
-    print_table(f'Planner: one slot, {count} seeded instances per set (modes: {count // 5} hard instances, each '
-                f'a {FLIGHT_SLOTS}-slot flight; epsilon = '
-                f'{PlannerParams().sca_tolerance_bps:g} bit/s; hard: {", ".join(HARD_KINDS)})', rows)
+    print_table(
+        f'Planner: one slot, {count} seeded instances per set (modes: {count // 5} hard instances, each '
+        f'a {FLIGHT_SLOTS}-slot flight; epsilon = '
+        f'{PlannerParams().sca_tolerance_bps:g} bit/s; hard: {", ".join(HARD_KINDS)})',
+        rows,
+    )

@@ -26,40 +26,69 @@ def run() -> None:
     from isac_sim.sweep import Sweep, run_metrics, tidy_rows, write_table
     from isac_sim.world import default_scenario_path
 
-    sweep = Sweep(str(default_scenario_path()), SLOTS, tuple(range(1, 11)),
-                  {'planner.alpha': tuple(round(0.1 * k, 10) for k in range(10)),
-                   'system.tx_power_dbm': tuple(float(p) for p in range(12, 32, 2))},
-                  ('mean_rate_bob_mbps', 'mean_rate_eve_mbps', 'mean_secrecy_mbps', 'fraction_positive_secrecy',
-                   'tracking_rmse_m'))
+    sweep = Sweep(
+        str(default_scenario_path()),
+        SLOTS,
+        tuple(range(1, 11)),
+        {
+            'planner.alpha': tuple(round(0.1 * k, 10) for k in range(10)),
+            'system.tx_power_dbm': tuple(float(p) for p in range(12, 32, 2)),
+        },
+        (
+            'mean_rate_bob_mbps',
+            'mean_rate_eve_mbps',
+            'mean_secrecy_mbps',
+            'fraction_positive_secrecy',
+            'tracking_rmse_m',
+        ),
+    )
     jobs = sweep.jobs()
     workers = os.cpu_count() or 1
-    engines = {'bare loop, this process': Engine(in_process=True),
-               f'Dask LocalCluster, {workers} workers, batches of {batch_size(len(jobs), workers)} (default)':
-                   Engine(workers=workers),
-               f'Dask LocalCluster, {workers} workers, one run a task': Engine(workers=workers, batch_runs=1)}
+    engines = {
+        'bare loop, this process': Engine(in_process=True),
+        f'Dask LocalCluster, {workers} workers, batches of {batch_size(len(jobs), workers)} (default)': Engine(
+            workers=workers
+        ),
+        f'Dask LocalCluster, {workers} workers, one run a task': Engine(workers=workers, batch_runs=1),
+    }
     rows, tables, saved = [], {}, {}
     for name, engine in engines.items():
         with tempfile.TemporaryDirectory() as cache:  # as isac-sweep runs: every run saved as it lands
             started = time.perf_counter()
-            results, times = run_batch(jobs, engine.workers, label=name, progress=False, engine=engine,
-                                       task=run_metrics, cache_dir=pathlib.Path(cache))
+            results, times = run_batch(
+                jobs,
+                engine.workers,
+                label=name,
+                progress=False,
+                engine=engine,
+                task=run_metrics,
+                cache_dir=pathlib.Path(cache),
+            )
             wall = time.perf_counter() - started
             saved[name] = sum(p.stat().st_size for p in pathlib.Path(cache).iterdir()) / len(jobs)
         used = 1 if engine.local else engine.workers
         overhead = (wall * used - sum(times)) / len(jobs)
-        rows.append(Row(f'{len(jobs)}-run sweep, {name}: one run', np.array(times),
-                        f'wall {wall:.1f} s (cluster start-up included), {len(jobs) / wall:.1f} runs/s, '
-                        f'engine overhead {overhead * 1e3:.1f} ms a run'))
+        rows.append(
+            Row(
+                f'{len(jobs)}-run sweep, {name}: one run',
+                np.array(times),
+                f'wall {wall:.1f} s (cluster start-up included), {len(jobs) / wall:.1f} runs/s, '
+                f'engine overhead {overhead * 1e3:.1f} ms a run',
+            )
+        )
         tables[name] = tidy_rows(sweep, results)
     same = all(t == next(iter(tables.values())) for t in tables.values())
     first = next(iter(tables.values()))
     with tempfile.TemporaryDirectory() as tmp:
         sizes = {fmt: write_table(pathlib.Path(tmp), first, fmt).stat().st_size for fmt in ('parquet', 'csv')}
     in_memory = (_deep_size(results) + _deep_size(first)) / len(first)  # the results by key, and the table's rows
-    print_table(f'Sweep: {len(jobs)} runs of {SLOTS} slots on {workers} cores (every engine gave the same table: '
-                f'{same}); a run\'s results: {in_memory:.0f} B in memory, {sizes["parquet"] / len(first):.0f} B in '
-                f'Parquet, {sizes["csv"] / len(first):.0f} B in CSV, {np.mean(list(saved.values())):.0f} B saved '
-                f'under runs/', rows)
+    print_table(
+        f'Sweep: {len(jobs)} runs of {SLOTS} slots on {workers} cores (every engine gave the same table: '
+        f"{same}); a run's results: {in_memory:.0f} B in memory, {sizes['parquet'] / len(first):.0f} B in "
+        f'Parquet, {sizes["csv"] / len(first):.0f} B in CSV, {np.mean(list(saved.values())):.0f} B saved '
+        f'under runs/',
+        rows,
+    )
 
 
 def _deep_size(obj, seen=None) -> int:

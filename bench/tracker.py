@@ -23,16 +23,20 @@ def run() -> None:
     uav_velocity = np.vstack([np.zeros(2), np.diff(uavs, axis=0) / system.slot_s])
     rates = model.range_rate_mps(uavs, uav_velocity, bob, np.zeros(2), system.altitude_m) + rng.normal(0, 0.125, steps)
     report = FeedbackReport(bob, np.zeros(2), None)
-    trackers = {'BobTracker.step, range-only (float path, default)': BobTracker(system, params),
-                'BobTracker.step, range-only (numpy matrix form, before)': MatrixFormTracker(system, params),
-                'BobTracker.step, range + Doppler (measurement: range_doppler)':
-                    BobTracker(system, TrackerParams(measurement='range_doppler'))}
+    trackers = {
+        'BobTracker.step, range-only (float path, default)': BobTracker(system, params),
+        'BobTracker.step, range-only (numpy matrix form, before)': MatrixFormTracker(system, params),
+        'BobTracker.step, range + Doppler (measurement: range_doppler)': BobTracker(
+            system, TrackerParams(measurement='range_doppler')
+        ),
+    }
     for tracker in trackers.values():
         tracker.step(0, uavs[0], float(ranges[0]), 4.0, report, float(rates[0]))
     samples = {name: np.empty(steps - 1) for name in trackers}
     # Interleaved, slot by slot, so that both see the same machine load; one feedback per 10 slots
     # as in the paper (a restart instead of the update there).
     import time
+
     for i in range(1, steps):
         feedback = report if i % params.tracking_period_slots == 0 else None
         for name, tracker in trackers.items():
@@ -41,8 +45,13 @@ def run() -> None:
             samples[name][i - 1] = time.perf_counter() - start
     rows = [Row(name, samples[name], 'one slot: feedback or range update, then the prediction') for name in trackers]
     rows += association_rows(system) + eve_rows(system)
-    rows.append(Row('tracker_node slot: range in -> prediction out', node_slot_latencies(500),
-                    'in-process, SingleThreadedExecutor, rmw_fastrtps'))
+    rows.append(
+        Row(
+            'tracker_node slot: range in -> prediction out',
+            node_slot_latencies(500),
+            'in-process, SingleThreadedExecutor, rmw_fastrtps',
+        )
+    )
     print_table('Tracker', rows)
 
 
@@ -67,17 +76,36 @@ def association_rows(system) -> list:
         ranges = np.concatenate([[true_range], rng.uniform(system.altitude_m, system.max_range_m, clutter)])
         delays = model.delay_from_range_s(ranges)
         snrs = np.concatenate([[20.0], rng.uniform(0.0, 20.0, clutter)])
-        rows.append(Row(f'sensing gate, 1 + {clutter} clutter echoes', timed(
-            lambda i: pick_bob_echo(delays, snrs, true_range + 1.0, SensingParams()), slots), 'pick_bob_echo'))
+        rows.append(
+            Row(
+                f'sensing gate, 1 + {clutter} clutter echoes',
+                timed(lambda i: pick_bob_echo(delays, snrs, true_range + 1.0, SensingParams()), slots),
+                'pick_bob_echo',
+            )
+        )
         tracker = BobTracker(system, TrackerParams(measurement='range_doppler', association='pda'))
         report = FeedbackReport(bob, np.array([10.0, 0.0]), None)
         candidates = np.column_stack([true_range + rng.normal(0, 2.0, 1 + clutter), rng.normal(0, 3.0, 1 + clutter)])
         tracker.step(0, uav, true_range, 4.0, report, 0.0, candidates)
-        samples = timed(lambda i: tracker.step(i + 1, uav + [0.1 * i, 0.0], float(candidates[0, 0]), 4.0,
-                                               report if (i + 1) % 10 == 0 else None, float(candidates[0, 1]),
-                                               candidates), slots)
-        rows.append(Row(f'BobTracker.step, PDA on range + Doppler, {1 + clutter} candidates', samples,
-                        'every echo inside the gate'))
+        samples = timed(
+            lambda i: tracker.step(
+                i + 1,
+                uav + [0.1 * i, 0.0],
+                float(candidates[0, 0]),
+                4.0,
+                report if (i + 1) % 10 == 0 else None,
+                float(candidates[0, 1]),
+                candidates,
+            ),
+            slots,
+        )
+        rows.append(
+            Row(
+                f'BobTracker.step, PDA on range + Doppler, {1 + clutter} candidates',
+                samples,
+                'every echo inside the gate',
+            )
+        )
     return rows
 
 
@@ -94,11 +122,27 @@ def eve_rows(system) -> list:
     for clutter in CLUTTER:
         tracker = EveTracker(system, TrackerParams(measurement='range_doppler'), EveParams(source='tracked'))
         uavs = np.array([400.0, 420.0]) + np.outer(np.arange(slots), [3.0, 1.0])
-        echoes = [np.column_stack([np.concatenate([[float(model.slant_range_m(q, eve_xy, system.altitude_m))],
-                                                   rng.uniform(system.altitude_m, system.max_range_m, clutter)]),
-                                   rng.normal(0.0, 3.0, 1 + clutter)]) for q in uavs]
-        rows.append(Row(f'EveTracker.step, {tracker.params.particles} particles, 1 + {clutter} other echoes',
-                        timed(lambda i: tracker.step(i, uavs[i], echoes[i]), slots), 'range + Doppler'))
+        echoes = [
+            np.column_stack(
+                [
+                    np.concatenate(
+                        [
+                            [float(model.slant_range_m(q, eve_xy, system.altitude_m))],
+                            rng.uniform(system.altitude_m, system.max_range_m, clutter),
+                        ]
+                    ),
+                    rng.normal(0.0, 3.0, 1 + clutter),
+                ]
+            )
+            for q in uavs
+        ]
+        rows.append(
+            Row(
+                f'EveTracker.step, {tracker.params.particles} particles, 1 + {clutter} other echoes',
+                timed(lambda i: tracker.step(i, uavs[i], echoes[i]), slots),
+                'range + Doppler',
+            )
+        )
     return rows
 
 
@@ -128,8 +172,10 @@ def node_slot_latencies(slots: int) -> np.ndarray:
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     executor.add_node(probe)
-    while min(p.get_subscription_count() for p in (pub_pose, pub_range, pub_fb)) == 0 or \
-            probe.count_publishers('/isac/bob/predicted') == 0:
+    while (
+        min(p.get_subscription_count() for p in (pub_pose, pub_range, pub_fb)) == 0
+        or probe.count_publishers('/isac/bob/predicted') == 0
+    ):
         executor.spin_once(timeout_sec=0.01)
     out = np.empty(slots)
     dt = node.system.slot_s

@@ -1,5 +1,5 @@
-"""Renders every package's parameter YAML and the README's parameter table from the specs, and the
-README's topic table from the topic contract, and the Foxglove layout
+"""Renders every package's parameter YAML and the parameter table of docs/parameters.md from the
+specs, the topic table of docs/topics.md from the topic contract, and the Foxglove layout
 (``--check`` only compares).
 
 The specs in code are the one source of each default and range; the YAML files are the
@@ -12,8 +12,16 @@ import argparse
 import pathlib
 import sys
 
-from isac_common.params import (EVE_PARAM_PREFIX, EveParams, InboxParams, LifecycleParams, PlannerParams, SystemParams, TrackerParams,
-                                render_yaml)
+from isac_common.params import (
+    EVE_PARAM_PREFIX,
+    EveParams,
+    InboxParams,
+    LifecycleParams,
+    PlannerParams,
+    SystemParams,
+    TrackerParams,
+    render_yaml,
+)
 
 TOP = pathlib.Path(__file__).resolve().parent.parent
 SRC = TOP / 'ros_ws' / 'src'
@@ -24,48 +32,65 @@ def config_files() -> dict[pathlib.Path, list]:
         SRC / 'isac_common' / 'config' / 'system.yaml': [('/**', SystemParams)],
         SRC / 'isac_common' / 'config' / 'inbox.yaml': [('/**', InboxParams)],
         SRC / 'isac_common' / 'config' / 'lifecycle.yaml': [('/**', LifecycleParams)],
-        SRC / 'isac_common' / 'config' / 'eve.yaml': [('tracker_node', EveParams, EVE_PARAM_PREFIX),
-                                                      ('planner_node', EveParams, EVE_PARAM_PREFIX)],
+        SRC / 'isac_common' / 'config' / 'eve.yaml': [
+            ('tracker_node', EveParams, EVE_PARAM_PREFIX),
+            ('planner_node', EveParams, EVE_PARAM_PREFIX),
+        ],
         SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [('tracker_node', TrackerParams)],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
     try:  # the sensing front end and the simulator add their groups once they exist
         from isac_sensing.sensing import SensingParams
+
         files[SRC / 'isac_sensing' / 'config' / 'sensing.yaml'] = [('sensing_node', SensingParams)]
     except ImportError:
         pass
     try:
         from isac_bringup.foxglove_view import FoxgloveViewParams
+
         files[SRC / 'isac_bringup' / 'config' / 'foxglove_view.yaml'] = [('foxglove_view', FoxgloveViewParams)]
     except ImportError:
         pass
     try:
         from isac_sim.world import SimNodeParams
+
         files[SRC / 'isac_sim' / 'config' / 'sim.yaml'] = [('sim_node', SimNodeParams)]
     except ImportError:
         pass
     return files
 
 
-README = TOP / 'README.md'
+PARAMETERS_PAGE = TOP / 'docs' / 'parameters.md'
+TOPICS_PAGE = TOP / 'docs' / 'topics.md'
 TABLE_START, TABLE_END = '<!-- PARAMS-TABLE -->', '<!-- /PARAMS-TABLE -->'
 
 
-def readme_table() -> str:
-    """The README's parameter table, one row per spec, grouped as the YAML files are."""
+def parameters_table() -> str:
+    """The parameter table, one row per spec, grouped as the YAML files are."""
     from isac_common.params import specs_of
-    rows = [TABLE_START, '', '| file / node | parameter | default | unit | allowed | meaning |', '|---|---|---|---|---|---|']
+
+    rows = [
+        TABLE_START,
+        '',
+        '| file / node | parameter | default | unit | allowed | meaning |',
+        '|---|---|---|---|---|---|',
+    ]
     for path, sections in config_files().items():
         for node, cls, *prefix in sections:
             for spec in specs_of(cls, *prefix):
                 default = repr(spec.default) if isinstance(spec.default, str) else f'{spec.default:g}'
                 meaning = spec.description.replace('|', '/') + (' (dynamic)' if spec.dynamic else '')
-                rows.append(f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
-                            f'{spec.range_text()} | {meaning} |')
+                rows.append(
+                    f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
+                    f'{spec.range_text()} | {meaning} |'
+                )
     from isac_sim.world import ScenarioParams
+
     for spec in specs_of(ScenarioParams):
-        rows.append(f'| scenario YAML `run:` | `{spec.name}` | {spec.default:g} | {spec.unit} | {spec.range_text()} | '
-                    f'{spec.description.replace("|", "/")} |')
+        rows.append(
+            f'| scenario YAML `run:` | `{spec.name}` | {spec.default:g} | {spec.unit} | {spec.range_text()} | '
+            f'{spec.description.replace("|", "/")} |'
+        )
     rows += ['', TABLE_END]
     return '\n'.join(rows)
 
@@ -75,6 +100,7 @@ TOPICS_START, TOPICS_END = '<!-- TOPICS-TABLE -->', '<!-- /TOPICS-TABLE -->'
 
 def topics_table() -> str:
     from isac_common.topics import markdown_table
+
     return '\n'.join([TOPICS_START, '', markdown_table(), '', TOPICS_END])
 
 
@@ -84,8 +110,12 @@ def _replace(text: str, start_mark: str, end_mark: str, table: str) -> str:
     return text[:start] + table + text[end:]
 
 
-def render_readme(text: str) -> str:
-    return _replace(_replace(text, TABLE_START, TABLE_END, readme_table()), TOPICS_START, TOPICS_END, topics_table())
+def rendered_pages() -> dict[pathlib.Path, str]:
+    """Each generated page as it must read: its table between its marks, the rest as written."""
+    return {
+        PARAMETERS_PAGE: _replace(PARAMETERS_PAGE.read_text(), TABLE_START, TABLE_END, parameters_table()),
+        TOPICS_PAGE: _replace(TOPICS_PAGE.read_text(), TOPICS_START, TOPICS_END, topics_table()),
+    }
 
 
 def main() -> int:
@@ -102,6 +132,7 @@ def main() -> int:
             path.write_text(text)
             print(f'wrote {path.relative_to(TOP)}')
     from isac_bringup.view import layout_json
+
     layout = SRC / 'isac_bringup' / 'foxglove' / 'isac.json'
     if not (layout.exists() and layout.read_text() == layout_json() + '\n'):
         stale.append(layout)
@@ -109,13 +140,12 @@ def main() -> int:
             layout.parent.mkdir(exist_ok=True)
             layout.write_text(layout_json() + '\n')
             print(f'wrote {layout.relative_to(TOP)}')
-    readme = README.read_text()
-    rendered = render_readme(readme)
-    if rendered != readme:
-        stale.append(README)
-        if not args.check:
-            README.write_text(rendered)
-            print('wrote README.md parameter and topic tables')
+    for page, rendered in rendered_pages().items():
+        if rendered != page.read_text():
+            stale.append(page)
+            if not args.check:
+                page.write_text(rendered)
+                print(f'wrote the table of {page.relative_to(TOP)}')
     if args.check and stale:
         print('stale: ' + ', '.join(str(p.relative_to(TOP)) for p in stale), file=sys.stderr)
         return 1

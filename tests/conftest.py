@@ -49,9 +49,14 @@ def tier_of(item) -> str | None:
 
 
 def pytest_addoption(parser):
-    parser.addoption('--tier', choices=TIERS, action='append', default=[],
-                     help="run only the tests of this tier (again for more); '-m unit' would also pick a test "
-                          'whose own marker overrides its module\'s')
+    parser.addoption(
+        '--tier',
+        choices=TIERS,
+        action='append',
+        default=[],
+        help="run only the tests of this tier (again for more); '-m unit' would also pick a test "
+        "whose own marker overrides its module's",
+    )
 
 
 def pytest_collection_modifyitems(config, items):
@@ -84,6 +89,7 @@ def _observed(need: str, original):
         if _forbid and _NEEDS_OF[need] > _forbid[-1]:
             raise _TierBreach(f'marked {_tier_name(_forbid[-1])!r} but it {_WHAT[need]}: mark it {need!r}')
         return original(*args, **kwargs)
+
     return call
 
 
@@ -96,6 +102,7 @@ def _tier_name(level: int) -> str:
 
 def pytest_configure(config):
     import rclpy.context
+
     subprocess.Popen.__init__ = _observed('process', subprocess.Popen.__init__)
     multiprocessing.process.BaseProcess.start = _observed('process', multiprocessing.process.BaseProcess.start)
     rclpy.context.Context.init = _observed('ros', rclpy.context.Context.init)
@@ -119,8 +126,11 @@ def pytest_runtest_call(item):
     needed = {need for d in defs for need in getattr(d, 'isac_needs', ())}
     above = sorted(need for need in needed if _NEEDS_OF[need] > level)
     if above:
-        pytest.fail(f'{item.nodeid} is marked {tier_of(item)!r} but a fixture it uses {_WHAT[above[-1]]}: mark it '
-                    f'{above[-1]!r}', pytrace=False)
+        pytest.fail(
+            f'{item.nodeid} is marked {tier_of(item)!r} but a fixture it uses {_WHAT[above[-1]]}: mark it '
+            f'{above[-1]!r}',
+            pytrace=False,
+        )
     seen: set = set()
     _observers.append(seen)
     _forbid.append(level)
@@ -131,5 +141,6 @@ def pytest_runtest_call(item):
         _observers.remove(seen)
     above = sorted(need for need in seen if _NEEDS_OF[need] > level)
     if above:  # raised in the test, and failed here should the code under test have caught it
-        pytest.fail(f'{item.nodeid} is marked {tier_of(item)!r} but it {_WHAT[above[-1]]}: mark it {above[-1]!r}',
-                    pytrace=False)
+        pytest.fail(
+            f'{item.nodeid} is marked {tier_of(item)!r} but it {_WHAT[above[-1]]}: mark it {above[-1]!r}', pytrace=False
+        )

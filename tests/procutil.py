@@ -59,8 +59,9 @@ class WatchedProcess:
     waits for a line until the deadline ``timeout_s`` from the start."""
 
     def __init__(self, cmd: list[str], timeout_s: float = 300.0) -> None:
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ,
-                                     start_new_session=True)
+        self.proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ, start_new_session=True
+        )
         self.lines: list[str] = []
         self._queue: queue.Queue = queue.Queue()
         self.deadline = time.monotonic() + timeout_s
@@ -122,7 +123,6 @@ class RunProcess(WatchedProcess):
             raise AssertionError('run did not finish in time; output:\n' + ''.join(self.lines)) from None
         time.sleep(0.1)  # the reader thread takes the last lines
         return self.proc.returncode
-
 
 
 def bag_by_slot(bag: pathlib.Path) -> dict[str, dict[int, list]]:

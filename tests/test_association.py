@@ -32,10 +32,18 @@ def kalman(prior, jac, residual, noise):
 
 
 def test_one_echo_and_no_clutter_is_the_kalman_update():
-    innov, posterior, weights = pda_update(PRIOR, np.array([[1.5]]), JAC, NOISE, clutter_density=1e-12,
-                                           detection_probability=1.0, gate_threshold=GATE, gate_probability=1.0)
+    innov, posterior, weights = pda_update(
+        PRIOR,
+        np.array([[1.5]]),
+        JAC,
+        NOISE,
+        clutter_density=1e-12,
+        detection_probability=1.0,
+        gate_threshold=GATE,
+        gate_probability=1.0,
+    )
     mean, cov = kalman(PRIOR, JAC, np.array([1.5]), NOISE)
-    assert innov.nis == pytest.approx(1.5 ** 2 / float((JAC @ PRIOR.cov @ JAC.T + NOISE)[0, 0]), rel=1e-9)
+    assert innov.nis == pytest.approx(1.5**2 / float((JAC @ PRIOR.cov @ JAC.T + NOISE)[0, 0]), rel=1e-9)
     assert weights.echoes[0] == pytest.approx(1.0, abs=1e-9) and weights.none == 0.0
     np.testing.assert_allclose(posterior.mean, mean, rtol=0, atol=1e-8)
     np.testing.assert_allclose(posterior.cov, cov, rtol=1e-6, atol=1e-9)
@@ -45,8 +53,16 @@ def test_one_echo_and_no_clutter_is_the_kalman_update():
 @given(st.lists(st.floats(-60.0, 60.0), min_size=1, max_size=12), st.floats(1e-5, 1.0), st.floats(0.5, 1.0))
 def test_weights_are_a_distribution_and_the_covariance_stays_positive_definite(residuals, density, p_d):
     res = np.array(residuals)[:, None]
-    innov, posterior, weights = pda_update(PRIOR, res, JAC, NOISE, clutter_density=density, detection_probability=p_d,
-                                           gate_threshold=GATE, gate_probability=0.999)
+    innov, posterior, weights = pda_update(
+        PRIOR,
+        res,
+        JAC,
+        NOISE,
+        clutter_density=density,
+        detection_probability=p_d,
+        gate_threshold=GATE,
+        gate_probability=0.999,
+    )
     assert np.all(weights.echoes >= 0.0) and weights.none > 0.0
     assert weights.none + weights.echoes.sum() == pytest.approx(1.0, rel=1e-12)
     s = float((JAC @ PRIOR.cov @ JAC.T + NOISE)[0, 0])
@@ -61,16 +77,41 @@ def test_weights_are_a_distribution_and_the_covariance_stays_positive_definite(r
 
 
 def test_two_echoes_widen_the_covariance_beyond_one():
-    one = pda_update(PRIOR, np.array([[0.0]]), JAC, NOISE, clutter_density=0.004, detection_probability=0.99,
-                     gate_threshold=GATE, gate_probability=1.0)[1]
-    two = pda_update(PRIOR, np.array([[-4.0], [4.0]]), JAC, NOISE, clutter_density=0.004, detection_probability=0.99,
-                     gate_threshold=GATE, gate_probability=1.0)[1]
+    one = pda_update(
+        PRIOR,
+        np.array([[0.0]]),
+        JAC,
+        NOISE,
+        clutter_density=0.004,
+        detection_probability=0.99,
+        gate_threshold=GATE,
+        gate_probability=1.0,
+    )[1]
+    two = pda_update(
+        PRIOR,
+        np.array([[-4.0], [4.0]]),
+        JAC,
+        NOISE,
+        clutter_density=0.004,
+        detection_probability=0.99,
+        gate_threshold=GATE,
+        gate_probability=1.0,
+    )[1]
     assert np.all(np.linalg.eigvalsh(two.cov - one.cov) > -1e-9) and np.trace(two.cov) > np.trace(one.cov)
 
 
 def test_a_candidate_that_is_no_measurement_has_no_weight():
-    weights = pda_update(PRIOR, np.array([[0.5], [0.0]]), JAC, NOISE, clutter_density=0.004, detection_probability=0.99,
-                         gate_threshold=GATE, gate_probability=1.0, usable=np.array([True, False]))[2]
+    weights = pda_update(
+        PRIOR,
+        np.array([[0.5], [0.0]]),
+        JAC,
+        NOISE,
+        clutter_density=0.004,
+        detection_probability=0.99,
+        gate_threshold=GATE,
+        gate_probability=1.0,
+        usable=np.array([True, False]),
+    )[2]
     assert weights.echoes[1] == 0.0 and weights.best == 0
 
 
@@ -92,11 +133,25 @@ def test_bobs_identity_is_confirmed_or_found_lost_at_each_feedback():
 
 
 def run_mse_and_choice(clutter, association, measurement, seeds=(1, 2, 3), slots=150):
-    records = [run_closed_loop(load_scenario(None, {'run.clutter_echoes': clutter, 'run.seed': seed, 'run.slots': slots,
-                                                    'tracker.association': association,
-                                                    'tracker.measurement': measurement})) for seed in seeds]
-    return (float(np.mean([r.tracking_error_m ** 2 for r in records])),
-            float(np.nanmean([r.bob_echo_chosen for r in records])))
+    records = [
+        run_closed_loop(
+            load_scenario(
+                None,
+                {
+                    'run.clutter_echoes': clutter,
+                    'run.seed': seed,
+                    'run.slots': slots,
+                    'tracker.association': association,
+                    'tracker.measurement': measurement,
+                },
+            )
+        )
+        for seed in seeds
+    ]
+    return (
+        float(np.mean([r.tracking_error_m**2 for r in records])),
+        float(np.nanmean([r.bob_echo_chosen for r in records])),
+    )
 
 
 def test_with_known_truth_pda_keeps_to_bobs_echo_where_the_nearest_loses_it():

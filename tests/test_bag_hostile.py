@@ -29,16 +29,22 @@ def good_bag(tmp_path_factory) -> tuple[pathlib.Path, list[bytes]]:
     """A bag of the graph's shape: poses, truths and Eve's path, several 64 KiB chunks."""
     folder = tmp_path_factory.mktemp('good') / 'bag'
     writer = BagWriter(folder, chunk_size=8 * 1024)  # many chunks: damage can hit one and spare the rest
-    topics = {'/isac/uav/pose': 'geometry_msgs/msg/PoseStamped', '/isac/truth/bob': 'nav_msgs/msg/Odometry',
-              '/isac/truth/eve': 'nav_msgs/msg/Odometry', '/isac/bob/state': 'nav_msgs/msg/Odometry'}
+    topics = {
+        '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
+        '/isac/truth/bob': 'nav_msgs/msg/Odometry',
+        '/isac/truth/eve': 'nav_msgs/msg/Odometry',
+        '/isac/bob/state': 'nav_msgs/msg/Odometry',
+    }
     for topic, type_name in topics.items():
         writer.add_topic(topic, type_name)
     written = []
     for n in range(SLOTS):
-        for topic, msg in (('/isac/uav/pose', pose_msg([500.0 + n, 500.0], 50.0, n, DT)),
-                           ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
-                           ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
-                           ('/isac/bob/state', odometry_msg([351.0 + n, 471.0], [10.0, 10.0], np.eye(4), n, DT))):
+        for topic, msg in (
+            ('/isac/uav/pose', pose_msg([500.0 + n, 500.0], 50.0, n, DT)),
+            ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
+            ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
+            ('/isac/bob/state', odometry_msg([351.0 + n, 471.0], [10.0, 10.0], np.eye(4), n, DT)),
+        ):
             cdr = serialize_message(msg)
             writer.write(topic, cdr, 1_000_000_000 + n * 100_000_000)
             written.append(cdr)
@@ -59,9 +65,9 @@ def damaged_copies(good: pathlib.Path, tmp: pathlib.Path):
         if kind == 'truncated':
             damaged = data[:offset]
         elif kind == 'flipped':
-            damaged = data[:offset] + bytes(b ^ 0xFF for b in data[offset:offset + 64]) + data[offset + 64:]
+            damaged = data[:offset] + bytes(b ^ 0xFF for b in data[offset : offset + 64]) + data[offset + 64 :]
         else:
-            damaged = data[:offset] + rng.integers(0, 256, 8, dtype=np.uint8).tobytes() + data[offset + 8:]
+            damaged = data[:offset] + rng.integers(0, 256, 8, dtype=np.uint8).tobytes() + data[offset + 8 :]
         (folder / 'bag_0.mcap').write_bytes(damaged)
         if i % 2:  # half of them keep the metadata.yaml that promises every message
             shutil.copy(good / 'metadata.yaml', folder / 'metadata.yaml')
@@ -105,7 +111,7 @@ def test_every_damage_gives_a_clear_error_or_a_clearly_partial_read(good_bag, tm
             assert summary['slots'] <= SLOTS
             if len(tolerant) < len(written):
                 assert summary['bag_problems']
-    print(f"{errors} of 75 damaged bags refused by a strict read, {partial} read partly under allow_truncated")
+    print(f'{errors} of 75 damaged bags refused by a strict read, {partial} read partly under allow_truncated')
     assert errors >= 25 and partial >= 25  # the damage reached the messages: the checks above were exercised
 
 
@@ -115,6 +121,7 @@ def middle_of_a_chunk(data: bytes) -> int:
     import io
     from mcap.records import Chunk
     from mcap.stream_reader import StreamReader
+
     stream, start, chunks = io.BytesIO(data), 0, []
     for record in StreamReader(stream, emit_chunks=True).records:
         if isinstance(record, Chunk):
@@ -128,7 +135,7 @@ def test_a_damaged_chunk_is_skipped_and_named_by_offset(good_bag, tmp_path):
     folder, written = good_bag
     data = bytearray((folder / 'bag_0.mcap').read_bytes())
     middle = middle_of_a_chunk(bytes(data))
-    data[middle:middle + 16] = bytes(16)  # inside a compressed chunk: its CRC no longer holds
+    data[middle : middle + 16] = bytes(16)  # inside a compressed chunk: its CRC no longer holds
     bag = tmp_path / 'bag_0.mcap'
     bag.write_bytes(bytes(data))
     with pytest.raises(BagError, match=r'chunk at offset \d+ is damaged'):
@@ -157,13 +164,15 @@ def test_metadata_is_checked(good_bag, tmp_path):
     # One file listed tens of thousands of times (under the size limit) made replay read it again and again.
     repeated = dict(info['rosbag2_bagfile_information'], relative_file_paths=['bag_0.mcap'] * 50_000)
     respelled = dict(info['rosbag2_bagfile_information'], relative_file_paths=['bag_0.mcap', './bag_0.mcap'])
-    cases = {'repeated': (yaml.safe_dump({'rosbag2_bagfile_information': repeated}), 'listed more than once'),
-             'respelled': (yaml.safe_dump({'rosbag2_bagfile_information': respelled}), 'listed more than once'),
-             'garbage': ('{{{ not yaml', 'not valid YAML'),
-             'no-info': ('just: text\n', "no 'rosbag2_bagfile_information'"),
-             'escaping': (yaml.safe_dump({'rosbag2_bagfile_information': escaping}), 'not a plain file name'),
-             'absolute': (yaml.safe_dump({'rosbag2_bagfile_information': absolute}), 'not a plain file name'),
-             'version': (yaml.safe_dump({'rosbag2_bagfile_information': future}), 'version 99')}
+    cases = {
+        'repeated': (yaml.safe_dump({'rosbag2_bagfile_information': repeated}), 'listed more than once'),
+        'respelled': (yaml.safe_dump({'rosbag2_bagfile_information': respelled}), 'listed more than once'),
+        'garbage': ('{{{ not yaml', 'not valid YAML'),
+        'no-info': ('just: text\n', "no 'rosbag2_bagfile_information'"),
+        'escaping': (yaml.safe_dump({'rosbag2_bagfile_information': escaping}), 'not a plain file name'),
+        'absolute': (yaml.safe_dump({'rosbag2_bagfile_information': absolute}), 'not a plain file name'),
+        'version': (yaml.safe_dump({'rosbag2_bagfile_information': future}), 'version 99'),
+    }
     for name, (text, message) in cases.items():
         with pytest.raises(BagError, match=message):
             list(read_messages(bag_with(text, name)))
@@ -192,18 +201,24 @@ def test_a_non_mcap_file_is_refused_without_showing_its_bytes(tmp_path):
 def test_replay_says_when_it_cannot_play_all_the_bag_announces(good_bag, tmp_path):
     import subprocess
     from procutil import exe
+
     folder, _ = good_bag
     data = bytearray((folder / 'bag_0.mcap').read_bytes())
     middle = middle_of_a_chunk(bytes(data))
-    data[middle:middle + 16] = bytes(16)
+    data[middle : middle + 16] = bytes(16)
     bag = tmp_path / 'bag'
     bag.mkdir()
     (bag / 'bag_0.mcap').write_bytes(bytes(data))
-    strict = subprocess.run([exe('isac_bringup', 'replay'), str(bag), '--wait-s', '0'], capture_output=True,
-                            text=True, timeout=60)
+    strict = subprocess.run(
+        [exe('isac_bringup', 'replay'), str(bag), '--wait-s', '0'], capture_output=True, text=True, timeout=60
+    )
     assert strict.returncode == 2 and 'chunk at offset' in strict.stderr, strict.stderr
-    tolerant = subprocess.run([exe('isac_bringup', 'replay'), str(bag), '--wait-s', '0', '--rate', '1000',
-                               '--allow-truncated'], capture_output=True, text=True, timeout=120)
+    tolerant = subprocess.run(
+        [exe('isac_bringup', 'replay'), str(bag), '--wait-s', '0', '--rate', '1000', '--allow-truncated'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert tolerant.returncode == 1 and 'not all it announces' in tolerant.stderr, tolerant.stderr
     assert 'Traceback' not in tolerant.stderr
 
@@ -212,25 +227,34 @@ def test_the_summary_takes_eve_from_the_simulators_truth_not_from_a_published_pa
     """A bag whose /isac/eve/path an outsider replaced by one far away: the leakage is still Eve's."""
     from nav_msgs.msg import Path
     from isac_common.model import link_rates_bps
+
     folder, _ = good_bag
     bag = tmp_path / 'bag'
     writer = BagWriter(bag)
-    for topic, type_name in (('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped'),
-                             ('/isac/truth/bob', 'nav_msgs/msg/Odometry'), ('/isac/truth/eve', 'nav_msgs/msg/Odometry'),
-                             ('/isac/eve/path', 'nav_msgs/msg/Path')):
+    for topic, type_name in (
+        ('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped'),
+        ('/isac/truth/bob', 'nav_msgs/msg/Odometry'),
+        ('/isac/truth/eve', 'nav_msgs/msg/Odometry'),
+        ('/isac/eve/path', 'nav_msgs/msg/Path'),
+    ):
         writer.add_topic(topic, type_name)
     fake = Path()
     fake.poses = [pose_msg([1000.0, 1000.0], 0.0, n, DT) for n in range(20)]
     writer.write('/isac/eve/path', serialize_message(fake), 1)
     for n in range(20):
         writer.write('/isac/uav/pose', serialize_message(pose_msg([500.0, 500.0], 50.0, n, DT)), 10 + n)
-        writer.write('/isac/truth/bob', serialize_message(odometry_msg([520.0, 500.0], [0.0, 0.0], None, n, DT)), 10 + n)
-        writer.write('/isac/truth/eve', serialize_message(odometry_msg([560.0, 500.0], [0.0, 0.0], None, n, DT)), 10 + n)
+        writer.write(
+            '/isac/truth/bob', serialize_message(odometry_msg([520.0, 500.0], [0.0, 0.0], None, n, DT)), 10 + n
+        )
+        writer.write(
+            '/isac/truth/eve', serialize_message(odometry_msg([560.0, 500.0], [0.0, 0.0], None, n, DT)), 10 + n
+        )
     writer.close()
     system = SystemParams()
     summary = summarize(bag, system, tmp_path)
-    _, eve_rate, _ = link_rates_bps(system, np.array([500.0, 500.0]), np.array([520.0, 500.0]),
-                                    np.array([560.0, 500.0]))
+    _, eve_rate, _ = link_rates_bps(
+        system, np.array([500.0, 500.0]), np.array([520.0, 500.0]), np.array([560.0, 500.0])
+    )
     assert summary['mean_rate_eve_mbps'] == pytest.approx(float(eve_rate) / 1e6, rel=1e-12)
 
 
@@ -260,32 +284,41 @@ def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_th
     from rosgraph_msgs.msg import Clock
     from builtin_interfaces.msg import Time
     from isac_common.ros_convert import diagnostics_msg
+
     folder = tmp_path / 'run' / 'bag'
     writer = BagWriter(folder)
-    types = {'/clock': 'rosgraph_msgs/msg/Clock', '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
-             '/isac/truth/bob': 'nav_msgs/msg/Odometry', '/isac/truth/eve': 'nav_msgs/msg/Odometry',
-             '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+    types = {
+        '/clock': 'rosgraph_msgs/msg/Clock',
+        '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
+        '/isac/truth/bob': 'nav_msgs/msg/Odometry',
+        '/isac/truth/eve': 'nav_msgs/msg/Odometry',
+        '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    }
     for topic, type_name in types.items():
         writer.add_topic(topic, type_name)
     t = 1_000_000_000
     for n in range(20):
         t += 1000
         writer.write('/clock', serialize_message(Clock(clock=Time(sec=n // 10, nanosec=(n % 10) * 100_000_000))), t)
-        for topic, msg in (('/isac/uav/pose', pose_msg([500.0 + n, 500.0], 50.0, n, DT)),
-                           ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
-                           ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
-                           ('/diagnostics', diagnostics_msg('sim_node', n, DT, {'degraded_slots': 1}))):
+        for topic, msg in (
+            ('/isac/uav/pose', pose_msg([500.0 + n, 500.0], 50.0, n, DT)),
+            ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
+            ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
+            ('/diagnostics', diagnostics_msg('sim_node', n, DT, {'degraded_slots': 1})),
+        ):
             writer.write(topic, serialize_message(msg), t)
     writer.write('/isac/uav/pose', serialize_message(pose_msg([2.6e278, 0.0], 50.0, 5, DT)), t + 1)
-    writer.write('/diagnostics', serialize_message(diagnostics_msg('sim_node', 1_000_000, DT,
-                                                                   {'degraded_slots': 14782})), t + 2)
+    writer.write(
+        '/diagnostics', serialize_message(diagnostics_msg('sim_node', 1_000_000, DT, {'degraded_slots': 14782})), t + 2
+    )
     flood = DiagnosticArray()  # more statuses than any node sends: not even decoded
     flood.header = diagnostics_msg('sim_node', 19, DT, {}).header
     flood.status = [diagnostics_msg('sim_node', 19, DT, {'degraded_slots': 999}).status[0] for _ in range(9)]
     writer.write('/diagnostics', serialize_message(flood), t + 3)
     writer.close()
-    (folder.parent / 'sim_counters.json').write_text(json.dumps({'degraded_slots': 1, 'slots_flown': 20,
-                                                                 'not_a_count': 'x'}))
+    (folder.parent / 'sim_counters.json').write_text(
+        json.dumps({'degraded_slots': 1, 'slots_flown': 20, 'not_a_count': 'x'})
+    )
     summary = summarize(folder, SystemParams(), folder.parent)
     assert summary['slots'] == 20 and math.isfinite(summary['mean_rate_bob_mbps'])
     assert summary['conflicting_messages'] == {'/isac/uav/pose': 1}
@@ -298,6 +331,7 @@ def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_th
 def _one_topic_mcap(path: pathlib.Path, topic: str, schema_name: str, schema_text: str, data: bytes) -> None:
     """An MCAP file written by hand, with whatever names a hostile file may carry."""
     from mcap.writer import Writer
+
     with open(path, 'wb') as f:
         writer = Writer(f)
         writer.start(profile='ros2', library='hostile')
@@ -307,21 +341,26 @@ def _one_topic_mcap(path: pathlib.Path, topic: str, schema_name: str, schema_tex
         writer.finish()
 
 
-@pytest.mark.parametrize('topic, schema_name, text', [
-    ('/clock', 'this/msg/Clock', "no message type of the known interface packages"),  # Python's `this`
-    ('/clock', 'os/msg/System', 'no message type of the known interface packages'),
-    ('/clock', 'std_msgs/msg/NoSuchType', 'std_msgs/msg has no message NoSuchType'),
-    ('/bad topic name!', 'rosgraph_msgs/msg/Clock', 'is no valid ROS topic name'),
-])
+@pytest.mark.parametrize(
+    'topic, schema_name, text',
+    [
+        ('/clock', 'this/msg/Clock', 'no message type of the known interface packages'),  # Python's `this`
+        ('/clock', 'os/msg/System', 'no message type of the known interface packages'),
+        ('/clock', 'std_msgs/msg/NoSuchType', 'std_msgs/msg has no message NoSuchType'),
+        ('/bad topic name!', 'rosgraph_msgs/msg/Clock', 'is no valid ROS topic name'),
+    ],
+)
 @pytest.mark.process
 def test_replay_imports_nothing_a_bag_names_and_refuses_bad_names(tmp_path, topic, schema_name, text):
     import subprocess
     from rosgraph_msgs.msg import Clock
     from procutil import exe
+
     path = tmp_path / 'hostile.mcap'
     _one_topic_mcap(path, topic, schema_name, 'builtin_interfaces/Time clock\n', serialize_message(Clock()))
-    result = subprocess.run([exe('isac_bringup', 'replay'), str(path), '--wait-s', '0'], capture_output=True,
-                            text=True, timeout=60)
+    result = subprocess.run(
+        [exe('isac_bringup', 'replay'), str(path), '--wait-s', '0'], capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 2 and text in result.stderr, result.stderr
     assert 'Traceback' not in result.stderr and 'Beautiful is better than ugly' not in result.stdout + result.stderr
 
@@ -333,21 +372,32 @@ def _bomb(path: pathlib.Path, announced: int, payload: bytes) -> None:
     from mcap.data_stream import RecordBuilder
     from mcap.records import Chunk, DataEnd, Footer, Header
     from mcap.writer import MCAP0_MAGIC
+
     builder = RecordBuilder()
     Header(profile='ros2', library='hostile').write(builder)
-    Chunk(compression='zstd', data=zstandard.ZstdCompressor().compress(payload), message_end_time=0,
-          message_start_time=0, uncompressed_crc=zlib.crc32(payload), uncompressed_size=announced).write(builder)
+    Chunk(
+        compression='zstd',
+        data=zstandard.ZstdCompressor().compress(payload),
+        message_end_time=0,
+        message_start_time=0,
+        uncompressed_crc=zlib.crc32(payload),
+        uncompressed_size=announced,
+    ).write(builder)
     DataEnd(data_section_crc=0).write(builder)
     Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(builder)
     path.write_bytes(MCAP0_MAGIC + builder.end() + MCAP0_MAGIC)
 
 
-@pytest.mark.parametrize('announced, size, text', [
-    (4 << 30, 1 << 20, 'announces 4294967296 bytes'),  # a header that asks for 4 GiB
-    (1 << 20, 80 << 20, 'decompresses to more than'),  # 80 MiB of zeros behind a 1 MiB claim
-])
+@pytest.mark.parametrize(
+    'announced, size, text',
+    [
+        (4 << 30, 1 << 20, 'announces 4294967296 bytes'),  # a header that asks for 4 GiB
+        (1 << 20, 80 << 20, 'decompresses to more than'),  # 80 MiB of zeros behind a 1 MiB claim
+    ],
+)
 def test_a_decompression_bomb_is_refused_before_its_memory_is_taken(tmp_path, announced, size, text):
     import resource
+
     path = tmp_path / 'bomb.mcap'
     _bomb(path, announced, bytes(size))
     assert path.stat().st_size < 64 * 1024

@@ -31,7 +31,7 @@ pytestmark = pytest.mark.unit
 TEXT = st.text(max_size=12)
 # Names as the encoders get them: any character that UTF-8 can carry but NUL (rclpy keeps C strings).
 NAME = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)), max_size=12)
-STAMP_NS = st.integers(0, 2 ** 31 * 1_000_000_000 - 1)
+STAMP_NS = st.integers(0, 2**31 * 1_000_000_000 - 1)
 FINITE = st.floats(allow_nan=False, allow_infinity=False, width=64)
 FLOAT32 = st.floats(allow_nan=False, width=32)
 
@@ -50,15 +50,25 @@ def _read_back(data: bytes, reference):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999), TEXT,
-       st.lists(st.tuples(st.integers(0, 3), TEXT, TEXT, TEXT, st.lists(st.tuples(TEXT, TEXT), max_size=5)),
-                max_size=4))
+@given(
+    st.integers(-(2**31), 2**31 - 1),
+    st.integers(0, 999_999_999),
+    TEXT,
+    st.lists(st.tuples(st.integers(0, 3), TEXT, TEXT, TEXT, st.lists(st.tuples(TEXT, TEXT), max_size=5)), max_size=4),
+)
 def test_reads_what_rclpy_serialized(sec, nanosec, frame, statuses):
     msg = DiagnosticArray()
     msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nanosec, frame
     for level, name, message, hardware, values in statuses:
-        msg.status.append(DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware,
-                                           values=[KeyValue(key=k, value=v) for k, v in values]))
+        msg.status.append(
+            DiagnosticStatus(
+                level=bytes([level]),
+                name=name,
+                message=message,
+                hardware_id=hardware,
+                values=[KeyValue(key=k, value=v) for k, v in values],
+            )
+        )
     data = serialize_message(msg)
     # Against what rclpy reads back (it stores C strings: a name with a NUL ends there).
     back = deserialize_message(data, DiagnosticArray)
@@ -75,8 +85,11 @@ def test_arbitrary_bytes_are_refused_or_read_never_raised(data):
 
 def test_a_truncated_or_inflated_message_is_refused():
     msg = DiagnosticArray()
-    msg.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, name='uav1/planner_node',
-                                   values=[KeyValue(key='slot', value='7')])]
+    msg.status = [
+        DiagnosticStatus(
+            level=DiagnosticStatus.WARN, name='uav1/planner_node', values=[KeyValue(key='slot', value='7')]
+        )
+    ]
     data = serialize_message(msg)
     assert diagnostic_levels(data) == (0, 0, [('uav1/planner_node', 1)])
     for cut in range(len(data)):
@@ -105,8 +118,15 @@ def test_pose_encoder_matches_rclpy(stamp_ns, frame, x, y, z):
 
 
 @settings(max_examples=200, deadline=None)
-@given(STAMP_NS, NAME, NAME, st.tuples(FINITE, FINITE, FINITE), st.tuples(FINITE, FINITE, FINITE),
-       st.none() | st.lists(FINITE, min_size=36, max_size=36), st.none() | st.lists(FINITE, min_size=36, max_size=36))
+@given(
+    STAMP_NS,
+    NAME,
+    NAME,
+    st.tuples(FINITE, FINITE, FINITE),
+    st.tuples(FINITE, FINITE, FINITE),
+    st.none() | st.lists(FINITE, min_size=36, max_size=36),
+    st.none() | st.lists(FINITE, min_size=36, max_size=36),
+)
 def test_odometry_encoder_matches_rclpy(stamp_ns, frame, child, position, linear, pose_cov, twist_cov):
     msg = _stamped(Odometry(), stamp_ns, frame)
     msg.child_frame_id = child
@@ -145,8 +165,15 @@ def test_range_encoder_takes_values_beyond_float32_as_infinite_and_keeps_nan():
 @given(STAMP_NS, NAME, st.integers(0, 3), NAME, NAME, NAME, st.lists(st.tuples(NAME, NAME), max_size=40))
 def test_diagnostics_encoder_matches_rclpy(stamp_ns, frame_unused, level, name, message, hardware, values):
     msg = _stamped(DiagnosticArray(), stamp_ns, '')
-    msg.status = [DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware,
-                                   values=[KeyValue(key=k, value=v) for k, v in values])]
+    msg.status = [
+        DiagnosticStatus(
+            level=bytes([level]),
+            name=name,
+            message=message,
+            hardware_id=hardware,
+            values=[KeyValue(key=k, value=v) for k, v in values],
+        )
+    ]
     data = cdr.diagnostic_array_cdr(stamp_ns, level, name, message, hardware, values)
     assert _read_back(data, msg) == msg
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
@@ -159,9 +186,11 @@ def test_echo_cloud_encoder_matches_rclpy(stamp_ns, frame, echoes):
     rows = np.array(echoes, dtype=float).reshape(-1, 3)
     msg = _stamped(PointCloud2(), stamp_ns, frame)
     msg.height, msg.width = 1, len(echoes)
-    msg.fields = [PointField(name='delay', offset=0, datatype=PointField.FLOAT64, count=1),
-                  PointField(name='doppler', offset=8, datatype=PointField.FLOAT64, count=1),
-                  PointField(name='snr', offset=16, datatype=PointField.FLOAT32, count=1)]
+    msg.fields = [
+        PointField(name='delay', offset=0, datatype=PointField.FLOAT64, count=1),
+        PointField(name='doppler', offset=8, datatype=PointField.FLOAT64, count=1),
+        PointField(name='snr', offset=16, datatype=PointField.FLOAT32, count=1),
+    ]
     msg.point_step, msg.row_step, msg.is_dense = 20, 20 * len(echoes), True
     msg.data = b''.join(np.array((d, f, s), dtype=ECHO_DTYPE).tobytes() for d, f, s in echoes)
     back = _read_back(echo_cloud_cdr(rows[:, 0], rows[:, 1], rows[:, 2], stamp_ns, frame), msg)
@@ -171,8 +200,12 @@ def test_echo_cloud_encoder_matches_rclpy(stamp_ns, frame, echoes):
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.integers(0, 100_000), st.tuples(FINITE, FINITE), st.tuples(FINITE, FINITE),
-       st.lists(st.floats(-1e6, 1e6), min_size=4, max_size=4))
+@given(
+    st.integers(0, 100_000),
+    st.tuples(FINITE, FINITE),
+    st.tuples(FINITE, FINITE),
+    st.lists(st.floats(-1e6, 1e6), min_size=4, max_size=4),
+)
 def test_node_builders_round_trip_through_the_readers(slot, position, velocity, diagonal):
     """What a node publishes (x, y; an Odometry's 4x4 state covariance) is what its reader gets."""
     xy = np.array(position)
@@ -183,12 +216,14 @@ def test_node_builders_round_trip_through_the_readers(slot, position, velocity, 
     cov[v_x, v_y] = cov[v_y, v_x] = -0.5
     got_xy, got_v, got_cov = odometry_state(deserialize_message(odometry_cdr(xy, velocity, cov, slot, 0.1), Odometry))
     assert np.array_equal(got_xy, xy) and np.array_equal(got_v, velocity) and np.array_equal(got_cov, cov)
-    diag = deserialize_message(diagnostics_cdr('uav1/planner_node', slot, 0.1, {'slot': slot, 'x': 0.1}), DiagnosticArray)
+    diag = deserialize_message(
+        diagnostics_cdr('uav1/planner_node', slot, 0.1, {'slot': slot, 'x': 0.1}), DiagnosticArray
+    )
     assert [(kv.key, kv.value) for kv in diag.status[0].values] == [('slot', str(slot)), ('x', '0.1')]
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999), TEXT, st.floats(), st.floats(), st.floats())
+@given(st.integers(-(2**31), 2**31 - 1), st.integers(0, 999_999_999), TEXT, st.floats(), st.floats(), st.floats())
 def test_pose_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, nanosec, frame, x, y, z):
     msg = PoseStamped()
     msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nanosec, frame
@@ -209,10 +244,17 @@ def test_pose_reader_refuses_or_reads_arbitrary_bytes_never_raises(data):
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999), TEXT, st.integers(0, 255),
-       st.floats(width=32), st.floats(width=32))
-def test_range_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, nanosec, frame, radiation, range_m,
-                                                                           variance):
+@given(
+    st.integers(-(2**31), 2**31 - 1),
+    st.integers(0, 999_999_999),
+    TEXT,
+    st.integers(0, 255),
+    st.floats(width=32),
+    st.floats(width=32),
+)
+def test_range_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(
+    sec, nanosec, frame, radiation, range_m, variance
+):
     msg = Range()
     msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = sec, nanosec, frame
     msg.radiation_type, msg.min_range, msg.range, msg.variance = radiation, 1.5, range_m, variance
@@ -225,7 +267,7 @@ def test_range_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, 
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999))
+@given(st.integers(-(2**31), 2**31 - 1), st.integers(0, 999_999_999))
 def test_clock_reader_reads_what_rclpy_serialized_and_refuses_it_cut_short(sec, nanosec):
     msg = Clock()
     msg.clock.sec, msg.clock.nanosec = sec, nanosec

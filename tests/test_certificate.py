@@ -22,8 +22,15 @@ BOXES = 2000  # the README's setting; the most any instance here needs is about 
 
 @pytest.fixture(scope='module')
 def bound():
-    return GlobalBound(SYSTEM.altitude_m, SYSTEM.bandwidth_hz, SYSTEM.snr_ref_bob, SYSTEM.snr_ref_eve, SYSTEM.step_m,
-                       SYSTEM.area_x_m, SYSTEM.area_y_m)
+    return GlobalBound(
+        SYSTEM.altitude_m,
+        SYSTEM.bandwidth_hz,
+        SYSTEM.snr_ref_bob,
+        SYSTEM.snr_ref_eve,
+        SYSTEM.step_m,
+        SYSTEM.area_x_m,
+        SYSTEM.area_y_m,
+    )
 
 
 def instances(count, seed):
@@ -47,8 +54,13 @@ def test_the_bound_is_never_below_a_dense_grid_optimum_and_certifies_global_sca_
         got = bound.bound(start, tuple(b), tuple(w), alpha, TOLERANCE, BOXES, known=tuple(result.uav_xy))
         grid = grid_best(q, b, w, alpha)
         assert got.upper_bps >= grid - 1e-6, (q, b, w, alpha, got, grid)
-        assert got.upper_bps >= got.best_bps == pytest.approx(
-            float(weighted_objective_bps(SYSTEM, alpha, np.array(got.best_xy), b, w)), rel=1e-12, abs=1e-6)
+        assert (
+            got.upper_bps
+            >= got.best_bps
+            == pytest.approx(
+                float(weighted_objective_bps(SYSTEM, alpha, np.array(got.best_xy), b, w)), rel=1e-12, abs=1e-6
+            )
+        )
         assert np.linalg.norm(np.array(got.best_xy) - start) <= SYSTEM.step_m + 1e-9
         if result.objective_bps >= grid - 1.0:  # the SCA point is global (the grid cannot beat it)
             global_points += 1
@@ -81,6 +93,7 @@ def test_the_planner_restarts_sca_where_the_bound_finds_a_better_point():
     # One of the paper's SCA's local optima from tests/test_sca.py's instance set (an area corner,
     # Eve close, alpha < 0.3): found by searching that set, as the test there does.
     from bench.planner import hard_instances as hard
+
     paper = ScaPlanner(SYSTEM, PlannerParams())
     checked = ScaPlanner(SYSTEM, PlannerParams(certificate_max_boxes=BOXES))
     restarted = 0
@@ -93,7 +106,8 @@ def test_the_planner_restarts_sca_where_the_bound_finds_a_better_point():
         assert again.objective_trace_bps == first.objective_trace_bps  # the paper's pass, untouched
         assert again.objective_bps >= grid_best(q, b, w, alpha) - TOLERANCE
         assert again.objective_bps == pytest.approx(
-            float(weighted_objective_bps(SYSTEM, alpha, again.uav_xy, b, w)), rel=1e-12, abs=1e-6)
+            float(weighted_objective_bps(SYSTEM, alpha, again.uav_xy, b, w)), rel=1e-12, abs=1e-6
+        )
         assert 0.0 <= again.optimality_gap_bps <= 2 * TOLERANCE
         restarted += 1
     assert restarted >= 1  # the set holds at least one local optimum of the paper's SCA

@@ -24,8 +24,9 @@ pytestmark = pytest.mark.process
 def small_disk(where: pathlib.Path, size: str, read_only: bool = False):
     where.mkdir()
     options = f'size={size}' + (',ro' if read_only else '')
-    result = subprocess.run(['mount', '-t', 'tmpfs', '-o', options, 'tmpfs', str(where)], capture_output=True,
-                            text=True)
+    result = subprocess.run(
+        ['mount', '-t', 'tmpfs', '-o', options, 'tmpfs', str(where)], capture_output=True, text=True
+    )
     if result.returncode != 0:
         pytest.skip(f'cannot mount a small disk here: {result.stderr.strip()}')
     try:
@@ -50,8 +51,10 @@ def test_a_writer_on_a_full_disk_keeps_whole_chunks_and_counts_every_message_it_
         assert not (disk / 'other' / 'other_0.mcap').exists()
         reserve.unlink()
         writer.close()
-        kept = [msg.header.stamp.sec * 10 + msg.header.stamp.nanosec // 100_000_000
-                for _, _, _, msg, _ in read_messages(disk / 'bag', allow_truncated=True)]
+        kept = [
+            msg.header.stamp.sec * 10 + msg.header.stamp.nanosec // 100_000_000
+            for _, _, _, msg, _ in read_messages(disk / 'bag', allow_truncated=True)
+        ]
         [lost] = recorded_losses(disk / 'bag').values()
     assert kept == list(range(len(kept))) and len(kept) > 100  # whole and in order, up to where it stopped
     assert len(kept) + lost['messages'] == sent  # every message is in the bag or counted lost
@@ -80,14 +83,19 @@ def test_a_run_whose_disk_fills_up_flies_on_and_names_what_the_bag_lacks(tmp_pat
         assert in_bag + lost[topic]['messages'] == slots, (topic, in_bag, lost[topic])
         assert lost[topic]['slots'] == [in_bag, slots - 1], (topic, in_bag, lost[topic])
     assert 0 < bag_poses < slots
-    assert any('the recorder stopped writing it (bag_0.mcap: No space left' in p
-               for p in summary['bag_problems']['bag_0.mcap'])
+    assert any(
+        'the recorder stopped writing it (bag_0.mcap: No space left' in p for p in summary['bag_problems']['bag_0.mcap']
+    )
 
 
 def test_a_read_only_out_is_refused_in_one_line(tmp_path):
     with small_disk(tmp_path / 'disk', '1m', read_only=True) as disk:
-        result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(disk / 'runs'), '--slots', '10'],
-                                capture_output=True, text=True, timeout=120)
+        result = subprocess.run(
+            [exe('isac_bringup', 'run'), '--out', str(disk / 'runs'), '--slots', '10'],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
     assert result.returncode == 2, result.stderr
     [line] = result.stderr.strip().splitlines()
-    assert line.startswith(f"error: cannot write the run folder {disk / 'runs'}/") and 'Read-only' in line, line
+    assert line.startswith(f'error: cannot write the run folder {disk / "runs"}/') and 'Read-only' in line, line

@@ -14,8 +14,16 @@ from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import World, load_scenario
-from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, PoseVelocity, Predictor, RangeDopplerUpdater,
-                              is_positive_definite, range_rate_variance_m2ps2)
+from isac_tracker.ekf import (
+    Belief,
+    BobTracker,
+    FeedbackReport,
+    PoseVelocity,
+    Predictor,
+    RangeDopplerUpdater,
+    is_positive_definite,
+    range_rate_variance_m2ps2,
+)
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
 pytestmark = pytest.mark.unit
@@ -35,9 +43,16 @@ def test_range_rate_jacobian_matches_central_differences(state, uav_xy, uav_velo
     x = np.array(state)
     jac = model.range_rate_jacobian(x, uav_xy, uav_velocity, H)
     step = 1e-5
-    numeric = np.array([(model.measurement_range_rate_mps(x + step * e, uav_xy, uav_velocity, H)
-                         - model.measurement_range_rate_mps(x - step * e, uav_xy, uav_velocity, H)) / (2 * step)
-                        for e in np.eye(4)])
+    numeric = np.array(
+        [
+            (
+                model.measurement_range_rate_mps(x + step * e, uav_xy, uav_velocity, H)
+                - model.measurement_range_rate_mps(x - step * e, uav_xy, uav_velocity, H)
+            )
+            / (2 * step)
+            for e in np.eye(4)
+        ]
+    )
     np.testing.assert_allclose(jac, numeric, rtol=1e-6, atol=1e-8)
 
 
@@ -60,12 +75,15 @@ def test_the_worlds_doppler_is_the_range_rate_from_the_last_slots_flight_exact_a
     obs = world.observe()
     uav_velocity = (obs.uav_xy - before) / SYSTEM.slot_s
     rate = model.measurement_range_rate_mps(obs.bob_state, obs.uav_xy, uav_velocity, H)
-    assert model.range_rate_from_doppler_mps(obs.echo_doppler_hz[0], SYSTEM.carrier_hz) == pytest.approx(rate, abs=1e-12)
+    assert model.range_rate_from_doppler_mps(obs.echo_doppler_hz[0], SYSTEM.carrier_hz) == pytest.approx(
+        rate, abs=1e-12
+    )
 
 
 def test_doppler_noise_has_its_std_and_shifts_no_other_draw():
-    noisy, exact = (World(load_scenario(None, {'run.echo_doppler_std_hz': std, 'run.clutter_echoes': 2}))
-                    for std in (3.0, 0.0))
+    noisy, exact = (
+        World(load_scenario(None, {'run.echo_doppler_std_hz': std, 'run.clutter_echoes': 2})) for std in (3.0, 0.0)
+    )
     errors = []
     for _ in range(2000):
         a, b = noisy.observe(), exact.observe()
@@ -87,8 +105,9 @@ def kalman_reference(prior, jac, residual, noise_cov):
 
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(states, planar, velocities, st.floats(0.1, 100.0), st.floats(1e-4, 10.0))
-def test_joint_update_is_the_kalman_update_and_keeps_the_covariance_positive_definite(state, uav_xy, uav_velocity,
-                                                                                   range_var, rate_var):
+def test_joint_update_is_the_kalman_update_and_keeps_the_covariance_positive_definite(
+    state, uav_xy, uav_velocity, range_var, rate_var
+):
     prior = Belief(np.array(state), np.diag([4.0, 0.5, 9.0, 0.3]) + 0.1)
     updater = RangeDopplerUpdater(H)
     noise = np.diag([range_var, rate_var])
@@ -108,7 +127,9 @@ def test_joint_update_is_the_kalman_update_and_keeps_the_covariance_positive_def
 
 
 def feedback_for(state):
-    return FeedbackReport(model.state_position_xy(state), model.state_velocity_xy(state), np.diag([1.0, 0.25, 1.0, 0.25]))
+    return FeedbackReport(
+        model.state_position_xy(state), model.state_velocity_xy(state), np.diag([1.0, 0.25, 1.0, 0.25])
+    )
 
 
 def test_the_uavs_velocity_comes_from_the_poses_of_consecutive_slots_only():
@@ -150,8 +171,17 @@ def test_the_bound_is_the_covariance_of_the_filter_linearised_at_the_truth():
     q = np.diag([1.0, 0.25, 1.0, 0.25])
     feedback = np.diag([1.0, 0.25, 1.0, 0.25])
     rate_var = range_rate_variance_m2ps2(2.0, SYSTEM.carrier_hz)
-    bounds = posterior_crb(record.uav_xy, truth, slot_s=0.1, altitude_m=H, process_noise=q, feedback_cov=feedback,
-                           tracking_period_slots=10, range_variance_m2=4.0, range_rate_variance_m2ps2=rate_var)
+    bounds = posterior_crb(
+        record.uav_xy,
+        truth,
+        slot_s=0.1,
+        altitude_m=H,
+        process_noise=q,
+        feedback_cov=feedback,
+        tracking_period_slots=10,
+        range_variance_m2=4.0,
+        range_rate_variance_m2ps2=rate_var,
+    )
     predictor, updater = Predictor(0.1, TrackerParams()), RangeDopplerUpdater(H)
     cov = None
     for n in range(60):
@@ -171,8 +201,14 @@ def test_doppler_adds_information_slot_by_slot():
     scenario = load_scenario(None, {'run.slots': 100})
     record = run_closed_loop(scenario)
     truth = record.bob_state
-    common = dict(slot_s=0.1, altitude_m=H, process_noise=np.diag([1.0, 0.25, 1.0, 0.25]),
-                  feedback_cov=np.diag([1.0, 0.25, 1.0, 0.25]), tracking_period_slots=10, range_variance_m2=4.0)
+    common = dict(
+        slot_s=0.1,
+        altitude_m=H,
+        process_noise=np.diag([1.0, 0.25, 1.0, 0.25]),
+        feedback_cov=np.diag([1.0, 0.25, 1.0, 0.25]),
+        tracking_period_slots=10,
+        range_variance_m2=4.0,
+    )
     ranges_only = position_mse_bound_m2(posterior_crb(record.uav_xy, truth, **common))
     with_doppler = position_mse_bound_m2(posterior_crb(record.uav_xy, truth, range_rate_variance_m2ps2=0.02, **common))
     assert np.all(with_doppler <= ranges_only * (1 + 1e-12))
@@ -184,9 +220,20 @@ def test_the_doppler_aided_closed_loop_tracks_closer_than_ranges_alone():
     (isac-reproduce --doppler-study) measures it over 20."""
     mse = {}
     for mode in ('range', 'range_doppler'):
-        errors = [run_closed_loop(load_scenario(None, {'tracker.measurement': mode, 'run.echo_doppler_std_hz': 2.0,
-                                                       'tracker.sigma_doppler_hz': 2.0, 'run.seed': seed,
-                                                       'run.slots': 150})).tracking_error_m
-                  for seed in (1, 2, 3)]
+        errors = [
+            run_closed_loop(
+                load_scenario(
+                    None,
+                    {
+                        'tracker.measurement': mode,
+                        'run.echo_doppler_std_hz': 2.0,
+                        'tracker.sigma_doppler_hz': 2.0,
+                        'run.seed': seed,
+                        'run.slots': 150,
+                    },
+                )
+            ).tracking_error_m
+            for seed in (1, 2, 3)
+        ]
         mse[mode] = np.mean(np.square(errors))
     assert math.sqrt(mse['range_doppler'] / mse['range']) < 0.85

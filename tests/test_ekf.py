@@ -12,9 +12,19 @@ from scipy.stats import chi2
 
 from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
-from isac_tracker.ekf import (Belief, BobTracker, FeedbackReport, InnovationGate, MatrixFormTracker, Predictor,
-                              RangeUpdater,
-                              check_feedback, is_positive_definite, process_noise, transition_matrix)
+from isac_tracker.ekf import (
+    Belief,
+    BobTracker,
+    FeedbackReport,
+    InnovationGate,
+    MatrixFormTracker,
+    Predictor,
+    RangeUpdater,
+    check_feedback,
+    is_positive_definite,
+    process_noise,
+    transition_matrix,
+)
 
 pytestmark = pytest.mark.unit
 
@@ -48,7 +58,10 @@ def run_filter(truth, rng, uav_xy_of, tracker=None, feedback_cov=P0):
             noisy = x + chol @ rng.standard_normal(4)
             report = FeedbackReport(model.state_position_xy(noisy), model.state_velocity_xy(noisy), feedback_cov)
         uav_xy = uav_xy_of(n)
-        rng_m = float(model.measurement_range_m(x, uav_xy, SYSTEM.altitude_m)) + PARAMS.sigma_range_m * rng.standard_normal()
+        rng_m = (
+            float(model.measurement_range_m(x, uav_xy, SYSTEM.altitude_m))
+            + PARAMS.sigma_range_m * rng.standard_normal()
+        )
         outcomes.append(tracker.step(n, uav_xy, rng_m, None, report))
     return outcomes
 
@@ -63,16 +76,20 @@ def test_transition_and_noise_matrices_are_the_papers():
     np.testing.assert_array_equal(process_noise(PARAMS), np.diag([1.0, 0.25, 1.0, 0.25]))
 
 
-def test_ekf_agrees_with_linear_kalman_filter_when_measurement_is_near_linear():
-    # A UAV 1e9 m away along +x sees d = sqrt(H^2 + (qx - x)^2 + (qy - y)^2) ~= qx - x: a linear
-    # measurement with H = [-1, 0, 0, 0]. The textbook KF below must then agree with the EKF.
+@pytest.mark.parametrize('direction', [(1.0, 0.0), (0.0, 1.0), (0.6, 0.8)], ids=['along x', 'along y', 'diagonal'])
+def test_ekf_agrees_with_linear_kalman_filter_when_measurement_is_near_linear(direction):
+    # A UAV 1e9 m away along the unit vector u sees d = |q - b| ~= u.q - u.b: a linear measurement
+    # with H = [-u_x, 0, -u_y, 0]. The textbook KF below must then agree with the EKF. Along x
+    # alone the y half of the Jacobian would go untested: each direction holds one half, the
+    # diagonal both at once.
     rng = np.random.default_rng(3)
-    far = np.array([1e9, 470.0])
+    u = np.array(direction)
+    far = np.array([350.0, 470.0]) + 1e9 * u
     predictor, updater = Predictor(SYSTEM.slot_s, PARAMS), RangeUpdater(SYSTEM.altitude_m)
     ekf = Belief(np.array([350.0, 10.0, 470.0, 10.0]), P0.copy())
     x_kf, p_kf = ekf.mean.copy(), ekf.cov.copy()
     phi, q = transition_matrix(SYSTEM.slot_s), process_noise(PARAMS)
-    h_lin = np.array([-1.0, 0.0, 0.0, 0.0])
+    h_lin = np.array([-u[0], 0.0, -u[1], 0.0])
     r = 4.0
     truth = simulate_truth(rng, 40)
     for n, x in enumerate(truth):
@@ -81,7 +98,7 @@ def test_ekf_agrees_with_linear_kalman_filter_when_measurement_is_near_linear():
             ekf = predictor.predict(ekf)
             x_kf, p_kf = phi @ x_kf, phi @ p_kf @ phi.T + q
         ekf = updater.update(ekf, d, far, r)
-        z = d - far[0]  # z = -x + noise
+        z = d - u @ far  # z = -u.b + noise
         s = h_lin @ p_kf @ h_lin + r
         k = p_kf @ h_lin / s
         x_kf = x_kf + k * (z - h_lin @ x_kf)
@@ -139,8 +156,7 @@ def test_float_path_matches_the_matrix_form_within_1e_12_over_thousands_of_slots
     # BobTracker and through the numpy matrix products it replaced: every filtered and predicted
     # mean and covariance agrees to 1e-12 relative to its scale, and every gate decision is the same.
     rng = np.random.default_rng(12)
-    truth = simulate_truth(rng, 3000, start=(300.0, 1.0, 400.0, 1.0), turns={1500: (-1.5, 1.0)},
-                           process_noise_on=False)
+    truth = simulate_truth(rng, 3000, start=(300.0, 1.0, 400.0, 1.0), turns={1500: (-1.5, 1.0)}, process_noise_on=False)
     gated = TrackerParams(gate_probability=0.9999)
     fast, reference = BobTracker(SYSTEM, gated), MatrixFormTracker(SYSTEM, gated)
     worst = 0.0
@@ -156,8 +172,11 @@ def test_float_path_matches_the_matrix_form_within_1e_12_over_thousands_of_slots
         b = reference.step(n, uav, rng_m, 4.0, report)
         assert a.range_used == b.range_used and a.rejected_reason == b.rejected_reason
         for got, want in ((a.filtered, b.filtered), (a.predicted, b.predicted)):
-            worst = max(worst, float(np.max(np.abs(got.mean - want.mean))) / (1.0 + float(np.max(np.abs(want.mean)))),
-                        float(np.max(np.abs(got.cov - want.cov))) / float(np.max(np.abs(want.cov))))
+            worst = max(
+                worst,
+                float(np.max(np.abs(got.mean - want.mean))) / (1.0 + float(np.max(np.abs(want.mean)))),
+                float(np.max(np.abs(got.cov - want.cov))) / float(np.max(np.abs(want.cov))),
+            )
             assert np.array_equal(got.cov, got.cov.T)
     assert fast.counters.gated > 0 and fast.counters.as_dict() == reference.counters.as_dict()
     assert worst <= 1e-12, worst
@@ -173,8 +192,10 @@ def test_covariance_stays_symmetric_positive_definite_over_thousands_of_slots():
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.floats(0, 1000), st.floats(0, 1000), st.floats(-30, 30)), min_size=1, max_size=30),
-       st.floats(0.01, 100.0))
+@given(
+    st.lists(st.tuples(st.floats(0, 1000), st.floats(0, 1000), st.floats(-30, 30)), min_size=1, max_size=30),
+    st.floats(0.01, 100.0),
+)
 def test_update_keeps_covariance_positive_definite_for_any_geometry(steps, variance):
     predictor, updater = Predictor(SYSTEM.slot_s, PARAMS), RangeUpdater(SYSTEM.altitude_m)
     belief = Belief(np.array([500.0, 1.0, 500.0, -1.0]), P0.copy())
@@ -239,10 +260,16 @@ def test_gate_off_by_default_accepts_everything():
     assert InnovationGate(0.0).threshold == math.inf
 
 
-@pytest.mark.parametrize('bad_range, counter_reason', [
-    (math.nan, 'not finite'), (-math.inf, 'not finite'), (-5.0, 'negative'), (10.0, 'below the altitude'),
-    (5000.0, 'beyond the largest range'),
-])
+@pytest.mark.parametrize(
+    'bad_range, counter_reason',
+    [
+        (math.nan, 'not finite'),
+        (-math.inf, 'not finite'),
+        (-5.0, 'negative'),
+        (10.0, 'below the altitude'),
+        (5000.0, 'beyond the largest range'),
+    ],
+)
 def test_bad_range_is_refused_and_filter_carries_on(bad_range, counter_reason):
     tracker = BobTracker(SYSTEM, PARAMS)
     tracker.step(0, None, None, None, FeedbackReport(np.array([300.0, 300.0]), np.array([1.0, 1.0]), P0))

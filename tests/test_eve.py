@@ -24,8 +24,10 @@ PRIOR = {'eve.prior_x_m': 650.0, 'eve.prior_y_m': 300.0, 'eve.prior_std_m': 30.0
 
 
 def test_the_world_gives_eve_an_echo_when_she_is_tracked_and_shifts_no_other_draw():
-    plain, tracked = World(load_scenario(None, {'run.clutter_echoes': 2})), \
-        World(load_scenario(None, {'run.clutter_echoes': 2, **TRACKED}))
+    plain, tracked = (
+        World(load_scenario(None, {'run.clutter_echoes': 2})),
+        World(load_scenario(None, {'run.clutter_echoes': 2, **TRACKED})),
+    )
     for _ in range(50):
         a, b = plain.observe(), tracked.observe()
         assert len(b.echo_delay_s) == len(a.echo_delay_s) + 1
@@ -55,7 +57,7 @@ def test_one_range_leaves_her_on_its_ring_and_unusable():
     # Most of the weight on the ring (within 3 sigma of the range): with P_D = 0.9 the echo may be
     # clutter, so the rest of the area keeps some. The ring is under 2 % of the area.
     on_ring = np.abs(ranges - measured) < 3 * 2.0
-    ring_share = 2 * math.pi * math.sqrt(measured ** 2 - SYSTEM.altitude_m ** 2) * 12.0 / 1e6
+    ring_share = 2 * math.pi * math.sqrt(measured**2 - SYSTEM.altitude_m**2) * 12.0 / 1e6
     assert ring_share < 0.02 and weights[on_ring].sum() > 0.6
     # Spread all round the ring, not collapsed to a side of it.
     bearings = np.arctan2(*(eve.particles[on_ring][:, [2, 0]] - uav).T)
@@ -70,8 +72,9 @@ def slots_to_10m(record):
 
 
 def test_with_doppler_and_a_prior_region_the_track_converges_and_the_planner_uses_it():
-    record = run_closed_loop(load_scenario(None, {**TRACKED, **PRIOR, 'tracker.measurement': 'range_doppler',
-                                                  'run.slots': 150}))
+    record = run_closed_loop(
+        load_scenario(None, {**TRACKED, **PRIOR, 'tracker.measurement': 'range_doppler', 'run.slots': 150})
+    )
     first, error = slots_to_10m(record)
     assert first is not None and first < 60
     assert np.median(error[100:]) < 5.0
@@ -82,8 +85,11 @@ def test_with_doppler_and_a_prior_region_the_track_converges_and_the_planner_use
 
 
 def test_a_track_that_grows_past_its_bound_is_dropped_and_started_again():
-    eve = EveTracker(SYSTEM, TrackerParams(measurement='range_doppler'),
-                     EveParams(source='tracked', prior_x_m=650.0, prior_y_m=300.0, prior_std_m=3.0, particles=500))
+    eve = EveTracker(
+        SYSTEM,
+        TrackerParams(measurement='range_doppler'),
+        EveParams(source='tracked', prior_x_m=650.0, prior_y_m=300.0, prior_std_m=3.0, particles=500),
+    )
     uav = np.array([500.0, 500.0])
     truth = np.array([650.0, 300.0])
     for n in range(5):
@@ -98,7 +104,7 @@ def test_a_track_that_grows_past_its_bound_is_dropped_and_started_again():
 
 
 def predicted(xy, std):
-    cov = np.diag([std ** 2, 0.01, std ** 2, 0.01])
+    cov = np.diag([std**2, 0.01, std**2, 0.01])
     return np.array(xy, dtype=float), np.array([1.0, 0.0]), cov
 
 
@@ -116,7 +122,12 @@ def test_the_planner_takes_the_track_while_usable_then_the_path_or_the_last_good
     assert source == 'path: track not usable' and at(11).tolist() == [100.0, 111.0]
     no_path = PlannerEve(SYSTEM, EveParams(source='tracked', max_position_std_m=10.0, path_fallback=0))
     no_path.choose(10, predicted([600.0, 300.0], 2.0), path_at)
-    for bad in (predicted([np.nan, 300.0], 2.0), predicted([5000.0, 300.0], 2.0), predicted([600.0, 300.0], 50.0), None):
+    for bad in (
+        predicted([np.nan, 300.0], 2.0),
+        predicted([5000.0, 300.0], 2.0),
+        predicted([600.0, 300.0], 50.0),
+        None,
+    ):
         at, source = no_path.choose(11, bad, path_at)
         assert source == 'last usable estimate' and at(11).tolist() == [600.0, 300.0]
     fresh = PlannerEve(SYSTEM, EveParams(source='tracked', path_fallback=0))

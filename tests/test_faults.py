@@ -88,7 +88,7 @@ def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim
     summary = check_flight(run.run_dir, SLOTS, by_slot)
     [restart] = summary['restarts']
     assert restart['node'] == victim and restart['exit_code'] == -signal.SIGKILL
-    assert KILL_AT <= restart["slot"] < KILL_AT + 50 and restart['back_at_slot'] is not None
+    assert KILL_AT <= restart['slot'] < KILL_AT + 50 and restart['back_at_slot'] is not None
     counters = summary['late_or_dropped']
     if mode == 'lockstep':
         assert counters['sim_node.degraded_slots'] > 0 and counters['sim_node.lockstep_timeouts'] == 1
@@ -104,8 +104,9 @@ STALL_S = 3.0  # 30 slots of real time: three times the inbox's window
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('mode, victim, starved', [('lockstep', 'tracker_node', False),
-                                                   ('realtime', 'planner_node', True)])
+@pytest.mark.parametrize(
+    'mode, victim, starved', [('lockstep', 'tracker_node', False), ('realtime', 'planner_node', True)]
+)
 def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, reference, mode, victim, starved):
     """SIGSTOP for 3 s, then SIGCONT: the node hears a clock 30 or more slots past its own and its
     inputs' history. It must take the new clock, catch up and act again; nobody restarts it. In
@@ -152,8 +153,9 @@ def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, refer
 def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference_by_slot):
     """The simulator waits (long lockstep timeout): the new tracker re-runs its inputs' history
     from a feedback slot and reaches the very state it had, so the flight equals the fault-free one."""
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '120', '--no-graph-check',
-                     '--respawn-delay-s', '0.5')
+    run = RunProcess(
+        tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '120', '--no-graph-check', '--respawn-delay-s', '0.5'
+    )
     run.wait_for(f'sim: slot {KILL_AT}/')
     run.kill_child('tracker_node')
     assert run.finish() == 0, run.output
@@ -197,7 +199,9 @@ def test_a_killed_recorder_continues_the_bag_in_a_second_file(tmp_path):
     assert [f['path'] for f in meta['files']] == ['bag_0.mcap', 'bag_1.mcap']
     poses = bag_by_slot(bag)['/isac/uav/pose']
     # What the restarted recorder said, for a failure to show: it matched, and how much it wrote.
-    said = run.output + ''.join(p.read_text(errors='replace') for p in sorted((run.run_dir / 'logs').glob('record*.log')))
+    said = run.output + ''.join(
+        p.read_text(errors='replace') for p in sorted((run.run_dir / 'logs').glob('record*.log'))
+    )
     assert all(len(v) == 1 for v in poses.values()), said  # the second file does not repeat the first
     assert min(poses) == 0 and max(poses) == SLOTS - 1, said  # a gap, not an end
     assert meta['message_count'] == sum(1 for _ in read_messages(bag))
@@ -209,8 +213,18 @@ def test_a_killed_recorder_continues_the_bag_in_a_second_file(tmp_path):
 
 @pytest.mark.slow
 def test_a_node_past_its_restarts_stops_the_run_naming_it(tmp_path):
-    run = RunProcess(tmp_path, '--slots', '3000', '--max-restarts', '1', '--respawn-delay-s', '0.2',
-                     '--lockstep-timeout-s', '1', timeout_s=120.0)
+    run = RunProcess(
+        tmp_path,
+        '--slots',
+        '3000',
+        '--max-restarts',
+        '1',
+        '--respawn-delay-s',
+        '0.2',
+        '--lockstep-timeout-s',
+        '1',
+        timeout_s=120.0,
+    )
     run.wait_for('sim: slot 50/')
     first = run.kill_child('planner_node')
     run.wait_for('lockstep again')  # the restarted planner is back in the loop
@@ -248,8 +262,15 @@ def stop_with(cmd: list[str], signum: int) -> tuple[int, str]:
     return proc.returncode, out
 
 
-@pytest.mark.parametrize('package, name', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
-                                           ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node')])
+@pytest.mark.parametrize(
+    'package, name',
+    [
+        ('isac_sensing', 'sensing_node'),
+        ('isac_tracker', 'tracker_node'),
+        ('isac_planner', 'planner_node'),
+        ('isac_sim', 'sim_node'),
+    ],
+)
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
     status, out = stop_with([exe(package, name), '--ros-args', '-p', 'autostart:=1'], signum)  # an active node
@@ -267,17 +288,23 @@ def _catches(pid: int, signum: int) -> bool:
     return bool(mask >> (signum - 1) & 1)
 
 
-@pytest.mark.parametrize('package, name, signum', [('isac_tracker', 'tracker_node', signal.SIGTERM),
-                                                   ('isac_sim', 'sim_node', signal.SIGHUP),
-                                                   ('isac_bringup', 'record', signal.SIGINT),
-                                                   ('isac_planner', 'planner_node', signal.SIGINT)])
+@pytest.mark.parametrize(
+    'package, name, signum',
+    [
+        ('isac_tracker', 'tracker_node', signal.SIGTERM),
+        ('isac_sim', 'sim_node', signal.SIGHUP),
+        ('isac_bringup', 'record', signal.SIGINT),
+        ('isac_planner', 'planner_node', signal.SIGINT),
+    ],
+)
 def test_an_entry_point_signalled_while_it_starts_exits_cleanly(tmp_path, package, name, signum):
     """The signal comes the moment the process takes it, while it is still importing numpy, scipy
     and rclpy (seconds on a loaded machine): it must exit with status 0 and no traceback, not by
     the signal's default action."""
     args = ['--out', str(tmp_path / 'bag')] if name == 'record' else ['--ros-args', '-p', 'autostart:=1']
-    proc = subprocess.Popen([exe(package, name), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [exe(package, name), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
     try:
         deadline = time.monotonic() + 30.0
         # SIGTERM: Python itself takes SIGINT from its first moment (KeyboardInterrupt); the entry

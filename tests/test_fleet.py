@@ -23,9 +23,14 @@ pytestmark = pytest.mark.unit
 def test_every_node_endpoint_comes_from_the_contract():
     published, subscribed = topics.endpoints(topics.PLANNER)
     assert {t.name for t in published} == {'isac/uav/waypoint', '/diagnostics'}
-    assert {t.name for t in subscribed} == {'/clock', 'isac/bob/predicted', 'isac/bob/predicted_state', 'isac/uav/pose',
-                                              'isac/eve/predicted',
-                                              'isac/eve/path'}
+    assert {t.name for t in subscribed} == {
+        '/clock',
+        'isac/bob/predicted',
+        'isac/bob/predicted_state',
+        'isac/uav/pose',
+        'isac/eve/predicted',
+        'isac/eve/path',
+    }
     # Every topic but the truth and the state (for the recorder and viewers) links two nodes.
     for t in topics.CONTRACT:
         assert t.publishers, t.name
@@ -34,8 +39,10 @@ def test_every_node_endpoint_comes_from_the_contract():
         assert t.message_class().__name__ == t.type_name.split('/')[-1]
 
 
-@pytest.mark.parametrize('namespace, resolved', [('/', '/isac/uav/pose'), ('uav1', '/uav1/isac/uav/pose'),
-                                                 ('/fleet/uav2/', '/fleet/uav2/isac/uav/pose')])
+@pytest.mark.parametrize(
+    'namespace, resolved',
+    [('/', '/isac/uav/pose'), ('uav1', '/uav1/isac/uav/pose'), ('/fleet/uav2/', '/fleet/uav2/isac/uav/pose')],
+)
 def test_names_resolve_in_a_namespace_and_split_back(namespace, resolved):
     assert topics.UAV_POSE.resolved(namespace) == resolved
     assert topics.split(resolved) == (topics.normalise_namespace(namespace), topics.UAV_POSE)
@@ -58,10 +65,21 @@ def test_an_invalid_namespace_is_refused_by_name(bad):
 
 @pytest.mark.process
 def test_run_refuses_an_invalid_namespace_before_starting_anything(tmp_path):
-    result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'run'), '--out', str(tmp_path),
-                             '--namespace', 'uav-1'], capture_output=True, text=True, timeout=60, env=os.environ)
+    result = subprocess.run(
+        [
+            str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'run'),
+            '--out',
+            str(tmp_path),
+            '--namespace',
+            'uav-1',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=os.environ,
+    )
     assert result.returncode == 2
-    assert "--namespace" in result.stderr and "'uav-1'" in result.stderr
+    assert '--namespace' in result.stderr and "'uav-1'" in result.stderr
     assert not any(tmp_path.iterdir())
 
 
@@ -76,6 +94,7 @@ def _bag(folder, names):
 
 def pose_msg_cdr():
     from rclpy.serialization import serialize_message
+
     return serialize_message(pose_msg((1.0, 2.0), 50.0, 0, 0.1))
 
 
@@ -87,14 +106,21 @@ def test_metadata_is_version_9_as_jazzy_writes_it(tmp_path):
     pose = by_name['/uav1/isac/uav/pose']
     # The hash rosidl generated for the type (share/geometry_msgs/msg/PoseStamped.json).
     from ament_index_python.packages import get_package_share_directory
-    generated = json.loads(open(os.path.join(get_package_share_directory('geometry_msgs'), 'msg',
-                                             'PoseStamped.json')).read())['type_hashes'][0]['hash_string']
+
+    generated = json.loads(
+        open(os.path.join(get_package_share_directory('geometry_msgs'), 'msg', 'PoseStamped.json')).read()
+    )['type_hashes'][0]['hash_string']
     assert pose['type_description_hash'] == generated and generated.startswith('RIHS01_')
     [offered] = pose['offered_qos_profiles']
     assert offered['history'] == 'keep_last' and offered['depth'] == topics.QOS_POLICIES['slot']['depth']
     assert offered['reliability'] == 'reliable' and offered['durability'] == 'transient_local'
-    assert set(offered) >= {'deadline', 'lifespan', 'liveliness', 'liveliness_lease_duration',
-                            'avoid_ros_namespace_conventions'}
+    assert set(offered) >= {
+        'deadline',
+        'lifespan',
+        'liveliness',
+        'liveliness_lease_duration',
+        'avoid_ros_namespace_conventions',
+    }
     assert by_name['/not/in/contract']['offered_qos_profiles'] == []
 
 
@@ -105,10 +131,16 @@ def test_bags_with_older_metadata_versions_are_still_read(tmp_path):
     old = {k: v for k, v in info.items() if k not in ('ros_distro', 'custom_data')}
     old['version'] = 5
     old['topics_with_message_count'] = [
-        {'topic_metadata': {'name': '/isac/uav/pose', 'type': 'geometry_msgs/msg/PoseStamped',
-                            'serialization_format': 'cdr',
-                            'offered_qos_profiles': '- history: 3\n  depth: 0\n  reliability: 1\n  durability: 1\n'},
-         'message_count': 1}]
+        {
+            'topic_metadata': {
+                'name': '/isac/uav/pose',
+                'type': 'geometry_msgs/msg/PoseStamped',
+                'serialization_format': 'cdr',
+                'offered_qos_profiles': '- history: 3\n  depth: 0\n  reliability: 1\n  durability: 1\n',
+            },
+            'message_count': 1,
+        }
+    ]
     (bag / 'metadata.yaml').write_text(yaml.safe_dump({'rosbag2_bagfile_information': old}))
     assert read_metadata(bag)['version'] == 5
     assert [m[0] for m in read_messages(bag)] == ['/isac/uav/pose']
@@ -147,7 +179,7 @@ def fleet(tmp_path_factory):
     base = tmp_path_factory.mktemp('fleet')
     runs = {ns: _run(base / ns, seed, ns) for ns, seed in SEEDS.items()}  # both at once
     try:
-        for ns, run in runs.items():
+        for run in runs.values():
             assert run.finish() == 0, run.output
         for ns, seed in SEEDS.items():
             runs[f'solo-{ns}'] = run = _run(base / f'solo-{ns}', seed)
@@ -181,8 +213,11 @@ def test_no_message_crosses_between_the_two_graphs(fleet):
         assert not any(name.startswith(f'/{other}/') for name in names), names
         assert f'/{ns}/clock' in names and f'/{ns}/isac/uav/waypoint' in names
         # A message of the other graph would have been refused as a conflicting or stale repeat.
-        refused = {k: v for k, v in summary['late_or_dropped'].items()
-                   if k.endswith(('conflicting_input', 'stale_input', 'future_input')) and v}
+        refused = {
+            k: v
+            for k, v in summary['late_or_dropped'].items()
+            if k.endswith(('conflicting_input', 'stale_input', 'future_input')) and v
+        }
         assert refused == {}, refused
         assert summary['late_or_dropped']['sim_node.degraded_slots'] == 0
         # Its own four nodes reported every slot on the shared /diagnostics.

@@ -16,8 +16,16 @@ import pytest
 from conftest import INSTALL, TOP
 from procutil import RunProcess
 from isac_bringup.bag import read_messages
-from isac_bringup.view import (HOLD_S, METRICS_TOPIC, PENDING_SLOTS, SCENE_TOPIC, TRAIL_SLOTS, FlightView, ellipse,
-                               layout_json)
+from isac_bringup.view import (
+    HOLD_S,
+    METRICS_TOPIC,
+    PENDING_SLOTS,
+    SCENE_TOPIC,
+    TRAIL_SLOTS,
+    FlightView,
+    ellipse,
+    layout_json,
+)
 from isac_common import topics
 from isac_common.model import POSITION_INDICES, link_rates_bps
 from isac_common.params import SystemParams
@@ -104,7 +112,9 @@ def test_trails_stay_bounded():
 def test_the_covariance_ellipse_has_two_sigma_radii_along_its_axes():
     pts = ellipse([10.0, 20.0], np.array([[9.0, 0.0], [0.0, 4.0]]))
     offsets = pts - [10.0, 20.0]
-    assert np.max(np.abs(offsets[:, 0])) == pytest.approx(6.0) and np.max(np.abs(offsets[:, 1])) == pytest.approx(4.0, rel=1e-2)
+    assert np.max(np.abs(offsets[:, 0])) == pytest.approx(6.0) and np.max(np.abs(offsets[:, 1])) == pytest.approx(
+        4.0, rel=1e-2
+    )
     # every point lies on the ellipse (x/6)^2 + (y/4)^2 = 1
     assert np.allclose((offsets[:, 0] / 6.0) ** 2 + (offsets[:, 1] / 4.0) ** 2, 1.0)
 
@@ -119,6 +129,7 @@ def test_the_shipped_layout_is_the_one_the_code_makes():
 
 # -- live: a client as the Foxglove app connects ------------------------------------------------
 
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))
@@ -129,6 +140,7 @@ def _decoder(schema_name: str, encoding: str, schema: bytes):
     """A decoder of one channel's payloads from its advertised schema."""
     if encoding == 'protobuf':
         from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
         pool = descriptor_pool.DescriptorPool()
         for file in descriptor_pb2.FileDescriptorSet.FromString(schema).file:
             pool.Add(file)
@@ -140,8 +152,12 @@ def _decoder(schema_name: str, encoding: str, schema: bytes):
 def _flight(bag):
     """Per slot: the UAV pose, Bob's truth, Eve's truth and the tracker's state, from the bag."""
     got = {k: {} for k in ('pose', 'bob', 'eve', 'state', 'state_cov')}
-    names = {topics.UAV_POSE.resolved(): 'pose', topics.TRUTH_BOB.resolved(): 'bob',
-             topics.TRUTH_EVE.resolved(): 'eve', topics.BOB_STATE.resolved(): 'state'}
+    names = {
+        topics.UAV_POSE.resolved(): 'pose',
+        topics.TRUTH_BOB.resolved(): 'bob',
+        topics.TRUTH_EVE.resolved(): 'eve',
+        topics.BOB_STATE.resolved(): 'state',
+    }
     for topic, _, _, msg, _ in read_messages(bag, list(names)):
         slot = round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / SYSTEM.slot_s)
         pose = msg.pose if hasattr(msg.pose, 'position') else msg.pose.pose
@@ -177,6 +193,7 @@ def _check_against_the_flight(scenes, metrics, flight):
 def live(tmp_path_factory):
     from websockets.exceptions import ConnectionClosed, InvalidStatus
     from websockets.sync.client import connect
+
     out = tmp_path_factory.mktemp('live')
     port = _free_port()
     run = RunProcess(out, '--slots', '80', '--foxglove', '--foxglove-port', str(port), timeout_s=300.0)
@@ -192,7 +209,7 @@ def live(tmp_path_factory):
                 break
             except (OSError, TimeoutError):
                 if time.monotonic() > deadline or proc.poll() is not None:
-                    raise AssertionError('the view never served: ' + run.output)
+                    raise AssertionError('the view never served: ' + run.output) from None
                 time.sleep(0.2)
         try:  # the SDK answers the legacy subprotocol with HTTP 400, as the app expects
             connect(uri, subprotocols=['foxglove.websocket.v1'], open_timeout=2.0).close()
@@ -213,13 +230,22 @@ def live(tmp_path_factory):
                     if msg.get('op') == 'advertise':
                         for ch in msg['channels']:
                             schema = ch['schema']
-                            raw = base64.b64decode(schema) if ch.get('schemaEncoding') in ('protobuf', 'ros2msg') \
+                            raw = (
+                                base64.b64decode(schema)
+                                if ch.get('schemaEncoding') in ('protobuf', 'ros2msg')
                                 else schema.encode()
+                            )
                             channels[ch['topic']] = ch
                             sub_id = len(subscribed) + 1
-                            subscribed[sub_id] = (ch['topic'], _decoder(ch['schemaName'], ch.get('schemaEncoding'), raw))
-                            ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [{'id': sub_id,
-                                                                                      'channelId': ch['id']}]}))
+                            subscribed[sub_id] = (
+                                ch['topic'],
+                                _decoder(ch['schemaName'], ch.get('schemaEncoding'), raw),
+                            )
+                            ws.send(
+                                json.dumps(
+                                    {'op': 'subscribe', 'subscriptions': [{'id': sub_id, 'channelId': ch['id']}]}
+                                )
+                            )
                     continue
                 opcode, sub_id, log_ns = struct.unpack_from('<BIQ', frame)
                 assert opcode == 1
@@ -236,8 +262,14 @@ def live(tmp_path_factory):
     finally:
         run.kill()  # only if still running: it and its children, by PID
     assert status == 0, run.output
-    return {'run': out / 'latest', 'scenes': scenes, 'metrics': metrics, 'diagnostics': diagnostics,
-            'channels': channels, 'legacy_status': legacy_status}
+    return {
+        'run': out / 'latest',
+        'scenes': scenes,
+        'metrics': metrics,
+        'diagnostics': diagnostics,
+        'channels': channels,
+        'legacy_status': legacy_status,
+    }
 
 
 @pytest.mark.process
@@ -260,9 +292,19 @@ def test_live_scene_and_metrics_show_the_flight_the_bag_recorded(live):
 @pytest.mark.process
 def test_a_bag_becomes_the_same_view_as_an_mcap_file(live, tmp_path):
     from mcap.reader import make_reader
+
     out = tmp_path / 'view.mcap'
-    result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
-                             str(live['run'] / 'bag'), '--out', str(out)], capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [
+            str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
+            str(live['run'] / 'bag'),
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     scenes, metrics = {}, {}
     with open(out, 'rb') as f:
@@ -280,7 +322,15 @@ def test_a_bag_becomes_the_same_view_as_an_mcap_file(live, tmp_path):
 
 @pytest.mark.process
 def test_foxglove_mcap_names_a_bad_bag(tmp_path):
-    result = subprocess.run([str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
-                             str(tmp_path / 'nope'), '--out', str(tmp_path / 'v.mcap')],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [
+            str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
+            str(tmp_path / 'nope'),
+            '--out',
+            str(tmp_path / 'v.mcap'),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 2 and 'nope' in result.stderr

@@ -8,8 +8,17 @@ import pytest
 
 from isac_common import model
 from isac_common.params import PlannerParams, SystemParams
-from isac_planner.horizon import (UNSCENTED_WEIGHTS, HorizonPlanner, bob_forecast, check_predicted_state, eve_points,
-                                  make_planner, plan_next, unscented_points, worst_case_radius_m)
+from isac_planner.horizon import (
+    UNSCENTED_WEIGHTS,
+    HorizonPlanner,
+    bob_forecast,
+    check_predicted_state,
+    eve_points,
+    make_planner,
+    plan_next,
+    unscented_points,
+    worst_case_radius_m,
+)
 from isac_planner.sca import ScaPlanner
 from isac_tracker.ekf import transition_matrix
 
@@ -75,9 +84,11 @@ def test_the_forecast_is_the_constant_velocity_prediction_of_eq_19_without_proce
 def test_eves_worst_case_is_the_leakage_at_the_nearest_point_of_her_95_percent_disk():
     from isac_planner.horizon import CONFIDENCE_RADIUS_STD, slack_minorants, worst_case_radius_m
 
-    assert worst_case_radius_m(PlannerParams(eve_position_std_m=10.0, eve_model='worst_case')) == pytest.approx(24.477, abs=1e-3)
+    assert worst_case_radius_m(PlannerParams(eve_position_std_m=10.0, eve_model='worst_case')) == pytest.approx(
+        24.477, abs=1e-3
+    )
     assert worst_case_radius_m(PlannerParams(eve_position_std_m=10.0, eve_model='expected')) == 0.0
-    assert 1.0 - np.exp(-CONFIDENCE_RADIUS_STD ** 2 / 2) == pytest.approx(0.95)  # an isotropic 2-D Gaussian
+    assert 1.0 - np.exp(-(CONFIDENCE_RADIUS_STD**2) / 2) == pytest.approx(0.95)  # an isotropic 2-D Gaussian
     planner = HorizonPlanner(SYSTEM, PlannerParams(horizon_slots=1, eve_position_std_m=10.0, eve_model='worst_case'))
     rng = np.random.default_rng(8)
     rho = 24.477
@@ -116,20 +127,26 @@ def test_one_slot_with_the_mean_is_the_papers_planner():
         assert got.objective_bps >= want.objective_bps - 2 * PlannerParams().sca_tolerance_bps
 
 
-@pytest.mark.parametrize('params', [
-    PlannerParams(horizon_slots=5), PlannerParams(horizon_slots=20),
-    PlannerParams(horizon_slots=5, objective='expected'),
-    PlannerParams(horizon_slots=10, eve_position_std_m=10.0, eve_model='expected'),
-    PlannerParams(horizon_slots=10, objective='expected', eve_position_std_m=30.0, eve_model='worst_case'),
-    PlannerParams(horizon_slots=1, objective='expected', eve_position_std_m=10.0, eve_model='worst_case'),
-], ids=['H5', 'H20', 'H5-expected', 'H10-eve-expected', 'H10-expected-eve-worst', 'H1-expected-eve-worst'])
+@pytest.mark.parametrize(
+    'params',
+    [
+        PlannerParams(horizon_slots=5),
+        PlannerParams(horizon_slots=20),
+        PlannerParams(horizon_slots=5, objective='expected'),
+        PlannerParams(horizon_slots=10, eve_position_std_m=10.0, eve_model='expected'),
+        PlannerParams(horizon_slots=10, objective='expected', eve_position_std_m=30.0, eve_model='worst_case'),
+        PlannerParams(horizon_slots=1, objective='expected', eve_position_std_m=10.0, eve_model='worst_case'),
+    ],
+    ids=['H5', 'H20', 'H5-expected', 'H10-eve-expected', 'H10-expected-eve-worst', 'H1-expected-eve-worst'],
+)
 def test_every_plan_is_feasible_and_the_objective_never_decreases(params):
     planner = make_planner(SYSTEM, params)
     radius = SYSTEM.step_m
     for q, state, eve, alpha in instances(25, 6, params.horizon_slots):
         for _ in range(3):  # and again from the shifted plan: the warm start of the next slot
-            result = plan_next(planner, q, state[0], state, lambda k: eve[min(k - 1, len(eve) - 1)], 1,
-                               SYSTEM.slot_s, alpha=alpha)
+            result = plan_next(
+                planner, q, state[0], state, lambda k: eve[min(k - 1, len(eve) - 1)], 1, SYSTEM.slot_s, alpha=alpha
+            )
             plan = result.plan_xy
             steps = np.diff(np.vstack([q, plan]), axis=0)
             assert np.all(np.hypot(*steps.T) <= radius + 1e-9)

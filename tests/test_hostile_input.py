@@ -40,7 +40,7 @@ def stamp(slot: int | None, draw_time) -> Time:
     return Time(sec=draw_time[0], nanosec=draw_time[1])
 
 
-times = st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999))
+times = st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(0, 999_999_999))
 stamps = st.one_of(slots.map(lambda s: (s, None)), times.map(lambda t: (None, t)))
 
 
@@ -55,12 +55,18 @@ def stamped(draw, msg):
 def clouds(draw) -> PointCloud2:
     msg = stamped(draw, PointCloud2())
     names = draw(st.lists(st.sampled_from(['delay', 'doppler', 'snr', 'x', '']), max_size=5))
-    msg.fields = [PointField(name=n, offset=draw(st.integers(0, 2000)), datatype=draw(st.integers(0, 9)),
-                             count=draw(st.integers(0, 3))) for n in names]
+    msg.fields = [
+        PointField(
+            name=n, offset=draw(st.integers(0, 2000)), datatype=draw(st.integers(0, 9)), count=draw(st.integers(0, 3))
+        )
+        for n in names
+    ]
     if draw(st.booleans()):  # half of them the contract's layout, with arbitrary values
-        msg.fields = [PointField(name='delay', offset=0, datatype=8, count=1),
-                      PointField(name='doppler', offset=8, datatype=8, count=1),
-                      PointField(name='snr', offset=16, datatype=7, count=1)]
+        msg.fields = [
+            PointField(name='delay', offset=0, datatype=8, count=1),
+            PointField(name='doppler', offset=8, datatype=8, count=1),
+            PointField(name='snr', offset=16, datatype=7, count=1),
+        ]
         rows = draw(st.integers(0, 30))
         values = np.array(draw(st.lists(floats, min_size=3 * rows, max_size=3 * rows)), dtype=float).reshape(rows, 3)
         data = np.zeros(rows, dtype=[('delay', '<f8'), ('doppler', '<f8'), ('snr', '<f4')])
@@ -133,8 +139,14 @@ def finite_outputs(received: dict) -> list[str]:
             elif isinstance(m, PoseStamped):
                 values = [m.pose.position.x, m.pose.position.y, m.pose.position.z]
             elif isinstance(m, Odometry):
-                values = [m.pose.pose.position.x, m.pose.pose.position.y, m.twist.twist.linear.x,
-                          m.twist.twist.linear.y, *m.pose.covariance, *m.twist.covariance]
+                values = [
+                    m.pose.pose.position.x,
+                    m.pose.pose.position.y,
+                    m.twist.twist.linear.x,
+                    m.twist.twist.linear.y,
+                    *m.pose.covariance,
+                    *m.twist.covariance,
+                ]
             else:
                 continue
             if not all(math.isfinite(v) for v in values):
@@ -148,35 +160,66 @@ RAW_CALLBACKS = {'on_pose', 'on_predicted', 'on_range'}
 
 
 def damaged(data: bytes):
-    return st.one_of(st.just(data), st.integers(0, max(len(data) - 1, 0)).map(lambda cut: data[:cut]),
-                     st.binary(max_size=96))
+    return st.one_of(
+        st.just(data), st.integers(0, max(len(data) - 1, 0)).map(lambda cut: data[:cut]), st.binary(max_size=96)
+    )
 
 
-TRACKER_MODES = {'doppler': [Parameter('measurement', value='range_doppler')],
-                 'pda': [Parameter('measurement', value='range_doppler'), Parameter('association', value='pda')],
-                 'eve': [Parameter('measurement', value='range_doppler'), Parameter('eve_source', value='tracked'),
-                         Parameter('eve_particles', value=200)]}
+TRACKER_MODES = {
+    'doppler': [Parameter('measurement', value='range_doppler')],
+    'pda': [Parameter('measurement', value='range_doppler'), Parameter('association', value='pda')],
+    'eve': [
+        Parameter('measurement', value='range_doppler'),
+        Parameter('eve_source', value='tracked'),
+        Parameter('eve_particles', value=200),
+    ],
+}
 EVE_TRACKED = [Parameter('eve_source', value='tracked')]
 NODES = {
-    'sensing': (SensingNode, {'on_echoes': clouds(), 'on_pose': poses(), 'on_predicted': poses()},
-                {'/isac/bob/range': Range}),
-    'tracker': (TrackerNode, {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
-                {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry}),
+    'sensing': (
+        SensingNode,
+        {'on_echoes': clouds(), 'on_pose': poses(), 'on_predicted': poses()},
+        {'/isac/bob/range': Range},
+    ),
+    'tracker': (
+        TrackerNode,
+        {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries()},
+        {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry},
+    ),
     # With the Doppler in its update, or PDA over Bob's candidate echoes, the tracker waits for
     # isac/bob/echo as well.
-    **{f'tracker_{mode}': (lambda mode=mode, **kw: TrackerNode(**dict(kw, parameter_overrides=kw['parameter_overrides']
-                                                                      + TRACKER_MODES[mode])),
-                           {'on_range': ranges(), 'on_pose': poses(), 'on_feedback': odometries(), 'on_echo': clouds(),
-                            'on_others': clouds()},
-                           {'/isac/bob/predicted': PoseStamped, '/isac/bob/state': Odometry,
-                            '/isac/eve/predicted': Odometry, '/isac/eve/state': Odometry})
-       for mode in TRACKER_MODES},
+    **{
+        f'tracker_{mode}': (
+            lambda mode=mode, **kw: TrackerNode(
+                **dict(kw, parameter_overrides=kw['parameter_overrides'] + TRACKER_MODES[mode])
+            ),
+            {
+                'on_range': ranges(),
+                'on_pose': poses(),
+                'on_feedback': odometries(),
+                'on_echo': clouds(),
+                'on_others': clouds(),
+            },
+            {
+                '/isac/bob/predicted': PoseStamped,
+                '/isac/bob/state': Odometry,
+                '/isac/eve/predicted': Odometry,
+                '/isac/eve/state': Odometry,
+            },
+        )
+        for mode in TRACKER_MODES
+    },
     # Eve from her track: the planner waits for isac/eve/predicted, whatever it holds.
-    'planner_eve': (lambda **kw: PlannerNode(**dict(kw, parameter_overrides=kw['parameter_overrides'] + EVE_TRACKED)),
-                    {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths(),
-                     'on_eve_predicted': odometries()}, {'/isac/uav/waypoint': PoseStamped}),
-    'planner': (PlannerNode, {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths()},
-                {'/isac/uav/waypoint': PoseStamped}),
+    'planner_eve': (
+        lambda **kw: PlannerNode(**dict(kw, parameter_overrides=kw['parameter_overrides'] + EVE_TRACKED)),
+        {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths(), 'on_eve_predicted': odometries()},
+        {'/isac/uav/waypoint': PoseStamped},
+    ),
+    'planner': (
+        PlannerNode,
+        {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths()},
+        {'/isac/uav/waypoint': PoseStamped},
+    ),
 }
 
 
@@ -190,10 +233,12 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)
         spin_until(executor, lambda: node.pub_diag.get_subscription_count() > 0)
+
         def tick(slot):
             """The simulator's tick of a slot and its UAV pose right after, which vouches for it."""
             from rosgraph_msgs.msg import Clock
             from isac_common.ros_convert import pose_msg
+
             node.on_clock(serialize_message(Clock(clock=Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000))))
             node.on_pose(serialize_message(pose_msg([500.0, 500.0], 50.0, slot, 0.1)))
 
@@ -249,8 +294,15 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     from rclpy.executors import SingleThreadedExecutor as Executor
     from isac_common.ros_convert import odometry_msg, pose_msg
     from procutil import exe
-    proc = subprocess.Popen([exe('isac_tracker', 'tracker_node'), '--ros-args', '-p', 'autostart:=1'], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, env=os.environ, start_new_session=True)
+
+    proc = subprocess.Popen(
+        [exe('isac_tracker', 'tracker_node'), '--ros-args', '-p', 'autostart:=1'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=os.environ,
+        start_new_session=True,
+    )
     try:
         with ros_context() as ctx:
             probe = Probe(ctx, {'/isac/bob/predicted': PoseStamped, '/diagnostics': DiagnosticArray})
@@ -289,8 +341,14 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
                 real.range = float(np.hypot(np.linalg.norm(uav - bob - [k, k]), 50.0))
                 real.variance = 4.0
                 rng_pub.publish(real)
-            spin_until(executor, lambda: len({(m.header.stamp.sec, m.header.stamp.nanosec)
-                                               for m in probe.received['/isac/bob/predicted']}) >= 12, timeout_s=120.0)
+            spin_until(
+                executor,
+                lambda: (
+                    len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in probe.received['/isac/bob/predicted']})
+                    >= 12
+                ),
+                timeout_s=120.0,
+            )
             last = probe.received['/diagnostics'][-1].status[0]
             values = {kv.key: kv.value for kv in last.values}
             executor.shutdown()
@@ -307,9 +365,11 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
 
 
 # The raw input subscriptions a mode leaves unread: what comes on them is dropped as bytes.
-UNREAD_IN_MODE = {'tracker': {'/isac/bob/echo', '/isac/echoes/others'},
-                  'planner': {'/isac/bob/predicted_state', '/isac/eve/predicted'},
-                  'planner_eve': {'/isac/bob/predicted_state'}}
+UNREAD_IN_MODE = {
+    'tracker': {'/isac/bob/echo', '/isac/echoes/others'},
+    'planner': {'/isac/bob/predicted_state', '/isac/eve/predicted'},
+    'planner_eve': {'/isac/bob/predicted_state'},
+}
 
 
 @pytest.mark.parametrize('name', ['sensing', 'tracker', 'tracker_eve', 'planner', 'planner_eve'])

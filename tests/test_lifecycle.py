@@ -40,8 +40,7 @@ BOB = np.array([520.0, 480.0])
 
 def cloud(slot):
     d = float(model.slant_range_m(UAV, BOB, SYSTEM.altitude_m))
-    return echo_cloud(model.delay_from_range_s([d]), [0.0], [20.0],
-                      Header(stamp=slot_stamp(slot, DT), frame_id='uav'))
+    return echo_cloud(model.delay_from_range_s([d]), [0.0], [20.0], Header(stamp=slot_stamp(slot, DT), frame_id='uav'))
 
 
 def sensing_inputs(probe, slot):
@@ -67,13 +66,27 @@ def planner_inputs(probe, slot):
 
 # node class, its inputs for one slot, the output topic, its input topics, a bad parameter
 NODES = {
-    'sensing_node': (SensingNode, sensing_inputs, ('/isac/bob/range', Range),
-                     ['/isac/echoes', '/isac/uav/pose', '/isac/bob/predicted'], Parameter('gate_m', value=-1.0)),
-    'tracker_node': (TrackerNode, tracker_inputs, ('/isac/bob/predicted', PoseStamped),
-                     ['/isac/bob/range', '/isac/uav/pose', '/isac/bob/feedback'],
-                     Parameter('tracking_period_slots', value=0)),
-    'planner_node': (PlannerNode, planner_inputs, ('/isac/uav/waypoint', PoseStamped),
-                     ['/isac/bob/predicted', '/isac/uav/pose', '/isac/eve/path'], Parameter('alpha', value=2.0)),
+    'sensing_node': (
+        SensingNode,
+        sensing_inputs,
+        ('/isac/bob/range', Range),
+        ['/isac/echoes', '/isac/uav/pose', '/isac/bob/predicted'],
+        Parameter('gate_m', value=-1.0),
+    ),
+    'tracker_node': (
+        TrackerNode,
+        tracker_inputs,
+        ('/isac/bob/predicted', PoseStamped),
+        ['/isac/bob/range', '/isac/uav/pose', '/isac/bob/feedback'],
+        Parameter('tracking_period_slots', value=0),
+    ),
+    'planner_node': (
+        PlannerNode,
+        planner_inputs,
+        ('/isac/uav/waypoint', PoseStamped),
+        ['/isac/bob/predicted', '/isac/uav/pose', '/isac/eve/path'],
+        Parameter('alpha', value=2.0),
+    ),
 }
 
 
@@ -90,10 +103,18 @@ class Lifecycle:
         self.state_client = self.probe.create_client(GetState, f'/{name}/get_state')
         self.executor = make_executor(ctx, self.node, self.probe)
         for topic in self.inputs:
-            self.probe.publisher(topic, PoseStamped if 'pose' in topic or 'predicted' in topic else
-                                 {'/isac/echoes': PointCloud2, '/isac/bob/range': Range,
-                                  '/isac/bob/feedback': Odometry, '/isac/eve/path': Path}[topic],
-                                 *([LATCHED_QOS] if topic == '/isac/eve/path' else []))
+            self.probe.publisher(
+                topic,
+                PoseStamped
+                if 'pose' in topic or 'predicted' in topic
+                else {
+                    '/isac/echoes': PointCloud2,
+                    '/isac/bob/range': Range,
+                    '/isac/bob/feedback': Odometry,
+                    '/isac/eve/path': Path,
+                }[topic],
+                *([LATCHED_QOS] if topic == '/isac/eve/path' else []),
+            )
 
     def _call(self, client, request):
         spin_until(self.executor, client.service_is_ready)
@@ -135,6 +156,7 @@ class Lifecycle:
                 self.feed(self.probe, slot)
                 fed[0] = time.monotonic()
             return any(m.header.stamp == stamp for m in self.probe.received[self.out_topic])
+
         spin_until(self.executor, came)
 
     def close(self):

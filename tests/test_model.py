@@ -84,8 +84,9 @@ def test_measurement_model_and_jacobian_by_hand():
     # dh/dx = [30/70.71, 0, 40/70.71, 0] = [0.42426, 0, 0.56569, 0].
     state = np.array([30.0, 1.0, 40.0, 2.0])
     assert model.measurement_range_m(state, [0.0, 0.0], 50.0) == pytest.approx(math.sqrt(5000.0))
-    np.testing.assert_allclose(model.measurement_jacobian(state, [0.0, 0.0], 50.0),
-                               [0.42426406871, 0.0, 0.56568542495, 0.0], rtol=1e-10)
+    np.testing.assert_allclose(
+        model.measurement_jacobian(state, [0.0, 0.0], 50.0), [0.42426406871, 0.0, 0.56568542495, 0.0], rtol=1e-10
+    )
 
 
 def test_jacobian_matches_finite_differences_at_random_states():
@@ -100,8 +101,10 @@ def test_jacobian_matches_finite_differences_at_random_states():
         for i in range(4):
             e = np.zeros(4)
             e[i] = step
-            fd[i] = (model.measurement_range_m(state + e, uav_xy, altitude)
-                     - model.measurement_range_m(state - e, uav_xy, altitude)) / (2 * step)
+            fd[i] = (
+                model.measurement_range_m(state + e, uav_xy, altitude)
+                - model.measurement_range_m(state - e, uav_xy, altitude)
+            ) / (2 * step)
         np.testing.assert_allclose(jac, fd, atol=1e-8)
 
 

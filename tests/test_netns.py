@@ -37,13 +37,20 @@ def two_hosts():
     sim_ns, onboard_ns, sim_if, onboard_if = f'isac-s{tag}', f'isac-o{tag}', f'vs{tag}', f'vo{tag}'
     made = []
     try:
-        steps = [('netns', 'add', sim_ns), ('netns', 'add', onboard_ns),
-                 ('link', 'add', sim_if, 'type', 'veth', 'peer', 'name', onboard_if),
-                 ('link', 'set', sim_if, 'netns', sim_ns), ('link', 'set', onboard_if, 'netns', onboard_ns)]
+        steps = [
+            ('netns', 'add', sim_ns),
+            ('netns', 'add', onboard_ns),
+            ('link', 'add', sim_if, 'type', 'veth', 'peer', 'name', onboard_if),
+            ('link', 'set', sim_if, 'netns', sim_ns),
+            ('link', 'set', onboard_if, 'netns', onboard_ns),
+        ]
         for ns, dev, addr in ((sim_ns, sim_if, SIM_ADDR), (onboard_ns, onboard_if, ONBOARD_ADDR)):
-            steps += [('-n', ns, 'addr', 'add', f'{addr}/24', 'dev', dev), ('-n', ns, 'link', 'set', 'lo', 'up'),
-                      ('-n', ns, 'link', 'set', dev, 'up'),
-                      ('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', dev)]  # discovery's multicast
+            steps += [
+                ('-n', ns, 'addr', 'add', f'{addr}/24', 'dev', dev),
+                ('-n', ns, 'link', 'set', 'lo', 'up'),
+                ('-n', ns, 'link', 'set', dev, 'up'),
+                ('-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', dev),
+            ]  # discovery's multicast
         for step in steps:
             result = ip(*step)
             if result.returncode != 0:
@@ -72,8 +79,10 @@ def loopback(tmp_path_factory):
 def flown(by_slot, slots: int) -> dict:
     """Where the UAV was, was sent and where Bob was predicted, over the first ``slots`` slots (a
     longer run of the same seed flies the same first slots)."""
-    return {topic: {n: xy(m[0]).tolist() for n, m in by_slot[topic].items() if n < slots}
-            for topic in ('/isac/uav/pose', '/isac/uav/waypoint', '/isac/bob/predicted')}
+    return {
+        topic: {n: xy(m[0]).tolist() for n, m in by_slot[topic].items() if n < slots}
+        for topic in ('/isac/uav/pose', '/isac/uav/waypoint', '/isac/bob/predicted')
+    }
 
 
 @pytest.mark.slow
@@ -81,8 +90,17 @@ def flown(by_slot, slots: int) -> dict:
 def test_the_split_graph_flies_as_on_loopback(tmp_path, loopback, mode):
     with two_hosts() as (sim_ns, onboard_ns, sim_if):
         before = link_bytes(sim_ns, sim_if)
-        run = RunProcess(tmp_path, '--slots', str(SLOTS), '--sim-netns', sim_ns, '--onboard-netns', onboard_ns,
-                         *mode, timeout_s=240.0)
+        run = RunProcess(
+            tmp_path,
+            '--slots',
+            str(SLOTS),
+            '--sim-netns',
+            sim_ns,
+            '--onboard-netns',
+            onboard_ns,
+            *mode,
+            timeout_s=240.0,
+        )
         assert run.finish() == 0, run.output
         carried = link_bytes(sim_ns, sim_if) - before
     summary = json.loads((run.run_dir / 'summary.json').read_text())
@@ -98,15 +116,28 @@ def test_the_split_graph_flies_as_on_loopback(tmp_path, loopback, mode):
     parted = next((n for n in range(SLOTS) if poses.get(n) != want.get(n)), None)
     assert (parted is None) == (late == 0), (parted, late)
     for topic in ours:
-        assert {n: v for n, v in ours[topic].items() if parted is None or n < parted - 1} == \
-               {n: v for n, v in theirs[topic].items() if parted is None or n < parted - 1}, topic
+        assert {n: v for n, v in ours[topic].items() if parted is None or n < parted - 1} == {
+            n: v for n, v in theirs[topic].items() if parted is None or n < parted - 1
+        }, topic
 
 
 @pytest.mark.slow
 def test_a_tracker_killed_on_the_onboard_side_recovers_across_the_link(tmp_path, loopback):
     with two_hosts() as (sim_ns, onboard_ns, _):
-        run = RunProcess(tmp_path, '--slots', str(2 * SLOTS), '--sim-netns', sim_ns, '--onboard-netns', onboard_ns,
-                         '--lockstep-timeout-s', '1', '--respawn-delay-s', '3', timeout_s=240.0)
+        run = RunProcess(
+            tmp_path,
+            '--slots',
+            str(2 * SLOTS),
+            '--sim-netns',
+            sim_ns,
+            '--onboard-netns',
+            onboard_ns,
+            '--lockstep-timeout-s',
+            '1',
+            '--respawn-delay-s',
+            '3',
+            timeout_s=240.0,
+        )
         run.wait_for('sim: slot 50/')
         run.kill_child('tracker_node')
         assert run.finish() == 0, run.output
@@ -121,12 +152,22 @@ def test_a_lossy_delayed_link_where_netem_exists(tmp_path):
     """20 ms delay and 5 % loss on the link, in real time: reports the fraction of waypoints on time.
     This kernel may have no netem qdisc; then the test says so and is skipped."""
     with two_hosts() as (sim_ns, onboard_ns, sim_if):
-        result = ip('netns', 'exec', sim_ns, 'tc', 'qdisc', 'add', 'dev', sim_if, 'root', 'netem', 'delay', '20ms',
-                    'loss', '5%')
+        result = ip(
+            'netns', 'exec', sim_ns, 'tc', 'qdisc', 'add', 'dev', sim_if, 'root', 'netem', 'delay', '20ms', 'loss', '5%'
+        )
         if result.returncode != 0:
             pytest.skip(f'no netem here: tc says {result.stderr.strip()!r}; delay and loss cannot be injected')
-        run = RunProcess(tmp_path, '--slots', str(SLOTS), '--sim-netns', sim_ns, '--onboard-netns', onboard_ns,
-                         '--realtime', timeout_s=240.0)
+        run = RunProcess(
+            tmp_path,
+            '--slots',
+            str(SLOTS),
+            '--sim-netns',
+            sim_ns,
+            '--onboard-netns',
+            onboard_ns,
+            '--realtime',
+            timeout_s=240.0,
+        )
         assert run.finish() == 0, run.output
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     late = summary['late_or_dropped']['sim_node.late_slots']

@@ -15,20 +15,23 @@ from isac_common.params import ParameterError, PlannerParams, SystemParams, Trac
 pytestmark = pytest.mark.unit
 
 
-@pytest.mark.parametrize('name, value', [
-    ('bandwidth_hz', -1e6),
-    ('bandwidth_hz', 0.0),
-    ('altitude_m', 0.0),
-    ('altitude_m', -50.0),
-    ('noise_bob_dbm', math.nan),
-    ('noise_eve_dbm', math.inf),
-    ('area_x_m', 0.0),
-    ('area_y_m', -10.0),
-    ('slot_s', 0.0),
-    ('v_max_mps', -1.0),
-    ('rho0_db', 3.0),
-    ('tx_power_dbm', math.nan),
-])
+@pytest.mark.parametrize(
+    'name, value',
+    [
+        ('bandwidth_hz', -1e6),
+        ('bandwidth_hz', 0.0),
+        ('altitude_m', 0.0),
+        ('altitude_m', -50.0),
+        ('noise_bob_dbm', math.nan),
+        ('noise_eve_dbm', math.inf),
+        ('area_x_m', 0.0),
+        ('area_y_m', -10.0),
+        ('slot_s', 0.0),
+        ('v_max_mps', -1.0),
+        ('rho0_db', 3.0),
+        ('tx_power_dbm', math.nan),
+    ],
+)
 def test_invalid_system_parameter_is_named(name, value):
     with pytest.raises(ParameterError) as info:
         SystemParams(**{name: value})
@@ -82,6 +85,7 @@ def test_every_spec_default_passes_its_own_check():
 def test_shipped_yaml_files_match_the_specs():
     # The YAML under each package's config/ is rendered from the specs; a hand edit or a
     # changed default without re-rendering fails here.
-    result = subprocess.run([sys.executable, str(TOP / 'scripts' / 'render_params.py'), '--check'],
-                            capture_output=True, text=True)
+    result = subprocess.run(
+        [sys.executable, str(TOP / 'scripts' / 'render_params.py'), '--check'], capture_output=True, text=True
+    )
     assert result.returncode == 0, result.stderr

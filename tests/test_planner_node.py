@@ -86,15 +86,22 @@ def test_waypoints_equal_the_core_and_alpha_changes_take_effect_next_slot():
         result = h.node.set_parameters([Parameter('alpha', value=1.0)])
         assert result[0].successful
         got = h.slot(5, uav, np.array([900.0, 900.0]))
-        np.testing.assert_allclose(got, uav + 5.0 * (np.array([900.0, 900.0]) - uav) / np.linalg.norm([900.0, 900.0] - uav),
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            got, uav + 5.0 * (np.array([900.0, 900.0]) - uav) / np.linalg.norm([900.0, 900.0] - uav), atol=1e-6
+        )
         refused = h.node.set_parameters([Parameter('alpha', value=1.5)])
         assert not refused[0].successful and 'alpha' in refused[0].reason and '1.5' in refused[0].reason
         assert h.node.params.alpha == 1.0
         diag = h.probe.received['/diagnostics'][-1].status[0]
         keys = {kv.key for kv in diag.values}
-        assert {'solve_time_s', 'iterations', 'status', 'predicted_rate_bob_bps', 'predicted_rate_eve_bps',
-                'predicted_secrecy_bps'} <= keys
+        assert {
+            'solve_time_s',
+            'iterations',
+            'status',
+            'predicted_rate_bob_bps',
+            'predicted_rate_eve_bps',
+            'predicted_secrecy_bps',
+        } <= keys
         h.close()
 
 
@@ -132,8 +139,11 @@ def test_stale_eve_path_uses_her_last_position_and_is_counted():
         h = Harness(ctx)
         got = h.slot(400, np.array([500.0, 500.0]), np.array([520.0, 500.0]))
         assert h.node.bad_input['eve_path_stale'] == 1
-        want = ScaPlanner(SYSTEM, PlannerParams()).plan(np.array([500.0, 500.0]), np.array([520.0, 500.0]),
-                                                         eve_at(199)).uav_xy
+        want = (
+            ScaPlanner(SYSTEM, PlannerParams())
+            .plan(np.array([500.0, 500.0]), np.array([520.0, 500.0]), eve_at(199))
+            .uav_xy
+        )
         np.testing.assert_array_equal(got, want)
         h.close()
 
@@ -174,8 +184,12 @@ def test_pose_jump_is_counted_and_waypoint_stays_feasible():
 @pytest.mark.process
 def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
     exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
-    result = subprocess.run([str(exe), '--ros-args', '-p', 'autostart:=1', '-p', 'v_max_mps:=-3.0'], capture_output=True, text=True,
-                            timeout=60)
+    result = subprocess.run(
+        [str(exe), '--ros-args', '-p', 'autostart:=1', '-p', 'v_max_mps:=-3.0'],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 2
     assert "parameter 'v_max_mps' = -3" in result.stderr
 
@@ -183,8 +197,13 @@ def test_invalid_parameter_stops_the_installed_entry_point_with_its_name():
 @pytest.mark.process
 def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
     exe = INSTALL / 'isac_planner' / 'lib' / 'isac_planner' / 'planner_node'
-    proc = subprocess.Popen([str(exe), '--ros-args', '-p', 'autostart:=1'], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ)
+    proc = subprocess.Popen(
+        [str(exe), '--ros-args', '-p', 'autostart:=1'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ,
+    )
     try:
         with ros_context() as ctx:
             probe = Probe(ctx, {'/isac/uav/waypoint': PoseStamped})
@@ -195,6 +214,7 @@ def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
             eve.publish(eve_path_msg())
             probe.wait_for_subscribers(executor, ['/isac/bob/predicted', '/isac/uav/pose', '/isac/eve/path'])
             spin_until(executor, lambda: probe.count_publishers('/isac/uav/waypoint') > 0)
+
             # The latched path may reach the node a moment after the subscription matched: resend until planned.
             def planned():
                 if not probe.received['/isac/uav/waypoint']:
@@ -202,6 +222,7 @@ def test_installed_entry_point_plans_and_exits_cleanly_on_sigint():
                     pose.publish(pose_msg([500.0, 500.0], SYSTEM.altitude_m, 0, DT))
                     executor.spin_once(timeout_sec=0.2)
                 return bool(probe.received['/isac/uav/waypoint'])
+
             spin_until(executor, planned)
             wp = probe.received['/isac/uav/waypoint'][0]
             assert np.hypot(wp.pose.position.x - 500.0, wp.pose.position.y - 500.0) <= SYSTEM.step_m + 1e-9
@@ -226,8 +247,11 @@ def test_an_integer_for_a_floating_point_parameter_is_taken_as_ros2_param_set_se
         assert h.node.params.alpha == 1.0 and isinstance(h.node.params.alpha, float)
         result = h.node.set_parameters([Parameter('alpha', value=0)])  # ros2 param set /planner_node alpha 0
         assert result[0].successful and h.node.params.alpha == 0.0
-        for bad, text in ((Parameter('alpha', value=2), 'alpha out of range Min: 0.0, Max: 1.0, value: 2.0'),
-                          (Parameter('alpha', value='high'), 'STRING'), (Parameter('alpha', value=True), 'BOOL')):
+        for bad, text in (
+            (Parameter('alpha', value=2), 'alpha out of range Min: 0.0, Max: 1.0, value: 2.0'),
+            (Parameter('alpha', value='high'), 'STRING'),
+            (Parameter('alpha', value=True), 'BOOL'),
+        ):
             refused = h.node.set_parameters([bad])[0]
             assert not refused.successful and text in refused.reason, refused.reason
             # A refusal leaves the parameter a double (ros2 param describe said integer after one).
@@ -249,8 +273,12 @@ def test_an_eve_path_from_outside_is_checked_before_it_is_believed():
         backwards.poses = backwards.poses[::-1]
         outside = eve_path_msg(slots=5, start=(2000.0, 300.0))
         moved = eve_path_msg(slots=200, start=(100.0, 100.0))  # Eve somewhere else on slots already flown
-        for msg, counter, count in ((long_path, 'eve_path_invalid', 1), (backwards, 'eve_path_invalid', 2),
-                                    (outside, 'eve_path_invalid', 3), (moved, 'eve_path_conflict', 1)):
+        for msg, counter, count in (
+            (long_path, 'eve_path_invalid', 1),
+            (backwards, 'eve_path_invalid', 2),
+            (outside, 'eve_path_invalid', 3),
+            (moved, 'eve_path_conflict', 1),
+        ):
             h.eve_pub.publish(msg)
             spin_until(h.executor, lambda: h.node.bad_input[counter] == count)
             assert h.node.eve_path is in_use
@@ -349,8 +377,13 @@ def test_a_tracked_eve_is_planned_against_while_usable_and_her_path_taken_while_
 
 def diagnostics(h, slot: int) -> dict:
     """The planner's /diagnostics figures of the slot it planned (published after its waypoint)."""
+
     def of_slot():
-        return [m for m in h.probe.received['/diagnostics']
-                if any(kv.key == 'slot' and kv.value == str(slot) for kv in m.status[0].values)]
+        return [
+            m
+            for m in h.probe.received['/diagnostics']
+            if any(kv.key == 'slot' and kv.value == str(slot) for kv in m.status[0].values)
+        ]
+
     spin_until(h.executor, of_slot)
     return {kv.key: kv.value for kv in of_slot()[-1].status[0].values}

@@ -38,14 +38,20 @@ def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp('runs')
     # Every node of this run also profiles its spin loop (ISAC_PROFILE_DIR): checked below.
     env = {**os.environ, 'ISAC_PROFILE_DIR': str(out / 'profiles')}
-    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(out), '--slots', str(SLOTS)],
-                            capture_output=True, text=True, timeout=600, env=env)
+    result = subprocess.run(
+        [exe('isac_bringup', 'run'), '--out', str(out), '--slots', str(SLOTS)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     return out / 'latest'
 
 
 def test_isac_profile_dir_leaves_a_readable_profile_of_every_node(run_dir):
     import pstats
+
     profiles = sorted((run_dir.parent / 'profiles').glob('*.prof'))
     names = sorted(p.name.rsplit('-', 1)[0] for p in profiles)
     assert names == ['planner_node', 'recorder', 'sensing_node', 'sim_node', 'tracker_node'], names
@@ -56,8 +62,13 @@ def test_isac_profile_dir_leaves_a_readable_profile_of_every_node(run_dir):
 
 def test_run_finishes_and_every_process_exits_cleanly(run_dir):
     summary = json.loads((run_dir / 'summary.json').read_text())
-    assert summary['process_exit_codes'] == {'record': 0, 'sensing_node': 0, 'tracker_node': 0,
-                                              'planner_node': 0, 'sim_node': 0}
+    assert summary['process_exit_codes'] == {
+        'record': 0,
+        'sensing_node': 0,
+        'tracker_node': 0,
+        'planner_node': 0,
+        'sim_node': 0,
+    }
     assert summary['slots'] == SLOTS
     assert summary['late_or_dropped']['sim_node.lockstep_timeouts'] == 0
     assert 0 < summary['mean_secrecy_mbps'] <= summary['mean_rate_bob_mbps']
@@ -71,8 +82,16 @@ def test_bag_holds_every_topic_with_the_expected_count(run_dir):
     counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
     types = {t['topic_metadata']['name']: t['topic_metadata']['type'] for t in meta['topics_with_message_count']}
     assert types == {t.resolved(): t.type_name for t in CONTRACT}
-    per_slot = ['/clock', '/isac/echoes', '/isac/bob/range', '/isac/uav/pose', '/isac/bob/predicted',
-                '/isac/bob/state', '/isac/uav/waypoint', '/isac/truth/bob']
+    per_slot = [
+        '/clock',
+        '/isac/echoes',
+        '/isac/bob/range',
+        '/isac/uav/pose',
+        '/isac/bob/predicted',
+        '/isac/bob/state',
+        '/isac/uav/waypoint',
+        '/isac/truth/bob',
+    ]
     assert {t: counts[t] for t in per_slot} == {t: SLOTS for t in per_slot}
     assert counts['/isac/bob/feedback'] == SLOTS // 10
     assert counts['/isac/eve/path'] == 1
@@ -82,6 +101,7 @@ def test_bag_holds_every_topic_with_the_expected_count(run_dir):
 
 def test_bag_decodes_with_its_embedded_schemas(run_dir):
     from mcap.reader import make_reader
+
     with open(next((run_dir / 'bag').glob('*.mcap')), 'rb') as f:
         summary = make_reader(f).get_summary()
     schemas = {s.name: s for s in summary.schemas.values()}
@@ -100,12 +120,16 @@ def test_rosbags_reads_every_message_of_the_bag_through_its_folder(run_dir):
     """rosbags, the reader people use without ROS, matches each MCAP channel to metadata.yaml's topic
     by its QoS: every message metadata.yaml announces must come out, each equal to ours."""
     from rosbags.highlevel import AnyReader
+
     meta = yaml.safe_load((run_dir / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     ours = [(topic, raw) for topic, _, _, _, raw in read_messages(run_dir / 'bag')]
     with AnyReader([run_dir / 'bag']) as reader:
         theirs = [(conn.topic, bytes(raw)) for conn, _, raw in reader.messages()]
-        pose = next(reader.deserialize(raw, conn.msgtype) for conn, _, raw in reader.messages()
-                    if conn.topic == '/isac/uav/pose')
+        pose = next(
+            reader.deserialize(raw, conn.msgtype)
+            for conn, _, raw in reader.messages()
+            if conn.topic == '/isac/uav/pose'
+        )
     assert len(theirs) == meta['message_count'] == len(ours)
     assert sorted(theirs) == sorted(ours)
     assert pose.pose.position.z == 50.0
@@ -126,21 +150,41 @@ def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir)
     # are set out of reach, so that only the inputs decide what the nodes send.
     patient = [Parameter('max_prediction_age_slots', value=100_000), Parameter('max_future_slots', value=10_000)]
     with ros_context() as ctx:
-        nodes = [cls(context=ctx, autostart=True, parameter_overrides=patient)
-                 for cls in (SensingNode, TrackerNode, PlannerNode)]
+        nodes = [
+            cls(context=ctx, autostart=True, parameter_overrides=patient)
+            for cls in (SensingNode, TrackerNode, PlannerNode)
+        ]
         probe = Probe(ctx, {'/isac/bob/predicted': PoseStamped, '/isac/uav/waypoint': PoseStamped})
         executor = MultiThreadedExecutor(num_threads=3, context=ctx)
         for node in nodes + [probe]:
             executor.add_node(node)
-        replay = subprocess.Popen([exe('isac_bringup', 'replay'), str(run_dir / 'bag'), '--rate', '5', '--topics',
-                                   '/isac/echoes', '/isac/uav/pose', '/isac/bob/feedback', '/isac/eve/path'],
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ)
+        replay = subprocess.Popen(
+            [
+                exe('isac_bringup', 'replay'),
+                str(run_dir / 'bag'),
+                '--rate',
+                '5',
+                '--topics',
+                '/isac/echoes',
+                '/isac/uav/pose',
+                '/isac/bob/feedback',
+                '/isac/eve/path',
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=os.environ,
+        )
         spin_until(executor, lambda: len(probe.received['/isac/uav/waypoint']) >= SLOTS, timeout_s=120.0)
         out, err = replay.communicate(timeout=60)
         assert replay.returncode == 0, err
-        got = {t: [(m.pose.position.x, m.pose.position.y) for m in
-                   sorted(probe.received[t], key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))]
-               for t in probe.received}
+        got = {
+            t: [
+                (m.pose.position.x, m.pose.position.y)
+                for m in sorted(probe.received[t], key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+            ]
+            for t in probe.received
+        }
         executor.shutdown()
         for node in nodes + [probe]:
             node.destroy_node()
@@ -155,22 +199,22 @@ def test_replay_refuses_truncated_and_non_mcap_files(run_dir, tmp_path):
     not_mcap = tmp_path / 'notes.mcap'
     not_mcap.write_text('hello, this is not a bag')
     for path, text in ((truncated, 'truncated'), (not_mcap, 'not an MCAP file'), (tmp_path / 'nope', 'does not exist')):
-        result = subprocess.run([exe('isac_bringup', 'replay'), str(path)], capture_output=True, text=True,
-                                timeout=60)
+        result = subprocess.run([exe('isac_bringup', 'replay'), str(path)], capture_output=True, text=True, timeout=60)
         assert result.returncode == 2 and text in result.stderr, result.stderr
 
 
 def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stderr=subprocess.PIPE,
-                            env=os.environ)
+    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stderr=subprocess.PIPE, env=os.environ)
     try:
         from geometry_msgs.msg import PoseStamped as Pose
         from isac_common.ros_convert import pose_msg
+
         with ros_context() as ctx:
             probe = Probe(ctx)
             pub = probe.publisher('/isac/uav/pose', Pose)
             from rosutil import make_executor
+
             executor = make_executor(ctx, probe)
             probe.wait_for_subscribers(executor, ['/isac/uav/pose'])
             # About 0.7 MB of poses, many 64 KiB chunks; paced so that the reliable queue never overflows.
@@ -197,19 +241,25 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     np.testing.assert_allclose(xs / 0.01, np.round(xs / 0.01), atol=1e-6)
 
 
-@pytest.mark.parametrize('args, text', [(['--set', 'planner.alpha=2'], "'alpha' = 2"),
-                                         (['--set', 'alpha=0.5'], 'expected SECTION.NAME=VALUE'),
-                                         (['--scenario', '/nonexistent.yaml'], 'does not exist'),
-                                         (['--max-restarts', '-1'], '--max-restarts = -1'),
-                                         (['--respawn-delay-s', 'nan'], '--respawn-delay-s = nan'),
-                                         (['--lockstep-timeout-s', '0'], "'lockstep_timeout_s' = 0"),
-                                         (['--sim-netns', 'a'], 'go together'),
-                                         # Valid for the batch loop, too long for one Eve-path message:
-                                         # refused at once, not after minutes of building her path.
-                                         (['--slots', '10000000'], 'run.slots = 10000000: a run of the node graph')])
+@pytest.mark.parametrize(
+    'args, text',
+    [
+        (['--set', 'planner.alpha=2'], "'alpha' = 2"),
+        (['--set', 'alpha=0.5'], 'expected SECTION.NAME=VALUE'),
+        (['--scenario', '/nonexistent.yaml'], 'does not exist'),
+        (['--max-restarts', '-1'], '--max-restarts = -1'),
+        (['--respawn-delay-s', 'nan'], '--respawn-delay-s = nan'),
+        (['--lockstep-timeout-s', '0'], "'lockstep_timeout_s' = 0"),
+        (['--sim-netns', 'a'], 'go together'),
+        # Valid for the batch loop, too long for one Eve-path message:
+        # refused at once, not after minutes of building her path.
+        (['--slots', '10000000'], 'run.slots = 10000000: a run of the node graph'),
+    ],
+)
 def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text):
-    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True,
-                            text=True, timeout=60)
+    result = subprocess.run(
+        [exe('isac_bringup', 'run'), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 2 and text in result.stderr, result.stderr
     assert not any(tmp_path.iterdir())  # no run folder for a run that never started
 
@@ -223,8 +273,13 @@ def test_bag_writer_refuses_a_used_folder(tmp_path):
 
 
 def test_interrupted_run_stops_every_process_and_keeps_the_bag(tmp_path):
-    proc = subprocess.Popen([exe('isac_bringup', 'run'), '--out', str(tmp_path), '--slots', '5000'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ)
+    proc = subprocess.Popen(
+        [exe('isac_bringup', 'run'), '--out', str(tmp_path), '--slots', '5000'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ,
+    )
     # Wait until the simulator has begun (its progress line), then Ctrl-C the run.
     for line in proc.stdout:
         if 'sim: slot 50/' in line:
@@ -243,10 +298,28 @@ def test_a_run_with_eve_tracked_publishes_her_track_and_summarises_it(tmp_path):
     """The installed entry points with eve.source tracked: the tracker's isac/eve/* each slot, the
     planner flying against them, and the summary's Eve figures from the bag."""
     slots = 150  # her track takes a few dozen slots to settle (docs/figures/eve_study.md)
-    result = subprocess.run([exe('isac_bringup', 'run'), '--out', str(tmp_path), '--slots', str(slots),
-                             '--set', 'eve.source=tracked', '--set', 'tracker.measurement=range_doppler',
-                             '--set', 'eve.prior_x_m=650', '--set', 'eve.prior_y_m=300', '--set', 'eve.prior_std_m=30'],
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [
+            exe('isac_bringup', 'run'),
+            '--out',
+            str(tmp_path),
+            '--slots',
+            str(slots),
+            '--set',
+            'eve.source=tracked',
+            '--set',
+            'tracker.measurement=range_doppler',
+            '--set',
+            'eve.prior_x_m=650',
+            '--set',
+            'eve.prior_y_m=300',
+            '--set',
+            'eve.prior_std_m=30',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     run_dir = tmp_path / 'latest'
     summary = json.loads((run_dir / 'summary.json').read_text())
@@ -272,17 +345,20 @@ def test_a_recorder_stopped_under_a_burst_keeps_or_counts_every_message(tmp_path
 
     def stamp_of(n: int) -> Time:  # slot n of 0.1 s, exactly
         return Time(sec=n // 10, nanosec=(n % 10) * 100_000_000)
+
     bag = tmp_path / 'bag'
     log = tmp_path / 'record.log'
     with open(log, 'w') as out:
-        proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stdout=out, stderr=subprocess.STDOUT,
-                                env=os.environ)
+        proc = subprocess.Popen(
+            [exe('isac_bringup', 'record'), '--out', str(bag)], stdout=out, stderr=subprocess.STDOUT, env=os.environ
+        )
     sent = 5001
     try:
         with ros_context() as ctx:
             probe = Probe(ctx, {'/diagnostics': DiagnosticArray}, qos=qos_of(topics.DIAGNOSTICS))
             pub = probe.publisher('/clock', Clock, SLOT_QOS)  # a slot topic's writer: keeps the last 200
             from rosutil import make_executor
+
             executor = make_executor(ctx, probe)
             probe.wait_for_subscribers(executor, ['/clock'])
             pub.publish(Clock(clock=stamp_of(0)))
@@ -295,16 +371,22 @@ def test_a_recorder_stopped_under_a_burst_keeps_or_counts_every_message(tmp_path
             finally:
                 os.kill(proc.pid, signal.SIGCONT)
             pub.wait_for_all_acked()
-            spin_until(executor, lambda: any(s.name == 'recorder' for m in probe.received['/diagnostics']
-                                             for s in m.status), timeout_s=60.0)
+            spin_until(
+                executor,
+                lambda: any(s.name == 'recorder' for m in probe.received['/diagnostics'] for s in m.status),
+                timeout_s=60.0,
+            )
             [status] = [s for m in probe.received['/diagnostics'] for s in m.status if s.name == 'recorder'][-1:]
             executor.shutdown()
             probe.destroy_node()
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=60) == 0, log.read_text()
-    ticks = [round((msg.clock.sec + msg.clock.nanosec * 1e-9) / 0.1) for topic, _, _, msg, _ in read_messages(bag)
-             if topic == '/clock']
+    ticks = [
+        round((msg.clock.sec + msg.clock.nanosec * 1e-9) / 0.1)
+        for topic, _, _, msg, _ in read_messages(bag)
+        if topic == '/clock'
+    ]
     lost = recorded_losses(bag).get('/clock', {'messages': 0})
     assert ticks == sorted(ticks) and len(set(ticks)) == len(ticks) and ticks[0] == 0
     assert len(ticks) + lost['messages'] == sent, (len(ticks), lost)

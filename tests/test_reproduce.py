@@ -22,8 +22,13 @@ EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
 @pytest.fixture(scope='module')
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp('figures')
-    result = subprocess.run([str(EXE), '--out', str(out), '--quick', '--workers', '2'], capture_output=True,
-                            text=True, timeout=600, env=os.environ)
+    result = subprocess.run(
+        [str(EXE), '--out', str(out), '--quick', '--workers', '2'],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=os.environ,
+    )
     assert result.returncode == 0, result.stderr
     assert '42/42 runs' in result.stderr  # the progress bar got to the end
     return out, json.loads((out / 'results.json').read_text())
@@ -35,11 +40,21 @@ def claim(results, number):
 
 def test_every_figure_has_its_png_and_csv(quick):
     out, _ = quick
-    for name in ('fig2a_rate_bob_cdf.png', 'fig2b_secrecy_cdf.png', 'fig3_noise_ratio_cdf.png', 'fig4_rmse.png',
-                 'fig5_trajectories.png'):
+    for name in (
+        'fig2a_rate_bob_cdf.png',
+        'fig2b_secrecy_cdf.png',
+        'fig3_noise_ratio_cdf.png',
+        'fig4_rmse.png',
+        'fig5_trajectories.png',
+    ):
         assert (out / name).stat().st_size > 10_000, name
-    for name in ('fig2_rates_by_alpha.csv', 'fig3_secrecy_by_noise_ratio.csv', 'fig4_rmse.csv',
-                 'fig5_trajectories.csv', 'results.md'):
+    for name in (
+        'fig2_rates_by_alpha.csv',
+        'fig3_secrecy_by_noise_ratio.csv',
+        'fig4_rmse.csv',
+        'fig5_trajectories.csv',
+        'results.md',
+    ):
         assert (out / name).stat().st_size > 100, name
     rows = (out / 'fig2_rates_by_alpha.csv').read_text().splitlines()
     assert rows[0] == 'alpha,run,slot,rate_bob_mbps,rate_eve_mbps,secrecy_mbps'
@@ -109,22 +124,36 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
         np.testing.assert_array_equal(results[('a', k)]['secrecy_bps'], direct.secrecy_bps)
 
 
-@pytest.mark.parametrize('args, text', [(['--runs', '0'], '--runs = 0'), (['--slots', '-5'], '--slots = -5'),
-                                         (['--scenario', '/nonexistent.yaml'], 'does not exist'),
-                                         (['--set', 'planner.alpha=0.3'], '--set planner.alpha: isac-reproduce sets it'),
-                                         (['--set', 'planner.alhpa=0.3'], 'unknown parameter(s) alhpa'),
-                                         (['--set', 'alpha'], "--set 'alpha': expected SECTION.NAME=VALUE"),
-                                         (['--workers', '2', '--scheduler', 'localhost'], "scheduler = 'localhost'"),
-                                         (['--planner-study', '--set', 'planner.horizon_slots=5'],
-                                          '--set planner.horizon_slots: isac-reproduce sets it per setting of the study'),
-                                         (['--planner-study', '--scenario', '/tmp/x.yaml'], '--scenario does not apply'),
-                                         (['--doppler-study', '--set', 'tracker.measurement=range'],
-                                          '--set tracker.measurement: isac-reproduce sets it per setting of the study'),
-                                         (['--doppler-study', '--planner-study'], 'not allowed with argument'),
-                                         (['--eve-study', '--set', 'eve.source=tracked'],
-                                          '--set eve.source: isac-reproduce sets it per setting of the study'),
-                                         (['--association-study', '--set', 'run.clutter_echoes=3'],
-                                          '--set run.clutter_echoes: isac-reproduce sets it per setting of the study')])
+@pytest.mark.parametrize(
+    'args, text',
+    [
+        (['--runs', '0'], '--runs = 0'),
+        (['--slots', '-5'], '--slots = -5'),
+        (['--scenario', '/nonexistent.yaml'], 'does not exist'),
+        (['--set', 'planner.alpha=0.3'], '--set planner.alpha: isac-reproduce sets it'),
+        (['--set', 'planner.alhpa=0.3'], 'unknown parameter(s) alhpa'),
+        (['--set', 'alpha'], "--set 'alpha': expected SECTION.NAME=VALUE"),
+        (['--workers', '2', '--scheduler', 'localhost'], "scheduler = 'localhost'"),
+        (
+            ['--planner-study', '--set', 'planner.horizon_slots=5'],
+            '--set planner.horizon_slots: isac-reproduce sets it per setting of the study',
+        ),
+        (['--planner-study', '--scenario', '/tmp/x.yaml'], '--scenario does not apply'),
+        (
+            ['--doppler-study', '--set', 'tracker.measurement=range'],
+            '--set tracker.measurement: isac-reproduce sets it per setting of the study',
+        ),
+        (['--doppler-study', '--planner-study'], 'not allowed with argument'),
+        (
+            ['--eve-study', '--set', 'eve.source=tracked'],
+            '--set eve.source: isac-reproduce sets it per setting of the study',
+        ),
+        (
+            ['--association-study', '--set', 'run.clutter_echoes=3'],
+            '--set run.clutter_echoes: isac-reproduce sets it per setting of the study',
+        ),
+    ],
+)
 def test_bad_arguments_are_refused(tmp_path, args, text):
     result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and text in result.stderr, result.stderr
@@ -156,7 +185,7 @@ def test_a_saved_run_that_does_not_load_is_computed_again(tmp_path, damage, caps
     if damage == 'emptied':
         saved.write_bytes(b'')
     elif damage == 'half':
-        saved.write_bytes(whole[:len(whole) // 2])
+        saved.write_bytes(whole[: len(whole) // 2])
     elif damage == 'not a zip':
         saved.write_bytes(b'\x93NUMPY garbage' * 10)
     else:  # an object array: loading it would unpickle, i.e. run what the file names
@@ -173,8 +202,14 @@ def test_a_saved_run_that_does_not_load_is_computed_again(tmp_path, damage, caps
 
 def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     import signal
-    proc = subprocess.Popen([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '1'], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=os.environ)
+
+    proc = subprocess.Popen(
+        [str(EXE), '--out', str(tmp_path), '--quick', '--workers', '1'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ,
+    )
     for line in proc.stderr:
         if '/42 runs' in line and int(line.split('] ')[1].split('/')[0]) >= 4:
             break
@@ -184,16 +219,38 @@ def test_interrupted_reproduce_resumes_without_redoing_finished_runs(tmp_path):
     # A run being written goes to NAME.partial.npz first (renamed when whole): not saved yet.
     saved = len([p for p in (tmp_path / 'runs').glob('*.npz') if not p.name.endswith('.partial.npz')])
     assert saved >= 4
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--quick', '--workers', '2'], capture_output=True,
-                            text=True, timeout=600, env=os.environ)
+    result = subprocess.run(
+        [str(EXE), '--out', str(tmp_path), '--quick', '--workers', '2'],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=os.environ,
+    )
     assert result.returncode == 0, result.stderr
     assert f'{saved} of 42 runs loaded' in result.stderr
     assert json.loads((tmp_path / 'results.json').read_text())['meta']['runs_computed'] == 42 - saved
 
 
 def test_set_reaches_every_run_and_the_global_check_reports_its_largest_gap(tmp_path):
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), '--quick', '--runs', '1', '--slots', '30', '--workers', '1',
-                             '--set', 'planner.certificate_max_boxes=2000'], capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [
+            str(EXE),
+            '--out',
+            str(tmp_path),
+            '--quick',
+            '--runs',
+            '1',
+            '--slots',
+            '30',
+            '--workers',
+            '1',
+            '--set',
+            'planner.certificate_max_boxes=2000',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr
     results = json.loads((tmp_path / 'results.json').read_text())
     gap = results['largest_optimality_gap_bps']
@@ -218,8 +275,12 @@ def test_a_filter_assuming_half_or_twice_the_true_noise_is_over_or_under_confide
 
 def run_study(tmp_path, flag: str, runs: int, slots: int, workers: int, name: str, figure: str) -> tuple[dict, str]:
     """isac-reproduce FLAG at a small scale: its NAME_study.json and the table's text (and the figure)."""
-    result = subprocess.run([str(EXE), '--out', str(tmp_path), flag, '--runs', str(runs), '--slots', str(slots),
-                             '--workers', str(workers)], capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [str(EXE), '--out', str(tmp_path), flag, '--runs', str(runs), '--slots', str(slots), '--workers', str(workers)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr
     assert (tmp_path / figure).stat().st_size > 10_000
     return json.loads((tmp_path / f'{name}_study.json').read_text()), (tmp_path / f'{name}_study.md').read_text()
@@ -239,15 +300,21 @@ def test_the_planner_study_compares_every_mode_with_the_papers_planner_on_the_sa
             assert f'| {scenario} | {h} |' in table
             assert 0.0 < v['solve_time_s']['median'] <= v['solve_time_s']['p99'] <= v['solve_time_s']['max']
     assert set(study['objective']) == {'mean', 'expected'}
-    assert set(study['eve_error']) == {'0', '10', '30'} and set(study['eve_error']['30']) == set(planner_study.EVE_MODELS)
+    assert set(study['eve_error']) == {'0', '10', '30'} and set(study['eve_error']['30']) == set(
+        planner_study.EVE_MODELS
+    )
     # The reference runs are the plain loop's runs of the paper's planner on those seeds.
     for k in range(runs):
-        loop = run_closed_loop(load_scenario(planner_study.scenario_file('paper_default'),
-                                             {'run.seed': 1 + k, 'run.slots': slots}))
+        loop = run_closed_loop(
+            load_scenario(planner_study.scenario_file('paper_default'), {'run.seed': 1 + k, 'run.slots': slots})
+        )
         for reference in (study['horizon']['paper_default']['1'], study['objective']['mean']):
             assert reference['secrecy_bps']['per_run'][k] == float(np.mean(loop.secrecy_bps))
     # With Eve off her path the leakage the UAV meets changes: the realised R_w differs from r = 0.
-    assert study['eve_error']['30']['path']['rate_eve_bps']['mean'] != study['eve_error']['0']['path']['rate_eve_bps']['mean']
+    assert (
+        study['eve_error']['30']['path']['rate_eve_bps']['mean']
+        != study['eve_error']['0']['path']['rate_eve_bps']['mean']
+    )
     assert study['real_time'] == (study['largest_solve_p99_s'] < 0.1)
 
 
@@ -259,17 +326,32 @@ def test_the_doppler_study_sets_each_measurement_and_bounds_each_run_on_its_own_
     assert list(study['range_doppler']) == [f'{s:g}' for s in doppler_study.DOPPLER_STDS_HZ]
     assert '| range | - |' in table and '| range_doppler | 2 |' in table
     # The 2 Hz setting's numbers from the plain loop and the bound, computed here.
-    records = [run_closed_loop(load_scenario(default_scenario_path(), {
-        'tracker.measurement': 'range_doppler', 'run.echo_doppler_std_hz': 2.0, 'tracker.sigma_doppler_hz': 2.0,
-        'run.seed': 1 + k, 'run.slots': slots})) for k in range(runs)]
-    err = np.mean([r.tracking_error_m ** 2 for r in records])
+    records = [
+        run_closed_loop(
+            load_scenario(
+                default_scenario_path(),
+                {
+                    'tracker.measurement': 'range_doppler',
+                    'run.echo_doppler_std_hz': 2.0,
+                    'tracker.sigma_doppler_hz': 2.0,
+                    'run.seed': 1 + k,
+                    'run.slots': slots,
+                },
+            )
+        )
+        for k in range(runs)
+    ]
+    err = np.mean([r.tracking_error_m**2 for r in records])
     bound = np.mean([doppler_study.position_bound_m2(r) for r in records])
     at_2hz = study['range_doppler']['2']
     assert at_2hz['rmse_m'] == pytest.approx(np.sqrt(err), rel=1e-12)
     assert at_2hz['bound_m'] == pytest.approx(np.sqrt(bound), rel=1e-12)
     assert at_2hz['bound_m'] < study['range']['bound_m']  # the Doppler adds information
-    assert set(study['targets_at_2hz']) == {'range_within_1.2x_bound', 'range_doppler_within_1.2x_bound',
-                                            'range_doppler_25pct_below_range'}
+    assert set(study['targets_at_2hz']) == {
+        'range_within_1.2x_bound',
+        'range_doppler_within_1.2x_bound',
+        'range_doppler_25pct_below_range',
+    }
 
 
 def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
@@ -284,12 +366,21 @@ def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
             assert list(study[m][a]) == [str(c) for c in association_study.CLUTTER_COUNTS]
             clean = study[m][a]['0']
             assert clean['bob_echo_chosen_fraction'] == 1.0 and clean['rmse_vs_clutter_free'] == 1.0
-    direct = run_closed_loop(load_scenario(default_scenario_path(), {
-        'tracker.measurement': 'range_doppler', 'tracker.association': 'pda', 'run.clutter_echoes': 20, 'run.seed': 1,
-        'run.slots': slots}))
+    direct = run_closed_loop(
+        load_scenario(
+            default_scenario_path(),
+            {
+                'tracker.measurement': 'range_doppler',
+                'tracker.association': 'pda',
+                'run.clutter_echoes': 20,
+                'run.seed': 1,
+                'run.slots': slots,
+            },
+        )
+    )
     v = study['range_doppler']['pda']['20']
     assert v['bob_echo_chosen_fraction'] == pytest.approx(float(np.nanmean(direct.bob_echo_chosen)), rel=1e-12)
-    assert v['rmse_m'] == pytest.approx(float(np.sqrt(np.mean(direct.tracking_error_m ** 2))), rel=1e-12)
+    assert v['rmse_m'] == pytest.approx(float(np.sqrt(np.mean(direct.tracking_error_m**2))), rel=1e-12)
 
 
 def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(tmp_path):
@@ -299,13 +390,29 @@ def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(
     study, table = run_study(tmp_path, '--eve-study', runs, slots, 1, 'eve', 'fig9_eve_tracking.png')
     assert '| range_doppler/prior |' in table
     assert set(study['known_path']) == set(eve_study.MEASUREMENTS)
-    assert {k for k in study if k not in ('meta', 'known_path')} == {f'{m}/{p}' for m in eve_study.MEASUREMENTS
-                                                                     for p in ('none', 'prior', 'prior_off')}
+    assert {k for k in study if k not in ('meta', 'known_path')} == {
+        f'{m}/{p}' for m in eve_study.MEASUREMENTS for p in ('none', 'prior', 'prior_off')
+    }
+
     # The paired difference against the known-path runs of the same seeds, recomputed here.
     def secrecy(overrides, k):
-        return float(np.mean(run_closed_loop(load_scenario(default_scenario_path(), {
-            'tracker.measurement': 'range_doppler', 'run.seed': 1 + k, 'run.slots': slots, **overrides})).secrecy_bps))
-    prior = {'eve.source': 'tracked', 'eve.path_fallback': 0, 'eve.prior_x_m': 650.0, 'eve.prior_y_m': 300.0,
-             'eve.prior_std_m': eve_study.PRIOR_STD_M}
+        return float(
+            np.mean(
+                run_closed_loop(
+                    load_scenario(
+                        default_scenario_path(),
+                        {'tracker.measurement': 'range_doppler', 'run.seed': 1 + k, 'run.slots': slots, **overrides},
+                    )
+                ).secrecy_bps
+            )
+        )
+
+    prior = {
+        'eve.source': 'tracked',
+        'eve.path_fallback': 0,
+        'eve.prior_x_m': 650.0,
+        'eve.prior_y_m': 300.0,
+        'eve.prior_std_m': eve_study.PRIOR_STD_M,
+    }
     gain = np.mean([secrecy(prior, k) - secrecy({}, k) for k in range(runs)])
     assert study['range_doppler/prior']['secrecy_vs_known_bps']['mean'] == pytest.approx(gain, rel=1e-9, abs=1e-6)

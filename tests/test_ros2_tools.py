@@ -20,12 +20,18 @@ from procutil import WatchedProcess, alive
 ROS2 = shutil.which('ros2')
 try:
     import launch_ros  # noqa: F401
+
     HAVE_LAUNCH = True
 except ImportError:
     HAVE_LAUNCH = False
-pytestmark = [pytest.mark.process, pytest.mark.skipif(ROS2 is None or not HAVE_LAUNCH,
-                                reason='no ros2 CLI with launch_ros here: install a ROS 2 Jazzy, or the real tools '
-                                       'into the venv with `make ros2-tools` (needs ../shared/ros2tools)')]
+pytestmark = [
+    pytest.mark.process,
+    pytest.mark.skipif(
+        ROS2 is None or not HAVE_LAUNCH,
+        reason='no ros2 CLI with launch_ros here: install a ROS 2 Jazzy, or the real tools '
+        'into the venv with `make ros2-tools` (needs ../shared/ros2tools)',
+    ),
+]
 SLOTS = 400
 
 
@@ -97,8 +103,9 @@ def test_ros2_launch_flies_the_graph_and_a_respawned_node_comes_back_active(tmp_
 
 @pytest.mark.slow
 def test_ros2_launch_with_a_namespace(tmp_path):
-    launch = Process('launch', 'isac_bringup', 'isac_uav.launch.py', f'scenario:={scenario(tmp_path, 100)}',
-                     'namespace:=uav1')
+    launch = Process(
+        'launch', 'isac_bringup', 'isac_uav.launch.py', f'scenario:={scenario(tmp_path, 100)}', 'namespace:=uav1'
+    )
     try:
         done = launch.wait_for('sim_node]: done:')
     finally:

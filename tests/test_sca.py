@@ -54,6 +54,7 @@ def test_sca_reaches_the_dense_grid_optimum_on_10000_instances(planner):
     # an area corner with Eve close and alpha < 0.3, 2.1-5.7 kbit/s below the grid. With the
     # planner's global check on (certificate_max_boxes), no instance is more than 1e-3 Mbit/s below.
     from bench.planner import hard_instances
+
     rng = np.random.default_rng(20240501)
     cases = [random_instance(rng) for _ in range(5000)] + hard_instances(5000, seed=7)
     ipopt = ScaPlanner(SYSTEM, PlannerParams(solver='ipopt'))
@@ -70,8 +71,9 @@ def test_sca_reaches_the_dense_grid_optimum_on_10000_instances(planner):
         trace = result.objective_trace_bps
         assert all(t1 >= t0 for t0, t1 in zip(trace, trace[1:])), trace
         assert not result.flagged, result.flagged
-        assert result.objective_bps == pytest.approx(weighted_objective_bps(SYSTEM, alpha, result.uav_xy, b, w),
-                                                     rel=1e-12, abs=1e-6)
+        assert result.objective_bps == pytest.approx(
+            weighted_objective_bps(SYSTEM, alpha, result.uav_xy, b, w), rel=1e-12, abs=1e-6
+        )
         gap = result.objective_bps - grid
         assert final.restarted == (final.objective_bps > result.objective_bps)
         if gap < -1e3:
@@ -134,6 +136,7 @@ def test_exact_subproblem_agrees_with_ipopt_and_sqpmethod(planner, instance_set)
     # start off the centre, 15 and 9 without) and then keeps the best point so far, never worse
     # than the start; unflagged, it is within the SCA tolerance of exact.
     from bench.planner import hard_instances, uniform_instances
+
     cases = (uniform_instances if instance_set == 'uniform' else hard_instances)(150, seed=11)
     assert planner.params.solver == 'exact'
     ipopt = ScaPlanner(SYSTEM, PlannerParams(solver='ipopt'))
@@ -156,6 +159,7 @@ def test_exact_subproblem_agrees_with_ipopt_and_sqpmethod(planner, instance_set)
 
 def test_sqpmethod_starts_a_slot_just_inside_the_circle_along_the_ascent():
     from isac_planner.sca import SQP_START_FRACTION
+
     sqp = ScaPlanner(SYSTEM, PlannerParams(solver='sqpmethod'))
     bound = sqp._bound
     rng = np.random.default_rng(5)
@@ -164,8 +168,11 @@ def test_sqpmethod_starts_a_slot_just_inside_the_circle_along_the_ascent():
         bob, eve, alpha = tuple(rng.uniform(0.0, 1000.0, 2)), tuple(rng.uniform(0.0, 1000.0, 2)), rng.uniform()
         # The gradient against central differences of (17), relative to its size.
         h = 1e-4
-        numeric = [(bound.value(*sq(start, bob, eve, dx, dy), alpha) - bound.value(*sq(start, bob, eve, -dx, -dy), alpha))
-                   / (2 * h) for dx, dy in ((h, 0.0), (0.0, h))]
+        numeric = [
+            (bound.value(*sq(start, bob, eve, dx, dy), alpha) - bound.value(*sq(start, bob, eve, -dx, -dy), alpha))
+            / (2 * h)
+            for dx, dy in ((h, 0.0), (0.0, h))
+        ]
         grad = bound.gradient(*start, bob, eve, alpha)
         assert np.allclose(grad, numeric, rtol=1e-5, atol=1e-6 * np.hypot(*numeric)), (start, bob, eve, alpha)
         x0 = sqp._sqp_start(start, bob, eve, alpha)
@@ -187,10 +194,11 @@ def test_exact_subproblem_is_the_optimum_of_problem_30():
     # The subproblem alone, from q^r anywhere in the disk (not only at its centre, as in SCA's
     # first iteration), against IPOPT on the same convex NLP: feasible, and never worse.
     from isac_planner.subproblem import ExactSubproblem
+
     exact = ExactSubproblem(SYSTEM)
     reference = ScaPlanner(SYSTEM, PlannerParams(solver='ipopt'))
     rng = np.random.default_rng(31)
-    h2 = SYSTEM.altitude_m ** 2
+    h2 = SYSTEM.altitude_m**2
 
     def surrogate(q, q_r, b, w, alpha):  # (30) with the slack on its bound, up to a constant
         u_r = np.sum((q_r - b) ** 2)
@@ -198,7 +206,8 @@ def test_exact_subproblem_is_the_optimum_of_problem_30():
         k = SYSTEM.bandwidth_hz * snr / ((1 + snr) * (h2 + u_r) * math.log(2))
         lin = np.sum((q_r - w) ** 2) + 2 * np.dot(q_r - w, q - q_r)
         return -alpha * k * np.sum((q - b) ** 2) - (1 - alpha) * SYSTEM.bandwidth_hz * np.log2(
-            1 + SYSTEM.snr_ref_eve / (h2 + max(lin, 0.0)))
+            1 + SYSTEM.snr_ref_eve / (h2 + max(lin, 0.0))
+        )
 
     for _ in range(400):
         c = rng.uniform(0, 1000, 2)
@@ -238,6 +247,7 @@ def test_projection_is_the_nearest_feasible_point():
 
 def test_eve_path_interpolates_between_stamps_and_holds_its_ends():
     from isac_planner.eve_path import EvePath
+
     path = EvePath.from_samples([0.0, 0.1, 0.2], [[0.0, 0.0], [10.0, 5.0], [20.0, 0.0]])
     xy, inside = path.position_at(0.05)
     np.testing.assert_allclose(xy, [5.0, 2.5])

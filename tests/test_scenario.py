@@ -32,13 +32,15 @@ def test_paper_default_file_spells_out_the_built_in_defaults():
     # The file is what people read and edit; the dataclass defaults are what a field left out of
     # any scenario file takes. They must be the same values.
     from isac_sim.world import Scenario
+
     loaded, built_in = load_scenario(), Scenario()
     for section in ('system', 'tracker', 'planner', 'sensing', 'run'):
         assert getattr(loaded, section) == getattr(built_in, section), section
     for key in ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps'):
         np.testing.assert_array_equal(getattr(loaded, key), getattr(built_in, key))
-    assert [(t.slot, t.velocity_mps.tolist()) for t in loaded.bob_turns] == \
-        [(t.slot, t.velocity_mps.tolist()) for t in built_in.bob_turns]
+    assert [(t.slot, t.velocity_mps.tolist()) for t in loaded.bob_turns] == [
+        (t.slot, t.velocity_mps.tolist()) for t in built_in.bob_turns
+    ]
     assert loaded.uav_start_xy is None and built_in.uav_start_xy is None
 
 
@@ -54,18 +56,21 @@ def base():
     return yaml.safe_load(default_scenario_path().read_text())
 
 
-@pytest.mark.parametrize('edit, text', [
-    (lambda d: d.pop('bob_start_xy') and d.update(bob_start_xy=[1.0]), "'bob_start_xy' = \\[1.0\\]"),
-    (lambda d: d.update(bob_start_xy=[2000.0, 10.0]), "'bob_start_xy' = \\[2000.0, 10.0\\] lies outside"),
-    (lambda d: d['run'].update(slots=0), "'slots' = 0"),
-    (lambda d: d['run'].update(echo_noise_std_m=-1.0), "'echo_noise_std_m' = -1"),
-    (lambda d: d.update(system={'altitude_m': 0.0}), "'altitude_m' = 0"),
-    (lambda d: d.update(planner={'alpha': 2.0}), "'alpha' = 2"),
-    (lambda d: d.update(planner={'alfa': 0.5}), 'unknown parameter.*alfa'),
-    (lambda d: d.update(bob_turns=[{'slot': 'x', 'velocity_mps': [1, 1]}]), 'bob_turns\\[0\\].slot'),
-    (lambda d: d.update(wind=3), 'unknown field.*wind'),
-    (lambda d: d.update(uav_start_xy=[1e308, 1e308]), "'uav_start_xy' = \\[1e\\+308, 1e\\+308\\] lies outside"),
-])
+@pytest.mark.parametrize(
+    'edit, text',
+    [
+        (lambda d: d.pop('bob_start_xy') and d.update(bob_start_xy=[1.0]), "'bob_start_xy' = \\[1.0\\]"),
+        (lambda d: d.update(bob_start_xy=[2000.0, 10.0]), "'bob_start_xy' = \\[2000.0, 10.0\\] lies outside"),
+        (lambda d: d['run'].update(slots=0), "'slots' = 0"),
+        (lambda d: d['run'].update(echo_noise_std_m=-1.0), "'echo_noise_std_m' = -1"),
+        (lambda d: d.update(system={'altitude_m': 0.0}), "'altitude_m' = 0"),
+        (lambda d: d.update(planner={'alpha': 2.0}), "'alpha' = 2"),
+        (lambda d: d.update(planner={'alfa': 0.5}), 'unknown parameter.*alfa'),
+        (lambda d: d.update(bob_turns=[{'slot': 'x', 'velocity_mps': [1, 1]}]), 'bob_turns\\[0\\].slot'),
+        (lambda d: d.update(wind=3), 'unknown field.*wind'),
+        (lambda d: d.update(uav_start_xy=[1e308, 1e308]), "'uav_start_xy' = \\[1e\\+308, 1e\\+308\\] lies outside"),
+    ],
+)
 def test_invalid_scenario_names_the_field(edit, text):
     data = base()
     edit(data)
@@ -126,6 +131,7 @@ def test_a_nested_override_changes_only_the_fields_it_names():
 
 def test_scenario_files_are_bounded_before_they_are_parsed(tmp_path):
     from isac_sim.world import MAX_SCENARIO_BYTES, MAX_SCENARIO_DEPTH
+
     deep = tmp_path / 'deep.yaml'
     deep.write_text('a: ' + '{b: ' * 3000 + '1' + '}' * 3000 + '\n')
     with pytest.raises(ParameterError, match=f'nests deeper than {MAX_SCENARIO_DEPTH} levels'):
@@ -169,8 +175,9 @@ def test_the_truth_keeps_its_own_noise_when_the_filter_assumes_another():
 
     default = bob_path({})
     # The paper's truth is what the default filter assumes, to the bit.
-    np.testing.assert_array_equal(World(load_scenario()).__dict__['_q_std'],
-                                  np.sqrt(np.diag(process_noise(load_scenario().tracker))))
+    np.testing.assert_array_equal(
+        World(load_scenario()).__dict__['_q_std'], np.sqrt(np.diag(process_noise(load_scenario().tracker)))
+    )
     np.testing.assert_array_equal(bob_path({'tracker.sigma_x_m': 2.0, 'tracker.sigma_vx_mps': 0.1}), default)
     noisier = bob_path({'run.bob_position_noise_std_m': 2.0})
     assert not np.array_equal(noisier, default)

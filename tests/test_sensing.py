@@ -91,8 +91,12 @@ def missing_field():
 
 def wrong_datatype():
     c = _cloud()
-    c.fields = [PointField(name=f.name, offset=f.offset, datatype=PointField.FLOAT32 if f.name == 'delay' else
-                           f.datatype, count=1) for f in c.fields]
+    c.fields = [
+        PointField(
+            name=f.name, offset=f.offset, datatype=PointField.FLOAT32 if f.name == 'delay' else f.datatype, count=1
+        )
+        for f in c.fields
+    ]
     return c
 
 
@@ -102,8 +106,9 @@ def truncated():
     return c
 
 
-@pytest.mark.parametrize('make, text', [(missing_field, "no field 'delay'"), (wrong_datatype, 'datatype'),
-                                         (truncated, 'truncated')])
+@pytest.mark.parametrize(
+    'make, text', [(missing_field, "no field 'delay'"), (wrong_datatype, 'datatype'), (truncated, 'truncated')]
+)
 def test_malformed_clouds_are_refused_with_a_reason(make, text):
     with pytest.raises(MalformedCloud, match=text):
         read_echoes(make())
@@ -123,8 +128,11 @@ def _node_run(clouds):
     with ros_context() as ctx:
         node = SensingNode(context=ctx, autostart=True)
         probe = Probe(ctx, {'/isac/bob/range': Range, '/isac/bob/echo': PointCloud2, '/diagnostics': DiagnosticArray})
-        for topic, t in (('/isac/echoes', PointCloud2), ('/isac/uav/pose', PoseStamped),
-                         ('/isac/bob/predicted', PoseStamped)):
+        for topic, t in (
+            ('/isac/echoes', PointCloud2),
+            ('/isac/uav/pose', PoseStamped),
+            ('/isac/bob/predicted', PoseStamped),
+        ):
             probe.publisher(topic, t)
         executor = make_executor(ctx, node, probe)
         probe.wait_for_subscribers(executor, ['/isac/echoes', '/isac/uav/pose', '/isac/bob/predicted'])
@@ -136,8 +144,10 @@ def _node_run(clouds):
                 probe.publisher('/isac/bob/predicted', PoseStamped).publish(pose_msg(bob, 0.0, n, SYSTEM.slot_s))
             probe.publisher('/isac/uav/pose', PoseStamped).publish(pose_msg(uav, SYSTEM.altitude_m, n, SYSTEM.slot_s))
             probe.publisher('/isac/echoes', PointCloud2).publish(cloud)
-            spin_until(executor, lambda: len(probe.received['/isac/bob/range']) > n
-                       and len(probe.received['/isac/bob/echo']) > n)
+            spin_until(
+                executor,
+                lambda: len(probe.received['/isac/bob/range']) > n and len(probe.received['/isac/bob/echo']) > n,
+            )
         ranges = [m.range for m in probe.received['/isac/bob/range']]
         bob_echoes = [read_echoes(m) for m in probe.received['/isac/bob/echo']]
         counters = dict(node.bad_input)
@@ -152,8 +162,10 @@ def good_cloud():
     return echo_cloud(model.delay_from_range_s([d + 1.0, d + 90.0]), [0.0, 0.0], [20.0, 5.0], Header(frame_id='uav'))
 
 
-@pytest.mark.parametrize('make, counter', [(missing_field, 'malformed_cloud'), (wrong_datatype, 'malformed_cloud'),
-                                            (truncated, 'malformed_cloud')])
+@pytest.mark.parametrize(
+    'make, counter',
+    [(missing_field, 'malformed_cloud'), (wrong_datatype, 'malformed_cloud'), (truncated, 'malformed_cloud')],
+)
 @pytest.mark.ros
 def test_node_counts_malformed_clouds_and_carries_on(make, counter):
     ranges, counters, _ = _node_run([good_cloud(), make(), good_cloud()])

@@ -100,11 +100,13 @@ def degraded_sim(path):
         def answer(stamp=lambda n, lead: n + lead, planner_level=DiagnosticStatus.OK) -> int:
             n = node.world.slot
             for name, lead in (('sensing_node', 0), ('tracker_node', 0), ('planner_node', 1)):
-                diag.publish(diagnostics(name, stamp(n, lead),
-                                         planner_level if name == 'planner_node' else DiagnosticStatus.OK))
+                diag.publish(
+                    diagnostics(name, stamp(n, lead), planner_level if name == 'planner_node' else DiagnosticStatus.OK)
+                )
             xy = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y])
             waypoint.publish(pose_msg(xy, 50.0, n + 1, 0.1))
             return n
+
         try:
             spin_until(executor, lambda: node.degraded_reason is not None)
             yield node, answer, executor
@@ -148,6 +150,7 @@ def test_bad_scenario_file_is_refused_by_name(tmp_path):
 
 def test_malformed_diagnostics_are_counted_and_the_loop_goes_on(tmp_path):
     from rclpy.serialization import serialize_message
+
     whole = serialize_message(diagnostics('planner_node', 1))
     with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=0.2) as (node, _, _, executor):
         hostile = Node('hostile', context=node.context)
@@ -166,12 +169,13 @@ def test_malformed_waypoints_are_counted_and_a_whole_one_is_still_flown(tmp_path
     """Waypoints are read raw (isac_common.cdr.pose_stamped_xy): bytes that are no PoseStamped are
     counted and dropped; the lockstep loop then goes on with the next whole waypoint."""
     from rclpy.serialization import serialize_message
+
     with sim_in_silent_graph(short_scenario(tmp_path, 3), lockstep_timeout_s=30.0) as (node, poses, _, executor):
         hostile = Node('hostile', context=node.context)
         writer = hostile.create_publisher(PoseStamped, topics.WAYPOINT.name, qos_of(topics.WAYPOINT))
         spin_until(executor, lambda: writer.get_subscription_count() > 0 and node.started)
         whole = serialize_message(pose_msg([510.0, 480.0], 100.0, 1, 0.1))
-        for data in (whole[:len(whole) - 1], whole[:4], whole[:12] + b'\xff\xff\xff\x7f' + whole[16:]):
+        for data in (whole[: len(whole) - 1], whole[:4], whole[:12] + b'\xff\xff\xff\x7f' + whole[16:]):
             writer.publish(data)
         spin_until(executor, lambda: node.malformed_waypoints >= 3)
         assert node.world.slot == 0  # none of them advanced the loop

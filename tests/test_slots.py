@@ -20,8 +20,11 @@ def tracker_required(slot: int) -> set[str]:
 
 def streams(first: int, last: int) -> dict[str, list[int]]:
     """Each publisher's messages of slots first..last, in the order it sent them."""
-    return {'range': list(range(first, last + 1)), 'pose': list(range(first, last + 1)),
-            'feedback': [s for s in range(first, last + 1) if s % PERIOD == 0]}
+    return {
+        'range': list(range(first, last + 1)),
+        'pose': list(range(first, last + 1)),
+        'feedback': [s for s in range(first, last + 1) if s % PERIOD == 0],
+    }
 
 
 @st.composite
@@ -72,6 +75,16 @@ def test_a_stream_that_has_moved_on_will_not_deliver_the_missing_slot():
     inbox.put(2, 'a', 'a2')
     assert [s for s, _ in inbox.pop_ready()] == [1]
     inbox.put(3, 'b', 'b3')  # b skipped slot 2: slot 2 runs without it
+    assert inbox.pop_ready() == [(2, {'a': 'a2'})]
+
+
+def test_a_slot_waits_while_any_of_its_missing_inputs_may_still_come():
+    inbox = SlotInbox(lambda s: {'a', 'b', 'c'}, follows_clock=True)
+    inbox.set_clock(0)
+    inbox.put(2, 'a', 'a2')
+    inbox.put(3, 'b', 'b3')  # b has moved on past slot 2; c has sent nothing of slot 2 or after
+    assert inbox.pop_ready() == []  # c may still come: slot 2 waits
+    inbox.put(3, 'c', 'c3')  # now neither can: slot 2 runs with a alone
     assert inbox.pop_ready() == [(2, {'a': 'a2'})]
 
 
@@ -130,8 +143,7 @@ def test_an_input_far_ahead_is_refused_and_the_inbox_stays_bounded():
 
 def test_a_clock_that_jumps_far_ahead_is_held_and_dropped_when_nothing_vouches_for_it():
     now = [0.0]
-    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True, window=50, claim_ttl_s=3.0,
-                      monotonic=lambda: now[0])
+    inbox = SlotInbox(lambda s: {'a', 'b'}, follows_clock=True, window=50, claim_ttl_s=3.0, monotonic=lambda: now[0])
     inbox.set_clock(10)
     inbox.enable_give_up()
     assert inbox.set_clock(10_000) == 'claimed' and inbox.clock_slot == 10
@@ -183,15 +195,22 @@ def test_ticks_from_the_past_never_move_the_clock_and_are_counted():
 
 
 @settings(max_examples=200, deadline=None, derandomize=True)
-@given(st.integers(11, 200), st.integers(0, 10 ** 6), st.data())
+@given(st.integers(11, 200), st.integers(0, 10**6), st.data())
 def test_a_node_that_missed_hundreds_of_ticks_catches_up_slot_by_slot(missed, seed, data):
     """A tracker stopped (SIGSTOP) or deprived of ticks at slot 20 comes back to the clock of slot
     20 + missed and its inputs' history: the tick may arrive anywhere in the history's burst. Every
     missed slot is released once, in order, with exactly its inputs; once the tick is witnessed every
     older one as past (caught up, not published), and the slot of the new tick as current."""
     wall = [0.0]
-    inbox = SlotInbox(tracker_required, follows_clock=True, window=10, max_pending=240, witness='pose',
-                      slot_s=0.1, monotonic=lambda: wall[0])
+    inbox = SlotInbox(
+        tracker_required,
+        follows_clock=True,
+        window=10,
+        max_pending=240,
+        witness='pose',
+        slot_s=0.1,
+        monotonic=lambda: wall[0],
+    )
     inbox.enable_give_up()
     for slot in range(20):
         wall[0] += 0.1
@@ -229,17 +248,18 @@ def test_a_node_that_missed_hundreds_of_ticks_catches_up_slot_by_slot(missed, se
 
 def test_a_bogus_first_input_from_far_ahead_is_pruned_and_does_not_mark_streams_done():
     inbox = SlotInbox(lambda s: {'range', 'pose'}, follows_clock=True, window=50)
-    assert inbox.put(10 ** 9, 'range', 1.0) is None  # nothing to measure it against yet
+    assert inbox.put(10**9, 'range', 1.0) is None  # nothing to measure it against yet
     inbox.put(5, 'pose', 'q5')
     inbox.set_clock(5)
     # The stream's claim of slot 10^9 is implausible: slot 5 still waits for its own range.
-    assert inbox.pop_ready() == [] and 10 ** 9 not in inbox.pending
+    assert inbox.pop_ready() == [] and 10**9 not in inbox.pending
     inbox.put(5, 'range', 2.0)
     assert inbox.pop_ready() == [(5, {'pose': 'q5', 'range': 2.0})]
 
 
 def test_a_repeat_that_differs_from_the_first_is_counted_as_conflicting():
     import numpy as np
+
     inbox = SlotInbox(lambda s: {'a', 'b'})
     assert inbox.put(3, 'a', np.array([1.0, np.nan])) is None
     assert inbox.put(3, 'a', np.array([1.0, np.nan])) == 'duplicate'  # DDS history again: the same

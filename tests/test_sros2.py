@@ -34,7 +34,7 @@ def parse(text):
     for enclave in ET.fromstring(text).iter('enclave'):
         [profile] = enclave.iter('profile')
         ns, node = profile.get('ns'), profile.get('node')
-        assert enclave.get('path') == f"{ns.rstrip('/')}/{node}"
+        assert enclave.get('path') == f'{ns.rstrip("/")}/{node}'
         eps = {'publish': set(), 'subscribe': set(), 'reply': set(), 'request': set()}
         for group in profile:
             for kind in eps:
@@ -61,8 +61,10 @@ def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
     on_sim_time = [Parameter('use_sim_time', value=True)]
     with ros_context() as ctx:
         nodes = [SimNode(context=ctx, **common)]
-        nodes += [cls(context=ctx, parameter_overrides=on_sim_time, **common)
-                  for cls in (SensingNode, TrackerNode, PlannerNode)]
+        nodes += [
+            cls(context=ctx, parameter_overrides=on_sim_time, **common)
+            for cls in (SensingNode, TrackerNode, PlannerNode)
+        ]
         nodes.append(Recorder(BagWriter(tempfile.mkdtemp() + '/bag'), context=ctx, **common))
         executor = make_executor(ctx, *nodes)
         driver = LifecycleDriver(namespace)

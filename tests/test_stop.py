@@ -71,13 +71,19 @@ def test_a_restarted_recorder_names_a_topic_that_never_came_again(tmp_path):
     from isac_bringup.bag import BagWriter
     from isac_common.ros_convert import pose_msg
     from procutil import exe
+
     bag = tmp_path / 'bag'
     writer = BagWriter(bag)
     writer.add_topic('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped')
     writer.write('/isac/uav/pose', serialize_message(pose_msg([1.0, 2.0], 50.0, 0, 0.1)), 1)
     writer.close()
-    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag), '--append'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [exe('isac_bringup', 'record'), '--out', str(bag), '--append'],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         time.sleep(2.0)  # up and spinning; nothing here depends on how long it took
         proc.send_signal(signal.SIGINT)
@@ -100,12 +106,15 @@ def test_the_recorder_logs_receive_times_on_the_node_clock(tmp_path):
 
     from isac_bringup.bag import BagWriter, read_messages
     from isac_bringup.record import Recorder
+
     data = serialize_message(Clock())
     for sim_time in (False, True):
         bag = tmp_path / f'sim_time_{sim_time}'
         writer = BagWriter(bag)
         with ros_context() as context:
-            recorder = Recorder(writer, context=context, parameter_overrides=[Parameter('use_sim_time', value=sim_time)])
+            recorder = Recorder(
+                writer, context=context, parameter_overrides=[Parameter('use_sim_time', value=sim_time)]
+            )
             before = time.time_ns()
             recorder.on_message('/clock', data)
             after = time.time_ns()

@@ -29,8 +29,12 @@ pytestmark = pytest.mark.process
 EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-sweep'
 REPRODUCE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
 DASK = pathlib.Path(sys.executable).parent / 'dask'
-SMALL = {'scenario': 'paper_default', 'slots': 30, 'seeds': [1, 2],
-         'axes': {'planner.alpha': [0.2, 0.8], 'system.tx_power_dbm': [15, 20]}}
+SMALL = {
+    'scenario': 'paper_default',
+    'slots': 30,
+    'seeds': [1, 2],
+    'axes': {'planner.alpha': [0.2, 0.8], 'system.tx_power_dbm': [15, 20]},
+}
 
 
 def write_spec(tmp_path, spec, name='spec.yaml'):
@@ -40,26 +44,33 @@ def write_spec(tmp_path, spec, name='spec.yaml'):
 
 
 def sweep(spec_path, out, *args, timeout=600):
-    return subprocess.run([str(EXE), str(spec_path), '--out', str(out), '--table', 'csv', *args],
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [str(EXE), str(spec_path), '--out', str(out), '--table', 'csv', *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
-@pytest.mark.parametrize('change, text', [
-    ({'axes': {'planner.alhpa': [0.1]}}, "unknown parameter(s) alhpa"),
-    ({'axes': {'plannr.alpha': [0.1]}}, 'unknown field(s) plannr'),
-    ({'axes': {'planner.alpha': [0.5, 1.5]}}, "sweep axis 'planner.alpha': value 1.5"),
-    ({'axes': {'planner.alpha': []}}, "sweep axis 'planner.alpha': the list of values is empty"),
-    ({'axes': {'planner.alpha': {'linspace': [0, 1, 0]}}}, 'linspace count = 0'),
-    ({'axes': {'planner.alpha': {'range': [0, 1]}}}, 'must be {linspace: [start, stop, count]}'),
-    ({'axes': {'run.seed': [1, 2]}}, "set by the sweep's 'seeds' field"),
-    ({'axes': {}}, 'sweep axes = {}'),
-    ({'seeds': []}, 'sweep seeds = []'),
-    ({'seeds': [1, 1]}, 'repeat a seed'),
-    ({'slots': 0}, 'sweep slots = 0'),
-    ({'metrics': ['secrecy']}, "sweep metrics = ['secrecy']"),
-    ({'scenario': 'no_such_scenario'}, "sweep scenario = 'no_such_scenario' is not a shipped scenario"),
-    ({'axis': {'planner.alpha': [0.1]}}, 'unknown field(s) axis'),
-])
+@pytest.mark.parametrize(
+    'change, text',
+    [
+        ({'axes': {'planner.alhpa': [0.1]}}, 'unknown parameter(s) alhpa'),
+        ({'axes': {'plannr.alpha': [0.1]}}, 'unknown field(s) plannr'),
+        ({'axes': {'planner.alpha': [0.5, 1.5]}}, "sweep axis 'planner.alpha': value 1.5"),
+        ({'axes': {'planner.alpha': []}}, "sweep axis 'planner.alpha': the list of values is empty"),
+        ({'axes': {'planner.alpha': {'linspace': [0, 1, 0]}}}, 'linspace count = 0'),
+        ({'axes': {'planner.alpha': {'range': [0, 1]}}}, 'must be {linspace: [start, stop, count]}'),
+        ({'axes': {'run.seed': [1, 2]}}, "set by the sweep's 'seeds' field"),
+        ({'axes': {}}, 'sweep axes = {}'),
+        ({'seeds': []}, 'sweep seeds = []'),
+        ({'seeds': [1, 1]}, 'repeat a seed'),
+        ({'slots': 0}, 'sweep slots = 0'),
+        ({'metrics': ['secrecy']}, "sweep metrics = ['secrecy']"),
+        ({'scenario': 'no_such_scenario'}, "sweep scenario = 'no_such_scenario' is not a shipped scenario"),
+        ({'axis': {'planner.alpha': [0.1]}}, 'unknown field(s) axis'),
+    ],
+)
 def test_a_bad_spec_is_refused_before_anything_runs_with_the_field_named(tmp_path, change, text):
     spec = write_spec(tmp_path, {**SMALL, **change})
     with pytest.raises(ParameterError) as exc:
@@ -72,22 +83,30 @@ def test_a_bad_spec_is_refused_before_anything_runs_with_the_field_named(tmp_pat
 
 @pytest.mark.unit
 def test_the_grid_expands_in_the_spec_order_with_linspace_values(tmp_path):
-    spec = write_spec(tmp_path, {**SMALL, 'axes': {'system.tx_power_dbm': [10, 30],
-                                                   'planner.alpha': {'linspace': [0, 1, 11]}}})
+    spec = write_spec(
+        tmp_path, {**SMALL, 'axes': {'system.tx_power_dbm': [10, 30], 'planner.alpha': {'linspace': [0, 1, 11]}}}
+    )
     loaded = load_sweep(spec)
     assert loaded.axes['planner.alpha'] == tuple(round(0.1 * k, 10) for k in range(11))  # 0.3, not 0.30000000000000004
     assert len(loaded.points) == 22 and loaded.points[0] == {'system.tx_power_dbm': 10, 'planner.alpha': 0.0}
     assert loaded.points[11] == {'system.tx_power_dbm': 30, 'planner.alpha': 0.0}
     jobs = loaded.jobs()
-    assert len(jobs) == 44 and jobs[1].overrides == {'system.tx_power_dbm': 10, 'planner.alpha': 0.0,
-                                                     'run.seed': 2, 'run.slots': 30}
+    assert len(jobs) == 44 and jobs[1].overrides == {
+        'system.tx_power_dbm': 10,
+        'planner.alpha': 0.0,
+        'run.seed': 2,
+        'run.slots': 30,
+    }
     assert loaded.metrics == DEFAULT_METRICS
 
 
 @pytest.mark.unit
 def test_points_carry_the_mean_and_a_student_t_interval(tmp_path):
-    loaded = load_sweep(write_spec(tmp_path, {**SMALL, 'seeds': [1, 2, 3], 'axes': {'planner.alpha': [0.5]},
-                                              'metrics': ['mean_secrecy_mbps']}))
+    loaded = load_sweep(
+        write_spec(
+            tmp_path, {**SMALL, 'seeds': [1, 2, 3], 'axes': {'planner.alpha': [0.5]}, 'metrics': ['mean_secrecy_mbps']}
+        )
+    )
     results = {job.key: {'mean_secrecy_mbps': float(v)} for job, v in zip(loaded.jobs(), (1.0, 2.0, 3.0))}
     rows = tidy_rows(loaded, results)
     assert [r['seed'] for r in rows] == [1, 2, 3]
@@ -129,9 +148,23 @@ def dask_cluster(tmp_path, workers: int):
     procs = []
     scheduler_file = tmp_path / 'scheduler.json'
     try:
-        procs.append(subprocess.Popen([str(DASK), 'scheduler', '--host', '127.0.0.1', '--port', '0', '--no-dashboard',
-                                       '--scheduler-file', str(scheduler_file)],
-                                      stdout=subprocess.DEVNULL, stderr=open(tmp_path / 'scheduler.log', 'w')))
+        procs.append(
+            subprocess.Popen(
+                [
+                    str(DASK),
+                    'scheduler',
+                    '--host',
+                    '127.0.0.1',
+                    '--port',
+                    '0',
+                    '--no-dashboard',
+                    '--scheduler-file',
+                    str(scheduler_file),
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=open(tmp_path / 'scheduler.log', 'w'),
+            )
+        )
         deadline = time.monotonic() + 120
         while not scheduler_file.exists() or not scheduler_file.read_text().strip():
             assert procs[0].poll() is None and time.monotonic() < deadline, (tmp_path / 'scheduler.log').read_text()
@@ -140,10 +173,27 @@ def dask_cluster(tmp_path, workers: int):
         address = json.loads(scheduler_file.read_text())['address']
         for k in range(workers):
             # --no-nanny: the worker is the process itself, so that killing its PID kills the worker.
-            procs.append(subprocess.Popen([str(DASK), 'worker', address, '--nthreads', '1', '--no-nanny',
-                                           '--host', '127.0.0.1', '--no-dashboard', '--name', f'w{k}'],
-                                          stdout=subprocess.DEVNULL, stderr=open(tmp_path / f'worker{k}.log', 'w')))
+            procs.append(
+                subprocess.Popen(
+                    [
+                        str(DASK),
+                        'worker',
+                        address,
+                        '--nthreads',
+                        '1',
+                        '--no-nanny',
+                        '--host',
+                        '127.0.0.1',
+                        '--no-dashboard',
+                        '--name',
+                        f'w{k}',
+                    ],
+                    stdout=subprocess.DEVNULL,
+                    stderr=open(tmp_path / f'worker{k}.log', 'w'),
+                )
+            )
         from distributed import Client
+
         with Client(address, timeout=60) as client:
             client.wait_for_workers(workers, timeout=120)
         yield address, procs[1:]
@@ -160,8 +210,15 @@ def dask_cluster(tmp_path, workers: int):
 
 
 def test_one_process_a_local_cluster_and_a_two_worker_cluster_with_a_worker_killed_agree_bit_for_bit(tmp_path):
-    spec = write_spec(tmp_path, {**SMALL, 'slots': 300, 'seeds': [1, 2, 3],
-                                 'axes': {'planner.alpha': [0.0, 0.5, 1.0], 'system.tx_power_dbm': [15, 20]}})
+    spec = write_spec(
+        tmp_path,
+        {
+            **SMALL,
+            'slots': 300,
+            'seeds': [1, 2, 3],
+            'axes': {'planner.alpha': [0.0, 0.5, 1.0], 'system.tx_power_dbm': [15, 20]},
+        },
+    )
     total = 18
     in_process = sweep(spec, tmp_path / 'one', '--in-process')
     assert in_process.returncode == 0, in_process.stderr
@@ -169,9 +226,23 @@ def test_one_process_a_local_cluster_and_a_two_worker_cluster_with_a_worker_kill
     assert local.returncode == 0, local.stderr
     assert 'LocalCluster of 2 worker' in local.stderr
     with dask_cluster(tmp_path, workers=2) as (address, workers):
-        proc = subprocess.Popen([str(EXE), str(spec), '--out', str(tmp_path / 'cluster'), '--table', 'csv',
-                                 '--scheduler', address, '--batch-runs', '1'],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [
+                str(EXE),
+                str(spec),
+                '--out',
+                str(tmp_path / 'cluster'),
+                '--table',
+                'csv',
+                '--scheduler',
+                address,
+                '--batch-runs',
+                '1',
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         runs_dir = tmp_path / 'cluster' / 'runs'
         deadline = time.monotonic() + 300
         while len([p for p in runs_dir.glob('*.npz') if not p.name.endswith('.partial.npz')]) < 3:
@@ -194,12 +265,20 @@ def test_one_process_a_local_cluster_and_a_two_worker_cluster_with_a_worker_kill
 
 def test_isac_reproduce_runs_on_a_dask_cluster_with_the_same_numbers(tmp_path):
     args = ['--quick', '--runs', '1', '--slots', '30']
-    here = subprocess.run([str(REPRODUCE), '--out', str(tmp_path / 'here'), '--workers', '1', *args],
-                          capture_output=True, text=True, timeout=600)
+    here = subprocess.run(
+        [str(REPRODUCE), '--out', str(tmp_path / 'here'), '--workers', '1', *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert here.returncode == 0, here.stderr
     with dask_cluster(tmp_path, workers=2) as (address, _):
-        there = subprocess.run([str(REPRODUCE), '--out', str(tmp_path / 'there'), '--scheduler', address, *args],
-                               capture_output=True, text=True, timeout=600)
+        there = subprocess.run(
+            [str(REPRODUCE), '--out', str(tmp_path / 'there'), '--scheduler', address, *args],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
     assert there.returncode == 0, there.stderr
     assert f'on the Dask cluster at {address}' in there.stderr
     a, b = (json.loads((tmp_path / d / 'results.json').read_text()) for d in ('here', 'there'))
@@ -210,8 +289,10 @@ def test_isac_reproduce_runs_on_a_dask_cluster_with_the_same_numbers(tmp_path):
 def test_a_killed_sweep_resumes_from_its_saved_runs_to_the_same_table(tmp_path):
     spec = write_spec(tmp_path, {**SMALL, 'slots': 200, 'seeds': [1, 2, 3, 4]})
     out = tmp_path / 'out'
-    proc = subprocess.Popen([str(EXE), str(spec), '--out', str(out), '--in-process'],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [str(EXE), str(spec), '--out', str(out), '--in-process'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+
     def saved_runs():
         # A run being written goes to NAME.partial.npz first (renamed when whole): not saved yet.
         return [p for p in (out / 'runs').glob('*.npz') if not p.name.endswith('.partial.npz')]
@@ -224,15 +305,20 @@ def test_a_killed_sweep_resumes_from_its_saved_runs_to_the_same_table(tmp_path):
     proc.wait(timeout=30)
     saved = len(saved_runs())
     assert 2 <= saved < 16  # killed mid-sweep
-    resumed = subprocess.run([str(EXE), str(spec), '--out', str(out), '--in-process'],
-                             capture_output=True, text=True, timeout=600)
+    resumed = subprocess.run(
+        [str(EXE), str(spec), '--out', str(out), '--in-process'], capture_output=True, text=True, timeout=600
+    )
     assert resumed.returncode == 0, resumed.stderr
     meta = json.loads((out / 'sweep.json').read_text())
     assert meta['runs_computed'] == 16 - saved and meta['runs_total'] == 16
     fresh = sweep(spec, tmp_path / 'fresh', '--in-process', '--table', 'parquet')
     assert fresh.returncode == 0, fresh.stderr
     import pyarrow.parquet as pq
-    assert pq.read_table(out / 'runs.parquet').to_pylist() == pq.read_table(tmp_path / 'fresh' / 'runs.parquet').to_pylist()
+
+    assert (
+        pq.read_table(out / 'runs.parquet').to_pylist()
+        == pq.read_table(tmp_path / 'fresh' / 'runs.parquet').to_pylist()
+    )
     rows = pq.read_table(out / 'runs.parquet').to_pylist()
     assert len(rows) == 16 and set(rows[0]) == {'planner.alpha', 'system.tx_power_dbm', 'seed', *DEFAULT_METRICS}
     assert all(0 < r['mean_secrecy_mbps'] <= r['mean_rate_bob_mbps'] for r in rows)
@@ -249,8 +335,9 @@ def test_the_shipped_example_sweep_is_valid():
 
 def test_an_axis_of_names_sweeps_and_plots_on_categorical_positions(tmp_path):
     # planner.solver takes names: the exact subproblem and IPOPT's give the same runs to round-off.
-    spec = write_spec(tmp_path, {**SMALL, 'slots': 20, 'axes': {'planner.solver': ['exact', 'ipopt'],
-                                                                'planner.alpha': [0.3, 0.7]}})
+    spec = write_spec(
+        tmp_path, {**SMALL, 'slots': 20, 'axes': {'planner.solver': ['exact', 'ipopt'], 'planner.alpha': [0.3, 0.7]}}
+    )
     result = sweep(spec, tmp_path / 'out', '--in-process')
     assert result.returncode == 0, result.stderr
     meta = json.loads((tmp_path / 'out' / 'sweep.json').read_text())
@@ -258,6 +345,7 @@ def test_an_axis_of_names_sweeps_and_plots_on_categorical_positions(tmp_path):
     for name in meta['plots']:
         assert (tmp_path / 'out' / name).stat().st_size > 10_000
     import csv
+
     rows = list(csv.DictReader(open(tmp_path / 'out' / 'runs.csv')))
     by_solver = {}
     for row in rows:

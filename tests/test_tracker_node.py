@@ -57,17 +57,24 @@ def scenario(slots=25, seed=4):
 
 
 def publish_slot(probe, slot, uav, d, report, order):
-    items = {'pose': lambda: probe.publisher('/isac/uav/pose', PoseStamped).publish(
-                 pose_msg(uav, SYSTEM.altitude_m, slot, SYSTEM.slot_s)),
-             'range': lambda: probe.publisher('/isac/bob/range', Range).publish(range_msg(slot, d)),
-             'feedback': lambda: report is not None and probe.publisher('/isac/bob/feedback', Odometry).publish(
-                 feedback_msg(slot, report))}
+    items = {
+        'pose': lambda: probe.publisher('/isac/uav/pose', PoseStamped).publish(
+            pose_msg(uav, SYSTEM.altitude_m, slot, SYSTEM.slot_s)
+        ),
+        'range': lambda: probe.publisher('/isac/bob/range', Range).publish(range_msg(slot, d)),
+        'feedback': lambda: (
+            report is not None and probe.publisher('/isac/bob/feedback', Odometry).publish(feedback_msg(slot, report))
+        ),
+    }
     for kind in order:
         items[kind]()
 
 
-INPUT_TOPICS = {'pose': ('/isac/uav/pose', PoseStamped), 'range': ('/isac/bob/range', Range),
-                'feedback': ('/isac/bob/feedback', Odometry)}
+INPUT_TOPICS = {
+    'pose': ('/isac/uav/pose', PoseStamped),
+    'range': ('/isac/bob/range', Range),
+    'feedback': ('/isac/bob/feedback', Odometry),
+}
 
 
 @contextlib.contextmanager
@@ -102,8 +109,10 @@ def spin_tracker(inputs, orders):
 def core_predictions(inputs):
     # sensor_msgs/Range carries float32: the core sees the range as the wire delivers it.
     tracker = BobTracker(SYSTEM, TrackerParams())
-    return [tracker.step(n, uav, float(np.float32(d)), 4.0, report).predicted.position_xy
-            for n, (uav, d, report) in enumerate(inputs)]
+    return [
+        tracker.step(n, uav, float(np.float32(d)), 4.0, report).predicted.position_xy
+        for n, (uav, d, report) in enumerate(inputs)
+    ]
 
 
 @pytest.mark.parametrize('seed', [0, 1])
@@ -146,10 +155,17 @@ def _run_with_bad(slot, kind, bad):
     return counters, received
 
 
-@pytest.mark.parametrize('value, why, counter', [
-    (math.nan, 'nan', 'range_not_usable'), (-math.inf, '-inf', 'range_not_usable'),
-    (math.inf, '+inf: REP 117 no detection', 'no_detection'), (-3.0, 'negative', 'range_not_usable'),
-    (20.0, 'below H', 'range_not_usable'), (1e5, 'beyond the area', 'range_not_usable')])
+@pytest.mark.parametrize(
+    'value, why, counter',
+    [
+        (math.nan, 'nan', 'range_not_usable'),
+        (-math.inf, '-inf', 'range_not_usable'),
+        (math.inf, '+inf: REP 117 no detection', 'no_detection'),
+        (-3.0, 'negative', 'range_not_usable'),
+        (20.0, 'below H', 'range_not_usable'),
+        (1e5, 'beyond the area', 'range_not_usable'),
+    ],
+)
 def test_bad_range_is_counted_and_output_stays_finite(value, why, counter):
     counters, received = _run_with_bad(5, 'range', lambda n, uav, d, r: range_msg(n, value))
     assert counters[counter] == 1, why
@@ -158,7 +174,8 @@ def test_bad_range_is_counted_and_output_stays_finite(value, why, counter):
 
 def test_nan_uav_pose_is_counted():
     counters, received = _run_with_bad(
-        5, 'pose', lambda n, uav, d, r: pose_msg([math.nan, uav[1]], SYSTEM.altitude_m, n, SYSTEM.slot_s))
+        5, 'pose', lambda n, uav, d, r: pose_msg([math.nan, uav[1]], SYSTEM.altitude_m, n, SYSTEM.slot_s)
+    )
     assert counters['pose_not_finite'] == 1
     assert len(received['/isac/bob/predicted']) == 12
 
@@ -170,6 +187,7 @@ def test_feedback_with_non_positive_definite_covariance_is_counted():
         cov[0] = -1.0
         msg.pose.covariance = cov
         return msg
+
     counters, received = _run_with_bad(10, 'feedback', bad)
     assert counters['feedback_invalid'] == 1
     assert len(received['/isac/bob/predicted']) == 12
@@ -198,6 +216,7 @@ def test_health_is_warn_when_predict_only_and_error_after_a_period_without_a_ran
     """The tracker's diagnostics level: OK on an update or a feedback fix, WARN on a predict-only
     slot, ERROR once the radar has given no usable range for more than a tracking period."""
     from diagnostic_msgs.msg import DiagnosticStatus
+
     inputs = scenario(slots=14)
     blind = range(1, 13)  # no detection (+inf) from slot 1 to 12: 12 predict-only slots in a row
     inputs = [(uav, math.inf if n in blind else d, report) for n, (uav, d, report) in enumerate(inputs)]
@@ -222,6 +241,7 @@ def test_a_restarted_tracker_sends_again_the_prediction_for_the_current_slot():
 
     from isac_common import topics
     from isac_common.qos import qos_of
+
     inputs = scenario(slots=12)
     with ros_context() as ctx:
         probe = Probe(ctx, OUT)
@@ -252,8 +272,12 @@ WITH_ECHO = {**INPUT_TOPICS, 'echo': ('/isac/bob/echo', PointCloud2)}
 
 
 def bob_echo(slot, d, doppler_hz):
-    return echo_cloud([float(model.delay_from_range_s(d))], [doppler_hz], [20.0],
-                      Header(stamp=slot_stamp(slot, SYSTEM.slot_s), frame_id='uav'))
+    return echo_cloud(
+        [float(model.delay_from_range_s(d))],
+        [doppler_hz],
+        [20.0],
+        Header(stamp=slot_stamp(slot, SYSTEM.slot_s), frame_id='uav'),
+    )
 
 
 def run_with_echoes(overrides, doppler_of, echo_after_slot):
@@ -282,9 +306,18 @@ def test_with_ranges_alone_bobs_echo_is_no_input_even_when_it_comes_late():
 
 
 def test_a_nan_doppler_is_counted_and_the_slot_updates_with_the_range_alone():
-    counters, diagnostics = run_with_echoes([Parameter('measurement', value='range_doppler')],
-                                            lambda n: math.nan if n == 5 else 0.0, echo_after_slot=False)
+    counters, diagnostics = run_with_echoes(
+        [Parameter('measurement', value='range_doppler')], lambda n: math.nan if n == 5 else 0.0, echo_after_slot=False
+    )
     assert counters['doppler_not_usable'] == 1
     assert diagnostics['bad_doppler'] == '1'
     assert diagnostics['updates'] == '12'  # every slot updated ...
     assert diagnostics['range_only_updates'] == '2'  # ... slot 0 (no UAV velocity yet) and slot 5 with the range alone
+
+
+def test_a_forged_input_that_prefills_a_slot_ahead_is_counted_when_the_real_one_comes():
+    """Anyone may publish a range for a slot ahead: it takes the slot (the first stands), and when
+    the real range of that slot comes it differs and is counted as conflicting_input."""
+    counters, received = _run_with_bad(5, 'range', lambda n, uav, d, r: range_msg(n + 2, d + 40.0))
+    assert counters['conflicting_input'] == 1, counters
+    assert len(received['/isac/bob/predicted']) == 12

@@ -21,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from isac_common import topics
 from isac_common.qos import qos_of
 from isac_common.ros_convert import diagnostics_msg
-from procutil import RunProcess, alive, bag_by_slot, child_pids, last_rmse
+from procutil import RunProcess, alive, bag_by_slot, child_pids
 from rosutil import ros_context
 from test_faults import SLOTS, check_flight
 
@@ -34,6 +34,7 @@ def _forge(msg_type, topic: str, qos, messages, for_s: float, period_s: float) -
     """A second writer on ``topic``: once every reader has matched it, each ``period_s`` the
     messages that ``messages(k)`` gives for step k, for ``for_s``; returns how many it sent."""
     from rclpy.node import Node
+
     sent = 0
     with ros_context() as ctx:
         node = Node('forger', context=ctx)
@@ -54,8 +55,14 @@ def _forge(msg_type, topic: str, qos, messages, for_s: float, period_s: float) -
 
 def _forge_heartbeats(for_s: float, names: list[str]) -> int:
     """OK statuses for ``names`` stamped at slot 10^6, 20 a second."""
-    return _forge(DiagnosticArray, topics.DIAGNOSTICS.name, qos_of(topics.DIAGNOSTICS),
-                  lambda _: [diagnostics_msg(name, 1_000_000, 0.1, {'slot': 1_000_000}) for name in names], for_s, 0.05)
+    return _forge(
+        DiagnosticArray,
+        topics.DIAGNOSTICS.name,
+        qos_of(topics.DIAGNOSTICS),
+        lambda _: [diagnostics_msg(name, 1_000_000, 0.1, {'slot': 1_000_000}) for name in names],
+        for_s,
+        0.05,
+    )
 
 
 @pytest.mark.slow
@@ -63,8 +70,9 @@ def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
     """The tracker is killed and restarted 4 s later; meanwhile someone sends OK statuses in its
     name (and the others') stamped far ahead. Lockstep must resume only once the real tracker is
     back: the run stays degraded for about the respawn delay, and the forgeries are counted."""
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '1', '--respawn-delay-s', '4',
-                     timeout_s=240.0)
+    run = RunProcess(
+        tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '1', '--respawn-delay-s', '4', timeout_s=240.0
+    )
     run.wait_for(f'sim: slot {STALL_AT}/')
     run.kill_child('tracker_node')
     sent = _forge_heartbeats(3.0, list(topics.ONBOARD))
@@ -101,30 +109,36 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
     assert (run.run_dir / 'bag' / 'metadata.yaml').is_file() or 'Thread 0x' in logs['record'], logs['record']
     assert 'slot 50/' in (run.run_dir / 'logs' / 'sim_node.log').read_text()
     # What run did not get to write, the summary of the bag, comes from one command.
-    result = subprocess.run([sys.executable, '-m', 'isac_bringup.summary', str(run.run_dir)], capture_output=True,
-                            text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, '-m', 'isac_bringup.summary', str(run.run_dir)], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
     assert json.loads((run.run_dir / 'summary.json').read_text())['slots'] >= 50
 
 
-STUCK_ORPHAN = '''
+STUCK_ORPHAN = """
 import sys, threading, time
 from isac_common.ros_params import watch_supervisor
 stop = threading.Event()
 watch_supervisor(sys.argv[1], stop)
 print('stuck', flush=True)
 time.sleep(120)  # a main loop that never reads the stop flag again
-'''
+"""
 
 
 def test_an_orphan_whose_loop_is_stuck_is_ended_by_the_kernel_and_says_where(tmp_path):
     """The last line behind a child that outlives its supervisor: its main thread never reads the
     stop flag, yet it ends within ORPHAN_EXIT_S, by SIGALRM, its stacks in its log."""
     from isac_common.ros_params import ORPHAN_EXIT_S
+
     started = time.monotonic()
     # Its parent (this test) is not the supervisor it is told of: an orphan from its first moment.
-    result = subprocess.run([sys.executable, '-c', STUCK_ORPHAN, str(os.getpid() + 10**6)], capture_output=True,
-                            text=True, timeout=ORPHAN_EXIT_S + 60)
+    result = subprocess.run(
+        [sys.executable, '-c', STUCK_ORPHAN, str(os.getpid() + 10**6)],
+        capture_output=True,
+        text=True,
+        timeout=ORPHAN_EXIT_S + 60,
+    )
     took = time.monotonic() - started
     assert result.returncode == -signal.SIGALRM, (result.returncode, result.stderr)
     assert took >= ORPHAN_EXIT_S - 1, took  # it had its time to stop cleanly first
@@ -158,11 +172,13 @@ def test_a_node_alive_but_silent_is_killed_and_restarted(tmp_path):
     good (SIGSTOP, never continued). After --stall-restart-slots of silence sim_node declares each
     stalled, run kills it by PID and starts it again, and the flight goes on."""
     from isac_bringup.lifecycle import LifecycleDriver
+
     slots = 400
     outsider = LifecycleDriver(name='outsider')  # discovered by slot 0 (sim_node waits for the graph)
     try:
-        run = RunProcess(tmp_path, '--slots', str(slots), '--lockstep-timeout-s', '1', '--stall-restart-slots',
-                         '30', timeout_s=240.0)
+        run = RunProcess(
+            tmp_path, '--slots', str(slots), '--lockstep-timeout-s', '1', '--stall-restart-slots', '30', timeout_s=240.0
+        )
         run.wait_for(f'sim: slot {STALL_AT}/')
         outsider.change('planner_node', 'shutdown')  # raises unless it took
     finally:
@@ -203,8 +219,9 @@ def test_two_runs_started_together_on_the_same_names_do_not_both_fly(tmp_path):
     assert statuses.count(0) <= 1, [run.output for run in runs]
     for run, status in zip(runs, statuses):
         if status != 0:
-            assert any(text in run.output for text in ('run twice in namespace /', 'already run on ROS_DOMAIN_ID')), \
+            assert any(text in run.output for text in ('run twice in namespace /', 'already run on ROS_DOMAIN_ID')), (
                 run.output
+            )
 
 
 def _forge_clock(for_s: float) -> int:
@@ -213,12 +230,15 @@ def _forge_clock(for_s: float) -> int:
     from builtin_interfaces.msg import Time
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
+
     clock_qos = qos_of(topics.CLOCK)  # as the simulator's, but deep: a forger sends every tick it makes
-    deep = QoSProfile(history=clock_qos.history, depth=100, reliability=clock_qos.reliability,
-                      durability=clock_qos.durability)
+    deep = QoSProfile(
+        history=clock_qos.history, depth=100, reliability=clock_qos.reliability, durability=clock_qos.durability
+    )
 
     def ticks(step: int) -> list:
         return [Clock(clock=Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000)) for slot in (10_009 + 9 * step, 5)]
+
     return _forge(Clock, topics.CLOCK.name, deep, ticks, for_s, 0.01)
 
 

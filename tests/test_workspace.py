@@ -24,12 +24,14 @@ def test_install_layout_has_lib_dir_and_ament_marker(pkg):
 @pytest.mark.parametrize('pkg', PACKAGES)
 def test_get_package_prefix_resolves_from_sourced_install(pkg):
     from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
     assert pathlib.Path(get_package_prefix(pkg)).resolve() == (INSTALL / pkg).resolve()
     assert pathlib.Path(get_package_share_directory(pkg)).is_dir()
 
 
 def test_message_packages_resolve_from_the_venv():
     from ament_index_python.packages import get_package_share_directory
+
     share = pathlib.Path(get_package_share_directory('sensor_msgs'))
     assert (share / 'msg' / 'PointCloud2.msg').is_file()
 
@@ -38,6 +40,7 @@ def test_message_packages_resolve_from_the_venv():
 def test_package_xml_is_valid_for_catkin_pkg(pkg):
     # colcon only treats a package as ros.ament_python when catkin_pkg accepts package.xml.
     from catkin_pkg.package import parse_package
+
     package = parse_package(str(TOP / 'ros_ws' / 'src' / pkg / 'package.xml'))
     package.validate()
     assert package.package_format == 3
@@ -62,8 +65,13 @@ def test_fresh_clone_builds_with_tracked_files_only(tmp_path):
     clone = tmp_path / 'clone'
     subprocess.run(['git', 'clone', '-q', str(TOP), str(clone)], check=True)
     env = dict(os.environ)
-    subprocess.run(['colcon', 'build', '--event-handlers', 'console_direct-'], cwd=clone / 'ros_ws', env=env,
-                   check=True, capture_output=True)
+    subprocess.run(
+        ['colcon', 'build', '--event-handlers', 'console_direct-'],
+        cwd=clone / 'ros_ws',
+        env=env,
+        check=True,
+        capture_output=True,
+    )
     for pkg in PACKAGES:
         assert (clone / 'ros_ws' / 'install' / pkg / 'share' / pkg / 'package.xml').is_file()
         if pkg not in LIBRARY_PACKAGES:
@@ -77,16 +85,27 @@ def test_launch_file_is_installed_and_compiles():
     # launch/launch_ros are not on PyPI, so the file cannot run here; it must at least be valid
     # Python and installed where `ros2 launch isac_bringup isac_uav.launch.py` looks.
     import py_compile
+
     path = INSTALL / 'isac_bringup' / 'share' / 'isac_bringup' / 'launch' / 'isac_uav.launch.py'
     py_compile.compile(str(path), doraise=True)
     assert 'generate_launch_description' in path.read_text()
 
 
-@pytest.mark.parametrize('pkg, exe', [('isac_sensing', 'sensing_node'), ('isac_tracker', 'tracker_node'),
-                                      ('isac_planner', 'planner_node'), ('isac_sim', 'sim_node'),
-                                      ('isac_bringup', 'run'), ('isac_bringup', 'record'), ('isac_bringup', 'replay'),
-                                      ('isac_bringup', 'sros2-policy'), ('isac_bringup', 'foxglove_view'),
-                                      ('isac_bringup', 'foxglove-mcap')])
+@pytest.mark.parametrize(
+    'pkg, exe',
+    [
+        ('isac_sensing', 'sensing_node'),
+        ('isac_tracker', 'tracker_node'),
+        ('isac_planner', 'planner_node'),
+        ('isac_sim', 'sim_node'),
+        ('isac_bringup', 'run'),
+        ('isac_bringup', 'record'),
+        ('isac_bringup', 'replay'),
+        ('isac_bringup', 'sros2-policy'),
+        ('isac_bringup', 'foxglove_view'),
+        ('isac_bringup', 'foxglove-mcap'),
+    ],
+)
 def test_entry_points_are_installed_for_ros2_run(pkg, exe):
     path = INSTALL / pkg / 'lib' / pkg / exe
     assert path.is_file() and os.access(path, os.X_OK)

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer='isac-uav maintainers',
     maintainer_email='isac-uav-maintainers@users.noreply.github.com',
-    description='The ISAC sensing front end: picks Bob\'s echo of each slot and publishes his range.',
+    description="The ISAC sensing front end: picks Bob's echo of each slot and publishes his range.",
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

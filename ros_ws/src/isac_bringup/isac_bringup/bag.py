@@ -21,8 +21,23 @@ from mcap.writer import CompressionType, Writer
 from isac_common import topics
 from isac_common.cdr import clock_stamp
 
-_BUILTINS = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
-             'int64', 'uint64', 'string', 'wstring'}
+_BUILTINS = {
+    'bool',
+    'byte',
+    'char',
+    'float32',
+    'float64',
+    'int8',
+    'uint8',
+    'int16',
+    'uint16',
+    'int32',
+    'uint32',
+    'int64',
+    'uint64',
+    'string',
+    'wstring',
+}
 _SEPARATOR = '=' * 80
 
 
@@ -33,6 +48,7 @@ class BagError(RuntimeError):
 def msg_file(type_name: str) -> pathlib.Path:
     """The installed .msg file of 'pkg/msg/Type' (found through the ament index)."""
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
     pkg, _, name = type_name.split('/')
     try:
         path = pathlib.Path(get_package_share_directory(pkg)) / 'msg' / f'{name}.msg'
@@ -48,6 +64,7 @@ def type_description_hash(type_name: str) -> str:
     '' when that file is missing or unreadable (a bag still records, as rosbag2 does for types
     without one)."""
     import json
+
     try:
         info = json.loads(msg_file(type_name).with_suffix('.json').read_text())
         return next(h['hash_string'] for h in info['type_hashes'] if h['type_name'] == type_name)
@@ -66,9 +83,16 @@ def offered_qos_profiles(topic_name: str) -> list[dict]:
     if found is None:
         return []
     policies = topics.QOS_POLICIES[found[1].qos]
-    return [{**policies, 'deadline': dict(_UNSPECIFIED), 'lifespan': dict(_UNSPECIFIED),
-             'liveliness': 'system_default', 'liveliness_lease_duration': dict(_UNSPECIFIED),
-             'avoid_ros_namespace_conventions': False}]
+    return [
+        {
+            **policies,
+            'deadline': dict(_UNSPECIFIED),
+            'lifespan': dict(_UNSPECIFIED),
+            'liveliness': 'system_default',
+            'liveliness_lease_duration': dict(_UNSPECIFIED),
+            'avoid_ros_namespace_conventions': False,
+        }
+    ]
 
 
 def _field_types(text: str, pkg: str) -> list[str]:
@@ -127,7 +151,7 @@ class _FlushingFile:
         view = memoryview(data)
         try:
             while view:
-                view = view[self._raw.write(view):]
+                view = view[self._raw.write(view) :]
         except OSError:
             os.ftruncate(self._raw.fileno(), self.good_end)
             self._raw.seek(self.good_end)
@@ -172,8 +196,10 @@ class BagWriter:
         self.folder = pathlib.Path(self.folder)
         earlier = storage_files(self.folder) if self.folder.is_dir() else []
         if self.folder.exists() and any(self.folder.iterdir()) and not (self.append and earlier):
-            raise BagError(f'bag folder {self.folder} exists and is not empty'
-                           + (' and holds no storage file to append to' if self.append else ''))
+            raise BagError(
+                f'bag folder {self.folder} exists and is not empty'
+                + (' and holds no storage file to append to' if self.append else '')
+            )
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -198,15 +224,19 @@ class BagWriter:
         return set(self._known)
 
     def add_topic(self, topic: str, type_name: str) -> None:
-        schema_id = self._writer.register_schema(name=type_name, encoding='ros2msg',
-                                                 data=message_definition(type_name).encode())
+        schema_id = self._writer.register_schema(
+            name=type_name, encoding='ros2msg', data=message_definition(type_name).encode()
+        )
         # As rosbag2's MCAP storage writes a channel (the ros2 profile): its QoS as a YAML string, and
         # the type's hash. A reader of bag folders (rosbags) matches each channel to metadata.yaml's
         # topic by them; without them it reads none of the channel's messages.
-        metadata = {'offered_qos_profiles': yaml.safe_dump(offered_qos_profiles(topic), sort_keys=False),
-                    'topic_type_hash': type_description_hash(type_name)}
-        self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding='cdr',
-                                                              schema_id=schema_id, metadata=metadata)
+        metadata = {
+            'offered_qos_profiles': yaml.safe_dump(offered_qos_profiles(topic), sort_keys=False),
+            'topic_type_hash': type_description_hash(type_name),
+        }
+        self._channels[topic] = self._writer.register_channel(
+            topic=topic, message_encoding='cdr', schema_id=schema_id, metadata=metadata
+        )
         self.types[topic] = type_name
         self.counts[topic] = 0
 
@@ -222,8 +252,13 @@ class BagWriter:
         end = self._stream.good_end
         self.counts[topic] += 1
         try:
-            self._writer.add_message(self._channels[topic], log_time=log_time_ns, data=cdr,
-                                     publish_time=log_time_ns, sequence=self.counts[topic] - 1)
+            self._writer.add_message(
+                self._channels[topic],
+                log_time=log_time_ns,
+                data=cdr,
+                publish_time=log_time_ns,
+                sequence=self.counts[topic] - 1,
+            )
         except OSError as exc:
             self._stop_writing(exc)
             return
@@ -242,12 +277,14 @@ class BagWriter:
     def count_lost(self, topic: str, count: int, stamp_ns: int | None, cause: str) -> None:
         """``count`` messages of ``topic`` not in the bag, stamped ``stamp_ns`` (their header's:
         every topic of the contract starts with one; None where it does not read)."""
-        entry = self.lost.setdefault(topic, {'messages': 0, 'first_stamp_ns': stamp_ns, 'last_stamp_ns': stamp_ns,
-                                             'causes': {}})
+        entry = self.lost.setdefault(
+            topic, {'messages': 0, 'first_stamp_ns': stamp_ns, 'last_stamp_ns': stamp_ns, 'causes': {}}
+        )
         entry['messages'] += count
         if stamp_ns is not None:
-            entry['first_stamp_ns'] = min(entry['first_stamp_ns'] if entry['first_stamp_ns'] is not None
-                                          else stamp_ns, stamp_ns)
+            entry['first_stamp_ns'] = min(
+                entry['first_stamp_ns'] if entry['first_stamp_ns'] is not None else stamp_ns, stamp_ns
+            )
             entry['last_stamp_ns'] = max(entry['last_stamp_ns'] or 0, stamp_ns)
         entry['causes'][cause] = entry['causes'].get(cause, 0) + count
 
@@ -331,16 +368,22 @@ def recorded_losses(folder: pathlib.Path) -> dict[str, dict]:
         lost = None
 
     def count(value) -> bool:
-        return isinstance(value, int) and not isinstance(value, bool) and 0 <= value < 2 ** 63
+        return isinstance(value, int) and not isinstance(value, bool) and 0 <= value < 2**63
 
     def valid(entry) -> bool:
         stamps = (entry.get('first_stamp_ns'), entry.get('last_stamp_ns')) if isinstance(entry, dict) else (-1, -1)
-        return (isinstance(entry, dict) and count(entry.get('messages')) and isinstance(entry.get('causes'), dict)
-                and (stamps == (None, None) or (count(stamps[0]) and count(stamps[1])))
-                and all(isinstance(c, str) and count(n) for c, n in entry['causes'].items()))
+        return (
+            isinstance(entry, dict)
+            and count(entry.get('messages'))
+            and isinstance(entry.get('causes'), dict)
+            and (stamps == (None, None) or (count(stamps[0]) and count(stamps[1])))
+            and all(isinstance(c, str) and count(n) for c, n in entry['causes'].items())
+        )
+
     if not isinstance(lost, dict) or not all(isinstance(t, str) and valid(e) for t, e in lost.items()):
-        raise BagError(f'{pathlib.Path(folder) / "metadata.yaml"}: custom_data {LOST_KEY} is not what a recorder '
-                       'writes')
+        raise BagError(
+            f'{pathlib.Path(folder) / "metadata.yaml"}: custom_data {LOST_KEY} is not what a recorder writes'
+        )
     return lost
 
 
@@ -367,8 +410,10 @@ def read_metadata(folder: pathlib.Path) -> dict | None:
         raise BagError(f"{where} has no 'rosbag2_bagfile_information' mapping")
     version = info.get('version')
     if not isinstance(version, int) or isinstance(version, bool) or version not in SUPPORTED_VERSIONS:
-        raise BagError(f'{where}: version {repr(version)[:20]} is not one of {SUPPORTED_VERSIONS.start}..'
-                       f'{SUPPORTED_VERSIONS.stop - 1}')
+        raise BagError(
+            f'{where}: version {repr(version)[:20]} is not one of {SUPPORTED_VERSIONS.start}..'
+            f'{SUPPORTED_VERSIONS.stop - 1}'
+        )
     names = info.get('relative_file_paths')
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise BagError(f'{where}: relative_file_paths must be a list of file names')
@@ -432,6 +477,7 @@ def file_stats(path: pathlib.Path) -> FileStats:
     """Message counts per topic and the time span of one storage file: from its summary when the
     writer closed it, else by reading it up to its last complete chunk."""
     from mcap.reader import SeekingReader
+
     with open(path, 'rb') as stream:
         try:
             summary = SeekingReader(stream).get_summary()
@@ -442,8 +488,9 @@ def file_stats(path: pathlib.Path) -> FileStats:
             topics = {cid: ch.topic for cid, ch in summary.channels.items()}
             types = {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
             counts = {topics[cid]: n for cid, n in stats.channel_message_counts.items()}
-            return FileStats({t: counts.get(t, 0) for t in types}, types, stats.message_start_time,
-                             stats.message_end_time, True)
+            return FileStats(
+                {t: counts.get(t, 0) for t in types}, types, stats.message_start_time, stats.message_end_time, True
+            )
     counts, types, times = {}, {}, []
     for topic, type_name, log_ns, _ in _iter_raw(path, allow_truncated=True):
         counts[topic] = counts.get(topic, 0) + 1
@@ -469,22 +516,41 @@ def bag_metadata(folder: pathlib.Path) -> dict:
     end = max((st.end_ns for st in nonempty), default=start)
 
     def span(st):
-        return {'starting_time': {'nanoseconds_since_epoch': st.start_ns},
-                'duration': {'nanoseconds': max(st.end_ns - st.start_ns, 0)}}
+        return {
+            'starting_time': {'nanoseconds_since_epoch': st.start_ns},
+            'duration': {'nanoseconds': max(st.end_ns - st.start_ns, 0)},
+        }
 
-    return {'rosbag2_bagfile_information': {
-        'version': METADATA_VERSION, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': max(end - start, 0)},
-        'starting_time': {'nanoseconds_since_epoch': start}, 'message_count': sum(counts.values()),
-        'topics_with_message_count': [
-            {'topic_metadata': {'name': t, 'type': types[t], 'serialization_format': 'cdr',
-                                'offered_qos_profiles': offered_qos_profiles(t),
-                                'type_description_hash': type_description_hash(types[t])},
-             'message_count': counts.get(t, 0)}
-            for t in types],
-        'compression_format': '', 'compression_mode': '', 'relative_file_paths': [f.name for f in files],
-        'files': [{'path': f.name, **span(st), 'message_count': sum(st.counts.values())}
-                  for f, st in zip(files, stats)],
-        'custom_data': {}, 'ros_distro': 'jazzy'}}
+    return {
+        'rosbag2_bagfile_information': {
+            'version': METADATA_VERSION,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': max(end - start, 0)},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': sum(counts.values()),
+            'topics_with_message_count': [
+                {
+                    'topic_metadata': {
+                        'name': t,
+                        'type': types[t],
+                        'serialization_format': 'cdr',
+                        'offered_qos_profiles': offered_qos_profiles(t),
+                        'type_description_hash': type_description_hash(types[t]),
+                    },
+                    'message_count': counts.get(t, 0),
+                }
+                for t in types
+            ],
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [f.name for f in files],
+            'files': [
+                {'path': f.name, **span(st), 'message_count': sum(st.counts.values())} for f, st in zip(files, stats)
+            ],
+            'custom_data': {},
+            'ros_distro': 'jazzy',
+        }
+    }
 
 
 def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:
@@ -494,11 +560,13 @@ def _listed_counts(folder: pathlib.Path) -> dict[str, int] | None:
         return None
     counts = {}
     for entry in info.get('files') or []:
-        if isinstance(entry, dict) and isinstance(entry.get('path'), str) and isinstance(entry.get('message_count'), int):
+        if (
+            isinstance(entry, dict)
+            and isinstance(entry.get('path'), str)
+            and isinstance(entry.get('message_count'), int)
+        ):
             counts[entry['path']] = entry['message_count']
     return counts
-
-
 
 
 MAX_RECORD_BYTES = 256 << 20  # no record of a bag of this graph comes near; a damaged length must not allocate
@@ -512,25 +580,35 @@ def _bounded_chunk(chunk):
     """The chunk with its records decompressed, at most MAX_CHUNK_BYTES of them whatever its header
     or its compressed frames claim; ValueError beyond."""
     from mcap.records import Chunk
+
     if chunk.uncompressed_size > MAX_CHUNK_BYTES:
         raise ValueError(f'it announces {chunk.uncompressed_size} bytes, more than {MAX_CHUNK_BYTES}')
     if chunk.compression == 'zstd':
         import zstandard
+
         reader = zstandard.ZstdDecompressor().stream_reader(chunk.data)
         data = reader.read(MAX_CHUNK_BYTES + 1)
     elif chunk.compression == 'lz4':
         import lz4.frame
+
         data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=MAX_CHUNK_BYTES + 1)
     elif chunk.compression == '':
         data = chunk.data
     else:
         raise ValueError(f'unknown compression {chunk.compression[:20]!r}')
     if len(data) > MAX_CHUNK_BYTES or len(data) != chunk.uncompressed_size:
-        raise ValueError(f'it decompresses to {"more than " if len(data) > MAX_CHUNK_BYTES else ""}{len(data)} '
-                         f'bytes where it announces {chunk.uncompressed_size}')
-    return Chunk(compression='', data=data, message_end_time=chunk.message_end_time,
-                 message_start_time=chunk.message_start_time, uncompressed_crc=chunk.uncompressed_crc,
-                 uncompressed_size=chunk.uncompressed_size)
+        raise ValueError(
+            f'it decompresses to {"more than " if len(data) > MAX_CHUNK_BYTES else ""}{len(data)} '
+            f'bytes where it announces {chunk.uncompressed_size}'
+        )
+    return Chunk(
+        compression='',
+        data=data,
+        message_end_time=chunk.message_end_time,
+        message_start_time=chunk.message_start_time,
+        uncompressed_crc=chunk.uncompressed_crc,
+        uncompressed_size=chunk.uncompressed_size,
+    )
 
 
 @dataclass
@@ -578,6 +656,7 @@ def _scan(path: pathlib.Path, report: FileRead, decoded):
     from mcap.records import Channel, Chunk, Footer, Message, Schema, Statistics
     from mcap.stream_reader import StreamReader, breakup_chunk
     from mcap_ros2.decoder import DecoderFactory
+
     schemas, channels, decoders = {}, {}, {}
     factory = DecoderFactory()
     with open(path, 'rb') as raw:
@@ -636,8 +715,14 @@ def _message(rec, channels, schemas, decoders, factory, decoded):
     return channel.topic, schema.name, rec.log_time, rec.data, msg
 
 
-def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded=False, expected: int | None = None,
-              reports: list[FileRead] | None = None):
+def _iter_raw(
+    path: pathlib.Path,
+    *,
+    allow_truncated: bool,
+    decoded=False,
+    expected: int | None = None,
+    reports: list[FileRead] | None = None,
+):
     """One storage file's messages. Unless ``allow_truncated``, a file that is cut short, damaged,
     or short of the messages announced (by its summary or by metadata.yaml: ``expected``) raises
     :class:`BagError` once read, naming what is wrong and where."""
@@ -652,12 +737,21 @@ def _iter_raw(path: pathlib.Path, *, allow_truncated: bool, decoded=False, expec
     if expected is not None and report.messages >= expected and not report.damage and not report.skipped_messages:
         problems = []  # cut short, but metadata.yaml counted it as it is: a recorder that was restarted
     if problems and not allow_truncated:
-        raise BagError(f'{path} is truncated or damaged: ' + '; '.join(problems)
-                       + '; read it with allow_truncated (replay --allow-truncated) to get what is readable')
+        raise BagError(
+            f'{path} is truncated or damaged: '
+            + '; '.join(problems)
+            + '; read it with allow_truncated (replay --allow-truncated) to get what is readable'
+        )
 
 
-def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_truncated: bool = False,
-                  reports: list[FileRead] | None = None, decode_if=None):
+def read_messages(
+    bag: pathlib.Path,
+    topics: list[str] | None = None,
+    *,
+    allow_truncated: bool = False,
+    reports: list[FileRead] | None = None,
+    decode_if=None,
+):
     """Yields (topic, type_name, log_time_ns, decoded message, raw cdr) from a bag folder (every
     storage file, in order) or one .mcap file.
 
@@ -679,8 +773,8 @@ def read_messages(bag: pathlib.Path, topics: list[str] | None = None, *, allow_t
     wanted = set(topics) if topics else None
     for path in files:
         expected = listed.get(path.name) if listed else None
-        for topic, type_name, log_ns, raw, msg in _iter_raw(path, allow_truncated=allow_truncated,
-                                                            decoded=decode_if or True,
-                                                            expected=expected, reports=reports):
+        for topic, type_name, log_ns, raw, msg in _iter_raw(
+            path, allow_truncated=allow_truncated, decoded=decode_if or True, expected=expected, reports=reports
+        ):
             if wanted is None or topic in wanted:
                 yield topic, type_name, log_ns, msg, raw

@@ -33,19 +33,24 @@ from .bag import BagError, message_definition, read_messages
 from .view import FlightView, ViewChannels
 
 
-
 @dataclass(frozen=True)
 class FoxgloveViewParams(Validated):
     """The live view's server."""
 
-    port: int = spec_field(8765, 'TCP port of the Foxglove WebSocket server (always bound to 127.0.0.1)',
-                           low=1, high=65535)
+    port: int = spec_field(
+        8765, 'TCP port of the Foxglove WebSocket server (always bound to 127.0.0.1)', low=1, high=65535
+    )
 
 
 # What the view reads, by contract topic.
 POSITION = list(POSITION_INDICES)
-VIEW_INPUTS = {topics.UAV_POSE: 'pose', topics.TRUTH_BOB: 'bob', topics.TRUTH_EVE: 'eve',
-               topics.BOB_STATE: 'state', topics.WAYPOINT: 'waypoint'}
+VIEW_INPUTS = {
+    topics.UAV_POSE: 'pose',
+    topics.TRUTH_BOB: 'bob',
+    topics.TRUTH_EVE: 'eve',
+    topics.BOB_STATE: 'state',
+    topics.WAYPOINT: 'waypoint',
+}
 
 
 def feed(view: FlightView, kind: str, msg, now_s: float | None = None):
@@ -69,16 +74,19 @@ class FoxgloveView(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('foxglove_view', **kwargs)
         import foxglove
+
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, FoxgloveViewParams)
         self.view = FlightView(self.system)
         self.foxglove_context = foxglove.Context()
         self.channels = ViewChannels(self.foxglove_context, message_definition(topics.DIAGNOSTICS.type_name))
         try:
-            self.server = foxglove.start_server(name='isac-uav', host='127.0.0.1', port=self.params.port,
-                                                context=self.foxglove_context)
+            self.server = foxglove.start_server(
+                name='isac-uav', host='127.0.0.1', port=self.params.port, context=self.foxglove_context
+            )
         except Exception as exc:  # the SDK's own error type: a port in use, most often
             from isac_common.params import ParameterError
+
             raise ParameterError(f"parameter 'port' = {self.params.port}: cannot serve on it: {exc}") from exc
         for topic, kind in VIEW_INPUTS.items():
             subscription(self, topic, lambda msg, k=kind: self.on_input(k, msg))
@@ -107,6 +115,7 @@ def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, name
     import foxglove
 
     from .summary import bag_namespace
+
     namespace = bag_namespace(bag, namespace)
     wanted = {topic.resolved(namespace): kind for topic, kind in VIEW_INPUTS.items()}
     view = FlightView(system)
@@ -133,13 +142,19 @@ def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, name
 def mcap_main(argv: list[str] | None = None) -> int:
     from isac_common.params import ParameterError
     from isac_sim.world import load_scenario
-    parser = argparse.ArgumentParser(prog='foxglove-mcap', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+
+    parser = argparse.ArgumentParser(
+        prog='foxglove-mcap', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument('bag', type=pathlib.Path, help='bag folder (run writes OUT/latest/bag)')
     parser.add_argument('--out', type=pathlib.Path, required=True, help='MCAP file to write')
     parser.add_argument('--namespace', default=None, help="the flight to show (default: the bag's only one)")
-    parser.add_argument('--scenario', type=pathlib.Path, default=None,
-                        help='the scenario it flew, for the rates (default: scenario.yaml beside the bag)')
+    parser.add_argument(
+        '--scenario',
+        type=pathlib.Path,
+        default=None,
+        help='the scenario it flew, for the rates (default: scenario.yaml beside the bag)',
+    )
     args = parser.parse_args(argv)
     scenario_path = args.scenario or args.bag.parent / 'scenario.yaml'
     try:

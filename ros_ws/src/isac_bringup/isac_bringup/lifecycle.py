@@ -15,8 +15,13 @@ from rclpy.executors import SingleThreadedExecutor
 
 CALL_WAIT_S = 60.0  # a node's process start (imports) and configure (the planner's NLP) come first
 RETRY_S = 3.0  # an unanswered call is sent again after this long
-TARGET_STATE = {'configure': 'inactive', 'activate': 'active', 'deactivate': 'inactive', 'cleanup': 'unconfigured',
-                'shutdown': 'finalized'}
+TARGET_STATE = {
+    'configure': 'inactive',
+    'activate': 'active',
+    'deactivate': 'inactive',
+    'cleanup': 'unconfigured',
+    'shutdown': 'finalized',
+}
 
 
 class LifecycleError(RuntimeError):
@@ -104,8 +109,13 @@ class LifecycleDriver:
         deadline = time.monotonic() + wait_s
         while True:
             with self._lock:
-                found = sorted({name for name, ns in self.node.get_node_names_and_namespaces()
-                                if ns == namespace and name in names})
+                found = sorted(
+                    {
+                        name
+                        for name, ns in self.node.get_node_names_and_namespaces()
+                        if ns == namespace and name in names
+                    }
+                )
             if found or time.monotonic() >= deadline:
                 return found
             time.sleep(0.05)

@@ -60,8 +60,13 @@ class Recorder(Node):
             # its writer (whose history of 200 overwrites what this reader has not acknowledged),
             # and DDS reports each such loss to this reader: counted below, none unnamed.
             self.subscriptions_by_topic[topic] = subscription(
-                self, topic, lambda data, t=name: self.on_message(t, data), raw=True, keep_all=True,
-                event_callbacks=SubscriptionEventCallbacks(message_lost=lambda event, t=name: self.on_lost(t, event)))
+                self,
+                topic,
+                lambda data, t=name: self.on_message(t, data),
+                raw=True,
+                keep_all=True,
+                event_callbacks=SubscriptionEventCallbacks(message_lost=lambda event, t=name: self.on_lost(t, event)),
+            )
         self.match_timer = self.create_timer(MATCH_POLL_S, self.check_matched)
         self.dds_lost: dict[str, int] = {}  # per topic: the reader's running total of lost samples
         self.newest_stamp_ns: dict[str, int] = {}
@@ -87,11 +92,19 @@ class Recorder(Node):
             return
         self.lost_said = total
         pairs = [(topic, str(entry['messages'])) for topic, entry in sorted(self.writer.lost.items())]
-        self.pub_status.publish(cdr.diagnostic_array_cdr(
-            self.newest_clock_ns, _WARN, self.status_name, f'{total} messages not in the bag (received but not written, or sent but not received)',
-            HARDWARE_ID, pairs))
-        self.get_logger().warning(f'{total} messages not in the bag so far: '
-                                  + ', '.join(f'{topic} {count}' for topic, count in pairs))
+        self.pub_status.publish(
+            cdr.diagnostic_array_cdr(
+                self.newest_clock_ns,
+                _WARN,
+                self.status_name,
+                f'{total} messages not in the bag (received but not written, or sent but not received)',
+                HARDWARE_ID,
+                pairs,
+            )
+        )
+        self.get_logger().warning(
+            f'{total} messages not in the bag so far: ' + ', '.join(f'{topic} {count}' for topic, count in pairs)
+        )
 
     def check_matched(self) -> None:
         """Log MATCHED_TEXT once each topic has matched as many writers as the contract names.
@@ -99,8 +112,10 @@ class Recorder(Node):
         This is the recorder's side of each match; a writer sends its history once it has matched
         the recorder from its own side, which HISTORY_TEXT shows."""
         # The recorder's own status writer is one of the /diagnostics writers it sees.
-        if all(sub.get_publisher_count() >= len(topic.publishers) + (topic is topics.DIAGNOSTICS)
-               for topic, sub in self.subscriptions_by_topic.items()):
+        if all(
+            sub.get_publisher_count() >= len(topic.publishers) + (topic is topics.DIAGNOSTICS)
+            for topic, sub in self.subscriptions_by_topic.items()
+        ):
             self.get_logger().info(f'{MATCHED_TEXT} of {len(self.subscriptions_by_topic)} topics')
             self.match_timer.cancel()
 
@@ -136,16 +151,18 @@ class Recorder(Node):
         if self.writer.write_error is not None and not self.write_error_said:
             # Once: the flight goes on untouched, and every message from here on is counted lost.
             self.write_error_said = True
-            self.get_logger().error(f'{WRITE_ERROR_TEXT}{self.writer.write_error}: the messages from here on are '
-                                    'counted as lost, not kept')
+            self.get_logger().error(
+                f'{WRITE_ERROR_TEXT}{self.writer.write_error}: the messages from here on are counted as lost, not kept'
+            )
 
 
 def main(args=None) -> int:
     argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
     parser = argparse.ArgumentParser(prog='record', description=__doc__)
     parser.add_argument('--out', required=True, help='bag folder to create (must not exist or be empty)')
-    parser.add_argument('--append', action='store_true',
-                        help='add the next storage file to an existing bag (a restarted recorder)')
+    parser.add_argument(
+        '--append', action='store_true', help='add the next storage file to an existing bag (a restarted recorder)'
+    )
     options = parser.parse_args(argv)
     try:
         writer = BagWriter(options.out, append=options.append)
@@ -158,6 +175,7 @@ def main(args=None) -> int:
         nonlocal recorder
         recorder = Recorder(writer)
         return recorder
+
     try:
         status = run_node(make, args)
     finally:
@@ -167,13 +185,17 @@ def main(args=None) -> int:
             print(f'error: {exc}', file=sys.stderr)
             status = 1
     for topic, entry in sorted(writer.lost.items()):
-        print(f"lost {entry['messages']} messages of {topic} ({', '.join(entry['causes'])})", file=sys.stderr)
+        print(f'lost {entry["messages"]} messages of {topic} ({", ".join(entry["causes"])})', file=sys.stderr)
     repeats = f' ({writer.repeats_skipped} repeats of earlier files skipped)' if writer.repeats_skipped else ''
     if recorder is not None and recorder.awaiting_history:
-        print(f'warning: no message came again on {", ".join(sorted(recorder.awaiting_history))}, recorded '
-              'in the earlier files: their history may be missing from this one', file=sys.stderr)
-    print(f'recorded {sum(writer.counts.values())} messages to {options.out}/{writer.file_name}{repeats}',
-          file=sys.stderr)
+        print(
+            f'warning: no message came again on {", ".join(sorted(recorder.awaiting_history))}, recorded '
+            'in the earlier files: their history may be missing from this one',
+            file=sys.stderr,
+        )
+    print(
+        f'recorded {sum(writer.counts.values())} messages to {options.out}/{writer.file_name}{repeats}', file=sys.stderr
+    )
     return status
 
 

@@ -26,11 +26,16 @@ from isac_common.qos import SLOT_QOS, qos_of
 from .bag import BagError, FileRead, read_messages
 
 
-def load(bag: str, topics: list[str] | None, allow_truncated: bool = False,
-         reports: list[FileRead] | None = None) -> list[tuple[str, str, int, bytes]]:
+def load(
+    bag: str, topics: list[str] | None, allow_truncated: bool = False, reports: list[FileRead] | None = None
+) -> list[tuple[str, str, int, bytes]]:
     """Every chosen message of the bag as (topic, type, log time, cdr), in log-time order."""
-    messages = [(topic, type_name, log_ns, raw) for topic, type_name, log_ns, _, raw
-                in read_messages(bag, topics, allow_truncated=allow_truncated, reports=reports)]
+    messages = [
+        (topic, type_name, log_ns, raw)
+        for topic, type_name, log_ns, _, raw in read_messages(
+            bag, topics, allow_truncated=allow_truncated, reports=reports
+        )
+    ]
     messages.sort(key=lambda m: m[2])
     if topics:
         missing = sorted(set(topics) - {m[0] for m in messages})
@@ -43,6 +48,7 @@ def check_topics(messages) -> None:
     """Every topic's name and type, before any publisher is made: a BagError naming the first that
     is no valid topic name or no known message type (a bag is a file from outside)."""
     from rclpy.validate_full_topic_name import validate_full_topic_name
+
     seen = set()
     for topic, type_name, _, _ in messages:
         if topic in seen:
@@ -104,12 +110,17 @@ class Replayer(Node):
 
 def main(args=None) -> int:
     argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
-    parser = argparse.ArgumentParser(prog='replay', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog='replay', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument('bag', help='bag folder (with metadata.yaml) or .mcap file')
     parser.add_argument('--rate', type=float, default=1.0, help='time scale, > 0 (default 1: original timing)')
     parser.add_argument('--topics', nargs='+', default=None, help='only these topics (default: all)')
-    parser.add_argument('--allow-truncated', action='store_true',
-                        help='play a bag whose recorder was killed, up to its last complete chunk')
+    parser.add_argument(
+        '--allow-truncated',
+        action='store_true',
+        help='play a bag whose recorder was killed, up to its last complete chunk',
+    )
     parser.add_argument('--wait-s', type=float, default=10.0, help='wait this long for subscribers (default 10 s)')
     options = parser.parse_args(argv)
     if not options.rate > 0:
@@ -126,8 +137,9 @@ def main(args=None) -> int:
     incomplete = [(r.path, r.problems()) for r in reports if r.problems()]
     for path, problems in incomplete:
         print(f'warning: {path}: ' + '; '.join(problems), file=sys.stderr)
-    short = any(r.damage or r.skipped_messages or (r.announced is not None and r.messages < r.announced)
-                for r in reports)
+    short = any(
+        r.damage or r.skipped_messages or (r.announced is not None and r.messages < r.announced) for r in reports
+    )
     if not messages:
         print(f'error: {options.bag} holds no messages', file=sys.stderr)
         return 2
@@ -141,18 +153,25 @@ def main(args=None) -> int:
     try:
         unmatched = node.wait_for_subscribers(options.wait_s)
         if unmatched:
-            print(f'warning: no subscriber on {", ".join(unmatched)} after {options.wait_s:g} s; playing anyway',
-                  file=sys.stderr)
+            print(
+                f'warning: no subscriber on {", ".join(unmatched)} after {options.wait_s:g} s; playing anyway',
+                file=sys.stderr,
+            )
         count = node.play(options.rate)
         # Let the last messages leave before the publishers go away (latched ones stay for late joiners).
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
-        print(f'replayed {count} messages from {options.bag}' + (' (not all it announces)' if short else ''),
-              file=sys.stderr)
+        print(
+            f'replayed {count} messages from {options.bag}' + (' (not all it announces)' if short else ''),
+            file=sys.stderr,
+        )
         if node.unpublishable:
-            print(f'warning: {node.unpublishable} recorded messages could not be sent (bytes that are no message '
-                  'of their type): skipped', file=sys.stderr)
+            print(
+                f'warning: {node.unpublishable} recorded messages could not be sent (bytes that are no message '
+                'of their type): skipped',
+                file=sys.stderr,
+            )
             short = True
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass

@@ -73,45 +73,65 @@ REFUSED = 2
 def names_taken_text(names, domain_id: str, namespace: str) -> str:
     """Why a run on names another graph holds is refused, and what to do (before start and at configure)."""
     where = f'namespace {namespace}' if namespace != '/' else 'no namespace'
-    return (f"{', '.join(names)} already run on ROS_DOMAIN_ID {domain_id} with {where}: another graph is flying "
-            'there. Give this run a namespace of its own (--namespace uav2) or another ROS_DOMAIN_ID')
+    return (
+        f'{", ".join(names)} already run on ROS_DOMAIN_ID {domain_id} with {where}: another graph is flying '
+        'there. Give this run a namespace of its own (--namespace uav2) or another ROS_DOMAIN_ID'
+    )
 
 
 def executable(package: str, name: str) -> str:
     from ament_index_python.packages import get_package_prefix
+
     path = pathlib.Path(get_package_prefix(package)) / 'lib' / package / name
     if not path.is_file():
         raise FileNotFoundError(f'{path} is missing: build the workspace (make setup)')
     return str(path)
 
 
-def node_params_file(scenario, scenario_path: pathlib.Path, out: pathlib.Path, realtime: bool = False,
-                     sim_params: dict | None = None, namespace: str = '/') -> pathlib.Path:
+def node_params_file(
+    scenario,
+    scenario_path: pathlib.Path,
+    out: pathlib.Path,
+    realtime: bool = False,
+    sim_params: dict | None = None,
+    namespace: str = '/',
+) -> pathlib.Path:
     """One ROS parameter file giving every node (in ``namespace``) the scenario's values."""
     # run stops the simulator itself once it is done: a recorder started late still gets what the
     # simulator's writers hold, which would go with them if it exited at once.
     from .summary import SIM_COUNTERS_FILE
-    sim = {'scenario_file': str(scenario_path), 'lockstep': 0 if realtime else 1, 'exit_when_done': 0,
-           'counters_file': str(out / SIM_COUNTERS_FILE), **(sim_params or {})}
+
+    sim = {
+        'scenario_file': str(scenario_path),
+        'lockstep': 0 if realtime else 1,
+        'exit_when_done': 0,
+        'counters_file': str(out / SIM_COUNTERS_FILE),
+        **(sim_params or {}),
+    }
     shared = scenario.system.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
     # alone, and the clock tells a (re)started node which slot is current (isac_common.slot_node).
     onboard = {'use_sim_time': True}
+
     def key(node: str) -> str:  # a node's section, by its fully qualified name when namespaced
         return node if namespace == '/' else f'{namespace}/{node}'
+
     eve = {f'{EVE_PARAM_PREFIX}{k}': v for k, v in scenario.eve.to_dict().items()}  # both take Eve's group
-    params = {'/**': {'ros__parameters': shared},
-              key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **eve, **onboard}},
-              key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **eve, **onboard}},
-              key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
-              key(topics.SIM): {'ros__parameters': sim}}
+    params = {
+        '/**': {'ros__parameters': shared},
+        key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **eve, **onboard}},
+        key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **eve, **onboard}},
+        key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
+        key(topics.SIM): {'ros__parameters': sim},
+    }
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
 
 
-def _follow(proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: dict[str, threading.Event],
-            on_line=None) -> None:
+def _follow(
+    proc: subprocess.Popen, log_path: pathlib.Path, echo: bool, marks: dict[str, threading.Event], on_line=None
+) -> None:
     """Read a child's log as it writes it, setting the event of each mark that a line carries. The
     child writes the file itself: its log survives run, and a full disk or a dead reader never
     blocks it on a pipe."""
@@ -144,12 +164,15 @@ def _die_with_supervisor(supervisor_pid: int):
     """A child's pre-exec step: the kernel sends it SIGTERM when run dies, even by SIGKILL, so that
     no node outlives its supervisor (each stops cleanly on SIGTERM, the recorder closing its bag).
     Each child also watches its parent itself (ros_params.SUPERVISOR_ENV)."""
+
     def prepare() -> None:
         import ctypes
+
         PR_SET_PDEATHSIG = 1
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
         if os.getppid() != supervisor_pid:  # run died before the request took: stop at once
             os.kill(os.getpid(), signal.SIGTERM)
+
     return prepare
 
 
@@ -194,8 +217,17 @@ class Supervisor:
         self.children: dict[str, Child] = {}
         self.events: list[dict] = []
 
-    def start(self, name: str, cmd: list[str], env: dict, *, restart_cmd: list[str] | None = None,
-              respawn: bool = True, echo: bool = False, managed: str | None = None) -> subprocess.Popen:
+    def start(
+        self,
+        name: str,
+        cmd: list[str],
+        env: dict,
+        *,
+        restart_cmd: list[str] | None = None,
+        respawn: bool = True,
+        echo: bool = False,
+        managed: str | None = None,
+    ) -> subprocess.Popen:
         child = Child(name, cmd, restart_cmd or cmd, env, respawn, echo, managed)
         self.children[name] = child
         self._spawn(child, child.cmd)
@@ -207,9 +239,16 @@ class Supervisor:
         # A session of its own: a Ctrl-C in the terminal reaches run alone, which then stops the
         # children in order (nodes first, the recorder last) instead of all at once.
         with open(log_path, 'w') as log:
-            child.proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                          text=True, env=dict(child.env, **{SUPERVISOR_ENV: str(os.getpid())}),
-                                          start_new_session=True, preexec_fn=_die_with_supervisor(os.getpid()))
+            child.proc = subprocess.Popen(
+                cmd,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                text=True,
+                env=dict(child.env, **{SUPERVISOR_ENV: str(os.getpid())}),
+                start_new_session=True,
+                preexec_fn=_die_with_supervisor(os.getpid()),
+            )
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
         child.up, child.spawned_at = threading.Event(), time.monotonic()
@@ -227,6 +266,7 @@ class Supervisor:
     def _on_simulator_line(self, line: str) -> None:
         """sim_node names an onboard node that has gone silent (alive or not): it is restarted."""
         from isac_sim.sim_node import STALL_TEXT
+
         if f']: {STALL_TEXT}' not in line:
             return
         words = line.split(f']: {STALL_TEXT}', 1)[1].split()
@@ -246,14 +286,21 @@ class Supervisor:
 
     def _bring_up(self, child: Child, proc: subprocess.Popen, log_path: str) -> None:
         from .lifecycle import LifecycleError
+
         started = time.monotonic()
         try:
             self.driver.bring_up(child.managed)
         except Exception as exc:  # LifecycleError, or the driver failing under a run that stops
             if proc is not child.proc or proc.poll() is not None or not self.driver.context.ok():
                 return  # that process is gone (its restart is driven anew), or the run is ending
-            reason = next((line.split('configure failed: ', 1)[1].strip() for line in open(log_path, errors='replace')
-                           if 'configure failed: ' in line), None)
+            reason = next(
+                (
+                    line.split('configure failed: ', 1)[1].strip()
+                    for line in open(log_path, errors='replace')
+                    if 'configure failed: ' in line
+                ),
+                None,
+            )
             text = str(exc) if isinstance(exc, LifecycleError) else f'{child.managed}: bringing it up failed: {exc!r}'
             twice = self.driver.nodes_twice()
             if twice:  # the check before start missed the other graph (discovery is slow under load)
@@ -264,8 +311,10 @@ class Supervisor:
         if proc is child.proc:
             child.up.set()
         if child.restarts:
-            print(f'  run: {child.name} configured and active again {time.monotonic() - started:.1f} s after its '
-                  'restart', flush=True)
+            print(
+                f'  run: {child.name} configured and active again {time.monotonic() - started:.1f} s after its restart',
+                flush=True,
+            )
 
     def names_taken(self) -> list[str]:
         return sorted({name for child in self.children.values() for name in child.names_taken or ()})
@@ -273,8 +322,9 @@ class Supervisor:
     def poll(self) -> str | None:
         """Restart what died (after the respawn delay); return why the run must stop, or None."""
         now = time.monotonic()
-        if self.driver is not None and any(c.managed and not c.restarts and not c.up.is_set()
-                                           for c in self.children.values()):
+        if self.driver is not None and any(
+            c.managed and not c.restarts and not c.up.is_set() for c in self.children.values()
+        ):
             # Until the first bring-up is done (later, a restarted node's dead twin lingers in the
             # graph until its lease ends): a second graph seen even briefly is remembered, and
             # named if a transition fails because one of its nodes answered.
@@ -296,14 +346,27 @@ class Supervisor:
             if code is None or not child.respawn:
                 continue
             if child.restarts >= self.max_restarts:
-                limit = ('respawn is off (--no-respawn)' if self.max_restarts == 0 else
-                         f'has used all {self.max_restarts} restarts (--max-restarts)')
+                limit = (
+                    'respawn is off (--no-respawn)'
+                    if self.max_restarts == 0
+                    else f'has used all {self.max_restarts} restarts (--max-restarts)'
+                )
                 return f'{child.name} exited with {exit_text(code)} and {limit}; see {self.logs}'
-            self.events.append({'node': child.name, 'exit_code': code, 'restart': child.restarts + 1,
-                                'died_at_unix_s': time.time(), 'stalled': child.stalled is not None})
+            self.events.append(
+                {
+                    'node': child.name,
+                    'exit_code': code,
+                    'restart': child.restarts + 1,
+                    'died_at_unix_s': time.time(),
+                    'stalled': child.stalled is not None,
+                }
+            )
             child.stalled = None
-            print(f'  run: {child.name} exited with {exit_text(code)}: restart {child.restarts + 1} of '
-                  f'{self.max_restarts} in {self.respawn_delay_s:g} s', flush=True)
+            print(
+                f'  run: {child.name} exited with {exit_text(code)}: restart {child.restarts + 1} of '
+                f'{self.max_restarts} in {self.respawn_delay_s:g} s',
+                flush=True,
+            )
             child.restart_due = now + self.respawn_delay_s
         return None
 
@@ -318,18 +381,29 @@ class Supervisor:
         if recorder is not None and recorder.restarts and recorder.proc.poll() is None:
             waited = time.monotonic()
             if not recorder.matched.wait(RECORDER_MATCH_TIMEOUT_S):
-                print(f'warning: the restarted recorder did not match every writer within '
-                      f'{RECORDER_MATCH_TIMEOUT_S:g} s; the bag may miss what was published while it was down',
-                      file=sys.stderr, flush=True)
+                print(
+                    f'warning: the restarted recorder did not match every writer within '
+                    f'{RECORDER_MATCH_TIMEOUT_S:g} s; the bag may miss what was published while it was down',
+                    file=sys.stderr,
+                    flush=True,
+                )
             elif recorder.history.wait(RECORDER_HISTORY_TIMEOUT_S):
-                print(f'  run: the restarted recorder matched every writer and received every topic\'s history '
-                      f'{time.monotonic() - waited:.1f} s after the run ended', flush=True)
+                print(
+                    f"  run: the restarted recorder matched every writer and received every topic's history "
+                    f'{time.monotonic() - waited:.1f} s after the run ended',
+                    flush=True,
+                )
             else:
-                print(f'warning: the restarted recorder matched every writer but not every topic\'s history '
-                      f'came within {RECORDER_HISTORY_TIMEOUT_S:g} s; see {self.logs}/record.*.log',
-                      file=sys.stderr, flush=True)
-        groups = ([c for c in self.children.values() if c.name != 'record'],
-                  [c for c in self.children.values() if c.name == 'record'])
+                print(
+                    f"warning: the restarted recorder matched every writer but not every topic's history "
+                    f'came within {RECORDER_HISTORY_TIMEOUT_S:g} s; see {self.logs}/record.*.log',
+                    file=sys.stderr,
+                    flush=True,
+                )
+        groups = (
+            [c for c in self.children.values() if c.name != 'record'],
+            [c for c in self.children.values() if c.name == 'record'],
+        )
         for group in groups:
             running = [c for c in group if c.proc.poll() is None]
             for child in running:
@@ -342,8 +416,11 @@ class Supervisor:
                     # Where it hangs goes to its log first (run_node dumps its stacks on this signal).
                     child.proc.send_signal(STACK_DUMP_SIGNAL)
                     time.sleep(1.0)
-                    print(f'  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed (its threads\' '
-                          f'stacks are at the end of {self.logs}/{child.name}*.log)', flush=True)
+                    print(
+                        f"  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed (its threads' "
+                        f'stacks are at the end of {self.logs}/{child.name}*.log)',
+                        flush=True,
+                    )
                     child.proc.kill()
                     child.proc.wait()
         for child in self.children.values():
@@ -356,35 +433,76 @@ class Supervisor:
 
 def main(argv: list[str] | None = None) -> int:
     from isac_sim.world import default_scenario_path, load_scenario, scenario_data
-    parser = argparse.ArgumentParser(prog='run', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+
+    parser = argparse.ArgumentParser(
+        prog='run', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument('--out', type=pathlib.Path, default=pathlib.Path('runs/demo'))
     parser.add_argument('--scenario', type=pathlib.Path, default=None, help='scenario YAML (default: paper default)')
     parser.add_argument('--slots', type=int, default=None, help='override run.slots')
     parser.add_argument('--set', action='append', default=[], metavar='SECTION.NAME=VALUE')
-    parser.add_argument('--realtime', action='store_true',
-                        help='advance a slot every dt of wall time instead of in lockstep with the planner')
-    parser.add_argument('--timeout-s', type=float, default=None, help='give up after this long (default: 2 s + dt a slot, plus 60 s)')
-    parser.add_argument('--lockstep-timeout-s', type=float, default=None,
-                        help="lockstep: after this long without a waypoint the run goes degraded (sim_node's "
-                             'lockstep_timeout_s)')
-    parser.add_argument('--stall-restart-slots', type=int, default=None, metavar='N',
-                        help="restart an onboard node that has sent no status for N slots while the simulator "
-                             "flies on (sim_node's stall_restart_slots, default 200; 0: never)")
-    parser.add_argument('--no-graph-check', action='store_true',
-                        help='lockstep: only the timeout makes the run degraded, not a node missing from the graph')
+    parser.add_argument(
+        '--realtime',
+        action='store_true',
+        help='advance a slot every dt of wall time instead of in lockstep with the planner',
+    )
+    parser.add_argument(
+        '--timeout-s', type=float, default=None, help='give up after this long (default: 2 s + dt a slot, plus 60 s)'
+    )
+    parser.add_argument(
+        '--lockstep-timeout-s',
+        type=float,
+        default=None,
+        help="lockstep: after this long without a waypoint the run goes degraded (sim_node's lockstep_timeout_s)",
+    )
+    parser.add_argument(
+        '--stall-restart-slots',
+        type=int,
+        default=None,
+        metavar='N',
+        help='restart an onboard node that has sent no status for N slots while the simulator '
+        "flies on (sim_node's stall_restart_slots, default 200; 0: never)",
+    )
+    parser.add_argument(
+        '--no-graph-check',
+        action='store_true',
+        help='lockstep: only the timeout makes the run degraded, not a node missing from the graph',
+    )
     parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
-    parser.add_argument('--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it')
+    parser.add_argument(
+        '--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it'
+    )
     parser.add_argument('--respawn-delay-s', type=float, default=1.0, help='wait before a restart (default 1 s)')
-    parser.add_argument('--namespace', default='/', metavar='NS',
-                        help='run the whole graph under this ROS namespace (one per UAV: uav1, uav2, ...)')
-    parser.add_argument('--foxglove', action='store_true',
-                        help='serve a live Foxglove view of the run on ws://127.0.0.1:PORT (foxglove_view)')
-    parser.add_argument('--foxglove-port', type=int, default=None, metavar='PORT',
-                        help="the view's port (default: foxglove_view's port parameter, 8765)")
-    parser.add_argument('--sim-netns', default=None, metavar='NAME',
-                        help='start sim_node and the recorder inside this network namespace (needs --onboard-netns)')
-    parser.add_argument('--onboard-netns', default=None, metavar='NAME',
-                        help='start the onboard nodes inside this network namespace: the two-host split')
+    parser.add_argument(
+        '--namespace',
+        default='/',
+        metavar='NS',
+        help='run the whole graph under this ROS namespace (one per UAV: uav1, uav2, ...)',
+    )
+    parser.add_argument(
+        '--foxglove',
+        action='store_true',
+        help='serve a live Foxglove view of the run on ws://127.0.0.1:PORT (foxglove_view)',
+    )
+    parser.add_argument(
+        '--foxglove-port',
+        type=int,
+        default=None,
+        metavar='PORT',
+        help="the view's port (default: foxglove_view's port parameter, 8765)",
+    )
+    parser.add_argument(
+        '--sim-netns',
+        default=None,
+        metavar='NAME',
+        help='start sim_node and the recorder inside this network namespace (needs --onboard-netns)',
+    )
+    parser.add_argument(
+        '--onboard-netns',
+        default=None,
+        metavar='NAME',
+        help='start the onboard nodes inside this network namespace: the two-host split',
+    )
     args = parser.parse_args(argv)
     try:
         if args.max_restarts < 0:
@@ -399,14 +517,18 @@ def main(argv: list[str] | None = None) -> int:
             raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
         if args.foxglove_port is not None:
             from .foxglove_view import FoxgloveViewParams
+
             FoxgloveViewParams(port=args.foxglove_port)  # its range, with its message
         if args.lockstep_timeout_s is not None:
             from isac_sim.world import SimNodeParams
+
             SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
         if args.stall_restart_slots is not None:
             from isac_sim.world import SimNodeParams
+
             SimNodeParams(stall_restart_slots=args.stall_restart_slots)
         from isac_sim.world import check_graph_run_length, parse_overrides
+
         overrides = parse_overrides(args.set)
         if args.slots is not None:
             overrides['run.slots'] = args.slots
@@ -444,11 +566,18 @@ def main(argv: list[str] | None = None) -> int:
         # namespace and nothing else: discovery goes across that link only. UDP only: processes of
         # one machine would otherwise exchange data through shared memory, around the link.
         split = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
-        sim_prefix, onboard_prefix = ['ip', 'netns', 'exec', args.sim_netns], ['ip', 'netns', 'exec', args.onboard_netns]
+        sim_prefix, onboard_prefix = (
+            ['ip', 'netns', 'exec', args.sim_netns],
+            ['ip', 'netns', 'exec', args.onboard_netns],
+        )
         sim_env = onboard_env = split
-    print(f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
-          f"ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}" + (f', namespace {namespace}' if namespace != '/' else '')
-          + f', output {out}', flush=True)
+    print(
+        f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
+        f'ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}'
+        + (f', namespace {namespace}' if namespace != '/' else '')
+        + f', output {out}',
+        flush=True,
+    )
     logs = out / 'logs'
     logs.mkdir()
     stop = {'signal': None}
@@ -459,8 +588,11 @@ def main(argv: list[str] | None = None) -> int:
     previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
     # Every run flies a simulated world of its own, with a time of its own: under a namespace its
     # clock goes there too, so that two runs on one domain do not follow each other's time.
-    remaps = [] if namespace == '/' else ['-r', f'__ns:={namespace}',
-                                          '-r', f'{topics.CLOCK.name}:={namespace}{topics.CLOCK.name}']
+    remaps = (
+        []
+        if namespace == '/'
+        else ['-r', f'__ns:={namespace}', '-r', f'{topics.CLOCK.name}:={namespace}{topics.CLOCK.name}']
+    )
     ros_args = ['--ros-args', '--params-file', str(params)] + remaps
     driver = None
     onboard_args = ros_args
@@ -470,6 +602,7 @@ def main(argv: list[str] | None = None) -> int:
         onboard_args = ros_args + ['-p', 'autostart:=1']
     else:
         from .lifecycle import LifecycleDriver
+
         # The driver is a node of run's own process: on the children's domain, on loopback.
         os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
         driver = LifecycleDriver(namespace)
@@ -479,7 +612,7 @@ def main(argv: list[str] | None = None) -> int:
             driver.close()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-            print(f"error: {names_taken_text(taken, env['ROS_DOMAIN_ID'], namespace)}", file=sys.stderr)
+            print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
             return REFUSED
     supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
     started = time.monotonic()
@@ -489,29 +622,37 @@ def main(argv: list[str] | None = None) -> int:
         recorder_ros = ['--ros-args'] + remaps if remaps else []
         supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
         for package, name in NODES:
-            supervisor.start(name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env,
-                             managed=name)
+            supervisor.start(
+                name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env, managed=name
+            )
         if args.foxglove:
             view = [executable('isac_bringup', 'foxglove_view')] + ros_args
             if args.foxglove_port is not None:
                 view += ['-p', f'port:={args.foxglove_port}']
             supervisor.start('foxglove_view', sim_prefix + view, sim_env)
-        sim = supervisor.start('sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env,
-                               respawn=False, echo=True)
+        sim = supervisor.start(
+            'sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env, respawn=False, echo=True
+        )
         sim_done = supervisor.children['sim_node'].done
         timeout = args.timeout_s or (2.0 + scenario.system.slot_s) * scenario.run.slots + 60.0
         while True:
             if stop['signal'] is not None:
-                print(f"{signal.Signals(stop['signal']).name}: stopping the nodes and closing the bag",
-                      file=sys.stderr, flush=True)
+                print(
+                    f'{signal.Signals(stop["signal"]).name}: stopping the nodes and closing the bag',
+                    file=sys.stderr,
+                    flush=True,
+                )
                 status = STOP_SIGNALS[stop['signal']]
                 break
             if sim_done.is_set():
                 time.sleep(0.5)  # the last slot's messages reach the recorder; stop_all stops sim_node
                 break
             if sim.poll() is not None:
-                print(f"error: sim_node exited with {exit_text(sim.returncode)} before its last slot; see "
-                      f"{logs / 'sim_node.log'}", file=sys.stderr)
+                print(
+                    f'error: sim_node exited with {exit_text(sim.returncode)} before its last slot; see '
+                    f'{logs / "sim_node.log"}',
+                    file=sys.stderr,
+                )
                 status = 1
                 break
             problem = supervisor.poll()
@@ -538,19 +679,22 @@ def main(argv: list[str] | None = None) -> int:
         status = 1
     if supervisor.names_taken():
         # What our recorder heard is the other graph's flight: nothing of it is this run's to summarise.
-        print(f"refused: the bag in {out} holds the other graph's messages, not a flight of this run",
-              file=sys.stderr)
+        print(f"refused: the bag in {out} holds the other graph's messages, not a flight of this run", file=sys.stderr)
         return REFUSED
     from .bag import BagError, ensure_metadata
+
     bag = out / 'bag'
     try:
         if ensure_metadata(bag):  # the last recorder was killed before it could close the bag
-            print(f'warning: the recorder did not close {bag}; metadata.yaml written from its storage files',
-                  file=sys.stderr)
+            print(
+                f'warning: the recorder did not close {bag}; metadata.yaml written from its storage files',
+                file=sys.stderr,
+            )
     except BagError:
         print('error: no bag was written', file=sys.stderr)
         return status or 1
     from .summary import summarize
+
     try:
         summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
         lost = summary['recording_lost']
@@ -561,9 +705,11 @@ def main(argv: list[str] | None = None) -> int:
             first = min((span[0] for span in spans), default='?')
             last = max((span[1] for span in spans), default='?')
             causes = sorted({cause for entry in lost.values() for cause in entry['causes']})
-            print(f"error: the bag lacks {total} messages of {len(lost)} topics, slots {first}-{last}, that the "
-                  f"recorder received ({'; '.join(causes)}): per topic in summary.json's recording_lost",
-                  file=sys.stderr)
+            print(
+                f'error: the bag lacks {total} messages of {len(lost)} topics, slots {first}-{last}, that the '
+                f"recorder received ({'; '.join(causes)}): per topic in summary.json's recording_lost",
+                file=sys.stderr,
+            )
         summary['wall_time_s'] = elapsed
         summary['process_exit_codes'] = exits
         summary['exit_status'] = status
@@ -571,17 +717,22 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f'error: cannot write the summary in {out}: {exc.strerror or exc}', file=sys.stderr)
         return status or 1
-    restarted = ', '.join(f"{e['node']} at slot {e['slot']}" for e in summary['restarts'])
+    restarted = ', '.join(f'{e["node"]} at slot {e["slot"]}' for e in summary['restarts'])
     if summary['slots']:
         rmse = summary['tracking_rmse_m']
-        print(f"done in {elapsed:.1f} s: mean R_b {summary['mean_rate_bob_mbps']:.3f}, R_w "
-              f"{summary['mean_rate_eve_mbps']:.3f}, R_s {summary['mean_secrecy_mbps']:.3f} Mbit/s; secrecy > 0 in "
-              f"{summary['fraction_positive_secrecy']:.0%} of slots; tracking RMSE "
-              + (f'{rmse:.2f} m' if rmse is not None else 'none (no tracked slot)')
-              + (f"; Eve's track: median error {summary['eve_tracking_median_error_m']:.1f} m, usable in "
-                 f"{summary['eve_track_usable_fraction']:.0%} of slots"
-                 if summary['eve_tracking_median_error_m'] is not None else '')
-              + (f'; restarted: {restarted}' if restarted else ''))
+        print(
+            f'done in {elapsed:.1f} s: mean R_b {summary["mean_rate_bob_mbps"]:.3f}, R_w '
+            f'{summary["mean_rate_eve_mbps"]:.3f}, R_s {summary["mean_secrecy_mbps"]:.3f} Mbit/s; secrecy > 0 in '
+            f'{summary["fraction_positive_secrecy"]:.0%} of slots; tracking RMSE '
+            + (f'{rmse:.2f} m' if rmse is not None else 'none (no tracked slot)')
+            + (
+                f"; Eve's track: median error {summary['eve_tracking_median_error_m']:.1f} m, usable in "
+                f'{summary["eve_track_usable_fraction"]:.0%} of slots'
+                if summary['eve_tracking_median_error_m'] is not None
+                else ''
+            )
+            + (f'; restarted: {restarted}' if restarted else '')
+        )
     else:
         print(f'done in {elapsed:.1f} s: the bag holds no whole slot to summarise')
     for name, problems in summary['bag_problems'].items():

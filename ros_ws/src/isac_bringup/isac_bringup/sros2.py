@@ -27,11 +27,22 @@ DRIVER = 'lifecycle_driver'
 # What rclpy makes for every node besides what the node itself asks for.
 BASE_PUBLISHED = ('/rosout', '/parameter_events')
 TYPE_DESCRIPTION_SERVICE = ('~/get_type_description',)  # every node, since Jazzy
-PARAMETER_SERVICES = TYPE_DESCRIPTION_SERVICE + ('~/describe_parameters', '~/get_parameter_types', '~/get_parameters',
-                                                 '~/list_parameters', '~/set_parameters', '~/set_parameters_atomically')
+PARAMETER_SERVICES = TYPE_DESCRIPTION_SERVICE + (
+    '~/describe_parameters',
+    '~/get_parameter_types',
+    '~/get_parameters',
+    '~/list_parameters',
+    '~/set_parameters',
+    '~/set_parameters_atomically',
+)
 # ... and for a managed node (rclpy.lifecycle).
-LIFECYCLE_SERVICES = ('~/change_state', '~/get_available_states', '~/get_available_transitions',
-                      '~/get_state', '~/get_transition_graph')
+LIFECYCLE_SERVICES = (
+    '~/change_state',
+    '~/get_available_states',
+    '~/get_available_transitions',
+    '~/get_state',
+    '~/get_transition_graph',
+)
 LIFECYCLE_PUBLISHED = ('~/transition_event',)
 DRIVER_CALLS = ('change_state', 'get_state')  # what isac_bringup.lifecycle calls
 
@@ -39,9 +50,11 @@ DRIVER_CALLS = ('change_state', 'get_state')  # what isac_bringup.lifecycle call
 def endpoints(node: str, namespace: str = '/') -> dict[str, list[str]]:
     """The policy names a node publishes, subscribes, replies (services) and requests (clients).
     Under a namespace the clock is the namespace's (run --namespace remaps /clock there)."""
+
     def name(topic: topics.Topic) -> str:
         namespaced = topic is topics.CLOCK and topics.normalise_namespace(namespace) != '/'
         return topic.name.lstrip('/') if namespaced else topic.name
+
     if node == RECORDER:
         published, subscribed = [], [name(t) for t in topics.CONTRACT]
     elif node == DRIVER:
@@ -52,10 +65,16 @@ def endpoints(node: str, namespace: str = '/') -> dict[str, list[str]]:
     managed = node in topics.ONBOARD
     # run's driver has no parameter services of its own; it calls the onboard nodes' lifecycle
     # services (by relative name: it lives in the graph's namespace).
-    replied = TYPE_DESCRIPTION_SERVICE if node == DRIVER else PARAMETER_SERVICES + (LIFECYCLE_SERVICES if managed else ())
+    replied = (
+        TYPE_DESCRIPTION_SERVICE if node == DRIVER else PARAMETER_SERVICES + (LIFECYCLE_SERVICES if managed else ())
+    )
     requested = [f'{n}/{s}' for n in topics.ONBOARD for s in DRIVER_CALLS] if node == DRIVER else []
-    return {'publish': sorted(published + list(BASE_PUBLISHED) + (list(LIFECYCLE_PUBLISHED) if managed else [])),
-            'subscribe': sorted(subscribed), 'reply': sorted(replied), 'request': sorted(requested)}
+    return {
+        'publish': sorted(published + list(BASE_PUBLISHED) + (list(LIFECYCLE_PUBLISHED) if managed else [])),
+        'subscribe': sorted(subscribed),
+        'reply': sorted(replied),
+        'request': sorted(requested),
+    }
 
 
 def resolve(name: str, namespace: str, node: str) -> str:
@@ -73,14 +92,21 @@ NODES = topics.NODES + (RECORDER, DRIVER)
 
 def policy_xml(namespace: str = '/') -> str:
     ns = topics.normalise_namespace(namespace)
-    out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           '<!-- Generated from the topic contract (isac_common/topics.py) by sros2-policy'
-           + (f' for namespace {ns}' if ns != '/' else '') + '; a test checks it against the running graph. -->',
-           f'<policy version="{POLICY_VERSION}">', '  <enclaves>']
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        '<!-- Generated from the topic contract (isac_common/topics.py) by sros2-policy'
+        + (f' for namespace {ns}' if ns != '/' else '')
+        + '; a test checks it against the running graph. -->',
+        f'<policy version="{POLICY_VERSION}">',
+        '  <enclaves>',
+    ]
     for node in NODES:
         eps = endpoints(node, ns)
-        out += [f'    <enclave path="{escape(ns.rstrip("/"))}/{node}">', '      <profiles>',
-                f'        <profile ns="{escape(ns)}" node="{node}">']
+        out += [
+            f'    <enclave path="{escape(ns.rstrip("/"))}/{node}">',
+            '      <profiles>',
+            f'        <profile ns="{escape(ns)}" node="{node}">',
+        ]
         for kind, attr in (('publish', 'topics publish'), ('subscribe', 'topics subscribe')):
             if eps[kind]:
                 out.append(f'          <{attr}="ALLOW">')
@@ -97,8 +123,9 @@ def policy_xml(namespace: str = '/') -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='sros2-policy', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog='sros2-policy', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument('--namespace', default='/', help='the namespace the graph runs in (run --namespace)')
     parser.add_argument('--out', default=None, help='write the policy here (default: standard output)')
     args = parser.parse_args(argv)

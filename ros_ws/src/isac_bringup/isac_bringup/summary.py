@@ -51,12 +51,12 @@ STALE_LEVEL = 3  # DiagnosticStatus.STALE: an onboard node's heartbeat while it 
 _STATUS_SLACK_SLOTS = 10
 # Where summary.json's figures come from: what the reader can trust each for.
 FIGURES_FROM = {
-    'rates_and_tracking': 'the simulator\'s truth topics and the UAV pose in the bag, the first message of each '
-                          'slot (later, different ones are counted in conflicting_messages)',
-    'late_or_dropped': 'the counters the nodes\' statuses on /diagnostics claim; /diagnostics is not '
-                       'authenticated, and statuses stamped beyond the slots flown are ignored (ignored_statuses)',
+    'rates_and_tracking': "the simulator's truth topics and the UAV pose in the bag, the first message of each "
+    'slot (later, different ones are counted in conflicting_messages)',
+    'late_or_dropped': "the counters the nodes' statuses on /diagnostics claim; /diagnostics is not "
+    'authenticated, and statuses stamped beyond the slots flown are ignored (ignored_statuses)',
     'simulator_counted': "sim_node's own counts, written by it to sim_counters.json beside the bag, not sent "
-                         'over DDS (absent when the simulator did not get to write them)',
+    'over DDS (absent when the simulator did not get to write them)',
 }
 
 
@@ -68,15 +68,44 @@ def _level(status) -> int:
 
 # Counters of the nodes' /diagnostics that the summary reports (each a running count in its node):
 # the simulator's pacing, and every refusal of an onboard node's bad-input counters.
-COUNTERS = ('lockstep_timeouts', 'late_slots', 'degraded_slots', 'catch_up_slots',
-            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'stale_clock', 'clock_unwitnessed',
-            'malformed_input', 'malformed_waypoints', 'malformed_diagnostics', 'implausible_statuses',
-            'conflicting_waypoints', 'stall_declarations',
-            'malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
-            'range_not_usable', 'pose_not_finite', 'feedback_invalid', 'range_without_pose', 'output_not_finite',
-            'no_track_yet', 'no_detection',
-            'prediction_not_finite', 'prediction_missing', 'prediction_outside_area', 'eve_path_missing',
-            'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict', 'pose_jump', 'solver_flagged')
+COUNTERS = (
+    'lockstep_timeouts',
+    'late_slots',
+    'degraded_slots',
+    'catch_up_slots',
+    'stale_input',
+    'future_input',
+    'conflicting_input',
+    'inbox_overflow',
+    'stale_clock',
+    'clock_unwitnessed',
+    'malformed_input',
+    'malformed_waypoints',
+    'malformed_diagnostics',
+    'implausible_statuses',
+    'conflicting_waypoints',
+    'stall_declarations',
+    'malformed_cloud',
+    'bad_delay',
+    'no_bob_echo',
+    'prediction_stale',
+    'range_not_usable',
+    'pose_not_finite',
+    'feedback_invalid',
+    'range_without_pose',
+    'output_not_finite',
+    'no_track_yet',
+    'no_detection',
+    'prediction_not_finite',
+    'prediction_missing',
+    'prediction_outside_area',
+    'eve_path_missing',
+    'eve_path_stale',
+    'eve_path_invalid',
+    'eve_path_conflict',
+    'pose_jump',
+    'solver_flagged',
+)
 
 
 class _LifeCounters:
@@ -96,8 +125,9 @@ class _LifeCounters:
         return {k: self.done.get(k, 0) + v for k, v in self.life.items()}
 
 
-def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], reported: dict[str, set[int]],
-                   last_slot: int) -> list[dict]:
+def restart_report(
+    restarts: list[dict], clock_log: list[tuple[int, int]], reported: dict[str, set[int]], last_slot: int
+) -> list[dict]:
     """Each restart with the slot it happened in (the newest /clock the recorder had logged by then)
     and how many slots the node then missed (slots with no diagnostics from it) until it reported again."""
     out = []
@@ -109,9 +139,17 @@ def restart_report(restarts: list[dict], clock_log: list[tuple[int, int]], repor
         back = min((s - lead for s in seen if s - lead > slot), default=None)
         end = back if back is not None else last_slot + 1
         missed = sum(1 for n in range(slot + 1, end) if n + lead not in seen)
-        out.append({'node': event['node'], 'slot': slot, 'slots_missed': missed, 'back_at_slot': back,
-                    'exit_code': event['exit_code'], 'restart': event['restart'],
-                    'stalled': bool(event.get('stalled', False))})
+        out.append(
+            {
+                'node': event['node'],
+                'slot': slot,
+                'slots_missed': missed,
+                'back_at_slot': back,
+                'exit_code': event['exit_code'],
+                'restart': event['restart'],
+                'stalled': bool(event.get('stalled', False)),
+            }
+        )
     return out
 
 
@@ -120,12 +158,15 @@ def bag_namespace(bag: pathlib.Path, namespace: str | None = None) -> str:
     namespace the bag's topics of the contract are in ('/' for a graph run without one)."""
     if namespace is not None:
         return topics.normalise_namespace(namespace)
-    names = [entry['topic_metadata']['name']
-             for entry in bag_metadata(bag)['rosbag2_bagfile_information']['topics_with_message_count']]
+    names = [
+        entry['topic_metadata']['name']
+        for entry in bag_metadata(bag)['rosbag2_bagfile_information']['topics_with_message_count']
+    ]
     found = topics.namespaces_in(names)
     if len(found) > 1:
-        raise BagError(f"{bag} holds the topics of several namespaces ({', '.join(sorted(found))}): "
-                       'name the one to read')
+        raise BagError(
+            f'{bag} holds the topics of several namespaces ({", ".join(sorted(found))}): name the one to read'
+        )
     return found.pop() if found else '/'
 
 
@@ -140,8 +181,13 @@ def _contract_topic(topic: str, namespace: str) -> topics.Topic | None:
     return contract_topic if ns == namespace or (contract_topic.is_global and ns == '/') else None
 
 
-def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, restarts: list[dict] | None = None,
-              namespace: str | None = None) -> dict:
+def summarize(
+    bag: pathlib.Path,
+    system: SystemParams,
+    out_dir: pathlib.Path,
+    restarts: list[dict] | None = None,
+    namespace: str | None = None,
+) -> dict:
     """summary.json and plots of the flight of ``namespace`` (default: the bag's only one)."""
     dt = system.slot_s
     namespace = bag_namespace(bag, namespace)
@@ -167,8 +213,10 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
             conflicting[topic] = conflicting.get(topic, 0) + 1
 
     def small_enough(topic: str, cdr: bytes) -> bool:
-        return (not topic.endswith(topics.DIAGNOSTICS.name)
-                or diagnostic_levels(cdr, topics.DIAGNOSTICS_MAX_STATUSES) is not None)
+        return (
+            not topic.endswith(topics.DIAGNOSTICS.name)
+            or diagnostic_levels(cdr, topics.DIAGNOSTICS_MAX_STATUSES) is not None
+        )
 
     for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports, decode_if=small_enough):
         counts[topic] = counts.get(topic, 0) + 1
@@ -219,8 +267,9 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     q = np.array([poses[n] for n in slots])
     b = np.array([truth[n] for n in slots])
     w = np.array([eve[n] for n in slots])
-    rate_bob, rate_eve, secrecy = (link_rates_bps(system, q, b, w) if slots else
-                                   (np.full(0, np.nan), np.full(0, np.nan), np.full(0, np.nan)))
+    rate_bob, rate_eve, secrecy = (
+        link_rates_bps(system, q, b, w) if slots else (np.full(0, np.nan), np.full(0, np.nan), np.full(0, np.nan))
+    )
     tracked = [n for n in slots if n in state]
     err = np.array([np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1]) for n in tracked])
     eve_tracked = [n for n in sorted(eve_track) if n in eve]
@@ -228,6 +277,7 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     st = np.array(solve_times) if solve_times else np.array([np.nan])
     flown = sorted(poses)
     last_slot = flown[-1] if flown else 0
+
     def mean(values):
         return float(np.mean(values)) if len(values) else None
 
@@ -236,22 +286,31 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     if lost_problem is not None:
         bag_problems.setdefault('metadata.yaml', []).append(lost_problem)
     for name, problems in bag_problems.items():  # a file cut short where the disk refused it: say so
-        refusals = sorted({cause for entry in recording_lost.values() for cause in entry['causes']
-                           if cause.startswith(f'not written: {name}: ')})
-        problems += [f'the recorder stopped writing it ({cause[len("not written: "):]})' for cause in refusals]
+        refusals = sorted(
+            {
+                cause
+                for entry in recording_lost.values()
+                for cause in entry['causes']
+                if cause.startswith(f'not written: {name}: ')
+            }
+        )
+        problems += [f'the recorder stopped writing it ({cause[len("not written: ") :]})' for cause in refusals]
     summary = {
         'slots': len(slots),
         'mean_rate_bob_mbps': mean(rate_bob / 1e6),
         'mean_rate_eve_mbps': mean(rate_eve / 1e6),
         'mean_secrecy_mbps': mean(secrecy / 1e6),
         'fraction_positive_secrecy': mean(secrecy > 0),
-        'tracking_rmse_m': float(np.sqrt(np.mean(err ** 2))) if len(err) else None,
+        'tracking_rmse_m': float(np.sqrt(np.mean(err**2))) if len(err) else None,
         # Eve's track against her truth, when she was tracked (isac/eve/state in the bag).
-        'eve_tracking_rmse_m': float(np.sqrt(np.mean(eve_err ** 2))) if len(eve_err) else None,
+        'eve_tracking_rmse_m': float(np.sqrt(np.mean(eve_err**2))) if len(eve_err) else None,
         'eve_tracking_median_error_m': float(np.median(eve_err)) if len(eve_err) else None,
         'eve_track_usable_fraction': mean([eve_track[n][1] for n in eve_tracked]),
-        'planner_solve_time_ms': {'median': float(np.median(st) * 1e3), 'p99': float(np.percentile(st, 99) * 1e3),
-                                  'max': float(np.max(st) * 1e3)},
+        'planner_solve_time_ms': {
+            'median': float(np.median(st) * 1e3),
+            'p99': float(np.percentile(st, 99) * 1e3),
+            'max': float(np.max(st) * 1e3),
+        },
         'planner_sca_iterations_mean': float(np.mean(iterations)) if iterations else None,
         'late_or_dropped': counters.totals(),
         'slots_without_waypoint': sum(1 for n in flown[1:] if n not in waypoints),
@@ -269,8 +328,20 @@ def summarize(bag: pathlib.Path, system: SystemParams, out_dir: pathlib.Path, re
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
     if not slots:
         return summary  # nothing to plot
-    _plots(out_dir, q, b, w, np.array([state[n] for n in tracked]), np.array(slots), rate_bob, rate_eve, secrecy,
-           np.array(tracked), err, system)
+    _plots(
+        out_dir,
+        q,
+        b,
+        w,
+        np.array([state[n] for n in tracked]),
+        np.array(slots),
+        rate_bob,
+        rate_eve,
+        secrecy,
+        np.array(tracked),
+        err,
+        system,
+    )
     return summary
 
 
@@ -284,11 +355,18 @@ def recording_losses(bag: pathlib.Path, dt: float) -> tuple[dict, str | None]:
         lost = recorded_losses(bag)
     except BagError as exc:
         return {}, str(exc)
+
     def slot(stamp_ns):
         return None if stamp_ns is None else round(stamp_ns * 1e-9 / dt)
-    return {topic: {'messages': entry['messages'], 'causes': entry['causes'],
-                    'slots': [slot(entry['first_stamp_ns']), slot(entry['last_stamp_ns'])]}
-            for topic, entry in lost.items()}, None
+
+    return {
+        topic: {
+            'messages': entry['messages'],
+            'causes': entry['causes'],
+            'slots': [slot(entry['first_stamp_ns']), slot(entry['last_stamp_ns'])],
+        }
+        for topic, entry in lost.items()
+    }, None
 
 
 def _simulator_counted(path: pathlib.Path) -> dict | None:
@@ -306,6 +384,7 @@ def _simulator_counted(path: pathlib.Path) -> dict | None:
 
 def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, err, system) -> None:
     from isac_sim.plots import finish, plt
+
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(b[:, 0], b[:, 1], 'g-', label='Bob (truth)')
     if len(est):
@@ -314,8 +393,15 @@ def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, e
     ax.plot(q[:, 0], q[:, 1], 'b-', label='UAV')
     for arr, color in ((b, 'g'), (w, 'r'), (q, 'b')):
         ax.plot(*arr[0], color + 'o')
-    finish(fig, ax, out_dir / 'trajectories.png', xlabel='x [m]', ylabel='y [m]', equal=True,
-           title='Trajectories (start marked with a dot)')
+    finish(
+        fig,
+        ax,
+        out_dir / 'trajectories.png',
+        xlabel='x [m]',
+        ylabel='y [m]',
+        equal=True,
+        title='Trajectories (start marked with a dot)',
+    )
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     t = slots * system.slot_s
     ax1.plot(t, rate_bob / 1e6, label="Bob's rate $R_b$")
@@ -348,8 +434,9 @@ def window_rmse(errors: dict[int, float], first: int, window: int) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if values else float('inf')
 
 
-def recovery_slot(errors: dict[int, float], normal: dict[int, float], after: int, last: int, window: int,
-                  factor: float = 2.0) -> int | None:
+def recovery_slot(
+    errors: dict[int, float], normal: dict[int, float], after: int, last: int, window: int, factor: float = 2.0
+) -> int | None:
     """The first slot at or after ``after`` from which the tracking RMSE over every following window
     (a tracking period, say) stays within ``factor`` times the fault-free run's over the same window;
     None if it never does before ``last``. A slot the tracker did not report counts as not recovered."""
@@ -365,23 +452,30 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import sys
     from isac_common.params import ParameterError
-    parser = argparse.ArgumentParser(prog='python -m isac_bringup.summary', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('run_dir', type=pathlib.Path, help="a run folder of run (OUT/<date-time>, or OUT/latest)")
+
+    parser = argparse.ArgumentParser(
+        prog='python -m isac_bringup.summary', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument('run_dir', type=pathlib.Path, help='a run folder of run (OUT/<date-time>, or OUT/latest)')
     parser.add_argument('--namespace', default=None, help="the flight to read (default: the bag's only one)")
     options = parser.parse_args(argv)
     from isac_sim.world import load_scenario
+
     try:
         scenario = load_scenario(options.run_dir / 'scenario.yaml')
         if ensure_metadata(options.run_dir / 'bag'):
-            print(f'warning: {options.run_dir}/bag was not closed; metadata.yaml written from its storage files',
-                  file=sys.stderr)
+            print(
+                f'warning: {options.run_dir}/bag was not closed; metadata.yaml written from its storage files',
+                file=sys.stderr,
+            )
         summary = summarize(options.run_dir / 'bag', scenario.system, options.run_dir, namespace=options.namespace)
     except (BagError, ParameterError, FileNotFoundError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    print(f"wrote {options.run_dir}/summary.json ({summary['slots']} slots; the restarts are not in the bag, only run "
-          'knew them)')
+    print(
+        f'wrote {options.run_dir}/summary.json ({summary["slots"]} slots; the restarts are not in the bag, only run '
+        'knew them)'
+    )
     return 0
 
 

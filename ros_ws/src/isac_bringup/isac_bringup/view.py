@@ -45,10 +45,14 @@ METRICS_SCHEMA = {
     'type': 'object',
     'title': 'isac.SlotMetrics',
     'properties': {
-        'slot': {'type': 'integer'}, 't_s': {'type': 'number'},
-        'rate_bob_mbps': {'type': 'number'}, 'rate_eve_mbps': {'type': 'number'},
-        'secrecy_mbps': {'type': 'number'}, 'tracking_error_m': {'type': ['number', 'null']},
-        'uav_x_m': {'type': 'number'}, 'uav_y_m': {'type': 'number'},
+        'slot': {'type': 'integer'},
+        't_s': {'type': 'number'},
+        'rate_bob_mbps': {'type': 'number'},
+        'rate_eve_mbps': {'type': 'number'},
+        'secrecy_mbps': {'type': 'number'},
+        'tracking_error_m': {'type': ['number', 'null']},
+        'uav_x_m': {'type': 'number'},
+        'uav_y_m': {'type': 'number'},
     },
 }
 
@@ -145,11 +149,25 @@ class FlightView:
         estimate = entry.get('state')
         cov = entry.get('cov')
         error = float(np.hypot(*(estimate - b))) if estimate is not None else None
-        frame = SlotFrame(slot, q, b, w, estimate, cov if cov is not None and cov.shape == (2, 2) else None,
-                          entry.get('waypoint'),
-                          {'slot': slot, 't_s': slot * self.system.slot_s, 'rate_bob_mbps': float(rate_bob) / 1e6,
-                           'rate_eve_mbps': float(rate_eve) / 1e6, 'secrecy_mbps': float(secrecy) / 1e6,
-                           'tracking_error_m': error, 'uav_x_m': float(q[0]), 'uav_y_m': float(q[1])})
+        frame = SlotFrame(
+            slot,
+            q,
+            b,
+            w,
+            estimate,
+            cov if cov is not None and cov.shape == (2, 2) else None,
+            entry.get('waypoint'),
+            {
+                'slot': slot,
+                't_s': slot * self.system.slot_s,
+                'rate_bob_mbps': float(rate_bob) / 1e6,
+                'rate_eve_mbps': float(rate_eve) / 1e6,
+                'secrecy_mbps': float(secrecy) / 1e6,
+                'tracking_error_m': error,
+                'uav_x_m': float(q[0]),
+                'uav_y_m': float(q[1]),
+            },
+        )
         self.trails['uav'].append(q)
         self.trails['bob'].append(b)
         self.trails['eve'].append(w)
@@ -159,31 +177,62 @@ class FlightView:
 
     def scene(self, frame: SlotFrame):
         """The frame as a foxglove SceneUpdate (entities with fixed ids: each replaces the last)."""
-        from foxglove.messages import (Color, LinePrimitive, LinePrimitiveLineType, Point3, Pose, Quaternion,
-                                       SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3)
+        from foxglove.messages import (
+            Color,
+            LinePrimitive,
+            LinePrimitiveLineType,
+            Point3,
+            Pose,
+            Quaternion,
+            SceneEntity,
+            SceneUpdate,
+            SpherePrimitive,
+            Timestamp,
+            Vector3,
+        )
+
         ns = int(round(frame.slot * self.system.slot_s * 1e9))
-        stamp = Timestamp(sec=ns // 10 ** 9, nsec=ns % 10 ** 9)
+        stamp = Timestamp(sec=ns // 10**9, nsec=ns % 10**9)
         h = self.system.altitude_m
-        colours = {'uav': Color(r=0.2, g=0.4, b=1.0, a=1.0), 'bob': Color(r=0.1, g=0.8, b=0.2, a=1.0),
-                   'estimate': Color(r=0.6, g=1.0, b=0.6, a=0.9), 'eve': Color(r=1.0, g=0.2, b=0.2, a=1.0),
-                   'waypoint': Color(r=1.0, g=0.85, b=0.1, a=1.0), 'area': Color(r=0.7, g=0.7, b=0.7, a=1.0)}
+        colours = {
+            'uav': Color(r=0.2, g=0.4, b=1.0, a=1.0),
+            'bob': Color(r=0.1, g=0.8, b=0.2, a=1.0),
+            'estimate': Color(r=0.6, g=1.0, b=0.6, a=0.9),
+            'eve': Color(r=1.0, g=0.2, b=0.2, a=1.0),
+            'waypoint': Color(r=1.0, g=0.85, b=0.1, a=1.0),
+            'area': Color(r=0.7, g=0.7, b=0.7, a=1.0),
+        }
         identity = Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
 
         def sphere(xy, z, colour, size):
-            return SpherePrimitive(pose=Pose(position=Vector3(x=float(xy[0]), y=float(xy[1]), z=float(z)),
-                                             orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
-                                   size=Vector3(x=size, y=size, z=size), color=colours[colour])
+            return SpherePrimitive(
+                pose=Pose(
+                    position=Vector3(x=float(xy[0]), y=float(xy[1]), z=float(z)),
+                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                ),
+                size=Vector3(x=size, y=size, z=size),
+                color=colours[colour],
+            )
 
         def line(points, z, colour, kind=LinePrimitiveLineType.LineStrip, thickness=2.0):
-            return LinePrimitive(type=kind, pose=identity, thickness=thickness, scale_invariant=True,
-                                 points=[Point3(x=float(p[0]), y=float(p[1]), z=float(z)) for p in points],
-                                 color=colours[colour])
+            return LinePrimitive(
+                type=kind,
+                pose=identity,
+                thickness=thickness,
+                scale_invariant=True,
+                points=[Point3(x=float(p[0]), y=float(p[1]), z=float(z)) for p in points],
+                color=colours[colour],
+            )
 
         def entity(name, spheres=(), lines=()):
             return SceneEntity(timestamp=stamp, frame_id=FRAME, id=name, spheres=list(spheres), lines=list(lines))
 
-        area = [(0.0, 0.0), (self.system.area_x_m, 0.0), (self.system.area_x_m, self.system.area_y_m),
-                (0.0, self.system.area_y_m)]
+        area = [
+            (0.0, 0.0),
+            (self.system.area_x_m, 0.0),
+            (self.system.area_x_m, self.system.area_y_m),
+            (0.0, self.system.area_y_m),
+        ]
         entities = [
             entity('area', lines=[line(area, 0.0, 'area', LinePrimitiveLineType.LineLoop, 1.0)]),
             entity('uav', [sphere(frame.uav_xy, h, 'uav', 12.0)], [line(self.trails['uav'], h, 'uav')]),
@@ -193,12 +242,20 @@ class FlightView:
         if frame.estimate_xy is not None:
             lines = [line(self.trails['estimate'], 0.0, 'estimate', thickness=1.0)]
             if frame.estimate_cov is not None:
-                lines.append(line(ellipse(frame.estimate_xy, frame.estimate_cov), 0.0, 'estimate',
-                                  LinePrimitiveLineType.LineLoop))
+                lines.append(
+                    line(
+                        ellipse(frame.estimate_xy, frame.estimate_cov), 0.0, 'estimate', LinePrimitiveLineType.LineLoop
+                    )
+                )
             entities.append(entity('bob_estimate', [sphere(frame.estimate_xy, 0.0, 'estimate', 6.0)], lines))
         if frame.waypoint_xy is not None:
-            entities.append(entity('waypoint', [sphere(frame.waypoint_xy, h, 'waypoint', 6.0)],
-                                   [line([frame.uav_xy, frame.waypoint_xy], h, 'waypoint')]))
+            entities.append(
+                entity(
+                    'waypoint',
+                    [sphere(frame.waypoint_xy, h, 'waypoint', 6.0)],
+                    [line([frame.uav_xy, frame.waypoint_xy], h, 'waypoint')],
+                )
+            )
         return SceneUpdate(entities=entities)
 
 
@@ -217,12 +274,17 @@ class ViewChannels:
     def __init__(self, context, diagnostics_definition: str) -> None:
         import foxglove
         from foxglove.channels import SceneUpdateChannel
+
         self.scene = SceneUpdateChannel(SCENE_TOPIC, context=context)
         self.metrics = foxglove.Channel(METRICS_TOPIC, schema=METRICS_SCHEMA, context=context)
         self.diagnostics = foxglove.Channel(
-            DIAGNOSTICS_TOPIC, schema=foxglove.Schema(name='diagnostic_msgs/msg/DiagnosticArray', encoding='ros2msg',
-                                                      data=diagnostics_definition.encode()),
-            message_encoding='cdr', context=context)
+            DIAGNOSTICS_TOPIC,
+            schema=foxglove.Schema(
+                name='diagnostic_msgs/msg/DiagnosticArray', encoding='ros2msg', data=diagnostics_definition.encode()
+            ),
+            message_encoding='cdr',
+            context=context,
+        )
 
     def log_frame(self, view: FlightView, frame: SlotFrame) -> None:
         log_ns = int(round(frame.slot * view.system.slot_s * 1e9))
@@ -238,25 +300,54 @@ def layout_json(system: SystemParams | None = None) -> str:
     rates, the tracking error and the diagnostics. It names only the view's channels, so that
     it opens the live server and a foxglove-mcap file alike."""
     import foxglove.layouts as L
+
     system = system or SystemParams()
     centre = (system.area_x_m / 2.0, system.area_y_m / 2.0, 0.0)
 
     def series(field, label, colour):
-        return L.PlotSeries(value=f'{METRICS_TOPIC}.{field}', label=label, color=colour, enabled=True,
-                            timestamp_method='receiveTime')
-    scene = L.ThreeDeePanel(title='Flight (map frame)', config=L.ThreeDeeConfig(
-        follow_tf=FRAME, fixed_frame=FRAME,
-        topics={SCENE_TOPIC: L.BaseRendererSceneUpdateTopicSettings(visible=True)},
-        camera_state=L.ThreeDeeCameraState(distance=1.6 * max(system.area_x_m, system.area_y_m), perspective=True,
-                                           phi=40.0, target=centre, theta_offset=0.0)))
-    rates = L.PlotPanel(title='Rates [Mbit/s]', config=L.PlotConfig(paths=[
-        series('rate_bob_mbps', "Bob's rate R_b", '#1f77b4'), series('rate_eve_mbps', "Eve's rate R_w", '#d62728'),
-        series('secrecy_mbps', 'secrecy rate', '#2ca02c')], show_legend=True))
-    error = L.PlotPanel(title='Tracking error [m]', config=L.PlotConfig(paths=[
-        series('tracking_error_m', '|x - truth|', '#9467bd')], show_legend=True))
-    diagnostics = L.DiagnosticsSummaryPanel(title='Diagnostics', config=L.DiagnosticsSummaryConfig(
-        topic_to_render=DIAGNOSTICS_TOPIC, sort_by_level=True))
-    right = L.SplitContainer(direction='column', items=[L.SplitItem(content=rates), L.SplitItem(content=error),
-                                                        L.SplitItem(content=diagnostics)])
-    return L.Layout(content=L.SplitContainer(direction='row', items=[
-        L.SplitItem(proportion=1.4, content=scene), L.SplitItem(content=right)])).to_json()
+        return L.PlotSeries(
+            value=f'{METRICS_TOPIC}.{field}', label=label, color=colour, enabled=True, timestamp_method='receiveTime'
+        )
+
+    scene = L.ThreeDeePanel(
+        title='Flight (map frame)',
+        config=L.ThreeDeeConfig(
+            follow_tf=FRAME,
+            fixed_frame=FRAME,
+            topics={SCENE_TOPIC: L.BaseRendererSceneUpdateTopicSettings(visible=True)},
+            camera_state=L.ThreeDeeCameraState(
+                distance=1.6 * max(system.area_x_m, system.area_y_m),
+                perspective=True,
+                phi=40.0,
+                target=centre,
+                theta_offset=0.0,
+            ),
+        ),
+    )
+    rates = L.PlotPanel(
+        title='Rates [Mbit/s]',
+        config=L.PlotConfig(
+            paths=[
+                series('rate_bob_mbps', "Bob's rate R_b", '#1f77b4'),
+                series('rate_eve_mbps', "Eve's rate R_w", '#d62728'),
+                series('secrecy_mbps', 'secrecy rate', '#2ca02c'),
+            ],
+            show_legend=True,
+        ),
+    )
+    error = L.PlotPanel(
+        title='Tracking error [m]',
+        config=L.PlotConfig(paths=[series('tracking_error_m', '|x - truth|', '#9467bd')], show_legend=True),
+    )
+    diagnostics = L.DiagnosticsSummaryPanel(
+        title='Diagnostics', config=L.DiagnosticsSummaryConfig(topic_to_render=DIAGNOSTICS_TOPIC, sort_by_level=True)
+    )
+    right = L.SplitContainer(
+        direction='column',
+        items=[L.SplitItem(content=rates), L.SplitItem(content=error), L.SplitItem(content=diagnostics)],
+    )
+    return L.Layout(
+        content=L.SplitContainer(
+            direction='row', items=[L.SplitItem(proportion=1.4, content=scene), L.SplitItem(content=right)]
+        )
+    ).to_json()

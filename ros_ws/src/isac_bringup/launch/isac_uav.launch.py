@@ -39,13 +39,18 @@ RESPAWN_DELAY_S = 1.0  # as run's --respawn-delay-s default
 
 
 def generate_launch_description():
-    share = {p: get_package_share_directory(p) for p in ('isac_common', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')}
-    default_params = [os.path.join(share['isac_common'], 'config', 'system.yaml'),
-                      os.path.join(share['isac_common'], 'config', 'inbox.yaml'),
-                      os.path.join(share['isac_common'], 'config', 'eve.yaml'),
-                      os.path.join(share['isac_sensing'], 'config', 'sensing.yaml'),
-                      os.path.join(share['isac_tracker'], 'config', 'tracker.yaml'),
-                      os.path.join(share['isac_planner'], 'config', 'planner.yaml')]
+    share = {
+        p: get_package_share_directory(p)
+        for p in ('isac_common', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim')
+    }
+    default_params = [
+        os.path.join(share['isac_common'], 'config', 'system.yaml'),
+        os.path.join(share['isac_common'], 'config', 'inbox.yaml'),
+        os.path.join(share['isac_common'], 'config', 'eve.yaml'),
+        os.path.join(share['isac_sensing'], 'config', 'sensing.yaml'),
+        os.path.join(share['isac_tracker'], 'config', 'tracker.yaml'),
+        os.path.join(share['isac_planner'], 'config', 'planner.yaml'),
+    ]
     scenario = LaunchConfiguration('scenario')
     params = LaunchConfiguration('params')
     extra = [params]
@@ -53,31 +58,51 @@ def generate_launch_description():
     use_sim_time = PythonExpression(["'", LaunchConfiguration('sim'), "'.lower() == 'true'"])
     namespace = LaunchConfiguration('namespace')
     # /clock into the namespace when there is one (every simulated UAV has its own time), as run does.
-    clock = PythonExpression(["'/' + '", namespace, "'.strip('/') + '/clock' if '", namespace,
-                              "'.strip('/') else '/clock'"])
+    clock = PythonExpression(
+        ["'/' + '", namespace, "'.strip('/') + '/clock' if '", namespace, "'.strip('/') else '/clock'"]
+    )
     remappings = [('/clock', clock)]
 
     def onboard(package, executable):
-        return LifecycleNode(package=package, executable=executable, name=executable, namespace=namespace,
-                             output='screen', remappings=remappings,
-                             parameters=default_params + extra + [{'use_sim_time': use_sim_time, 'autostart': 1}],
-                             respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
-                             respawn_delay=RESPAWN_DELAY_S)
+        return LifecycleNode(
+            package=package,
+            executable=executable,
+            name=executable,
+            namespace=namespace,
+            output='screen',
+            remappings=remappings,
+            parameters=default_params + extra + [{'use_sim_time': use_sim_time, 'autostart': 1}],
+            respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
+            respawn_delay=RESPAWN_DELAY_S,
+        )
 
-    return LaunchDescription([
-        DeclareLaunchArgument('scenario', default_value=os.path.join(share['isac_sim'], 'scenarios',
-                                                                     'paper_default.yaml')),
-        DeclareLaunchArgument('params', default_value=os.path.join(share['isac_common'], 'config', 'system.yaml')),
-        DeclareLaunchArgument('record', default_value='false'),
-        DeclareLaunchArgument('sim', default_value='true'),
-        DeclareLaunchArgument('respawn', default_value='true', description='restart an onboard node that dies'),
-        DeclareLaunchArgument('namespace', default_value='', description='ROS namespace of the whole graph (uav1)'),
-        onboard('isac_sensing', 'sensing_node'),
-        onboard('isac_tracker', 'tracker_node'),
-        onboard('isac_planner', 'planner_node'),
-        Node(package='isac_sim', executable='sim_node', name='sim_node', namespace=namespace, output='screen',
-             remappings=remappings, parameters=default_params + extra + [{'scenario_file': scenario}],
-             condition=IfCondition(LaunchConfiguration('sim'))),
-        ExecuteProcess(cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'], output='screen',
-                       condition=IfCondition(LaunchConfiguration('record'))),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                'scenario', default_value=os.path.join(share['isac_sim'], 'scenarios', 'paper_default.yaml')
+            ),
+            DeclareLaunchArgument('params', default_value=os.path.join(share['isac_common'], 'config', 'system.yaml')),
+            DeclareLaunchArgument('record', default_value='false'),
+            DeclareLaunchArgument('sim', default_value='true'),
+            DeclareLaunchArgument('respawn', default_value='true', description='restart an onboard node that dies'),
+            DeclareLaunchArgument('namespace', default_value='', description='ROS namespace of the whole graph (uav1)'),
+            onboard('isac_sensing', 'sensing_node'),
+            onboard('isac_tracker', 'tracker_node'),
+            onboard('isac_planner', 'planner_node'),
+            Node(
+                package='isac_sim',
+                executable='sim_node',
+                name='sim_node',
+                namespace=namespace,
+                output='screen',
+                remappings=remappings,
+                parameters=default_params + extra + [{'scenario_file': scenario}],
+                condition=IfCondition(LaunchConfiguration('sim')),
+            ),
+            ExecuteProcess(
+                cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-a'],
+                output='screen',
+                condition=IfCondition(LaunchConfiguration('record')),
+            ),
+        ]
+    )

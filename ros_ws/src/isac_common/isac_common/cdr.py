@@ -65,7 +65,7 @@ class _Reader:
         end = self.pos + length
         if length == 0 or end > len(self.data):
             raise ValueError('bad string length')
-        text = bytes(self.data[self.pos:end - 1]).decode('utf-8', errors='replace')
+        text = bytes(self.data[self.pos : end - 1]).decode('utf-8', errors='replace')
         self.pos = end
         return text
 
@@ -250,8 +250,15 @@ def pose_stamped_cdr(stamp_ns: int, frame_id: str, x: float, y: float, z: float)
     return out.done()
 
 
-def odometry_cdr(stamp_ns: int, frame_id: str, child_frame_id: str, position: tuple[float, float, float],
-                 linear: tuple[float, float, float], pose_covariance=None, twist_covariance=None) -> bytes:
+def odometry_cdr(
+    stamp_ns: int,
+    frame_id: str,
+    child_frame_id: str,
+    position: tuple[float, float, float],
+    linear: tuple[float, float, float],
+    pose_covariance=None,
+    twist_covariance=None,
+) -> bytes:
     """nav_msgs/msg/Odometry with the identity orientation and no angular velocity; a covariance is
     36 floats (row-major 6x6) or None for zeros."""
     out = Writer()
@@ -264,8 +271,16 @@ def odometry_cdr(stamp_ns: int, frame_id: str, child_frame_id: str, position: tu
     return out.done()
 
 
-def range_cdr(stamp_ns: int, frame_id: str, radiation_type: int, field_of_view: float, min_range: float,
-              max_range: float, range_m: float, variance: float) -> bytes:
+def range_cdr(
+    stamp_ns: int,
+    frame_id: str,
+    radiation_type: int,
+    field_of_view: float,
+    min_range: float,
+    max_range: float,
+    range_m: float,
+    variance: float,
+) -> bytes:
     """sensor_msgs/msg/Range (float32 fields, rounded to nearest; beyond float32's range: +-inf, as
     a C cast gives, where struct would raise)."""
     floats = (field_of_view, min_range, max_range, range_m, variance)
@@ -280,8 +295,15 @@ def range_cdr(stamp_ns: int, frame_id: str, radiation_type: int, field_of_view: 
     return out.done()
 
 
-def point_cloud_cdr(stamp_ns: int, frame_id: str, fields: tuple[tuple[str, int, int], ...], point_step: int,
-                    width: int, data: bytes, is_dense: bool = True) -> bytes:
+def point_cloud_cdr(
+    stamp_ns: int,
+    frame_id: str,
+    fields: tuple[tuple[str, int, int], ...],
+    point_step: int,
+    width: int,
+    data: bytes,
+    is_dense: bool = True,
+) -> bytes:
     """sensor_msgs/msg/PointCloud2, one row of ``width`` points, little-endian; ``fields`` are
     (name, datatype, offset), each of count 1."""
     out = Writer()
@@ -300,8 +322,9 @@ def point_cloud_cdr(stamp_ns: int, frame_id: str, fields: tuple[tuple[str, int, 
     return out.done()
 
 
-def diagnostic_array_cdr(stamp_ns: int, level: int, name: str, message: str, hardware_id: str,
-                         values: list[tuple[str, str]]) -> bytes:
+def diagnostic_array_cdr(
+    stamp_ns: int, level: int, name: str, message: str, hardware_id: str, values: list[tuple[str, str]]
+) -> bytes:
     """diagnostic_msgs/msg/DiagnosticArray with one status (header frame_id empty)."""
     out = Writer()
     out.header(stamp_ns, '')

@@ -59,8 +59,10 @@ def read_echoes(msg: PointCloud2) -> np.ndarray:
         if field.datatype != datatype:
             raise MalformedCloud(f"echo cloud field '{name}' has datatype {field.datatype}, expected {datatype}")
         if field.count < 1 or field.offset + _SIZES[datatype] > step:
-            raise MalformedCloud(f"echo cloud field '{name}' at offset {field.offset} (count {field.count}) does not "
-                                 f'fit in a point of {step} bytes')
+            raise MalformedCloud(
+                f"echo cloud field '{name}' at offset {field.offset} (count {field.count}) does not "
+                f'fit in a point of {step} bytes'
+            )
     if msg.is_bigendian:
         raise MalformedCloud('echo cloud is big-endian; the contract is little-endian')
     if count and int(msg.row_step) != step * int(msg.width):
@@ -71,8 +73,14 @@ def read_echoes(msg: PointCloud2) -> np.ndarray:
     if count == 0:
         return np.zeros(0, dtype=ECHO_DTYPE)
     try:
-        dtype = np.dtype({'names': [n for n, _ in present], 'formats': [_FORMATS[t] for _, t in present],
-                          'offsets': [fields[n].offset for n, _ in present], 'itemsize': step})
+        dtype = np.dtype(
+            {
+                'names': [n for n, _ in present],
+                'formats': [_FORMATS[t] for _, t in present],
+                'offsets': [fields[n].offset for n, _ in present],
+                'itemsize': step,
+            }
+        )
     except (ValueError, TypeError) as exc:  # e.g. fields that overlap
         raise MalformedCloud(f'echo cloud layout is not readable: {exc}') from None
     rows = np.frombuffer(bytes(msg.data[:needed]), dtype=dtype, count=count)

@@ -16,6 +16,7 @@ from rclpy.impl.logging_severity import LoggingSeverity
 
 try:
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
     _rcutils_log = _rclpy.rclpy_logging_rcutils_log
 except (ImportError, AttributeError):  # pragma: no cover - not on rclpy of Jazzy
     _rcutils_log = None
@@ -28,5 +29,6 @@ def log_warning(logger, text: str) -> None:
     if not logger.is_enabled_for(LoggingSeverity.WARN):
         return
     caller = sys._getframe(1)
-    _rcutils_log(LoggingSeverity.WARN, logger.name, text, caller.f_code.co_name, caller.f_code.co_filename,
-                 caller.f_lineno)
+    _rcutils_log(
+        LoggingSeverity.WARN, logger.name, text, caller.f_code.co_name, caller.f_code.co_filename, caller.f_lineno
+    )

@@ -31,12 +31,12 @@ def horizontal_distance_sq_m2(uav_xy: Any, ground_xy: Any) -> np.ndarray:
 
 def slant_range_m(uav_xy: Any, ground_xy: Any, altitude_m: float) -> np.ndarray:
     """d[n] = sqrt(H^2 + ||q[n] - b[n]||^2): eqs. (2)-(3)."""
-    return np.sqrt(altitude_m ** 2 + horizontal_distance_sq_m2(uav_xy, ground_xy))
+    return np.sqrt(altitude_m**2 + horizontal_distance_sq_m2(uav_xy, ground_xy))
 
 
 def channel_gain(uav_xy: Any, ground_xy: Any, altitude_m: float, rho0: float) -> np.ndarray:
     """h[n] = rho_0 / (H^2 + ||q[n] - b[n]||^2): free-space power gain, eqs. (5)-(6). ``rho0`` linear."""
-    return rho0 / (altitude_m ** 2 + horizontal_distance_sq_m2(uav_xy, ground_xy))
+    return rho0 / (altitude_m**2 + horizontal_distance_sq_m2(uav_xy, ground_xy))
 
 
 def rate_bps(gain: Any, tx_power_w: float, noise_w: float, bandwidth_hz: float) -> np.ndarray:
@@ -56,10 +56,18 @@ def secrecy_rate_bps(rate_bob_bps: Any, rate_eve_bps: Any, *, suspend_when_negat
 
 def link_rates_bps(params: SystemParams, uav_xy: Any, bob_xy: Any, eve_xy: Any) -> tuple[np.ndarray, ...]:
     """(R_b, R_w, [R_s]^+) for the given positions under the system parameters."""
-    rate_bob = rate_bps(channel_gain(uav_xy, bob_xy, params.altitude_m, params.rho0),
-                        params.tx_power_w, params.noise_bob_w, params.bandwidth_hz)
-    rate_eve = rate_bps(channel_gain(uav_xy, eve_xy, params.altitude_m, params.rho0),
-                        params.tx_power_w, params.noise_eve_w, params.bandwidth_hz)
+    rate_bob = rate_bps(
+        channel_gain(uav_xy, bob_xy, params.altitude_m, params.rho0),
+        params.tx_power_w,
+        params.noise_bob_w,
+        params.bandwidth_hz,
+    )
+    rate_eve = rate_bps(
+        channel_gain(uav_xy, eve_xy, params.altitude_m, params.rho0),
+        params.tx_power_w,
+        params.noise_eve_w,
+        params.bandwidth_hz,
+    )
     return rate_bob, rate_eve, secrecy_rate_bps(rate_bob, rate_eve)
 
 
@@ -90,8 +98,9 @@ MAX_OTHER_ECHOES = 256
 def echo_measurements(delay_s: Any, doppler_hz: Any, carrier_hz: float) -> np.ndarray:
     """[range, range rate] of each echo, shape (K, 2): what the tracker's PDA takes, decoded from
     isac/bob/echo in the graph and from the world's echoes in the batch loop alike."""
-    return np.column_stack([range_from_delay_m(delay_s),
-                            range_rate_from_doppler_mps(doppler_hz, carrier_hz)]).reshape(-1, 2)
+    return np.column_stack([range_from_delay_m(delay_s), range_rate_from_doppler_mps(doppler_hz, carrier_hz)]).reshape(
+        -1, 2
+    )
 
 
 def doppler_from_range_rate_hz(range_rate_mps: Any, carrier_hz: float) -> np.ndarray:
@@ -104,8 +113,9 @@ def range_rate_from_doppler_mps(doppler_hz: Any, carrier_hz: float) -> np.ndarra
     return -SPEED_OF_LIGHT_MPS * np.asarray(doppler_hz, dtype=float) / (2.0 * carrier_hz)
 
 
-def range_rate_mps(uav_xy: Any, uav_velocity_xy: Any, ground_xy: Any, ground_velocity_xy: Any,
-                   altitude_m: float) -> np.ndarray:
+def range_rate_mps(
+    uav_xy: Any, uav_velocity_xy: Any, ground_xy: Any, ground_velocity_xy: Any, altitude_m: float
+) -> np.ndarray:
     """d(d)/dt for a UAV at constant altitude and a ground target, both moving in the plane."""
     rel = np.asarray(ground_xy, dtype=float) - np.asarray(uav_xy, dtype=float)
     rel_velocity = np.asarray(ground_velocity_xy, dtype=float) - np.asarray(uav_velocity_xy, dtype=float)
@@ -168,7 +178,7 @@ def range_rate_jacobian(state: Any, uav_xy: Any, uav_velocity_xy: Any, altitude_
     state = np.asarray(state, dtype=float)
     rel = state_position_xy(state) - np.asarray(uav_xy, dtype=float)
     rel_velocity = state_velocity_xy(state) - np.asarray(uav_velocity_xy, dtype=float)
-    rng = np.sqrt(altitude_m ** 2 + np.sum(rel * rel, axis=-1))[..., None]
+    rng = np.sqrt(altitude_m**2 + np.sum(rel * rel, axis=-1))[..., None]
     rate = np.sum(rel * rel_velocity, axis=-1)[..., None] / rng
     d_position = (rel_velocity - rate * rel / rng) / rng
     d_velocity = rel / rng

@@ -71,7 +71,8 @@ class ParamSpec:
             return value
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
             raise ParameterError(
-                f'{where} = {value!r} has type {type(value).__name__}: must be a number in {self.range_text()}')
+                f'{where} = {value!r} has type {type(value).__name__}: must be a number in {self.range_text()}'
+            )
         if self.kind is int:
             if isinstance(value, float) and not value.is_integer():
                 raise ParameterError(f'{where} = {value!r} must be a whole number in {self.range_text()}')
@@ -92,21 +93,44 @@ def _fmt(x: float) -> str:
     return repr(x) if isinstance(x, int) else f'{x:g}'
 
 
-def spec_field(default: Any, description: str, *, unit: str = '', symbol: str = '',
-               low: float | None = None, high: float | None = None, low_open: bool = False,
-               high_open: bool = False, choices: Sequence[str] | None = None, dynamic: bool = False) -> Any:
+def spec_field(
+    default: Any,
+    description: str,
+    *,
+    unit: str = '',
+    symbol: str = '',
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    choices: Sequence[str] | None = None,
+    dynamic: bool = False,
+) -> Any:
     """A dataclass field that carries its :class:`ParamSpec` (its name is filled in from the field)."""
-    spec = ParamSpec(name='', default=default, description=description, unit=unit, symbol=symbol, low=low,
-                     high=high, low_open=low_open, high_open=high_open,
-                     choices=tuple(choices) if choices is not None else None, dynamic=dynamic)
+    spec = ParamSpec(
+        name='',
+        default=default,
+        description=description,
+        unit=unit,
+        symbol=symbol,
+        low=low,
+        high=high,
+        low_open=low_open,
+        high_open=high_open,
+        choices=tuple(choices) if choices is not None else None,
+        dynamic=dynamic,
+    )
     return field(default=default, metadata={'spec': spec})
 
 
 def specs_of(cls_or_obj: Any, prefix: str = '') -> list[ParamSpec]:
     """The specs of a parameter dataclass, in declaration order, each named after its field (with
     ``prefix`` before it: the ROS name of a group that several nodes declare, ``eve_source``)."""
-    return [dataclasses.replace(f.metadata['spec'], name=prefix + f.name)
-            for f in dataclasses.fields(cls_or_obj) if 'spec' in f.metadata]
+    return [
+        dataclasses.replace(f.metadata['spec'], name=prefix + f.name)
+        for f in dataclasses.fields(cls_or_obj)
+        if 'spec' in f.metadata
+    ]
 
 
 class Validated:
@@ -127,8 +151,9 @@ class Validated:
         unknown = sorted(set(values) - known)
         if unknown:
             prefix = f'{where}: ' if where else ''
-            raise ParameterError(f'{prefix}unknown parameter(s) {", ".join(unknown)}; '
-                                 f'known: {", ".join(sorted(known))}')
+            raise ParameterError(
+                f'{prefix}unknown parameter(s) {", ".join(unknown)}; known: {", ".join(sorted(known))}'
+            )
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
@@ -143,28 +168,50 @@ class SystemParams(Validated):
     below are this project's choice (see README, "Values the paper leaves open").
     """
 
-    area_x_m: float = spec_field(1000.0, 'Side of the flight area along x (paper L_x)', unit='m', symbol='L_x',
-                                 low=0.0, low_open=True, high=1e6)
-    area_y_m: float = spec_field(1000.0, 'Side of the flight area along y (paper L_y)', unit='m', symbol='L_y',
-                                 low=0.0, low_open=True, high=1e6)
-    slot_s: float = spec_field(0.1, 'Duration of one time slot (paper Delta t)', unit='s', symbol='dt',
-                               low=0.0, low_open=True, high=10.0)
-    altitude_m: float = spec_field(50.0, 'Constant UAV altitude (paper H)', unit='m', symbol='H',
-                                   low=0.0, low_open=True, high=1e4)
-    v_max_mps: float = spec_field(50.0, 'Largest UAV ground speed (paper V_max)', unit='m/s', symbol='V_max',
-                                  low=0.0, low_open=True, high=1000.0)
-    rho0_db: float = spec_field(-60.0, 'Channel power gain at 1 m (paper rho_0)', unit='dB', symbol='rho_0',
-                                low=-200.0, high=0.0)
-    noise_bob_dbm: float = spec_field(-100.0, 'Noise power at Bob (paper sigma^2)', unit='dBm', symbol='sigma^2',
-                                      low=-250.0, high=50.0)
-    noise_eve_dbm: float = spec_field(-100.0, 'Noise power at Eve (paper sigma_e^2)', unit='dBm',
-                                      symbol='sigma_e^2', low=-250.0, high=50.0)
-    bandwidth_hz: float = spec_field(1e6, 'Channel bandwidth (paper B)', unit='Hz', symbol='B',
-                                     low=0.0, low_open=True, high=1e12)
-    tx_power_dbm: float = spec_field(20.0, 'UAV transmit power (paper p_0; not stated there, chosen)', unit='dBm',
-                                     symbol='p_0', low=-100.0, high=60.0)
-    carrier_hz: float = spec_field(2.4e9, 'Carrier frequency, for Doppler (not stated in the paper, chosen)',
-                                   unit='Hz', symbol='f_c', low=0.0, low_open=True, high=1e12)
+    area_x_m: float = spec_field(
+        1000.0, 'Side of the flight area along x (paper L_x)', unit='m', symbol='L_x', low=0.0, low_open=True, high=1e6
+    )
+    area_y_m: float = spec_field(
+        1000.0, 'Side of the flight area along y (paper L_y)', unit='m', symbol='L_y', low=0.0, low_open=True, high=1e6
+    )
+    slot_s: float = spec_field(
+        0.1, 'Duration of one time slot (paper Delta t)', unit='s', symbol='dt', low=0.0, low_open=True, high=10.0
+    )
+    altitude_m: float = spec_field(
+        50.0, 'Constant UAV altitude (paper H)', unit='m', symbol='H', low=0.0, low_open=True, high=1e4
+    )
+    v_max_mps: float = spec_field(
+        50.0, 'Largest UAV ground speed (paper V_max)', unit='m/s', symbol='V_max', low=0.0, low_open=True, high=1000.0
+    )
+    rho0_db: float = spec_field(
+        -60.0, 'Channel power gain at 1 m (paper rho_0)', unit='dB', symbol='rho_0', low=-200.0, high=0.0
+    )
+    noise_bob_dbm: float = spec_field(
+        -100.0, 'Noise power at Bob (paper sigma^2)', unit='dBm', symbol='sigma^2', low=-250.0, high=50.0
+    )
+    noise_eve_dbm: float = spec_field(
+        -100.0, 'Noise power at Eve (paper sigma_e^2)', unit='dBm', symbol='sigma_e^2', low=-250.0, high=50.0
+    )
+    bandwidth_hz: float = spec_field(
+        1e6, 'Channel bandwidth (paper B)', unit='Hz', symbol='B', low=0.0, low_open=True, high=1e12
+    )
+    tx_power_dbm: float = spec_field(
+        20.0,
+        'UAV transmit power (paper p_0; not stated there, chosen)',
+        unit='dBm',
+        symbol='p_0',
+        low=-100.0,
+        high=60.0,
+    )
+    carrier_hz: float = spec_field(
+        2.4e9,
+        'Carrier frequency, for Doppler (not stated in the paper, chosen)',
+        unit='Hz',
+        symbol='f_c',
+        low=0.0,
+        low_open=True,
+        high=1e12,
+    )
 
     @property
     def tx_power_w(self) -> float:
@@ -199,7 +246,7 @@ class SystemParams(Validated):
     @property
     def max_range_m(self) -> float:
         """The largest UAV-to-ground range the area allows: a diagonal at altitude H."""
-        return math.sqrt(self.altitude_m ** 2 + self.area_x_m ** 2 + self.area_y_m ** 2)
+        return math.sqrt(self.altitude_m**2 + self.area_x_m**2 + self.area_y_m**2)
 
 
 # The Doppler std of one slot's echo: coherent integration over dt = 0.1 s resolves 1 / dt = 10 Hz, and
@@ -210,7 +257,7 @@ DOPPLER_STD_ONE_SLOT_HZ = round(1.0 / (0.1 * math.sqrt(12.0)), 2)
 # PDA's clutter model by default, from what the simulator makes: cluttered.yaml's 5 echoes a slot at
 # uniform ranges over [H, sqrt(H^2 + L_x^2 + L_y^2)] = [50, 1415] m, and a Doppler of std 50 Hz
 # (3.1 m/s of range rate at 2.4 GHz), taken as uniform over 6 std.
-CLUTTER_DENSITY_PER_M = round(5.0 / (math.sqrt(50.0 ** 2 + 2 * 1000.0 ** 2) - 50.0), 5)
+CLUTTER_DENSITY_PER_M = round(5.0 / (math.sqrt(50.0**2 + 2 * 1000.0**2) - 50.0), 5)
 CLUTTER_RANGE_RATE_WIDTH_MPS = round(6.0 * 50.0 * 299_792_458.0 / (2.0 * 2.4e9), 2)
 
 
@@ -218,100 +265,246 @@ CLUTTER_RANGE_RATE_WIDTH_MPS = round(6.0 * 50.0 * 299_792_458.0 / (2.0 * 2.4e9),
 class TrackerParams(Validated):
     """EKF of Section IV-A and the uplink feedback of Section V."""
 
-    sigma_x_m: float = spec_field(1.0, 'Process noise std of Bob x position per slot (paper sigma_x)', unit='m',
-                                  symbol='sigma_x', low=0.0, low_open=True, high=1e3)
-    sigma_y_m: float = spec_field(1.0, 'Process noise std of Bob y position per slot (paper sigma_y)', unit='m',
-                                  symbol='sigma_y', low=0.0, low_open=True, high=1e3)
-    sigma_vx_mps: float = spec_field(0.5, 'Process noise std of Bob x velocity per slot (paper sigma_vx)',
-                                     unit='m/s', symbol='sigma_vx', low=0.0, low_open=True, high=1e3)
-    sigma_vy_mps: float = spec_field(0.5, 'Process noise std of Bob y velocity per slot (paper sigma_vy)',
-                                     unit='m/s', symbol='sigma_vy', low=0.0, low_open=True, high=1e3)
-    sigma_range_m: float = spec_field(2.0, 'Range measurement noise std (paper sigma_d); used when a Range '
-                                      'message carries variance 0', unit='m', symbol='sigma_d',
-                                      low=0.0, low_open=True, high=1e4)
-    measurement: str = spec_field('range', "What the EKF updates with: 'range' (the paper) or 'range_doppler' "
-                                  "(range and range rate from the echo's Doppler, a 2-d update; needs the UAV's "
-                                  'velocity, taken from its poses of this slot and the last)',
-                                  choices=('range', 'range_doppler'))
-    sigma_doppler_hz: float = spec_field(DOPPLER_STD_ONE_SLOT_HZ, "Doppler noise std the filter assumes "
-                                         '(range_doppler); the default is that of one slot\'s coherent '
-                                         'integration (run.echo_doppler_std_hz)', unit='Hz', symbol='sigma_f',
-                                         low=0.0, low_open=True, high=1e6)
-    association: str = spec_field('nearest', "Which echo updates Bob's track: 'nearest' (the one whose range "
-                                  "is nearest his predicted range, the paper's setting) or 'pda' (probabilistic "
-                                  "data association over every echo in sensing's gate, weighted by its likelihood "
-                                  'against clutter)', choices=('nearest', 'pda'))
-    clutter_density_per_m: float = spec_field(CLUTTER_DENSITY_PER_M, 'PDA: clutter echoes per metre of range '
-                                              "(default: cluttered.yaml's 5 a slot over the area's ranges)",
-                                              unit='1/m', symbol='lambda', low=0.0, low_open=True, high=1e3)
-    clutter_range_rate_width_mps: float = spec_field(CLUTTER_RANGE_RATE_WIDTH_MPS, 'PDA with range_doppler: the '
-                                                     'range-rate interval clutter spreads over (its density there '
-                                                     "is uniform); default: 6 std of the simulator's 50 Hz",
-                                                     unit='m/s', low=0.0, low_open=True, high=1e4)
-    detection_probability: float = spec_field(0.99, "PDA: probability that Bob's echo is among the slot's echoes",
-                                              symbol='P_D', low=0.0, low_open=True, high=1.0)
-    tracking_period_slots: int = spec_field(10, 'Slots per tracking period; Bob feeds back at each start',
-                                            unit='slots', symbol='K', low=1, high=100000)
-    gate_probability: float = spec_field(0.0, 'Innovation gate: chi-square probability (1 dof) above which a '
-                                         'range is rejected; 0 turns the gate off', symbol='P_G',
-                                         low=0.0, high=1.0, high_open=True)
-    init_position_std_m: float = spec_field(1.0, 'Std of the position in a feedback report that carries no '
-                                            'covariance', unit='m', low=0.0, low_open=True, high=1e4)
-    init_velocity_std_mps: float = spec_field(0.5, 'Std of the velocity in a feedback report that carries no '
-                                              'covariance', unit='m/s', low=0.0, low_open=True, high=1e3)
+    sigma_x_m: float = spec_field(
+        1.0,
+        'Process noise std of Bob x position per slot (paper sigma_x)',
+        unit='m',
+        symbol='sigma_x',
+        low=0.0,
+        low_open=True,
+        high=1e3,
+    )
+    sigma_y_m: float = spec_field(
+        1.0,
+        'Process noise std of Bob y position per slot (paper sigma_y)',
+        unit='m',
+        symbol='sigma_y',
+        low=0.0,
+        low_open=True,
+        high=1e3,
+    )
+    sigma_vx_mps: float = spec_field(
+        0.5,
+        'Process noise std of Bob x velocity per slot (paper sigma_vx)',
+        unit='m/s',
+        symbol='sigma_vx',
+        low=0.0,
+        low_open=True,
+        high=1e3,
+    )
+    sigma_vy_mps: float = spec_field(
+        0.5,
+        'Process noise std of Bob y velocity per slot (paper sigma_vy)',
+        unit='m/s',
+        symbol='sigma_vy',
+        low=0.0,
+        low_open=True,
+        high=1e3,
+    )
+    sigma_range_m: float = spec_field(
+        2.0,
+        'Range measurement noise std (paper sigma_d); used when a Range message carries variance 0',
+        unit='m',
+        symbol='sigma_d',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    measurement: str = spec_field(
+        'range',
+        "What the EKF updates with: 'range' (the paper) or 'range_doppler' "
+        "(range and range rate from the echo's Doppler, a 2-d update; needs the UAV's "
+        'velocity, taken from its poses of this slot and the last)',
+        choices=('range', 'range_doppler'),
+    )
+    sigma_doppler_hz: float = spec_field(
+        DOPPLER_STD_ONE_SLOT_HZ,
+        'Doppler noise std the filter assumes '
+        "(range_doppler); the default is that of one slot's coherent "
+        'integration (run.echo_doppler_std_hz)',
+        unit='Hz',
+        symbol='sigma_f',
+        low=0.0,
+        low_open=True,
+        high=1e6,
+    )
+    association: str = spec_field(
+        'nearest',
+        "Which echo updates Bob's track: 'nearest' (the one whose range "
+        "is nearest his predicted range, the paper's setting) or 'pda' (probabilistic "
+        "data association over every echo in sensing's gate, weighted by its likelihood "
+        'against clutter)',
+        choices=('nearest', 'pda'),
+    )
+    clutter_density_per_m: float = spec_field(
+        CLUTTER_DENSITY_PER_M,
+        "PDA: clutter echoes per metre of range (default: cluttered.yaml's 5 a slot over the area's ranges)",
+        unit='1/m',
+        symbol='lambda',
+        low=0.0,
+        low_open=True,
+        high=1e3,
+    )
+    clutter_range_rate_width_mps: float = spec_field(
+        CLUTTER_RANGE_RATE_WIDTH_MPS,
+        'PDA with range_doppler: the '
+        'range-rate interval clutter spreads over (its density there '
+        "is uniform); default: 6 std of the simulator's 50 Hz",
+        unit='m/s',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    detection_probability: float = spec_field(
+        0.99,
+        "PDA: probability that Bob's echo is among the slot's echoes",
+        symbol='P_D',
+        low=0.0,
+        low_open=True,
+        high=1.0,
+    )
+    tracking_period_slots: int = spec_field(
+        10, 'Slots per tracking period; Bob feeds back at each start', unit='slots', symbol='K', low=1, high=100000
+    )
+    gate_probability: float = spec_field(
+        0.0,
+        'Innovation gate: chi-square probability (1 dof) above which a range is rejected; 0 turns the gate off',
+        symbol='P_G',
+        low=0.0,
+        high=1.0,
+        high_open=True,
+    )
+    init_position_std_m: float = spec_field(
+        1.0,
+        'Std of the position in a feedback report that carries no covariance',
+        unit='m',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    init_velocity_std_mps: float = spec_field(
+        0.5,
+        'Std of the velocity in a feedback report that carries no covariance',
+        unit='m/s',
+        low=0.0,
+        low_open=True,
+        high=1e3,
+    )
 
 
 @dataclass(frozen=True)
 class PlannerParams(Validated):
     """Trajectory design of Sections III and IV-B (problem (17) by SCA through (30))."""
 
-    alpha: float = spec_field(0.5, "Weight of Bob's rate against Eve's leakage (paper alpha)", symbol='alpha',
-                              low=0.0, high=1.0, dynamic=True)
-    sca_tolerance_bps: float = spec_field(1.0, 'SCA stop: change of the true objective (17) between iterations '
-                                          '(paper epsilon)', unit='bit/s', symbol='epsilon',
-                                          low=0.0, low_open=True, high=1e9)
-    sca_max_iterations: int = spec_field(20, 'SCA stop: most iterations per slot (paper r_max)',
-                                         symbol='r_max', low=1, high=1000)
-    solver: str = spec_field('exact', "Solver of the convex subproblem (30): 'exact' solves its optimality "
-                             "conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are "
-                             'CasADi NLP solvers', choices=('exact', 'ipopt', 'sqpmethod'))
-    certificate_max_boxes: int = spec_field(0, 'Global check of each slot (isac_planner.certificate): branch and '
-                                            'bound over the feasible disk for an upper bound on the optimum of (17), '
-                                            'at most this many boxes; the gap to the flown point goes to '
-                                            '/diagnostics as optimality_gap_bps, and where it finds a point better by '
-                                            'more than certificate_tolerance_bps, SCA runs again from there '
-                                            "(the greedy planner's problem (17) only; a horizon mode reports NaN). "
-                                            "0: off (the paper's planner)", unit='boxes', low=0, high=1_000_000,
-                                            dynamic=True)
-    certificate_tolerance_bps: float = spec_field(1000.0, 'The global check stops once its bound is within this of '
-                                                  'the best point found (1e-3 Mbit/s)', unit='bit/s',
-                                                  low=0.0, low_open=True, high=1e9, dynamic=True)
+    alpha: float = spec_field(
+        0.5, "Weight of Bob's rate against Eve's leakage (paper alpha)", symbol='alpha', low=0.0, high=1.0, dynamic=True
+    )
+    sca_tolerance_bps: float = spec_field(
+        1.0,
+        'SCA stop: change of the true objective (17) between iterations (paper epsilon)',
+        unit='bit/s',
+        symbol='epsilon',
+        low=0.0,
+        low_open=True,
+        high=1e9,
+    )
+    sca_max_iterations: int = spec_field(
+        20, 'SCA stop: most iterations per slot (paper r_max)', symbol='r_max', low=1, high=1000
+    )
+    solver: str = spec_field(
+        'exact',
+        "Solver of the convex subproblem (30): 'exact' solves its optimality "
+        "conditions directly (isac_planner.subproblem); 'ipopt' and 'sqpmethod' (qrqp) are "
+        'CasADi NLP solvers',
+        choices=('exact', 'ipopt', 'sqpmethod'),
+    )
+    certificate_max_boxes: int = spec_field(
+        0,
+        'Global check of each slot (isac_planner.certificate): branch and '
+        'bound over the feasible disk for an upper bound on the optimum of (17), '
+        'at most this many boxes; the gap to the flown point goes to '
+        '/diagnostics as optimality_gap_bps, and where it finds a point better by '
+        'more than certificate_tolerance_bps, SCA runs again from there '
+        "(the greedy planner's problem (17) only; a horizon mode reports NaN). "
+        "0: off (the paper's planner)",
+        unit='boxes',
+        low=0,
+        high=1_000_000,
+        dynamic=True,
+    )
+    certificate_tolerance_bps: float = spec_field(
+        1000.0,
+        'The global check stops once its bound is within this of the best point found (1e-3 Mbit/s)',
+        unit='bit/s',
+        low=0.0,
+        low_open=True,
+        high=1e9,
+        dynamic=True,
+    )
     # Beyond the paper (issue 14); each default is the paper's greedy planner, and any other value
     # plans through isac_planner.horizon (one IPOPT NLP over the horizon, rebuilt off the slot path).
-    horizon_slots: int = spec_field(1, 'Receding horizon: plan q[n+1..n+H] at once, maximising the sum of the '
-                                    "slots' objectives, and fly the first (1: the paper's greedy slot)",
-                                    unit='slots', symbol='H_p', low=1, high=50, dynamic=True)
-    horizon_sca_max_iterations: int = spec_field(5, 'SCA stop with horizon_slots > 1: most iterations per slot. The '
-                                                 'plan carries over to the next slot as its start, so each slot goes '
-                                                 "on with the last one's optimisation (20 instead of 5: p99 solve "
-                                                 'time 3x, secrecy the same within its noise; README)',
-                                                 low=1, high=1000, dynamic=True)
-    objective: str = spec_field('mean', "Bob's rate term: 'mean' at his predicted mean (the paper); 'expected' "
-                                'over his Gaussian prediction (5 unscented points of its position covariance)',
-                                choices=('mean', 'expected'), dynamic=True)
-    eve_position_std_m: float = spec_field(0.0, "The planner's assumed std of Eve's position about her known path, "
-                                           'per axis (0: the path is exact, as in the paper)', unit='m',
-                                           low=0.0, high=1e3, dynamic=True)
-    eve_model: str = spec_field('expected', "With eve_position_std_m > 0: 'expected' leakage over her Gaussian "
-                                "(5 unscented points) or 'worst_case' over her 95 % confidence disk (radius "
-                                '2.45 eve_position_std_m: the leakage at its nearest point)', choices=('expected', 'worst_case'), dynamic=True)
-    max_prediction_age_slots: int = spec_field(3, "Failsafe: once Bob's newest prediction is more than this many "
-                                               'slots old, the planner stops waiting for it, holds position and '
-                                               'reports ERROR until a fresh one arrives', unit='slots',
-                                               low=1, high=100000, dynamic=True)
-    max_eve_path_poses: int = spec_field(topics.EVE_PATH_MAX_POSES, "Longest Eve path accepted on /isac/eve/path (a longer one is "
-                                         'refused before it is read; the simulator sends run.slots + 1 poses)',
-                                         unit='poses', low=1, high=10_000_000)
+    horizon_slots: int = spec_field(
+        1,
+        'Receding horizon: plan q[n+1..n+H] at once, maximising the sum of the '
+        "slots' objectives, and fly the first (1: the paper's greedy slot)",
+        unit='slots',
+        symbol='H_p',
+        low=1,
+        high=50,
+        dynamic=True,
+    )
+    horizon_sca_max_iterations: int = spec_field(
+        5,
+        'SCA stop with horizon_slots > 1: most iterations per slot. The '
+        'plan carries over to the next slot as its start, so each slot goes '
+        "on with the last one's optimisation (20 instead of 5: p99 solve "
+        'time 3x, secrecy the same within its noise; README)',
+        low=1,
+        high=1000,
+        dynamic=True,
+    )
+    objective: str = spec_field(
+        'mean',
+        "Bob's rate term: 'mean' at his predicted mean (the paper); 'expected' "
+        'over his Gaussian prediction (5 unscented points of its position covariance)',
+        choices=('mean', 'expected'),
+        dynamic=True,
+    )
+    eve_position_std_m: float = spec_field(
+        0.0,
+        "The planner's assumed std of Eve's position about her known path, "
+        'per axis (0: the path is exact, as in the paper)',
+        unit='m',
+        low=0.0,
+        high=1e3,
+        dynamic=True,
+    )
+    eve_model: str = spec_field(
+        'expected',
+        "With eve_position_std_m > 0: 'expected' leakage over her Gaussian "
+        "(5 unscented points) or 'worst_case' over her 95 % confidence disk (radius "
+        '2.45 eve_position_std_m: the leakage at its nearest point)',
+        choices=('expected', 'worst_case'),
+        dynamic=True,
+    )
+    max_prediction_age_slots: int = spec_field(
+        3,
+        "Failsafe: once Bob's newest prediction is more than this many "
+        'slots old, the planner stops waiting for it, holds position and '
+        'reports ERROR until a fresh one arrives',
+        unit='slots',
+        low=1,
+        high=100000,
+        dynamic=True,
+    )
+    max_eve_path_poses: int = spec_field(
+        topics.EVE_PATH_MAX_POSES,
+        'Longest Eve path accepted on /isac/eve/path (a longer one is '
+        'refused before it is read; the simulator sends run.slots + 1 poses)',
+        unit='poses',
+        low=1,
+        high=10_000_000,
+    )
 
 
 EVE_PARAM_PREFIX = 'eve_'  # EveParams' ROS names on the nodes that declare them
@@ -323,53 +516,114 @@ class EveParams(Validated):
     of her from her own echoes (``isac_tracker.eve``). A scenario's ``eve:`` section; on the tracker
     and the planner the ROS parameters are these names with ``eve_`` before them (``eve_source``)."""
 
-    source: str = spec_field('known_path', "'known_path': Eve's trajectory is known (isac/eve/path, the paper); "
-                             "'tracked': she is tracked from her echoes and the planner uses her predicted position "
-                             '(isac/eve/predicted); the simulator then gives her an echo', choices=('known_path', 'tracked'))
-    prior_x_m: float = spec_field(0.0, "Centre of a prior region for Eve's start, x (with prior_std_m > 0)", unit='m',
-                                  low=-1e6, high=1e6)
+    source: str = spec_field(
+        'known_path',
+        "'known_path': Eve's trajectory is known (isac/eve/path, the paper); "
+        "'tracked': she is tracked from her echoes and the planner uses her predicted position "
+        '(isac/eve/predicted); the simulator then gives her an echo',
+        choices=('known_path', 'tracked'),
+    )
+    prior_x_m: float = spec_field(
+        0.0, "Centre of a prior region for Eve's start, x (with prior_std_m > 0)", unit='m', low=-1e6, high=1e6
+    )
     prior_y_m: float = spec_field(0.0, "Centre of a prior region for Eve's start, y", unit='m', low=-1e6, high=1e6)
-    prior_std_m: float = spec_field(0.0, "Std per axis of the prior region for Eve's start; 0: none, she may be "
-                                    'anywhere in the area', unit='m', low=0.0, high=1e6)
-    particles: int = spec_field(2000, "Particles of Eve's track: a single moving radar sees her on a ring of "
-                                'ranges, which a Gaussian cannot hold', low=100, high=100_000)
-    particle_seed: int = spec_field(0, "Seed of the particle filter's draws (graph and batch loop alike)",
-                                    low=0, high=2 ** 31 - 1)
-    init_velocity_std_mps: float = spec_field(2.0, "Std per axis of Eve's velocity at the start (a pedestrian)",
-                                              unit='m/s', low=0.0, low_open=True, high=100.0)
-    position_noise_std_m: float = spec_field(0.3, "Std per axis and slot of Eve's position in the track's motion "
-                                             'model', unit='m', low=0.0, low_open=True, high=100.0)
-    velocity_noise_std_mps: float = spec_field(0.2, "Std per axis and slot of Eve's velocity in the track's motion "
-                                               'model', unit='m/s', low=0.0, low_open=True, high=100.0)
-    detection_probability: float = spec_field(0.9, "Probability that Eve's echo is among a slot's other echoes",
-                                              low=0.0, low_open=True, high=1.0, high_open=True)
-    max_position_std_m: float = spec_field(10.0, "Eve's track is used while its position std (largest axis) is "
-                                           'at most this; a track that grows past it is dropped (reported) and '
-                                           'started again', unit='m', low=0.0, low_open=True, high=1e4)
-    path_fallback: int = spec_field(1, "1: while Eve's track is not usable, the planner takes her known path if "
-                                    'it has one; 0 (or no path): her last usable estimate, held', low=0, high=1)
+    prior_std_m: float = spec_field(
+        0.0,
+        "Std per axis of the prior region for Eve's start; 0: none, she may be anywhere in the area",
+        unit='m',
+        low=0.0,
+        high=1e6,
+    )
+    particles: int = spec_field(
+        2000,
+        "Particles of Eve's track: a single moving radar sees her on a ring of ranges, which a Gaussian cannot hold",
+        low=100,
+        high=100_000,
+    )
+    particle_seed: int = spec_field(
+        0, "Seed of the particle filter's draws (graph and batch loop alike)", low=0, high=2**31 - 1
+    )
+    init_velocity_std_mps: float = spec_field(
+        2.0,
+        "Std per axis of Eve's velocity at the start (a pedestrian)",
+        unit='m/s',
+        low=0.0,
+        low_open=True,
+        high=100.0,
+    )
+    position_noise_std_m: float = spec_field(
+        0.3,
+        "Std per axis and slot of Eve's position in the track's motion model",
+        unit='m',
+        low=0.0,
+        low_open=True,
+        high=100.0,
+    )
+    velocity_noise_std_mps: float = spec_field(
+        0.2,
+        "Std per axis and slot of Eve's velocity in the track's motion model",
+        unit='m/s',
+        low=0.0,
+        low_open=True,
+        high=100.0,
+    )
+    detection_probability: float = spec_field(
+        0.9,
+        "Probability that Eve's echo is among a slot's other echoes",
+        low=0.0,
+        low_open=True,
+        high=1.0,
+        high_open=True,
+    )
+    max_position_std_m: float = spec_field(
+        10.0,
+        "Eve's track is used while its position std (largest axis) is "
+        'at most this; a track that grows past it is dropped (reported) and '
+        'started again',
+        unit='m',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    path_fallback: int = spec_field(
+        1,
+        "1: while Eve's track is not usable, the planner takes her known path if "
+        'it has one; 0 (or no path): her last usable estimate, held',
+        low=0,
+        high=1,
+    )
 
 
 @dataclass(frozen=True)
 class InboxParams(Validated):
     """How much a slot node buffers: inputs from outside may claim any slot."""
 
-    max_future_slots: int = spec_field(10, 'An input more than this many slots ahead of the current slot (the clock, '
-                                       'or the newest slot done; on sim time plus the slots of wall time since the '
-                                       'clock last moved) is refused and counted as future_input; the inbox '
-                                       'holds at most 200 (the topics\' history depth) + 4x this many slots, a new one '
-                                       'evicting the oldest. No '
-                                       'input of the graph runs more than 2 slots ahead', unit='slots', low=1, high=10000)
+    max_future_slots: int = spec_field(
+        10,
+        'An input more than this many slots ahead of the current slot (the clock, '
+        'or the newest slot done; on sim time plus the slots of wall time since the '
+        'clock last moved) is refused and counted as future_input; the inbox '
+        "holds at most 200 (the topics' history depth) + 4x this many slots, a new one "
+        'evicting the oldest. No '
+        'input of the graph runs more than 2 slots ahead',
+        unit='slots',
+        low=1,
+        high=10000,
+    )
 
 
 @dataclass(frozen=True)
 class LifecycleParams(Validated):
     """How an onboard (managed) node starts."""
 
-    autostart: int = spec_field(0, 'Configure and activate at start-up, without a lifecycle manager (1; the node exits '
-                                   'with status 2 when its parameters are invalid); 0 starts unconfigured, as ROS '
-                                   'managed nodes do, for run, launch or `ros2 lifecycle set` to drive',
-                                low=0, high=1)
+    autostart: int = spec_field(
+        0,
+        'Configure and activate at start-up, without a lifecycle manager (1; the node exits '
+        'with status 2 when its parameters are invalid); 0 starts unconfigured, as ROS '
+        'managed nodes do, for run, launch or `ros2 lifecycle set` to drive',
+        low=0,
+        high=1,
+    )
 
 
 def db_to_linear(db: Any) -> Any:
@@ -393,14 +647,18 @@ def watt_to_dbm(watt: Any) -> Any:
 def render_yaml(sections: Iterable[tuple[str, Any]]) -> str:
     """A ROS 2 parameter file for the given (node-name, params-class) sections, documenting every
     parameter from its spec. ``'/**'`` as the node name applies to every node (shared constants)."""
-    lines = ['# Generated from the parameter specs in isac_common/params.py; the tests check it matches.',
-             '# Every value here is the default. Copy this file and pass it with --params-file to change one.']
+    lines = [
+        '# Generated from the parameter specs in isac_common/params.py; the tests check it matches.',
+        '# Every value here is the default. Copy this file and pass it with --params-file to change one.',
+    ]
     for node, cls, *prefix in sections:
         lines += [f'{node}:', '  ros__parameters:']
         for spec in specs_of(cls, *prefix):
             unit = f' [{spec.unit}]' if spec.unit else ''
-            lines.append(f'    # {spec.description}{unit}; allowed {spec.range_text()}'
-                         + ('; may be changed while running' if spec.dynamic else ''))
+            lines.append(
+                f'    # {spec.description}{unit}; allowed {spec.range_text()}'
+                + ('; may be changed while running' if spec.dynamic else '')
+            )
             value = spec.default
             lines.append(f'    {spec.name}: {value!r}' if isinstance(value, str) else f'    {spec.name}: {value}')
     return '\n'.join(lines) + '\n'

@@ -7,9 +7,12 @@ from .topics import QOS_POLICIES
 
 
 def _profile(policies: dict) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy[policies['history'].upper()], depth=policies['depth'],
-                      reliability=ReliabilityPolicy[policies['reliability'].upper()],
-                      durability=DurabilityPolicy[policies['durability'].upper()])
+    return QoSProfile(
+        history=HistoryPolicy[policies['history'].upper()],
+        depth=policies['depth'],
+        reliability=ReliabilityPolicy[policies['reliability'].upper()],
+        durability=DurabilityPolicy[policies['durability'].upper()],
+    )
 
 
 PROFILES = {name: _profile(policies) for name, policies in QOS_POLICIES.items()}
@@ -28,8 +31,9 @@ def publisher(node, topic):
     return node.create_publisher(topic.message_class(), topic.name, qos_of(topic))
 
 
-def subscription(node, topic, callback, raw: bool = False, min_depth: int = 0, keep_all: bool = False,
-                 event_callbacks=None):
+def subscription(
+    node, topic, callback, raw: bool = False, min_depth: int = 0, keep_all: bool = False, event_callbacks=None
+):
     """A subscription of ``node`` to a topic of the contract (``raw``: serialized CDR bytes).
 
     ``min_depth`` deepens the reader's own history and ``keep_all`` keeps every sample until taken
@@ -41,5 +45,6 @@ def subscription(node, topic, callback, raw: bool = False, min_depth: int = 0, k
         qos = QoSProfile(history=qos.history, depth=min_depth, reliability=qos.reliability, durability=qos.durability)
     if keep_all:
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=qos.reliability, durability=qos.durability)
-    return node.create_subscription(topic.message_class(), topic.name, callback, qos, raw=raw,
-                                    event_callbacks=event_callbacks)
+    return node.create_subscription(
+        topic.message_class(), topic.name, callback, qos, raw=raw, event_callbacks=event_callbacks
+    )

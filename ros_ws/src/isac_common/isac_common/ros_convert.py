@@ -71,8 +71,12 @@ _STATE_POS = list(model.POSITION_INDICES)
 _STATE_VEL = list(model.VELOCITY_INDICES)
 # (index in the row-major 6x6, row and column in the 4x4 state covariance) of each cell an Odometry
 # carries: the position block in pose.covariance, the velocity block in twist.covariance.
-_POSE_CELLS = [(6 * i + j, _STATE_POS[a], _STATE_POS[b]) for a, i in enumerate(_ODOM_XY) for b, j in enumerate(_ODOM_XY)]
-_TWIST_CELLS = [(6 * i + j, _STATE_VEL[a], _STATE_VEL[b]) for a, i in enumerate(_ODOM_XY) for b, j in enumerate(_ODOM_XY)]
+_POSE_CELLS = [
+    (6 * i + j, _STATE_POS[a], _STATE_POS[b]) for a, i in enumerate(_ODOM_XY) for b, j in enumerate(_ODOM_XY)
+]
+_TWIST_CELLS = [
+    (6 * i + j, _STATE_VEL[a], _STATE_VEL[b]) for a, i in enumerate(_ODOM_XY) for b, j in enumerate(_ODOM_XY)
+]
 
 
 def odometry_cdr(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_frame: str = 'bob') -> bytes:
@@ -88,8 +92,9 @@ def odometry_cdr(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_
             twist_cov[flat] = state_cov[row][col]
     x, y = (float(v) for v in position_xy)
     v_x, v_y = (float(v) for v in velocity_xy)
-    return cdr.odometry_cdr(stamp_ns_of(slot, slot_s), WORLD_FRAME, child_frame, (x, y, 0.0), (v_x, v_y, 0.0),
-                            pose_cov, twist_cov)
+    return cdr.odometry_cdr(
+        stamp_ns_of(slot, slot_s), WORLD_FRAME, child_frame, (x, y, 0.0), (v_x, v_y, 0.0), pose_cov, twist_cov
+    )
 
 
 def odometry_msg(position_xy, velocity_xy, cov, slot: int, slot_s: float, child_frame: str = 'bob') -> Odometry:
@@ -105,17 +110,22 @@ def odometry_state(msg: Odometry) -> tuple[np.ndarray, np.ndarray, np.ndarray | 
         cov = np.zeros((4, 4))
         cov[np.ix_(_STATE_POS, _STATE_POS)] = pose_cov
         cov[np.ix_(_STATE_VEL, _STATE_VEL)] = twist_cov
-    return (np.array([msg.pose.pose.position.x, msg.pose.pose.position.y]),
-            np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y]), cov)
+    return (
+        np.array([msg.pose.pose.position.x, msg.pose.pose.position.y]),
+        np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y]),
+        cov,
+    )
 
 
-def diagnostics_cdr(node_name: str, slot: int, slot_s: float, values: dict, level: bytes = DiagnosticStatus.OK,
-                    message: str = '') -> bytes:
+def diagnostics_cdr(
+    node_name: str, slot: int, slot_s: float, values: dict, level: bytes = DiagnosticStatus.OK, message: str = ''
+) -> bytes:
     """A DiagnosticArray of one status (figures as text, floats to 9 digits) as CDR bytes."""
     pairs = [(str(k), f'{v:.9g}' if isinstance(v, float) else str(v)) for k, v in values.items()]
     return cdr.diagnostic_array_cdr(stamp_ns_of(slot, slot_s), level[0], node_name, message, HARDWARE_ID, pairs)
 
 
-def diagnostics_msg(node_name: str, slot: int, slot_s: float, values: dict, level: bytes = DiagnosticStatus.OK,
-                    message: str = '') -> DiagnosticArray:
+def diagnostics_msg(
+    node_name: str, slot: int, slot_s: float, values: dict, level: bytes = DiagnosticStatus.OK, message: str = ''
+) -> DiagnosticArray:
     return deserialize_message(diagnostics_cdr(node_name, slot, slot_s, values, level, message), DiagnosticArray)

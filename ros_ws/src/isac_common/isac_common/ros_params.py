@@ -66,7 +66,7 @@ def declare_params(node: Node, cls: type[T], prefix: str = '') -> T:
     """
     values: dict[str, Any] = {}
     for spec in specs_of(cls, prefix):
-        field_name = spec.name[len(prefix):]
+        field_name = spec.name[len(prefix) :]
         if node.has_parameter(spec.name):
             values[field_name] = spec.check(node.get_parameter(spec.name).value)
             continue
@@ -96,8 +96,11 @@ def _integers_as_doubles(node: Node) -> set[str]:
         names = node._isac_double_params = set()
 
         def as_doubles(parameters: list) -> list:
-            return [Parameter(p.name, value=float(p.value)) if p.name in names and p.type_ == Parameter.Type.INTEGER
-                    else p for p in parameters]
+            return [
+                Parameter(p.name, value=float(p.value)) if p.name in names and p.type_ == Parameter.Type.INTEGER else p
+                for p in parameters
+            ]
+
         node.add_pre_set_parameters_callback(as_doubles)
     return names
 
@@ -108,6 +111,7 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
     A change is validated against its spec before it is accepted; a refused change leaves the
     running value untouched and tells the caller why. Returns the handle to remove the callback with.
     """
+
     def callback(parameters: list) -> SetParametersResult:
         params_now = current()
         fields = {s.name: s for s in specs_of(params_now)}
@@ -160,14 +164,19 @@ def watch_supervisor(supervisor_pid: str, stop: threading.Event) -> threading.Th
     """A thread that, once the parent is no longer ``supervisor_pid``, sets the stop flag and arms
     the kernel's alarm (ORPHAN_EXIT_S) and a C-level stack dump two seconds before it, so that an
     orphan whose main loop is stuck still ends and its log says where it was stuck."""
+
     def watch() -> None:
         while str(os.getppid()) == supervisor_pid:
             time.sleep(ORPHAN_WATCH_S)
-        print(f'the supervisor (pid {supervisor_pid}) is gone: stopping, by force in {ORPHAN_EXIT_S} s if need be',
-              file=sys.stderr, flush=True)
+        print(
+            f'the supervisor (pid {supervisor_pid}) is gone: stopping, by force in {ORPHAN_EXIT_S} s if need be',
+            file=sys.stderr,
+            flush=True,
+        )
         faulthandler.dump_traceback_later(ORPHAN_EXIT_S - 2, exit=False)
         signal.alarm(ORPHAN_EXIT_S)
         stop.set()
+
     thread = threading.Thread(target=watch, name='supervisor-watch', daemon=True)
     thread.start()
     return thread
@@ -249,6 +258,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         profiler = None
         if profile_dir:
             import cProfile
+
             profiler = cProfile.Profile()
             profiler.enable()
         # Spin in the executor's own (C++) loop for up to 0.1 s at a time, not one event per

@@ -64,8 +64,9 @@ class SlotNode(LifecycleNode):
     output of an older one has no use left (a waypoint for a slot already flown).
     """
 
-    def __init__(self, name: str, counters: list[str], *, lead: int = 0, autostart: bool | None = None,
-                 **kwargs) -> None:
+    def __init__(
+        self, name: str, counters: list[str], *, lead: int = 0, autostart: bool | None = None, **kwargs
+    ) -> None:
         super().__init__(name, **kwargs)
         self.follows_clock = bool(self.get_parameter('use_sim_time').value)
         # This node's name on the global /diagnostics: namespaced, so that UAVs are told apart.
@@ -93,9 +94,11 @@ class SlotNode(LifecycleNode):
         self._first_slot: int | None = None
         self._first_arrival: float | None = None
         self._arrived_at: dict[str, float] = {}
-        self.bad_input: dict[str, int] = {c: 0 for c in self.counter_names + [
-            'stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input',
-            'stale_clock']}
+        self.bad_input: dict[str, int] = {
+            c: 0
+            for c in self.counter_names
+            + ['stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input', 'stale_clock']
+        }
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._status_slot: int | None = None  # the simulator slot of the last status published
         self._heartbeat_since: int | None = None  # the clock a silence is counted from
@@ -117,9 +120,15 @@ class SlotNode(LifecycleNode):
         window = self.inbox_params.max_future_slots
         self._reset_slot_state()
         # Room for what a restarted node is handed again (the topics' history) and the window.
-        self.inbox = SlotInbox(self._required, lead=self.lead, follows_clock=self.follows_clock, window=window,
-                               max_pending=SLOT_QOS.depth + 4 * window, witness=CLOCK_WITNESS,
-                               slot_s=self.slot_s)
+        self.inbox = SlotInbox(
+            self._required,
+            lead=self.lead,
+            follows_clock=self.follows_clock,
+            window=window,
+            max_pending=SLOT_QOS.depth + 4 * window,
+            witness=CLOCK_WITNESS,
+            slot_s=self.slot_s,
+        )
         if self.follows_clock:
             self._clock_sub = subscription(self, topics.CLOCK, self.on_clock, raw=True, min_depth=CLOCK_READER_DEPTH)
         return TransitionCallbackReturn.SUCCESS
@@ -198,9 +207,11 @@ class SlotNode(LifecycleNode):
         mode uses the topic now; while it does not, a message is dropped as bytes, never turned into
         Python objects (the subscription stays, so a mode changed at run time gets its input)."""
         if wanted is not None:
+
             def take(data: bytes) -> None:
                 if wanted() and (msg := self.read_message(data, topic)) is not None:
                     callback(msg)
+
             sub = subscription(self, topic, take, raw=True)
         else:
             sub = subscription(self, topic, callback, raw=raw)
@@ -248,8 +259,10 @@ class SlotNode(LifecycleNode):
             return
         slot = slot_of_stamp(*stamp, self.slot_s)
         if self.inbox.set_clock(slot) == 'behind':
-            self._warn('stale_clock', f'/clock went back to slot {slot} from {self.inbox.clock_slot}: ignored '
-                                      '(a second writer on /clock?)')
+            self._warn(
+                'stale_clock',
+                f'/clock went back to slot {slot} from {self.inbox.clock_slot}: ignored (a second writer on /clock?)',
+            )
             return
         clock = self.inbox.clock_slot  # the tick may be held until the UAV pose vouches for it
         if clock is not None and self.active:
@@ -275,14 +288,24 @@ class SlotNode(LifecycleNode):
         if since is None:
             self._heartbeat_since = clock
         elif clock - since > HEARTBEAT_AFTER_SLOTS:
-            self.pub_diag.publish(diagnostics_cdr(
-                self.diagnostics_key, clock + self.lead, self.slot_s, {**self.bad_input, **self.inbox_figures()},
-                STALE_LEVEL, f'alive, but no slot done since slot {since}: waiting for its inputs'))
+            self.pub_diag.publish(
+                diagnostics_cdr(
+                    self.diagnostics_key,
+                    clock + self.lead,
+                    self.slot_s,
+                    {**self.bad_input, **self.inbox_figures()},
+                    STALE_LEVEL,
+                    f'alive, but no slot done since slot {since}: waiting for its inputs',
+                )
+            )
 
     def inbox_figures(self) -> dict[str, int]:
         """What every slot node reports on /diagnostics about its inputs besides the bad ones."""
-        return {'pending_slots': len(self.inbox.pending), 'clock_unwitnessed': self.inbox.clock_unwitnessed,
-                **self.catch_up_counts}
+        return {
+            'pending_slots': len(self.inbox.pending),
+            'clock_unwitnessed': self.inbox.clock_unwitnessed,
+            **self.catch_up_counts,
+        }
 
     def is_current(self, slot: int) -> bool:
         return not self.inbox.is_behind(slot)
@@ -328,14 +351,22 @@ class SlotNode(LifecycleNode):
             if not self.is_current(slot):
                 self.catch_up_counts['catch_up_input'] += 1  # history of a slot already past: expected
             else:
-                self._warn('stale_input', f'{kind} for slot {slot} is not newer than slot '
-                                          f'{self.inbox.last_released}, already done: dropped')
+                self._warn(
+                    'stale_input',
+                    f'{kind} for slot {slot} is not newer than slot {self.inbox.last_released}, already done: dropped',
+                )
         elif refused == 'future':
-            self._warn('future_input', f'{kind} for slot {slot} is more than {self.inbox.window} slots ahead of '
-                                       f'slot {self.inbox.reference()} (or the inbox is full): refused')
+            self._warn(
+                'future_input',
+                f'{kind} for slot {slot} is more than {self.inbox.window} slots ahead of '
+                f'slot {self.inbox.reference()} (or the inbox is full): refused',
+            )
         elif refused == 'conflicting':
-            self._warn('conflicting_input', f'a second {kind} for slot {slot} differs from the first: the first '
-                                            'stands (someone else publishes on this topic?)')
+            self._warn(
+                'conflicting_input',
+                f'a second {kind} for slot {slot} differs from the first: the first '
+                'stands (someone else publishes on this topic?)',
+            )
         if refused is None:
             self._release()
 

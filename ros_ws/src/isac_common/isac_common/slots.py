@@ -223,8 +223,7 @@ class SlotInbox:
         # The simulator sends slot n's pose after slot n's tick: a pose from beyond every tick heard
         # (the clock and the claims) vouches for nothing, so one forged pose cannot move the clock.
         ticks = [*self.claims, *([] if self.clock_slot is None else [self.clock_slot])]
-        if (ticks and sim_slot <= max(ticks)
-                and (self.witness_slot is None or sim_slot > self.witness_slot)):
+        if ticks and sim_slot <= max(ticks) and (self.witness_slot is None or sim_slot > self.witness_slot):
             self.witness_slot = sim_slot
             if self.claims:
                 self._settle_clock()
@@ -294,6 +293,7 @@ class SlotInbox:
         def delivered_beyond(kind: str) -> bool:
             newest = self.newest_of(kind)
             return newest is not None and newest > slot
+
         return all(delivered_beyond(kind) for kind in self.missing(slot))
 
     def pop_ready(self) -> list[tuple[int, dict[str, Any]]]:
@@ -310,9 +310,12 @@ class SlotInbox:
             newest_complete = complete[-1] if complete else None
         released = []
         for slot in order:
-            ready = (self.is_complete(slot) or self._never_coming(slot)
-                     or (newest_complete is not None and slot <= newest_complete)
-                     or (self.give_up_enabled and self.is_past(slot)))
+            ready = (
+                self.is_complete(slot)
+                or self._never_coming(slot)
+                or (newest_complete is not None and slot <= newest_complete)
+                or (self.give_up_enabled and self.is_past(slot))
+            )
             if not ready:
                 break
             released.append((slot, self.pending.pop(slot)))

@@ -67,53 +67,166 @@ class Topic:
         return message_class(self.type_name)
 
 
-CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', 'clock', (SIM,), ONBOARD,
-              'simulated time t_n = n * dt (the onboard nodes run with `use_sim_time`): a (re)started node learns the current slot at once')
-ECHOES = Topic('isac/echoes', 'sensor_msgs/msg/PointCloud2', 'slot', (SIM,), (SENSING,),
-               'one row per echo of slot n; fields `delay` (float64, s, round trip), `doppler` (float64, Hz), `snr` (float32, dB)')
-UAV_POSE = Topic('isac/uav/pose', 'geometry_msgs/msg/PoseStamped', 'slot', (SIM,), ONBOARD,
-                 'q[n] with z = H, from the flight controller (the sim)')
-BOB_FEEDBACK = Topic('isac/bob/feedback', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (TRACKER,),
-                     "Bob's uplink at the start of each tracking period: his reported position and velocity with covariance")
-BOB_RANGE = Topic('isac/bob/range', 'sensor_msgs/msg/Range', 'slot', (SENSING,), (TRACKER,),
-                  "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2; +inf: no detection (REP 117)")
-BOB_ECHO = Topic('isac/bob/echo', 'sensor_msgs/msg/PointCloud2', 'slot', (SENSING,), (TRACKER,),
-                 "the row of `isac/echoes` the front end took as Bob's (same fields; no row: no detection): "
-                 'the range-rate measurement of `tracker.measurement: range_doppler` comes from its `doppler`')
-OTHER_ECHOES = Topic('isac/echoes/others', 'sensor_msgs/msg/PointCloud2', 'slot', (SENSING,), (TRACKER,),
-                     "the slot's echoes but the one taken as Bob's (same fields, at most 256): Eve's track "
-                     '(`eve_source: tracked`) is initiated and updated from them')
-BOB_PREDICTED = Topic('isac/bob/predicted', 'geometry_msgs/msg/PoseStamped', 'slot', (TRACKER,),
-                      (SENSING, PLANNER), 'b[n+1 given n], stamped t_{n+1}')
-BOB_PREDICTED_STATE = Topic('isac/bob/predicted_state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (PLANNER,),
-                            'x[n+1 given n] with its covariance (position and velocity blocks; an Odometry has no '
-                            'room for the terms between), stamped t_{n+1}: the receding-horizon and expected-rate '
-                            'planners forecast Bob from it')
-BOB_STATE = Topic('isac/bob/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
-                  'filtered x[n] with its covariance (for viewers and the recorder)')
+CLOCK = Topic(
+    '/clock',
+    'rosgraph_msgs/msg/Clock',
+    'clock',
+    (SIM,),
+    ONBOARD,
+    'simulated time t_n = n * dt (the onboard nodes run with `use_sim_time`): a (re)started node learns the current slot at once',
+)
+ECHOES = Topic(
+    'isac/echoes',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (SIM,),
+    (SENSING,),
+    'one row per echo of slot n; fields `delay` (float64, s, round trip), `doppler` (float64, Hz), `snr` (float32, dB)',
+)
+UAV_POSE = Topic(
+    'isac/uav/pose',
+    'geometry_msgs/msg/PoseStamped',
+    'slot',
+    (SIM,),
+    ONBOARD,
+    'q[n] with z = H, from the flight controller (the sim)',
+)
+BOB_FEEDBACK = Topic(
+    'isac/bob/feedback',
+    'nav_msgs/msg/Odometry',
+    'slot',
+    (SIM,),
+    (TRACKER,),
+    "Bob's uplink at the start of each tracking period: his reported position and velocity with covariance",
+)
+BOB_RANGE = Topic(
+    'isac/bob/range',
+    'sensor_msgs/msg/Range',
+    'slot',
+    (SENSING,),
+    (TRACKER,),
+    "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2; +inf: no detection (REP 117)",
+)
+BOB_ECHO = Topic(
+    'isac/bob/echo',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (SENSING,),
+    (TRACKER,),
+    "the row of `isac/echoes` the front end took as Bob's (same fields; no row: no detection): "
+    'the range-rate measurement of `tracker.measurement: range_doppler` comes from its `doppler`',
+)
+OTHER_ECHOES = Topic(
+    'isac/echoes/others',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (SENSING,),
+    (TRACKER,),
+    "the slot's echoes but the one taken as Bob's (same fields, at most 256): Eve's track "
+    '(`eve_source: tracked`) is initiated and updated from them',
+)
+BOB_PREDICTED = Topic(
+    'isac/bob/predicted',
+    'geometry_msgs/msg/PoseStamped',
+    'slot',
+    (TRACKER,),
+    (SENSING, PLANNER),
+    'b[n+1 given n], stamped t_{n+1}',
+)
+BOB_PREDICTED_STATE = Topic(
+    'isac/bob/predicted_state',
+    'nav_msgs/msg/Odometry',
+    'slot',
+    (TRACKER,),
+    (PLANNER,),
+    'x[n+1 given n] with its covariance (position and velocity blocks; an Odometry has no '
+    'room for the terms between), stamped t_{n+1}: the receding-horizon and expected-rate '
+    'planners forecast Bob from it',
+)
+BOB_STATE = Topic(
+    'isac/bob/state',
+    'nav_msgs/msg/Odometry',
+    'slot',
+    (TRACKER,),
+    (),
+    'filtered x[n] with its covariance (for viewers and the recorder)',
+)
 # Eve's path is one message of run.slots + 1 poses: a graph run is bounded by what one message
 # may carry (about 5 MB at this length); longer runs belong to the batch loop, which needs no message.
 EVE_PATH_MAX_POSES = 50_000
-EVE_PATH = Topic('isac/eve/path', 'nav_msgs/msg/Path', 'latched', (SIM,), (PLANNER,),
-                 "Eve's known trajectory, one stamped pose per slot, published once")
-EVE_STATE = Topic('isac/eve/state', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (),
-                  "Eve's tracked x[n] with its covariance (`eve_source: tracked`), for viewers and the recorder; "
-                  '`child_frame_id` `eve` while the track is usable, `eve_unusable` while not')
-EVE_PREDICTED = Topic('isac/eve/predicted', 'nav_msgs/msg/Odometry', 'slot', (TRACKER,), (PLANNER,),
-                      "Eve's tracked x[n+1 given n] with its covariance, stamped t_{n+1}: the planner's Eve with "
-                      '`eve_source: tracked` while the covariance says the track is usable')
-WAYPOINT = Topic('isac/uav/waypoint', 'geometry_msgs/msg/PoseStamped', 'slot', (PLANNER,), (SIM,),
-                 'q[n+1], stamped t_{n+1}; the same type MAVROS takes on `setpoint_position/local`')
-TRUTH_BOB = Topic('isac/truth/bob', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
-                  'ground truth, never read by the onboard nodes')
-TRUTH_EVE = Topic('isac/truth/eve', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (),
-                  'where the world has Eve each slot: the summary\'s leakage comes from it, never from `isac/eve/path`')
-DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'slot', NODES, (SIM,),
-                    'health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop\'s heartbeat. The recorder adds a WARN status `<namespace>/recorder` once a second while messages are missing from its bag, the count per topic')
+EVE_PATH = Topic(
+    'isac/eve/path',
+    'nav_msgs/msg/Path',
+    'latched',
+    (SIM,),
+    (PLANNER,),
+    "Eve's known trajectory, one stamped pose per slot, published once",
+)
+EVE_STATE = Topic(
+    'isac/eve/state',
+    'nav_msgs/msg/Odometry',
+    'slot',
+    (TRACKER,),
+    (),
+    "Eve's tracked x[n] with its covariance (`eve_source: tracked`), for viewers and the recorder; "
+    '`child_frame_id` `eve` while the track is usable, `eve_unusable` while not',
+)
+EVE_PREDICTED = Topic(
+    'isac/eve/predicted',
+    'nav_msgs/msg/Odometry',
+    'slot',
+    (TRACKER,),
+    (PLANNER,),
+    "Eve's tracked x[n+1 given n] with its covariance, stamped t_{n+1}: the planner's Eve with "
+    '`eve_source: tracked` while the covariance says the track is usable',
+)
+WAYPOINT = Topic(
+    'isac/uav/waypoint',
+    'geometry_msgs/msg/PoseStamped',
+    'slot',
+    (PLANNER,),
+    (SIM,),
+    'q[n+1], stamped t_{n+1}; the same type MAVROS takes on `setpoint_position/local`',
+)
+TRUTH_BOB = Topic(
+    'isac/truth/bob', 'nav_msgs/msg/Odometry', 'slot', (SIM,), (), 'ground truth, never read by the onboard nodes'
+)
+TRUTH_EVE = Topic(
+    'isac/truth/eve',
+    'nav_msgs/msg/Odometry',
+    'slot',
+    (SIM,),
+    (),
+    "where the world has Eve each slot: the summary's leakage comes from it, never from `isac/eve/path`",
+)
+DIAGNOSTICS = Topic(
+    '/diagnostics',
+    'diagnostic_msgs/msg/DiagnosticArray',
+    'slot',
+    NODES,
+    (SIM,),
+    "health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop's heartbeat. The recorder adds a WARN status `<namespace>/recorder` once a second while messages are missing from its bag, the count per topic",
+)
 
-CONTRACT: tuple[Topic, ...] = (CLOCK, ECHOES, OTHER_ECHOES, UAV_POSE, BOB_FEEDBACK, BOB_RANGE, BOB_ECHO, BOB_PREDICTED,
-                               BOB_PREDICTED_STATE, BOB_STATE, EVE_PATH, EVE_STATE, EVE_PREDICTED, WAYPOINT, TRUTH_BOB,
-                               TRUTH_EVE, DIAGNOSTICS)
+CONTRACT: tuple[Topic, ...] = (
+    CLOCK,
+    ECHOES,
+    OTHER_ECHOES,
+    UAV_POSE,
+    BOB_FEEDBACK,
+    BOB_RANGE,
+    BOB_ECHO,
+    BOB_PREDICTED,
+    BOB_PREDICTED_STATE,
+    BOB_STATE,
+    EVE_PATH,
+    EVE_STATE,
+    EVE_PREDICTED,
+    WAYPOINT,
+    TRUTH_BOB,
+    TRUTH_EVE,
+    DIAGNOSTICS,
+)
 
 
 def normalise_namespace(namespace: str | None) -> str:
@@ -121,8 +234,10 @@ def normalise_namespace(namespace: str | None) -> str:
     body = (namespace or '').strip('/')
     for part in body.split('/') if body else []:
         if not part or not (part[0].isalpha() or part[0] == '_') or not all(c.isalnum() or c == '_' for c in part):
-            raise ValueError(f"namespace {namespace!r} is not a valid ROS namespace (letters, digits and '_', "
-                             "each part starting with a letter or '_')")
+            raise ValueError(
+                f"namespace {namespace!r} is not a valid ROS namespace (letters, digits and '_', "
+                "each part starting with a letter or '_')"
+            )
     ns = '/' + body
     return ns
 
@@ -142,7 +257,7 @@ def split(resolved: str) -> tuple[str, Topic] | None:
     for topic in CONTRACT:
         suffix = topic.name if topic.is_global else '/' + topic.name
         if resolved.endswith(suffix):
-            return resolved[:-len(suffix)] or '/', topic
+            return resolved[: -len(suffix)] or '/', topic
     return None
 
 
@@ -159,10 +274,27 @@ def endpoints(node: str) -> tuple[list[Topic], list[Topic]]:
 # The interface packages a message type may come from when a file names it (a bag's schema): the
 # contract's and the rest of common_interfaces. A type name is never imported from anywhere else:
 # `this/msg/Clock` in a bag must not run Python's `this` module.
-INTERFACE_PACKAGES = frozenset({t.type_name.split('/')[0] for t in CONTRACT} | {
-    'std_msgs', 'builtin_interfaces', 'geometry_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
-    'rosgraph_msgs', 'visualization_msgs', 'shape_msgs', 'stereo_msgs', 'trajectory_msgs', 'actionlib_msgs',
-    'std_srvs', 'lifecycle_msgs', 'rcl_interfaces', 'tf2_msgs'})
+INTERFACE_PACKAGES = frozenset(
+    {t.type_name.split('/')[0] for t in CONTRACT}
+    | {
+        'std_msgs',
+        'builtin_interfaces',
+        'geometry_msgs',
+        'sensor_msgs',
+        'nav_msgs',
+        'diagnostic_msgs',
+        'rosgraph_msgs',
+        'visualization_msgs',
+        'shape_msgs',
+        'stereo_msgs',
+        'trajectory_msgs',
+        'actionlib_msgs',
+        'std_srvs',
+        'lifecycle_msgs',
+        'rcl_interfaces',
+        'tf2_msgs',
+    }
+)
 _TYPE_NAME = re.compile(r'([a-z][a-z0-9_]{0,63})/msg/([A-Z][A-Za-z0-9]{0,63})')
 
 
@@ -172,8 +304,9 @@ def message_class(type_name: str):
     match = _TYPE_NAME.fullmatch(type_name) if isinstance(type_name, str) else None
     if match is None or match.group(1) not in INTERFACE_PACKAGES:
         shown = repr(type_name[:80] + ('...' if len(type_name) > 80 else '')) if isinstance(type_name, str) else '?'
-        raise ValueError(f'{shown} is no message type of the known interface packages '
-                         f"({', '.join(sorted(INTERFACE_PACKAGES))})")
+        raise ValueError(
+            f'{shown} is no message type of the known interface packages ({", ".join(sorted(INTERFACE_PACKAGES))})'
+        )
     pkg, name = match.groups()
     cls = getattr(importlib.import_module(f'{pkg}.msg'), name, None)
     if cls is None:
@@ -185,9 +318,16 @@ def markdown_table() -> str:
     """The README's topic table."""
     rows = ['| topic | type | QoS | published by | subscribed by | content |', '|---|---|---|---|---|---|']
     for t in CONTRACT:
-        rows.append(f"| `{t.name}` | `{t.type_name}` | {t.qos} | {', '.join(t.publishers)} | "
-                    f"{', '.join(t.subscribers) or '(recorder, viewers)'} | {t.meaning.replace('|', '/')} |")
+        rows.append(
+            f'| `{t.name}` | `{t.type_name}` | {t.qos} | {", ".join(t.publishers)} | '
+            f'{", ".join(t.subscribers) or "(recorder, viewers)"} | {t.meaning.replace("|", "/")} |'
+        )
     rows.append('')
-    rows.append('QoS: ' + '; '.join(f"{name}: {', '.join(f'{k} {v}' for k, v in policies.items())}"
-                                    for name, policies in QOS_POLICIES.items()) + '.')
+    rows.append(
+        'QoS: '
+        + '; '.join(
+            f'{name}: {", ".join(f"{k} {v}" for k, v in policies.items())}' for name, policies in QOS_POLICIES.items()
+        )
+        + '.'
+    )
     return '\n'.join(rows)

@@ -45,8 +45,16 @@ def rate_slope(h2: float, gamma: float, s: float) -> float:
 class GlobalBound:
     """Branch and bound of (17) over disk(center, radius) ∩ [0, L_x] x [0, L_y]."""
 
-    def __init__(self, altitude_m: float, bandwidth_hz: float, snr_ref_bob: float, snr_ref_eve: float,
-                 radius_m: float, area_x_m: float, area_y_m: float) -> None:
+    def __init__(
+        self,
+        altitude_m: float,
+        bandwidth_hz: float,
+        snr_ref_bob: float,
+        snr_ref_eve: float,
+        radius_m: float,
+        area_x_m: float,
+        area_y_m: float,
+    ) -> None:
         self._h2 = float(altitude_m) ** 2
         self._coef = float(bandwidth_hz) / math.log(2.0)
         self._gamma_bob, self._gamma_eve = float(snr_ref_bob), float(snr_ref_eve)
@@ -56,11 +64,14 @@ class GlobalBound:
     def value(self, d2_bob: float, d2_eve: float, alpha: float) -> float:
         """(17) from the squared ground distances to Bob and Eve, in bit/s."""
         h2 = self._h2
-        return self._coef * (alpha * math.log1p(self._gamma_bob / (h2 + d2_bob))
-                             - (1.0 - alpha) * math.log1p(self._gamma_eve / (h2 + d2_eve)))
+        return self._coef * (
+            alpha * math.log1p(self._gamma_bob / (h2 + d2_bob))
+            - (1.0 - alpha) * math.log1p(self._gamma_eve / (h2 + d2_eve))
+        )
 
-    def gradient(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float],
-                 alpha: float) -> tuple[float, float]:
+    def gradient(
+        self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float], alpha: float
+    ) -> tuple[float, float]:
         """The gradient of (17) in q at (x, y), in bit/s per metre."""
         slope = functools.partial(rate_slope, self._h2)
         dbx, dby, dex, dey = x - bob[0], y - bob[1], x - eve[0], y - eve[1]
@@ -68,8 +79,16 @@ class GlobalBound:
         k_eve = -2.0 * self._coef * (1.0 - alpha) * slope(self._gamma_eve, dex * dex + dey * dey)
         return k_bob * dbx + k_eve * dex, k_bob * dby + k_eve * dey
 
-    def bound(self, center: tuple[float, float], bob: tuple[float, float], eve: tuple[float, float], alpha: float,
-              tolerance_bps: float, max_boxes: int, known: tuple[float, float] | None = None) -> Bound:
+    def bound(
+        self,
+        center: tuple[float, float],
+        bob: tuple[float, float],
+        eve: tuple[float, float],
+        alpha: float,
+        tolerance_bps: float,
+        max_boxes: int,
+        known: tuple[float, float] | None = None,
+    ) -> Bound:
         """``known``: a feasible point already at hand (the SCA's), whose value prunes from the start."""
         cx, cy = center
         bx, by = bob
@@ -116,8 +135,10 @@ class GlobalBound:
             # The linear term's largest value over the box, and over the disk (which holds every
             # feasible point): near an optimum on the circle the gradient points out of the disk,
             # and the disk's bound is then second order in the box's distance from the circle.
-            linear = min(abs(gx) * 0.5 * (x1 - x0) + abs(gy) * 0.5 * (y1 - y0),
-                         gx * (cx - mx) + gy * (cy - my) + math.hypot(gx, gy) * radius)
+            linear = min(
+                abs(gx) * 0.5 * (x1 - x0) + abs(gy) * 0.5 * (y1 - y0),
+                gx * (cx - mx) + gy * (cy - my) + math.hypot(gx, gy) * radius,
+            )
             # The Hessian is bounded over the whole box, not only its feasible part: the segment
             # from m to a feasible point may leave the disk.
             fx, fy = max(bx - x0, x1 - bx), max(by - y0, y1 - by)
@@ -125,8 +146,9 @@ class GlobalBound:
             box_bob_min = near_x * near_x + near_y * near_y
             nx, ny = ex - min(max(ex, x0), x1), ey - min(max(ey, y0), y1)
             box_eve_min = nx * nx + ny * ny
-            hessian = (w_bob * (2.0 * slope(g_bob, box_bob_max) + 4.0 * curvature(g_bob, box_bob_min) * box_bob_max)
-                       - w_eve * 2.0 * slope(g_eve, box_eve_min))
+            hessian = w_bob * (
+                2.0 * slope(g_bob, box_bob_max) + 4.0 * curvature(g_bob, box_bob_min) * box_bob_max
+            ) - w_eve * 2.0 * slope(g_eve, box_eve_min)
             rho_sq = 0.25 * ((x1 - x0) ** 2 + (y1 - y0) ** 2)
             second = self.value(s_bob, s_eve, alpha) + linear + 0.5 * max(hessian, 0.0) * rho_sq
             return min(monotone, second)
@@ -169,5 +191,10 @@ class GlobalBound:
                 heapq.heappush(heap, (-u, half))
         # Every box dropped held nothing above the best; every box still open is at most its bound.
         upper_bps = max(-heap[0][0], best) if heap else best
-        return Bound(upper_bps=upper_bps, best_xy=best_xy, best_bps=best, boxes=boxes,
-                     certified=upper_bps - best <= tolerance_bps)
+        return Bound(
+            upper_bps=upper_bps,
+            best_xy=best_xy,
+            best_bps=best,
+            boxes=boxes,
+            certified=upper_bps - best <= tolerance_bps,
+        )

@@ -29,18 +29,24 @@ class EvePath:
             raise ValueError(f'an Eve path needs one position per stamp; got {len(times)} stamps, {len(points)} points')
         bad = ~(np.all(np.isfinite(points), axis=1) & np.isfinite(times))
         if np.any(bad):
-            raise ValueError(f'the Eve path has {int(np.count_nonzero(bad))} pose(s) without a finite position or '
-                             f'stamp, the first at index {int(np.argmax(bad))}')
+            raise ValueError(
+                f'the Eve path has {int(np.count_nonzero(bad))} pose(s) without a finite position or '
+                f'stamp, the first at index {int(np.argmax(bad))}'
+            )
         if len(times) > 1 and not np.all(np.diff(times) > 0):
             first = int(np.argmax(np.diff(times) <= 0)) + 1
-            raise ValueError(f'the Eve path stamps are not strictly increasing (pose {first}: '
-                             f'{times[first]:.3f} s after {times[first - 1]:.3f} s)')
+            raise ValueError(
+                f'the Eve path stamps are not strictly increasing (pose {first}: '
+                f'{times[first]:.3f} s after {times[first - 1]:.3f} s)'
+            )
         if area_xy_m is not None:
             outside = np.any((points < 0.0) | (points > np.asarray(area_xy_m)), axis=1)
             if np.any(outside):
                 k = int(np.argmax(outside))
-                raise ValueError(f'the Eve path leaves the area at pose {k}: {points[k].round(2).tolist()} is outside '
-                                 f'[0, {area_xy_m[0]:g}] x [0, {area_xy_m[1]:g}]')
+                raise ValueError(
+                    f'the Eve path leaves the area at pose {k}: {points[k].round(2).tolist()} is outside '
+                    f'[0, {area_xy_m[0]:g}] x [0, {area_xy_m[1]:g}]'
+                )
         return cls(times, points)
 
     def position_at(self, t_s: float) -> tuple[np.ndarray, bool]:

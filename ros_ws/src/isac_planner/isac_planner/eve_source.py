@@ -46,8 +46,9 @@ class PlannerEve:
     def tracked(self) -> bool:
         return self.params.source == 'tracked'
 
-    def choose(self, slot: int, predicted: tuple | None, path_at: Callable[[int], np.ndarray] | None
-               ) -> tuple[Callable[[int], np.ndarray] | None, str]:
+    def choose(
+        self, slot: int, predicted: tuple | None, path_at: Callable[[int], np.ndarray] | None
+    ) -> tuple[Callable[[int], np.ndarray] | None, str]:
         """Eve's w[k] for k >= ``slot`` as a function, and where it came from ('path', 'track',
         'path: track not usable', 'last usable estimate', 'track not yet usable'); None for the
         function only in known_path mode without a path."""

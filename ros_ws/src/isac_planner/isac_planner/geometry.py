@@ -18,22 +18,33 @@ def in_area(xy: np.ndarray, area_x_m: float, area_y_m: float, tol_m: float = 0.0
     return -tol_m <= x <= area_x_m + tol_m and -tol_m <= y <= area_y_m + tol_m
 
 
-def is_feasible(xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float, area_y_m: float,
-                tol_m: float = 1e-9) -> bool:
-    return (in_area(xy, area_x_m, area_y_m, tol_m)
-            and math.hypot(float(xy[0]) - center_xy[0], float(xy[1]) - center_xy[1]) <= radius_m + tol_m)
+def is_feasible(
+    xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float, area_y_m: float, tol_m: float = 1e-9
+) -> bool:
+    return (
+        in_area(xy, area_x_m, area_y_m, tol_m)
+        and math.hypot(float(xy[0]) - center_xy[0], float(xy[1]) - center_xy[1]) <= radius_m + tol_m
+    )
 
 
-def project_feasible(point_xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float,
-                     area_y_m: float) -> np.ndarray:
+def project_feasible(
+    point_xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float, area_y_m: float
+) -> np.ndarray:
     """The point of disk(center, radius) ∩ area nearest to ``point_xy`` (center must lie in the area)."""
-    return np.array(project_feasible_xy((float(point_xy[0]), float(point_xy[1])),
-                                        (float(center_xy[0]), float(center_xy[1])), float(radius_m),
-                                        float(area_x_m), float(area_y_m)))
+    return np.array(
+        project_feasible_xy(
+            (float(point_xy[0]), float(point_xy[1])),
+            (float(center_xy[0]), float(center_xy[1])),
+            float(radius_m),
+            float(area_x_m),
+            float(area_y_m),
+        )
+    )
 
 
-def project_feasible_xy(point: tuple[float, float], center: tuple[float, float], radius_m: float, area_x_m: float,
-                        area_y_m: float) -> tuple[float, float]:
+def project_feasible_xy(
+    point: tuple[float, float], center: tuple[float, float], radius_m: float, area_x_m: float, area_y_m: float
+) -> tuple[float, float]:
     """project_feasible on plain floats (the planner calls it once an SCA iteration, where numpy's
     per-call overhead on 2-vectors would cost more than the arithmetic).
 
@@ -55,7 +66,7 @@ def project_feasible_xy(point: tuple[float, float], center: tuple[float, float],
     # The four edges: x = 0, x = L_x (varying y) and y = 0, y = L_y (varying x).
     for axis, fixed in ((0, 0.0), (0, area_x_m), (1, 0.0), (1, area_y_m)):
         c_axis, c_other, p_other = (cx, cy, py) if axis == 0 else (cy, cx, px)
-        half_chord_sq = radius_m ** 2 - (fixed - c_axis) ** 2
+        half_chord_sq = radius_m**2 - (fixed - c_axis) ** 2
         if half_chord_sq < 0.0:
             continue
         half_chord = math.sqrt(half_chord_sq)

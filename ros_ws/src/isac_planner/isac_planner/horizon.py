@@ -69,7 +69,7 @@ def eve_points(eve_xy: np.ndarray, std_m: float, eve_model: str) -> tuple[np.nda
     eve_xy = np.asarray(eve_xy, dtype=float)
     if std_m == 0.0 or eve_model == 'worst_case':
         return eve_xy[:, None, :], np.ones(1)
-    return unscented_points(eve_xy, np.broadcast_to(std_m ** 2 * np.eye(2), eve_xy.shape + (2,))), UNSCENTED_WEIGHTS
+    return unscented_points(eve_xy, np.broadcast_to(std_m**2 * np.eye(2), eve_xy.shape + (2,))), UNSCENTED_WEIGHTS
 
 
 def worst_case_radius_m(params: PlannerParams) -> float:
@@ -97,8 +97,9 @@ def slack_minorants(q_r: np.ndarray, eve: np.ndarray, rho_m: float) -> tuple[np.
     return slope, offset
 
 
-def bob_forecast(position_xy: np.ndarray, velocity_xy: np.ndarray, cov: np.ndarray | None, horizon: int,
-                 slot_s: float) -> tuple[np.ndarray, np.ndarray | None]:
+def bob_forecast(
+    position_xy: np.ndarray, velocity_xy: np.ndarray, cov: np.ndarray | None, horizon: int, slot_s: float
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Bob over the horizon from x[n+1|n] at constant velocity (eq. (19)): positions (H, 2) and
     their covariances (H, 2, 2) from the 4x4 ``cov`` over [x, v_x, y, v_y] (None: none known).
     Without the tracker's process noise: the planner does not know the filter's Q."""
@@ -125,8 +126,10 @@ def check_predicted_state(position_xy, velocity_xy, cov) -> str | None:
     if not (np.all(np.isfinite(position_xy)) and np.all(np.isfinite(velocity_xy))):
         return 'position or velocity not finite'
     if np.max(np.abs(position_xy)) > MAX_PREDICTED_POSITION_M or np.hypot(*velocity_xy) > MAX_PREDICTED_SPEED_MPS:
-        return (f'position {np.round(position_xy, 1).tolist()} m or speed {np.hypot(*velocity_xy):.3g} m/s beyond '
-                f'{MAX_PREDICTED_POSITION_M:g} m, {MAX_PREDICTED_SPEED_MPS:g} m/s')
+        return (
+            f'position {np.round(position_xy, 1).tolist()} m or speed {np.hypot(*velocity_xy):.3g} m/s beyond '
+            f'{MAX_PREDICTED_POSITION_M:g} m, {MAX_PREDICTED_SPEED_MPS:g} m/s'
+        )
     if cov is None:
         return 'no covariance'
     cov = np.asarray(cov, dtype=float)
@@ -153,8 +156,12 @@ def is_greedy_mean(params: PlannerParams) -> bool:
 
 def mode_key(params: PlannerParams) -> tuple:
     """What the NLP's structure depends on: a change of any of these rebuilds it."""
-    return (params.horizon_slots, params.objective, params.eve_position_std_m > 0.0,
-            params.eve_model if params.eve_position_std_m > 0.0 else None)
+    return (
+        params.horizon_slots,
+        params.objective,
+        params.eve_position_std_m > 0.0,
+        params.eve_model if params.eve_position_std_m > 0.0 else None,
+    )
 
 
 class HorizonPlanner:
@@ -185,7 +192,7 @@ class HorizonPlanner:
         q_0 = ca.SX.sym('q_0', 2)
         alpha = ca.SX.sym('alpha')
         h2 = (sys_.altitude_m / LENGTH_UNIT_M) ** 2
-        g_bob = sys_.snr_ref_bob / LENGTH_UNIT_M ** 2
+        g_bob = sys_.snr_ref_bob / LENGTH_UNIT_M**2
         bw = sys_.bandwidth_hz / RATE_UNIT_BPS
         objective = 0
         g_move, g_slack = [], []
@@ -196,15 +203,17 @@ class HorizonPlanner:
                 b = bob[:, h * n_bob + i]
                 u_r, u = ca.sumsqr(qrh - b), ca.sumsqr(qh - b)
                 snr_r = g_bob / (h2 + u_r)
-                lower = (solver_rate(sys_.snr_ref_bob, sys_.bandwidth_hz, sys_.altitude_m, u_r)
-                         - bw * snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))  # (26)
+                lower = solver_rate(sys_.snr_ref_bob, sys_.bandwidth_hz, sys_.altitude_m, u_r) - bw * snr_r / (
+                    (1 + snr_r) * (h2 + u_r) * LN2
+                ) * (u - u_r)  # (26)
                 bob_term += float(self.bob_weights[i]) * lower
             eve_term = 0
             for j in range(n_eve):
                 k = h * n_eve + j
                 g_slack.append(s[j, h] - (ca.dot(slope[:, k], qh) + offset[k]))  # (29), or its worst case
-                eve_term += float(self.eve_weights[j]) * solver_rate(sys_.snr_ref_eve, sys_.bandwidth_hz,
-                                                                     sys_.altitude_m, ca.fmax(s[j, h], -(1 - 1e-6) * h2))
+                eve_term += float(self.eve_weights[j]) * solver_rate(
+                    sys_.snr_ref_eve, sys_.bandwidth_hz, sys_.altitude_m, ca.fmax(s[j, h], -(1 - 1e-6) * h2)
+                )
             objective += alpha * bob_term - (1 - alpha) * eve_term
             g_move.append(ca.sumsqr(qh - (q_0 if h == 0 else q[:, h - 1])))
         x = ca.vertcat(ca.vec(q), ca.vec(s))
@@ -212,40 +221,60 @@ class HorizonPlanner:
         g = ca.vertcat(*g_move, *g_slack)
         self._n_g_move, self._n_g_slack = len(g_move), len(g_slack)
         # As the greedy planner's IPOPT: warm-started from a feasible plan close to the answer.
-        opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-9,
-                'ipopt.acceptable_tol': 1e-7, 'ipopt.mu_strategy': 'monotone', 'ipopt.mu_init': 1e-5,
-                'ipopt.bound_push': 1e-6, 'ipopt.bound_frac': 1e-6, 'ipopt.max_iter': 200, 'error_on_fail': False}
+        opts = {
+            'ipopt.print_level': 0,
+            'print_time': False,
+            'ipopt.sb': 'yes',
+            'ipopt.tol': 1e-9,
+            'ipopt.acceptable_tol': 1e-7,
+            'ipopt.mu_strategy': 'monotone',
+            'ipopt.mu_init': 1e-5,
+            'ipopt.bound_push': 1e-6,
+            'ipopt.bound_frac': 1e-6,
+            'ipopt.max_iter': 200,
+            'error_on_fail': False,
+        }
         return ca.nlpsol(f'horizon_{horizon}', 'ipopt', {'x': x, 'p': p, 'f': -objective, 'g': g}, opts)
 
-    def _solve(self, q_r: np.ndarray, bob: np.ndarray, eve: np.ndarray, rho_m: float, start: tuple[float, float],
-               alpha: float) -> tuple[np.ndarray | None, str | None]:
+    def _solve(
+        self, q_r: np.ndarray, bob: np.ndarray, eve: np.ndarray, rho_m: float, start: tuple[float, float], alpha: float
+    ) -> tuple[np.ndarray | None, str | None]:
         """The convex surrogate around the plan ``q_r`` (H, 2): its maximiser (metres) and a problem or None."""
         unit = LENGTH_UNIT_M
         horizon = self.horizon
         slope, offset = slack_minorants(q_r, eve, rho_m)  # metres: s [m^2] <= slope . q [m] + offset [m^2]
         at_q_r = np.sum(slope * q_r[:, None, :], axis=2) + offset  # = each squared distance at q_r
         # CasADi's vec() is column-major: every (H, K, ...) array below goes slot by slot.
-        x0 = np.concatenate([q_r.ravel() / unit, at_q_r.ravel() / unit ** 2])
-        p = np.concatenate([q_r.ravel() / unit, bob.reshape(-1) / unit, slope.reshape(-1) / unit,
-                            offset.ravel() / unit ** 2, np.asarray(start) / unit, [alpha]])
+        x0 = np.concatenate([q_r.ravel() / unit, at_q_r.ravel() / unit**2])
+        p = np.concatenate(
+            [
+                q_r.ravel() / unit,
+                bob.reshape(-1) / unit,
+                slope.reshape(-1) / unit,
+                offset.ravel() / unit**2,
+                np.asarray(start) / unit,
+                [alpha],
+            ]
+        )
         area_x, area_y = self._area[0] / unit, self._area[1] / unit
         # The worst case's minorant may go below 0 (the disk's distance is clamped at 0): s stays
         # above -H^2, where R_w is defined.
-        s_low = -(1.0 - 1e-6) * self._h2 / unit ** 2 if rho_m > 0.0 else 0.0
+        s_low = -(1.0 - 1e-6) * self._h2 / unit**2 if rho_m > 0.0 else 0.0
         n_s = self.n_eve * horizon
         lbx = [0.0] * (2 * horizon) + [s_low] * n_s
-        ubx = [area_x, area_y] * horizon + [4.0 * (area_x ** 2 + area_y ** 2)] * n_s
+        ubx = [area_x, area_y] * horizon + [4.0 * (area_x**2 + area_y**2)] * n_s
         ubg = [(self._radius / unit) ** 2] * self._n_g_move + [0.0] * self._n_g_slack
         sol = self._solver(x0=np.maximum(x0, lbx), p=p, lbx=lbx, ubx=ubx, lbg=-ca.inf, ubg=ubg)
         stats = self._solver.stats()
-        plan = np.asarray(sol['x']).ravel()[:2 * horizon].reshape(horizon, 2) * unit
+        plan = np.asarray(sol['x']).ravel()[: 2 * horizon].reshape(horizon, 2) * unit
         if not np.all(np.isfinite(plan)):
             return None, stats.get('return_status', 'solver failed')
         return plan, None if stats.get('success', False) else stats.get('return_status', 'solver failed')
 
     # -- the true objective and feasibility --------------------------------------------------------
-    def objective_bps(self, plan: np.ndarray, bob: np.ndarray, eve: np.ndarray, alpha: float,
-                      rho_m: float = 0.0) -> float:
+    def objective_bps(
+        self, plan: np.ndarray, bob: np.ndarray, eve: np.ndarray, alpha: float, rho_m: float = 0.0
+    ) -> float:
         """The horizon's true objective: bob (H, n_bob, 2), eve (H, n_eve, 2) points, Eve's
         worst case over the disk of radius ``rho_m`` about each (0: at the points), in bit/s."""
         sys_ = self.system
@@ -274,8 +303,14 @@ class HorizonPlanner:
         return all(is_feasible(point, prev, self._radius, *self._area, tol_m) for point, prev in zip(plan, previous))
 
     # -- one slot ----------------------------------------------------------------------------------
-    def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, bob_cov: np.ndarray | None, eve_xy: np.ndarray,
-             alpha: float | None = None) -> PlanResult:
+    def plan(
+        self,
+        uav_prev_xy: np.ndarray,
+        bob_xy: np.ndarray,
+        bob_cov: np.ndarray | None,
+        eve_xy: np.ndarray,
+        alpha: float | None = None,
+    ) -> PlanResult:
         """``bob_xy`` (H, 2) and ``bob_cov`` (H, 2, 2) (needed with objective 'expected'), ``eve_xy``
         (H, 2): Bob's and Eve's positions over the horizon, slot n+1 first."""
         started = time.perf_counter()
@@ -283,8 +318,10 @@ class HorizonPlanner:
         horizon = self.horizon
         bob_xy, eve_xy = np.asarray(bob_xy, dtype=float), np.asarray(eve_xy, dtype=float)
         if bob_xy.shape != (horizon, 2) or eve_xy.shape != (horizon, 2):
-            raise ValueError(f'a horizon of {horizon} slots needs Bob and Eve as ({horizon}, 2); got '
-                             f'{bob_xy.shape} and {eve_xy.shape}')
+            raise ValueError(
+                f'a horizon of {horizon} slots needs Bob and Eve as ({horizon}, 2); got '
+                f'{bob_xy.shape} and {eve_xy.shape}'
+            )
         if self.n_bob > 1:
             if bob_cov is None:
                 raise ValueError("objective 'expected' needs the covariance of Bob's prediction")
@@ -310,24 +347,38 @@ class HorizonPlanner:
             plan, problem = self._solve(q_r, bob, eve, rho, start, alpha)
             return (None if plan is None else self.feasible_chain(plan, start)), problem
 
-        best, trace, iterations, status, flagged = sca_iterations(initial, step, value, self.params, horizon,
-                                                                   self.params.horizon_sca_max_iterations
-                                                                   if horizon > 1 else None)
+        best, trace, iterations, status, flagged = sca_iterations(
+            initial, step, value, self.params, horizon, self.params.horizon_sca_max_iterations if horizon > 1 else None
+        )
         if not self.is_feasible(best, start):
             raise RuntimeError(f'planner produced an infeasible plan {best.tolist()}')  # a bug, never input
         self._previous_plan = best
-        return PlanResult(uav_xy=best[0].copy(), objective_trace_bps=trace, iterations=iterations, status=status,
-                          solve_time_s=time.perf_counter() - started, start_projected=start != prev,
-                          flagged=flagged, plan_xy=best)
+        return PlanResult(
+            uav_xy=best[0].copy(),
+            objective_trace_bps=trace,
+            iterations=iterations,
+            status=status,
+            solve_time_s=time.perf_counter() - started,
+            start_projected=start != prev,
+            flagged=flagged,
+            plan_xy=best,
+        )
 
     def reset(self) -> None:
         """Forget the previous plan (a new run, or a jump of the UAV)."""
         self._previous_plan = None
 
 
-def plan_next(planner: ScaPlanner | HorizonPlanner, uav_xy: np.ndarray, bob_xy: np.ndarray,
-              bob_state: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None, eve_at, slot: int, slot_s: float,
-              alpha: float | None = None) -> PlanResult:
+def plan_next(
+    planner: ScaPlanner | HorizonPlanner,
+    uav_xy: np.ndarray,
+    bob_xy: np.ndarray,
+    bob_state: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None,
+    eve_at,
+    slot: int,
+    slot_s: float,
+    alpha: float | None = None,
+) -> PlanResult:
     """Slot ``slot``'s waypoint from q[slot-1] by either planner: the greedy one from Bob's predicted
     position ``bob_xy``, the horizon one from his predicted state (position, velocity, 4x4 covariance
     over [x, v_x, y, v_y]; None: his position alone, at rest). ``eve_at(k)``: Eve's w[k]."""

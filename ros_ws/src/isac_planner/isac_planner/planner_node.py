@@ -32,11 +32,27 @@ from .sca import ScaPlanner
 class PlannerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
         # Slot m = n + 1 is planned from q[n]: lead 1.
-        super().__init__(topics.PLANNER,
-                         ['prediction_not_finite', 'prediction_missing', 'prediction_stale', 'prediction_outside_area',
-                          'eve_path_missing', 'eve_path_stale', 'eve_path_invalid', 'eve_path_conflict',
-                          'pose_not_finite', 'pose_jump', 'predicted_state_invalid', 'predicted_state_missing',
-                          'solver_flagged', 'eve_track_unusable'], lead=1, **kwargs)
+        super().__init__(
+            topics.PLANNER,
+            [
+                'prediction_not_finite',
+                'prediction_missing',
+                'prediction_stale',
+                'prediction_outside_area',
+                'eve_path_missing',
+                'eve_path_stale',
+                'eve_path_invalid',
+                'eve_path_conflict',
+                'pose_not_finite',
+                'pose_jump',
+                'predicted_state_invalid',
+                'predicted_state_missing',
+                'solver_flagged',
+                'eve_track_unusable',
+            ],
+            lead=1,
+            **kwargs,
+        )
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
@@ -101,8 +117,9 @@ class PlannerNode(SlotNode):
         with self._rebuild_lock:
             self._rebuild_generation += 1
             generation = self._rebuild_generation
-        self.get_logger().info(f'planning mode {mode_key(params)}: building its NLP; the slots keep the planner '
-                               'in use until it is ready')
+        self.get_logger().info(
+            f'planning mode {mode_key(params)}: building its NLP; the slots keep the planner in use until it is ready'
+        )
 
         def build() -> None:
             planner = make_planner(self.system, params)
@@ -132,21 +149,28 @@ class PlannerNode(SlotNode):
 
     def on_eve_path(self, msg: Path) -> None:
         if len(msg.poses) > self.params.max_eve_path_poses:
-            self._warn('eve_path_invalid', f'Eve path of {len(msg.poses)} poses refused: more than '
-                                           f'max_eve_path_poses = {self.params.max_eve_path_poses}')
+            self._warn(
+                'eve_path_invalid',
+                f'Eve path of {len(msg.poses)} poses refused: more than '
+                f'max_eve_path_poses = {self.params.max_eve_path_poses}',
+            )
             return
         sys_ = self.system
         try:
-            path = EvePath.from_samples([stamp_s(p.header.stamp) for p in msg.poses],
-                                        [[p.pose.position.x, p.pose.position.y] for p in msg.poses],
-                                        (sys_.area_x_m, sys_.area_y_m))
+            path = EvePath.from_samples(
+                [stamp_s(p.header.stamp) for p in msg.poses],
+                [[p.pose.position.x, p.pose.position.y] for p in msg.poses],
+                (sys_.area_x_m, sys_.area_y_m),
+            )
         except ValueError as exc:
             self._warn('eve_path_invalid', f'Eve path refused: {exc}')
             return
         flown = self.inbox.last_released
         if self.eve_path is not None and flown is not None and not path.agrees_with(self.eve_path, flown * sys_.slot_s):
-            self._warn('eve_path_conflict', f'a new Eve path disagrees with the one in use on the slots already '
-                                            f'flown (up to {flown}): refused')
+            self._warn(
+                'eve_path_conflict',
+                f'a new Eve path disagrees with the one in use on the slots already flown (up to {flown}): refused',
+            )
             return
         self.eve_path = path
 
@@ -169,8 +193,11 @@ class PlannerNode(SlotNode):
                 return  # nowhere known to hold: publish nothing rather than a guess
             uav_xy = self.last_pose_xy
         elif self.last_pose_xy is not None and np.linalg.norm(uav_xy - self.last_pose_xy) > sys_.step_m + 1e-6:
-            self._warn('pose_jump', f'UAV pose jumped {np.linalg.norm(uav_xy - self.last_pose_xy):.2f} m in one slot '
-                                    f'(V_max dt = {sys_.step_m:g} m); planning from the new pose')
+            self._warn(
+                'pose_jump',
+                f'UAV pose jumped {np.linalg.norm(uav_xy - self.last_pose_xy):.2f} m in one slot '
+                f'(V_max dt = {sys_.step_m:g} m); planning from the new pose',
+            )
         self.last_pose_xy = uav_xy
         hold = clip_to_area(uav_xy, sys_.area_x_m, sys_.area_y_m)
         bob_xy = inputs.get('predicted')
@@ -188,14 +215,19 @@ class PlannerNode(SlotNode):
             if eve_source.startswith('path') and not path.position_at(t_s)[1]:
                 self._warn('eve_path_stale', f'Eve path ends before t = {t_s:.2f} s: using her last known position')
             if eve_source not in ('path', 'track'):
-                self._warn('eve_track_unusable', f"slot {slot}: Eve's track is not usable: planning against {eve_source}")
+                self._warn(
+                    'eve_track_unusable', f"slot {slot}: Eve's track is not usable: planning against {eve_source}"
+                )
         failsafe = False
         if bob_xy is None and self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
             failsafe = True
             age = self.input_age('predicted', slot)
-            self._warn('prediction_stale', f"slot {slot}: Bob's newest prediction is {age} slots old "
-                                           f'(max_prediction_age_slots = {self.params.max_prediction_age_slots}): '
-                                           'holding position')
+            self._warn(
+                'prediction_stale',
+                f"slot {slot}: Bob's newest prediction is {age} slots old "
+                f'(max_prediction_age_slots = {self.params.max_prediction_age_slots}): '
+                'holding position',
+            )
             reason = f'failsafe: prediction {age} slots old, holding'
         elif bob_xy is None:
             self._warn('prediction_missing', f'no prediction of Bob for slot {slot}: holding position')
@@ -204,8 +236,10 @@ class PlannerNode(SlotNode):
             self._warn('prediction_not_finite', f'prediction of Bob for slot {slot} is not finite: holding position')
             reason = reason or 'no usable prediction: holding'
         elif not in_area(bob_xy, sys_.area_x_m, sys_.area_y_m):
-            self._warn('prediction_outside_area', f'prediction {bob_xy.round(2).tolist()} is outside the area: '
-                                                  'planning towards its nearest point inside')
+            self._warn(
+                'prediction_outside_area',
+                f'prediction {bob_xy.round(2).tolist()} is outside the area: planning towards its nearest point inside',
+            )
             bob_xy = clip_to_area(bob_xy, sys_.area_x_m, sys_.area_y_m)
         figures: dict = {'slot': slot, 'alpha': self.params.alpha, 'eve_source': eve_source}
         waypoint = hold
@@ -213,25 +247,38 @@ class PlannerNode(SlotNode):
         state = inputs.get('predicted_state')
         # The planner in use decides (a new mode's may still be building): its own parameters.
         if not reason and isinstance(planner, HorizonPlanner) and state is None and needs_forecast(planner.params):
-            self._warn('predicted_state_missing', f"no usable predicted state of Bob for slot {slot}: planning "
-                                                  "this slot with the paper's greedy planner")
+            self._warn(
+                'predicted_state_missing',
+                f"no usable predicted state of Bob for slot {slot}: planning this slot with the paper's greedy planner",
+            )
             planner = self.greedy
         if not reason:
             result = plan_next(planner, uav_xy, bob_xy, state, eve_at, slot, sys_.slot_s, alpha=self.params.alpha)
             waypoint = result.uav_xy
             rate_bob, rate_eve, secrecy = link_rates_bps(sys_, waypoint, bob_xy, eve_xy)
-            figures.update(solve_time_s=result.solve_time_s, iterations=result.iterations, status=result.status,
-                           horizon_slots=getattr(planner, 'horizon', 1),
-                           predicted_rate_bob_bps=float(rate_bob), predicted_rate_eve_bps=float(rate_eve),
-                           predicted_secrecy_bps=float(secrecy), start_projected=result.start_projected)
+            figures.update(
+                solve_time_s=result.solve_time_s,
+                iterations=result.iterations,
+                status=result.status,
+                horizon_slots=getattr(planner, 'horizon', 1),
+                predicted_rate_bob_bps=float(rate_bob),
+                predicted_rate_eve_bps=float(rate_eve),
+                predicted_secrecy_bps=float(secrecy),
+                start_projected=result.start_projected,
+            )
             if self.params.certificate_max_boxes > 0:
-                figures.update(optimality_gap_bps=result.optimality_gap_bps, upper_bound_bps=result.upper_bound_bps,
-                               certified=result.certified, restarted=result.restarted)
+                figures.update(
+                    optimality_gap_bps=result.optimality_gap_bps,
+                    upper_bound_bps=result.upper_bound_bps,
+                    certified=result.certified,
+                    restarted=result.restarted,
+                )
             if result.flagged:
                 self._warn('solver_flagged', f'slot {slot}: ' + '; '.join(result.flagged))
                 reason = result.flagged[-1]
-        if not (np.all(np.isfinite(waypoint)) and is_feasible(waypoint, hold, sys_.step_m, sys_.area_x_m,
-                                                               sys_.area_y_m)):
+        if not (
+            np.all(np.isfinite(waypoint)) and is_feasible(waypoint, hold, sys_.step_m, sys_.area_x_m, sys_.area_y_m)
+        ):
             waypoint, reason = hold, 'planned point failed the final check: holding'
         self.pub_waypoint.publish(pose_cdr(waypoint, sys_.altitude_m, slot, sys_.slot_s))
         figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.inbox_figures())

@@ -76,7 +76,7 @@ def solver_rate(snr_ref: float, bandwidth_hz: float, altitude_m: float, dist_sq)
     """B log2(1 + snr_ref / (H^2 + d^2)), eqs. (7)-(8), as a CasADi expression in solver units:
     ``dist_sq`` in (hundreds of metres)^2, the result in Mbit/s."""
     h2 = (altitude_m / LENGTH_UNIT_M) ** 2
-    return bandwidth_hz / RATE_UNIT_BPS * ca.log(1 + snr_ref / LENGTH_UNIT_M ** 2 / (h2 + dist_sq)) / LN2
+    return bandwidth_hz / RATE_UNIT_BPS * ca.log(1 + snr_ref / LENGTH_UNIT_M**2 / (h2 + dist_sq)) / LN2
 
 
 def _subproblem(system: SystemParams, solver: str) -> ca.Function:
@@ -86,14 +86,15 @@ def _subproblem(system: SystemParams, solver: str) -> ca.Function:
     q, s = z[0:2], z[2]
     q_r, b, w, q_prev, alpha = p[_P_QR], p[_P_B], p[_P_W], p[_P_QPREV], p[_P_ALPHA]
     h2 = (system.altitude_m / LENGTH_UNIT_M) ** 2
-    g_bob = system.snr_ref_bob / LENGTH_UNIT_M ** 2  # p0 rho0 / sigma^2 in solver units
+    g_bob = system.snr_ref_bob / LENGTH_UNIT_M**2  # p0 rho0 / sigma^2 in solver units
     bw = system.bandwidth_hz / RATE_UNIT_BPS
     u_r = ca.sumsqr(q_r - b)
     u = ca.sumsqr(q - b)
     snr_r = g_bob / (h2 + u_r)
     # (26): R_b(q^r) + dR_b/du at u^r times (u - u^r); dR_b/du < 0, so this is concave in q.
-    rate_bob_lb = (solver_rate(system.snr_ref_bob, system.bandwidth_hz, system.altitude_m, u_r)
-                   - bw * snr_r / ((1 + snr_r) * (h2 + u_r) * LN2) * (u - u_r))
+    rate_bob_lb = solver_rate(system.snr_ref_bob, system.bandwidth_hz, system.altitude_m, u_r) - bw * snr_r / (
+        (1 + snr_r) * (h2 + u_r) * LN2
+    ) * (u - u_r)
     # s >= 0 is a bound, but sqpmethod's line search may look outside it: keep the log defined there.
     rate_eve = solver_rate(system.snr_ref_eve, system.bandwidth_hz, system.altitude_m, ca.fmax(s, -(1 - 1e-6) * h2))
     objective = alpha * rate_bob_lb - (1 - alpha) * rate_eve
@@ -104,14 +105,31 @@ def _subproblem(system: SystemParams, solver: str) -> ca.Function:
         # Warm-started from q^r, which is feasible and close to the answer: a small initial barrier
         # and bound push let IPOPT start there instead of in the middle of the set (about half the
         # interior-point iterations of the defaults; bench/planner.py measures it).
-        opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes', 'ipopt.tol': 1e-10,
-                'ipopt.acceptable_tol': 1e-8, 'ipopt.mu_strategy': 'monotone', 'ipopt.mu_init': 1e-5,
-                'ipopt.bound_push': 1e-6, 'ipopt.bound_frac': 1e-6, 'error_on_fail': False}
+        opts = {
+            'ipopt.print_level': 0,
+            'print_time': False,
+            'ipopt.sb': 'yes',
+            'ipopt.tol': 1e-10,
+            'ipopt.acceptable_tol': 1e-8,
+            'ipopt.mu_strategy': 'monotone',
+            'ipopt.mu_init': 1e-5,
+            'ipopt.bound_push': 1e-6,
+            'ipopt.bound_frac': 1e-6,
+            'error_on_fail': False,
+        }
     else:
-        opts = {'qpsol': 'qrqp', 'print_header': False, 'print_iteration': False, 'print_time': False,
-                'print_status': False, 'error_on_fail': False, 'max_iter': 100, 'tol_pr': 1e-10, 'tol_du': 1e-10,
-                'qpsol_options': {'print_iter': False, 'print_header': False, 'print_info': False,
-                                  'error_on_fail': False}}
+        opts = {
+            'qpsol': 'qrqp',
+            'print_header': False,
+            'print_iteration': False,
+            'print_time': False,
+            'print_status': False,
+            'error_on_fail': False,
+            'max_iter': 100,
+            'tol_pr': 1e-10,
+            'tol_du': 1e-10,
+            'qpsol_options': {'print_iter': False, 'print_header': False, 'print_info': False, 'error_on_fail': False},
+        }
     return ca.nlpsol('sca_subproblem', solver, nlp, opts)
 
 
@@ -131,7 +149,7 @@ class ScaPlanner:
         self._exact = ExactSubproblem(system)
         self._solver = None if params.solver == 'exact' else _subproblem(system, params.solver)
         area = np.array([system.area_x_m, system.area_y_m]) / LENGTH_UNIT_M
-        big_s = float(np.sum(area ** 2)) * 4.0  # s is a squared distance: bounded by the area's diagonal
+        big_s = float(np.sum(area**2)) * 4.0  # s is a squared distance: bounded by the area's diagonal
         self._ubx = [float(area[0]), float(area[1]), big_s]
         self._ubg = [(system.step_m / LENGTH_UNIT_M) ** 2, 0.0]
         self._lbg = [-ca.inf, -ca.inf]
@@ -140,8 +158,15 @@ class ScaPlanner:
         # (17) on plain floats, GlobalBound.value: the loop evaluates it once an iteration, where
         # numpy's per-call overhead would cost more than the arithmetic
         # (isac_common.model.weighted_objective_bps is the reference; tests/test_sca.py holds the two together).
-        self._bound = GlobalBound(system.altitude_m, system.bandwidth_hz, system.snr_ref_bob, system.snr_ref_eve,
-                                  system.step_m, system.area_x_m, system.area_y_m)
+        self._bound = GlobalBound(
+            system.altitude_m,
+            system.bandwidth_hz,
+            system.snr_ref_bob,
+            system.snr_ref_eve,
+            system.step_m,
+            system.area_x_m,
+            system.area_y_m,
+        )
 
     def _objective(self, x: float, y: float, bob: tuple[float, float], eve: tuple[float, float], alpha: float) -> float:
         """The true objective (17), alpha R_b - (1 - alpha) R_w, in bit/s."""
@@ -152,7 +177,7 @@ class ScaPlanner:
         solver = _subproblem(self.system, self.params.solver) if self.rebuild_every_iteration else self._solver
         p = np.array([*q_r, *bob, *eve, *start, 0.0]) / LENGTH_UNIT_M
         p[_P_ALPHA] = alpha  # the one parameter without a unit
-        s_r = ((q_r[0] - eve[0]) ** 2 + (q_r[1] - eve[1]) ** 2) / LENGTH_UNIT_M ** 2
+        s_r = ((q_r[0] - eve[0]) ** 2 + (q_r[1] - eve[1]) ** 2) / LENGTH_UNIT_M**2
         # The disk's bounding square as the bounds of q: an exact reformulation (the disk lies inside
         # it) that bounds each QP step of sqpmethod. Without it, near alpha = 0 the objective is
         # almost linear, the QP's only curvature is the disk's multiplier, which starts at 0, and
@@ -165,9 +190,10 @@ class ScaPlanner:
         x0 = q_r
         if self.params.solver == 'sqpmethod' and q_r == start:
             x0 = self._sqp_start(start, bob, eve, alpha)
-            s_r = ((x0[0] - eve[0]) ** 2 + (x0[1] - eve[1]) ** 2) / LENGTH_UNIT_M ** 2
-        sol = solver(x0=[x0[0] / LENGTH_UNIT_M, x0[1] / LENGTH_UNIT_M, s_r], p=p, lbx=lbx, ubx=ubx,
-                     lbg=self._lbg, ubg=self._ubg)
+            s_r = ((x0[0] - eve[0]) ** 2 + (x0[1] - eve[1]) ** 2) / LENGTH_UNIT_M**2
+        sol = solver(
+            x0=[x0[0] / LENGTH_UNIT_M, x0[1] / LENGTH_UNIT_M, s_r], p=p, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg
+        )
         stats = solver.stats()
         x = np.asarray(sol['x']).ravel()
         xy = (float(x[0]) * LENGTH_UNIT_M, float(x[1]) * LENGTH_UNIT_M)
@@ -176,7 +202,8 @@ class ScaPlanner:
         # Only a stop inside the disk counts.
         ok = bool(stats.get('success', False)) or (
             stats.get('return_status') == 'Search_Direction_Becomes_Too_Small'
-            and math.hypot(xy[0] - start[0], xy[1] - start[1]) <= self._radius * (1.0 + 1e-6))
+            and math.hypot(xy[0] - start[0], xy[1] - start[1]) <= self._radius * (1.0 + 1e-6)
+        )
         return xy, None if ok else stats.get('return_status', 'solver failed')
 
     def _sqp_start(self, start, bob, eve, alpha) -> tuple[float, float]:
@@ -199,8 +226,9 @@ class ScaPlanner:
         # Clipping a coordinate to the area only shortens the step: the start stays in the disk.
         return (min(max(start[0] + reach * gx, 0.0), area_x), min(max(start[1] + reach * gy, 0.0), area_y))
 
-    def plan(self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray,
-             alpha: float | None = None) -> PlanResult:
+    def plan(
+        self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray, alpha: float | None = None
+    ) -> PlanResult:
         started = time.perf_counter()
         alpha = float(self.params.alpha if alpha is None else alpha)
         area_x, area_y = self._area
@@ -215,8 +243,7 @@ class ScaPlanner:
         upper, certified, restarted, final = math.nan, False, False, math.nan
         if self.params.certificate_max_boxes > 0:
             tolerance = self.params.certificate_tolerance_bps
-            bound = self._bound.bound(start, bob, eve, alpha, tolerance, self.params.certificate_max_boxes,
-                                      known=best)
+            bound = self._bound.bound(start, bob, eve, alpha, tolerance, self.params.certificate_max_boxes, known=best)
             upper, certified = bound.upper_bps, bound.certified
             if bound.best_bps > sca_value + tolerance:
                 # The paper's SCA stopped at a local optimum: SCA again from the better point.
@@ -226,13 +253,29 @@ class ScaPlanner:
         best_xy = np.array(best)
         if not is_feasible(best_xy, start, radius, area_x, area_y):
             raise RuntimeError(f'planner produced an infeasible point {best_xy.tolist()}')  # a bug, never input
-        return PlanResult(uav_xy=best_xy, objective_trace_bps=trace, iterations=iterations, status=status,
-                          solve_time_s=time.perf_counter() - started, start_projected=start_projected,
-                          flagged=flagged, upper_bound_bps=upper, certified=certified, restarted=restarted,
-                          sca_objective_bps=sca_value, final_objective_bps=final)
+        return PlanResult(
+            uav_xy=best_xy,
+            objective_trace_bps=trace,
+            iterations=iterations,
+            status=status,
+            solve_time_s=time.perf_counter() - started,
+            start_projected=start_projected,
+            flagged=flagged,
+            upper_bound_bps=upper,
+            certified=certified,
+            restarted=restarted,
+            sca_objective_bps=sca_value,
+            final_objective_bps=final,
+        )
 
-    def _sca(self, start: tuple[float, float], initial: tuple[float, float], bob: tuple[float, float],
-             eve: tuple[float, float], alpha: float) -> tuple[tuple[float, float], list[float], int, str, list[str]]:
+    def _sca(
+        self,
+        start: tuple[float, float],
+        initial: tuple[float, float],
+        bob: tuple[float, float],
+        eve: tuple[float, float],
+        alpha: float,
+    ) -> tuple[tuple[float, float], list[float], int, str, list[str]]:
         """The paper's SCA over disk(start) ∩ area from the feasible point ``initial``: the best
         point, the objective trace, iterations, status and what was flagged."""
         area_x, area_y = self._area

@@ -103,8 +103,14 @@ class ExactSubproblem:
         self.area_x_m = float(system.area_x_m)
         self.area_y_m = float(system.area_y_m)
 
-    def solve(self, q_r: tuple[float, float], bob: tuple[float, float], eve: tuple[float, float],
-              centre: tuple[float, float], alpha: float) -> tuple[float, float]:
+    def solve(
+        self,
+        q_r: tuple[float, float],
+        bob: tuple[float, float],
+        eve: tuple[float, float],
+        centre: tuple[float, float],
+        alpha: float,
+    ) -> tuple[float, float]:
         h2, gamma_e, radius = self.h2, self.gamma_eve, self.radius_m
         qrx, qry, bx, by = float(q_r[0]), float(q_r[1]), float(bob[0]), float(bob[1])
         cx, cy, wx, wy, alpha = float(centre[0]), float(centre[1]), float(eve[0]), float(eve[1]), float(alpha)
@@ -121,9 +127,12 @@ class ExactSubproblem:
         tol_xy = 1e-9
 
         def feasible(x: float, y: float) -> bool:
-            return ((x - cx) ** 2 + (y - cy) ** 2 <= radius * radius * (1.0 + 1e-10) + 1e-18
-                    and -tol_xy <= x <= self.area_x_m + tol_xy and -tol_xy <= y <= self.area_y_m + tol_xy
-                    and (g_sq == 0.0 or l_0 + gx * x + gy * y >= -tol_l))
+            return (
+                (x - cx) ** 2 + (y - cy) ** 2 <= radius * radius * (1.0 + 1e-10) + 1e-18
+                and -tol_xy <= x <= self.area_x_m + tol_xy
+                and -tol_xy <= y <= self.area_y_m + tol_xy
+                and (g_sq == 0.0 or l_0 + gx * x + gy * y >= -tol_l)
+            )
 
         if a == 0.0 and not leaks:
             return qrx, qry  # phi is constant on C: every point is optimal, q^r among them
@@ -142,7 +151,7 @@ class ExactSubproblem:
                 return unconstrained
 
         # 2. The maximiser over the disk alone.
-        if unconstrained is not None and (unconstrained[0] - cx) ** 2 + (unconstrained[1] - cy) ** 2 <= radius ** 2:
+        if unconstrained is not None and (unconstrained[0] - cx) ** 2 + (unconstrained[1] - cy) ** 2 <= radius**2:
             disk = unconstrained  # inside the disk, so the disk's maximiser, and outside C: go to 3
         elif a == 0.0:
             norm = math.sqrt(g_sq)  # phi grows with g.q alone: straight along g
@@ -157,8 +166,12 @@ class ExactSubproblem:
             return disk
 
         # 3. An edge of the area or the line L(q) = 0 is active: the best of phi's maxima on them.
-        lines = [((0.0, 0.0), (0.0, 1.0)), ((self.area_x_m, 0.0), (0.0, 1.0)),
-                 ((0.0, 0.0), (1.0, 0.0)), ((0.0, self.area_y_m), (1.0, 0.0))]
+        lines = [
+            ((0.0, 0.0), (0.0, 1.0)),
+            ((self.area_x_m, 0.0), (0.0, 1.0)),
+            ((0.0, 0.0), (1.0, 0.0)),
+            ((0.0, self.area_y_m), (1.0, 0.0)),
+        ]
         if g_sq > 0.0:
             norm = math.sqrt(g_sq)
             lines.append(((-l_0 * gx / g_sq, -l_0 * gy / g_sq), (-gy / norm, gx / norm)))
@@ -235,7 +248,7 @@ class ExactSubproblem:
         """[tau_1, tau_2] of the line p + tau d (|d| = 1) inside C, or None if it misses C."""
         ox, oy = px - cx, py - cy
         half_b = ox * dx + oy * dy
-        disc = half_b * half_b - (ox * ox + oy * oy - self.radius_m ** 2)
+        disc = half_b * half_b - (ox * ox + oy * oy - self.radius_m**2)
         if disc < 0.0:
             return None
         root = math.sqrt(disc)

@@ -23,14 +23,26 @@ NO_DETECTION = math.inf
 
 @dataclass(frozen=True)
 class SensingParams(Validated):
-    gate_m: float = spec_field(25.0, "Half-width of the range gate around Bob's predicted range", unit='m',
-                               low=0.0, low_open=True, high=1e5)
-    sigma_range_m: float = spec_field(2.0, 'Range noise std published as the Range variance (paper sigma_d)',
-                                      unit='m', low=0.0, low_open=True, high=1e4)
-    max_prediction_age_slots: int = spec_field(3, "Once Bob's newest prediction is more than this many slots old "
-                                               '(the tracker is down), stop waiting for it and pick the strongest '
-                                               'echo, so that a restarted tracker gets ranges again', unit='slots',
-                                               low=1, high=100000)
+    gate_m: float = spec_field(
+        25.0, "Half-width of the range gate around Bob's predicted range", unit='m', low=0.0, low_open=True, high=1e5
+    )
+    sigma_range_m: float = spec_field(
+        2.0,
+        'Range noise std published as the Range variance (paper sigma_d)',
+        unit='m',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    max_prediction_age_slots: int = spec_field(
+        3,
+        "Once Bob's newest prediction is more than this many slots old "
+        '(the tracker is down), stop waiting for it and pick the strongest '
+        'echo, so that a restarted tracker gets ranges again',
+        unit='slots',
+        low=1,
+        high=100000,
+    )
 
 
 @dataclass(frozen=True)
@@ -46,8 +58,7 @@ class Pick:
     def others(self, count: int) -> list[int]:
         """The indices of a slot's ``count`` echoes but the one taken as Bob's, at most
         MAX_OTHER_ECHOES: what Eve's track is given (isac/echoes/others; the batch loop alike)."""
-        return [k for k in range(count) if k != self.index][:model.MAX_OTHER_ECHOES]
-
+        return [k for k in range(count) if k != self.index][: model.MAX_OTHER_ECHOES]
 
 
 def wire_range(range_m: float) -> float:
@@ -55,8 +66,9 @@ def wire_range(range_m: float) -> float:
     return float(np.float32(range_m))
 
 
-def pick_bob_echo(delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: float | None,
-                  params: SensingParams) -> Pick:
+def pick_bob_echo(
+    delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: float | None, params: SensingParams
+) -> Pick:
     delays = np.asarray(delay_s, dtype=float)
     usable = np.isfinite(delays) & (delays > 0.0)
     bad = int(np.count_nonzero(~usable))
@@ -72,11 +84,15 @@ def pick_bob_echo(delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: fl
     order = np.argsort(miss, kind='stable')
     best = int(order[0])
     if miss[best] > params.gate_m:
-        return Pick(NO_DETECTION, None, f'nearest echo is {miss[best]:.1f} m from the predicted range '
-                                        f'{predicted_range_m:.1f} m (gate {params.gate_m:g} m)', bad)
-    in_gate = tuple(int(candidates[k]) for k in order[:model.MAX_CANDIDATE_ECHOES] if miss[k] <= params.gate_m)
+        return Pick(
+            NO_DETECTION,
+            None,
+            f'nearest echo is {miss[best]:.1f} m from the predicted range '
+            f'{predicted_range_m:.1f} m (gate {params.gate_m:g} m)',
+            bad,
+        )
+    in_gate = tuple(int(candidates[k]) for k in order[: model.MAX_CANDIDATE_ECHOES] if miss[k] <= params.gate_m)
     return Pick(wire_range(ranges[in_gate[0]]), in_gate[0], bad_delays=bad, in_gate=in_gate)
-
 
 
 def predicted_range_m(predicted_bob_xy: np.ndarray | None, uav_xy: np.ndarray, altitude_m: float) -> float | None:

@@ -22,8 +22,11 @@ from isac_common.slot_node import SlotNode
 
 class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.SENSING, ['malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale',
-                                          'no_doppler_field'], **kwargs)
+        super().__init__(
+            topics.SENSING,
+            ['malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale', 'no_doppler_field'],
+            **kwargs,
+        )
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
@@ -58,8 +61,11 @@ class SensingNode(SlotNode):
             echoes = None  # the slot still completes: the tracker hears "no detection"
         else:
             if not has_doppler(msg):
-                self._warn('no_doppler_field', f'slot {slot}: the echo cloud has no doppler field: Bob\'s echo '
-                                               'goes on with a NaN Doppler (range-only tracking is unaffected)')
+                self._warn(
+                    'no_doppler_field',
+                    f"slot {slot}: the echo cloud has no doppler field: Bob's echo "
+                    'goes on with a NaN Doppler (range-only tracking is unaffected)',
+                )
         self._put(slot, 'echoes', echoes)
 
     def on_pose(self, data: bytes) -> None:
@@ -80,8 +86,11 @@ class SensingNode(SlotNode):
         else:
             delays, dopplers, snrs = echoes['delay'], echoes['doppler'], echoes['snr']
         if predicted is None and slot > 0 and self.prediction_stale(slot):
-            self._warn('prediction_stale', f'slot {slot}: no prediction of Bob for '
-                                           f"{self.input_age('predicted', slot)} slots: taking the strongest echo")
+            self._warn(
+                'prediction_stale',
+                f'slot {slot}: no prediction of Bob for '
+                f'{self.input_age("predicted", slot)} slots: taking the strongest echo',
+            )
         gate_centre = predicted_range_m(predicted, uav_xy, self.system.altitude_m) if uav_xy is not None else None
         pick = pick_bob_echo(delays, snrs, gate_centre, self.params)
         if pick.bad_delays:
@@ -92,16 +101,28 @@ class SensingNode(SlotNode):
         stamp_ns = stamp_ns_of(slot, self.system.slot_s)
         # Published as CDR bytes (isac_common.cdr): rclpy's conversion of message objects cost more
         # than the rest of the slot. Range.INFRARED: neither radiation type fits a radar; informational.
-        self.pub_range.publish(range_cdr(stamp_ns, UAV_FRAME, Range.INFRARED, 3.14159, float(self.system.altitude_m),
-                                         float(self.system.max_range_m), pick.range_m,
-                                         wire_range(self.params.sigma_range_m ** 2)))
+        self.pub_range.publish(
+            range_cdr(
+                stamp_ns,
+                UAV_FRAME,
+                Range.INFRARED,
+                3.14159,
+                float(self.system.altitude_m),
+                float(self.system.max_range_m),
+                pick.range_m,
+                wire_range(self.params.sigma_range_m**2),
+            )
+        )
         chosen = list(pick.in_gate)
         self.pub_echo.publish(echo_cloud_cdr(delays[chosen], dopplers[chosen], snrs[chosen], stamp_ns, UAV_FRAME))
         others = pick.others(len(delays))
         self.pub_others.publish(echo_cloud_cdr(delays[others], dopplers[others], snrs[others], stamp_ns, UAV_FRAME))
-        self.publish_status(slot, {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m,
-                                   **self.bad_input, **self.inbox_figures()},
-                            DiagnosticStatus.WARN if reason else DiagnosticStatus.OK, reason)
+        self.publish_status(
+            slot,
+            {'slot': slot, 'echoes': len(delays), 'range_m': pick.range_m, **self.bad_input, **self.inbox_figures()},
+            DiagnosticStatus.WARN if reason else DiagnosticStatus.OK,
+            reason,
+        )
 
 
 def main(args=None) -> int:

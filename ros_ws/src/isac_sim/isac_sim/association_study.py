@@ -30,7 +30,7 @@ NAME, FIGURE = 'association', 'fig8_association.png'
 
 
 def study_keep(record: RunRecord) -> dict:
-    return {'squared_error_m2': record.tracking_error_m ** 2, 'bob_echo_chosen': record.bob_echo_chosen}
+    return {'squared_error_m2': record.tracking_error_m**2, 'bob_echo_chosen': record.bob_echo_chosen}
 
 
 def study_task(job: Job) -> tuple[dict, float]:
@@ -43,10 +43,22 @@ def settings() -> list[tuple]:
 
 
 def build_jobs(runs: int, slots: int, seed: int, extra: dict | None, scenario_path: str | None) -> list[Job]:
-    return [Job(key + (k,), scenario_path, {**(extra or {}), 'tracker.measurement': key[0],
-                                            'tracker.association': key[1], 'run.clutter_echoes': key[2],
-                                            'run.seed': seed + k, 'run.slots': slots})
-            for key in settings() for k in range(runs)]
+    return [
+        Job(
+            key + (k,),
+            scenario_path,
+            {
+                **(extra or {}),
+                'tracker.measurement': key[0],
+                'tracker.association': key[1],
+                'run.clutter_echoes': key[2],
+                'run.seed': seed + k,
+                'run.slots': slots,
+            },
+        )
+        for key in settings()
+        for k in range(runs)
+    ]
 
 
 def analyse(results: dict, runs: int) -> dict:
@@ -55,8 +67,10 @@ def analyse(results: dict, runs: int) -> dict:
         these = [results[(m, a, c, k)] for k in range(runs)]
         clean = [results[(m, a, 0, k)] for k in range(runs)]
         mse = float(np.mean([r['squared_error_m2'] for r in these]))
-        ratio = np.sqrt(np.mean([r['squared_error_m2'] for r in these], axis=1) /
-                        np.mean([r['squared_error_m2'] for r in clean], axis=1))
+        ratio = np.sqrt(
+            np.mean([r['squared_error_m2'] for r in these], axis=1)
+            / np.mean([r['squared_error_m2'] for r in clean], axis=1)
+        )
         chosen = np.array([np.nanmean(r['bob_echo_chosen']) for r in these])
         out.setdefault(m, {}).setdefault(a, {})[str(c)] = {
             'rmse_m': math.sqrt(mse),
@@ -64,26 +78,34 @@ def analyse(results: dict, runs: int) -> dict:
             'rmse_vs_clutter_free_per_run_ci95': list(mean_ci95(ratio)),
             'bob_echo_chosen_fraction': float(np.mean(chosen)),
             'bob_echo_chosen_per_run_ci95': list(mean_ci95(chosen)),
-            'slots_without_choice_fraction': float(np.mean([np.mean(np.isnan(r['bob_echo_chosen'])) for r in these]))}
+            'slots_without_choice_fraction': float(np.mean([np.mean(np.isnan(r['bob_echo_chosen'])) for r in these])),
+        }
     return out
 
 
 def markdown(analysis: dict, meta: dict) -> str:
-    lines = ['# Data association among Bob\'s echo and clutter (issue 13, part 3)', '',
-             setting_line(meta) + " Clutter: echoes at uniform ranges over the area, "
-             'Doppler of std 50 Hz. Bob\'s echo chosen: the slots where the echo taken as his (the nearest range; '
-             'with PDA the largest weight) was his, of the slots where one was taken. RMSE ratio: against the '
-             'clutter-free run of the same seed and tracker (per-run ratios, 95 % CI).', '',
-             '| measurement | association | clutter echoes a slot | Bob\'s echo chosen (95 % CI) | no echo taken | '
-             'RMSE [m] | RMSE / clutter-free (95 % CI) |', '|---|---|---|---|---|---|---|']
+    lines = [
+        "# Data association among Bob's echo and clutter (issue 13, part 3)",
+        '',
+        setting_line(meta) + ' Clutter: echoes at uniform ranges over the area, '
+        "Doppler of std 50 Hz. Bob's echo chosen: the slots where the echo taken as his (the nearest range; "
+        'with PDA the largest weight) was his, of the slots where one was taken. RMSE ratio: against the '
+        'clutter-free run of the same seed and tracker (per-run ratios, 95 % CI).',
+        '',
+        "| measurement | association | clutter echoes a slot | Bob's echo chosen (95 % CI) | no echo taken | "
+        'RMSE [m] | RMSE / clutter-free (95 % CI) |',
+        '|---|---|---|---|---|---|---|',
+    ]
     for m, by_a in analysis.items():
         for a, by_c in by_a.items():
             for c, v in by_c.items():
                 _, lo, hi = v['bob_echo_chosen_per_run_ci95']
                 _, rlo, rhi = v['rmse_vs_clutter_free_per_run_ci95']
-                lines.append(f"| {m} | {a} | {c} | {100 * v['bob_echo_chosen_fraction']:.2f} % [{100 * lo:.2f}, "
-                             f"{100 * hi:.2f}] | {100 * v['slots_without_choice_fraction']:.2f} % | "
-                             f"{v['rmse_m']:.3f} | {v['rmse_vs_clutter_free']:.3f} [{rlo:.3f}, {rhi:.3f}] |")
+                lines.append(
+                    f'| {m} | {a} | {c} | {100 * v["bob_echo_chosen_fraction"]:.2f} % [{100 * lo:.2f}, '
+                    f'{100 * hi:.2f}] | {100 * v["slots_without_choice_fraction"]:.2f} % | '
+                    f'{v["rmse_m"]:.3f} | {v["rmse_vs_clutter_free"]:.3f} [{rlo:.3f}, {rhi:.3f}] |'
+                )
     return '\n'.join(lines) + '\n'
 
 

@@ -75,8 +75,10 @@ class Progress:
         left = elapsed / self.done * (self.total - self.done)
         width = 30
         filled = int(width * self.done / self.total)
-        line = (f'{self.label}: [{"#" * filled}{"." * (width - filled)}] {self.done}/{self.total} runs, '
-                f'{elapsed:.0f} s, ~{left:.0f} s left')
+        line = (
+            f'{self.label}: [{"#" * filled}{"." * (width - filled)}] {self.done}/{self.total} runs, '
+            f'{elapsed:.0f} s, ~{left:.0f} s left'
+        )
         if self.tty:
             self.stream.write('\r' + line + ('\n' if self.done == self.total else ''))
         elif self.done * 10 // self.total != self.last_decile or self.done == self.total:
@@ -92,6 +94,7 @@ def code_fingerprint() -> str:
     import isac_planner
     import isac_sensing
     import isac_tracker
+
     digest = hashlib.sha256()
     for package in (isac_common, isac_sensing, isac_tracker, isac_planner, sys.modules[__package__]):
         for path in sorted(pathlib.Path(package.__file__).parent.glob('*.py')):
@@ -102,8 +105,9 @@ def code_fingerprint() -> str:
 def _cache_file(cache_dir: pathlib.Path, job: Job) -> pathlib.Path:
     """One file per job, named by a digest of everything that defines the run, code included."""
     scenario_text = pathlib.Path(job.scenario_path).read_text() if job.scenario_path else ''
-    spec = json.dumps([repr(job.key), scenario_text, sorted((k, repr(v)) for k, v in job.overrides.items()),
-                       code_fingerprint()])
+    spec = json.dumps(
+        [repr(job.key), scenario_text, sorted((k, repr(v)) for k, v in job.overrides.items()), code_fingerprint()]
+    )
     return cache_dir / f'{hashlib.sha256(spec.encode()).hexdigest()[:20]}.npz'
 
 
@@ -120,9 +124,15 @@ def load_saved_run(path: pathlib.Path) -> dict[str, np.ndarray] | str:
         return f'{type(exc).__name__}: {exc}'[:200]
 
 
-def run_batch(jobs: list[Job], workers: int, label: str = 'runs', progress: bool = True,
-              cache_dir: pathlib.Path | None = None, engine: Engine | None = None,
-              task: Callable[[Job], tuple[dict, float]] = run_job) -> tuple[dict[tuple, dict], list[float]]:
+def run_batch(
+    jobs: list[Job],
+    workers: int,
+    label: str = 'runs',
+    progress: bool = True,
+    cache_dir: pathlib.Path | None = None,
+    engine: Engine | None = None,
+    task: Callable[[Job], tuple[dict, float]] = run_job,
+) -> tuple[dict[tuple, dict], list[float]]:
     """All jobs on ``engine`` (default: a LocalCluster of ``workers`` processes; 1: this process).
     Returns results by key and the run times of the runs computed here.
 

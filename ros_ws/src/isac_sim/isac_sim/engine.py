@@ -75,7 +75,7 @@ def _run_batch(task: Callable[[Any], Any], jobs: Sequence[Any]) -> list[tuple[An
 
 def _chunks(items: Sequence[Any], size: int) -> Iterable[Sequence[Any]]:
     for start in range(0, len(items), size):
-        yield items[start:start + size]
+        yield items[start : start + size]
 
 
 def connect(engine: Engine):
@@ -89,17 +89,25 @@ def connect(engine: Engine):
         try:
             return Client(engine.scheduler, timeout=CONNECT_TIMEOUT_S), None
         except (OSError, TimeoutError) as exc:
-            raise EngineError(f'cannot reach the Dask scheduler at {engine.scheduler} within '
-                              f'{CONNECT_TIMEOUT_S:g} s: {exc}') from None
+            raise EngineError(
+                f'cannot reach the Dask scheduler at {engine.scheduler} within {CONNECT_TIMEOUT_S:g} s: {exc}'
+            ) from None
     # One thread a worker: a run is pure Python and holds the GIL. Loopback only, no dashboard
     # (it would need bokeh, and a port), and Dask's own logging kept to errors.
-    cluster = LocalCluster(n_workers=engine.workers, threads_per_worker=1, processes=True, host='127.0.0.1',
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=engine.workers,
+        threads_per_worker=1,
+        processes=True,
+        host='127.0.0.1',
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
     return Client(cluster), cluster
 
 
-def run_tasks(task: Callable[[Any], Any], jobs: Sequence[Any], engine: Engine,
-              on_result: Callable[[Any, Any], None]) -> None:
+def run_tasks(
+    task: Callable[[Any], Any], jobs: Sequence[Any], engine: Engine, on_result: Callable[[Any, Any], None]
+) -> None:
     """``task(job)`` for every job on ``engine``; ``on_result(job, result)`` in this process as
     each lands, in any order. ``task`` must be a module-level function (workers import it)."""
     if not jobs:
@@ -109,14 +117,14 @@ def run_tasks(task: Callable[[Any], Any], jobs: Sequence[Any], engine: Engine,
             on_result(job, task(job))
         return
     from distributed import as_completed
+
     client, cluster = connect(engine)
     try:
         workers = engine.workers
         if engine.scheduler is not None:
             workers = len(client.scheduler_info()['workers'])
             if not workers:
-                print(f'{engine.describe()} has no workers yet: the runs wait for the first to join',
-                      file=sys.stderr)
+                print(f'{engine.describe()} has no workers yet: the runs wait for the first to join', file=sys.stderr)
             workers = max(1, workers)
         size = engine.batch_runs or batch_size(len(jobs), workers)
         # pure=False: a batch is never taken for another with the same arguments from a cache.

@@ -23,9 +23,27 @@ from isac_tracker.eve import EveTracker
 
 from .world import Scenario, World
 
-RECORD_FIELDS = ('uav_xy', 'bob_xy', 'bob_velocity_xy', 'eve_xy', 'range_m', 'filtered_xy', 'predicted_next_xy', 'waypoint_xy',
-                 'rate_bob_bps', 'rate_eve_bps', 'secrecy_bps', 'solve_time_s', 'sca_iterations', 'optimality_gap_bps',
-                 'nees', 'bob_echo_chosen', 'eve_estimate_xy', 'eve_track_usable', 'eve_planned_xy')
+RECORD_FIELDS = (
+    'uav_xy',
+    'bob_xy',
+    'bob_velocity_xy',
+    'eve_xy',
+    'range_m',
+    'filtered_xy',
+    'predicted_next_xy',
+    'waypoint_xy',
+    'rate_bob_bps',
+    'rate_eve_bps',
+    'secrecy_bps',
+    'solve_time_s',
+    'sca_iterations',
+    'optimality_gap_bps',
+    'nees',
+    'bob_echo_chosen',
+    'eve_estimate_xy',
+    'eve_track_usable',
+    'eve_planned_xy',
+)
 
 
 @dataclass
@@ -73,26 +91,36 @@ class RunRecord:
 def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> RunRecord:
     world = World(scenario)
     tracker = BobTracker(scenario.system, scenario.tracker)
-    eve_tracker = EveTracker(scenario.system, scenario.tracker, scenario.eve) if scenario.eve.source == 'tracked' else None
+    eve_tracker = (
+        EveTracker(scenario.system, scenario.tracker, scenario.eve) if scenario.eve.source == 'tracked' else None
+    )
     planner_eve = PlannerEve(scenario.system, scenario.eve)
     planner = make_planner(scenario.system, scenario.planner)
-    variance = wire_range(scenario.sensing.sigma_range_m ** 2)
+    variance = wire_range(scenario.sensing.sigma_range_m**2)
     n_slots = scenario.run.slots
     rows: dict[str, list] = {k: [] for k in RECORD_FIELDS}
 
     def eve_known(slot: int) -> np.ndarray:
         # Eve's known path as sim_node publishes it: slots 0..N, its last pose held beyond.
         return scenario.eve_xy(min(slot, n_slots))
+
     for n in range(n_slots):
         obs = world.observe()
         prior = tracker.predicted.position_xy if tracker.predicted is not None and n > 0 else None
-        pick = pick_bob_echo(obs.echo_delay_s, obs.echo_snr_db,
-                             predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m), scenario.sensing)
+        pick = pick_bob_echo(
+            obs.echo_delay_s,
+            obs.echo_snr_db,
+            predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m),
+            scenario.sensing,
+        )
         # The echoes in sensing's gate, nearest first, as the tracker decodes them from isac/bob/echo:
         # row 0's range rate for the Doppler update, every row for PDA.
         in_gate = list(pick.in_gate)
-        candidates = model.echo_measurements(obs.echo_delay_s[in_gate], obs.echo_doppler_hz[in_gate],
-                                             scenario.system.carrier_hz) if in_gate else None
+        candidates = (
+            model.echo_measurements(obs.echo_delay_s[in_gate], obs.echo_doppler_hz[in_gate], scenario.system.carrier_hz)
+            if in_gate
+            else None
+        )
         range_rate = None if candidates is None else float(candidates[0, 1])
         outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback, range_rate, candidates)
         gap = nees = math.nan
@@ -100,12 +128,20 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         if eve_tracker is not None:
             # Every echo but the one taken as Bob's, as sensing publishes them on isac/echoes/others.
             others = pick.others(len(obs.echo_delay_s))
-            eve = eve_tracker.step(n, obs.uav_xy, model.echo_measurements(
-                obs.echo_delay_s[others], obs.echo_doppler_hz[others], scenario.system.carrier_hz))
+            eve = eve_tracker.step(
+                n,
+                obs.uav_xy,
+                model.echo_measurements(
+                    obs.echo_delay_s[others], obs.echo_doppler_hz[others], scenario.system.carrier_hz
+                ),
+            )
             eve_estimate, eve_usable = eve.filtered.position_xy, float(eve.usable)
             # As the planner gets it on isac/eve/predicted (an Odometry).
-            eve_predicted = (eve.predicted.position_xy, eve.predicted.velocity_xy,
-                             model.without_cross_covariance(eve.predicted.cov))
+            eve_predicted = (
+                eve.predicted.position_xy,
+                eve.predicted.velocity_xy,
+                model.without_cross_covariance(eve.predicted.cov),
+            )
         chosen = pick.index
         if outcome is not None and outcome.association is not None:
             best = outcome.association.best
@@ -118,12 +154,16 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             started = time.perf_counter()
             predicted_belief = outcome.predicted
             # As the planner node gets it on isac/bob/predicted_state (an Odometry).
-            state = (predicted_belief.position_xy, predicted_belief.velocity_xy,
-                     model.without_cross_covariance(predicted_belief.cov))
+            state = (
+                predicted_belief.position_xy,
+                predicted_belief.velocity_xy,
+                model.without_cross_covariance(predicted_belief.cov),
+            )
             eve_at, _ = planner_eve.choose(n + 1, eve_predicted, eve_known)
             eve_planned = eve_at(n + 1)
-            result = plan_next(planner, obs.uav_xy, predicted_belief.position_xy, state, eve_at, n + 1,
-                               scenario.system.slot_s)
+            result = plan_next(
+                planner, obs.uav_xy, predicted_belief.position_xy, state, eve_at, n + 1, scenario.system.slot_s
+            )
             waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
             gap = result.optimality_gap_bps
             filtered, predicted = outcome.filtered.position_xy, outcome.predicted.position_xy
@@ -131,14 +171,27 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             nees = float(err @ np.linalg.solve(outcome.filtered.cov, err))
         bob_xy = model.state_position_xy(obs.bob_state)
         rate_bob, rate_eve, secrecy = model.link_rates_bps(scenario.system, obs.uav_xy, bob_xy, obs.eve_xy)
-        for key, value in (('uav_xy', obs.uav_xy), ('bob_xy', bob_xy),
-                           ('bob_velocity_xy', model.state_velocity_xy(obs.bob_state)), ('eve_xy', obs.eve_xy),
-                           ('range_m', pick.range_m), ('filtered_xy', filtered), ('predicted_next_xy', predicted),
-                           ('waypoint_xy', waypoint), ('rate_bob_bps', float(rate_bob)),
-                           ('rate_eve_bps', float(rate_eve)), ('secrecy_bps', float(secrecy)),
-                           ('solve_time_s', solve_time), ('sca_iterations', iterations), ('optimality_gap_bps', gap),
-                           ('nees', nees), ('bob_echo_chosen', chosen_is_bob), ('eve_estimate_xy', eve_estimate),
-                           ('eve_track_usable', eve_usable), ('eve_planned_xy', eve_planned)):
+        for key, value in (
+            ('uav_xy', obs.uav_xy),
+            ('bob_xy', bob_xy),
+            ('bob_velocity_xy', model.state_velocity_xy(obs.bob_state)),
+            ('eve_xy', obs.eve_xy),
+            ('range_m', pick.range_m),
+            ('filtered_xy', filtered),
+            ('predicted_next_xy', predicted),
+            ('waypoint_xy', waypoint),
+            ('rate_bob_bps', float(rate_bob)),
+            ('rate_eve_bps', float(rate_eve)),
+            ('secrecy_bps', float(secrecy)),
+            ('solve_time_s', solve_time),
+            ('sca_iterations', iterations),
+            ('optimality_gap_bps', gap),
+            ('nees', nees),
+            ('bob_echo_chosen', chosen_is_bob),
+            ('eve_estimate_xy', eve_estimate),
+            ('eve_track_usable', eve_usable),
+            ('eve_planned_xy', eve_planned),
+        ):
             rows[key].append(value)
         world.advance(waypoint)
         if progress is not None:

@@ -11,8 +11,9 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 
 
-def finish(fig, ax, path: pathlib.Path, *, title: str, xlabel: str, ylabel: str, equal: bool = False,
-           legend: bool = True) -> None:
+def finish(
+    fig, ax, path: pathlib.Path, *, title: str, xlabel: str, ylabel: str, equal: bool = False, legend: bool = True
+) -> None:
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)

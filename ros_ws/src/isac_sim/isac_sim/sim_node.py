@@ -22,8 +22,16 @@ from rclpy.node import Node
 from isac_common import model, topics
 from isac_common.echo_cloud import echo_cloud_cdr
 from isac_common.qos import publisher, subscription
-from isac_common.ros_convert import (UAV_FRAME, WORLD_FRAME, diagnostics_cdr, odometry_cdr, pose_cdr, pose_msg,
-                                      pose_slot_xy, slot_stamp)
+from isac_common.ros_convert import (
+    UAV_FRAME,
+    WORLD_FRAME,
+    diagnostics_cdr,
+    odometry_cdr,
+    pose_cdr,
+    pose_msg,
+    pose_slot_xy,
+    slot_stamp,
+)
 from isac_common.params import ParameterError
 from isac_common.ros_params import declare_params, run_node
 from isac_common.cdr import clock_cdr, diagnostic_levels
@@ -87,8 +95,10 @@ class SimNode(Node):
         self.start_at = time.monotonic() + self.params.start_delay_s
         period = 0.01 if self.params.lockstep else self.dt
         self.timer = self.create_timer(period, self.on_timer)
-        self.get_logger().info(f"scenario '{self.scenario.name}': {self.scenario.run.slots} slots, "
-                               f"{'lockstep' if self.params.lockstep else 'real time'}")
+        self.get_logger().info(
+            f"scenario '{self.scenario.name}': {self.scenario.run.slots} slots, "
+            f'{"lockstep" if self.params.lockstep else "real time"}'
+        )
 
     def graph_ready(self) -> bool:
         """Every link of the loop has its endpoints, by node name (a recorder subscribing to
@@ -98,6 +108,7 @@ class SimNode(Node):
 
         def nodes(endpoints) -> set[str]:
             return {e.node_name for e in endpoints if e.node_namespace == ns}
+
         for topic in _LOOP:
             name = topic.resolved(ns)
             if not set(topic.subscribers) <= nodes(self.get_subscriptions_info_by_topic(name)):
@@ -117,9 +128,11 @@ class SimNode(Node):
         names = [name for name, node_ns in self.get_node_names_and_namespaces() if node_ns == ns]
         twice = sorted({name for name in names if names.count(name) > 1} & {topics.SIM, *DIAGNOSTICS_LEAD})
         if twice:
-            raise ParameterError(f"{', '.join(twice)} run twice in namespace {ns} on this ROS domain: another "
-                                 'graph of the same names is starting; give each its own namespace '
-                                 '(run --namespace uav2) or ROS_DOMAIN_ID')
+            raise ParameterError(
+                f'{", ".join(twice)} run twice in namespace {ns} on this ROS domain: another '
+                'graph of the same names is starting; give each its own namespace '
+                '(run --namespace uav2) or ROS_DOMAIN_ID'
+            )
 
     def on_timer(self) -> None:
         now = time.monotonic()
@@ -142,8 +155,10 @@ class SimNode(Node):
                 if reason is None:
                     return
                 self.degraded_reason = reason
-                self.get_logger().warning(f'{reason}: the UAV holds and slots advance every {self.dt:g} s of wall '
-                                          'time until every onboard node is back')
+                self.get_logger().warning(
+                    f'{reason}: the UAV holds and slots advance every {self.dt:g} s of wall '
+                    'time until every onboard node is back'
+                )
             if now - self.slot_published_at >= self.dt:
                 waypoint = self.waypoints.pop(self.world.slot + 1, None)
                 if waypoint is not None and self.loop_healthy():
@@ -171,7 +186,7 @@ class SimNode(Node):
     def broken_loop(self, now: float) -> str | None:
         """Why lockstep cannot go on now, or None."""
         if self.missing_nodes:
-            return f"onboard node(s) {', '.join(sorted(self.missing_nodes))} left the ROS graph"
+            return f'onboard node(s) {", ".join(sorted(self.missing_nodes))} left the ROS graph'
         if now - self.slot_published_at > self.params.lockstep_timeout_s:
             self.timeouts += 1
             return f'no waypoint for slot {self.world.slot + 1} within {self.params.lockstep_timeout_s:g} s'
@@ -180,12 +195,15 @@ class SimNode(Node):
     def loop_healthy(self) -> bool:
         """Every onboard node is in the graph and has done its part of the current slot, none in ERROR."""
         n = self.world.slot
-        return not self.missing_nodes and all(self.reported.get(name, -1) >= n + ahead
-                                              for name, ahead in DIAGNOSTICS_LEAD.items())
+        return not self.missing_nodes and all(
+            self.reported.get(name, -1) >= n + ahead for name, ahead in DIAGNOSTICS_LEAD.items()
+        )
 
     def resume_lockstep(self) -> None:
-        self.get_logger().info(f'every onboard node is back at slot {self.world.slot}: lockstep again '
-                               f'({self.degraded_slots} degraded slots so far)')
+        self.get_logger().info(
+            f'every onboard node is back at slot {self.world.slot}: lockstep again '
+            f'({self.degraded_slots} degraded slots so far)'
+        )
         self.degraded_reason = None
 
     def on_diagnostics(self, data: bytes) -> None:
@@ -246,8 +264,10 @@ class SimNode(Node):
             self.finished = True
             self.exit_requested = bool(self.params.exit_when_done)
             self.write_counters()
-            self.get_logger().info(f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
-                                   f'{self.degraded_slots} degraded slots, {self.late_slots} late slots')
+            self.get_logger().info(
+                f'done: {self.scenario.run.slots} slots, {self.timeouts} lockstep timeouts, '
+                f'{self.degraded_slots} degraded slots, {self.late_slots} late slots'
+            )
             return
         self.world.advance(waypoint_xy)
         self.publish_slot()
@@ -267,16 +287,24 @@ class SimNode(Node):
             if n + ahead - since > limit:
                 self.stall_declared[name] = n + ahead
                 self.stall_declarations += 1
-                self.get_logger().warning(f'{STALL_TEXT}{name} has sent no status for {n + ahead - since} slots '
-                                          f'(limit stall_restart_slots = {limit}): it needs a restart')
+                self.get_logger().warning(
+                    f'{STALL_TEXT}{name} has sent no status for {n + ahead - since} slots '
+                    f'(limit stall_restart_slots = {limit}): it needs a restart'
+                )
 
     def counters(self) -> dict[str, int]:
         """What the simulator itself counted (also on its /diagnostics status)."""
-        return {'slots_flown': self.world.slot + 1 if self.started else 0, 'lockstep_timeouts': self.timeouts,
-                'late_slots': self.late_slots, 'degraded_slots': self.degraded_slots,
-                'malformed_diagnostics': self.malformed_diagnostics, 'malformed_waypoints': self.malformed_waypoints,
-                'implausible_statuses': self.implausible_statuses, 'conflicting_waypoints': self.conflicting_waypoints,
-                'stall_declarations': self.stall_declarations}
+        return {
+            'slots_flown': self.world.slot + 1 if self.started else 0,
+            'lockstep_timeouts': self.timeouts,
+            'late_slots': self.late_slots,
+            'degraded_slots': self.degraded_slots,
+            'malformed_diagnostics': self.malformed_diagnostics,
+            'malformed_waypoints': self.malformed_waypoints,
+            'implausible_statuses': self.implausible_statuses,
+            'conflicting_waypoints': self.conflicting_waypoints,
+            'stall_declarations': self.stall_declarations,
+        }
 
     def write_counters(self) -> None:
         """Into ``counters_file``, whole or not at all (a full disk loses the file, not the run)."""
@@ -284,6 +312,7 @@ class SimNode(Node):
             return
         import json
         import os
+
         path = self.params.counters_file
         try:
             with open(path + '.tmp', 'w') as f:
@@ -312,26 +341,37 @@ class SimNode(Node):
         if obs.feedback is not None:
             fb = obs.feedback
             self.pub_feedback.publish(odometry_cdr(fb.position_xy, fb.velocity_xy, fb.cov, n, self.dt))
-        self.pub_echoes.publish(echo_cloud_cdr(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db,
-                                               stamp_ns_of(n, self.dt), UAV_FRAME))
+        self.pub_echoes.publish(
+            echo_cloud_cdr(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, stamp_ns_of(n, self.dt), UAV_FRAME)
+        )
         # The onboard loop's inputs first, then what only the recorder reads: a slot's chain starts
         # as soon as sensing has its echoes and pose.
         self.pub_pose.publish(pose_cdr(obs.uav_xy, sys_.altitude_m, n, self.dt))
         self.slot_published_at = time.monotonic()
-        self.pub_truth.publish(odometry_cdr(model.state_position_xy(obs.bob_state),
-                                            model.state_velocity_xy(obs.bob_state), None, n, self.dt))
+        self.pub_truth.publish(
+            odometry_cdr(
+                model.state_position_xy(obs.bob_state), model.state_velocity_xy(obs.bob_state), None, n, self.dt
+            )
+        )
         # Eve where the world has her: what the summary computes her leakage from (never from
         # /isac/eve/path, which anyone on the domain could publish to).
-        self.pub_truth_eve.publish(odometry_cdr(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt,
-                                                child_frame='eve'))
+        self.pub_truth_eve.publish(
+            odometry_cdr(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt, child_frame='eve')
+        )
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
         counters = self.counters()
         del counters['slots_flown']
-        self.pub_diag.publish(diagnostics_cdr(topics.node_key(self.get_namespace(), topics.SIM), n, self.dt,
-                                              {'slot': n, **counters},
-                                              DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
-                                              self.degraded_reason or ''))
+        self.pub_diag.publish(
+            diagnostics_cdr(
+                topics.node_key(self.get_namespace(), topics.SIM),
+                n,
+                self.dt,
+                {'slot': n, **counters},
+                DiagnosticStatus.WARN if self.degraded_reason else DiagnosticStatus.OK,
+                self.degraded_reason or '',
+            )
+        )
 
 
 def main(args=None) -> int:

@@ -62,20 +62,31 @@ def _metrics_of(record: RunRecord) -> dict[str, float]:
         'mean_rate_eve_mbps': float(np.mean(record.rate_eve_bps) / 1e6),
         'mean_secrecy_mbps': float(np.mean(record.secrecy_bps) / 1e6),
         'fraction_positive_secrecy': float(np.mean(record.secrecy_bps > 0)),
-        'tracking_rmse_m': float(np.sqrt(np.mean(err ** 2))) if len(err) else math.nan,
+        'tracking_rmse_m': float(np.sqrt(np.mean(err**2))) if len(err) else math.nan,
         'mean_uav_bob_distance_m': float(np.mean(np.hypot(*(record.uav_xy - record.bob_xy).T))),
         'mean_uav_eve_distance_m': float(np.mean(np.hypot(*(record.uav_xy - record.eve_xy).T))),
     }
 
 
-METRICS = ('mean_rate_bob_mbps', 'mean_rate_eve_mbps', 'mean_secrecy_mbps', 'fraction_positive_secrecy',
-           'tracking_rmse_m', 'mean_uav_bob_distance_m', 'mean_uav_eve_distance_m')
+METRICS = (
+    'mean_rate_bob_mbps',
+    'mean_rate_eve_mbps',
+    'mean_secrecy_mbps',
+    'fraction_positive_secrecy',
+    'tracking_rmse_m',
+    'mean_uav_bob_distance_m',
+    'mean_uav_eve_distance_m',
+)
 DEFAULT_METRICS = METRICS[:5]
-METRIC_LABELS = {'mean_rate_bob_mbps': "Bob's mean rate [Mbit/s]", 'mean_rate_eve_mbps': "Eve's mean rate [Mbit/s]",
-                 'mean_secrecy_mbps': 'mean secrecy rate [Mbit/s]',
-                 'fraction_positive_secrecy': 'fraction of slots with secrecy > 0',
-                 'tracking_rmse_m': 'tracking RMSE [m]', 'mean_uav_bob_distance_m': 'mean UAV-Bob distance [m]',
-                 'mean_uav_eve_distance_m': 'mean UAV-Eve distance [m]'}
+METRIC_LABELS = {
+    'mean_rate_bob_mbps': "Bob's mean rate [Mbit/s]",
+    'mean_rate_eve_mbps': "Eve's mean rate [Mbit/s]",
+    'mean_secrecy_mbps': 'mean secrecy rate [Mbit/s]',
+    'fraction_positive_secrecy': 'fraction of slots with secrecy > 0',
+    'tracking_rmse_m': 'tracking RMSE [m]',
+    'mean_uav_bob_distance_m': 'mean UAV-Bob distance [m]',
+    'mean_uav_eve_distance_m': 'mean UAV-Eve distance [m]',
+}
 
 
 def run_metrics(job: Job) -> tuple[dict[str, float], float]:
@@ -97,9 +108,11 @@ class Sweep:
         return [dict(zip(names, values)) for values in itertools.product(*self.axes.values())]
 
     def jobs(self) -> list[Job]:
-        return [Job((tuple(point.items()), seed), self.scenario_path,
-                    {**point, 'run.seed': seed, 'run.slots': self.slots})
-                for point in self.points for seed in self.seeds]
+        return [
+            Job((tuple(point.items()), seed), self.scenario_path, {**point, 'run.seed': seed, 'run.slots': self.slots})
+            for point in self.points
+            for seed in self.seeds
+        ]
 
 
 def _plain(value: Any) -> Any:
@@ -113,13 +126,17 @@ def _axis_values(name: str, raw: Any) -> tuple:
         if set(raw) != {'linspace'}:
             raise ParameterError(f'{where}: a mapping must be {{linspace: [start, stop, count]}}, got {short(raw)}')
         spec = raw['linspace']
-        if not (isinstance(spec, list) and len(spec) == 3 and all(isinstance(v, (int, float)) and
-                                                                  not isinstance(v, bool) for v in spec)):
+        if not (
+            isinstance(spec, list)
+            and len(spec) == 3
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in spec)
+        ):
             raise ParameterError(f'{where}: linspace = {short(spec)} must be [start, stop, count]')
         start, stop, count = spec
         if not (isinstance(count, int) and 1 <= count <= MAX_AXIS_VALUES):
-            raise ParameterError(f'{where}: linspace count = {short(count)} must be a whole number in '
-                                 f'[1, {MAX_AXIS_VALUES}]')
+            raise ParameterError(
+                f'{where}: linspace count = {short(count)} must be a whole number in [1, {MAX_AXIS_VALUES}]'
+            )
         if not (math.isfinite(start) and math.isfinite(stop)):
             raise ParameterError(f'{where}: linspace = {short(spec)} must hold finite numbers')
         # Rounded to 12 significant digits: 0.30000000000000004 from linspace is 0.3 in the table.
@@ -137,13 +154,14 @@ def _axis_values(name: str, raw: Any) -> tuple:
 
 def _scenario_path(raw: Any, spec_dir: pathlib.Path) -> str:
     if not isinstance(raw, str) or not raw:
-        raise ParameterError(f'sweep scenario = {short(raw)} must be a shipped scenario\'s name or a path')
+        raise ParameterError(f"sweep scenario = {short(raw)} must be a shipped scenario's name or a path")
     shipped = default_scenario_path().parent / f'{raw}.yaml'
     if '/' not in raw and not raw.endswith(('.yaml', '.yml')):
         if not shipped.is_file():
             names = sorted(p.stem for p in shipped.parent.glob('*.yaml'))
-            raise ParameterError(f"sweep scenario = {raw!r} is not a shipped scenario ({', '.join(names)}) "
-                                 'nor a .yaml path')
+            raise ParameterError(
+                f'sweep scenario = {raw!r} is not a shipped scenario ({", ".join(names)}) nor a .yaml path'
+            )
         return str(shipped)
     path = pathlib.Path(raw)
     return str(path if path.is_absolute() else spec_dir / path)
@@ -155,8 +173,9 @@ def load_sweep(path: pathlib.Path) -> Sweep:
     data = read_scenario_file(path)  # the same bounds on size, nesting and aliases as a scenario's
     unknown = sorted(set(data) - set(SPEC_FIELDS))
     if unknown:
-        raise ParameterError(f'sweep {path}: unknown field(s) {", ".join(map(str, unknown))}; '
-                             f'known: {", ".join(SPEC_FIELDS)}')
+        raise ParameterError(
+            f'sweep {path}: unknown field(s) {", ".join(map(str, unknown))}; known: {", ".join(SPEC_FIELDS)}'
+        )
     scenario_path = _scenario_path(data.get('scenario', 'paper_default'), path.parent)
     slots = data.get('slots', 300)
     if not (isinstance(slots, int) and not isinstance(slots, bool) and slots >= 1):
@@ -205,6 +224,7 @@ def mean_ci95(values: np.ndarray) -> tuple[float, float, float]:
     if len(values) < 2:
         return mean, math.nan, math.nan
     from scipy.stats import t
+
     half = float(t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / math.sqrt(len(values)))
     return mean, mean - half, mean + half
 
@@ -223,7 +243,7 @@ def point_rows(sweep: Sweep, rows: list[dict]) -> list[dict[str, Any]]:
     out = []
     per_point = len(sweep.seeds)
     for start in range(0, len(rows), per_point):
-        group = rows[start:start + per_point]
+        group = rows[start : start + per_point]
         row = {name: group[0][name] for name in sweep.axes}
         row['runs'] = len(group)
         for metric in sweep.metrics:
@@ -276,71 +296,112 @@ def write_plots(out: pathlib.Path, sweep: Sweep, rows: list[dict]) -> list[pathl
         for k, axis in enumerate(names):
             other = names[(k + 1) % len(names)] if len(names) > 1 else None
             fig, ax = plt.subplots(figsize=(6.5, 4.2))
-            for value in (sweep.axes[other] if other else (None,)):
+            for value in sweep.axes[other] if other else (None,):
                 xs, means, lows, highs = [], [], [], []
                 for x in sweep.axes[axis]:
-                    picked = np.array([r[metric] for r in rows
-                                       if r[axis] == x and (other is None or r[other] == value)])
+                    picked = np.array(
+                        [r[metric] for r in rows if r[axis] == x and (other is None or r[other] == value)]
+                    )
                     mean, low, high = mean_ci95(picked)
                     xs.append(x), means.append(mean), lows.append(low), highs.append(high)
                 label = f'{other} = {_text(value)}' if other else metric
                 if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in xs):
-                    line, = ax.plot(xs, means, marker='o', label=label)
+                    (line,) = ax.plot(xs, means, marker='o', label=label)
                     if not np.all(np.isnan(lows)):
                         ax.fill_between(xs, lows, highs, color=line.get_color(), alpha=0.15)
                 else:  # values that are not numbers (a solver's name): categorical positions
-                    line, = ax.plot(range(len(xs)), means, marker='o', label=label)
+                    (line,) = ax.plot(range(len(xs)), means, marker='o', label=label)
                     if not np.all(np.isnan(lows)):
                         ax.fill_between(range(len(xs)), lows, highs, color=line.get_color(), alpha=0.15)
                     ax.set_xticks(range(len(xs)), [_text(x) for x in xs])
             path = plots / f'{metric}_vs_{axis}.png'
-            finish(fig, ax, path, xlabel=axis, ylabel=METRIC_LABELS[metric], legend=other is not None,
-                   title=f'{len(sweep.seeds)} seed(s) a point; band: 95 % CI')
+            finish(
+                fig,
+                ax,
+                path,
+                xlabel=axis,
+                ylabel=METRIC_LABELS[metric],
+                legend=other is not None,
+                title=f'{len(sweep.seeds)} seed(s) a point; band: 95 % CI',
+            )
             written.append(path)
     return written
 
 
-def run_sweep(sweep: Sweep, out: pathlib.Path, engine: Engine, table: str = 'auto',
-              progress: bool = True) -> dict:
+def run_sweep(sweep: Sweep, out: pathlib.Path, engine: Engine, table: str = 'auto', progress: bool = True) -> dict:
     """Runs (or resumes) the sweep into ``out``; returns what sweep.json holds."""
     out.mkdir(parents=True, exist_ok=True)
     jobs = sweep.jobs()
     started = time.monotonic()
-    results, run_times = run_batch(jobs, engine.workers, label='isac-sweep', progress=progress,
-                                   cache_dir=out / 'runs', engine=engine, task=run_metrics)
+    results, run_times = run_batch(
+        jobs,
+        engine.workers,
+        label='isac-sweep',
+        progress=progress,
+        cache_dir=out / 'runs',
+        engine=engine,
+        task=run_metrics,
+    )
     wall = time.monotonic() - started
     rows = tidy_rows(sweep, results)
     table_path = write_table(out, rows, table)
     _write_csv(out / 'points.csv', point_rows(sweep, rows))
     plots = write_plots(out, sweep, rows)
-    meta = {'scenario': sweep.scenario_path, 'slots': sweep.slots, 'seeds': list(sweep.seeds),
-            'axes': {k: list(v) for k, v in sweep.axes.items()}, 'metrics': list(sweep.metrics),
-            'runs_total': len(jobs), 'runs_computed': len(run_times), 'engine': engine.describe(),
-            'wall_time_s': wall, 'runs_per_s': len(run_times) / wall if run_times else None,
-            'run_time_s_total': sum(run_times), 'table': table_path.name,
-            'plots': [str(p.relative_to(out)) for p in plots]}
+    meta = {
+        'scenario': sweep.scenario_path,
+        'slots': sweep.slots,
+        'seeds': list(sweep.seeds),
+        'axes': {k: list(v) for k, v in sweep.axes.items()},
+        'metrics': list(sweep.metrics),
+        'runs_total': len(jobs),
+        'runs_computed': len(run_times),
+        'engine': engine.describe(),
+        'wall_time_s': wall,
+        'runs_per_s': len(run_times) / wall if run_times else None,
+        'run_time_s_total': sum(run_times),
+        'table': table_path.name,
+        'plots': [str(p.relative_to(out)) for p in plots],
+    }
     (out / 'sweep.json').write_text(json.dumps(meta, indent=2))
     return meta
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='isac-sweep', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog='isac-sweep', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument('spec', type=pathlib.Path, help='sweep file (YAML)')
     parser.add_argument('--out', type=pathlib.Path, required=True, help='output folder (created; resumed if present)')
-    parser.add_argument('--workers', type=int, default=None,
-                        help='worker processes of the local Dask cluster (default: cores)')
-    parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:8786',
-                        help='run on this existing Dask cluster instead of a local one')
+    parser.add_argument(
+        '--workers', type=int, default=None, help='worker processes of the local Dask cluster (default: cores)'
+    )
+    parser.add_argument(
+        '--scheduler',
+        default=None,
+        metavar='tcp://HOST:8786',
+        help='run on this existing Dask cluster instead of a local one',
+    )
     parser.add_argument('--in-process', action='store_true', help='no Dask: every run in this process, in order')
-    parser.add_argument('--batch-runs', type=int, default=None,
-                        help='runs per Dask task (default: enough tasks for 8 a worker, at most 20 runs each)')
-    parser.add_argument('--table', choices=('auto', 'parquet', 'csv'), default='auto',
-                        help='format of the per-run table (auto: Parquet when pyarrow is installed)')
+    parser.add_argument(
+        '--batch-runs',
+        type=int,
+        default=None,
+        help='runs per Dask task (default: enough tasks for 8 a worker, at most 20 runs each)',
+    )
+    parser.add_argument(
+        '--table',
+        choices=('auto', 'parquet', 'csv'),
+        default='auto',
+        help='format of the per-run table (auto: Parquet when pyarrow is installed)',
+    )
     args = parser.parse_args(argv)
     try:
-        engine = Engine(**({'workers': args.workers} if args.workers is not None else {}), scheduler=args.scheduler,
-                        in_process=args.in_process, batch_runs=args.batch_runs)
+        engine = Engine(
+            **({'workers': args.workers} if args.workers is not None else {}),
+            scheduler=args.scheduler,
+            in_process=args.in_process,
+            batch_runs=args.batch_runs,
+        )
         sweep = load_sweep(args.spec)
         if args.table == 'parquet' and importlib.util.find_spec('pyarrow') is None:  # refused now, not after the runs
             raise ParameterError('--table parquet needs pyarrow (pip install pyarrow)')
@@ -348,8 +409,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     total = len(sweep.points) * len(sweep.seeds)
-    print(f'{len(sweep.points)} points x {len(sweep.seeds)} seeds = {total} runs of {sweep.slots} slots on '
-          f'{engine.describe()} -> {args.out}', file=sys.stderr)
+    print(
+        f'{len(sweep.points)} points x {len(sweep.seeds)} seeds = {total} runs of {sweep.slots} slots on '
+        f'{engine.describe()} -> {args.out}',
+        file=sys.stderr,
+    )
     try:
         meta = run_sweep(sweep, args.out, engine, table=args.table)
     except KeyboardInterrupt:
@@ -359,9 +423,11 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    rate = f", {meta['runs_per_s']:.1f} runs/s" if meta['runs_per_s'] else ''
-    print(f"wrote {meta['table']}, points.csv, {len(meta['plots'])} plots and sweep.json to {args.out}: "
-          f"{meta['runs_computed']} of {meta['runs_total']} runs computed in {meta['wall_time_s']:.1f} s{rate}")
+    rate = f', {meta["runs_per_s"]:.1f} runs/s' if meta['runs_per_s'] else ''
+    print(
+        f'wrote {meta["table"]}, points.csv, {len(meta["plots"])} plots and sweep.json to {args.out}: '
+        f'{meta["runs_computed"]} of {meta["runs_total"]} runs computed in {meta["wall_time_s"]:.1f} s{rate}'
+    )
     return 0
 
 

@@ -17,8 +17,16 @@ import numpy as np
 import yaml
 
 from isac_common import model, topics
-from isac_common.params import (DOPPLER_STD_ONE_SLOT_HZ, EveParams, ParameterError, PlannerParams, SystemParams,
-                                TrackerParams, Validated, spec_field)
+from isac_common.params import (
+    DOPPLER_STD_ONE_SLOT_HZ,
+    EveParams,
+    ParameterError,
+    PlannerParams,
+    SystemParams,
+    TrackerParams,
+    Validated,
+    spec_field,
+)
 from isac_sensing.sensing import SensingParams
 from isac_tracker.ekf import FeedbackReport
 
@@ -27,38 +35,71 @@ from isac_tracker.ekf import FeedbackReport
 class ScenarioParams(Validated):
     """The scalar knobs of a scenario; the vectors (starts, turns, Eve's path) are checked in :class:`Scenario`."""
 
-    slots: int = spec_field(300, 'Number of slots N in the run (not stated in the paper, chosen)', symbol='N',
-                            low=1, high=10_000_000)
-    seed: int = spec_field(1, 'Seed of every random draw of the run', low=0, high=2 ** 63 - 1)
-    bob_process_noise: int = spec_field(1, "1: Bob's motion carries the paper's transition noise (sigma_x ...); "
-                                        '0: he follows his road exactly', low=0, high=1)
+    slots: int = spec_field(
+        300, 'Number of slots N in the run (not stated in the paper, chosen)', symbol='N', low=1, high=10_000_000
+    )
+    seed: int = spec_field(1, 'Seed of every random draw of the run', low=0, high=2**63 - 1)
+    bob_process_noise: int = spec_field(
+        1,
+        "1: Bob's motion carries the paper's transition noise (sigma_x ...); 0: he follows his road exactly",
+        low=0,
+        high=1,
+    )
     # The truth's own noise, apart from the tracker's Q (tracker.sigma_*, the filter's assumption):
     # the two default to the paper's values, and a model-mismatch study sets one without the other.
-    bob_position_noise_std_m: float = spec_field(1.0, "Std of Bob's true position noise per slot and axis (the "
-                                                 "truth's sigma_x; the filter assumes tracker.sigma_x_m)", unit='m',
-                                                 low=0.0, high=1e4)
-    bob_velocity_noise_std_mps: float = spec_field(0.5, "Std of Bob's true velocity noise per slot and axis (the "
-                                                   "truth's sigma_v; the filter assumes tracker.sigma_vx_mps)",
-                                                   unit='m/s', low=0.0, high=1e3)
-    eve_path_error_std_m: float = spec_field(0.0, "Std per axis of the offset between Eve's true position and her "
-                                             'known path (isac/eve/path), drawn once a run: the error the planner '
-                                             'assumes with planner.eve_position_std_m', unit='m', low=0.0, high=1e3)
-    echo_noise_std_m: float = spec_field(2.0, 'Std of the range noise on Bob\'s echo (paper sigma_d)', unit='m',
-                                         low=0.0, high=1e4)
-    echo_doppler_std_hz: float = spec_field(DOPPLER_STD_ONE_SLOT_HZ, "Std of the noise on each echo's Doppler "
-                                            "(Bob's and the clutter's): one slot's coherent integration, its FFT bin "
-                                            '1/dt = 10 Hz wide, gives (1/dt)/sqrt(12); 0: exact', unit='Hz',
-                                            low=0.0, high=1e6)
-    feedback_position_std_m: float = spec_field(1.0, "Std of Bob's reported position", unit='m',
-                                                low=0.0, low_open=True, high=1e4)
-    feedback_velocity_std_mps: float = spec_field(0.5, "Std of Bob's reported velocity", unit='m/s',
-                                                  low=0.0, low_open=True, high=1e3)
-    clutter_echoes: int = spec_field(0, 'Clutter echoes per slot, at uniform ranges across the area',
-                                     low=0, high=1000)
+    bob_position_noise_std_m: float = spec_field(
+        1.0,
+        "Std of Bob's true position noise per slot and axis (the "
+        "truth's sigma_x; the filter assumes tracker.sigma_x_m)",
+        unit='m',
+        low=0.0,
+        high=1e4,
+    )
+    bob_velocity_noise_std_mps: float = spec_field(
+        0.5,
+        "Std of Bob's true velocity noise per slot and axis (the "
+        "truth's sigma_v; the filter assumes tracker.sigma_vx_mps)",
+        unit='m/s',
+        low=0.0,
+        high=1e3,
+    )
+    eve_path_error_std_m: float = spec_field(
+        0.0,
+        "Std per axis of the offset between Eve's true position and her "
+        'known path (isac/eve/path), drawn once a run: the error the planner '
+        'assumes with planner.eve_position_std_m',
+        unit='m',
+        low=0.0,
+        high=1e3,
+    )
+    echo_noise_std_m: float = spec_field(
+        2.0, "Std of the range noise on Bob's echo (paper sigma_d)", unit='m', low=0.0, high=1e4
+    )
+    echo_doppler_std_hz: float = spec_field(
+        DOPPLER_STD_ONE_SLOT_HZ,
+        "Std of the noise on each echo's Doppler "
+        "(Bob's and the clutter's): one slot's coherent integration, its FFT bin "
+        '1/dt = 10 Hz wide, gives (1/dt)/sqrt(12); 0: exact',
+        unit='Hz',
+        low=0.0,
+        high=1e6,
+    )
+    feedback_position_std_m: float = spec_field(
+        1.0, "Std of Bob's reported position", unit='m', low=0.0, low_open=True, high=1e4
+    )
+    feedback_velocity_std_mps: float = spec_field(
+        0.5, "Std of Bob's reported velocity", unit='m/s', low=0.0, low_open=True, high=1e3
+    )
+    clutter_echoes: int = spec_field(0, 'Clutter echoes per slot, at uniform ranges across the area', low=0, high=1000)
     echo_snr_db: float = spec_field(20.0, "SNR reported with Bob's echo", unit='dB', low=-100.0, high=200.0)
-    eve_echo: int = spec_field(0, "1: Eve reflects the UAV's signal too, an echo a slot after Bob's (with the same "
-                               'range and Doppler noise); 0: no echo of hers (the paper\'s echo set). On whenever '
-                               'eve.source is tracked', low=0, high=1)
+    eve_echo: int = spec_field(
+        0,
+        "1: Eve reflects the UAV's signal too, an echo a slot after Bob's (with the same "
+        "range and Doppler noise); 0: no echo of hers (the paper's echo set). On whenever "
+        'eve.source is tracked',
+        low=0,
+        high=1,
+    )
     eve_echo_snr_db: float = spec_field(15.0, "SNR reported with Eve's echo", unit='dB', low=-100.0, high=200.0)
 
 
@@ -67,24 +108,56 @@ class SimNodeParams(Validated):
     """How sim_node paces the run."""
 
     scenario_file: str = spec_field('', 'Scenario YAML; empty: the paper default shipped with isac_sim')
-    lockstep: int = spec_field(1, '1: advance when the next waypoint arrives (deterministic); 0: every dt of '
-                               'wall time', low=0, high=1)
-    lockstep_timeout_s: float = spec_field(5.0, 'Lockstep: advance anyway after this long without a waypoint '
-                                           '(logged)', unit='s', low=0.0, low_open=True, high=3600.0)
-    start_delay_s: float = spec_field(3.0, 'Wall time to wait before slot 0 (at least; also until every node '
-                                      'is discovered). DDS discovery between processes that start together can '
-                                      'take about 2 s to complete on all pairs', unit='s', low=0.0, high=600.0)
-    graph_check: int = spec_field(1, 'Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded '
-                                  'at once; 0: only the lockstep timeout does', low=0, high=1)
-    counters_file: str = spec_field('', "Where to write the simulator's own counts (JSON) when it is done or "
-                                    'stopped: a record that does not go over DDS, for the run summary. Empty: '
-                                    'none')
-    stall_restart_slots: int = spec_field(200, 'An onboard node that sends no status for this many slots while '
-                                          'the simulator flies on is declared stalled (logged, for run to restart '
-                                          'it): past the 200 slots of its inputs\' history it could not catch up '
-                                          'exactly. 0: never', unit='slots', low=0, high=1_000_000)
-    exit_when_done: int = spec_field(1, '1: exit after the last slot; 0: stay up, its topics\' history still there '
-                                     'for a late recorder, until stopped (run does the stopping)', low=0, high=1)
+    lockstep: int = spec_field(
+        1, '1: advance when the next waypoint arrives (deterministic); 0: every dt of wall time', low=0, high=1
+    )
+    lockstep_timeout_s: float = spec_field(
+        5.0,
+        'Lockstep: advance anyway after this long without a waypoint (logged)',
+        unit='s',
+        low=0.0,
+        low_open=True,
+        high=3600.0,
+    )
+    start_delay_s: float = spec_field(
+        3.0,
+        'Wall time to wait before slot 0 (at least; also until every node '
+        'is discovered). DDS discovery between processes that start together can '
+        'take about 2 s to complete on all pairs',
+        unit='s',
+        low=0.0,
+        high=600.0,
+    )
+    graph_check: int = spec_field(
+        1,
+        'Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded '
+        'at once; 0: only the lockstep timeout does',
+        low=0,
+        high=1,
+    )
+    counters_file: str = spec_field(
+        '',
+        "Where to write the simulator's own counts (JSON) when it is done or "
+        'stopped: a record that does not go over DDS, for the run summary. Empty: '
+        'none',
+    )
+    stall_restart_slots: int = spec_field(
+        200,
+        'An onboard node that sends no status for this many slots while '
+        'the simulator flies on is declared stalled (logged, for run to restart '
+        "it): past the 200 slots of its inputs' history it could not catch up "
+        'exactly. 0: never',
+        unit='slots',
+        low=0,
+        high=1_000_000,
+    )
+    exit_when_done: int = spec_field(
+        1,
+        "1: exit after the last slot; 0: stay up, its topics' history still there "
+        'for a late recorder, until stopped (run does the stopping)',
+        low=0,
+        high=1,
+    )
 
 
 @dataclass(frozen=True)
@@ -125,8 +198,14 @@ class Scenario:
         return np.clip(xy, 0.0, [self.system.area_x_m, self.system.area_y_m])
 
 
-_SECTIONS = {'system': SystemParams, 'tracker': TrackerParams, 'planner': PlannerParams, 'sensing': SensingParams,
-             'run': ScenarioParams, 'eve': EveParams}
+_SECTIONS = {
+    'system': SystemParams,
+    'tracker': TrackerParams,
+    'planner': PlannerParams,
+    'sensing': SensingParams,
+    'run': ScenarioParams,
+    'eve': EveParams,
+}
 _VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy')
 
 
@@ -171,7 +250,9 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
         turns = []
         for k, turn in enumerate(data['bob_turns'] or []):
             if not isinstance(turn, dict) or set(turn) != {'slot', 'velocity_mps'}:
-                raise ParameterError(f"{name}: bob_turns[{k}] = {short(turn)} must be {{slot: N, velocity_mps: [vx, vy]}}")
+                raise ParameterError(
+                    f'{name}: bob_turns[{k}] = {short(turn)} must be {{slot: N, velocity_mps: [vx, vy]}}'
+                )
             slot = turn['slot']
             if isinstance(slot, bool) or not isinstance(slot, int) or slot < 1:
                 raise ParameterError(f'{name}: bob_turns[{k}].slot = {short(slot)} must be a whole number >= 1')
@@ -179,15 +260,18 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
         kwargs['bob_turns'] = tuple(sorted(turns, key=lambda t: t.slot))
     scenario_name = data.get('name', name)
     if not isinstance(scenario_name, str) or len(scenario_name) > MAX_NAME_CHARS:
-        raise ParameterError(f"{name}: 'name' = {short(scenario_name)} must be a string of at most "
-                             f'{MAX_NAME_CHARS} characters')
+        raise ParameterError(
+            f"{name}: 'name' = {short(scenario_name)} must be a string of at most {MAX_NAME_CHARS} characters"
+        )
     kwargs['name'] = scenario_name
     scenario = Scenario(**kwargs)
     area = np.array([scenario.system.area_x_m, scenario.system.area_y_m])
     for key in ('bob_start_xy', 'eve_start_xy', 'uav_start_xy'):
         xy = getattr(scenario, key)
         if xy is not None and (np.any(xy < 0) or np.any(xy > area)):
-            raise ParameterError(f"{name}: '{key}' = {xy.tolist()} lies outside the area [0, {area[0]:g}] x [0, {area[1]:g}]")
+            raise ParameterError(
+                f"{name}: '{key}' = {xy.tolist()} lies outside the area [0, {area[0]:g}] x [0, {area[1]:g}]"
+            )
     return scenario
 
 
@@ -200,8 +284,10 @@ def default_scenario_path() -> pathlib.Path:
     candidates = [here.parent / SCENARIO_DIR_NAME / 'paper_default.yaml']
     try:
         from ament_index_python.packages import get_package_share_directory
-        candidates.insert(0, pathlib.Path(get_package_share_directory('isac_sim')) / SCENARIO_DIR_NAME /
-                          'paper_default.yaml')
+
+        candidates.insert(
+            0, pathlib.Path(get_package_share_directory('isac_sim')) / SCENARIO_DIR_NAME / 'paper_default.yaml'
+        )
     except Exception:  # not on an ament path: the source tree's copy serves
         pass
     for path in candidates:
@@ -225,8 +311,15 @@ def _check_nesting(text: str, path: pathlib.Path) -> None:
         for token in yaml.scan(text, Loader=yaml.SafeLoader):
             if isinstance(token, yaml.AliasToken):
                 raise ParameterError(f'scenario file {path}: YAML aliases (*name) are not allowed in a scenario')
-            if isinstance(token, (yaml.BlockMappingStartToken, yaml.BlockSequenceStartToken,
-                                  yaml.FlowMappingStartToken, yaml.FlowSequenceStartToken)):
+            if isinstance(
+                token,
+                (
+                    yaml.BlockMappingStartToken,
+                    yaml.BlockSequenceStartToken,
+                    yaml.FlowMappingStartToken,
+                    yaml.FlowSequenceStartToken,
+                ),
+            ):
                 depth += 1
                 if depth > MAX_SCENARIO_DEPTH:
                     raise ParameterError(f'scenario file {path} nests deeper than {MAX_SCENARIO_DEPTH} levels')
@@ -249,8 +342,9 @@ class _UniqueKeyLoader(yaml.SafeLoader):
             except TypeError:  # an unhashable key: construct_mapping below says so
                 break
             if repeated:
-                raise yaml.constructor.ConstructorError(None, None, f'the key {short(key)} appears twice',
-                                                        key_node.start_mark)
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'the key {short(key)} appears twice', key_node.start_mark
+                )
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -324,9 +418,11 @@ def check_graph_run_length(scenario: Scenario) -> None:
     a longer run is refused before anything is built, naming the value and the way out."""
     most = topics.EVE_PATH_MAX_POSES - 1
     if scenario.run.slots > most:
-        raise ParameterError(f'run.slots = {scenario.run.slots}: a run of the node graph flies at most {most} slots '
-                             f"(Eve's path goes out as one message of a pose per slot); set run.slots (run --slots N) "
-                             'or use the batch loop (isac-reproduce), which has no such bound')
+        raise ParameterError(
+            f'run.slots = {scenario.run.slots}: a run of the node graph flies at most {most} slots '
+            f"(Eve's path goes out as one message of a pose per slot); set run.slots (run --slots N) "
+            'or use the batch loop (isac-reproduce), which has no such bound'
+        )
 
 
 def load_scenario(path: str | pathlib.Path | None = None, overrides: dict | None = None) -> Scenario:
@@ -360,8 +456,15 @@ class World:
         # are the same whatever the count, so adding them left every earlier draw (and the paper's
         # figures) as it was.
         seeds = np.random.SeedSequence(scenario.run.seed).spawn(7)
-        (self.motion_rng, self.echo_rng, self.feedback_rng, self.clutter_rng, eve_rng, self.doppler_rng,
-         self.eve_echo_rng) = (np.random.default_rng(s) for s in seeds)
+        (
+            self.motion_rng,
+            self.echo_rng,
+            self.feedback_rng,
+            self.clutter_rng,
+            eve_rng,
+            self.doppler_rng,
+            self.eve_echo_rng,
+        ) = (np.random.default_rng(s) for s in seeds)
         self.eve_offset_xy = scenario.run.eve_path_error_std_m * eve_rng.standard_normal(2)
         self.slot = 0
         start = scenario.bob_start_xy
@@ -384,8 +487,11 @@ class World:
         bob_xy = model.state_position_xy(self.bob_state)
         true_range = float(model.slant_range_m(self.uav_xy, bob_xy, sys_.altitude_m))
         measured = true_range + sc.run.echo_noise_std_m * self.echo_rng.standard_normal()
-        rate = float(model.range_rate_mps(self.uav_xy, self.uav_velocity_xy, bob_xy,
-                                          model.state_velocity_xy(self.bob_state), sys_.altitude_m))
+        rate = float(
+            model.range_rate_mps(
+                self.uav_xy, self.uav_velocity_xy, bob_xy, model.state_velocity_xy(self.bob_state), sys_.altitude_m
+            )
+        )
         ranges = [measured]
         dopplers = [float(model.doppler_from_range_rate_hz(rate, sys_.carrier_hz))]
         snrs = [sc.run.echo_snr_db]
@@ -393,10 +499,12 @@ class World:
         eve_doppler_noise = 0.0
         if sc.has_eve_echo:  # second, after Bob's (World.EVE_ECHO)
             noise = self.eve_echo_rng.standard_normal(2)
-            ranges.append(float(model.slant_range_m(self.uav_xy, eve_xy, sys_.altitude_m)) + sc.run.echo_noise_std_m
-                          * noise[0])
-            eve_rate = model.range_rate_mps(self.uav_xy, self.uav_velocity_xy, eve_xy, self.eve_velocity_xy(n),
-                                            sys_.altitude_m)
+            ranges.append(
+                float(model.slant_range_m(self.uav_xy, eve_xy, sys_.altitude_m)) + sc.run.echo_noise_std_m * noise[0]
+            )
+            eve_rate = model.range_rate_mps(
+                self.uav_xy, self.uav_velocity_xy, eve_xy, self.eve_velocity_xy(n), sys_.altitude_m
+            )
             dopplers.append(float(model.doppler_from_range_rate_hz(eve_rate, sys_.carrier_hz)))
             snrs.append(sc.run.eve_echo_snr_db)
             eve_doppler_noise = sc.run.echo_doppler_std_hz * noise[1]
@@ -418,11 +526,18 @@ class World:
             feedback = FeedbackReport(
                 position_xy=bob_xy + pos_std * noise[[0, 2]],
                 velocity_xy=model.state_velocity_xy(self.bob_state) + vel_std * noise[[1, 3]],
-                cov=np.diag([pos_std ** 2, vel_std ** 2, pos_std ** 2, vel_std ** 2]))
-        return SlotWorld(slot=n, uav_xy=self.uav_xy.copy(), bob_state=self.bob_state.copy(), eve_xy=eve_xy,
-                         echo_delay_s=model.delay_from_range_s(np.array(ranges)),
-                         echo_doppler_hz=dopplers, echo_snr_db=np.array(snrs, dtype=np.float32),
-                         feedback=feedback)
+                cov=np.diag([pos_std**2, vel_std**2, pos_std**2, vel_std**2]),
+            )
+        return SlotWorld(
+            slot=n,
+            uav_xy=self.uav_xy.copy(),
+            bob_state=self.bob_state.copy(),
+            eve_xy=eve_xy,
+            echo_delay_s=model.delay_from_range_s(np.array(ranges)),
+            echo_doppler_hz=dopplers,
+            echo_snr_db=np.array(snrs, dtype=np.float32),
+            feedback=feedback,
+        )
 
     def eve_velocity_xy(self, slot: int) -> np.ndarray:
         """Eve's true velocity over slot n: her path is straight, held at the area's edge."""
@@ -430,8 +545,11 @@ class World:
 
     def eve_xy(self, slot: int) -> np.ndarray:
         """Where Eve truly is: her known path, off by the run's error, inside the area."""
-        return np.clip(self.scenario.eve_xy(slot) + self.eve_offset_xy, 0.0,
-                       [self.scenario.system.area_x_m, self.scenario.system.area_y_m])
+        return np.clip(
+            self.scenario.eve_xy(slot) + self.eve_offset_xy,
+            0.0,
+            [self.scenario.system.area_x_m, self.scenario.system.area_y_m],
+        )
 
     def fly_to(self, waypoint_xy: np.ndarray | None) -> np.ndarray:
         """The flight controller: towards the waypoint, at most V_max dt, never out of the area."""

@@ -48,8 +48,7 @@ def transition_matrix(slot_s: float) -> np.ndarray:
 
 def process_noise(params: TrackerParams) -> np.ndarray:
     """Q_w = diag(sigma_x^2, sigma_vx^2, sigma_y^2, sigma_vy^2) of eq. (20)."""
-    return np.diag([params.sigma_x_m ** 2, params.sigma_vx_mps ** 2,
-                    params.sigma_y_m ** 2, params.sigma_vy_mps ** 2])
+    return np.diag([params.sigma_x_m**2, params.sigma_vx_mps**2, params.sigma_y_m**2, params.sigma_vy_mps**2])
 
 
 def _symmetric(matrix: np.ndarray) -> np.ndarray:
@@ -117,7 +116,7 @@ class Innovation:
 
     @property
     def nis(self) -> float:
-        return self.residual_m ** 2 / self.variance_m2
+        return self.residual_m**2 / self.variance_m2
 
 
 class RangeUpdater:
@@ -149,8 +148,9 @@ class RangeUpdater:
     def update(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Belief:
         return self.update_with(prior, *self._innovation(prior, range_m, uav_xy, variance_m2), variance_m2)
 
-    def update_with(self, prior: Belief, innov: Innovation, p: list, u: list, hx: float, hy: float,
-                    variance_m2: float) -> Belief:
+    def update_with(
+        self, prior: Belief, innov: Innovation, p: list, u: list, hx: float, hy: float, variance_m2: float
+    ) -> Belief:
         """The update from the pieces _innovation computed (BobTracker gates on the innovation first)."""
         s_inv = 1.0 / innov.variance_m2
         k0, k1, k2, k3 = [ui * s_inv for ui in u]  # K[n], eq. (25): a scalar S, no inverse
@@ -184,8 +184,9 @@ class RangeUpdater:
         return Belief(mean, cov)
 
 
-def update_matrix_form(updater: RangeUpdater, prior: Belief, range_m: float, uav_xy: np.ndarray,
-                       variance_m2: float) -> Belief:
+def update_matrix_form(
+    updater: RangeUpdater, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float
+) -> Belief:
     """RangeUpdater.update as the matrix products of eqs. (23), (25), (27) in Joseph form (the
     reference for the tests)."""
     jac = model.measurement_jacobian(prior.mean, uav_xy, updater.altitude_m)
@@ -241,20 +242,30 @@ class RangeDopplerUpdater:
         ux, uy = vx - float(uav_velocity_xy[0]), vy - float(uav_velocity_xy[1])
         d = math.sqrt(self._h2 + rx * rx + ry * ry)
         rate = (rx * ux + ry * uy) / d
-        jac = np.array([[rx / d, 0.0, ry / d, 0.0],
-                        [(ux - rate * rx / d) / d, rx / d, (uy - rate * ry / d) / d, ry / d]])
+        jac = np.array(
+            [[rx / d, 0.0, ry / d, 0.0], [(ux - rate * rx / d) / d, rx / d, (uy - rate * ry / d) / d, ry / d]]
+        )
         return [d, rate], jac
 
     def jacobian(self, state: np.ndarray, uav_xy, uav_velocity_xy) -> np.ndarray:
-        return np.vstack([model.measurement_jacobian(state, uav_xy, self.altitude_m),
-                          model.range_rate_jacobian(state, uav_xy, uav_velocity_xy, self.altitude_m)])
+        return np.vstack(
+            [
+                model.measurement_jacobian(state, uav_xy, self.altitude_m),
+                model.range_rate_jacobian(state, uav_xy, uav_velocity_xy, self.altitude_m),
+            ]
+        )
 
     def predict_measurement(self, state: np.ndarray, uav_xy, uav_velocity_xy) -> np.ndarray:
-        return np.array([float(model.measurement_range_m(state, uav_xy, self.altitude_m)),
-                         float(model.measurement_range_rate_mps(state, uav_xy, uav_velocity_xy, self.altitude_m))])
+        return np.array(
+            [
+                float(model.measurement_range_m(state, uav_xy, self.altitude_m)),
+                float(model.measurement_range_rate_mps(state, uav_xy, uav_velocity_xy, self.altitude_m)),
+            ]
+        )
 
-    def innovation(self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity_xy,
-                   noise_cov: np.ndarray) -> tuple[JointInnovation, np.ndarray]:
+    def innovation(
+        self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity_xy, noise_cov: np.ndarray
+    ) -> tuple[JointInnovation, np.ndarray]:
         """The innovation and the Jacobian it was linearised with."""
         predicted, jac = self._linearise(prior.mean, uav_xy, uav_velocity_xy)
         residual = np.array([float(measured[0]) - predicted[0], float(measured[1]) - predicted[1]])
@@ -284,10 +295,18 @@ class PdaWeights:
         return int(np.argmax(self.echoes)) if np.any(self.echoes > 0.0) else None
 
 
-def pda_update(prior: Belief, residuals: np.ndarray, jac: np.ndarray, noise_cov: np.ndarray, *,
-               clutter_density: float, detection_probability: float,
-               gate_threshold: float, gate_probability: float,
-               usable: np.ndarray | None = None) -> tuple[JointInnovation, Belief | None, PdaWeights]:
+def pda_update(
+    prior: Belief,
+    residuals: np.ndarray,
+    jac: np.ndarray,
+    noise_cov: np.ndarray,
+    *,
+    clutter_density: float,
+    detection_probability: float,
+    gate_threshold: float,
+    gate_probability: float,
+    usable: np.ndarray | None = None,
+) -> tuple[JointInnovation, Belief | None, PdaWeights]:
     """Probabilistic data association (Bar-Shalom and Tse): one update with every candidate echo,
     each innovation weighted by the probability that it is Bob's, against clutter of uniform
     ``clutter_density`` (per unit of the measurement space) and a missed detection.
@@ -369,8 +388,14 @@ class FeedbackInitiator:
     """Restarts the filter from a feedback report (Section V: EKF tracking runs per period)."""
 
     def __init__(self, params: TrackerParams) -> None:
-        self.default_cov = np.diag([params.init_position_std_m ** 2, params.init_velocity_std_mps ** 2,
-                                    params.init_position_std_m ** 2, params.init_velocity_std_mps ** 2])
+        self.default_cov = np.diag(
+            [
+                params.init_position_std_m**2,
+                params.init_velocity_std_mps**2,
+                params.init_position_std_m**2,
+                params.init_velocity_std_mps**2,
+            ]
+        )
 
     def initiate(self, report: FeedbackReport) -> Belief:
         mean = np.zeros(STATE_DIM)
@@ -499,9 +524,16 @@ class BobTracker:
     def is_feedback_slot(self, slot: int) -> bool:
         return slot % self.params.tracking_period_slots == 0
 
-    def step(self, slot: int, uav_xy: np.ndarray | None, range_m: float | None,
-             range_variance_m2: float | None = None, feedback: FeedbackReport | None = None,
-             range_rate_mps: float | None = None, candidates: np.ndarray | None = None) -> SlotOutcome | None:
+    def step(
+        self,
+        slot: int,
+        uav_xy: np.ndarray | None,
+        range_m: float | None,
+        range_variance_m2: float | None = None,
+        feedback: FeedbackReport | None = None,
+        range_rate_mps: float | None = None,
+        candidates: np.ndarray | None = None,
+    ) -> SlotOutcome | None:
         """Run slot n. Returns None while there is no track yet (before the first feedback).
         ``range_rate_mps`` (from the echo's Doppler) is used with ``measurement: range_doppler``;
         ``candidates`` (K, 2), [range, range rate] of every echo in sensing's gate, nearest first
@@ -519,7 +551,7 @@ class BobTracker:
         else:
             return None
         self.counters.slots += 1
-        variance = range_variance_m2 if range_variance_m2 else self.params.sigma_range_m ** 2
+        variance = range_variance_m2 if range_variance_m2 else self.params.sigma_range_m**2
         filtered, innov, reason, association = prior, None, None, None
         if range_m is None or uav_xy is None:
             reason = 'no range' if range_m is None else 'no UAV pose for the range'
@@ -534,14 +566,23 @@ class BobTracker:
             else:
                 rate = self._usable_range_rate(range_rate_mps, uav_velocity) if self.uses_doppler else None
                 if self.uses_pda and candidates is not None and len(candidates):
-                    innov, posterior, association = self._update_pda(prior, np.asarray(candidates, dtype=float),
-                                                                     uav_xy, uav_velocity if rate is not None else
-                                                                     None, variance)
+                    innov, posterior, association = self._update_pda(
+                        prior,
+                        np.asarray(candidates, dtype=float),
+                        uav_xy,
+                        uav_velocity if rate is not None else None,
+                        variance,
+                    )
                 elif rate is None:
                     innov, posterior = self._update(prior, range_m, uav_xy, variance)
                 else:
-                    innov, posterior = self._update_joint(prior, np.array([range_m, rate]), uav_xy, uav_velocity,
-                                                          np.diag([variance, self.range_rate_variance]))
+                    innov, posterior = self._update_joint(
+                        prior,
+                        np.array([range_m, rate]),
+                        uav_xy,
+                        uav_velocity,
+                        np.diag([variance, self.range_rate_variance]),
+                    )
                 if posterior is not None:
                     filtered = posterior
                     self.counters.updates += 1
@@ -555,16 +596,20 @@ class BobTracker:
         if filtered is prior:
             self.counters.predict_only += 1
         self.predicted = self._predict(filtered)
-        return SlotOutcome(slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason,
-                           association, identity)
+        return SlotOutcome(
+            slot, filtered, self.predicted, filtered is not prior, restarted, innov, reason, association, identity
+        )
 
     def _confirm_identity(self, predicted: Belief, report: FeedbackReport) -> bool:
         """Bob's report against the track's prediction for this slot (the paper's check of his
         identity at each feedback): the track was on Bob if the report lies inside the
         prediction's 99.9 % region (the two uncertainties added)."""
         pos = list(model.POSITION_INDICES)
-        report_cov = (np.asarray(report.cov, dtype=float)[np.ix_(pos, pos)] if report.cov is not None
-                      else self.initiator.default_cov[np.ix_(pos, pos)])
+        report_cov = (
+            np.asarray(report.cov, dtype=float)[np.ix_(pos, pos)]
+            if report.cov is not None
+            else self.initiator.default_cov[np.ix_(pos, pos)]
+        )
         miss = np.asarray(report.position_xy, dtype=float) - predicted.position_xy
         confirmed = self.identity_gate.accepts(JointInnovation(miss, predicted.cov[np.ix_(pos, pos)] + report_cov))
         if confirmed:
@@ -580,8 +625,7 @@ class BobTracker:
         sigma = math.sqrt(variance)
         usable = np.array([check_range(float(r), self.system, sigma) is None for r in candidates[:, 0]])
         self.counters.bad_range += int(np.count_nonzero(~usable[1:]))  # row 0 was checked as range_m
-        rates_ok = uav_velocity is not None and all(check_range_rate(float(v)) is None
-                                                    for v in candidates[usable, 1])
+        rates_ok = uav_velocity is not None and all(check_range_rate(float(v)) is None for v in candidates[usable, 1])
         measured = candidates[:, :2] if rates_ok else candidates[:, :1]
         if rates_ok:
             predicted, jac = self.joint_updater._linearise(prior.mean, uav_xy, uav_velocity)
@@ -595,9 +639,17 @@ class BobTracker:
         residuals = measured - np.asarray(predicted)
         residuals[~usable] = 0.0  # masked out below; kept finite for the arithmetic
         gate_probability = self.params.gate_probability if self.params.gate_probability > 0 else 1.0
-        return pda_update(prior, residuals, jac, noise, clutter_density=density,
-                          detection_probability=self.params.detection_probability, gate_threshold=gate.threshold,
-                          gate_probability=gate_probability, usable=usable)
+        return pda_update(
+            prior,
+            residuals,
+            jac,
+            noise,
+            clutter_density=density,
+            detection_probability=self.params.detection_probability,
+            gate_threshold=gate.threshold,
+            gate_probability=gate_probability,
+            usable=usable,
+        )
 
     def _usable_range_rate(self, range_rate_mps: float | None, uav_velocity) -> float | None:
         """The range rate if the slot's update can use it; else None, counted."""
@@ -609,8 +661,9 @@ class BobTracker:
             return None
         return range_rate_mps
 
-    def _update_joint(self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity,
-                      noise_cov: np.ndarray) -> tuple[JointInnovation, Belief | None]:
+    def _update_joint(
+        self, prior: Belief, measured: np.ndarray, uav_xy, uav_velocity, noise_cov: np.ndarray
+    ) -> tuple[JointInnovation, Belief | None]:
         innov, jac = self.joint_updater.innovation(prior, measured, uav_xy, uav_velocity, noise_cov)
         if not self.joint_gate.accepts(innov):
             return innov, None

@@ -60,8 +60,8 @@ class EveTracker:
         self.system, self.params = system, params
         self.rng = np.random.default_rng(params.particle_seed)
         self.phi = transition_matrix(system.slot_s)
-        self.q = np.diag([params.position_noise_std_m ** 2, params.velocity_noise_std_mps ** 2] * 2)
-        self.range_variance = tracker.sigma_range_m ** 2
+        self.q = np.diag([params.position_noise_std_m**2, params.velocity_noise_std_mps**2] * 2)
+        self.range_variance = tracker.sigma_range_m**2
         self.uses_doppler = tracker.measurement == 'range_doppler'
         self.range_rate_variance = range_rate_variance_m2ps2(tracker.sigma_doppler_hz, system.carrier_hz)
         self.clutter_density_per_m = tracker.clutter_density_per_m
@@ -105,14 +105,17 @@ class EveTracker:
             return 0
         pos = self.particles[:, list(model.POSITION_INDICES)]
         predicted_range = model.slant_range_m(uav_xy, pos, self.system.altitude_m)
-        log_lik = (-0.5 * (z[None, :, 0] - predicted_range[:, None]) ** 2 / self.range_variance
-                   - 0.5 * math.log(2.0 * math.pi * self.range_variance))
+        log_lik = -0.5 * (z[None, :, 0] - predicted_range[:, None]) ** 2 / self.range_variance - 0.5 * math.log(
+            2.0 * math.pi * self.range_variance
+        )
         density = self.clutter_density_per_m
         if doppler:
-            predicted_rate = model.measurement_range_rate_mps(self.particles, uav_xy, uav_velocity_xy,
-                                                              self.system.altitude_m)
-            log_lik += (-0.5 * (z[None, :, 1] - predicted_rate[:, None]) ** 2 / self.range_rate_variance
-                        - 0.5 * math.log(2.0 * math.pi * self.range_rate_variance))
+            predicted_rate = model.measurement_range_rate_mps(
+                self.particles, uav_xy, uav_velocity_xy, self.system.altitude_m
+            )
+            log_lik += -0.5 * (
+                z[None, :, 1] - predicted_rate[:, None]
+            ) ** 2 / self.range_rate_variance - 0.5 * math.log(2.0 * math.pi * self.range_rate_variance)
             density /= self.clutter_range_rate_width_mps
         p_d = self.params.detection_probability
         echo_term = math.log(p_d / density) + _logsumexp(log_lik, axis=1)
@@ -123,7 +126,7 @@ class EveTracker:
     def _resample_if_degenerate(self) -> None:
         weights = np.exp(self.log_weights)
         n = len(weights)
-        if 1.0 / float(np.sum(weights ** 2)) >= 0.5 * n:
+        if 1.0 / float(np.sum(weights**2)) >= 0.5 * n:
             return
         positions = (self.rng.random() + np.arange(n)) / n  # systematic resampling
         index = np.minimum(np.searchsorted(np.cumsum(weights), positions), n - 1)

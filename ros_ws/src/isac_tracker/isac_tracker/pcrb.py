@@ -27,9 +27,18 @@ from isac_common import model
 STATE_DIM = 4
 
 
-def posterior_crb(uav_xy: np.ndarray, bob_state: np.ndarray, *, slot_s: float, altitude_m: float,
-                  process_noise: np.ndarray, feedback_cov: np.ndarray, tracking_period_slots: int,
-                  range_variance_m2: float, range_rate_variance_m2ps2: float | None = None) -> np.ndarray:
+def posterior_crb(
+    uav_xy: np.ndarray,
+    bob_state: np.ndarray,
+    *,
+    slot_s: float,
+    altitude_m: float,
+    process_noise: np.ndarray,
+    feedback_cov: np.ndarray,
+    tracking_period_slots: int,
+    range_variance_m2: float,
+    range_rate_variance_m2ps2: float | None = None,
+) -> np.ndarray:
     """Bounds on the MSE matrix of the filtered x[n], shape (N, 4, 4), for a run of N slots.
 
     ``uav_xy`` (N, 2) is q[n], ``bob_state`` (N, 4) the true x[n]; ``range_rate_variance_m2ps2``

@@ -22,13 +22,13 @@ from isac_common.echo_cloud import MalformedCloud, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import topics
-from isac_common.ros_convert import (odometry_cdr, odometry_state, pose_cdr, slot_of_header,
-                                     slot_of_stamp)
+from isac_common.ros_convert import odometry_cdr, odometry_state, pose_cdr, slot_of_header, slot_of_stamp
 from isac_common.ros_params import declare_params, run_node
 from isac_common.slot_node import SlotNode
 
 from .ekf import BobTracker, FeedbackReport, check_feedback
 from .eve import EveTracker
+
 
 def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
     position_xy, velocity_xy, cov = odometry_state(msg)
@@ -37,18 +37,32 @@ def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
 
 class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.TRACKER, ['range_not_usable', 'pose_not_finite', 'feedback_invalid',
-                                          'range_without_pose', 'output_not_finite', 'no_track_yet', 'no_detection',
-                                          'echo_malformed', 'doppler_not_usable', 'others_malformed',
-                                          'eve_track_dropped'],
-                         **kwargs)
+        super().__init__(
+            topics.TRACKER,
+            [
+                'range_not_usable',
+                'pose_not_finite',
+                'feedback_invalid',
+                'range_without_pose',
+                'output_not_finite',
+                'no_track_yet',
+                'no_detection',
+                'echo_malformed',
+                'doppler_not_usable',
+                'others_malformed',
+                'eve_track_dropped',
+            ],
+            **kwargs,
+        )
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, TrackerParams)
         self.tracker = BobTracker(self.system, self.params)
         self.eve_params = declare_params(self, EveParams, EVE_PARAM_PREFIX)
-        self.eve = EveTracker(self.system, self.params, self.eve_params) if self.eve_params.source == 'tracked' else None
+        self.eve = (
+            EveTracker(self.system, self.params, self.eve_params) if self.eve_params.source == 'tracked' else None
+        )
         self.pub_eve_state = self.publisher(topics.EVE_STATE)
         self.pub_eve_predicted = self.publisher(topics.EVE_PREDICTED)
         self.pub_predicted = self.publisher(topics.BOB_PREDICTED)
@@ -90,7 +104,7 @@ class TrackerNode(SlotNode):
             rows = read_echoes(msg)[:MAX_OTHER_ECHOES]
             echoes = echo_measurements(rows['delay'], rows['doppler'], self.system.carrier_hz)
         except MalformedCloud as exc:
-            self._warn('others_malformed', f'slot {slot}: the echoes not taken as Bob\'s: {exc}')
+            self._warn('others_malformed', f"slot {slot}: the echoes not taken as Bob's: {exc}")
         self._put(slot, 'others', echoes)
 
     def on_range(self, data: bytes) -> None:
@@ -116,8 +130,9 @@ class TrackerNode(SlotNode):
             self._warn('echo_malformed', f"slot {slot}: Bob's echo: {exc}")
             rows = None
         if rows is not None and len(rows):
-            candidates = echo_measurements(rows['delay'][:MAX_CANDIDATE_ECHOES],
-                                           rows['doppler'][:MAX_CANDIDATE_ECHOES], self.system.carrier_hz)
+            candidates = echo_measurements(
+                rows['delay'][:MAX_CANDIDATE_ECHOES], rows['doppler'][:MAX_CANDIDATE_ECHOES], self.system.carrier_hz
+            )
             echo = (float(candidates[0, 1]), candidates)
         self._put(slot, 'echo', echo)
 
@@ -145,24 +160,39 @@ class TrackerNode(SlotNode):
             return None
         outcome = self.eve.step(slot, inputs.get('pose'), inputs.get('others'))
         if outcome.dropped:
-            self._warn('eve_track_dropped', f"slot {slot}: Eve's track grew past eve_max_position_std_m = "
-                                            f'{self.eve_params.max_position_std_m:g} m: dropped and started again')
+            self._warn(
+                'eve_track_dropped',
+                f"slot {slot}: Eve's track grew past eve_max_position_std_m = "
+                f'{self.eve_params.max_position_std_m:g} m: dropped and started again',
+            )
         return outcome
 
     def _publish_eve(self, slot: int, outcome) -> None:
         """Eve's x[n+1|n] first (the planner waits for it), then x[n]."""
         frame = 'eve' if outcome.usable else 'eve_unusable'
         predicted, filtered = outcome.predicted, outcome.filtered
-        self.pub_eve_predicted.publish(odometry_cdr(predicted.position_xy, predicted.velocity_xy, predicted.cov,
-                                                    slot + 1, self.system.slot_s, child_frame=frame))
-        self.pub_eve_state.publish(odometry_cdr(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
-                                                self.system.slot_s, child_frame=frame))
+        self.pub_eve_predicted.publish(
+            odometry_cdr(
+                predicted.position_xy,
+                predicted.velocity_xy,
+                predicted.cov,
+                slot + 1,
+                self.system.slot_s,
+                child_frame=frame,
+            )
+        )
+        self.pub_eve_state.publish(
+            odometry_cdr(
+                filtered.position_xy, filtered.velocity_xy, filtered.cov, slot, self.system.slot_s, child_frame=frame
+            )
+        )
 
     def _step(self, slot: int, inputs: dict):
         range_m, variance = inputs.get('range', (None, None))
         range_rate, candidates = inputs.get('echo', (None, None))
-        outcome = self.tracker.step(slot, inputs.get('pose'), range_m, variance, inputs.get('feedback'),
-                                    range_rate, candidates)
+        outcome = self.tracker.step(
+            slot, inputs.get('pose'), range_m, variance, inputs.get('feedback'), range_rate, candidates
+        )
         if outcome is not None:
             self.slots_without_range = 0 if outcome.range_used else self.slots_without_range + 1
         return outcome
@@ -188,8 +218,9 @@ class TrackerNode(SlotNode):
         """x[slot+1 | slot]: its position for sensing and the planner, its state for the planner's
         forecast."""
         self.pub_predicted.publish(pose_cdr(predicted.position_xy, 0.0, slot + 1, self.system.slot_s))
-        self.pub_predicted_state.publish(odometry_cdr(predicted.position_xy, predicted.velocity_xy, predicted.cov,
-                                                      slot + 1, self.system.slot_s))
+        self.pub_predicted_state.publish(
+            odometry_cdr(predicted.position_xy, predicted.velocity_xy, predicted.cov, slot + 1, self.system.slot_s)
+        )
 
     def process(self, slot: int, inputs: dict) -> None:
         range_m = inputs.get('range', (None, None))[0]
@@ -206,8 +237,11 @@ class TrackerNode(SlotNode):
         if self.tracker.counters.bad_range > bad_ranges_before:
             self._warn('range_not_usable', f'slot {slot}: {outcome.rejected_reason}')
         if self.tracker.counters.bad_doppler > bad_doppler_before:
-            self._warn('doppler_not_usable', f"slot {slot}: Bob's echo has no usable Doppler "
-                                             f'(range rate {inputs.get("echo", (None,))[0]!r}): updated with the range alone')
+            self._warn(
+                'doppler_not_usable',
+                f"slot {slot}: Bob's echo has no usable Doppler "
+                f'(range rate {inputs.get("echo", (None,))[0]!r}): updated with the range alone',
+            )
         if self.tracker.counters.no_detection > no_detection_before:
             self._warn('no_detection', f'slot {slot}: the sensing front end found no echo of Bob (range +inf)')
         if not (np.all(np.isfinite(outcome.predicted.mean)) and np.all(np.isfinite(outcome.filtered.cov))):
@@ -219,13 +253,20 @@ class TrackerNode(SlotNode):
             self._publish_eve(slot, eve)
         self._publish_prediction(slot, outcome.predicted)
         filtered = outcome.filtered
-        self.pub_state.publish(odometry_cdr(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot,
-                                            self.system.slot_s))
-        figures = {'slot': slot, 'range_used': outcome.range_used, 'restarted': outcome.restarted,
-                   'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
-                   'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
-                   'slots_without_range': self.slots_without_range,
-                   **self.tracker.counters.as_dict(), **self.bad_input, **self.inbox_figures()}
+        self.pub_state.publish(
+            odometry_cdr(filtered.position_xy, filtered.velocity_xy, filtered.cov, slot, self.system.slot_s)
+        )
+        figures = {
+            'slot': slot,
+            'range_used': outcome.range_used,
+            'restarted': outcome.restarted,
+            'innovation_m': outcome.innovation.residual_m if outcome.innovation else float('nan'),
+            'nis': outcome.innovation.nis if outcome.innovation else float('nan'),
+            'slots_without_range': self.slots_without_range,
+            **self.tracker.counters.as_dict(),
+            **self.bad_input,
+            **self.inbox_figures(),
+        }
         if eve is not None:
             figures.update(eve_usable=eve.usable, eve_echoes_used=eve.echoes_used, **self.eve.counters.as_dict())
         level, message = self._health(outcome)
@@ -235,8 +276,10 @@ class TrackerNode(SlotNode):
         """OK on a range update or a feedback fix; WARN predict-only; ERROR once predict-only has
         lasted longer than a tracking period (the radar has been blind for a whole period)."""
         if self.slots_without_range > self.params.tracking_period_slots:
-            return DiagnosticStatus.ERROR, (f'predict-only for {self.slots_without_range} slots '
-                                            f'(more than a tracking period of {self.params.tracking_period_slots})')
+            return DiagnosticStatus.ERROR, (
+                f'predict-only for {self.slots_without_range} slots '
+                f'(more than a tracking period of {self.params.tracking_period_slots})'
+            )
         if outcome.range_used or outcome.restarted:
             return DiagnosticStatus.OK, ''
         return DiagnosticStatus.WARN, outcome.rejected_reason or ''
