@@ -294,3 +294,21 @@ def test_feedback_checks():
     assert 'positive definite' in check_feedback(not_pd)
     nan_pos = FeedbackReport(np.array([math.nan, 2.0]), np.array([0.0, 0.0]), P0)
     assert 'not finite' in check_feedback(nan_pos)
+
+
+def test_closed_loop_tracking_is_held_to_its_posterior_cramer_rao_bound():
+    """The paper's loop (3 seeds x 100 slots, as isac-reproduce --quick): the EKF's mean squared
+    position error against the PCRB on each run's own flown geometry (isac_tracker.pcrb). No
+    unbiased filter beats the bound in expectation (the 0.8 leaves room for 300 samples' spread);
+    the EKF comes within 60 % of it (measured: 1.17)."""
+    from isac_sim.doppler_study import position_bound_m2
+    from isac_sim.loop import run_closed_loop
+    from isac_sim.world import load_scenario
+
+    squared, bound = [], []
+    for seed in (1, 2, 3):
+        record = run_closed_loop(load_scenario(None, {'run.slots': 100, 'run.seed': seed}))
+        squared.append(record.tracking_error_m**2)
+        bound.append(position_bound_m2(record))
+    ratio = float(np.mean(squared) / np.mean(bound))
+    assert 0.8 <= ratio <= 1.6, ratio

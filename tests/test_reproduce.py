@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 
+import matplotlib.pyplot as plt  # the Agg backend: tests/conftest.py
 import numpy as np
 import pytest
 
@@ -48,6 +49,9 @@ def test_every_figure_has_its_png_and_csv(quick):
         'fig5_trajectories.png',
     ):
         assert (out / name).stat().st_size > 10_000, name
+        image = plt.imread(out / name)  # decodes as a PNG, and is no blank canvas
+        assert image.ndim == 3 and min(image.shape[:2]) >= 300, (name, image.shape)
+        assert len(np.unique(image.reshape(-1, image.shape[2]), axis=0)) > 50, name  # curves, text, colours
     for name in (
         'fig2_rates_by_alpha.csv',
         'fig3_secrecy_by_noise_ratio.csv',
@@ -92,7 +96,11 @@ def test_claim_4_secrecy_falls_with_noise_ratio_and_vanishes_at_a_high_one(quick
     means = [r[k]['mean_secrecy_mbps'] for k in ('1', '2', '3', '5', '10')]
     assert all(x > y for x, y in zip(means, means[1:]))
     assert r['1']['fraction_positive_secrecy'] > 0.5
-    assert results['zero_secrecy_ratio'] is not None
+    # The first searched ratio with zero secrecy all run: zero there, positive at every smaller one.
+    first = results['zero_secrecy_ratio']
+    largest = claim(results, 4)['measured']['largest secrecy [bit/s] by searched ratio']
+    assert first is not None and largest[f'{first:g}'] == 0.0, largest
+    assert all(v > 0.0 for k, v in largest.items() if float(k) < first), largest
     assert claim(results, 4)['holds']
 
 

@@ -159,6 +159,13 @@ class _FlushingFile:
         self.good_end = self._raw.tell()
         return len(data)
 
+    def cut_to(self, end: int) -> None:
+        """Drop everything after ``end`` (a record boundary): a chunk whose message index or summary
+        could not follow it is dropped whole, so that what is left reads as it was counted."""
+        os.ftruncate(self._raw.fileno(), end)
+        self._raw.seek(end)
+        self.good_end = end
+
     def tell(self) -> int:
         return self._raw.tell()
 
@@ -260,6 +267,7 @@ class BagWriter:
                 sequence=self.counts[topic] - 1,
             )
         except OSError as exc:
+            self._stream.cut_to(end)  # the chunk of the unflushed messages may be on disk without its index
             self._stop_writing(exc)
             return
         if self._stream.good_end != end:  # a chunk went to disk, with every message added so far
@@ -293,9 +301,11 @@ class BagWriter:
         disk that is still full makes the last chunk lost too; BagError if metadata.yaml cannot
         be written (the bag is then readable as one whose recorder was killed)."""
         if self.write_error is None:
+            end = self._stream.good_end
             try:
                 self._writer.finish()
             except OSError as exc:
+                self._stream.cut_to(end)
                 self._stop_writing(exc)
         self._stream.close()
         try:

@@ -176,6 +176,23 @@ def _die_with_supervisor(supervisor_pid: int):
     return prepare
 
 
+def _any_cause(entry: dict, prefix: str) -> bool:
+    return any(cause.startswith(prefix) for cause in entry['causes'])
+
+
+def lost_text(lost: dict[str, dict]) -> str:
+    """One line for summary.json's recording_lost entries: how many, of what, where, and why."""
+    total = sum(entry['messages'] for entry in lost.values())
+    spans = [entry['slots'] for entry in lost.values() if None not in entry['slots']]
+    first = min((span[0] for span in spans), default='?')
+    last = max((span[1] for span in spans), default='?')
+    causes = sorted({cause for entry in lost.values() for cause in entry['causes']})
+    return (
+        f'the bag lacks {total} messages of {len(lost)} topics ({", ".join(sorted(lost))}), around slots '
+        f"{first}-{last}: {'; '.join(causes)} (per topic in summary.json's recording_lost)"
+    )
+
+
 def exit_text(code: int | None) -> str:
     if code is not None and code < 0:
         return f'signal {signal.Signals(-code).name}'
@@ -697,19 +714,17 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
-        lost = summary['recording_lost']
-        if lost:
-            status = status or 1
-            total = sum(entry['messages'] for entry in lost.values())
-            spans = [entry['slots'] for entry in lost.values() if None not in entry['slots']]
-            first = min((span[0] for span in spans), default='?')
-            last = max((span[1] for span in spans), default='?')
-            causes = sorted({cause for entry in lost.values() for cause in entry['causes']})
-            print(
-                f'error: the bag lacks {total} messages of {len(lost)} topics, slots {first}-{last}, that the '
-                f"recorder received ({'; '.join(causes)}): per topic in summary.json's recording_lost",
-                file=sys.stderr,
-            )
+        # What the recorder had and could not write fails the run (a disk, a local fault); what DDS
+        # says a writer dropped before it reached the recorder (a killed node's last sample, a
+        # writer's history overrun) is the fault being survived: said and counted, no failure.
+        for unwritten, entries in (
+            (True, {t: e for t, e in summary['recording_lost'].items() if _any_cause(e, 'not written')}),
+            (False, {t: e for t, e in summary['recording_lost'].items() if not _any_cause(e, 'not written')}),
+        ):
+            if entries:
+                if unwritten:
+                    status = status or 1
+                print(('error: ' if unwritten else 'warning: ') + lost_text(entries), file=sys.stderr)
         summary['wall_time_s'] = elapsed
         summary['process_exit_codes'] = exits
         summary['exit_status'] = status

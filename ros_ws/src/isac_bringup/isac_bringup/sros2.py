@@ -56,7 +56,8 @@ def endpoints(node: str, namespace: str = '/') -> dict[str, list[str]]:
         return topic.name.lstrip('/') if namespaced else topic.name
 
     if node == RECORDER:
-        published, subscribed = [], [name(t) for t in topics.CONTRACT]
+        # It reads every topic, and says on /diagnostics what its bag lacks (isac_bringup.record).
+        published, subscribed = [name(topics.DIAGNOSTICS)], [name(t) for t in topics.CONTRACT]
     elif node == DRIVER:
         published, subscribed = [], []
     else:

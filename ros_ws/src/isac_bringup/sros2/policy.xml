@@ -146,6 +146,7 @@
       <profiles>
         <profile ns="/" node="recorder">
           <topics publish="ALLOW">
+            <topic>/diagnostics</topic>
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
           </topics>
