@@ -3,7 +3,6 @@ made relative to it), then `mkdocs build --strict`, which fails on a broken link
 
 from __future__ import annotations
 
-import os
 import pathlib
 import re
 import shutil
