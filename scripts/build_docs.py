@@ -3,6 +3,7 @@ made relative to it), then `mkdocs build --strict`, which fails on a broken link
 
 from __future__ import annotations
 
+import os
 import pathlib
 import re
 import shutil
@@ -24,7 +25,9 @@ def main() -> int:
     shutil.copytree(TOP / 'docs', BUILD)
     (BUILD / 'index.md').write_text(home_page((TOP / 'README.md').read_text()))
     return subprocess.run(
-        [sys.executable, '-m', 'mkdocs', 'build', '--strict', '-f', str(TOP / 'mkdocs.yml')], cwd=TOP
+        [sys.executable, '-m', 'mkdocs', 'build', '--strict', '-f', str(TOP / 'mkdocs.yml')],
+        cwd=TOP,
+        env=dict(os.environ, NO_MKDOCS_2_WARNING='1'),  # material's notice of its successor, on every build
     ).returncode
 
 
