@@ -76,12 +76,14 @@ def test_a_run_whose_disk_fills_up_flies_on_and_names_what_the_bag_lacks(tmp_pat
     assert summary['simulator_counted']['slots_flown'] == slots
     assert summary['restarts'] == [] and set(summary['process_exit_codes'].values()) == {0}
     lost = summary['recording_lost']
-    # One pose and one tick a slot (slots 0 to N-1): each in the bag or counted lost, the lost ones
-    # from the slot after the last kept to the last.
+    # One pose and one tick a slot (slots 0 to N-1): each in the bag or counted lost, the ones not
+    # written from the slot after the last kept to the last. (Under load a tick can also be lost at
+    # the simulator's writer before the recorder took it: counted too, with its own cause.)
     for topic in ('/isac/uav/pose', '/clock'):
         in_bag = summary['messages_per_topic'][topic]
         assert in_bag + lost[topic]['messages'] == slots, (topic, in_bag, lost[topic])
-        assert lost[topic]['slots'] == [in_bag, slots - 1], (topic, in_bag, lost[topic])
+        assert lost[topic]['slots'][1] == slots - 1 and lost[topic]['slots'][0] <= in_bag, (topic, lost[topic])
+        assert any(cause.startswith('not written: bag_0.mcap: No space left') for cause in lost[topic]['causes'])
     assert 0 < bag_poses < slots
     assert any(
         'the recorder stopped writing it (bag_0.mcap: No space left' in p for p in summary['bag_problems']['bag_0.mcap']

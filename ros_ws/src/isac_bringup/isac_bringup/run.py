@@ -694,8 +694,11 @@ def main(argv: list[str] | None = None) -> int:
     if status == 0 and any(code != 0 for code in exits.values()):
         print(f'error: not every process exited cleanly: {exits}', file=sys.stderr)
         status = 1
-    if supervisor.names_taken():
-        # What our recorder heard is the other graph's flight: nothing of it is this run's to summarise.
+    taken = supervisor.names_taken()
+    if taken:
+        # Said whichever node's failure stopped the run (that one may have failed before the twin
+        # showed). What our recorder heard is the other graph's flight: nothing of it is summarised.
+        print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
         print(f"refused: the bag in {out} holds the other graph's messages, not a flight of this run", file=sys.stderr)
         return REFUSED
     from .bag import BagError, ensure_metadata
