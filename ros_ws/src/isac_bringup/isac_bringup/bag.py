@@ -196,7 +196,7 @@ class BagWriter:
     repeats_skipped: int = 0
     # Why writing stopped (a full disk, say): from then on each message is counted lost, not kept.
     write_error: str | None = None
-    # Per topic: messages received but not in the bag, the span of their receive times, and why.
+    # Per topic: messages not in the bag, the span of their header stamps, and why (count_lost).
     lost: dict[str, dict] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -223,7 +223,7 @@ class BagWriter:
             path.unlink(missing_ok=True)
             raise BagError(f'cannot write {path}: {exc.strerror or exc}') from None
         self._channels: dict[str, int] = {}
-        self._unflushed: list[tuple[str, int]] = []  # (topic, receive time) of the chunk being built
+        self._unflushed: list[tuple[str, bytes]] = []  # (topic, message) of the chunk being built
 
     @property
     def earlier_topics(self) -> set[str]:

@@ -52,13 +52,12 @@ class Recorder(Node):
             name = self.resolve_topic_name(topic.name)
             writer.add_topic(name, topic.type_name)
             # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise. The
-            # reader's history is as deep as the slot topics' for every topic: with the clock's
-            # depth of 1, a fast lockstep run overwrote ticks before the recorder took them.
-            #
-            # Its history keeps all: a queue of ours that overwrote what the recorder had not yet
-            # taken lost messages without a word under load. Kept all, a message can only be lost at
-            # its writer (whose history of 200 overwrites what this reader has not acknowledged),
-            # and DDS reports each such loss to this reader: counted below, none unnamed.
+            # reader's history keeps all: a depth-limited one (the clock's 1, the slot topics' 200)
+            # overwrote under load what the recorder had not yet taken, without a word. Kept all, a
+            # message can only be lost at its writer (whose own history overwrites what this reader
+            # has not acknowledged), and DDS reports each such loss to this reader: counted in
+            # on_lost, none unnamed. (What waits to be taken is then bounded by what the writers
+            # send while the recorder lags, not by a depth.)
             self.subscriptions_by_topic[topic] = subscription(
                 self,
                 topic,
