@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from conftest import INSTALL
+from rosutil import wait_for_node
 from isac_bringup.bag import read_messages
 from isac_bringup.summary import tracking_errors, window_rmse
 from isac_common.slots import slot_of
@@ -147,3 +148,19 @@ def xy(msg) -> np.ndarray:
 def last_rmse(bag: pathlib.Path, slots: int, window: int) -> float:
     """Tracking RMSE over the last ``window`` slots of a run of ``slots`` slots."""
     return window_rmse(tracking_errors(bag, DT), slots - window, window)
+
+
+def stop_with(cmd: list[str], signum: int, node: str) -> tuple[int, str]:
+    """Start an installed entry point, wait until its node is on the graph, send it ``signum``;
+    its status and output."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        wait_for_node(node, proc)
+        assert proc.poll() is None, proc.communicate()[0]
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, out

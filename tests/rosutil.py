@@ -27,6 +27,21 @@ def ros_context() -> Iterator[Context]:
         context.try_shutdown()
 
 
+def wait_for_node(name: str, proc, timeout_s: float = WAIT_S) -> None:
+    """Until a node called ``name`` is on the ROS graph (its process is up and has made its node),
+    or ``proc`` has ended: a readiness wait in place of a fixed sleep."""
+    with ros_context() as context:
+        probe = rclpy.create_node('readiness_probe', context=context, start_parameter_services=False)
+        try:
+            deadline = time.monotonic() + timeout_s
+            while name not in probe.get_node_names() and proc.poll() is None:
+                if time.monotonic() > deadline:
+                    raise AssertionError(f'no node {name!r} on the graph within {timeout_s} s')
+                time.sleep(0.05)
+        finally:
+            probe.destroy_node()
+
+
 class Probe(Node):
     """A test node that publishes inputs and records what comes out on the given topics."""
 

@@ -19,7 +19,7 @@ import yaml
 from isac_bringup.bag import read_messages
 from isac_common.params import SystemParams
 from isac_common import topics
-from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, xy
+from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, stop_with, xy
 
 pytestmark = pytest.mark.process
 
@@ -247,21 +247,6 @@ def test_no_respawn_stops_at_the_first_death(tmp_path):
     assert 'sensing_node exited with signal SIGKILL and respawn is off' in run.output
 
 
-def stop_with(cmd: list[str], signum: int) -> tuple[int, str]:
-    """Start an installed entry point, let it come up, send it ``signum``; its status and output."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    try:
-        time.sleep(2.0)  # up and spinning: nothing here depends on how long it took
-        assert proc.poll() is None, proc.communicate()[0]
-        proc.send_signal(signum)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    return proc.returncode, out
-
-
 @pytest.mark.parametrize(
     'package, name',
     [
@@ -273,7 +258,7 @@ def stop_with(cmd: list[str], signum: int) -> tuple[int, str]:
 )
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_each_entry_point_exits_cleanly_on_a_stop_signal(package, name, signum):
-    status, out = stop_with([exe(package, name), '--ros-args', '-p', 'autostart:=1'], signum)  # an active node
+    status, out = stop_with([exe(package, name), '--ros-args', '-p', 'autostart:=1'], signum, name)  # an active node
     assert status == 0, out
     assert 'Traceback' not in out and 'RuntimeError' not in out, out
 
@@ -325,6 +310,6 @@ def test_an_entry_point_signalled_while_it_starts_exits_cleanly(tmp_path, packag
 
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGHUP])
 def test_the_recorder_closes_its_bag_on_a_stop_signal(tmp_path, signum):
-    status, out = stop_with([exe('isac_bringup', 'record'), '--out', str(tmp_path / 'bag')], signum)
+    status, out = stop_with([exe('isac_bringup', 'record'), '--out', str(tmp_path / 'bag')], signum, 'recorder')
     assert status == 0 and 'Traceback' not in out, out
     assert (tmp_path / 'bag' / 'metadata.yaml').is_file()

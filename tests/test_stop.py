@@ -64,35 +64,20 @@ def test_a_restarted_recorder_names_a_topic_that_never_came_again(tmp_path):
     """record --append waits to hear again every topic of the bag's earlier files
     (record.HISTORY_TEXT); with no writer left it logs no such mark and names the topic at its close."""
     import signal
-    import subprocess
 
     from rclpy.serialization import serialize_message
 
     from isac_bringup.bag import BagWriter
     from isac_common.ros_convert import pose_msg
-    from procutil import exe
+    from procutil import exe, stop_with
 
     bag = tmp_path / 'bag'
     writer = BagWriter(bag)
     writer.add_topic('/isac/uav/pose', 'geometry_msgs/msg/PoseStamped')
     writer.write('/isac/uav/pose', serialize_message(pose_msg([1.0, 2.0], 50.0, 0, 0.1)), 1)
     writer.close()
-    proc = subprocess.Popen(
-        [exe('isac_bringup', 'record'), '--out', str(bag), '--append'],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        time.sleep(2.0)  # up and spinning; nothing here depends on how long it took
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, out
+    status, out = stop_with([exe('isac_bringup', 'record'), '--out', str(bag), '--append'], signal.SIGINT, 'recorder')
+    assert status == 0, out
     assert 'received the history of every topic' not in out
     assert 'no message came again on /isac/uav/pose' in out, out
 
