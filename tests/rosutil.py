@@ -23,8 +23,25 @@ def ros_context() -> Iterator[Context]:
     rclpy.init(context=context)
     try:
         yield context
+    except BaseException:
+        # A failed test's traceback keeps its nodes alive, and with them their DDS writers and
+        # transient-local histories: a later test in this process (this worker's domain) would
+        # hear them. Every node still made in this context is destroyed before the failure goes on.
+        _destroy_nodes_of(context)
+        raise
     finally:
         context.try_shutdown()
+
+
+def _destroy_nodes_of(context: Context) -> None:
+    import gc
+
+    for obj in gc.get_objects():
+        if isinstance(obj, Node) and obj.context is context:
+            try:
+                obj.destroy_node()
+            except Exception:  # already destroyed, or its handle gone with the context
+                pass
 
 
 def wait_for_node(name: str, proc, timeout_s: float = WAIT_S) -> None:

@@ -223,7 +223,8 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
                 if n % 50 == 0:
                     time.sleep(0.005)
             mcap = bag / 'bag_0.mcap'
-            spin_until(executor, lambda: mcap.exists() and mcap.stat().st_size > 100_000)
+            # A readiness wait: the recorder takes and writes 8000 poses (a minute or more under load).
+            spin_until(executor, lambda: mcap.exists() and mcap.stat().st_size > 100_000, timeout_s=180.0)
             executor.shutdown()
             probe.destroy_node()
     finally:
