@@ -150,13 +150,17 @@ def last_rmse(bag: pathlib.Path, slots: int, window: int) -> float:
     return window_rmse(tracking_errors(bag, DT), slots - window, window)
 
 
-def stop_with(cmd: list[str], signum: int, node: str) -> tuple[int, str]:
-    """Start an installed entry point, wait until its node is on the graph, send it ``signum``;
-    its status and output."""
+def stop_with(cmd: list[str], signum: int, node: str | None = None, ready=None) -> tuple[int, str]:
+    """Start an installed entry point, wait until it is ready, send it ``signum``; its status and
+    output. Ready: its ``node`` is on the graph, or ``ready(proc)`` has returned. The process is
+    killed if still there at the end."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
-        wait_for_node(node, proc)
-        assert proc.poll() is None, proc.communicate()[0]
+        if node is not None:
+            wait_for_node(node, proc)
+            assert proc.poll() is None, proc.communicate()[0]
+        if ready is not None:
+            ready(proc)
         proc.send_signal(signum)
         out, _ = proc.communicate(timeout=30)
     finally:

@@ -287,23 +287,21 @@ def test_an_entry_point_signalled_while_it_starts_exits_cleanly(tmp_path, packag
     and rclpy (seconds on a loaded machine): it must exit with status 0 and no traceback, not by
     the signal's default action."""
     args = ['--out', str(tmp_path / 'bag')] if name == 'record' else ['--ros-args', '-p', 'autostart:=1']
-    proc = subprocess.Popen(
-        [exe(package, name), *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
-    )
-    try:
+
+    seen = {}
+
+    def taken(proc) -> None:
+        """Until the process takes the signal; then whether rclpy was loaded by then (None: it ended)."""
         deadline = time.monotonic() + 30.0
         # SIGTERM: Python itself takes SIGINT from its first moment (KeyboardInterrupt); the entry
         # point takes all three stop signals at once.
         while not _catches(proc.pid, signal.SIGTERM) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.001)
-        imported = 'rclpy' in open(f'/proc/{proc.pid}/maps').read() if proc.poll() is None else None
-        proc.send_signal(signum)
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, out
+        seen['imported'] = 'rclpy' in open(f'/proc/{proc.pid}/maps').read() if proc.poll() is None else None
+
+    status, out = stop_with([exe(package, name), *args], signum, ready=taken)
+    imported = seen['imported']
+    assert status == 0, out
     assert 'Traceback' not in out, out
     assert imported is False, 'the signal came only after the imports: the test did not test start-up'
 
