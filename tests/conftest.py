@@ -144,3 +144,15 @@ def pytest_runtest_call(item):
         pytest.fail(
             f'{item.nodeid} is marked {tier_of(item)!r} but it {_WHAT[above[-1]]}: mark it {above[-1]!r}', pytrace=False
         )
+
+
+@pytest.fixture(autouse=True)
+def _no_process_outlives_its_test():
+    """A run a test started and did not finish (it failed first) is ended after the test, so that a
+    failure stays one failure: the next test on this worker would meet its nodes on the domain."""
+    procutil = sys.modules.get('procutil')
+    before = len(procutil.WatchedProcess.started) if procutil else 0
+    yield
+    procutil = sys.modules.get('procutil')
+    if procutil is not None:
+        procutil.end_started_since(before)

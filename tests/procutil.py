@@ -31,8 +31,11 @@ def child_pids(pid: int) -> dict[str, int]:
     """The direct children of ``pid`` by entry-point name (an entry point runs as `python SCRIPT`)."""
     found = {}
     for tid in os.listdir(f'/proc/{pid}/task'):
-        with open(f'/proc/{pid}/task/{tid}/children') as f:
-            kids = [int(k) for k in f.read().split()]
+        try:
+            with open(f'/proc/{pid}/task/{tid}/children') as f:
+                kids = [int(k) for k in f.read().split()]
+        except FileNotFoundError:  # that thread ended meanwhile
+            continue
         for kid in kids:
             try:
                 with open(f'/proc/{kid}/cmdline') as f:
@@ -59,10 +62,13 @@ class WatchedProcess:
     """A command as a process of its own session, its output collected by a thread; ``wait_for``
     waits for a line until the deadline ``timeout_s`` from the start."""
 
+    started: list[WatchedProcess] = []  # every one, so that a failed test's are ended (end_started_since)
+
     def __init__(self, cmd: list[str], timeout_s: float = 300.0) -> None:
         self.proc = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ, start_new_session=True
         )
+        WatchedProcess.started.append(self)
         self.lines: list[str] = []
         self._queue: queue.Queue = queue.Queue()
         self.deadline = time.monotonic() + timeout_s
@@ -168,3 +174,16 @@ def stop_with(cmd: list[str], signum: int, node: str | None = None, ready=None) 
             proc.kill()
             proc.wait()
     return proc.returncode, out
+
+
+def end_started_since(count: int) -> int:
+    """Ends (by PID, with their children) the watched processes started after the first ``count``
+    that still run: a test that failed before it finished its run must not leave that run on its
+    worker's domain for the next test to meet. How many it ended."""
+    ended = 0
+    for watched in WatchedProcess.started[count:]:
+        if watched.proc.poll() is None:
+            watched.kill()
+            ended += 1
+    del WatchedProcess.started[count:]
+    return ended

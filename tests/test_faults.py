@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import sys
 import subprocess
@@ -142,10 +143,17 @@ def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, refer
         if f'sim_node.{key}' in counters:
             assert counters[f'sim_node.{key}'] == value, (key, summary['simulator_counted'], counters)
     assert summary['simulator_counted']['slots_flown'] == SLOTS
-    # It acts again: its output for (nearly) every one of the last 100 slots, and tracking as good
-    # as without the fault.
+    # It acts again, and tracking is as good as without the fault. In lockstep: its output for every
+    # slot after the simulator saw every node back (how soon that is depends on the machine's load:
+    # the degraded slots meanwhile pass in wall time). In real time: for nearly every one of the last
+    # 100 slots.
     output = (topics.WAYPOINT if victim == 'planner_node' else topics.BOB_STATE).resolved('/')
-    assert sum(1 for n in range(SLOTS - 100, SLOTS) if n in by_slot[output]) >= 95, sorted(by_slot[output])[-20:]
+    if mode == 'lockstep':
+        back = int(re.search(r'every onboard node is back at slot (\d+)', run.output).group(1))
+        missing = [n for n in range(back + 1, SLOTS) if n not in by_slot[output]]
+        assert back < SLOTS - 1 and not missing, (back, missing[:20])
+    else:
+        assert sum(1 for n in range(SLOTS - 100, SLOTS) if n in by_slot[output]) >= 95, sorted(by_slot[output])[-20:]
     assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
 
 
