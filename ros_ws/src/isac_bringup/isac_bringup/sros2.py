@@ -9,7 +9,7 @@ lifecycle driver), each allowing exactly the topics the node publishes and subsc
 transition events). Names follow the policy format: relative to the profile's ``ns``, absolute
 with a leading '/', private with '~'. On a ROS install (DDS Security is not in the PyPI Fast DDS
 build) ``ros2 security generate_artifacts -k KEYSTORE -p policy.xml`` turns it into the keystore;
-see the README.
+see docs/fleet.md.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ Every tunable value of the project is a field of one of the dataclasses below, d
   built from it (``isac_common.ros_params``);
 * the parameter YAML files under each package's ``config/``, which are rendered from it
   (:func:`render_yaml`) and checked against it by the tests;
-* the README's parameter table.
+* the parameter table of docs/parameters.md.
 
 No rclpy here: this module is core code.
 """
@@ -165,7 +165,7 @@ class SystemParams(Validated):
     """Shared physical constants of the scenario (the paper's Section V; SI units).
 
     The paper leaves ``tx_power_dbm`` (p_0) and the carrier frequency unstated: the values
-    below are this project's choice (see README, "Values the paper leaves open").
+    below are this project's choice (see docs/parameters.md, "Values the paper leaves open").
     """
 
     area_x_m: float = spec_field(
@@ -458,7 +458,7 @@ class PlannerParams(Validated):
         'SCA stop with horizon_slots > 1: most iterations per slot. The '
         'plan carries over to the next slot as its start, so each slot goes '
         "on with the last one's optimisation (20 instead of 5: p99 solve "
-        'time 3x, secrecy the same within its noise; README)',
+        'time 3x, secrecy the same within its noise; docs/benchmarks.md)',
         low=1,
         high=1000,
         dynamic=True,

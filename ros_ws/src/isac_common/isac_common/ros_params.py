@@ -136,7 +136,7 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
 
 STOP_SIGNALS = stop_signal.STOP_SIGNALS
 # Set to a folder, every node's spin loop runs under cProfile and leaves <node>-<pid>.prof there on
-# its way out (README, "Where a slot's time goes").
+# its way out (docs/benchmarks.md, "Where a slot's time goes").
 PROFILE_ENV = 'ISAC_PROFILE_DIR'
 SHUTDOWN_WAIT_S = 2.0  # for callbacks in flight when a node stops
 STACK_DUMP_SIGNAL = signal.SIGUSR1

@@ -1,11 +1,11 @@
 """The topic contract: every topic of the graph defined once, with its name, type, QoS, who
 publishes it and who subscribes to it. Every node, the recorder, the replayer, the summary, the
-simulator's readiness check, the README's topic table and the SROS2 policy are derived from it.
+simulator's readiness check, the topic table of docs/topics.md and the SROS2 policy are derived from it.
 
 Names are relative (ROS convention), so that a namespace moves the whole graph: under
 ``__ns:=/uav1`` the pose is ``/uav1/isac/uav/pose``. ``/clock`` and ``/diagnostics`` are global,
 as ROS expects (``run --namespace`` remaps ``/clock`` into the namespace, because every ``run``
-brings a simulated world, and so a time, of its own; see the README).
+brings a simulated world, and so a time, of its own; see docs/fleet.md).
 
 No rclpy here: the summary reads bags with this module alone. ``qos`` names a profile of
 :mod:`isac_common.qos`.
@@ -315,7 +315,7 @@ def message_class(type_name: str):
 
 
 def markdown_table() -> str:
-    """The README's topic table."""
+    """The topic table of docs/topics.md."""
     rows = ['| topic | type | QoS | published by | subscribed by | content |', '|---|---|---|---|---|---|']
     for t in CONTRACT:
         rows.append(

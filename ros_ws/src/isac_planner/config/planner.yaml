@@ -16,7 +16,7 @@ planner_node:
     certificate_tolerance_bps: 1000.0
     # Receding horizon: plan q[n+1..n+H] at once, maximising the sum of the slots' objectives, and fly the first (1: the paper's greedy slot) [slots]; allowed [1, 50]; may be changed while running
     horizon_slots: 1
-    # SCA stop with horizon_slots > 1: most iterations per slot. The plan carries over to the next slot as its start, so each slot goes on with the last one's optimisation (20 instead of 5: p99 solve time 3x, secrecy the same within its noise; README); allowed [1, 1000]; may be changed while running
+    # SCA stop with horizon_slots > 1: most iterations per slot. The plan carries over to the next slot as its start, so each slot goes on with the last one's optimisation (20 instead of 5: p99 solve time 3x, secrecy the same within its noise; docs/benchmarks.md); allowed [1, 1000]; may be changed while running
     horizon_sca_max_iterations: 5
     # Bob's rate term: 'mean' at his predicted mean (the paper); 'expected' over his Gaussian prediction (5 unscented points of its position covariance); allowed one of 'mean', 'expected'; may be changed while running
     objective: 'mean'
