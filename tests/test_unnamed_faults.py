@@ -259,3 +259,57 @@ def test_forged_clock_ticks_hold_no_node(tmp_path):
     # (why is not known yet), the tracker and the planner over a hundred each.
     assert sum(counters[f'{node}.stale_clock'] + counters[f'{node}.clock_unwitnessed'] for node in topics.ONBOARD) > 0
     assert summary['slots_without_waypoint'] == 0, counters  # every slot planned, through the forgery
+
+
+# The topics every slot of a flight has a message on (the sim's, and each onboard node's output).
+EVERY_SLOT = ['/isac/uav/pose', '/isac/truth/bob', '/isac/echoes', '/isac/bob/range', '/isac/bob/state']
+
+
+def _stop_the_recorder_over_the_end(tmp_path, after_done_s: float) -> tuple[RunProcess, int]:
+    """SIGSTOP the recorder at slot 200 of 300 (lockstep does not wait for it: the flight ends while
+    it is stopped), SIGCONT it ``after_done_s`` after the simulator's last slot, at least 3 s after
+    the stop; returns the run and its status."""
+    run = RunProcess(tmp_path, '--slots', str(SLOTS), timeout_s=180.0)
+    run.wait_for('sim: slot 200/')
+    pid = child_pids(run.proc.pid)['record']
+    os.kill(pid, signal.SIGSTOP)
+    stopped = time.monotonic()
+    try:
+        run.wait_for('sim: done:')
+        time.sleep(max(after_done_s, stopped + 3.0 - time.monotonic()))
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    return run, run.finish()
+
+
+@pytest.mark.slow
+def test_a_recorder_stopped_over_the_end_of_a_run_loses_nothing_it_could_get_back(tmp_path):
+    """The nodes stop 0.5 s after the last slot and wait for the recorder's acknowledgements; it
+    comes back 2.5 s after the last slot, seconds behind. It must get every slot of every per-slot
+    topic: only /clock (depth 1: each tick overwrites the last) may lose messages, counted. With a
+    2 s wait for acknowledgements the bag lacked the last ~90 slots of every topic, uncounted."""
+    run, status = _stop_the_recorder_over_the_end(tmp_path, 2.5)
+    assert status == 0, run.output
+    by_slot = bag_by_slot(run.run_dir / 'bag')
+    missing = {t: [n for n in range(SLOTS) if n not in by_slot.get(t, {})] for t in EVERY_SLOT}
+    assert not any(missing.values()), {t: (len(m), m[:5]) for t, m in missing.items() if m}
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert set(summary['recording_lost']) <= {'/clock'}, summary['recording_lost']
+    assert summary['unacknowledged_at_exit'] == {}, run.output
+
+
+@pytest.mark.slow
+def test_a_recorder_stopped_past_the_acknowledgement_wait_is_said(tmp_path):
+    """Stopped until every node has given up waiting for it (ACK_WAIT_S): what the bag then lacks
+    is not lost without a word. The run warns, naming the nodes and topics, and summary.json holds them."""
+    from isac_common.ros_params import ACK_WAIT_S
+
+    run, status = _stop_the_recorder_over_the_end(tmp_path, 0.5 + ACK_WAIT_S + 2.0)
+    assert status == 0, run.output
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    unacknowledged = summary['unacknowledged_at_exit']
+    assert 'sim_node' in unacknowledged.get('/isac/uav/pose', []), run.output
+    assert 'tracker_node' in unacknowledged.get('/isac/bob/state', []), run.output
+    assert 'stopped before every reader acknowledged what they sent on' in run.output
+    # What it says is so: the bag lacks the end of the flight.
+    assert max(bag_by_slot(run.run_dir / 'bag')['/isac/uav/pose']) < SLOTS - 1

@@ -39,11 +39,11 @@ import yaml
 
 from isac_common import topics
 from isac_common.params import EVE_PARAM_PREFIX, ParameterError
-from isac_common.ros_params import STACK_DUMP_SIGNAL, SUPERVISOR_ENV
+from isac_common.ros_params import ACK_WAIT_S, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
-STOP_WAIT_S = 10.0  # a child still there this long after its SIGINT is killed
+STOP_WAIT_S = 14.0  # a child still there this long after its SIGINT is killed (ros_params.SHUTDOWN_TRACE_S)
 # A restarted recorder gets the transient-local history of each writer once it has matched it
 # (it logs record.MATCHED_TEXT then): until then stopping a node would lose its history. The
 # matching can take a few seconds on a loaded machine; past this bound run stops anyway, warning.
@@ -193,6 +193,17 @@ def lost_text(lost: dict[str, dict]) -> str:
     )
 
 
+def unacknowledged_text(unacknowledged: dict[str, list[str]]) -> str:
+    """One line for summary.json's unacknowledged_at_exit: which nodes stopped before a reader (the
+    recorder, as a rule) had taken all they sent, and on which topics."""
+    nodes = sorted({node for names in unacknowledged.values() for node in names})
+    return (
+        f'{", ".join(nodes)} stopped before every reader acknowledged what they sent on '
+        f'{", ".join(unacknowledged)}: the bag may lack their last messages (a recorder stalled for '
+        f'longer than {ACK_WAIT_S:g} s)'
+    )
+
+
 def exit_text(code: int | None) -> str:
     if code is not None and code < 0:
         return f'signal {signal.Signals(-code).name}'
@@ -233,6 +244,8 @@ class Supervisor:
         self.max_restarts, self.respawn_delay_s = max_restarts, respawn_delay_s
         self.children: dict[str, Child] = {}
         self.events: list[dict] = []
+        # topic -> the nodes that stopped before every reader acknowledged what they sent on it
+        self.unacknowledged: dict[str, set[str]] = {}
 
     def start(
         self,
@@ -270,8 +283,9 @@ class Supervisor:
         child.history = threading.Event()
         child.up, child.spawned_at = threading.Event(), time.monotonic()
         marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
-        on_line = self._on_simulator_line if child.name == topics.SIM else None
-        thread = threading.Thread(target=_follow, args=(child.proc, log_path, child.echo, marks, on_line), daemon=True)
+        thread = threading.Thread(
+            target=_follow, args=(child.proc, log_path, child.echo, marks, self._on_line), daemon=True
+        )
         thread.start()
         child.threads.append(thread)
         if child.managed and self.driver is not None:
@@ -280,10 +294,18 @@ class Supervisor:
             drive.start()
             child.threads.append(drive)
 
-    def _on_simulator_line(self, line: str) -> None:
-        """sim_node names an onboard node that has gone silent (alive or not): it is restarted."""
+    def _on_line(self, line: str) -> None:
+        """A child's log line that run acts on: a node that stopped before its readers had all it
+        sent (UNACKED_TEXT), or sim_node naming an onboard node that has gone silent."""
         from isac_sim.sim_node import STALL_TEXT
 
+        if f']: {UNACKED_TEXT}' in line:
+            head, names = line.split(f']: {UNACKED_TEXT}', 1)
+            node = head.rsplit('[', 1)[-1]
+            for topic in names.split(','):
+                if topic.strip():
+                    self.unacknowledged.setdefault(topic.strip(), set()).add(node)
+            return
         if f']: {STALL_TEXT}' not in line:
             return
         words = line.split(f']: {STALL_TEXT}', 1)[1].split()
@@ -728,6 +750,19 @@ def main(argv: list[str] | None = None) -> int:
                 if unwritten:
                     status = status or 1
                 print(('error: ' if unwritten else 'warning: ') + lost_text(entries), file=sys.stderr)
+        unacknowledged = {topic: sorted(nodes) for topic, nodes in sorted(supervisor.unacknowledged.items())}
+        if unacknowledged:
+            recorder = supervisor.children.get('record')
+            print(
+                f'warning: {unacknowledged_text(unacknowledged)}'
+                + (
+                    ' (or the recorder killed earlier in the run, still matched until its lease ran out)'
+                    if recorder is not None and recorder.restarts
+                    else ''
+                ),
+                file=sys.stderr,
+            )
+        summary['unacknowledged_at_exit'] = unacknowledged
         summary['wall_time_s'] = elapsed
         summary['process_exit_codes'] = exits
         summary['exit_status'] = status

@@ -142,8 +142,13 @@ SHUTDOWN_WAIT_S = 2.0  # for callbacks in flight when a node stops
 STACK_DUMP_SIGNAL = signal.SIGUSR1
 # A stopping node first lets its matched readers acknowledge what it published (its history
 # included, which a recorder restarted late is still being sent), for at most this long: a reader
-# killed without a goodbye stays matched until its lease runs out and never acknowledges.
-ACK_WAIT_S = 2.0
+# killed without a goodbye stays matched until its lease runs out and never acknowledges. Two of
+# Fast DDS's 3 s heartbeat periods, so that a reader that fell behind and missed samples can ask
+# for them again before they go with their writer: with 2 s, a recorder stopped (SIGSTOP) for 3 s
+# near a run's end lost its last 90 slots of every topic, without a word
+# (tests/test_unnamed_faults.py). What is still not acknowledged then is said (UNACKED_TEXT).
+ACK_WAIT_S = 6.0
+UNACKED_TEXT = 'stopped before every reader acknowledged what it published on: '
 # A stopping node that counts what it takes (the recorder's messages_taken) first takes what is
 # already queued for it, until a spin of DRAIN_STEP_S takes nothing, for at most DRAIN_S.
 DRAIN_S = 2.0
@@ -152,11 +157,13 @@ DRAIN_STEP_S = 0.2
 # cleanly (the kernel's parent-death signal that run also asks for is the first line; this one
 # holds where a signal was lost).
 SUPERVISOR_ENV = 'ISAC_SUPERVISOR_PID'
-SHUTDOWN_TRACE_S = 7.0  # a teardown still going after this long dumps its threads' stacks (run kills at 10 s)
+# A teardown still going after this long dumps its threads' stacks: past the drain, the wait for
+# acknowledgements and the executor's shutdown together (run kills at its STOP_WAIT_S, 14 s).
+SHUTDOWN_TRACE_S = 11.0
 # An orphan (its supervisor gone) has this long to stop cleanly; then the kernel ends it (SIGALRM,
 # default action), with no Python code needed: once in CI a recorder and a sensing node outlived a
 # killed run by 30 s and more, neither logging its stop, so nothing in them ran any more.
-ORPHAN_EXIT_S = 12
+ORPHAN_EXIT_S = 15
 ORPHAN_WATCH_S = 0.5
 
 
@@ -197,15 +204,16 @@ def take_what_is_queued(executor, node: Node, never: rclpy.task.Future) -> None:
             return
 
 
-def wait_for_acknowledgements(node: Node) -> None:
+def wait_for_acknowledgements(node: Node) -> list[str]:
     """Wait (at most ACK_WAIT_S in all) until every reader the graph shows for a publisher of
     ``node`` is matched to it, and then until every matched reliable reader has acknowledged every
-    message of every publisher.
+    message of every publisher; return the topics of the publishers for which that did not happen.
 
     The first wait is for a node that stops soon after it (re)started: a reader already in the
     graph may not have matched its writer yet (discovery goes endpoint by endpoint), and a reader
     matched only after the writer is gone never gets its history."""
     deadline = time.monotonic() + ACK_WAIT_S
+    unacknowledged = []
     while time.monotonic() < deadline:
         try:
             if all(pub.get_subscription_count() >= node.count_subscribers(pub.topic_name) for pub in node.publishers):
@@ -214,13 +222,13 @@ def wait_for_acknowledgements(node: Node) -> None:
             break
         time.sleep(0.05)
     for publisher in node.publishers:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return
+        left = max(deadline - time.monotonic(), 0.0)
         try:
-            publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                unacknowledged.append(publisher.topic_name)
         except Exception:  # a publisher destroyed meanwhile (InvalidHandle): nothing left to send
             continue
+    return sorted(set(unacknowledged))
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -286,7 +294,12 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         try:
             if executor is not None and node is not None:
                 take_what_is_queued(executor, node, never)
-                wait_for_acknowledgements(node)
+                unacknowledged = wait_for_acknowledgements(node)
+                if unacknowledged:
+                    # A reader that never acknowledged: a recorder stalled past ACK_WAIT_S (the bag
+                    # then lacks these topics' last messages), or one killed earlier whose lease
+                    # has not run out. Said, for run to report it.
+                    node.get_logger().warning(UNACKED_TEXT + ', '.join(unacknowledged))
             if executor is not None:
                 executor.shutdown(timeout_sec=SHUTDOWN_WAIT_S)
             if node is not None:
