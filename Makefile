@@ -15,7 +15,7 @@ ROS2TOOLS ?= ../shared/ros2tools
 ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup ros2-tools test test-unit lint docs demo figures bench clean
+.PHONY: setup ros2-tools test test-unit lint typecheck docs demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -57,6 +57,10 @@ figures: setup
 lint: $(VENV_STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+# mypy over the core modules (mypy.ini lists them).
+typecheck: $(VENV_STAMP)
+	$(VENV)/bin/mypy
 
 # The docs as a site in site/ (mkdocs, README.md as the home page); a broken link fails it.
 docs: $(VENV_STAMP)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import subprocess
 
 import pytest
@@ -108,7 +109,7 @@ def test_metadata_is_version_9_as_jazzy_writes_it(tmp_path):
     from ament_index_python.packages import get_package_share_directory
 
     generated = json.loads(
-        open(os.path.join(get_package_share_directory('geometry_msgs'), 'msg', 'PoseStamped.json')).read()
+        pathlib.Path(get_package_share_directory('geometry_msgs'), 'msg', 'PoseStamped.json').read_text()
     )['type_hashes'][0]['hash_string']
     assert pose['type_description_hash'] == generated and generated.startswith('RIHS01_')
     [offered] = pose['offered_qos_profiles']

@@ -30,18 +30,28 @@ pytestmark = pytest.mark.process
 STALL_AT = 100
 
 
-def _forge(msg_type, topic: str, qos, messages, for_s: float, period_s: float) -> int:
-    """A second writer on ``topic``: once every reader has matched it, each ``period_s`` the
-    messages that ``messages(k)`` gives for step k, for ``for_s``; returns how many it sent."""
+def _forge(msg_type, topic: str, qos, messages, for_s: float, period_s: float, readers=(), then=None) -> int:
+    """A second writer on ``topic``: once every reader has matched it, the nodes named in
+    ``readers`` among them, ``then()`` (the fault the forgery goes with), and each ``period_s`` the
+    messages that ``messages(k)`` gives for step k, for ``for_s``; returns how many it sent. Its
+    discovery comes first: on a loaded machine it can take seconds, longer than the fault lasts."""
     from rclpy.node import Node
 
     sent = 0
     with ros_context() as ctx:
         node = Node('forger', context=ctx)
         pub = node.create_publisher(msg_type, topic, qos)
-        matched_by = time.monotonic() + 10.0
-        while time.monotonic() < matched_by and not 0 < node.count_subscribers(topic) <= pub.get_subscription_count():
+
+        def matched() -> bool:
+            graph = {info.node_name for info in node.get_subscriptions_info_by_topic(topic)}
+            return set(readers) <= graph and 0 < node.count_subscribers(topic) <= pub.get_subscription_count()
+
+        matched_by = time.monotonic() + 30.0
+        while time.monotonic() < matched_by and not matched():
             time.sleep(0.05)
+        assert matched(), f'the forger on {topic} did not match its readers {sorted(readers)} within 30 s'
+        if then is not None:
+            then()
         stop_at, step = time.monotonic() + for_s, 0
         while time.monotonic() < stop_at:
             for msg in messages(step):
@@ -53,8 +63,8 @@ def _forge(msg_type, topic: str, qos, messages, for_s: float, period_s: float) -
     return sent
 
 
-def _forge_heartbeats(for_s: float, names: list[str]) -> int:
-    """OK statuses for ``names`` stamped at slot 10^6, 20 a second."""
+def _forge_heartbeats(for_s: float, names: list[str], then=None) -> int:
+    """OK statuses for ``names`` stamped at slot 10^6, 20 a second, once the simulator hears them."""
     return _forge(
         DiagnosticArray,
         topics.DIAGNOSTICS.name,
@@ -62,6 +72,8 @@ def _forge_heartbeats(for_s: float, names: list[str]) -> int:
         lambda _: [diagnostics_msg(name, 1_000_000, 0.1, {'slot': 1_000_000}) for name in names],
         for_s,
         0.05,
+        readers=[topics.SIM],
+        then=then,
     )
 
 
@@ -70,12 +82,13 @@ def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
     """The tracker is killed and restarted 4 s later; meanwhile someone sends OK statuses in its
     name (and the others') stamped far ahead. Lockstep must resume only once the real tracker is
     back: the run stays degraded for about the respawn delay, and the forgeries are counted."""
+    # 3000 slots: lockstep flies a few hundred a second, and the forger's discovery comes before
+    # the kill (seconds, on a loaded machine).
     run = RunProcess(
-        tmp_path, '--slots', str(SLOTS), '--lockstep-timeout-s', '1', '--respawn-delay-s', '4', timeout_s=240.0
+        tmp_path, '--slots', '3000', '--lockstep-timeout-s', '1', '--respawn-delay-s', '4', timeout_s=240.0
     )
     run.wait_for(f'sim: slot {STALL_AT}/')
-    run.kill_child('tracker_node')
-    sent = _forge_heartbeats(3.0, list(topics.ONBOARD))
+    sent = _forge_heartbeats(3.0, list(topics.ONBOARD), then=lambda: run.kill_child('tracker_node'))
     assert run.finish() == 0, run.output
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     counters = summary['late_or_dropped']

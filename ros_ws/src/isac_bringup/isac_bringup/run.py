@@ -470,9 +470,19 @@ class Supervisor:
         return {name: child.proc.returncode for name, child in self.children.items()}
 
 
-def main(argv: list[str] | None = None) -> int:
-    from isac_sim.world import default_scenario_path, load_scenario, scenario_data
+@dataclass
+class RunPlan:
+    """What a run flies, checked before anything starts."""
 
+    args: argparse.Namespace
+    scenario: object  # isac_sim.world.Scenario
+    source: pathlib.Path
+    overrides: dict
+    namespace: str
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """run's command line (its --help is the module docstring)."""
     parser = argparse.ArgumentParser(
         prog='run', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -542,55 +552,85 @@ def main(argv: list[str] | None = None) -> int:
         metavar='NAME',
         help='start the onboard nodes inside this network namespace: the two-host split',
     )
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def check_args(args: argparse.Namespace) -> RunPlan:
+    """Every argument against its range and the scenario loaded, or a ParameterError naming the bad value."""
+    from isac_sim.world import default_scenario_path, load_scenario
+
+    if args.max_restarts < 0:
+        raise ParameterError(f'--max-restarts = {args.max_restarts} must be >= 0')
+    if not args.respawn_delay_s >= 0:
+        raise ParameterError(f'--respawn-delay-s = {args.respawn_delay_s} must be >= 0')
     try:
-        if args.max_restarts < 0:
-            raise ParameterError(f'--max-restarts = {args.max_restarts} must be >= 0')
-        if not args.respawn_delay_s >= 0:
-            raise ParameterError(f'--respawn-delay-s = {args.respawn_delay_s} must be >= 0')
-        try:
-            namespace = topics.normalise_namespace(args.namespace)
-        except ValueError as exc:
-            raise ParameterError(f'--namespace: {exc}') from None
-        if (args.sim_netns is None) != (args.onboard_netns is None):
-            raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
-        if args.foxglove_port is not None:
-            from .foxglove_view import FoxgloveViewParams
+        namespace = topics.normalise_namespace(args.namespace)
+    except ValueError as exc:
+        raise ParameterError(f'--namespace: {exc}') from None
+    if (args.sim_netns is None) != (args.onboard_netns is None):
+        raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
+    if args.foxglove_port is not None:
+        from .foxglove_view import FoxgloveViewParams
 
-            FoxgloveViewParams(port=args.foxglove_port)  # its range, with its message
-        if args.lockstep_timeout_s is not None:
-            from isac_sim.world import SimNodeParams
+        FoxgloveViewParams(port=args.foxglove_port)  # its range, with its message
+    if args.lockstep_timeout_s is not None:
+        from isac_sim.world import SimNodeParams
 
-            SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
-        if args.stall_restart_slots is not None:
-            from isac_sim.world import SimNodeParams
+        SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
+    if args.stall_restart_slots is not None:
+        from isac_sim.world import SimNodeParams
 
-            SimNodeParams(stall_restart_slots=args.stall_restart_slots)
-        from isac_sim.world import check_graph_run_length, parse_overrides
+        SimNodeParams(stall_restart_slots=args.stall_restart_slots)
+    from isac_sim.world import check_graph_run_length, parse_overrides
 
-        overrides = parse_overrides(args.set)
-        if args.slots is not None:
-            overrides['run.slots'] = args.slots
-        source = args.scenario or default_scenario_path()
-        scenario = load_scenario(source, overrides)
-        check_graph_run_length(scenario)
-    except (ParameterError, FileNotFoundError) as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return REFUSED
-    out = args.out / datetime.datetime.now().strftime('%Y%m%d-%H%M%S-%f')
+    overrides = parse_overrides(args.set)
+    if args.slots is not None:
+        overrides['run.slots'] = args.slots
+    source = args.scenario or default_scenario_path()
+    scenario = load_scenario(source, overrides)
+    check_graph_run_length(scenario)
+    return RunPlan(args, scenario, source, overrides, namespace)
+
+
+def make_run_folder(plan: RunPlan, out: pathlib.Path) -> None:
+    """``out`` (OUT/<date-time>/) with the scenario it flies and the space reserve; OUT/latest
+    points at it. An OSError (a read-only or full --out) leaves nothing behind."""
+    from isac_sim.world import scenario_data
+
+    args = plan.args
     scenario_path = out / 'scenario.yaml'
     try:
         out.mkdir(parents=True)
         (out / RESERVE_FILE).write_bytes(bytes(RESERVE_BYTES))
-        scenario_path.write_text(yaml.safe_dump(scenario_data(source, overrides), sort_keys=False))
+        scenario_path.write_text(yaml.safe_dump(scenario_data(plan.source, plan.overrides), sort_keys=False))
         latest = args.out / 'latest'
         if latest.is_symlink() or not latest.exists():
             latest.unlink(missing_ok=True)
             latest.symlink_to(out.name)
-    except OSError as exc:  # a read-only or full --out: said in one line, before anything starts
-        print(f'error: cannot write the run folder {out}: {exc.strerror or exc}', file=sys.stderr)
+    except OSError:
         shutil.rmtree(out, ignore_errors=True)
-        return REFUSED
+        raise
+
+
+@dataclass
+class Launch:
+    """How each child starts: the environment, the command prefix (a network namespace) and the
+    ROS arguments of the simulator's side (sim_node, the recorder, the view) and of the onboard side."""
+
+    env: dict
+    sim_env: dict
+    onboard_env: dict
+    sim_prefix: list[str]
+    onboard_prefix: list[str]
+    remaps: list[str]
+    ros_args: list[str]
+    onboard_args: list[str]
+
+
+def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
+    """The nodes' parameter file in ``out`` and how each child is started."""
+    args, scenario, namespace = plan.args, plan.scenario, plan.namespace
+    scenario_path = out / 'scenario.yaml'
     sim_params = {'graph_check': 0 if args.no_graph_check else 1}
     if args.lockstep_timeout_s is not None:
         sim_params['lockstep_timeout_s'] = args.lockstep_timeout_s
@@ -610,21 +650,6 @@ def main(argv: list[str] | None = None) -> int:
             ['ip', 'netns', 'exec', args.onboard_netns],
         )
         sim_env = onboard_env = split
-    print(
-        f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
-        f'ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}'
-        + (f', namespace {namespace}' if namespace != '/' else '')
-        + f', output {out}',
-        flush=True,
-    )
-    logs = out / 'logs'
-    logs.mkdir()
-    stop = {'signal': None}
-
-    def on_signal(signum, _frame):
-        stop['signal'] = stop['signal'] or signum
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
     # Every run flies a simulated world of its own, with a time of its own: under a namespace its
     # clock goes there too, so that two runs on one domain do not follow each other's time.
     remaps = (
@@ -633,27 +658,25 @@ def main(argv: list[str] | None = None) -> int:
         else ['-r', f'__ns:={namespace}', '-r', f'{topics.CLOCK.name}:={namespace}{topics.CLOCK.name}']
     )
     ros_args = ['--ros-args', '--params-file', str(params)] + remaps
-    driver = None
     onboard_args = ros_args
     if args.onboard_netns:
         # run's own process stays in the host's namespace, which the split graph cannot reach:
         # there the onboard nodes configure and activate themselves (their autostart).
         onboard_args = ros_args + ['-p', 'autostart:=1']
-    else:
-        from .lifecycle import LifecycleDriver
+    return Launch(env, sim_env, onboard_env, sim_prefix, onboard_prefix, remaps, ros_args, onboard_args)
 
-        # The driver is a node of run's own process: on the children's domain, on loopback.
-        os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        driver = LifecycleDriver(namespace)
-        ours = {topics.SIM, 'recorder', 'foxglove_view', *(name for _, name in NODES)}
-        taken = driver.nodes_already_running(ours, TAKEN_CHECK_S)
-        if taken:
-            driver.close()
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-            print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
-            return REFUSED
-    supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
+
+def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supervisor, stop: dict) -> int:
+    """Start every child and watch the run until the simulator's last slot, a stop signal, a
+    failure or the timeout; then stop them all (nodes first, the recorder last). Its exit status so far."""
+    args, scenario = plan.args, plan.scenario
+    sim_prefix, onboard_prefix, sim_env, onboard_env = (
+        launch.sim_prefix,
+        launch.onboard_prefix,
+        launch.sim_env,
+        launch.onboard_env,
+    )
+    remaps, ros_args, onboard_args = launch.remaps, launch.ros_args, launch.onboard_args
     started = time.monotonic()
     status = 0
     try:
@@ -689,7 +712,7 @@ def main(argv: list[str] | None = None) -> int:
             if sim.poll() is not None:
                 print(
                     f'error: sim_node exited with {exit_text(sim.returncode)} before its last slot; see '
-                    f'{logs / "sim_node.log"}',
+                    f'{supervisor.logs / "sim_node.log"}',
                     file=sys.stderr,
                 )
                 status = 1
@@ -707,12 +730,37 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         (out / RESERVE_FILE).unlink(missing_ok=True)  # room for what the stopping nodes write
         supervisor.stop_all()
-        if driver is not None:
-            driver.close()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    return status
+
+
+def done_text(summary: dict, elapsed: float) -> str:
+    """run's last word on a flight: the rates, the tracking and the restarts, from summary.json."""
+    restarted = ', '.join(f'{e["node"]} at slot {e["slot"]}' for e in summary['restarts'])
+    if summary['slots']:
+        rmse = summary['tracking_rmse_m']
+        return (
+            f'done in {elapsed:.1f} s: mean R_b {summary["mean_rate_bob_mbps"]:.3f}, R_w '
+            f'{summary["mean_rate_eve_mbps"]:.3f}, R_s {summary["mean_secrecy_mbps"]:.3f} Mbit/s; secrecy > 0 in '
+            f'{summary["fraction_positive_secrecy"]:.0%} of slots; tracking RMSE '
+            + (f'{rmse:.2f} m' if rmse is not None else 'none (no tracked slot)')
+            + (
+                f"; Eve's track: median error {summary['eve_tracking_median_error_m']:.1f} m, usable in "
+                f'{summary["eve_track_usable_fraction"]:.0%} of slots'
+                if summary['eve_tracking_median_error_m'] is not None
+                else ''
+            )
+            + (f'; restarted: {restarted}' if restarted else '')
+        )
+    return f'done in {elapsed:.1f} s: the bag holds no whole slot to summarise'
+
+
+def finish(
+    plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supervisor, status: int, elapsed: float
+) -> int:
+    """After the children have stopped: the refusal if another graph had our names, else the bag
+    checked and closed, summary.json and the figures, and every loss said. The run's exit status."""
+    scenario, namespace, env = plan.scenario, plan.namespace, launch.env
     exits = supervisor.exit_codes()
-    elapsed = time.monotonic() - started
     if status == 0 and any(code != 0 for code in exits.values()):
         print(f'error: not every process exited cleanly: {exits}', file=sys.stderr)
         status = 1
@@ -770,28 +818,68 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f'error: cannot write the summary in {out}: {exc.strerror or exc}', file=sys.stderr)
         return status or 1
-    restarted = ', '.join(f'{e["node"]} at slot {e["slot"]}' for e in summary['restarts'])
-    if summary['slots']:
-        rmse = summary['tracking_rmse_m']
-        print(
-            f'done in {elapsed:.1f} s: mean R_b {summary["mean_rate_bob_mbps"]:.3f}, R_w '
-            f'{summary["mean_rate_eve_mbps"]:.3f}, R_s {summary["mean_secrecy_mbps"]:.3f} Mbit/s; secrecy > 0 in '
-            f'{summary["fraction_positive_secrecy"]:.0%} of slots; tracking RMSE '
-            + (f'{rmse:.2f} m' if rmse is not None else 'none (no tracked slot)')
-            + (
-                f"; Eve's track: median error {summary['eve_tracking_median_error_m']:.1f} m, usable in "
-                f'{summary["eve_track_usable_fraction"]:.0%} of slots'
-                if summary['eve_tracking_median_error_m'] is not None
-                else ''
-            )
-            + (f'; restarted: {restarted}' if restarted else '')
-        )
-    else:
-        print(f'done in {elapsed:.1f} s: the bag holds no whole slot to summarise')
+    print(done_text(summary, elapsed))
     for name, problems in summary['bag_problems'].items():
         print(f'warning: bag file {name}: ' + '; '.join(problems), file=sys.stderr)
     print(f'wrote {out}/summary.json, trajectories.png, rates.png and the bag {out}/bag')
     return status
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        plan = check_args(args)
+    except (ParameterError, FileNotFoundError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return REFUSED
+    out = args.out / datetime.datetime.now().strftime('%Y%m%d-%H%M%S-%f')
+    try:
+        make_run_folder(plan, out)
+    except OSError as exc:  # a read-only or full --out: said in one line, before anything starts
+        print(f'error: cannot write the run folder {out}: {exc.strerror or exc}', file=sys.stderr)
+        return REFUSED
+    launch = launch_settings(plan, out)
+    scenario, namespace, env = plan.scenario, plan.namespace, launch.env
+    print(
+        f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
+        f'ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}'
+        + (f', namespace {namespace}' if namespace != '/' else '')
+        + f', output {out}',
+        flush=True,
+    )
+    logs = out / 'logs'
+    logs.mkdir()
+    stop = {'signal': None}
+
+    def on_signal(signum, _frame):
+        stop['signal'] = stop['signal'] or signum
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
+    driver = None
+    if not args.onboard_netns:
+        from .lifecycle import LifecycleDriver
+
+        # The driver is a node of run's own process: on the children's domain, on loopback.
+        os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        driver = LifecycleDriver(namespace)
+        ours = {topics.SIM, 'recorder', 'foxglove_view', *(name for _, name in NODES)}
+        taken = driver.nodes_already_running(ours, TAKEN_CHECK_S)
+        if taken:
+            driver.close()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+            print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
+            return REFUSED
+    supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
+    started = time.monotonic()
+    try:
+        status = supervise(plan, out, launch, supervisor, stop)
+    finally:
+        if driver is not None:
+            driver.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return finish(plan, out, launch, supervisor, status, time.monotonic() - started)
 
 
 if __name__ == '__main__':

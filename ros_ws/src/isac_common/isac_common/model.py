@@ -78,8 +78,10 @@ def weighted_objective_bps(params: SystemParams, alpha: float, uav_xy: Any, bob_
 
 
 def range_from_delay_m(delay_s: Any) -> np.ndarray:
-    """Range from a round-trip delay: d = c tau / 2."""
-    return SPEED_OF_LIGHT_MPS * np.asarray(delay_s, dtype=float) / 2.0
+    """Range from a round-trip delay: d = c tau / 2. A delay as received (anyone may send 1e308 s)
+    beyond any range comes out as inf, without a warning: every range check refuses it."""
+    with np.errstate(over='ignore'):
+        return SPEED_OF_LIGHT_MPS * np.asarray(delay_s, dtype=float) / 2.0
 
 
 def delay_from_range_s(range_m: Any) -> np.ndarray:
@@ -109,8 +111,10 @@ def doppler_from_range_rate_hz(range_rate_mps: Any, carrier_hz: float) -> np.nda
 
 
 def range_rate_from_doppler_mps(doppler_hz: Any, carrier_hz: float) -> np.ndarray:
-    """Inverse of :func:`doppler_from_range_rate_hz`."""
-    return -SPEED_OF_LIGHT_MPS * np.asarray(doppler_hz, dtype=float) / (2.0 * carrier_hz)
+    """Inverse of :func:`doppler_from_range_rate_hz`. A Doppler as received beyond any speed comes
+    out as +-inf, without a warning: the range-rate check refuses it."""
+    with np.errstate(over='ignore'):
+        return -SPEED_OF_LIGHT_MPS * np.asarray(doppler_hz, dtype=float) / (2.0 * carrier_hz)
 
 
 def range_rate_mps(

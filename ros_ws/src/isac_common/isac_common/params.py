@@ -19,7 +19,7 @@ import dataclasses
 import math
 import numbers
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Sequence, cast
 
 import numpy as np
 
@@ -76,7 +76,7 @@ class ParamSpec:
         if self.kind is int:
             if isinstance(value, float) and not value.is_integer():
                 raise ParameterError(f'{where} = {value!r} must be a whole number in {self.range_text()}')
-            value = int(value)
+            value = int(cast(float, value))  # a Real: int() takes it
         else:
             value = float(value)
         if math.isnan(value) or math.isinf(value):
@@ -644,7 +644,7 @@ def watt_to_dbm(watt: Any) -> Any:
     return linear_to_db(watt) + 30.0
 
 
-def render_yaml(sections: Iterable[tuple[str, Any]]) -> str:
+def render_yaml(sections: Iterable[tuple[Any, ...]]) -> str:
     """A ROS 2 parameter file for the given (node-name, params-class) sections, documenting every
     parameter from its spec. ``'/**'`` as the node name applies to every node (shared constants)."""
     lines = [

@@ -375,12 +375,16 @@ class SlotNode(LifecycleNode):
         released = self.inbox.pop_ready()
         if self.inbox.future_dropped > pruned:
             self.bad_input['future_input'] += self.inbox.future_dropped - pruned
-        for ready_slot, inputs in released:
-            if self.is_current(ready_slot) and self.active:
-                self.process(ready_slot, inputs)
-            else:
-                self.catch_up_counts['catch_up_slots'] += 1
-                self.catch_up(ready_slot, inputs)
+        # Inputs come from anyone on the domain: a finite value of 1e308 m is a valid float64, and
+        # arithmetic on it overflows to inf, which every check downstream refuses as non-finite
+        # (counted). That overflow is the expected end of such an input, not a defect to warn of.
+        with np.errstate(over='ignore'):
+            for ready_slot, inputs in released:
+                if self.is_current(ready_slot) and self.active:
+                    self.process(ready_slot, inputs)
+                else:
+                    self.catch_up_counts['catch_up_slots'] += 1
+                    self.catch_up(ready_slot, inputs)
 
     def process(self, slot: int, inputs: dict[str, Any]) -> None:
         raise NotImplementedError

@@ -43,7 +43,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Literal
 
 import numpy as np
 
@@ -103,7 +103,7 @@ class SlotInbox:
     witness_slot: int | None = None  # the simulator slot the witness's stream has come to (<= a tick heard)
     claims: dict[int, float] = field(default_factory=dict)  # unwitnessed tick -> when it came
     # A resync paused give-ups: 'resync' while it lasts, then the tick they resume after.
-    regain_give_up_after: int | str | None = None
+    regain_give_up_after: int | Literal['resync'] | None = None
     claim_ttl_s: float = 3.0
     slot_s: float | None = None  # dt, for ahead_limit(); None: no allowance for wall time
     clock_since: float | None = None  # when the clock last moved (monotonic)
@@ -203,7 +203,7 @@ class SlotInbox:
             self.give_up_enabled = False
             self.regain_give_up_after = 'resync'
         if slot not in self.claims and len(self.claims) >= self.max_claims:
-            del self.claims[min(self.claims, key=self.claims.get)]  # the oldest claim makes room
+            del self.claims[min(self.claims, key=self.claims.__getitem__)]  # the oldest claim makes room
             self.clock_unwitnessed += 1
         self.claims.setdefault(slot, self.monotonic())
         if self.witness is not None and self.witness in self.newest:
@@ -239,7 +239,11 @@ class SlotInbox:
         if self.regain_give_up_after == 'resync':
             if not self.resyncing():
                 self.regain_give_up_after = self.clock_slot
-        elif self.regain_give_up_after is not None and self.clock_slot > self.regain_give_up_after:
+        elif (
+            isinstance(self.regain_give_up_after, int)
+            and self.clock_slot is not None
+            and self.clock_slot > self.regain_give_up_after
+        ):
             self.give_up_enabled = True
             self.regain_give_up_after = None
 

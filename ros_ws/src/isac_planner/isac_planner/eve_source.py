@@ -54,8 +54,12 @@ class PlannerEve:
         function only in known_path mode without a path."""
         if not self.tracked:
             return path_at, 'path'
-        problem = 'no prediction' if predicted is None else eve_track_problem(*predicted, self.system, self.params)
-        if problem is None:
+        if predicted is None:
+            problem: str | None = 'no prediction'
+        else:
+            position_xy, velocity_xy, cov = predicted
+            problem = eve_track_problem(position_xy, velocity_xy, cov, self.system, self.params)
+        if predicted is not None and problem is None:
             position, velocity = (np.asarray(v, dtype=float) for v in predicted[:2])
             self.last_usable_xy = position.copy()
             dt, area = self.system.slot_s, (self.system.area_x_m, self.system.area_y_m)

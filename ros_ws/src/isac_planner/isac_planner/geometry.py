@@ -4,8 +4,12 @@ Euclidean projection onto it. Core code: numpy only."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+
+# A point in the plane: an array of two or a pair of floats.
+XY = Sequence[float] | np.ndarray
 
 
 def clip_to_area(xy: np.ndarray, area_x_m: float, area_y_m: float) -> np.ndarray:
@@ -13,23 +17,19 @@ def clip_to_area(xy: np.ndarray, area_x_m: float, area_y_m: float) -> np.ndarray
     return np.array([min(max(float(xy[0]), 0.0), area_x_m), min(max(float(xy[1]), 0.0), area_y_m)])
 
 
-def in_area(xy: np.ndarray, area_x_m: float, area_y_m: float, tol_m: float = 0.0) -> bool:
+def in_area(xy: XY, area_x_m: float, area_y_m: float, tol_m: float = 0.0) -> bool:
     x, y = float(xy[0]), float(xy[1])
     return -tol_m <= x <= area_x_m + tol_m and -tol_m <= y <= area_y_m + tol_m
 
 
-def is_feasible(
-    xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float, area_y_m: float, tol_m: float = 1e-9
-) -> bool:
+def is_feasible(xy: XY, center_xy: XY, radius_m: float, area_x_m: float, area_y_m: float, tol_m: float = 1e-9) -> bool:
     return (
         in_area(xy, area_x_m, area_y_m, tol_m)
         and math.hypot(float(xy[0]) - center_xy[0], float(xy[1]) - center_xy[1]) <= radius_m + tol_m
     )
 
 
-def project_feasible(
-    point_xy: np.ndarray, center_xy: np.ndarray, radius_m: float, area_x_m: float, area_y_m: float
-) -> np.ndarray:
+def project_feasible(point_xy: XY, center_xy: XY, radius_m: float, area_x_m: float, area_y_m: float) -> np.ndarray:
     """The point of disk(center, radius) ∩ area nearest to ``point_xy`` (center must lie in the area)."""
     return np.array(
         project_feasible_xy(

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -194,7 +195,7 @@ class HorizonPlanner:
         h2 = (sys_.altitude_m / LENGTH_UNIT_M) ** 2
         g_bob = sys_.snr_ref_bob / LENGTH_UNIT_M**2
         bw = sys_.bandwidth_hz / RATE_UNIT_BPS
-        objective = 0
+        objective: Any = 0  # a CasADi expression once the first term is added
         g_move, g_slack = [], []
         for h in range(horizon):
             qh, qrh = q[:, h], q_r[:, h]
@@ -221,7 +222,7 @@ class HorizonPlanner:
         g = ca.vertcat(*g_move, *g_slack)
         self._n_g_move, self._n_g_slack = len(g_move), len(g_slack)
         # As the greedy planner's IPOPT: warm-started from a feasible plan close to the answer.
-        opts = {
+        opts: dict[str, Any] = {
             'ipopt.print_level': 0,
             'print_time': False,
             'ipopt.sb': 'yes',

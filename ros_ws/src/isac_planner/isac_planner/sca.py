@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -105,7 +106,7 @@ def _subproblem(system: SystemParams, solver: str) -> ca.Function:
         # Warm-started from q^r, which is feasible and close to the answer: a small initial barrier
         # and bound push let IPOPT start there instead of in the middle of the set (about half the
         # interior-point iterations of the defaults; bench/planner.py measures it).
-        opts = {
+        opts: dict[str, Any] = {
             'ipopt.print_level': 0,
             'print_time': False,
             'ipopt.sb': 'yes',
@@ -175,6 +176,7 @@ class ScaPlanner:
     def _solve_casadi(self, q_r, bob, eve, start, alpha) -> tuple[tuple[float, float], str | None]:
         """(30) by the CasADi NLP: the point, and why the solve is not to be trusted (or None)."""
         solver = _subproblem(self.system, self.params.solver) if self.rebuild_every_iteration else self._solver
+        assert solver is not None  # the exact solver (no CasADi solver) never comes here
         p = np.array([*q_r, *bob, *eve, *start, 0.0]) / LENGTH_UNIT_M
         p[_P_ALPHA] = alpha  # the one parameter without a unit
         s_r = ((q_r[0] - eve[0]) ** 2 + (q_r[1] - eve[1]) ** 2) / LENGTH_UNIT_M**2
@@ -217,7 +219,7 @@ class ScaPlanner:
         ascent gives that linearisation its direction (6 and 4 left). The minorant is still taken
         at q^r: only the solver's start moves. (A start multiplier for the disk instead made
         sqpmethod report success at the start point.)"""
-        gx, gy = self._bound.gradient(*start, bob, eve, alpha)
+        gx, gy = self._bound.gradient(start[0], start[1], bob, eve, alpha)
         norm = math.hypot(gx, gy)
         if not norm > 0.0:
             return start
@@ -292,7 +294,7 @@ class ScaPlanner:
             # Solvers meet bounds to their own tolerance: make the point exactly feasible.
             return project_feasible_xy(candidate, start, radius, area_x, area_y), problem
 
-        return sca_iterations(initial, step, lambda q: self._objective(*q, bob, eve, alpha), self.params)
+        return sca_iterations(initial, step, lambda q: self._objective(q[0], q[1], bob, eve, alpha), self.params)
 
 
 def sca_iterations(initial, step, objective, params: PlannerParams, slots: int = 1, max_iterations: int | None = None):

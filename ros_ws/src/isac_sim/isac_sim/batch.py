@@ -116,10 +116,14 @@ def load_saved_run(path: pathlib.Path) -> dict[str, np.ndarray] | str:
     that is not a plain array): a sweep resumes past such a file by computing that run again.
     Never unpickles (``allow_pickle=False``): the file is data, not code."""
     try:
-        with np.load(path, allow_pickle=False) as saved:
+        # The file opened here, not by np.load: an archive that fails to parse inside np.load
+        # would leave its file open.
+        with open(path, 'rb') as fid:
+            saved = np.load(fid, allow_pickle=False)
             if not isinstance(saved, np.lib.npyio.NpzFile):
                 return 'not an .npz archive'
-            return {name: np.asarray(saved[name]) for name in saved.files}
+            with saved:
+                return {name: np.asarray(saved[name]) for name in saved.files}
     except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
         return f'{type(exc).__name__}: {exc}'[:200]
 

@@ -160,6 +160,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                 model.without_cross_covariance(predicted_belief.cov),
             )
             eve_at, _ = planner_eve.choose(n + 1, eve_predicted, eve_known)
+            assert eve_at is not None  # the batch loop always has Eve's path to fall back on
             eve_planned = eve_at(n + 1)
             result = plan_next(
                 planner, obs.uav_xy, predicted_belief.position_xy, state, eve_at, n + 1, scenario.system.slot_s

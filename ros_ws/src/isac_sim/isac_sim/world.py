@@ -198,7 +198,7 @@ class Scenario:
         return np.clip(xy, 0.0, [self.system.area_x_m, self.system.area_y_m])
 
 
-_SECTIONS = {
+_SECTIONS: dict[str, Any] = {  # section -> its parameter class (each has from_mapping)
     'system': SystemParams,
     'tracker': TrackerParams,
     'planner': PlannerParams,
@@ -514,11 +514,11 @@ class World:
             snrs.append(float(self.clutter_rng.uniform(0.0, sc.run.echo_snr_db)))
         # Every echo's Doppler carries the same noise, drawn whatever the std so that the stream does
         # not shift with it; Eve's from her own generator, so that her echo shifts no other draw.
-        dopplers = np.array(dopplers)
-        not_eve = [k for k in range(len(dopplers)) if not (sc.has_eve_echo and k == self.EVE_ECHO)]
-        dopplers[not_eve] += sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(len(not_eve))
+        doppler_hz = np.array(dopplers)
+        not_eve = [k for k in range(len(doppler_hz)) if not (sc.has_eve_echo and k == self.EVE_ECHO)]
+        doppler_hz[not_eve] += sc.run.echo_doppler_std_hz * self.doppler_rng.standard_normal(len(not_eve))
         if sc.has_eve_echo:
-            dopplers[self.EVE_ECHO] += eve_doppler_noise
+            doppler_hz[self.EVE_ECHO] += eve_doppler_noise
         feedback = None
         if self.is_feedback_slot(n):
             noise = self.feedback_rng.standard_normal(4)
@@ -534,7 +534,7 @@ class World:
             bob_state=self.bob_state.copy(),
             eve_xy=eve_xy,
             echo_delay_s=model.delay_from_range_s(np.array(ranges)),
-            echo_doppler_hz=dopplers,
+            echo_doppler_hz=doppler_hz,
             echo_snr_db=np.array(snrs, dtype=np.float32),
             feedback=feedback,
         )

@@ -138,7 +138,7 @@ class RangeUpdater:
     def innovation(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Innovation:
         return self._innovation(prior, range_m, uav_xy, variance_m2)[0]
 
-    def _innovation(self, prior, range_m, uav_xy, variance_m2):
+    def _innovation(self, prior, range_m, uav_xy, variance_m2) -> tuple[Innovation, list, list, float, float]:
         predicted, hx, hy = self._linearise(prior, uav_xy)
         p = prior.cov.tolist()
         u = [row[0] * hx + row[2] * hy for row in p]  # P H^T (H has entries at IX = 0 and IY = 2)
@@ -146,7 +146,8 @@ class RangeUpdater:
         return Innovation(range_m - predicted, variance), p, u, hx, hy
 
     def update(self, prior: Belief, range_m: float, uav_xy: np.ndarray, variance_m2: float) -> Belief:
-        return self.update_with(prior, *self._innovation(prior, range_m, uav_xy, variance_m2), variance_m2)
+        innov, p, u, hx, hy = self._innovation(prior, range_m, uav_xy, variance_m2)
+        return self.update_with(prior, innov, p, u, hx, hy, variance_m2)
 
     def update_with(
         self, prior: Belief, innov: Innovation, p: list, u: list, hx: float, hy: float, variance_m2: float
@@ -371,7 +372,7 @@ class InnovationGate:
     def __init__(self, probability: float, dof: int = 1) -> None:
         self.threshold = float(chi2.ppf(probability, df=dof)) if probability > 0.0 else math.inf
 
-    def accepts(self, innovation: Innovation) -> bool:
+    def accepts(self, innovation: Innovation | JointInnovation) -> bool:
         return innovation.nis <= self.threshold
 
 
@@ -587,7 +588,7 @@ class BobTracker:
                     filtered = posterior
                     self.counters.updates += 1
                 elif association is not None:
-                    reason = f'none of the {len(candidates)} candidate echoes is inside the PDA gate'
+                    reason = f'none of the {0 if candidates is None else len(candidates)} candidate echoes is inside the PDA gate'
                     self.counters.gated += 1
                 else:
                     gate = self.joint_gate if isinstance(innov, JointInnovation) else self.gate
@@ -671,10 +672,10 @@ class BobTracker:
 
     def _update(self, prior: Belief, range_m: float, uav_xy, variance: float) -> tuple[Innovation, Belief | None]:
         """The innovation, and the posterior if the gate lets the range in (else None)."""
-        innov, *pieces = self.updater._innovation(prior, range_m, uav_xy, variance)
+        innov, p, u, hx, hy = self.updater._innovation(prior, range_m, uav_xy, variance)
         if not self.gate.accepts(innov):
             return innov, None
-        return innov, self.updater.update_with(prior, innov, *pieces, variance)
+        return innov, self.updater.update_with(prior, innov, p, u, hx, hy, variance)
 
     def _predict(self, belief: Belief) -> Belief:
         return self.predictor.predict(belief)

@@ -168,7 +168,7 @@ class EveTracker:
         return EveOutcome(belief, predicted, usable and not dropped, dropped, used)
 
 
-def _logsumexp(values: np.ndarray, axis: int | None = None) -> np.ndarray:
+def _logsumexp(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     top = np.max(values, axis=axis, keepdims=True)
     top = np.where(np.isfinite(top), top, 0.0)
     out = np.log(np.sum(np.exp(values - top), axis=axis, keepdims=True)) + top

@@ -51,11 +51,12 @@ def posterior_crb(
     phi[model.IX, model.IVX] = phi[model.IY, model.IVY] = slot_s
     feedback_info = np.linalg.inv(feedback_cov)
     bounds = np.empty((len(uav_xy), STATE_DIM, STATE_DIM))
-    bound = None
+    bound: np.ndarray | None = None
     for n in range(len(uav_xy)):
         if n % tracking_period_slots == 0:
             info = feedback_info.copy()
         else:
+            assert bound is not None  # slot 0 starts a tracking period
             info = np.linalg.inv(phi @ bound @ phi.T + process_noise)
         h_range = model.measurement_jacobian(bob_state[n], uav_xy[n], altitude_m)
         info += np.outer(h_range, h_range) / range_variance_m2
