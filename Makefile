@@ -15,7 +15,7 @@ ROS2TOOLS ?= ../shared/ros2tools
 ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup ros2-tools test test-unit lint typecheck docs demo figures bench clean
+.PHONY: setup ros2-tools test test-unit lint typecheck mutate docs demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -61,6 +61,14 @@ lint: $(VENV_STAMP)
 # mypy over the core modules (mypy.ini lists them).
 typecheck: $(VENV_STAMP)
 	$(VENV)/bin/mypy
+
+# Mutation testing of the core modules against the unit tier (cosmic-ray; not in CI: minutes per
+# module). Writes docs/mutation.md. MUTATE_MODULES='slots model' for some of them.
+MUTATE_MODULES ?=
+mutate: setup
+	$(VENV)/bin/python -m pip install --disable-pip-version-check -q -r requirements-mutate.txt
+	$(ENV) python scripts/mutate.py $(MUTATE_MODULES)
+	rm -f $(BUILD_STAMP) && $(MAKE) setup  # the installed copies as built from the sources, whatever a stopped run left
 
 # The docs as a site in site/ (mkdocs, README.md as the home page); a broken link fails it.
 docs: $(VENV_STAMP)

@@ -74,7 +74,7 @@ def _cpu_per_slot(samples: list, slot_times_ns: np.ndarray) -> tuple[dict[str, f
 
 def _by_slot(bag, topic, dt):
     from isac_bringup.bag import read_messages
-    from isac_common.ros_convert import stamp_s
+    from isac_ros.ros_convert import stamp_s
     from isac_common.slots import slot_of
 
     times = {}

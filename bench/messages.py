@@ -24,8 +24,8 @@ def _typed_builders():
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import PointCloud2, PointField
 
-    from isac_common.echo_cloud import ECHO_DTYPE
-    from isac_common.ros_convert import slot_stamp
+    from isac_ros.echo_cloud import ECHO_DTYPE
+    from isac_ros.ros_convert import slot_stamp
 
     def pose(n):
         msg = PoseStamped()
@@ -85,9 +85,9 @@ def run(samples: int = 600) -> None:
 
     from isac_common import topics
     from isac_common.cdr import pose_stamped_xy
-    from isac_common.echo_cloud import ECHO_DTYPE, echo_cloud_cdr
-    from isac_common.qos import publisher
-    from isac_common.ros_convert import diagnostics_cdr, odometry_cdr, pose_cdr, pose_xy, slot_of_header
+    from isac_ros.echo_cloud import ECHO_DTYPE, echo_cloud_cdr
+    from isac_ros.qos import publisher
+    from isac_ros.ros_convert import diagnostics_cdr, odometry_cdr, pose_cdr, pose_xy, slot_of_header
     from isac_common.slots import stamp_ns_of
 
     pose, odometry, diagnostics, cloud = _typed_builders()

@@ -156,8 +156,8 @@ def node_slot_latencies(slots: int) -> np.ndarray:
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Range
 
-    from isac_common.qos import SLOT_QOS
-    from isac_common.ros_convert import pose_msg, slot_stamp
+    from isac_ros.qos import SLOT_QOS
+    from isac_ros.ros_convert import pose_msg, slot_stamp
     from isac_tracker.tracker_node import TrackerNode
 
     ctx = Context()

@@ -75,9 +75,10 @@ class WatchedProcess:
         threading.Thread(target=self._read, daemon=True).start()
 
     def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line)
-            self._queue.put(line)
+        with self.proc.stdout:  # closed at its end: the pipe is not left to the garbage collector
+            for line in self.proc.stdout:
+                self.lines.append(line)
+                self._queue.put(line)
         self._queue.put(None)
 
     def wait_for(self, text: str) -> None:

@@ -11,7 +11,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from isac_common.qos import SLOT_QOS
+from isac_ros.qos import SLOT_QOS
 
 # Generous: the test waits for the graph, it never asserts how fast the graph is.
 WAIT_S = 30.0

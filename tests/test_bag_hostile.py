@@ -16,7 +16,7 @@ from rclpy.serialization import serialize_message
 from isac_bringup.bag import BagError, BagWriter, FileRead, read_messages
 from isac_bringup.summary import summarize
 from isac_common.params import SystemParams
-from isac_common.ros_convert import odometry_msg, pose_msg
+from isac_ros.ros_convert import odometry_msg, pose_msg
 
 pytestmark = pytest.mark.unit
 
@@ -283,7 +283,7 @@ def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_th
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
     from builtin_interfaces.msg import Time
-    from isac_common.ros_convert import diagnostics_msg
+    from isac_ros.ros_convert import diagnostics_msg
 
     folder = tmp_path / 'run' / 'bag'
     writer = BagWriter(folder)

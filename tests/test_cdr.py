@@ -23,8 +23,8 @@ from sensor_msgs.msg import PointCloud2, PointField, Range
 
 from isac_common import cdr, model
 from isac_common.cdr import clock_stamp, diagnostic_levels, pose_stamped_xy, range_reading
-from isac_common.echo_cloud import ECHO_DTYPE, echo_cloud_cdr, read_echoes
-from isac_common.ros_convert import diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, pose_xy
+from isac_ros.echo_cloud import ECHO_DTYPE, echo_cloud_cdr, read_echoes
+from isac_ros.ros_convert import diagnostics_cdr, odometry_cdr, odometry_state, pose_cdr, pose_xy
 
 pytestmark = pytest.mark.unit
 

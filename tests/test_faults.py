@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import pathlib
 import re
 import signal
 import sys
@@ -305,7 +306,9 @@ def test_an_entry_point_signalled_while_it_starts_exits_cleanly(tmp_path, packag
         # point takes all three stop signals at once.
         while not _catches(proc.pid, signal.SIGTERM) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.001)
-        seen['imported'] = 'rclpy' in open(f'/proc/{proc.pid}/maps').read() if proc.poll() is None else None
+        seen['imported'] = (
+            'rclpy' in pathlib.Path(f'/proc/{proc.pid}/maps').read_text() if proc.poll() is None else None
+        )
 
     status, out = stop_with([exe(package, name), *args], signum, ready=taken)
     imported = seen['imported']

@@ -16,7 +16,7 @@ from procutil import RunProcess
 from isac_bringup.bag import BagWriter, bag_metadata, read_messages, read_metadata
 from isac_bringup.summary import bag_namespace
 from isac_common import topics
-from isac_common.ros_convert import pose_msg
+from isac_ros.ros_convert import pose_msg
 
 pytestmark = pytest.mark.unit
 

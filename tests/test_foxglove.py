@@ -29,7 +29,7 @@ from isac_bringup.view import (
 from isac_common import topics
 from isac_common.model import POSITION_INDICES, link_rates_bps
 from isac_common.params import SystemParams
-from isac_common.ros_convert import odometry_state
+from isac_ros.ros_convert import odometry_state
 
 pytestmark = pytest.mark.unit
 

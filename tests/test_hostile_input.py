@@ -21,7 +21,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2, PointField, Range
 
 from isac_planner.planner_node import PlannerNode
-from isac_common.echo_cloud import MalformedCloud, read_echoes
+from isac_ros.echo_cloud import MalformedCloud, read_echoes
 from isac_sensing.sensing_node import SensingNode
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, ros_context, spin_until
@@ -237,7 +237,7 @@ def test_a_node_takes_arbitrary_input_without_raising_or_publishing_non_finite_v
         def tick(slot):
             """The simulator's tick of a slot and its UAV pose right after, which vouches for it."""
             from rosgraph_msgs.msg import Clock
-            from isac_common.ros_convert import pose_msg
+            from isac_ros.ros_convert import pose_msg
 
             node.on_clock(serialize_message(Clock(clock=Time(sec=slot // 10, nanosec=(slot % 10) * 100_000_000))))
             node.on_pose(serialize_message(pose_msg([500.0, 500.0], 50.0, slot, 0.1)))
@@ -292,7 +292,7 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
     import signal
     import subprocess
     from rclpy.executors import SingleThreadedExecutor as Executor
-    from isac_common.ros_convert import odometry_msg, pose_msg
+    from isac_ros.ros_convert import odometry_msg, pose_msg
     from procutil import exe
 
     proc = subprocess.Popen(

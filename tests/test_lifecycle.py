@@ -18,10 +18,10 @@ from sensor_msgs.msg import PointCloud2, Range
 from std_msgs.msg import Header
 
 from isac_common import model
-from isac_common.echo_cloud import echo_cloud
+from isac_ros.echo_cloud import echo_cloud
 from isac_common.params import SystemParams
-from isac_common.qos import LATCHED_QOS
-from isac_common.ros_convert import pose_msg, slot_stamp
+from isac_ros.qos import LATCHED_QOS
+from isac_ros.ros_convert import pose_msg, slot_stamp
 from isac_planner.planner_node import PlannerNode
 from isac_sensing.sensing_node import SensingNode
 from isac_tracker.ekf import FeedbackReport

@@ -19,8 +19,8 @@ from conftest import INSTALL
 from isac_planner.planner_node import PlannerNode
 from isac_planner.sca import ScaPlanner
 from isac_common.params import PlannerParams, SystemParams
-from isac_common.qos import LATCHED_QOS
-from isac_common.ros_convert import odometry_msg, pose_msg
+from isac_ros.qos import LATCHED_QOS
+from isac_ros.ros_convert import odometry_msg, pose_msg
 from rosutil import Probe, make_executor, ros_context, spin_until
 
 pytestmark = pytest.mark.ros
@@ -317,7 +317,7 @@ def test_the_global_check_publishes_its_gap_once_switched_on_at_run_time():
 def test_a_horizon_switched_on_at_run_time_plans_from_the_predicted_state_and_refuses_a_bad_one():
     from nav_msgs.msg import Odometry
 
-    from isac_common.ros_convert import odometry_msg
+    from isac_ros.ros_convert import odometry_msg
     from isac_planner.horizon import HorizonPlanner, plan_next
 
     horizon = PlannerParams(horizon_slots=5)

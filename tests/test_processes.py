@@ -208,7 +208,7 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stderr=subprocess.PIPE, env=os.environ)
     try:
         from geometry_msgs.msg import PoseStamped as Pose
-        from isac_common.ros_convert import pose_msg
+        from isac_ros.ros_convert import pose_msg
 
         with ros_context() as ctx:
             probe = Probe(ctx)
@@ -337,10 +337,10 @@ def test_a_recorder_stopped_under_a_burst_keeps_or_counts_every_message(tmp_path
     bag or counted lost, with the span it lies in, in metadata.yaml, on the recorder's log and on
     /diagnostics (before the recorder kept all it was sent, its own queue overwrote them unsaid)."""
     from rosgraph_msgs.msg import Clock
-    from isac_common.qos import SLOT_QOS
+    from isac_ros.qos import SLOT_QOS
     from diagnostic_msgs.msg import DiagnosticArray
     from isac_bringup.bag import recorded_losses
-    from isac_common.qos import qos_of
+    from isac_ros.qos import qos_of
     from builtin_interfaces.msg import Time
     from isac_common import topics
 

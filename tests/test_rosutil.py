@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from geometry_msgs.msg import PoseStamped
 
-from isac_common.qos import SLOT_QOS
+from isac_ros.qos import SLOT_QOS
 from rosutil import Probe, make_executor, ros_context, spin_until
 
 pytestmark = pytest.mark.ros

@@ -13,8 +13,8 @@ from rclpy.parameter import Parameter
 
 from isac_common.params import ParameterError
 from isac_common import topics
-from isac_common.qos import publisher, qos_of, subscription
-from isac_common.ros_convert import diagnostics_msg, pose_msg
+from isac_ros.qos import publisher, qos_of, subscription
+from isac_ros.ros_convert import diagnostics_msg, pose_msg
 from isac_sim.sim_node import SimNode
 from rosutil import make_executor, ros_context, spin_until
 from test_graph import short_scenario

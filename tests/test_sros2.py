@@ -94,6 +94,7 @@ def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
             executor.shutdown()
             for node in nodes:
                 node.destroy_node()
+            nodes[-1].writer.close()  # the recorder's bag
     for name in graph:
         for kind in ('publish', 'subscribe', 'reply', 'request'):
             assert graph[name][kind] == policy[name][kind], (name, kind)

@@ -1,4 +1,4 @@
-"""What a stopping node does before it goes (isac_common.ros_params.run_node's teardown): it waits
+"""What a stopping node does before it goes (isac_ros.ros_params.run_node's teardown): it waits
 for its readers to acknowledge what it published, and a recorder takes what is already queued for
 it. Real rclpy over rmw_fastrtps, in-process."""
 
@@ -13,8 +13,8 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from isac_common.qos import SLOT_QOS
-from isac_common.ros_params import take_what_is_queued, wait_for_acknowledgements
+from isac_ros.qos import SLOT_QOS
+from isac_ros.ros_params import take_what_is_queued, wait_for_acknowledgements
 from rosutil import WAIT_S, ros_context
 
 pytestmark = pytest.mark.ros
@@ -68,7 +68,7 @@ def test_a_restarted_recorder_names_a_topic_that_never_came_again(tmp_path):
     from rclpy.serialization import serialize_message
 
     from isac_bringup.bag import BagWriter
-    from isac_common.ros_convert import pose_msg
+    from isac_ros.ros_convert import pose_msg
     from procutil import exe, stop_with
 
     bag = tmp_path / 'bag'

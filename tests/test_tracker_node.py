@@ -15,9 +15,9 @@ from sensor_msgs.msg import PointCloud2, Range
 from std_msgs.msg import Header
 
 from isac_common import model
-from isac_common.echo_cloud import echo_cloud
+from isac_ros.echo_cloud import echo_cloud
 from isac_common.params import ParameterError, SystemParams, TrackerParams
-from isac_common.ros_convert import odometry_msg, pose_msg, slot_stamp
+from isac_ros.ros_convert import odometry_msg, pose_msg, slot_stamp
 from isac_tracker.ekf import BobTracker, FeedbackReport
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, make_executor, ros_context, spin_until
@@ -240,7 +240,7 @@ def test_a_restarted_tracker_sends_again_the_prediction_for_the_current_slot():
     from rosgraph_msgs.msg import Clock
 
     from isac_common import topics
-    from isac_common.qos import qos_of
+    from isac_ros.qos import qos_of
 
     inputs = scenario(slots=12)
     with ros_context() as ctx:

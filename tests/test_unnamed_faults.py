@@ -19,8 +19,8 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 
 from isac_common import topics
-from isac_common.qos import qos_of
-from isac_common.ros_convert import diagnostics_msg
+from isac_ros.qos import qos_of
+from isac_ros.ros_convert import diagnostics_msg
 from procutil import RunProcess, alive, bag_by_slot, child_pids
 from rosutil import ros_context
 from test_faults import SLOTS, check_flight
@@ -131,7 +131,7 @@ def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
 
 STUCK_ORPHAN = """
 import sys, threading, time
-from isac_common.ros_params import watch_supervisor
+from isac_ros.ros_params import watch_supervisor
 stop = threading.Event()
 watch_supervisor(sys.argv[1], stop)
 print('stuck', flush=True)
@@ -142,7 +142,7 @@ time.sleep(120)  # a main loop that never reads the stop flag again
 def test_an_orphan_whose_loop_is_stuck_is_ended_by_the_kernel_and_says_where(tmp_path):
     """The last line behind a child that outlives its supervisor: its main thread never reads the
     stop flag, yet it ends within ORPHAN_EXIT_S, by SIGALRM, its stacks in its log."""
-    from isac_common.ros_params import ORPHAN_EXIT_S
+    from isac_ros.ros_params import ORPHAN_EXIT_S
 
     started = time.monotonic()
     # Its parent (this test) is not the supervisor it is told of: an orphan from its first moment.
@@ -315,7 +315,7 @@ def test_a_recorder_stopped_over_the_end_of_a_run_loses_nothing_it_could_get_bac
 def test_a_recorder_stopped_past_the_acknowledgement_wait_is_said(tmp_path):
     """Stopped until every node has given up waiting for it (ACK_WAIT_S): what the bag then lacks
     is not lost without a word. The run warns, naming the nodes and topics, and summary.json holds them."""
-    from isac_common.ros_params import ACK_WAIT_S
+    from isac_ros.ros_params import ACK_WAIT_S
 
     run, status = _stop_the_recorder_over_the_end(tmp_path, 0.5 + ACK_WAIT_S + 2.0)
     assert status == 0, run.output

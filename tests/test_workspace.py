@@ -45,7 +45,8 @@ def test_package_xml_is_valid_for_catkin_pkg(pkg):
     package.validate()
     assert package.package_format == 3
     assert package.get_build_type() == 'ament_python'
-    assert 'rclpy' in {d.name for d in package.exec_depends}
+    # The core (isac_common) needs no ROS client library; every other package runs on rclpy.
+    assert ('rclpy' in {d.name for d in package.exec_depends}) == (pkg != 'isac_common')
 
 
 @pytest.mark.process

@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>isac_common</depend>
+  <depend>isac_ros</depend>
   <depend>isac_sensing</depend>
   <depend>isac_tracker</depend>
   <depend>isac_planner</depend>

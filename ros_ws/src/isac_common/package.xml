@@ -3,20 +3,10 @@
 <package format="3">
   <name>isac_common</name>
   <version>0.1.0</version>
-  <description>What every isac-uav package shares: parameter specs, the system model, slot inboxes, QoS, the topic contract, message conversions and the node base.</description>
+  <description>The pure core every isac-uav package shares, importing no rclpy: parameter specs, the system model, slot inboxes, the topic contract, CDR codecs.</description>
   <maintainer email="isac-uav-maintainers@users.noreply.github.com">isac-uav maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <depend>rclpy</depend>
-  <depend>builtin_interfaces</depend>
-  <depend>std_msgs</depend>
-  <depend>geometry_msgs</depend>
-  <depend>sensor_msgs</depend>
-  <depend>nav_msgs</depend>
-  <depend>diagnostic_msgs</depend>
-  <depend>rosgraph_msgs</depend>
-  <depend>lifecycle_msgs</depend>
-  <depend>rcl_interfaces</depend>
   <depend>ament_index_python</depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

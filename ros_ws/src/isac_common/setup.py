@@ -17,6 +17,6 @@ setup(
     zip_safe=True,
     maintainer='isac-uav maintainers',
     maintainer_email='isac-uav-maintainers@users.noreply.github.com',
-    description='What every isac-uav package shares: parameter specs, the system model, slot inboxes, QoS, the topic contract, message conversions and the node base.',
+    description='The pure core every isac-uav package shares, importing no rclpy: parameter specs, the system model, slot inboxes, the topic contract, CDR codecs.',
     license='Apache-2.0',
 )

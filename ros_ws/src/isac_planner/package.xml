@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>isac_common</depend>
+  <depend>isac_ros</depend>
   <depend>rclpy</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>

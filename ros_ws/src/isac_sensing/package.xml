@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>isac_common</depend>
+  <depend>isac_ros</depend>
   <depend>rclpy</depend>
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>

@@ -215,11 +215,14 @@ class BagWriter:
         index = 1 + max((_file_index(f) for f in mcap_files(self.folder)), default=-1)
         self.file_name = f'{self.folder.name}_{index}.mcap'
         path = self.folder / self.file_name
+        stream = None
         try:
-            self._stream = _FlushingFile(path)
+            self._stream = stream = _FlushingFile(path)
             self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=CompressionType.ZSTD)
             self._writer.start(profile='ros2', library='isac-uav')
         except OSError as exc:  # a full or read-only disk: no empty storage file left behind
+            if stream is not None:
+                stream.close()
             path.unlink(missing_ok=True)
             raise BagError(f'cannot write {path}: {exc.strerror or exc}') from None
         self._channels: dict[str, int] = {}

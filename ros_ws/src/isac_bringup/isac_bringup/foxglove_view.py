@@ -25,9 +25,9 @@ from rclpy.serialization import serialize_message
 from isac_common import topics
 from isac_common.model import POSITION_INDICES
 from isac_common.params import SystemParams, Validated, spec_field
-from isac_common.qos import subscription
-from isac_common.ros_convert import odometry_state, pose_xy, slot_of_header, stamp_s
-from isac_common.ros_params import declare_params, run_node
+from isac_ros.qos import subscription
+from isac_ros.ros_convert import odometry_state, pose_xy, slot_of_header, stamp_s
+from isac_ros.ros_params import declare_params, run_node
 
 from .bag import BagError, message_definition, read_messages
 from .view import FlightView, ViewChannels

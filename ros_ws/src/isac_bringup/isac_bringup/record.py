@@ -17,9 +17,9 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from isac_common import cdr, topics
-from isac_common.qos import publisher, subscription
-from isac_common.ros_convert import HARDWARE_ID
-from isac_common.ros_params import run_node
+from isac_ros.qos import publisher, subscription
+from isac_ros.ros_convert import HARDWARE_ID
+from isac_ros.ros_params import run_node
 from isac_common.topics import CONTRACT
 
 from .bag import BagError, BagWriter

@@ -21,7 +21,7 @@ import rclpy.executors
 from rclpy.node import Node
 
 from isac_common import stop_signal, topics
-from isac_common.qos import SLOT_QOS, qos_of
+from isac_ros.qos import SLOT_QOS, qos_of
 
 from .bag import BagError, FileRead, read_messages
 

@@ -39,7 +39,7 @@ import yaml
 
 from isac_common import topics
 from isac_common.params import EVE_PARAM_PREFIX, ParameterError
-from isac_common.ros_params import ACK_WAIT_S, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
+from isac_ros.ros_params import ACK_WAIT_S, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
@@ -110,7 +110,7 @@ def node_params_file(
     }
     shared = scenario.system.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
-    # alone, and the clock tells a (re)started node which slot is current (isac_common.slot_node).
+    # alone, and the clock tells a (re)started node which slot is current (isac_ros.slot_node).
     onboard = {'use_sim_time': True}
 
     def key(node: str) -> str:  # a node's section, by its fully qualified name when namespaced

@@ -17,7 +17,7 @@ import numpy as np
 from isac_common.model import link_rates_bps
 from isac_common.params import SystemParams
 from isac_common.cdr import diagnostic_levels
-from isac_common.ros_convert import slot_of_header
+from isac_ros.ros_convert import slot_of_header
 from isac_common import topics
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 

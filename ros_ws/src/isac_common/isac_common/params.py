@@ -5,7 +5,7 @@ Every tunable value of the project is a field of one of the dataclasses below, d
 
 * the dataclass's own validation (``__post_init__``), used by the batch runner and the tests;
 * the ROS nodes, which declare one ROS parameter per field with a ``ParameterDescriptor``
-  built from it (``isac_common.ros_params``);
+  built from it (``isac_ros.ros_params``);
 * the parameter YAML files under each package's ``config/``, which are rendered from it
   (:func:`render_yaml`) and checked against it by the tests;
 * the parameter table of docs/parameters.md.

@@ -4,7 +4,7 @@ A node's module imports numpy, scipy, casadi and rclpy, which can take seconds o
 machine: a signal that came then used to end the process by its default action (status -15, or a
 KeyboardInterrupt traceback) instead of cleanly. Each installed entry point therefore starts in
 :func:`start`, which takes the signals first and imports the node's module after; the spin loop
-(:func:`isac_common.ros_params.run_node`) reads the same flag. Imports nothing heavy.
+(:func:`isac_ros.ros_params.run_node`) reads the same flag. Imports nothing heavy.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ as ROS expects (``run --namespace`` remaps ``/clock`` into the namespace, becaus
 brings a simulated world, and so a time, of its own; see docs/fleet.md).
 
 No rclpy here: the summary reads bags with this module alone. ``qos`` names a profile of
-:mod:`isac_common.qos`.
+:mod:`isac_ros.qos`.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ NODES = (SIM,) + ONBOARD
 class Topic:
     name: str  # relative to the node's namespace, or global when it starts with '/'
     type_name: str  # 'pkg/msg/Type'
-    qos: str  # 'slot', 'latched' or 'clock' (isac_common.qos.PROFILES)
+    qos: str  # 'slot', 'latched' or 'clock' (isac_ros.qos.PROFILES)
     publishers: tuple[str, ...]
     subscribers: tuple[str, ...]
     meaning: str

@@ -18,9 +18,9 @@ from nav_msgs.msg import Odometry, Path
 from isac_common.model import link_rates_bps
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, PlannerParams, SystemParams
 from isac_common import topics
-from isac_common.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
-from isac_common.ros_params import declare_params, run_node
-from isac_common.slot_node import SlotNode
+from isac_ros.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
+from isac_ros.ros_params import declare_params, run_node
+from isac_ros.slot_node import SlotNode
 
 from .eve_path import EvePath
 from .eve_source import PlannerEve

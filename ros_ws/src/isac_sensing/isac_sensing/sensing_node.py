@@ -10,14 +10,14 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import PointCloud2, Range
 
 from isac_common.cdr import range_cdr
-from isac_common.echo_cloud import MalformedCloud, echo_cloud_cdr, has_doppler, read_echoes
+from isac_ros.echo_cloud import MalformedCloud, echo_cloud_cdr, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_common import topics
-from isac_common.ros_convert import UAV_FRAME, slot_of_header
-from isac_common.ros_params import declare_params, run_node
+from isac_ros.ros_convert import UAV_FRAME, slot_of_header
+from isac_ros.ros_params import declare_params, run_node
 from isac_common.slots import stamp_ns_of
 from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
-from isac_common.slot_node import SlotNode
+from isac_ros.slot_node import SlotNode
 
 
 class SensingNode(SlotNode):

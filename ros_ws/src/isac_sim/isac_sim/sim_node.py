@@ -20,9 +20,9 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 
 from isac_common import model, topics
-from isac_common.echo_cloud import echo_cloud_cdr
-from isac_common.qos import publisher, subscription
-from isac_common.ros_convert import (
+from isac_ros.echo_cloud import echo_cloud_cdr
+from isac_ros.qos import publisher, subscription
+from isac_ros.ros_convert import (
     UAV_FRAME,
     WORLD_FRAME,
     diagnostics_cdr,
@@ -33,7 +33,7 @@ from isac_common.ros_convert import (
     slot_stamp,
 )
 from isac_common.params import ParameterError
-from isac_common.ros_params import declare_params, run_node
+from isac_ros.ros_params import declare_params, run_node
 from isac_common.cdr import clock_cdr, diagnostic_levels
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
 

@@ -18,13 +18,13 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2
 
 from isac_common.cdr import range_reading
-from isac_common.echo_cloud import MalformedCloud, read_echoes
+from isac_ros.echo_cloud import MalformedCloud, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import topics
-from isac_common.ros_convert import odometry_cdr, odometry_state, pose_cdr, slot_of_header, slot_of_stamp
-from isac_common.ros_params import declare_params, run_node
-from isac_common.slot_node import SlotNode
+from isac_ros.ros_convert import odometry_cdr, odometry_state, pose_cdr, slot_of_header, slot_of_stamp
+from isac_ros.ros_params import declare_params, run_node
+from isac_ros.slot_node import SlotNode
 
 from .ekf import BobTracker, FeedbackReport, check_feedback
 from .eve import EveTracker

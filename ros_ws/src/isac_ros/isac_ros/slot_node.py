@@ -18,14 +18,14 @@ import numpy as np
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.serialization import deserialize_message
 
-from . import topics
-from .cdr import clock_stamp
+from isac_common import topics
+from isac_common.cdr import clock_stamp
 from .fast_log import log_warning
-from .params import InboxParams, LifecycleParams, ParameterError
+from isac_common.params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
 from .ros_convert import diagnostics_cdr, pose_slot_xy, slot_of_stamp
 from .ros_params import declare_params, on_dynamic_change
-from .slots import SlotInbox, slot_of
+from isac_common.slots import SlotInbox, slot_of
 
 WARN_THROTTLE_S = 2.0  # one log line per kind of bad input at most this often; every one is counted
 # The inbox's own /clock reader keeps this many ticks (the writer's history is still the newest

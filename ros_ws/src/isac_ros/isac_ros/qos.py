@@ -3,7 +3,7 @@ one definition, which the bag metadata also reads), and the endpoints every node
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .topics import QOS_POLICIES
+from isac_common.topics import QOS_POLICIES
 
 
 def _profile(policies: dict) -> QoSProfile:

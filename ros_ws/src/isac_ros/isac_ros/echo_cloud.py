@@ -7,7 +7,7 @@ import numpy as np
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
-from .cdr import point_cloud_cdr
+from isac_common.cdr import point_cloud_cdr
 
 ECHO_DTYPE = np.dtype([('delay', '<f8'), ('doppler', '<f8'), ('snr', '<f4')])
 _FIELDS = (('delay', PointField.FLOAT64, 0), ('doppler', PointField.FLOAT64, 8), ('snr', PointField.FLOAT32, 16))

@@ -25,8 +25,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from . import stop_signal
-from .params import ParameterError, ParamSpec, specs_of
+from isac_common import stop_signal
+from isac_common.params import ParameterError, ParamSpec, specs_of
 
 T = TypeVar('T')
 

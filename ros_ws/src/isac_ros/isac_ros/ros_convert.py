@@ -11,8 +11,8 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
-from . import cdr, model
-from .slots import slot_of, stamp_ns_of
+from isac_common import cdr, model
+from isac_common.slots import slot_of, stamp_ns_of
 
 WORLD_FRAME = 'map'
 UAV_FRAME = 'uav'  # the UAV's body frame: what its radar's messages are in

@@ -1,0 +1,178 @@
+"""make mutate: mutation testing of the core modules with cosmic-ray, against the unit tier.
+
+Each mutant is one small change to one line of an installed core module (an operator swapped, a
+comparison turned, a number changed, a condition negated, a loop skipped); the module's unit tests
+run against it, and a mutant they do not fail *survived*. cosmic-ray mutates the file in place,
+so it works on the installed copy under ros_ws/install (what the tests import) and restores it
+after each mutant; `make setup` afterwards rebuilds that copy from the sources in any case.
+
+    scripts/isac-env python scripts/mutate.py [MODULE ...]   # default: every module below
+    make mutate [MUTATE_MODULES='slots model']
+
+Writes build/mutate/<module>.sqlite (cosmic-ray's session: a second run goes on where the first
+stopped) and docs/mutation.md (per module: mutants, killed, survived, the survivors by line).
+Not in CI: it takes minutes per module (a pytest process per mutant).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SITE = 'lib/python3.11/site-packages'
+OUT = ROOT / 'build' / 'mutate'
+REPORT = ROOT / 'docs' / 'mutation.md'
+
+# module -> (package, the unit-tier test files that guard it)
+MODULES = {
+    'slots': ('isac_common', ['tests/test_slots.py']),
+    'model': ('isac_common', ['tests/test_model.py']),
+    'ekf': ('isac_tracker', ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_doppler.py']),
+    'sensing': ('isac_sensing', ['tests/test_sensing.py']),
+    'sca': ('isac_planner', ['tests/test_sca.py', 'tests/test_certificate.py']),
+    'subproblem': ('isac_planner', ['tests/test_sca.py']),
+    'eve_source': ('isac_planner', ['tests/test_eve.py']),
+}
+
+# The operators left out: swaps to bitwise, shift, power, modulo and floor-division operators
+# (code with no such operator gains nothing from a mutant that invents one), identity and
+# membership replacing an ordering or equality, and the deletion of unary operators other than
+# negation. What stays: + <-> -, * <-> /, every ordering and equality swap, and/or, not,
+# True/False, numbers, break/continue, exceptions, zero-iteration loops.
+EXCLUDED_OPERATORS = [
+    r'core/ReplaceBinaryOperator_\w+_(FloorDiv|Mod|Pow|RShift|LShift|BitOr|BitAnd|BitXor)$',
+    r'core/ReplaceBinaryOperator_(Add_(Mul|Div)|Sub_(Mul|Div)|Mul_(Add|Sub)|Div_(Add|Sub))$',
+    r'core/ReplaceComparisonOperator_(Eq|NotEq|Lt|LtE|Gt|GtE)_(Is|IsNot|In|NotIn)$',
+    r'core/ReplaceUnaryOperator_\w*(Invert|UAdd)\w*$',
+    r'core/(VariableReplacer|VariableInserter|RemoveDecorator)$',
+]
+
+
+def config_text(module: str) -> str:
+    package, tests = MODULES[module]
+    path = ROOT / 'ros_ws' / 'install' / package / SITE / package / f'{module}.py'
+    if not path.is_file():
+        raise SystemExit(f'error: {path} is not installed: run make setup first')
+    command = f'{ROOT}/scripts/isac-env python -m pytest -x -q -p no:cacheprovider --tier unit ' + ' '.join(
+        str(ROOT / t) for t in tests
+    )
+    excluded = ', '.join(json.dumps(pattern) for pattern in EXCLUDED_OPERATORS)
+    return (
+        '[cosmic-ray]\n'
+        f'module-path = {json.dumps(str(path))}\n'
+        'timeout = 300.0\n'
+        'excluded-modules = []\n'
+        f'test-command = {json.dumps(command)}\n\n'
+        '[cosmic-ray.distributor]\nname = "local"\n\n'
+        f'[cosmic-ray.filters.operators-filter]\nexclude-operators = [{excluded}]\n'
+    )
+
+
+def tool(name: str) -> str:
+    return str(pathlib.Path(sys.executable).parent / name)
+
+
+def run_module(module: str) -> dict:
+    OUT.mkdir(parents=True, exist_ok=True)
+    config = OUT / f'{module}.toml'
+    session = OUT / f'{module}.sqlite'
+    config.write_text(config_text(module))
+    if not session.exists():
+        subprocess.run([tool('cosmic-ray'), 'init', str(config), str(session)], check=True)
+        subprocess.run([tool('cr-filter-operators'), str(session), str(config)], check=True)
+        baseline = subprocess.run([tool('cosmic-ray'), 'baseline', str(config)])
+        if baseline.returncode != 0:
+            session.unlink()
+            raise SystemExit(f'error: the unit tests of {module} fail without any mutant: nothing to measure')
+    started = time.monotonic()
+    subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True)
+    dump = subprocess.run([tool('cosmic-ray'), 'dump', str(session)], check=True, capture_output=True, text=True)
+    counts = {'killed': 0, 'survived': 0, 'incompetent': 0, 'skipped': 0, 'pending': 0}
+    survivors = []
+    for line in dump.stdout.splitlines():
+        item, result = json.loads(line)
+        if result is None:
+            counts['pending'] += 1
+            continue
+        if result['worker_outcome'] == 'skipped':
+            counts['skipped'] += 1
+            continue
+        outcome = result['test_outcome']
+        counts[outcome] = counts.get(outcome, 0) + 1
+        if outcome == 'survived':
+            for mutation in item['mutations']:
+                survivors.append((mutation['start_pos'][0], mutation['operator_name'], mutation['occurrence']))
+    tested = counts['killed'] + counts['survived']
+    return {
+        'module': module,
+        'counts': counts,
+        'killed_fraction': counts['killed'] / tested if tested else None,
+        'survivors': sorted(survivors),
+        'seconds': time.monotonic() - started,
+    }
+
+
+def write_report(results: list[dict]) -> None:
+    old = {}
+    if (OUT / 'results.json').exists():
+        old = {r['module']: r for r in json.loads((OUT / 'results.json').read_text())}
+    old.update({r['module']: r for r in results})
+    (OUT / 'results.json').write_text(json.dumps(list(old.values()), indent=2))
+    lines = [
+        '# Mutation testing',
+        '',
+        'What `make mutate` measured (cosmic-ray 8.7.0, `scripts/mutate.py`): each mutant one change',
+        "to one line of a core module, run against that module's unit tests. Survivors are listed by",
+        'line with the operator that made them; each is either to be killed by a new test or named',
+        'below as equivalent (a change no test could see, because the behaviour is the same).',
+        '',
+        '| module | mutants tested | killed | survived | killed % | not run (timeout, error) |',
+        '|---|---|---|---|---|---|',
+    ]
+    for module in MODULES:
+        r = old.get(module)
+        if r is None:
+            lines.append(f'| {module} | not run yet | | | | |')
+            continue
+        c = r['counts']
+        fraction = '' if r['killed_fraction'] is None else f'{100 * r["killed_fraction"]:.1f}'
+        lines.append(
+            f'| {module} | {c["killed"] + c["survived"]} | {c["killed"]} | {c["survived"]} | {fraction} | '
+            f'{c.get("incompetent", 0) + c.get("pending", 0)} |'
+        )
+    for module in MODULES:
+        r = old.get(module)
+        if r is None or not r['survivors']:
+            continue
+        lines += ['', f'## Survivors in {module}.py', '']
+        lines += [
+            f'- line {line}: `{operator}` (occurrence {occurrence})' for line, operator, occurrence in r['survivors']
+        ]
+    REPORT.write_text('\n'.join(lines) + '\n')
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('modules', nargs='*', metavar='MODULE', help=f'any of {", ".join(MODULES)} (default: all)')
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.modules) - set(MODULES))
+    if unknown:
+        parser.error(f'no such core module: {", ".join(unknown)} (choose from {", ".join(MODULES)})')
+    results = []
+    for module in args.modules or list(MODULES):
+        print(f'mutate: {module}', flush=True)
+        results.append(run_module(module))
+        r = results[-1]
+        print(f'mutate: {module}: {r["counts"]} in {r["seconds"]:.0f} s', flush=True)
+        write_report(results)
+    print(f'wrote {REPORT}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
