@@ -10,7 +10,8 @@ from bench.common import Row, print_table, timed
 def run() -> None:
     from isac_common import model
     from isac_common.params import SystemParams, TrackerParams
-    from isac_tracker.ekf import BobTracker, FeedbackReport, MatrixFormTracker
+    from isac_tracker.ekf import BobTracker, MatrixFormTracker
+    from isac_tracker.initiator import FeedbackReport
 
     system, params = SystemParams(), TrackerParams()
     rng = np.random.default_rng(0)
@@ -65,7 +66,8 @@ def association_rows(system) -> list:
     from isac_common import model
     from isac_common.params import TrackerParams
     from isac_sensing.sensing import SensingParams, pick_bob_echo
-    from isac_tracker.ekf import BobTracker, FeedbackReport
+    from isac_tracker.ekf import BobTracker
+    from isac_tracker.initiator import FeedbackReport
 
     rng = np.random.default_rng(1)
     slots = 3000

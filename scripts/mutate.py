@@ -28,11 +28,19 @@ SITE = 'lib/python3.11/site-packages'
 OUT = ROOT / 'build' / 'mutate'
 REPORT = ROOT / 'docs' / 'mutation.md'
 
+# The tracker's components are tested together, through the tracker as well as one by one.
+TRACKER_TESTS = ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_doppler.py']
 # module -> (package, the unit-tier test files that guard it)
 MODULES = {
     'slots': ('isac_common', ['tests/test_slots.py']),
     'model': ('isac_common', ['tests/test_model.py']),
-    'ekf': ('isac_tracker', ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_doppler.py']),
+    'state': ('isac_tracker', TRACKER_TESTS),
+    'predictor': ('isac_tracker', TRACKER_TESTS),
+    'updater': ('isac_tracker', TRACKER_TESTS),
+    'gate': ('isac_tracker', TRACKER_TESTS),
+    'association': ('isac_tracker', TRACKER_TESTS),
+    'initiator': ('isac_tracker', TRACKER_TESTS),
+    'ekf': ('isac_tracker', TRACKER_TESTS),
     'sensing': ('isac_sensing', ['tests/test_sensing.py']),
     'sca': ('isac_planner', ['tests/test_sca.py', 'tests/test_certificate.py']),
     'subproblem': ('isac_planner', ['tests/test_sca.py']),

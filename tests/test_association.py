@@ -14,7 +14,11 @@ from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import load_scenario
-from isac_tracker.ekf import Belief, BobTracker, FeedbackReport, InnovationGate, is_positive_definite, pda_update
+from isac_tracker.association import pda_update
+from isac_tracker.ekf import BobTracker
+from isac_tracker.gate import InnovationGate
+from isac_tracker.initiator import FeedbackReport
+from isac_tracker.state import Belief, is_positive_definite
 
 pytestmark = pytest.mark.unit
 

@@ -14,16 +14,11 @@ from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import World, load_scenario
-from isac_tracker.ekf import (
-    Belief,
-    BobTracker,
-    FeedbackReport,
-    PoseVelocity,
-    Predictor,
-    RangeDopplerUpdater,
-    is_positive_definite,
-    range_rate_variance_m2ps2,
-)
+from isac_tracker.ekf import BobTracker, PoseVelocity
+from isac_tracker.initiator import FeedbackReport
+from isac_tracker.predictor import Predictor
+from isac_tracker.state import Belief, is_positive_definite
+from isac_tracker.updater import RangeDopplerUpdater, range_rate_variance_m2ps2
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
 pytestmark = pytest.mark.unit

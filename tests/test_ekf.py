@@ -12,19 +12,12 @@ from scipy.stats import chi2
 
 from isac_common import model
 from isac_common.params import SystemParams, TrackerParams
-from isac_tracker.ekf import (
-    Belief,
-    BobTracker,
-    FeedbackReport,
-    InnovationGate,
-    MatrixFormTracker,
-    Predictor,
-    RangeUpdater,
-    check_feedback,
-    is_positive_definite,
-    process_noise,
-    transition_matrix,
-)
+from isac_tracker.ekf import BobTracker, MatrixFormTracker
+from isac_tracker.gate import InnovationGate
+from isac_tracker.initiator import FeedbackReport, check_feedback
+from isac_tracker.predictor import Predictor
+from isac_tracker.state import Belief, is_positive_definite, process_noise, transition_matrix
+from isac_tracker.updater import RangeUpdater
 
 pytestmark = pytest.mark.unit
 

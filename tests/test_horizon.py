@@ -20,7 +20,7 @@ from isac_planner.horizon import (
     worst_case_radius_m,
 )
 from isac_planner.sca import ScaPlanner
-from isac_tracker.ekf import transition_matrix
+from isac_tracker.state import transition_matrix
 
 pytestmark = pytest.mark.unit
 

@@ -24,7 +24,7 @@ from isac_ros.qos import LATCHED_QOS
 from isac_ros.ros_convert import pose_msg, slot_stamp
 from isac_planner.planner_node import PlannerNode
 from isac_sensing.sensing_node import SensingNode
-from isac_tracker.ekf import FeedbackReport
+from isac_tracker.initiator import FeedbackReport
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, make_executor, ros_context, spin_until
 from test_planner_node import eve_path_msg

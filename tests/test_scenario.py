@@ -163,7 +163,7 @@ def test_a_long_value_is_never_echoed_in_full(tmp_path):
 
 def test_the_truth_keeps_its_own_noise_when_the_filter_assumes_another():
     from isac_sim.world import World
-    from isac_tracker.ekf import process_noise
+    from isac_tracker.state import process_noise
 
     def bob_path(overrides):
         world = World(load_scenario(None, {'run.slots': 50, 'run.seed': 4, **overrides}))

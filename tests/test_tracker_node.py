@@ -18,7 +18,8 @@ from isac_common import model
 from isac_ros.echo_cloud import echo_cloud
 from isac_common.params import ParameterError, SystemParams, TrackerParams
 from isac_ros.ros_convert import odometry_msg, pose_msg, slot_stamp
-from isac_tracker.ekf import BobTracker, FeedbackReport
+from isac_tracker.ekf import BobTracker
+from isac_tracker.initiator import FeedbackReport
 from isac_tracker.tracker_node import TrackerNode
 from rosutil import Probe, make_executor, ros_context, spin_until
 

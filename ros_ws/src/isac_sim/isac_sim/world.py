@@ -28,7 +28,7 @@ from isac_common.params import (
     spec_field,
 )
 from isac_sensing.sensing import SensingParams
-from isac_tracker.ekf import FeedbackReport
+from isac_tracker.initiator import FeedbackReport
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,9 @@ import numpy as np
 from isac_common import model
 from isac_common.params import EveParams, SystemParams, TrackerParams
 
-from .ekf import Belief, PoseVelocity, range_rate_variance_m2ps2, transition_matrix
+from .ekf import PoseVelocity
+from .state import Belief, transition_matrix
+from .updater import range_rate_variance_m2ps2
 
 
 @dataclass

@@ -26,7 +26,8 @@ from isac_ros.ros_convert import odometry_cdr, odometry_state, pose_cdr, slot_of
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
 
-from .ekf import BobTracker, FeedbackReport, check_feedback
+from .ekf import BobTracker
+from .initiator import FeedbackReport, check_feedback
 from .eve import EveTracker
 
 
