@@ -38,7 +38,7 @@ def run() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         started = time.perf_counter()
         subprocess.run(
-            [sys.executable, '-m', 'isac_sim.reproduce', '--out', tmp],
+            [sys.executable, '-m', 'isac_experiments.reproduce', '--out', tmp],
             check=True,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,

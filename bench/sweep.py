@@ -21,9 +21,9 @@ SLOTS = 100
 
 
 def run() -> None:
-    from isac_sim.batch import run_batch
-    from isac_sim.engine import Engine, batch_size
-    from isac_sim.sweep import Sweep, run_metrics, tidy_rows, write_table
+    from isac_experiments.batch import run_batch
+    from isac_experiments.engine import Engine, batch_size
+    from isac_experiments.sweep import Sweep, run_metrics, tidy_rows, write_table
     from isac_sim.world import default_scenario_path
 
     sweep = Sweep(

@@ -65,7 +65,8 @@ def association_rows(system) -> list:
     area's 1365 m of ranges), on range and range rate."""
     from isac_common import model
     from isac_common.params import TrackerParams
-    from isac_sensing.sensing import SensingParams, pick_bob_echo
+    from isac_common.params import SensingParams
+    from isac_sensing.sensing import pick_bob_echo
     from isac_tracker.ekf import BobTracker
     from isac_tracker.initiator import FeedbackReport
 

@@ -40,19 +40,19 @@ def config_files() -> dict[pathlib.Path, list]:
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
     try:  # the sensing front end and the simulator add their groups once they exist
-        from isac_sensing.sensing import SensingParams
+        from isac_common.params import SensingParams
 
         files[SRC / 'isac_sensing' / 'config' / 'sensing.yaml'] = [('sensing_node', SensingParams)]
     except ImportError:
         pass
     try:
-        from isac_bringup.foxglove_view import FoxgloveViewParams
+        from isac_common.params import FoxgloveViewParams
 
         files[SRC / 'isac_bringup' / 'config' / 'foxglove_view.yaml'] = [('foxglove_view', FoxgloveViewParams)]
     except ImportError:
         pass
     try:
-        from isac_sim.world import SimNodeParams
+        from isac_common.params import SimNodeParams
 
         files[SRC / 'isac_sim' / 'config' / 'sim.yaml'] = [('sim_node', SimNodeParams)]
     except ImportError:
@@ -84,7 +84,7 @@ def parameters_table() -> str:
                     f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
                     f'{spec.range_text()} | {meaning} |'
                 )
-    from isac_sim.world import ScenarioParams
+    from isac_common.params import ScenarioParams
 
     for spec in specs_of(ScenarioParams):
         rows.append(

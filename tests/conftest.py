@@ -23,7 +23,16 @@ TOP = pathlib.Path(__file__).resolve().parent.parent
 if str(TOP) not in sys.path:
     sys.path.insert(0, str(TOP))  # bench/ (its instance sets) is importable from the tests
 INSTALL = TOP / 'ros_ws' / 'install'
-PACKAGES = ['isac_common', 'isac_ros', 'isac_sensing', 'isac_tracker', 'isac_planner', 'isac_sim', 'isac_bringup']
+PACKAGES = [
+    'isac_common',
+    'isac_ros',
+    'isac_sensing',
+    'isac_tracker',
+    'isac_planner',
+    'isac_sim',
+    'isac_experiments',
+    'isac_bringup',
+]
 LIBRARY_PACKAGES = {'isac_common', 'isac_ros'}  # no executables: no lib/<pkg>/ for ros2 run
 
 

@@ -294,7 +294,7 @@ def test_closed_loop_tracking_is_held_to_its_posterior_cramer_rao_bound():
     position error against the PCRB on each run's own flown geometry (isac_tracker.pcrb). No
     unbiased filter beats the bound in expectation (the 0.8 leaves room for 300 samples' spread);
     the EKF comes within 60 % of it (measured: 1.17)."""
-    from isac_sim.doppler_study import position_bound_m2
+    from isac_experiments.doppler_study import position_bound_m2
     from isac_sim.loop import run_closed_loop
     from isac_sim.world import load_scenario
 

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from conftest import INSTALL
-from isac_sim.batch import Job, run_batch
+from isac_experiments.batch import Job, run_batch
 from isac_sim.loop import run_closed_loop
 from isac_sim.world import default_scenario_path, load_scenario
 
 pytestmark = pytest.mark.process
 
-EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
+EXE = INSTALL / 'isac_experiments' / 'lib' / 'isac_experiments' / 'isac-reproduce'
 
 
 @pytest.fixture(scope='module')
@@ -295,7 +295,7 @@ def run_study(tmp_path, flag: str, runs: int, slots: int, workers: int, name: st
 
 
 def test_the_planner_study_compares_every_mode_with_the_papers_planner_on_the_same_seeds(tmp_path):
-    from isac_sim import planner_study
+    from isac_experiments import planner_study
     from isac_sim.world import load_scenario
 
     runs, slots = 2, 40
@@ -327,7 +327,7 @@ def test_the_planner_study_compares_every_mode_with_the_papers_planner_on_the_sa
 
 
 def test_the_doppler_study_sets_each_measurement_and_bounds_each_run_on_its_own_geometry(tmp_path):
-    from isac_sim import doppler_study
+    from isac_experiments import doppler_study
 
     runs, slots = 2, 30
     study, table = run_study(tmp_path, '--doppler-study', runs, slots, 1, 'doppler', 'fig6_doppler_rmse.png')
@@ -363,7 +363,7 @@ def test_the_doppler_study_sets_each_measurement_and_bounds_each_run_on_its_own_
 
 
 def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
-    from isac_sim import association_study
+    from isac_experiments import association_study
 
     runs, slots = 1, 40
     study, _ = run_study(tmp_path, '--association-study', runs, slots, 1, 'association', 'fig8_association.png')
@@ -392,7 +392,7 @@ def test_the_association_study_counts_bobs_echo_from_the_worlds_truth(tmp_path):
 
 
 def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(tmp_path):
-    from isac_sim import eve_study
+    from isac_experiments import eve_study
 
     runs, slots = 2, 40
     study, table = run_study(tmp_path, '--eve-study', runs, slots, 1, 'eve', 'fig9_eve_tracking.png')

@@ -15,7 +15,8 @@ from isac_common import model
 from isac_ros.echo_cloud import ECHO_DTYPE, MalformedCloud, echo_cloud, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_ros.ros_convert import pose_msg, slot_stamp
-from isac_sensing.sensing import NO_DETECTION, SensingParams, pick_bob_echo, wire_range
+from isac_common.params import SensingParams
+from isac_sensing.sensing import NO_DETECTION, pick_bob_echo, wire_range
 from isac_sensing.sensing_node import SensingNode
 from rosutil import Probe, make_executor, ros_context, spin_until
 

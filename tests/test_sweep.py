@@ -21,13 +21,13 @@ import yaml
 
 from conftest import INSTALL, TOP
 from isac_common.params import ParameterError
-from isac_sim.engine import Engine, batch_size
-from isac_sim.sweep import DEFAULT_METRICS, mean_ci95, load_sweep, point_rows, tidy_rows
+from isac_experiments.engine import Engine, batch_size
+from isac_experiments.sweep import DEFAULT_METRICS, mean_ci95, load_sweep, point_rows, tidy_rows
 
 pytestmark = pytest.mark.process
 
-EXE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-sweep'
-REPRODUCE = INSTALL / 'isac_sim' / 'lib' / 'isac_sim' / 'isac-reproduce'
+EXE = INSTALL / 'isac_experiments' / 'lib' / 'isac_experiments' / 'isac-sweep'
+REPRODUCE = INSTALL / 'isac_experiments' / 'lib' / 'isac_experiments' / 'isac-reproduce'
 DASK = pathlib.Path(sys.executable).parent / 'dask'
 SMALL = {
     'scenario': 'paper_default',

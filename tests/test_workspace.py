@@ -45,8 +45,9 @@ def test_package_xml_is_valid_for_catkin_pkg(pkg):
     package.validate()
     assert package.package_format == 3
     assert package.get_build_type() == 'ament_python'
-    # The core (isac_common) needs no ROS client library; every other package runs on rclpy.
-    assert ('rclpy' in {d.name for d in package.exec_depends}) == (pkg != 'isac_common')
+    # The core (isac_common) and the experiments on the batch loop need no ROS client library;
+    # every other package runs on rclpy.
+    assert ('rclpy' in {d.name for d in package.exec_depends}) == (pkg not in {'isac_common', 'isac_experiments'})
 
 
 @pytest.mark.process
@@ -99,6 +100,8 @@ def test_launch_file_is_installed_and_compiles():
         ('isac_tracker', 'tracker_node'),
         ('isac_planner', 'planner_node'),
         ('isac_sim', 'sim_node'),
+        ('isac_experiments', 'isac-reproduce'),
+        ('isac_experiments', 'isac-sweep'),
         ('isac_bringup', 'run'),
         ('isac_bringup', 'record'),
         ('isac_bringup', 'replay'),

@@ -18,13 +18,11 @@ setup(
     zip_safe=True,
     maintainer='isac-uav maintainers',
     maintainer_email='isac-uav-maintainers@users.noreply.github.com',
-    description='The world of the ISAC scenario: Bob, Eve, UAV kinematics, echoes, feedback, batch runs and figures.',
+    description='The world of the ISAC scenario (Bob, Eve, UAV kinematics, echoes, feedback), the simulated closed loop, scenario files and sim_node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'sim_node = isac_sim.entry:sim_node',
-            'isac-reproduce = isac_sim.reproduce:main',
-            'isac-sweep = isac_sim.sweep:main',
         ],
     },
 )

@@ -16,7 +16,6 @@ import argparse
 import pathlib
 import sys
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from rclpy.node import Node
@@ -24,22 +23,13 @@ from rclpy.serialization import serialize_message
 
 from isac_common import topics
 from isac_common.model import POSITION_INDICES
-from isac_common.params import SystemParams, Validated, spec_field
+from isac_common.params import FoxgloveViewParams, SystemParams
 from isac_ros.qos import subscription
 from isac_ros.ros_convert import odometry_state, pose_xy, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
 
 from .bag import BagError, message_definition, read_messages
 from .view import FlightView, ViewChannels
-
-
-@dataclass(frozen=True)
-class FoxgloveViewParams(Validated):
-    """The live view's server."""
-
-    port: int = spec_field(
-        8765, 'TCP port of the Foxglove WebSocket server (always bound to 127.0.0.1)', low=1, high=65535
-    )
 
 
 # What the view reads, by contract topic.

@@ -570,15 +570,15 @@ def check_args(args: argparse.Namespace) -> RunPlan:
     if (args.sim_netns is None) != (args.onboard_netns is None):
         raise ParameterError('--sim-netns and --onboard-netns go together: the graph is split across both')
     if args.foxglove_port is not None:
-        from .foxglove_view import FoxgloveViewParams
+        from isac_common.params import FoxgloveViewParams
 
         FoxgloveViewParams(port=args.foxglove_port)  # its range, with its message
     if args.lockstep_timeout_s is not None:
-        from isac_sim.world import SimNodeParams
+        from isac_common.params import SimNodeParams
 
         SimNodeParams(lockstep_timeout_s=args.lockstep_timeout_s)  # its range, with its message
     if args.stall_restart_slots is not None:
-        from isac_sim.world import SimNodeParams
+        from isac_common.params import SimNodeParams
 
         SimNodeParams(stall_restart_slots=args.stall_restart_slots)
     from isac_sim.world import check_graph_run_length, parse_overrides

@@ -383,7 +383,7 @@ def _simulator_counted(path: pathlib.Path) -> dict | None:
 
 
 def _plots(out_dir, q, b, w, est, slots, rate_bob, rate_eve, secrecy, tracked, err, system) -> None:
-    from isac_sim.plots import finish, plt
+    from isac_experiments.plots import finish, plt
 
     fig, ax = plt.subplots(figsize=(6, 6))
     ax.plot(b[:, 0], b[:, 1], 'g-', label='Bob (truth)')

@@ -662,3 +662,170 @@ def render_yaml(sections: Iterable[tuple[Any, ...]]) -> str:
             value = spec.default
             lines.append(f'    {spec.name}: {value!r}' if isinstance(value, str) else f'    {spec.name}: {value}')
     return '\n'.join(lines) + '\n'
+
+
+# The node-specific parameter sections: sensing_node's, the scenario's run section, sim_node's
+# pacing and the live view's server. Defined here with every other spec, so that each parameter of
+# the project is defined once, in this file.
+
+
+@dataclass(frozen=True)
+class SensingParams(Validated):
+    gate_m: float = spec_field(
+        25.0, "Half-width of the range gate around Bob's predicted range", unit='m', low=0.0, low_open=True, high=1e5
+    )
+    sigma_range_m: float = spec_field(
+        2.0,
+        'Range noise std published as the Range variance (paper sigma_d)',
+        unit='m',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    max_prediction_age_slots: int = spec_field(
+        3,
+        "Once Bob's newest prediction is more than this many slots old "
+        '(the tracker is down), stop waiting for it and pick the strongest '
+        'echo, so that a restarted tracker gets ranges again',
+        unit='slots',
+        low=1,
+        high=100000,
+    )
+
+
+@dataclass(frozen=True)
+class ScenarioParams(Validated):
+    """The scalar knobs of a scenario; the vectors (starts, turns, Eve's path) are checked in :class:`Scenario`."""
+
+    slots: int = spec_field(
+        300, 'Number of slots N in the run (not stated in the paper, chosen)', symbol='N', low=1, high=10_000_000
+    )
+    seed: int = spec_field(1, 'Seed of every random draw of the run', low=0, high=2**63 - 1)
+    bob_process_noise: int = spec_field(
+        1,
+        "1: Bob's motion carries the paper's transition noise (sigma_x ...); 0: he follows his road exactly",
+        low=0,
+        high=1,
+    )
+    # The truth's own noise, apart from the tracker's Q (tracker.sigma_*, the filter's assumption):
+    # the two default to the paper's values, and a model-mismatch study sets one without the other.
+    bob_position_noise_std_m: float = spec_field(
+        1.0,
+        "Std of Bob's true position noise per slot and axis (the "
+        "truth's sigma_x; the filter assumes tracker.sigma_x_m)",
+        unit='m',
+        low=0.0,
+        high=1e4,
+    )
+    bob_velocity_noise_std_mps: float = spec_field(
+        0.5,
+        "Std of Bob's true velocity noise per slot and axis (the "
+        "truth's sigma_v; the filter assumes tracker.sigma_vx_mps)",
+        unit='m/s',
+        low=0.0,
+        high=1e3,
+    )
+    eve_path_error_std_m: float = spec_field(
+        0.0,
+        "Std per axis of the offset between Eve's true position and her "
+        'known path (isac/eve/path), drawn once a run: the error the planner '
+        'assumes with planner.eve_position_std_m',
+        unit='m',
+        low=0.0,
+        high=1e3,
+    )
+    echo_noise_std_m: float = spec_field(
+        2.0, "Std of the range noise on Bob's echo (paper sigma_d)", unit='m', low=0.0, high=1e4
+    )
+    echo_doppler_std_hz: float = spec_field(
+        DOPPLER_STD_ONE_SLOT_HZ,
+        "Std of the noise on each echo's Doppler "
+        "(Bob's and the clutter's): one slot's coherent integration, its FFT bin "
+        '1/dt = 10 Hz wide, gives (1/dt)/sqrt(12); 0: exact',
+        unit='Hz',
+        low=0.0,
+        high=1e6,
+    )
+    feedback_position_std_m: float = spec_field(
+        1.0, "Std of Bob's reported position", unit='m', low=0.0, low_open=True, high=1e4
+    )
+    feedback_velocity_std_mps: float = spec_field(
+        0.5, "Std of Bob's reported velocity", unit='m/s', low=0.0, low_open=True, high=1e3
+    )
+    clutter_echoes: int = spec_field(0, 'Clutter echoes per slot, at uniform ranges across the area', low=0, high=1000)
+    echo_snr_db: float = spec_field(20.0, "SNR reported with Bob's echo", unit='dB', low=-100.0, high=200.0)
+    eve_echo: int = spec_field(
+        0,
+        "1: Eve reflects the UAV's signal too, an echo a slot after Bob's (with the same "
+        "range and Doppler noise); 0: no echo of hers (the paper's echo set). On whenever "
+        'eve.source is tracked',
+        low=0,
+        high=1,
+    )
+    eve_echo_snr_db: float = spec_field(15.0, "SNR reported with Eve's echo", unit='dB', low=-100.0, high=200.0)
+
+
+@dataclass(frozen=True)
+class SimNodeParams(Validated):
+    """How sim_node paces the run."""
+
+    scenario_file: str = spec_field('', 'Scenario YAML; empty: the paper default shipped with isac_sim')
+    lockstep: int = spec_field(
+        1, '1: advance when the next waypoint arrives (deterministic); 0: every dt of wall time', low=0, high=1
+    )
+    lockstep_timeout_s: float = spec_field(
+        5.0,
+        'Lockstep: advance anyway after this long without a waypoint (logged)',
+        unit='s',
+        low=0.0,
+        low_open=True,
+        high=3600.0,
+    )
+    start_delay_s: float = spec_field(
+        3.0,
+        'Wall time to wait before slot 0 (at least; also until every node '
+        'is discovered). DDS discovery between processes that start together can '
+        'take about 2 s to complete on all pairs',
+        unit='s',
+        low=0.0,
+        high=600.0,
+    )
+    graph_check: int = spec_field(
+        1,
+        'Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded '
+        'at once; 0: only the lockstep timeout does',
+        low=0,
+        high=1,
+    )
+    counters_file: str = spec_field(
+        '',
+        "Where to write the simulator's own counts (JSON) when it is done or "
+        'stopped: a record that does not go over DDS, for the run summary. Empty: '
+        'none',
+    )
+    stall_restart_slots: int = spec_field(
+        200,
+        'An onboard node that sends no status for this many slots while '
+        'the simulator flies on is declared stalled (logged, for run to restart '
+        "it): past the 200 slots of its inputs' history it could not catch up "
+        'exactly. 0: never',
+        unit='slots',
+        low=0,
+        high=1_000_000,
+    )
+    exit_when_done: int = spec_field(
+        1,
+        "1: exit after the last slot; 0: stay up, its topics' history still there "
+        'for a late recorder, until stopped (run does the stopping)',
+        low=0,
+        high=1,
+    )
+
+
+@dataclass(frozen=True)
+class FoxgloveViewParams(Validated):
+    """The live view's server."""
+
+    port: int = spec_field(
+        8765, 'TCP port of the Foxglove WebSocket server (always bound to 127.0.0.1)', low=1, high=65535
+    )

@@ -14,35 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from isac_common import model
-from isac_common.params import Validated, spec_field
+from isac_common.params import SensingParams
 
 # REP 117: a Range of +inf means "no return". Published when no echo of the slot can be Bob's, so
 # that the tracker knows the slot's range is not coming and runs predict-only instead of waiting.
 NO_DETECTION = math.inf
-
-
-@dataclass(frozen=True)
-class SensingParams(Validated):
-    gate_m: float = spec_field(
-        25.0, "Half-width of the range gate around Bob's predicted range", unit='m', low=0.0, low_open=True, high=1e5
-    )
-    sigma_range_m: float = spec_field(
-        2.0,
-        'Range noise std published as the Range variance (paper sigma_d)',
-        unit='m',
-        low=0.0,
-        low_open=True,
-        high=1e4,
-    )
-    max_prediction_age_slots: int = spec_field(
-        3,
-        "Once Bob's newest prediction is more than this many slots old "
-        '(the tracker is down), stop waiting for it and pick the strongest '
-        'echo, so that a restarted tracker gets ranges again',
-        unit='slots',
-        low=1,
-        high=100000,
-    )
 
 
 @dataclass(frozen=True)

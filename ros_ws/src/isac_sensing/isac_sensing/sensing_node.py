@@ -16,7 +16,9 @@ from isac_common import topics
 from isac_ros.ros_convert import UAV_FRAME, slot_of_header
 from isac_ros.ros_params import declare_params, run_node
 from isac_common.slots import stamp_ns_of
-from .sensing import SensingParams, pick_bob_echo, predicted_range_m, wire_range
+from isac_common.params import SensingParams
+
+from .sensing import pick_bob_echo, predicted_range_m, wire_range
 from isac_ros.slot_node import SlotNode
 
 

@@ -37,7 +37,9 @@ from isac_ros.ros_params import declare_params, run_node
 from isac_common.cdr import clock_cdr, diagnostic_levels
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
 
-from .world import SimNodeParams, World, check_graph_run_length, load_scenario
+from isac_common.params import SimNodeParams
+
+from .world import World, check_graph_run_length, load_scenario
 
 _ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw reader gives it
 _STALE_LEVEL = DiagnosticStatus.STALE[0]  # an onboard node alive but waiting for its inputs

@@ -17,7 +17,7 @@ import pathlib
 import numpy as np
 
 from .batch import Job, run_job
-from .loop import RunRecord
+from isac_sim.loop import RunRecord
 from .plots import plt
 from .studies import setting_line
 from .sweep import mean_ci95

@@ -22,7 +22,7 @@ from isac_tracker.updater import range_rate_variance_m2ps2
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
 from .batch import Job, run_job
-from .loop import RunRecord
+from isac_sim.loop import RunRecord
 from .plots import plt
 from .studies import setting_line
 from .sweep import mean_ci95

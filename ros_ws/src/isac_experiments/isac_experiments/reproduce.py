@@ -9,18 +9,18 @@ fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.c
 fig3_secrecy_by_noise_ratio.csv, fig4_rmse.csv, fig5_trajectories.csv), results.json (the figures' numbers and
 the paper's claims checked against them) and results.md (the same as tables).
 
-With --doppler-study it runs the Doppler-aided tracking study instead (isac_sim.doppler_study:
+With --doppler-study it runs the Doppler-aided tracking study instead (isac_experiments.doppler_study:
 the EKF with ranges alone and with range and Doppler, each against its posterior Cramer-Rao bound):
 doppler_study.md, doppler_study.json and fig6_doppler_rmse.png.
 
-With --association-study, the data association study (isac_sim.association_study: the nearest
+With --association-study, the data association study (isac_experiments.association_study: the nearest
 echo against PDA among clutter): association_study.md, association_study.json and
 fig8_association.png.
 
-With --eve-study, Eve tracked from her echoes against her known path (isac_sim.eve_study):
+With --eve-study, Eve tracked from her echoes against her known path (isac_experiments.eve_study):
 eve_study.md, eve_study.json and fig9_eve_tracking.png.
 
-With --planner-study it runs the planner study instead (isac_sim.planner_study: receding horizon,
+With --planner-study it runs the planner study instead (isac_experiments.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
 planner_study.json and fig7_planners.png.
 """
@@ -43,7 +43,7 @@ from isac_common.params import ParameterError
 from . import association_study, doppler_study, eve_study, planner_study, studies
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
-from .world import default_scenario_path, load_scenario, parse_overrides
+from isac_sim.world import default_scenario_path, load_scenario, parse_overrides
 
 ALPHAS = (0.0, 0.2, 0.5, 0.8, 1.0)
 NOISE_RATIOS = (1.0, 2.0, 3.0, 5.0, 10.0)

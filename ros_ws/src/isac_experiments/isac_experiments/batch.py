@@ -1,5 +1,5 @@
 """Batch Monte-Carlo runs of the closed loop, no DDS: many seeds and parameter values on an
-:class:`~isac_sim.engine.Engine` (this process, a Dask LocalCluster, or a Dask cluster), with a
+:class:`~isac_experiments.engine.Engine` (this process, a Dask LocalCluster, or a Dask cluster), with a
 progress line, each finished run saved as it lands. Each run is
 :func:`isac_sim.loop.run_closed_loop`, the same loop the graph's equivalence test compares with.
 Core code: no rclpy.
@@ -21,8 +21,8 @@ from typing import Callable, TextIO
 import numpy as np
 
 from .engine import Engine, run_tasks
-from .loop import RECORD_FIELDS, RunRecord, run_closed_loop
-from .world import load_scenario
+from isac_sim.loop import RECORD_FIELDS, RunRecord, run_closed_loop
+from isac_sim.world import load_scenario
 
 
 @dataclass(frozen=True)
@@ -93,10 +93,11 @@ def code_fingerprint() -> str:
     import isac_common
     import isac_planner
     import isac_sensing
+    import isac_sim
     import isac_tracker
 
     digest = hashlib.sha256()
-    for package in (isac_common, isac_sensing, isac_tracker, isac_planner, sys.modules[__package__]):
+    for package in (isac_common, isac_sensing, isac_tracker, isac_planner, isac_sim, sys.modules[__package__]):
         for path in sorted(pathlib.Path(package.__file__).parent.glob('*.py')):
             digest.update(path.name.encode() + path.read_bytes())
     return digest.hexdigest()

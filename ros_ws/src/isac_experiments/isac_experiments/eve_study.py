@@ -17,11 +17,11 @@ import pathlib
 import numpy as np
 
 from .batch import Job, run_job
-from .loop import RunRecord
+from isac_sim.loop import RunRecord
 from .plots import plt
 from .studies import setting_line
 from .sweep import mean_ci95
-from .world import load_scenario
+from isac_sim.world import load_scenario
 
 MEASUREMENTS = ('range', 'range_doppler')
 PRIOR_STD_M = 30.0

@@ -21,10 +21,10 @@ import time
 import numpy as np
 
 from .batch import Job, run_batch, run_job
-from .loop import RunRecord
+from isac_sim.loop import RunRecord
 from .plots import plt
 from .sweep import mean_ci95
-from .world import default_scenario_path
+from isac_sim.world import default_scenario_path
 
 HORIZONS = (1, 5, 10, 20)
 HORIZON_SCENARIOS = ('paper_default', 'eve_close', 'eve_crossing')

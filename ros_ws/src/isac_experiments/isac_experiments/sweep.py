@@ -43,8 +43,8 @@ from isac_common.params import ParameterError
 
 from .batch import Job, report_stop, run_batch, run_job
 from .engine import Engine, EngineError
-from .loop import RunRecord
-from .world import default_scenario_path, load_scenario, read_scenario_file, short
+from isac_sim.loop import RunRecord
+from isac_sim.world import default_scenario_path, load_scenario, read_scenario_file, short
 
 MAX_RUNS = 1_000_000  # points x seeds; a larger grid is refused before it is expanded
 MAX_AXIS_VALUES = 10_000
