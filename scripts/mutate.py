@@ -54,6 +54,9 @@ MODULES = {
 # True/False, numbers, break/continue, exceptions, zero-iteration loops.
 EXCLUDED_OPERATORS = [
     r'core/ReplaceBinaryOperator_\w+_(FloorDiv|Mod|Pow|RShift|LShift|BitOr|BitAnd|BitXor)$',
+    # From |: the only | in these modules is in type annotations (X | None), which are never
+    # evaluated (from __future__ import annotations): every such mutant is equivalent.
+    r'core/ReplaceBinaryOperator_BitOr_\w+$',
     r'core/ReplaceBinaryOperator_(Add_(Mul|Div)|Sub_(Mul|Div)|Mul_(Add|Sub)|Div_(Add|Sub))$',
     r'core/ReplaceComparisonOperator_(Eq|NotEq|Lt|LtE|Gt|GtE)_(Is|IsNot|In|NotIn)$',
     r'core/ReplaceUnaryOperator_\w*(Invert|UAdd)\w*$',

@@ -296,3 +296,122 @@ def test_before_its_first_clock_a_node_on_sim_time_takes_history_from_far_back()
         assert inbox.put(slot, 'pose', slot) is None and inbox.put(slot, 'range', slot) is None
     inbox.set_clock(100)
     assert [s for s, _ in inbox.pop_ready()] == list(range(0, 101))
+
+
+# Tests written against the mutants that survived make mutate (docs/mutation.md).
+
+
+def test_an_input_for_a_slot_older_than_the_last_released_is_stale_too():
+    inbox = SlotInbox(lambda s: {'a'})
+    inbox.put(4, 'a', 1)
+    inbox.pop_ready()
+    assert inbox.put(2, 'a', 2) == 'stale' and inbox.stale_dropped == 1
+
+
+def test_the_window_widens_by_the_slots_of_wall_time_since_the_clock_moved():
+    now = [100.0]
+    inbox = SlotInbox(lambda s: {'a'}, follows_clock=True, window=10, slot_s=0.1, monotonic=lambda: now[0])
+    inbox.set_clock(20)
+    assert inbox.ahead_limit() == 30
+    now[0] += 2.0  # 20 slots of wall time without a tick
+    assert inbox.ahead_limit() == 50
+    assert inbox.put(50, 'a', 1) is None and inbox.put(51, 'a', 1) == 'future'
+
+
+def test_at_most_max_claims_unwitnessed_ticks_are_held_each_eviction_counted():
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=100, witness='pose')
+    inbox.put(0, 'pose', 0)
+    inbox.set_clock(0)
+    for k in range(1, 12):  # eleven claims beyond what pose 0 vouches for
+        assert inbox.set_clock(1 + k) == 'claimed'
+    assert len(inbox.claims) == inbox.max_claims == 8
+    assert sorted(inbox.claims) == list(range(5, 13))  # the oldest made room
+    assert inbox.clock_unwitnessed == 3
+
+
+def test_claims_past_their_time_are_each_counted_once():
+    now = [0.0]
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=100, witness='pose', monotonic=lambda: now[0])
+    inbox.put(0, 'pose', 0)
+    inbox.set_clock(0)
+    for slot in (5, 6):
+        inbox.set_clock(slot)
+    now[0] = inbox.claim_ttl_s + 0.1
+    inbox.pop_ready()
+    inbox.pop_ready()
+    assert inbox.clock_unwitnessed == 2 and not inbox.claims
+
+
+def test_on_wall_time_the_newest_complete_slot_releases_every_earlier_one():
+    """Feedback is due at slots 0 and 10 and never comes: slot 11 complete releases 0, 1, 10 and
+    11; the oldest complete one (1) would release only 0 and 1."""
+    inbox = SlotInbox(lambda s: {'a', 'feedback'} if s % 10 == 0 else {'a'})
+    for slot in (0, 1, 10, 11):
+        inbox.put(slot, 'a', slot)
+    assert [s for s, _ in inbox.pop_ready()] == [0, 1, 10, 11]
+
+
+def test_same_value_compares_what_the_inputs_are():
+    """The conflicting count rests on it: what is the same input again, and what differs."""
+    import dataclasses
+
+    import numpy as np
+
+    from isac_common.slots import same_value
+
+    @dataclasses.dataclass
+    class Report:
+        xy: np.ndarray
+        cov: np.ndarray | None
+
+    @dataclasses.dataclass
+    class Other:
+        xy: np.ndarray
+        cov: np.ndarray | None
+
+    rows = np.zeros(2, dtype=[('delay', '<f8'), ('snr', '<f4')])
+    changed = rows.copy()
+    changed['snr'][1] = 3.0
+    cases = [
+        (None, None, True),
+        (None, 0.0, False),
+        (0.0, None, False),
+        (rows, rows.copy(), True),
+        (rows, changed, False),
+        (rows, rows[:1], False),  # a row fewer
+        (rows, rows.astype([('delay', '<f8'), ('snr', '<f8')]), False),  # another layout, same values
+        (rows, np.zeros(2), False),  # echo rows against a plain array
+        (np.array([1.0, np.nan]), np.array([1.0, np.nan]), True),
+        (np.array([1.0, 2.0]), [1.0, 2.0], True),  # an array and the list of its values
+        (np.array([1.0, 2.0]), np.array([1.0, 2.5]), False),
+        (Report(np.ones(2), None), Report(np.ones(2), None), True),
+        (Report(np.ones(2), None), Report(np.ones(2), np.eye(2)), False),
+        (Report(np.ones(2), None), Report(np.zeros(2), None), False),
+        (Report(np.ones(2), None), Other(np.ones(2), None), False),  # another type with the same fields
+        ((1.0, 2.0), (1.0, 2.0), True),
+        ((1.0, 2.0), (1.0, 2.0, 3.0), False),
+        ((1.0, 2.0), (1.0, 3.0), False),
+        (float('nan'), float('nan'), True),
+        (float('nan'), 1.0, False),
+        (1.0, float('nan'), False),
+        (1.0, 2.0, False),
+        (3, 3, True),
+    ]
+    for a, b, expected in cases:
+        assert same_value(a, b) is expected, (a, b)
+        assert same_value(b, a) is expected, (b, a)
+
+
+def test_same_value_of_values_that_cannot_be_compared_is_false():
+    import numpy as np
+
+    from isac_common.slots import same_value
+
+    class Refuses:
+        def __eq__(self, other):
+            raise TypeError('no comparison')
+
+        __hash__ = object.__hash__
+
+    assert same_value(Refuses(), Refuses()) is False
+    assert same_value(np.array([1.0, 2.0]), np.array(['a', 'b'], dtype=object)) is False

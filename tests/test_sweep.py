@@ -146,6 +146,12 @@ def dask_cluster(tmp_path, workers: int):
     """A `dask scheduler` and `dask worker` processes on 127.0.0.1, as a user starts them; every
     one ended by its PID afterwards."""
     procs = []
+    logs = []  # each process's stderr file, closed with it
+
+    def log(name: str):
+        logs.append(open(tmp_path / name, 'w'))
+        return logs[-1]
+
     scheduler_file = tmp_path / 'scheduler.json'
     try:
         procs.append(
@@ -162,7 +168,7 @@ def dask_cluster(tmp_path, workers: int):
                     str(scheduler_file),
                 ],
                 stdout=subprocess.DEVNULL,
-                stderr=open(tmp_path / 'scheduler.log', 'w'),
+                stderr=log('scheduler.log'),
             )
         )
         deadline = time.monotonic() + 120
@@ -189,7 +195,7 @@ def dask_cluster(tmp_path, workers: int):
                         f'w{k}',
                     ],
                     stdout=subprocess.DEVNULL,
-                    stderr=open(tmp_path / f'worker{k}.log', 'w'),
+                    stderr=log(f'worker{k}.log'),
                 )
             )
         from distributed import Client
@@ -207,6 +213,8 @@ def dask_cluster(tmp_path, workers: int):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(timeout=30)
+        for file in logs:
+            file.close()
 
 
 def test_one_process_a_local_cluster_and_a_two_worker_cluster_with_a_worker_killed_agree_bit_for_bit(tmp_path):
