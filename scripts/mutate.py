@@ -64,6 +64,46 @@ EXCLUDED_OPERATORS = [
 ]
 
 
+# Survivors held equivalent (no test can tell them from the code), by module, a piece of the
+# mutated line and the operator: the report names the reason beside each.
+EQUIVALENT = [
+    (
+        'slots',
+        'len(self.pending) >= self.max_pending',
+        'ReplaceComparisonOperator_GtE_Eq',
+        'the inbox grows one slot at a time and is cut back at the bound: it never passes it',
+    ),
+    (
+        'slots',
+        'len(self.claims) >= self.max_claims',
+        'ReplaceComparisonOperator_GtE_Eq',
+        'the claims grow one at a time and are cut back at the bound: they never pass it',
+    ),
+    (
+        'slots',
+        'self.clock_slot > self.regain_give_up_after',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'the clock never goes back (an older tick is refused), so once it differs it is later',
+    ),
+    (
+        'slots',
+        'max(witnessed) > self.clock_slot',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'a claim is only made above the clock, and claims at or below it are dropped when it moves',
+    ),
+]
+
+
+def equivalence(module: str, line: int, operator: str) -> str | None:
+    package = MODULES[module][0]
+    text = (ROOT / 'ros_ws' / 'src' / package / package / f'{module}.py').read_text().split('\n')
+    source = text[line - 1] if 0 < line <= len(text) else ''
+    for name, piece, op, reason in EQUIVALENT:
+        if name == module and piece in source and operator.endswith(op):
+            return reason
+    return None
+
+
 def config_text(module: str) -> str:
     package, tests = MODULES[module]
     path = ROOT / 'ros_ws' / 'install' / package / SITE / package / f'{module}.py'
@@ -102,6 +142,12 @@ def run_module(module: str) -> dict:
             raise SystemExit(f'error: the unit tests of {module} fail without any mutant: nothing to measure')
     started = time.monotonic()
     subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True)
+    return dict(results_of(module), seconds=time.monotonic() - started)
+
+
+def results_of(module: str) -> dict:
+    """What a module's session holds so far (a stopped run counts its mutants not yet run as pending)."""
+    session = OUT / f'{module}.sqlite'
     dump = subprocess.run([tool('cosmic-ray'), 'dump', str(session)], check=True, capture_output=True, text=True)
     counts = {'killed': 0, 'survived': 0, 'incompetent': 0, 'skipped': 0, 'pending': 0}
     survivors = []
@@ -124,7 +170,6 @@ def run_module(module: str) -> dict:
         'counts': counts,
         'killed_fraction': counts['killed'] / tested if tested else None,
         'survivors': sorted(survivors),
-        'seconds': time.monotonic() - started,
     }
 
 
@@ -142,44 +187,58 @@ def write_report(results: list[dict]) -> None:
         'line with the operator that made them; each is either to be killed by a new test or named',
         'below as equivalent (a change no test could see, because the behaviour is the same).',
         '',
-        '| module | mutants tested | killed | survived | killed % | not run (timeout, error) |',
-        '|---|---|---|---|---|---|',
+        '| module | mutants tested | killed | survived | killed % | equivalent survivors | not yet run | timeout or error |',
+        '|---|---|---|---|---|---|---|---|',
     ]
     for module in MODULES:
         r = old.get(module)
         if r is None:
-            lines.append(f'| {module} | not run yet | | | | |')
+            lines.append(f'| {module} | not run yet | | | | | | |')
             continue
         c = r['counts']
         fraction = '' if r['killed_fraction'] is None else f'{100 * r["killed_fraction"]:.1f}'
+        equivalent = sum(1 for line, op, _ in r['survivors'] if equivalence(module, line, op))
         lines.append(
             f'| {module} | {c["killed"] + c["survived"]} | {c["killed"]} | {c["survived"]} | {fraction} | '
-            f'{c.get("incompetent", 0) + c.get("pending", 0)} |'
+            f'{equivalent} | {c.get("pending", 0)} | {c.get("incompetent", 0)} |'
         )
     for module in MODULES:
         r = old.get(module)
         if r is None or not r['survivors']:
             continue
         lines += ['', f'## Survivors in {module}.py', '']
-        lines += [
-            f'- line {line}: `{operator}` (occurrence {occurrence})' for line, operator, occurrence in r['survivors']
-        ]
+        for line, operator, occurrence in r['survivors']:
+            reason = equivalence(module, line, operator)
+            lines.append(
+                f'- line {line}: `{operator}` (occurrence {occurrence})'
+                + (f': equivalent, {reason}' if reason else ': to be killed by a test')
+            )
     REPORT.write_text('\n'.join(lines) + '\n')
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('modules', nargs='*', metavar='MODULE', help=f'any of {", ".join(MODULES)} (default: all)')
+    parser.add_argument(
+        '--report-only',
+        action='store_true',
+        help='write docs/mutation.md from the sessions as they are, running nothing',
+    )
     args = parser.parse_args(argv)
     unknown = sorted(set(args.modules) - set(MODULES))
     if unknown:
         parser.error(f'no such core module: {", ".join(unknown)} (choose from {", ".join(MODULES)})')
     results = []
+    if args.report_only:
+        chosen = args.modules or [m for m in MODULES if (OUT / f'{m}.sqlite').exists()]
+        write_report([results_of(module) for module in chosen])
+        print(f'wrote {REPORT}')
+        return 0
     for module in args.modules or list(MODULES):
         print(f'mutate: {module}', flush=True)
         results.append(run_module(module))
         r = results[-1]
-        print(f'mutate: {module}: {r["counts"]} in {r["seconds"]:.0f} s', flush=True)
+        print(f'mutate: {module}: {r["counts"]} in {r.get("seconds", 0):.0f} s', flush=True)
         write_report(results)
     print(f'wrote {REPORT}')
     return 0

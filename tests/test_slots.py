@@ -98,7 +98,10 @@ def test_the_clock_gives_up_a_past_slot_only_once_enabled():
 
 
 def test_the_planner_lead_puts_its_slot_one_past_its_data():
-    inbox = SlotInbox(lambda s: {'pose', 'predicted'}, lead=1, follows_clock=True)
+    from isac_common.slots import DIAGNOSTICS_LEAD
+
+    # The planner node's lead, as the project defines it once (its inbox, sim_node and the summary).
+    inbox = SlotInbox(lambda s: {'pose', 'predicted'}, lead=DIAGNOSTICS_LEAD['planner_node'], follows_clock=True)
     inbox.enable_give_up()
     inbox.put(6, 'pose', 'q5')  # planning slot 6 from q[5]
     inbox.set_clock(5)
@@ -391,6 +394,8 @@ def test_same_value_compares_what_the_inputs_are():
         ((1.0, 2.0), (1.0, 2.0), True),
         ((1.0, 2.0), (1.0, 2.0, 3.0), False),
         ((1.0, 2.0), (1.0, 3.0), False),
+        ((1.0, float('nan')), (1.0, float('nan')), True),  # two NaN objects: == on the tuples says no
+        (1.0, (1.0,), False),
         (float('nan'), float('nan'), True),
         (float('nan'), 1.0, False),
         (1.0, float('nan'), False),
@@ -415,3 +420,12 @@ def test_same_value_of_values_that_cannot_be_compared_is_false():
 
     assert same_value(Refuses(), Refuses()) is False
     assert same_value(np.array([1.0, 2.0]), np.array(['a', 'b'], dtype=object)) is False
+
+
+def test_a_slot_is_behind_once_past_or_once_the_witness_has_delivered_a_later_one():
+    unwitnessed = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10)
+    assert unwitnessed.is_behind(9) and not unwitnessed.is_behind(10) and not unwitnessed.is_behind(11)
+    witnessed = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=12)
+    assert witnessed.is_behind(11) and not witnessed.is_behind(12)
+    planner = SlotInbox(lambda s: {'pose'}, lead=1, follows_clock=True, witness='pose', clock_slot=10, witness_slot=12)
+    assert planner.is_behind(12) and not planner.is_behind(13)

@@ -50,7 +50,6 @@ class PlannerNode(SlotNode):
                 'solver_flagged',
                 'eve_track_unusable',
             ],
-            lead=1,
             **kwargs,
         )
 

@@ -25,7 +25,7 @@ from isac_common.params import InboxParams, LifecycleParams, ParameterError
 from .qos import SLOT_QOS, qos_of, subscription
 from .ros_convert import diagnostics_cdr, pose_slot_xy, slot_of_stamp
 from .ros_params import declare_params, on_dynamic_change
-from isac_common.slots import SlotInbox, slot_of
+from isac_common.slots import DIAGNOSTICS_LEAD, SlotInbox, slot_of
 
 WARN_THROTTLE_S = 2.0  # one log line per kind of bad input at most this often; every one is counted
 # The inbox's own /clock reader keeps this many ticks (the writer's history is still the newest
@@ -59,19 +59,17 @@ class SlotNode(LifecycleNode):
       flight controller holds).
     - ``cleanup`` / ``shutdown``: everything above is released.
 
-    ``lead``: the node's slot index minus the simulator slot of its data (the planner plans slot
-    n + 1 from q[n]: 1). A slot is acted on while its data is the simulator's current slot: the
+    ``lead`` (``slots.DIAGNOSTICS_LEAD``, by the node's name): the node's slot index minus the
+    simulator slot of its data (the planner plans slot n + 1 from q[n]: 1). A slot is acted on while its data is the simulator's current slot: the
     output of an older one has no use left (a waypoint for a slot already flown).
     """
 
-    def __init__(
-        self, name: str, counters: list[str], *, lead: int = 0, autostart: bool | None = None, **kwargs
-    ) -> None:
+    def __init__(self, name: str, counters: list[str], *, autostart: bool | None = None, **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.follows_clock = bool(self.get_parameter('use_sim_time').value)
         # This node's name on the global /diagnostics: namespaced, so that UAVs are told apart.
         self.diagnostics_key = topics.node_key(self.get_namespace(), name)
-        self.lead = lead
+        self.lead = DIAGNOSTICS_LEAD[name]  # one definition: what sim_node and the summary count by too
         self.counter_names = counters
         self.active = False
         self.configure_error: str | None = None
