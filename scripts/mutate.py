@@ -88,6 +88,18 @@ EQUIVALENT = [
     (
         'slots',
         'max(witnessed) > self.clock_slot',
+        'ReplaceComparisonOperator_Gt_GtE',
+        'a claim at the clock cannot stand: taking a tick drops every claim at or below it',
+    ),
+    (
+        'slots',
+        'any(c > self.clock_slot + 1 for c in self.claims)',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'a claim is only made above the clock: c > clock + 1 and c != clock + 1 agree on every claim',
+    ),
+    (
+        'slots',
+        'max(witnessed) > self.clock_slot',
         'ReplaceComparisonOperator_Gt_NotEq',
         'a claim is only made above the clock, and claims at or below it are dropped when it moves',
     ),

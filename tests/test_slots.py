@@ -382,6 +382,7 @@ def test_same_value_compares_what_the_inputs_are():
         (rows, rows.copy(), True),
         (rows, changed, False),
         (rows, rows[:1], False),  # a row fewer
+        (rows, rows.reshape(1, 2), False),  # the same bytes in another shape
         (rows, rows.astype([('delay', '<f8'), ('snr', '<f8')]), False),  # another layout, same values
         (rows, np.zeros(2), False),  # echo rows against a plain array
         (np.array([1.0, np.nan]), np.array([1.0, np.nan]), True),
@@ -429,3 +430,35 @@ def test_a_slot_is_behind_once_past_or_once_the_witness_has_delivered_a_later_on
     assert witnessed.is_behind(11) and not witnessed.is_behind(12)
     planner = SlotInbox(lambda s: {'pose'}, lead=1, follows_clock=True, witness='pose', clock_slot=10, witness_slot=12)
     assert planner.is_behind(12) and not planner.is_behind(13)
+
+
+@pytest.mark.parametrize('name', ['sensing_node', 'tracker_node'])
+def test_the_sensing_and_tracking_leads_act_on_the_slot_of_their_data(name):
+    from isac_common.slots import DIAGNOSTICS_LEAD
+
+    inbox = SlotInbox(lambda s: {'pose'}, lead=DIAGNOSTICS_LEAD[name], follows_clock=True, clock_slot=5)
+    assert not inbox.is_past(5) and inbox.is_past(4)
+
+
+def test_a_slot_stamp_is_its_time_in_nanoseconds():
+    from isac_common.slots import slot_of, stamp_ns_of
+
+    assert stamp_ns_of(3, 0.1) == 300_000_000 and stamp_ns_of(12_345, 0.1) == 1_234_500_000_000
+    assert slot_of(0.30000000000000004, 0.1) == 3
+
+
+def test_only_the_witness_stream_on_the_simulators_clock_vouches_for_a_tick():
+    """A range (not the witness) on sim time, and a pose on wall time, move no witness."""
+    on_sim_time = SlotInbox(lambda s: {'pose', 'range'}, follows_clock=True, witness='pose', clock_slot=10)
+    on_sim_time.put(8, 'range', 1.0)
+    assert on_sim_time.witness_slot is None
+    on_wall_time = SlotInbox(lambda s: {'pose'}, witness='pose', clock_slot=10)
+    on_wall_time.put(8, 'pose', 1.0)
+    assert on_wall_time.witness_slot is None
+
+
+def test_a_claim_two_ticks_ahead_is_a_resync_and_the_next_tick_is_not():
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=9)
+    assert inbox.set_clock(12) == 'claimed' and inbox.resyncing()
+    other = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=8)
+    assert other.set_clock(11) == 'claimed' and not other.resyncing()
