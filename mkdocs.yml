@@ -20,6 +20,7 @@ nav:
   - Architecture: architecture.md
   - Design notes: design.md
   - Benchmarks: benchmarks.md
+  - Mutation testing: mutation.md
   - Development: development.md
 validation:
   links:

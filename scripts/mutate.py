@@ -103,7 +103,38 @@ EQUIVALENT = [
         'ReplaceComparisonOperator_Gt_NotEq',
         'a claim is only made above the clock, and claims at or below it are dropped when it moves',
     ),
+    (
+        'slots',
+        'slot > self.clock_slot + 1 and self.give_up_enabled',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'reached only for a tick above the clock (those at or below it returned before): > and != agree',
+    ),
+    (
+        'slots',
+        'window: int = 50',
+        'NumberReplacer',
+        'a default no caller in the product uses: slot_node passes the window from InboxParams',
+    ),
+    (
+        'slots',
+        'max_pending: int = 200',
+        'NumberReplacer',
+        'a default no caller in the product uses: slot_node passes the bound from the QoS depth and the window',
+    ),
 ]
+
+
+# What the table alone does not say, by module.
+NOTES = {
+    'slots': (
+        'The first 106 mutants ran against the tests of their time: 87 killed, 19 survived. Tests were '
+        'then written against the survivors (tests/test_slots.py, the ones after test_before_its_first_'
+        'clock...). With each survivor applied by hand, 11 of them now fail; 6 are held equivalent (below); '
+        '2 are still open: `newest > slot` to `>=` in `_never_coming`, and one on the line that drops '
+        'expired claims. The 19 were set back to not yet run, for the next make mutate to measure them '
+        'against the tests as they are.'
+    ),
+}
 
 
 def equivalence(module: str, line: int, operator: str) -> str | None:
@@ -214,6 +245,14 @@ def write_report(results: list[dict]) -> None:
             f'| {module} | {c["killed"] + c["survived"]} | {c["killed"]} | {c["survived"]} | {fraction} | '
             f'{equivalent} | {c.get("pending", 0)} | {c.get("incompetent", 0)} |'
         )
+    notes = [(module, NOTES[module]) for module in MODULES if module in NOTES and module in old]
+    if notes:
+        lines += ['']
+        lines += [f'**{module}.** {text}' for module, text in notes]
+    known = [(module, piece, op, reason) for module, piece, op, reason in EQUIVALENT if module in old]
+    if known:
+        lines += ['', '## Held equivalent', '']
+        lines += [f'- {module}.py, `{piece}`, `{op}`: {reason}' for module, piece, op, reason in known]
     for module in MODULES:
         r = old.get(module)
         if r is None or not r['survivors']:

@@ -256,6 +256,9 @@ def test_a_bogus_first_input_from_far_ahead_is_pruned_and_does_not_mark_streams_
     inbox.set_clock(5)
     # The stream's claim of slot 10^9 is implausible: slot 5 still waits for its own range.
     assert inbox.pop_ready() == [] and 10**9 not in inbox.pending
+    assert inbox.future_dropped == 1  # counted once, as it was pruned
+    inbox.pop_ready()
+    assert inbox.future_dropped == 1
     inbox.put(5, 'range', 2.0)
     assert inbox.pop_ready() == [(5, {'pose': 'q5', 'range': 2.0})]
 
