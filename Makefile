@@ -68,7 +68,6 @@ MUTATE_MODULES ?=
 mutate: setup
 	$(VENV)/bin/python -m pip install --disable-pip-version-check -q -r requirements-mutate.txt
 	$(ENV) python scripts/mutate.py $(MUTATE_MODULES)
-	rm -f $(BUILD_STAMP) && $(MAKE) setup  # the installed copies as built from the sources, whatever a stopped run left
 
 # The docs as a site in site/ (mkdocs, README.md as the home page); a broken link fails it.
 docs: $(VENV_STAMP)

@@ -130,9 +130,12 @@ NOTES = {
         'The first 106 mutants ran against the tests of their time: 87 killed, 19 survived. Tests were '
         'then written against the survivors (tests/test_slots.py, the ones after test_before_its_first_'
         'clock...). With each survivor applied by hand, 11 of them now fail; 6 are held equivalent (below); '
-        '2 are still open: `newest > slot` to `>=` in `_never_coming`, and one on the line that drops '
-        'expired claims. The 19 were set back to not yet run, for the next make mutate to measure them '
-        'against the tests as they are.'
+        '1 is open: `newest > slot` to `>=` in `_never_coming`. The 19th is no mutant: a first run, '
+        "stopped, had left its mutant of the claims' expiry (`>=` for `>`) in the installed copy, which "
+        'this run then took for the original, so its "mutant" there was the real line. (mutate.py now '
+        'refuses to start on an installed copy that differs from the source, and restores it when '
+        'stopped.) The 19 were set back to not yet run, for the next make mutate to measure them against '
+        'the real code and the tests as they are.'
     ),
 }
 
@@ -171,8 +174,32 @@ def tool(name: str) -> str:
     return str(pathlib.Path(sys.executable).parent / name)
 
 
+def installed_and_source(module: str) -> tuple[pathlib.Path, pathlib.Path]:
+    package = MODULES[module][0]
+    return (
+        ROOT / 'ros_ws' / 'install' / package / SITE / package / f'{module}.py',
+        ROOT / 'ros_ws' / 'src' / package / package / f'{module}.py',
+    )
+
+
+def restore(module: str) -> None:
+    """The installed copy as the source has it: cosmic-ray restores each mutant itself, but not one
+    it was applying when it was stopped (and colcon does not copy a file again whose source it
+    thinks unchanged, so `make setup` would keep the mutant)."""
+    installed, source = installed_and_source(module)
+    if installed.read_bytes() != source.read_bytes():
+        installed.write_bytes(source.read_bytes())
+        print(f'mutate: {installed} restored from {source}', flush=True)
+
+
 def run_module(module: str) -> dict:
     OUT.mkdir(parents=True, exist_ok=True)
+    installed, source = installed_and_source(module)
+    if installed.read_bytes() != source.read_bytes():
+        raise SystemExit(
+            f'error: {installed} differs from {source} (a mutant left behind, or a build older than the '
+            'source): make setup, or copy the source over it, before mutating'
+        )
     config = OUT / f'{module}.toml'
     session = OUT / f'{module}.sqlite'
     config.write_text(config_text(module))
@@ -184,7 +211,10 @@ def run_module(module: str) -> dict:
             session.unlink()
             raise SystemExit(f'error: the unit tests of {module} fail without any mutant: nothing to measure')
     started = time.monotonic()
-    subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True)
+    try:
+        subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True)
+    finally:
+        restore(module)
     return dict(results_of(module), seconds=time.monotonic() - started)
 
 
