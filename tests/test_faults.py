@@ -82,15 +82,19 @@ MODES = {
 @pytest.mark.parametrize('mode', list(MODES))
 @pytest.mark.parametrize('victim', ONBOARD)
 def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim):
+    # Killed at slot 50: in lockstep the rest of the run (25 s of degraded slots) is the time the
+    # restarted node has to come back, and on a loaded machine its start takes 15 s and more (CI7
+    # of 2026-12-18: a planner killed at slot 100 was not back by the end of the run).
+    kill_at = KILL_AT // 2
     run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
-    run.wait_for(f'sim: slot {KILL_AT}/')
+    run.wait_for(f'sim: slot {kill_at}/')
     run.kill_child(victim)
     assert run.finish() == 0, run.output
     by_slot = bag_by_slot(run.run_dir / 'bag')
     summary = check_flight(run.run_dir, SLOTS, by_slot)
     [restart] = summary['restarts']
     assert restart['node'] == victim and restart['exit_code'] == -signal.SIGKILL
-    assert KILL_AT <= restart['slot'] < KILL_AT + 50 and restart['back_at_slot'] is not None
+    assert kill_at <= restart['slot'] < kill_at + 50 and restart['back_at_slot'] is not None, (restart, run.output)
     counters = summary['late_or_dropped']
     if mode == 'lockstep':
         assert counters['sim_node.degraded_slots'] > 0 and counters['sim_node.lockstep_timeouts'] == 1
