@@ -800,12 +800,15 @@ def finish(
                 print(('error: ' if unwritten else 'warning: ') + lost_text(entries), file=sys.stderr)
         unacknowledged = {topic: sorted(nodes) for topic, nodes in sorted(supervisor.unacknowledged.items())}
         if unacknowledged:
-            recorder = supervisor.children.get('record')
+            # A process killed earlier leaves its readers matched until their lease runs out: they
+            # never acknowledge, and the bag may well hold everything.
+            killed = sorted(child.name for child in supervisor.children.values() if child.restarts)
             print(
                 f'warning: {unacknowledged_text(unacknowledged)}'
                 + (
-                    ' (or the recorder killed earlier in the run, still matched until its lease ran out)'
-                    if recorder is not None and recorder.restarts
+                    f' (or the readers of {", ".join(killed)}, killed earlier in the run and still matched '
+                    'until their lease ran out)'
+                    if killed
                     else ''
                 ),
                 file=sys.stderr,
