@@ -82,10 +82,10 @@ MODES = {
 @pytest.mark.parametrize('mode', list(MODES))
 @pytest.mark.parametrize('victim', ONBOARD)
 def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim):
-    # Killed at slot 50: in lockstep the rest of the run (25 s of degraded slots) is the time the
-    # restarted node has to come back, and on a loaded machine its start takes 15 s and more (CI7
-    # of 2026-12-18: a planner killed at slot 100 was not back by the end of the run).
-    kill_at = KILL_AT // 2
+    # In lockstep the rest of the run (about 20 s of degraded slots) is the time the restarted node
+    # has to come back. Killing earlier does not buy time: 200 slots without a status declare it
+    # stalled and restart it again (CI9 of 2026-12-18). CI7 once saw a planner not back in time.
+    kill_at = KILL_AT
     run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
     run.wait_for(f'sim: slot {kill_at}/')
     run.kill_child(victim)
