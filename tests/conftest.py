@@ -46,6 +46,11 @@ import multiprocessing.process  # noqa: E402
 import pytest  # noqa: E402
 
 TIERS = ('unit', 'ros', 'process')
+# Each test's time limit (pytest-timeout), by tier: a bound on a hang that holds on a loaded
+# machine, no speed target (benchmarks measure speed). No wait in a test has a deadline of its own
+# (rosutil.spin_until, procutil.WatchedProcess). A test that needs longer says so with
+# @pytest.mark.timeout(seconds), with why.
+TIME_LIMIT_S = {'unit': 120, 'ros': 300, 'process': 600}
 
 
 def tier_of(item) -> str | None:
@@ -72,6 +77,9 @@ def pytest_collection_modifyitems(config, items):
     untiered = [item.nodeid for item in items if tier_of(item) is None]
     if untiered:
         raise pytest.UsageError('tests without a tier marker (unit, ros or process): ' + ', '.join(untiered[:10]))
+    for item in items:
+        if item.get_closest_marker('timeout') is None:
+            item.add_marker(pytest.mark.timeout(TIME_LIMIT_S[tier_of(item)]))
     wanted = config.getoption('--tier')
     if wanted:
         deselected = [item for item in items if tier_of(item) not in wanted]
@@ -155,12 +163,27 @@ def pytest_runtest_call(item):
         )
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failed test's report holds the output of every process it started and watched (the end of
+    it): what a run said before it hung or failed, also when the time limit stopped the test."""
+    outcome = yield
+    report = outcome.get_result()
+    procutil = sys.modules.get('procutil')
+    if report.failed and procutil is not None:
+        for watched in procutil.WatchedProcess.started[getattr(item, '_isac_watched_before', 0) :]:
+            text = watched.output
+            cut = f'[... {len(text) - 20000} characters before]\n' if len(text) > 20000 else ''
+            report.sections.append((f'output of {" ".join(watched.cmd[:3])}', cut + text[-20000:]))
+
+
 @pytest.fixture(autouse=True)
-def _no_process_outlives_its_test():
+def _no_process_outlives_its_test(request):
     """A run a test started and did not finish (it failed first) is ended after the test, so that a
     failure stays one failure: the next test on this worker would meet its nodes on the domain."""
     procutil = sys.modules.get('procutil')
     before = len(procutil.WatchedProcess.started) if procutil else 0
+    request.node._isac_watched_before = before
     yield
     procutil = sys.modules.get('procutil')
     if procutil is not None:

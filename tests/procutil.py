@@ -10,7 +10,6 @@ import queue
 import signal
 import subprocess
 import threading
-import time
 
 import numpy as np
 
@@ -60,19 +59,21 @@ def alive(pid: int) -> bool:
 
 class WatchedProcess:
     """A command as a process of its own session, its output collected by a thread; ``wait_for``
-    waits for a line until the deadline ``timeout_s`` from the start."""
+    waits for a line. No wait has a deadline of its own: the test's time limit (pytest-timeout)
+    bounds it, and a failed test's processes are ended with their output in its report (conftest)."""
 
     started: list[WatchedProcess] = []  # every one, so that a failed test's are ended (end_started_since)
 
-    def __init__(self, cmd: list[str], timeout_s: float = 300.0) -> None:
+    def __init__(self, cmd: list[str]) -> None:
+        self.cmd = cmd
         self.proc = subprocess.Popen(
             cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ, start_new_session=True
         )
         WatchedProcess.started.append(self)
         self.lines: list[str] = []
         self._queue: queue.Queue = queue.Queue()
-        self.deadline = time.monotonic() + timeout_s
-        threading.Thread(target=self._read, daemon=True).start()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
 
     def _read(self) -> None:
         with self.proc.stdout:  # closed at its end: the pipe is not left to the garbage collector
@@ -85,10 +86,9 @@ class WatchedProcess:
         """Until a line of the output holds ``text`` (the run's own progress lines)."""
         while True:
             try:
-                line = self._queue.get(timeout=max(self.deadline - time.monotonic(), 0.01))
+                line = self._queue.get(timeout=1.0)  # in steps: the time limit's signal is taken between them
             except queue.Empty:
-                self.kill()
-                raise AssertionError(f'no line with {text!r} in time; output:\n' + ''.join(self.lines)) from None
+                continue
             if line is None:
                 raise AssertionError(f'run ended before a line with {text!r}; output:\n' + ''.join(self.lines))
             if text in line:
@@ -114,8 +114,8 @@ class WatchedProcess:
 class RunProcess(WatchedProcess):
     """`run` as a process of its own session, its output collected by a thread."""
 
-    def __init__(self, out: pathlib.Path, *args: str, timeout_s: float = 300.0) -> None:
-        super().__init__([exe('isac_bringup', 'run'), '--out', str(out), *args], timeout_s)
+    def __init__(self, out: pathlib.Path, *args: str) -> None:
+        super().__init__([exe('isac_bringup', 'run'), '--out', str(out), *args])
         self.run_dir = out / 'latest'
 
     def kill_child(self, name: str) -> int:
@@ -124,12 +124,8 @@ class RunProcess(WatchedProcess):
         return pid
 
     def finish(self) -> int:
-        try:
-            self.proc.wait(timeout=max(self.deadline - time.monotonic(), 1.0))
-        except subprocess.TimeoutExpired:
-            self.kill()
-            raise AssertionError('run did not finish in time; output:\n' + ''.join(self.lines)) from None
-        time.sleep(0.1)  # the reader thread takes the last lines
+        self.proc.wait()
+        self._reader.join()  # it has taken the last lines (run's children write to their logs, not to its pipe)
         return self.proc.returncode
 
 

@@ -13,8 +13,9 @@ from rclpy.node import Node
 
 from isac_ros.qos import SLOT_QOS
 
-# Generous: the test waits for the graph, it never asserts how fast the graph is.
-WAIT_S = 30.0
+# A wait has no deadline of its own: each test's time limit (pytest-timeout, by tier, conftest.py)
+# bounds it, and the failure shows where it waited. Only a wait that is itself the test (nothing
+# comes within so long) names a time.
 
 
 @contextlib.contextmanager
@@ -44,16 +45,13 @@ def _destroy_nodes_of(context: Context) -> None:
                 pass
 
 
-def wait_for_node(name: str, proc, timeout_s: float = WAIT_S) -> None:
+def wait_for_node(name: str, proc) -> None:
     """Until a node called ``name`` is on the ROS graph (its process is up and has made its node),
     or ``proc`` has ended: a readiness wait in place of a fixed sleep."""
     with ros_context() as context:
         probe = rclpy.create_node('readiness_probe', context=context, start_parameter_services=False)
         try:
-            deadline = time.monotonic() + timeout_s
             while name not in probe.get_node_names() and proc.poll() is None:
-                if time.monotonic() > deadline:
-                    raise AssertionError(f'no node {name!r} on the graph within {timeout_s} s')
                 time.sleep(0.05)
         finally:
             probe.destroy_node()
@@ -79,10 +77,11 @@ class Probe(Node):
         spin_until(executor, lambda: all(self._probe_publishers[t].get_subscription_count() > 0 for t in topics))
 
 
-def spin_until(executor, predicate: Callable[[], bool], timeout_s: float = WAIT_S) -> None:
-    deadline = time.monotonic() + timeout_s
+def spin_until(executor, predicate: Callable[[], bool], timeout_s: float | None = None) -> None:
+    """Spin until ``predicate()`` holds; with ``timeout_s``, fail if it has not within so long."""
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
     while not predicate():
-        if time.monotonic() > deadline:
+        if deadline is not None and time.monotonic() > deadline:
             raise AssertionError(f'condition not met within {timeout_s} s')
         executor.spin_once(timeout_sec=0.01)
 

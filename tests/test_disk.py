@@ -65,7 +65,7 @@ def test_a_writer_on_a_full_disk_keeps_whole_chunks_and_counts_every_message_it_
 def test_a_run_whose_disk_fills_up_flies_on_and_names_what_the_bag_lacks(tmp_path):
     slots = 1500
     with small_disk(tmp_path / 'disk', '1m') as disk:
-        run = RunProcess(disk, '--slots', str(slots), timeout_s=300.0)
+        run = RunProcess(disk, '--slots', str(slots))
         status = run.finish()
         assert status == 1, run.output
         assert 'error: the bag lacks' in run.output and 'No space left on device' in run.output, run.output

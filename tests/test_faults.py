@@ -28,14 +28,22 @@ pytestmark = pytest.mark.process
 SYSTEM = SystemParams()
 SLOTS = 300
 KILL_AT = 100
+# A kill -9 test flies longer and kills earlier: in lockstep, the slots after the kill are the
+# time the restarted node has to come back, a slot per 0.1 s of wall time while it is down. A
+# restart measured 3.2 s from respawn to active on a quiet machine, 6.1 s with four processes
+# spinning, and more than 16 s under a CI run (CI7: a planner killed at slot 100 of 300 was not back).
+KILL_RUN_SLOTS = 400
+KILL_9_AT = 50
+SETTLE_SLOTS = 30  # after a node is back, time for the track to settle before it is held to the reference
 ONBOARD = ['sensing_node', 'tracker_node', 'planner_node']
 
 
 @pytest.fixture(scope='module')
 def reference(tmp_path_factory):
-    """The same seed without a fault: what the faulty runs are held against."""
+    """The same seed without a fault: what the faulty runs are held against (as long as the
+    longest of them; a shorter run's slots are the same slots of it)."""
     out = tmp_path_factory.mktemp('reference')
-    run = RunProcess(out, '--slots', str(SLOTS))
+    run = RunProcess(out, '--slots', str(KILL_RUN_SLOTS))
     assert run.finish() == 0, run.output
     return out / 'latest' / 'bag'
 
@@ -82,18 +90,18 @@ MODES = {
 @pytest.mark.parametrize('mode', list(MODES))
 @pytest.mark.parametrize('victim', ONBOARD)
 def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim):
-    # In lockstep the rest of the run (about 20 s of degraded slots) is the time the restarted node
-    # has to come back. Killing earlier does not buy time: 200 slots without a status declare it
-    # stalled and restart it again (CI9 of 2026-12-18). CI7 once saw a planner not back in time.
-    kill_at = KILL_AT
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
+    # 200 slots after the kill the simulator declares the silent node stalled; run leaves a
+    # restarted process that came up less than 200 slots of dt before be (CI9 of 2026-12-18: it
+    # killed it as it came up, two restarts for one kill).
+    slots, kill_at = KILL_RUN_SLOTS, KILL_9_AT
+    run = RunProcess(tmp_path, '--slots', str(slots), *MODES[mode])
     run.wait_for(f'sim: slot {kill_at}/')
     run.kill_child(victim)
     assert run.finish() == 0, run.output
     by_slot = bag_by_slot(run.run_dir / 'bag')
-    summary = check_flight(run.run_dir, SLOTS, by_slot)
+    summary = check_flight(run.run_dir, slots, by_slot)
     [restart] = summary['restarts']
-    assert restart['node'] == victim and restart['exit_code'] == -signal.SIGKILL
+    assert restart['node'] == victim and restart['exit_code'] == -signal.SIGKILL, (summary['restarts'], run.output)
     assert kill_at <= restart['slot'] < kill_at + 50 and restart['back_at_slot'] is not None, (restart, run.output)
     counters = summary['late_or_dropped']
     if mode == 'lockstep':
@@ -102,8 +110,11 @@ def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim
         assert counters['sim_node.late_slots'] > 0
     if victim == 'tracker_node':
         assert summary['planner_failsafe_slots'] > 0  # the planner held while Bob's prediction was gone
-    # Tracking is back to normal well before the end.
-    assert last_rmse(run.run_dir / 'bag', SLOTS, 80) <= 2.0 * last_rmse(reference, SLOTS, 80)
+    # Tracking is back to normal once the node is back, over 40 slots at least.
+    settled = restart['back_at_slot'] + SETTLE_SLOTS
+    assert settled <= slots - 40, (restart, run.output)
+    window = slots - settled
+    assert last_rmse(run.run_dir / 'bag', slots, window) <= 2.0 * last_rmse(reference, slots, window)
 
 
 STALL_S = 3.0  # 30 slots of real time: three times the inbox's window
@@ -121,7 +132,7 @@ def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, refer
     spin = [sys.executable, '-c', 'import time\nend = time.monotonic() + 120\nwhile time.monotonic() < end: pass']
     spinners = [subprocess.Popen(spin) for _ in range(2 if starved else 0)]
     try:
-        run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode], timeout_s=240.0)
+        run = RunProcess(tmp_path, '--slots', str(SLOTS), *MODES[mode])
         run.wait_for(f'sim: slot {KILL_AT}/')
         pid = child_pids(run.proc.pid)[victim]
         os.kill(pid, signal.SIGSTOP)
@@ -179,14 +190,14 @@ def test_a_restarted_tracker_catches_up_exactly(tmp_path, reference_by_slot):
     assert summary['late_or_dropped']['tracker_node.stale_input'] == 0
     for topic in ('/isac/bob/predicted', '/isac/uav/waypoint', '/isac/uav/pose'):
         got = {n: xy(m[0]).tolist() for n, m in by_slot[topic].items()}
-        want = {n: xy(m[0]).tolist() for n, m in reference_by_slot[topic].items()}
+        want = {n: xy(m[0]).tolist() for n, m in reference_by_slot[topic].items() if n < SLOTS or n in got}
         assert got == want, topic
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize('signum, status', [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_a_signal_stops_the_run_cleanly(tmp_path, signum, status):
-    run = RunProcess(tmp_path, '--slots', '5000', timeout_s=120.0)
+    run = RunProcess(tmp_path, '--slots', '5000')
     run.wait_for('sim: slot 50/')
     children = child_pids(run.proc.pid)
     assert set(children) == {'record', 'sim_node', *ONBOARD}
@@ -202,7 +213,7 @@ def test_a_signal_stops_the_run_cleanly(tmp_path, signum, status):
 
 @pytest.mark.slow
 def test_a_killed_recorder_continues_the_bag_in_a_second_file(tmp_path):
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), timeout_s=240.0)
+    run = RunProcess(tmp_path, '--slots', str(SLOTS))
     run.wait_for(f'sim: slot {KILL_AT}/')
     run.kill_child('record')
     assert run.finish() == 0, run.output
@@ -236,7 +247,6 @@ def test_a_node_past_its_restarts_stops_the_run_naming_it(tmp_path):
         '0.2',
         '--lockstep-timeout-s',
         '1',
-        timeout_s=120.0,
     )
     run.wait_for('sim: slot 50/')
     first = run.kill_child('planner_node')
@@ -253,7 +263,7 @@ def test_a_node_past_its_restarts_stops_the_run_naming_it(tmp_path):
 
 @pytest.mark.slow
 def test_no_respawn_stops_at_the_first_death(tmp_path):
-    run = RunProcess(tmp_path, '--slots', '3000', '--no-respawn', timeout_s=120.0)
+    run = RunProcess(tmp_path, '--slots', '3000', '--no-respawn')
     run.wait_for('sim: slot 50/')
     run.kill_child('sensing_node')
     assert run.finish() == 1, run.output

@@ -163,7 +163,7 @@ SEEDS = {'uav1': 3, 'uav2': 4}
 
 def _run(out, seed, namespace=None):
     args = ['--slots', str(SLOTS), '--set', f'run.seed={seed}'] + (['--namespace', namespace] if namespace else [])
-    return RunProcess(out, *args, timeout_s=600.0)
+    return RunProcess(out, *args)
 
 
 def _flight(run_dir, namespace='/'):

@@ -196,7 +196,7 @@ def live(tmp_path_factory):
 
     out = tmp_path_factory.mktemp('live')
     port = _free_port()
-    run = RunProcess(out, '--slots', '80', '--foxglove', '--foxglove-port', str(port), timeout_s=300.0)
+    run = RunProcess(out, '--slots', '80', '--foxglove', '--foxglove-port', str(port))
     proc = run.proc
     uri = f'ws://127.0.0.1:{port}'
     legacy_status = None

@@ -118,7 +118,7 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         executor = MultiThreadedExecutor(num_threads=4, context=ctx)
         for node in nodes + [probe]:
             executor.add_node(node)
-        spin_until(executor, lambda: sim.finished, timeout_s=300.0)
+        spin_until(executor, lambda: sim.finished)
         spin_until(executor, lambda: len(probe.received['/isac/uav/waypoint']) >= slots)
         received = {k: list(v) for k, v in probe.received.items()}
         assert sim.timeouts == 0
@@ -201,20 +201,19 @@ def test_planner_failsafe_holds_and_reports_while_the_tracker_is_gone(tmp_path):
                 if s.name == 'planner_node'
             ]
 
-        spin_until(executor, lambda: sim.world.slot >= 30, timeout_s=120.0)
+        spin_until(executor, lambda: sim.world.slot >= 30)
         executor.remove_node(tracker)
         tracker.destroy_node()
         spin_until(
             executor,
             lambda: sum(level == DiagnosticStatus.ERROR for _, level in planner_levels()) >= 10,
-            timeout_s=120.0,
         )
         # No timeout could have fired (30 s): the simulator saw the tracker leave the graph.
         assert sim.timeouts == 0 and 'tracker_node left the ROS graph' in sim.degraded_reason
         tracker = TrackerNode(context=ctx, autostart=True, parameter_overrides=on_sim_time)
         executor.add_node(tracker)
         nodes[2] = tracker
-        spin_until(executor, lambda: sim.finished, timeout_s=300.0)
+        spin_until(executor, lambda: sim.finished)
         degraded, catch_up = sim.degraded_slots, tracker.catch_up_counts['catch_up_slots']
         received = {k: list(v) for k, v in probe.received.items()}
         levels = planner_levels()

@@ -347,7 +347,6 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
                     len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in probe.received['/isac/bob/predicted']})
                     >= 12
                 ),
-                timeout_s=120.0,
             )
             last = probe.received['/diagnostics'][-1].status[0]
             values = {kv.key: kv.value for kv in last.values}

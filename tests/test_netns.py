@@ -99,7 +99,6 @@ def test_the_split_graph_flies_as_on_loopback(tmp_path, loopback, mode):
             '--onboard-netns',
             onboard_ns,
             *mode,
-            timeout_s=240.0,
         )
         assert run.finish() == 0, run.output
         carried = link_bytes(sim_ns, sim_if) - before
@@ -136,7 +135,6 @@ def test_a_tracker_killed_on_the_onboard_side_recovers_across_the_link(tmp_path,
             '1',
             '--respawn-delay-s',
             '3',
-            timeout_s=240.0,
         )
         run.wait_for('sim: slot 50/')
         run.kill_child('tracker_node')
@@ -166,7 +164,6 @@ def test_a_lossy_delayed_link_where_netem_exists(tmp_path):
             '--onboard-netns',
             onboard_ns,
             '--realtime',
-            timeout_s=240.0,
         )
         assert run.finish() == 0, run.output
     summary = json.loads((run.run_dir / 'summary.json').read_text())

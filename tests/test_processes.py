@@ -175,7 +175,7 @@ def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir)
             text=True,
             env=os.environ,
         )
-        spin_until(executor, lambda: len(probe.received['/isac/uav/waypoint']) >= SLOTS, timeout_s=120.0)
+        spin_until(executor, lambda: len(probe.received['/isac/uav/waypoint']) >= SLOTS)
         out, err = replay.communicate(timeout=60)
         assert replay.returncode == 0, err
         got = {
@@ -205,7 +205,9 @@ def test_replay_refuses_truncated_and_non_mcap_files(run_dir, tmp_path):
 
 def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     bag = tmp_path / 'bag'
-    proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stderr=subprocess.PIPE, env=os.environ)
+    log = tmp_path / 'record.log'
+    with log.open('w') as err:  # a file, not a pipe that nobody reads while the test publishes
+        proc = subprocess.Popen([exe('isac_bringup', 'record'), '--out', str(bag)], stderr=err, env=os.environ)
     try:
         from geometry_msgs.msg import PoseStamped as Pose
         from isac_ros.ros_convert import pose_msg
@@ -217,14 +219,21 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
 
             executor = make_executor(ctx, probe)
             probe.wait_for_subscribers(executor, ['/isac/uav/pose'])
-            # About 0.7 MB of poses, many 64 KiB chunks; paced so that the reliable queue never overflows.
-            for n in range(8000):
-                pub.publish(pose_msg([n * 0.01, 1.0], 50.0, n, 0.1))
-                if n % 50 == 0:
-                    time.sleep(0.005)
+            # Poses in paced bursts until the bag holds more than 100 kB (several 64 KiB chunks). Of a
+            # burst some may be lost at the probe's writer, which keeps 200, when the recorder is slow
+            # (a loaded machine): so the test publishes until the file is big, not a fixed count.
             mcap = bag / 'bag_0.mcap'
-            # A readiness wait: the recorder takes and writes 8000 poses (a minute or more under load).
-            spin_until(executor, lambda: mcap.exists() and mcap.stat().st_size > 100_000, timeout_s=180.0)
+            n = 0
+            deadline = time.monotonic() + 180.0
+            while not (mcap.exists() and mcap.stat().st_size > 100_000):
+                assert time.monotonic() < deadline, (
+                    f'the bag is not past 100 kB after {n} poses in 180 s: {log.read_text()}'
+                )
+                assert proc.poll() is None, log.read_text()
+                for _ in range(50):
+                    pub.publish(pose_msg([n * 0.01, 1.0], 50.0, n, 0.1))
+                    n += 1
+                executor.spin_once(timeout_sec=0.02)
             executor.shutdown()
             probe.destroy_node()
     finally:
@@ -236,8 +245,8 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
     poses = [msg for topic, _, _, msg, _ in read_messages(bag, allow_truncated=True) if topic == '/isac/uav/pose']
     assert len(poses) > 1000
     xs = np.array([p.pose.position.x for p in poses])
-    # In publish order and all whole. (Of a burst of 8000 some may be lost at the probe's writer,
-    # which keeps 200: the recorder then says so on /diagnostics, also in this bag.)
+    # In publish order and all whole. (Those lost at the probe's writer leave gaps, which the
+    # recorder counts on /diagnostics, also in this bag.)
     assert np.all(np.diff(xs) > 0)
     np.testing.assert_allclose(xs / 0.01, np.round(xs / 0.01), atol=1e-6)
 
@@ -375,7 +384,6 @@ def test_a_recorder_stopped_under_a_burst_keeps_or_counts_every_message(tmp_path
             spin_until(
                 executor,
                 lambda: any(s.name == 'recorder' for m in probe.received['/diagnostics'] for s in m.status),
-                timeout_s=60.0,
             )
             [status] = [s for m in probe.received['/diagnostics'] for s in m.status if s.name == 'recorder'][-1:]
             executor.shutdown()

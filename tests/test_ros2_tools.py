@@ -39,7 +39,7 @@ class Process(WatchedProcess):
     """A ros2 command in a session of its own, its output read line by line."""
 
     def __init__(self, *args: str) -> None:
-        super().__init__([ROS2, *args], timeout_s=240.0)
+        super().__init__([ROS2, *args])
 
     def children(self) -> dict[str, int]:
         """The processes launch started, by executable name."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import time
 
 import numpy as np
 import pytest
@@ -62,10 +63,23 @@ def sim_in_silent_graph(path, **params):
 
 
 def test_real_time_counts_late_slots_and_holds_the_uav_on_its_last_waypoint(tmp_path):
-    with sim_in_silent_graph(short_scenario(tmp_path, 6), lockstep=0) as (node, poses, waypoint, executor):
-        spin_until(executor, lambda: len(poses) >= 1)
-        start = np.array([poses[0].pose.position.x, poses[0].pose.position.y])
-        waypoint.publish(pose_msg(start + [3.0, 4.0], 50.0, 1, 0.1))  # on time for slot 1 only
+    with sim_in_silent_graph(short_scenario(tmp_path, 6), lockstep=0, start_delay_s=1.0) as (
+        node,
+        poses,
+        waypoint,
+        executor,
+    ):
+        start = node.world.uav_xy.copy()  # where the scenario puts the UAV for slot 0
+        # The waypoint for slot 1 (the only one that comes) is sent before slot 0 begins, not after
+        # pose 0 arrives: then it would have to come back within slot 0's 0.1 s of wall time, which a
+        # loaded machine does not give (CI10). The simulator keeps a waypoint for a slot ahead. The
+        # wait on the writer's match needs no spinning, so the simulator cannot have started.
+        deadline = time.monotonic() + 30.0
+        while waypoint.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, 'the simulator never matched the waypoint writer'
+            time.sleep(0.01)
+        assert not node.started
+        waypoint.publish(pose_msg(start + [3.0, 4.0], 50.0, 1, 0.1))
         spin_until(executor, lambda: node.finished and len(poses) >= 6)
         xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
         late = node.late_slots

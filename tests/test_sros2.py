@@ -74,7 +74,7 @@ def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
                 # get_state too, which the policy lists: its client then exists.
                 thread = threading.Thread(target=lambda n=name: done.append((driver.bring_up(n), driver.state(n))))
                 thread.start()
-                spin_until(executor, lambda: bool(done), timeout_s=60.0)
+                spin_until(executor, lambda: bool(done))
                 thread.join()
                 assert done[0][1] == 'active'
             end = time.monotonic() + 2.0  # the graph cache catches up with every endpoint

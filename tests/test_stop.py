@@ -15,7 +15,7 @@ from rclpy.node import Node
 
 from isac_ros.qos import SLOT_QOS
 from isac_ros.ros_params import take_what_is_queued, wait_for_acknowledgements
-from rosutil import WAIT_S, ros_context
+from rosutil import ros_context
 
 pytestmark = pytest.mark.ros
 
@@ -44,10 +44,8 @@ def test_a_late_reader_gets_the_whole_history_before_the_writer_and_the_reader_s
             msg.header.stamp.sec = n
             publisher.publish(msg)
         taker = Taker(context)  # joins after everything was sent: the history is all it gets
-        deadline = time.monotonic() + WAIT_S
         while talker.count_subscribers(TOPIC) < 1 or taker.count_publishers(TOPIC) < 1:
-            assert time.monotonic() < deadline, 'the two never matched'
-            time.sleep(0.01)
+            time.sleep(0.01)  # until the two have matched (the test's time limit bounds it)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(taker)
         wait_for_acknowledgements(talker)  # bounded: returns whatever the readers do

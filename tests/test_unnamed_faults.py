@@ -84,9 +84,7 @@ def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
     back: the run stays degraded for about the respawn delay, and the forgeries are counted."""
     # 3000 slots: lockstep flies a few hundred a second, and the forger's discovery comes before
     # the kill (seconds, on a loaded machine).
-    run = RunProcess(
-        tmp_path, '--slots', '3000', '--lockstep-timeout-s', '1', '--respawn-delay-s', '4', timeout_s=240.0
-    )
+    run = RunProcess(tmp_path, '--slots', '3000', '--lockstep-timeout-s', '1', '--respawn-delay-s', '4')
     run.wait_for(f'sim: slot {STALL_AT}/')
     sent = _forge_heartbeats(3.0, list(topics.ONBOARD), then=lambda: run.kill_child('tracker_node'))
     assert run.finish() == 0, run.output
@@ -103,7 +101,7 @@ def test_a_forged_heartbeat_does_not_bring_a_dead_tracker_back(tmp_path):
 def test_run_killed_by_sigkill_takes_its_children_with_it(tmp_path):
     """`kill -9` of run: every child notices its supervisor is gone and stops cleanly (the recorder
     closes its bag), and the children's logs go on to their end."""
-    run = RunProcess(tmp_path, '--slots', '40000', timeout_s=120.0)
+    run = RunProcess(tmp_path, '--slots', '40000')
     run.wait_for('sim: slot 50/')
     children = child_pids(run.proc.pid)
     assert set(children) >= {'sim_node', 'record', *topics.ONBOARD}, children
@@ -160,10 +158,10 @@ def test_an_orphan_whose_loop_is_stuck_is_ended_by_the_kernel_and_says_where(tmp
 
 @pytest.mark.slow
 def test_a_second_run_on_the_same_names_is_refused(tmp_path):
-    first = RunProcess(tmp_path / 'first', '--slots', '150', '--realtime', timeout_s=240.0)  # 15 s
+    first = RunProcess(tmp_path / 'first', '--slots', '150', '--realtime')  # 15 s
     try:
         first.wait_for('sim: slot 50/')
-        second = RunProcess(tmp_path / 'second', '--slots', str(SLOTS), timeout_s=60.0)
+        second = RunProcess(tmp_path / 'second', '--slots', str(SLOTS))
         assert second.finish() == 2, second.output
         assert 'already run on ROS_DOMAIN_ID' in second.output and '--namespace' in second.output
         # Refused before its start, or at configure when discovery was slow: either way nothing of the
@@ -189,9 +187,7 @@ def test_a_node_alive_but_silent_is_killed_and_restarted(tmp_path):
     slots = 400
     outsider = LifecycleDriver(name='outsider')  # discovered by slot 0 (sim_node waits for the graph)
     try:
-        run = RunProcess(
-            tmp_path, '--slots', str(slots), '--lockstep-timeout-s', '1', '--stall-restart-slots', '30', timeout_s=240.0
-        )
+        run = RunProcess(tmp_path, '--slots', str(slots), '--lockstep-timeout-s', '1', '--stall-restart-slots', '30')
         run.wait_for(f'sim: slot {STALL_AT}/')
         outsider.change('planner_node', 'shutdown')  # raises unless it took
     finally:
@@ -227,7 +223,7 @@ def test_two_runs_started_together_on_the_same_names_do_not_both_fly(tmp_path):
     """Started at once, neither sees the other before it starts its nodes: then the simulators
     see every name twice and neither flies (or one saw the other first and refused). Never do both
     fly, taking each other's inputs."""
-    runs = [RunProcess(tmp_path / name, '--slots', str(SLOTS), timeout_s=120.0) for name in ('a', 'b')]
+    runs = [RunProcess(tmp_path / name, '--slots', str(SLOTS)) for name in ('a', 'b')]
     statuses = [run.finish() for run in runs]
     assert statuses.count(0) <= 1, [run.output for run in runs]
     for run, status in zip(runs, statuses):
@@ -261,7 +257,7 @@ def test_forged_clock_ticks_hold_no_node(tmp_path):
     again), every slot is still flown, the flight ends, and each forged tick is counted; no node's
     clock is held after the forger stops."""
     slots = 3000
-    run = RunProcess(tmp_path, '--slots', str(slots), timeout_s=240.0)
+    run = RunProcess(tmp_path, '--slots', str(slots))
     run.wait_for(f'sim: slot {STALL_AT}/')
     sent = _forge_clock(2.0)
     assert run.finish() == 0, run.output
@@ -282,7 +278,7 @@ def _stop_the_recorder_over_the_end(tmp_path, after_done_s: float) -> tuple[RunP
     """SIGSTOP the recorder at slot 200 of 300 (lockstep does not wait for it: the flight ends while
     it is stopped), SIGCONT it ``after_done_s`` after the simulator's last slot, at least 3 s after
     the stop; returns the run and its status."""
-    run = RunProcess(tmp_path, '--slots', str(SLOTS), timeout_s=180.0)
+    run = RunProcess(tmp_path, '--slots', str(SLOTS))
     run.wait_for('sim: slot 200/')
     pid = child_pids(run.proc.pid)['record']
     os.kill(pid, signal.SIGSTOP)

@@ -228,6 +228,7 @@ class Child:
     # This process is configured and active (or, with no driver, has had the time to be): a stall
     # declared before that is its start-up, not a stall, and a kill then would only start it over.
     up: threading.Event = field(default_factory=threading.Event)
+    up_at: float = 0.0  # when this process was configured and active (monotonic s)
     spawned_at: float = 0.0
     done: threading.Event = field(default_factory=threading.Event)  # the simulator's last slot
     matched: threading.Event = field(default_factory=threading.Event)  # this recorder process's match
@@ -238,10 +239,19 @@ class Child:
 class Supervisor:
     """Starts, watches, restarts and stops the run's processes. It sees processes, not ROS."""
 
-    def __init__(self, logs: pathlib.Path, max_restarts: int, respawn_delay_s: float, driver=None) -> None:
+    def __init__(
+        self, logs: pathlib.Path, max_restarts: int, respawn_delay_s: float, driver=None, fresh_grace_s: float = 0.0
+    ) -> None:
         self.logs = logs
         self.driver = driver  # a LifecycleDriver, or None when the managed nodes start themselves
         self.max_restarts, self.respawn_delay_s = max_restarts, respawn_delay_s
+        # How long a process that has just come up may still be blamed for silence that began
+        # before it: the simulator counts a node's silence from its last status, which for a
+        # restarted node is its dead predecessor's. Its first status needs discovery of the new
+        # process, seconds under load; a declaration in that time would kill it as it starts
+        # (CI9 of 2026-12-18: two restarts for one kill). A process up for longer than the
+        # stall limit's own length of wall time is held to the declaration.
+        self.fresh_grace_s = fresh_grace_s
         self.children: dict[str, Child] = {}
         self.events: list[dict] = []
         # topic -> the nodes that stopped before every reader acknowledged what they sent on it
@@ -312,7 +322,15 @@ class Supervisor:
         child = self.children.get(words[0]) if words else None
         if child is None or not child.managed:
             return
-        started = child.up.is_set() or (self.driver is None and time.monotonic() - child.spawned_at > STARTUP_GRACE_S)
+        now = time.monotonic()
+        if child.up.is_set() and now - child.up_at < self.fresh_grace_s:
+            print(
+                f'  run: {child.name} is silent but came up only {now - child.up_at:.1f} s ago: '
+                'left to send its first status',
+                flush=True,
+            )
+            return
+        started = child.up.is_set() or (self.driver is None and now - child.spawned_at > STARTUP_GRACE_S)
         if started:
             child.stalled = line.split(f']: {STALL_TEXT}', 1)[1].strip()
         else:
@@ -348,6 +366,7 @@ class Supervisor:
             child.drive_error = text + (f': {reason}' if reason else '')
             return
         if proc is child.proc:
+            child.up_at = time.monotonic()
             child.up.set()
         if child.restarts:
             print(
@@ -873,7 +892,20 @@ def main(argv: list[str] | None = None) -> int:
                 signal.signal(sig, handler)
             print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
             return REFUSED
-    supervisor = Supervisor(logs, 0 if args.no_respawn else args.max_restarts, args.respawn_delay_s, driver)
+    from isac_common.params import SimNodeParams
+
+    stall_slots = (
+        args.stall_restart_slots if args.stall_restart_slots is not None else SimNodeParams().stall_restart_slots
+    )
+    supervisor = Supervisor(
+        logs,
+        0 if args.no_respawn else args.max_restarts,
+        args.respawn_delay_s,
+        driver,
+        # A silent node holds the simulator to one slot per dt of wall time at most: so many
+        # slots last at least this long.
+        fresh_grace_s=stall_slots * scenario.system.slot_s,
+    )
     started = time.monotonic()
     try:
         status = supervise(plan, out, launch, supervisor, stop)
