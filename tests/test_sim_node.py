@@ -253,3 +253,15 @@ def test_a_second_graph_of_the_same_names_stops_the_simulator_before_slot_0(tmp_
             assert not node.started
         finally:
             twin.destroy_node()
+
+
+def test_the_simulator_counts_under_the_names_the_summary_reports(tmp_path):
+    from isac_common import counters
+
+    with ros_context() as ctx:
+        node = sim(ctx, short_scenario(tmp_path, 3))
+        try:
+            names = set(node.counters())
+        finally:
+            node.destroy_node()
+    assert names - {'slots_flown'} == set(counters.SIM)

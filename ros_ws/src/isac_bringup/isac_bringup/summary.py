@@ -18,7 +18,7 @@ from isac_common.model import link_rates_bps
 from isac_common.params import SystemParams
 from isac_common.cdr import diagnostic_levels
 from isac_ros.ros_convert import slot_of_header
-from isac_common import topics
+from isac_common import counters, topics
 from isac_common.slots import DIAGNOSTICS_LEAD, slot_of
 
 from .bag import BagError, FileRead, bag_metadata, ensure_metadata, read_messages, recorded_losses
@@ -66,46 +66,9 @@ def _level(status) -> int:
     return int.from_bytes(level, 'little') if isinstance(level, (bytes, bytearray)) else int(level)
 
 
-# Counters of the nodes' /diagnostics that the summary reports (each a running count in its node):
-# the simulator's pacing, and every refusal of an onboard node's bad-input counters.
-COUNTERS = (
-    'lockstep_timeouts',
-    'late_slots',
-    'degraded_slots',
-    'catch_up_slots',
-    'stale_input',
-    'future_input',
-    'conflicting_input',
-    'inbox_overflow',
-    'stale_clock',
-    'clock_unwitnessed',
-    'malformed_input',
-    'malformed_waypoints',
-    'malformed_diagnostics',
-    'implausible_statuses',
-    'conflicting_waypoints',
-    'stall_declarations',
-    'malformed_cloud',
-    'bad_delay',
-    'no_bob_echo',
-    'prediction_stale',
-    'range_not_usable',
-    'pose_not_finite',
-    'feedback_invalid',
-    'range_without_pose',
-    'output_not_finite',
-    'no_track_yet',
-    'no_detection',
-    'prediction_not_finite',
-    'prediction_missing',
-    'prediction_outside_area',
-    'eve_path_missing',
-    'eve_path_stale',
-    'eve_path_invalid',
-    'eve_path_conflict',
-    'pose_jump',
-    'solver_flagged',
-)
+# The counters of the nodes' /diagnostics that the summary reports (each a running count in its
+# node): the simulator's pacing and every refusal of every node, as isac_common.counters names them.
+COUNTERS = counters.REPORTED
 
 
 class _LifeCounters:

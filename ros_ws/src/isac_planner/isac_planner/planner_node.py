@@ -17,7 +17,7 @@ from nav_msgs.msg import Odometry, Path
 
 from isac_common.model import link_rates_bps
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, PlannerParams, SystemParams
-from isac_common import topics
+from isac_common import counters, topics
 from isac_ros.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
@@ -32,26 +32,7 @@ from .sca import ScaPlanner
 class PlannerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
         # Slot m = n + 1 is planned from q[n]: lead 1.
-        super().__init__(
-            topics.PLANNER,
-            [
-                'prediction_not_finite',
-                'prediction_missing',
-                'prediction_stale',
-                'prediction_outside_area',
-                'eve_path_missing',
-                'eve_path_stale',
-                'eve_path_invalid',
-                'eve_path_conflict',
-                'pose_not_finite',
-                'pose_jump',
-                'predicted_state_invalid',
-                'predicted_state_missing',
-                'solver_flagged',
-                'eve_track_unusable',
-            ],
-            **kwargs,
-        )
+        super().__init__(topics.PLANNER, counters.PLANNER, **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)

@@ -18,7 +18,7 @@ import numpy as np
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.serialization import deserialize_message
 
-from isac_common import topics
+from isac_common import counters, topics
 from isac_common.cdr import clock_stamp
 from .fast_log import log_warning
 from isac_common.params import InboxParams, LifecycleParams, ParameterError
@@ -64,13 +64,13 @@ class SlotNode(LifecycleNode):
     output of an older one has no use left (a waypoint for a slot already flown).
     """
 
-    def __init__(self, name: str, counters: list[str], *, autostart: bool | None = None, **kwargs) -> None:
+    def __init__(self, name: str, counter_names: tuple[str, ...], *, autostart: bool | None = None, **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.follows_clock = bool(self.get_parameter('use_sim_time').value)
         # This node's name on the global /diagnostics: namespaced, so that UAVs are told apart.
         self.diagnostics_key = topics.node_key(self.get_namespace(), name)
         self.lead = DIAGNOSTICS_LEAD[name]  # one definition: what sim_node and the summary count by too
-        self.counter_names = counters
+        self.counter_names = counter_names  # its own refusals (isac_common.counters), besides the inbox's
         self.active = False
         self.configure_error: str | None = None
         self._inputs: list = []
@@ -92,11 +92,7 @@ class SlotNode(LifecycleNode):
         self._first_slot: int | None = None
         self._first_arrival: float | None = None
         self._arrived_at: dict[str, float] = {}
-        self.bad_input: dict[str, int] = {
-            c: 0
-            for c in self.counter_names
-            + ['stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input', 'stale_clock']
-        }
+        self.bad_input: dict[str, int] = {c: 0 for c in (*self.counter_names, *counters.SLOT_INBOX)}
         self.catch_up_counts = {'catch_up_slots': 0, 'catch_up_input': 0}
         self._status_slot: int | None = None  # the simulator slot of the last status published
         self._heartbeat_since: int | None = None  # the clock a silence is counted from
@@ -301,7 +297,7 @@ class SlotNode(LifecycleNode):
         """What every slot node reports on /diagnostics about its inputs besides the bad ones."""
         return {
             'pending_slots': len(self.inbox.pending),
-            'clock_unwitnessed': self.inbox.clock_unwitnessed,
+            'clock_unwitnessed': self.inbox.clock_unwitnessed,  # all three named in isac_common.counters
             **self.catch_up_counts,
         }
 

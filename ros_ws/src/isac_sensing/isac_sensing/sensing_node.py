@@ -12,7 +12,7 @@ from sensor_msgs.msg import PointCloud2, Range
 from isac_common.cdr import range_cdr
 from isac_ros.echo_cloud import MalformedCloud, echo_cloud_cdr, has_doppler, read_echoes
 from isac_common.params import SystemParams
-from isac_common import topics
+from isac_common import counters, topics
 from isac_ros.ros_convert import UAV_FRAME, slot_of_header
 from isac_ros.ros_params import declare_params, run_node
 from isac_common.slots import stamp_ns_of
@@ -24,11 +24,7 @@ from isac_ros.slot_node import SlotNode
 
 class SensingNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(
-            topics.SENSING,
-            ['malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale', 'no_doppler_field'],
-            **kwargs,
-        )
+        super().__init__(topics.SENSING, counters.SENSING, **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)

@@ -296,6 +296,7 @@ class SimNode(Node):
 
     def counters(self) -> dict[str, int]:
         """What the simulator itself counted (also on its /diagnostics status)."""
+        # Named in isac_common.counters.SIM (the summary reports them), but slots_flown: work done, not a loss.
         return {
             'slots_flown': self.world.slot + 1 if self.started else 0,
             'lockstep_timeouts': self.timeouts,

@@ -21,7 +21,7 @@ from isac_common.cdr import range_reading
 from isac_ros.echo_cloud import MalformedCloud, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
-from isac_common import topics
+from isac_common import counters, topics
 from isac_ros.ros_convert import odometry_cdr, odometry_state, pose_cdr, slot_of_header, slot_of_stamp
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
@@ -38,23 +38,7 @@ def feedback_from_odometry(msg: Odometry) -> FeedbackReport:
 
 class TrackerNode(SlotNode):
     def __init__(self, **kwargs) -> None:
-        super().__init__(
-            topics.TRACKER,
-            [
-                'range_not_usable',
-                'pose_not_finite',
-                'feedback_invalid',
-                'range_without_pose',
-                'output_not_finite',
-                'no_track_yet',
-                'no_detection',
-                'echo_malformed',
-                'doppler_not_usable',
-                'others_malformed',
-                'eve_track_dropped',
-            ],
-            **kwargs,
-        )
+        super().__init__(topics.TRACKER, counters.TRACKER, **kwargs)
 
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)

@@ -1,0 +1,60 @@
+"""The names of the counters each node reports on /diagnostics: the one place they are defined.
+
+Each node counts under these names (every one starts at 0 in its status), and the run summary
+reports exactly these as its ``late_or_dropped`` figures: a counter added to a node is reported
+without a second list to keep in step. Each is a running count since the node started; what it
+counts is said where the node counts it."""
+
+from __future__ import annotations
+
+# Every onboard node's input inbox (isac_common.slots, isac_ros.slot_node): inputs refused by slot.
+SLOT_INBOX = ('stale_input', 'future_input', 'conflicting_input', 'inbox_overflow', 'malformed_input', 'stale_clock')
+# And what the inbox reports besides: clock claims no input witnessed, and the slots a restarted
+# node re-ran from its inputs' history (catch_up_slots; its replayed inputs, catch_up_input, are
+# expected and not reported as a loss).
+SLOT_INBOX_FIGURES = ('clock_unwitnessed', 'catch_up_slots')
+
+SENSING = ('malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale', 'no_doppler_field')
+TRACKER = (
+    'range_not_usable',
+    'pose_not_finite',
+    'feedback_invalid',
+    'range_without_pose',
+    'output_not_finite',
+    'no_track_yet',
+    'no_detection',
+    'echo_malformed',
+    'doppler_not_usable',
+    'others_malformed',
+    'eve_track_dropped',
+)
+PLANNER = (
+    'prediction_not_finite',
+    'prediction_missing',
+    'prediction_stale',
+    'prediction_outside_area',
+    'eve_path_missing',
+    'eve_path_stale',
+    'eve_path_invalid',
+    'eve_path_conflict',
+    'pose_not_finite',
+    'pose_jump',
+    'predicted_state_invalid',
+    'predicted_state_missing',
+    'solver_flagged',
+    'eve_track_unusable',
+)
+# sim_node's pacing and what it refused (its slots_flown is a count of work done, not of a loss).
+SIM = (
+    'lockstep_timeouts',
+    'late_slots',
+    'degraded_slots',
+    'malformed_diagnostics',
+    'malformed_waypoints',
+    'implausible_statuses',
+    'conflicting_waypoints',
+    'stall_declarations',
+)
+
+# What the run summary reports, from any node's status.
+REPORTED = frozenset(SLOT_INBOX + SLOT_INBOX_FIGURES + SENSING + TRACKER + PLANNER + SIM)
