@@ -15,7 +15,7 @@ ROS2TOOLS ?= ../shared/ros2tools
 ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup ros2-tools test test-unit lint typecheck mutate docs demo figures bench clean
+.PHONY: setup ros2-tools test test-unit lint typecheck colcon-test mutate docs demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -61,6 +61,11 @@ lint: $(VENV_STAMP)
 # mypy over the core modules (mypy.ini lists them).
 typecheck: $(VENV_STAMP)
 	$(VENV)/bin/mypy
+
+# What colcon test runs on a ROS install: each package's test/ (its manifest names what it imports,
+# its console scripts resolve; tests/package_checks.py). The behaviour suite is make test.
+colcon-test: setup
+	$(ENV) bash -c 'cd ros_ws && colcon test --event-handlers console_direct- --return-code-on-test-failure && colcon test-result --verbose'
 
 # Mutation testing of the core modules against the unit tier (cosmic-ray; not in CI: minutes per
 # module). Writes docs/mutation.md. MUTATE_MODULES='slots model' for some of them.

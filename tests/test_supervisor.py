@@ -41,3 +41,23 @@ def test_a_node_up_for_longer_than_the_stall_limit_is_held_to_a_declaration(tmp_
     supervisor, child = supervisor_with_planner(tmp_path, up_for_s=GRACE_S + 1.0)
     supervisor._on_line(declaration(201))
     assert child.stalled == 'planner_node has sent no status for 201 slots'
+
+
+def test_a_restart_is_placed_by_the_dead_process_s_own_statuses_when_the_recorder_lags():
+    """CI11: the recorder's log of /clock was 20 slots behind when run saw sensing_node die after
+    slot 50; by the clock alone the restart was at slot 31 and the node 'back' at 32, from the dead
+    process's own statuses still in flight. Its process_id tells its statuses from the new one's."""
+    from isac_bringup.summary import restart_report
+
+    died_s = 1000.0
+    # The recorder had logged /clock up to slot 31 by the time of the death.
+    clock_log = [(int((died_s - (31 - n) * 0.01) * 1e9), n) for n in range(32)]
+    old, new = list(range(0, 51)), list(range(109, 400))
+    reported = {'sensing_node': set(old + new)}
+    lives = {'sensing_node': {4242: set(old), 5151: set(new)}}
+    event = {'node': 'sensing_node', 'pid': 4242, 'died_at_unix_s': died_s, 'exit_code': -9, 'restart': 1}
+    [report] = restart_report([event], clock_log, reported, 399, lives)
+    assert (report['slot'], report['back_at_slot'], report['slots_missed']) == (50, 109, 58)
+    # A bag without process ids keeps the clock's lower bound (what the report said before).
+    [report] = restart_report([event], clock_log, reported, 399)
+    assert (report['slot'], report['back_at_slot']) == (31, 32)

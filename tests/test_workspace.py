@@ -113,3 +113,12 @@ def test_launch_file_is_installed_and_compiles():
 def test_entry_points_are_installed_for_ros2_run(pkg, exe):
     path = INSTALL / pkg / 'lib' / pkg / exe
     assert path.is_file() and os.access(path, os.X_OK)
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_each_manifest_names_what_its_package_imports(pkg):
+    # What each package's own test/ checks under colcon test, here in the suite too.
+    from package_checks import undeclared_imports, unresolved_entry_points
+
+    assert undeclared_imports(TOP / 'ros_ws' / 'src' / pkg, TOP / 'requirements.txt') == []
+    assert unresolved_entry_points(TOP / 'ros_ws' / 'src' / pkg) == []

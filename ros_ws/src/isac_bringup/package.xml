@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <depend>isac_common</depend>
+  <depend>isac_experiments</depend>
   <depend>isac_ros</depend>
   <depend>isac_sensing</depend>
   <depend>isac_tracker</depend>
@@ -19,6 +20,7 @@
   <depend>sensor_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>lifecycle_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>ament_index_python</depend>
   <exec_depend>python3-numpy</exec_depend>

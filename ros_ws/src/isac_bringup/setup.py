@@ -17,6 +17,7 @@ setup(
         ('share/' + package_name + '/foxglove', glob('foxglove/*.json')),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},  # colcon test runs test/ with pytest
     zip_safe=True,
     maintainer='isac-uav maintainers',
     maintainer_email='isac-uav-maintainers@users.noreply.github.com',

@@ -15,6 +15,7 @@ setup(
         ('share/' + package_name + '/scenarios', glob('scenarios/*.yaml')),
     ],
     install_requires=['setuptools'],
+    extras_require={'test': ['pytest']},  # colcon test runs test/ with pytest
     zip_safe=True,
     maintainer='isac-uav maintainers',
     maintainer_email='isac-uav-maintainers@users.noreply.github.com',

@@ -413,6 +413,7 @@ class Supervisor:
             self.events.append(
                 {
                     'node': child.name,
+                    'pid': child.proc.pid,  # as its statuses name it (process_id): the summary finds its last slot by it
                     'exit_code': code,
                     'restart': child.restarts + 1,
                     'died_at_unix_s': time.time(),

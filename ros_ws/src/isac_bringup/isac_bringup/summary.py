@@ -89,15 +89,29 @@ class _LifeCounters:
 
 
 def restart_report(
-    restarts: list[dict], clock_log: list[tuple[int, int]], reported: dict[str, set[int]], last_slot: int
+    restarts: list[dict],
+    clock_log: list[tuple[int, int]],
+    reported: dict[str, set[int]],
+    last_slot: int,
+    lives: dict[str, dict[int, set[int]]] | None = None,
 ) -> list[dict]:
-    """Each restart with the slot it happened in (the newest /clock the recorder had logged by then)
-    and how many slots the node then missed (slots with no diagnostics from it) until it reported again."""
+    """Each restart with the slot it happened in and how many slots the node then missed (slots with
+    no diagnostics from it) until it reported again (``back_at_slot``).
+
+    The slot it happened in is the later of two lower bounds: the newest /clock the recorder had
+    logged when run saw the death (the recorder's log lags behind the flight, by 20 slots under a
+    loaded CI), and the last slot the dead process reported itself (``lives``: node -> the
+    process_id in its statuses -> the slots it reported). Without the second (a bag from before
+    statuses carried it, a process that died before its first status) the first stands alone."""
     out = []
     for event in restarts:
         died_ns = int(event['died_at_unix_s'] * 1e9)
-        slot = max((s for log_ns, s in clock_log if log_ns <= died_ns), default=0)
         lead = DIAGNOSTICS_LEAD.get(event['node'], 0)
+        done_by_it = ((lives or {}).get(event['node']) or {}).get(event.get('pid'), set())
+        slot = max(
+            max((s for log_ns, s in clock_log if log_ns <= died_ns), default=0),
+            max((s - lead for s in done_by_it), default=0),
+        )
         seen = reported.get(event['node'], set())
         back = min((s - lead for s in seen if s - lead > slot), default=None)
         end = back if back is not None else last_slot + 1
@@ -160,6 +174,7 @@ def summarize(
     counts: dict[str, int] = {}
     clock_log: list[tuple[int, int]] = []
     reported: dict[str, set[int]] = {}
+    lives: dict[str, dict[int, set[int]]] = {}  # node -> process_id -> the slots that process reported
     failsafe_slots = set()
     reports: list[FileRead] = []
     # Whatever the bag holds is summarised: a damaged or cut-short bag gives a summary of what is
@@ -215,6 +230,9 @@ def summarize(
                 values = {kv.key: kv.value for kv in status.values}
                 if _level(status) != STALE_LEVEL:  # a STALE status: alive, but no slot done
                     reported.setdefault(name, set()).add(_slot(msg, dt))
+                    pid = _number(values.get('process_id'))
+                    if pid is not None:
+                        lives.setdefault(name, {}).setdefault(int(pid), set()).add(_slot(msg, dt))
                 if name == topics.PLANNER and _number(values.get('solve_time_s')) is not None:
                     solve_times.append(_number(values['solve_time_s']))
                     iterations.append(_number(values.get('iterations')) or 0)
@@ -279,7 +297,7 @@ def summarize(
         'slots_without_waypoint': sum(1 for n in flown[1:] if n not in waypoints),
         'planner_failsafe_slots': len(failsafe_slots),
         'namespace': namespace,
-        'restarts': restart_report(restarts or [], clock_log, reported, last_slot),
+        'restarts': restart_report(restarts or [], clock_log, reported, last_slot, lives),
         'messages_per_topic': counts,
         'bag_problems': bag_problems,
         'recording_lost': recording_lost,

@@ -11,6 +11,7 @@ counted, never published as if it were current. A node on wall time behaves as w
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any
 
@@ -296,6 +297,9 @@ class SlotNode(LifecycleNode):
     def inbox_figures(self) -> dict[str, int]:
         """What every slot node reports on /diagnostics about its inputs besides the bad ones."""
         return {
+            # Which process this is: the summary tells a node's lives apart by it, exactly, where
+            # the recorder's receive times lag behind the flight (a restart's slot, its return).
+            'process_id': os.getpid(),
             'pending_slots': len(self.inbox.pending),
             'clock_unwitnessed': self.inbox.clock_unwitnessed,  # all three named in isac_common.counters
             **self.catch_up_counts,
