@@ -19,6 +19,7 @@ nav:
   - Parameters: parameters.md
   - Architecture: architecture.md
   - Design notes: design.md
+  - The radar at the signal level: radar.md
   - Benchmarks: benchmarks.md
   - Mutation testing: mutation.md
   - Development: development.md

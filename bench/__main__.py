@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-ALL = ['tracker', 'planner', 'messages', 'graph', 'batch', 'sweep', 'faults']
+ALL = ['tracker', 'planner', 'radar', 'messages', 'graph', 'batch', 'sweep', 'faults']
 
 
 def main(argv: list[str]) -> int:

@@ -33,7 +33,8 @@ TRACKER_TESTS = ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_d
 # module -> (package, the unit-tier test files that guard it)
 MODULES = {
     'slots': ('isac_common', ['tests/test_slots.py']),
-    'model': ('isac_common', ['tests/test_model.py']),
+    # The models are exercised through the trackers' Jacobians and Doppler as much as one by one.
+    'model': ('isac_common', ['tests/test_model.py', 'tests/test_doppler.py', 'tests/test_ekf.py']),
     'state': ('isac_tracker', TRACKER_TESTS),
     'predictor': ('isac_tracker', TRACKER_TESTS),
     'updater': ('isac_tracker', TRACKER_TESTS),

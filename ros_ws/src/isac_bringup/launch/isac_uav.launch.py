@@ -30,9 +30,9 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, SetEnvironmentVariable
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PythonExpression
+from launch.substitutions import EnvironmentVariable, LaunchConfiguration, PythonExpression
 from launch_ros.actions import LifecycleNode, Node
 
 RESPAWN_DELAY_S = 1.0  # as run's --respawn-delay-s default
@@ -78,6 +78,11 @@ def generate_launch_description():
 
     return LaunchDescription(
         [
+            # One BLAS thread a node (unless the user says otherwise), as scripts/isac-env sets it:
+            # each node is a process of its own, and BLAS threads only contend for the cores.
+            SetEnvironmentVariable(
+                'OPENBLAS_NUM_THREADS', EnvironmentVariable('OPENBLAS_NUM_THREADS', default_value='1')
+            ),
             DeclareLaunchArgument(
                 'scenario', default_value=os.path.join(share['isac_sim'], 'scenarios', 'paper_default.yaml')
             ),

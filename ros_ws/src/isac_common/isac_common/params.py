@@ -694,6 +694,69 @@ class SensingParams(Validated):
 
 
 @dataclass(frozen=True)
+class RadarParams(Validated):
+    """The UAV's OFDM radar (isac_common.ofdm_radar): the waveform that carries Bob's data and
+    whose echoes it processes. ``model: measurement`` is the paper's eq. (4) (a range with a fixed
+    Gaussian error); ``waveform`` synthesises each slot's echo frame and detects in it."""
+
+    model: str = spec_field(
+        'measurement',
+        "How echoes are made: 'measurement' (the paper's eq. (4)) or 'waveform' (the frame of eq. (1), "
+        'processed by the front end)',
+        choices=('measurement', 'waveform'),
+    )
+    subcarriers: int = spec_field(
+        256, 'OFDM subcarriers N over the bandwidth B (spacing B / N)', unit='', low=8, high=4096
+    )
+    symbols: int = spec_field(
+        56, 'OFDM symbols M of a slot used for sensing (the coherent processing interval)', unit='', low=2, high=4096
+    )
+    cyclic_prefix_s: float = spec_field(
+        12e-6,
+        'Cyclic prefix; it must exceed the longest round-trip delay of the area (no inter-symbol interference)',
+        unit='s',
+        low=0.0,
+        high=1e-2,
+    )
+    noise_figure_db: float = spec_field(
+        7.0, 'Receiver noise figure (noise power k T0 B F)', unit='dB', low=0.0, high=40.0
+    )
+    antenna_gain_dbi: float = spec_field(
+        0.0, 'Gain of the transmit and of the receive antenna (monostatic: the same)', unit='dBi', low=-20.0, high=40.0
+    )
+    bob_rcs_dbsm: float = spec_field(
+        0.0, "Bob's radar cross-section (a person or a handset)", unit='dBsm', low=-60.0, high=40.0
+    )
+    eve_rcs_dbsm: float = spec_field(0.0, "Eve's radar cross-section", unit='dBsm', low=-60.0, high=40.0)
+    clutter_rcs_dbsm: float = spec_field(
+        0.0, 'Radar cross-section of each clutter scatterer', unit='dBsm', low=-60.0, high=40.0
+    )
+    cfar_pfa: float = spec_field(
+        1e-6, 'Design false-alarm probability of the CA-CFAR detector, per cell', unit='', low=1e-12, high=0.1
+    )
+    cfar_guard_cells: int = spec_field(
+        2, 'CFAR guard cells on each side of the cell under test, in range and in Doppler', unit='cells', low=0, high=64
+    )
+    cfar_training_cells: int = spec_field(
+        8,
+        'CFAR training cells beyond the guard cells on each side, in range and in Doppler',
+        unit='cells',
+        low=1,
+        high=256,
+    )
+    max_detections: int = spec_field(
+        16, 'Most detections kept a slot (the strongest; the rest are cut and counted)', unit='', low=1, high=1024
+    )
+    symbol_seed: int = spec_field(
+        7,
+        'Seed of the QPSK data symbols (the transmitter and the radar receiver share them)',
+        unit='',
+        low=0,
+        high=2**31 - 1,
+    )
+
+
+@dataclass(frozen=True)
 class ScenarioParams(Validated):
     """The scalar knobs of a scenario; the vectors (starts, turns, Eve's path) are checked in :class:`Scenario`."""
 
