@@ -284,3 +284,42 @@ def test_range_and_clock_readers_refuse_or_read_arbitrary_bytes_never_raise(data
     assert got is None or (len(got) == 4 and 0 <= got[1] < 1_000_000_000)
     stamp = clock_stamp(data)
     assert stamp is None or 0 <= stamp[1] < 1_000_000_000
+
+
+@settings(max_examples=200, deadline=None)
+@given(STAMP_NS, NAME, st.integers(0, 6), st.integers(0, 6), st.sampled_from(['32FC2', 'mono8', '']))
+def test_image_encoder_matches_rclpy_and_the_reader_finds_its_pixels(stamp_ns, frame, height, width, encoding):
+    from sensor_msgs.msg import Image
+
+    pixels = bytes(i % 256 for i in range(height * width * 8))
+    data = cdr.image_cdr(stamp_ns, frame, height, width, encoding, width * 8, pixels)
+    msg = _stamped(Image(), stamp_ns, frame)
+    msg.height, msg.width, msg.encoding, msg.step, msg.data = height, width, encoding, width * 8, pixels
+    got = _read_back(data, msg)
+    assert (got.height, got.width, got.encoding, got.step, bytes(got.data)) == (
+        height,
+        width,
+        encoding,
+        width * 8,
+        pixels,
+    )
+    fields = cdr.image_fields(serialize_message(msg))
+    assert (fields.sec, fields.nanosec) == divmod(stamp_ns, 1_000_000_000)
+    assert (fields.height, fields.width, fields.encoding, fields.step, fields.is_bigendian) == (
+        height,
+        width,
+        encoding,
+        width * 8,
+        False,
+    )
+    raw = serialize_message(msg)
+    assert raw[fields.data_offset : fields.data_offset + fields.data_length] == pixels
+    for cut in range(fields.data_offset - 4):  # cut before the pixel count: no Image
+        assert cdr.image_fields(raw[:cut]) is None, cut
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=200))
+def test_image_reader_refuses_or_reads_arbitrary_bytes_never_raises(data):
+    fields = cdr.image_fields(data)
+    assert fields is None or fields.data_offset + fields.data_length <= len(data)

@@ -211,3 +211,51 @@ def test_more_detections_than_the_cap_are_cut_and_counted():
     assert result.cut == 2
     kept = sorted(round(d.range_m / NUM.range_bin_m) for d in result.detections)
     assert kept == [41, 61, 81]  # the three strongest
+
+
+def test_a_frame_crosses_its_topic_whole_and_a_bad_one_is_refused_by_its_reason():
+    from isac_common.cdr import image_cdr
+
+    rng = np.random.default_rng(8)
+    symbols = ofdm_radar.transmit_symbols(7, 2, NUM)
+    frame = one_target_frame(500.0, 100.0, 1e3, rng, symbols)
+    data = ofdm_radar.frame_message(frame, 1_234_500_000, 'uav')
+    assert len(data) < NUM.frame_bytes + 100
+    stamp_ns, back = ofdm_radar.frame_from_message(data, NUM)
+    assert stamp_ns == 1_234_500_000 and np.array_equal(back, frame)
+    big_endian = bytearray(
+        image_cdr(0, 'uav', NUM.subcarriers, NUM.symbols, '32FC2', NUM.symbols * 8, frame.astype('>c8').tobytes())
+    )
+    big_endian[big_endian.index(b'32FC2') + 6] = 1  # is_bigendian, after the string's NUL
+    assert np.array_equal(ofdm_radar.frame_from_message(bytes(big_endian), NUM)[1], frame)
+
+    def image(height=NUM.subcarriers, width=NUM.symbols, encoding='32FC2', step=NUM.symbols * 8, pixels=None):
+        pixels = frame.astype('<c8').tobytes() if pixels is None else pixels
+        return image_cdr(0, 'uav', height, width, encoding, step, pixels)
+
+    nan = frame.copy()
+    nan[3, 4] = np.nan
+    inf = frame.copy()
+    inf[0, 0] = np.inf
+    cases = {
+        # Cut short, even by one cell: the byte count says more than the message holds.
+        'malformed': [b'', b'\x00\x01\x00\x00' + bytes(10), data[:40], data[:-8]],
+        'wrong_layout': [
+            image(encoding='mono8'),
+            image(height=NUM.subcarriers + 1),
+            image(width=NUM.symbols - 1),
+            image(step=NUM.symbols * 8 + 4),
+            image(pixels=frame.astype('<c8').tobytes()[:-8]),  # a cell short of its rows times its step
+            image(height=2**31, width=2**31, step=2**31),  # claims exabytes: refused, nothing allocated
+        ],
+        'not_finite': [ofdm_radar.frame_message(nan, 0, 'uav'), ofdm_radar.frame_message(inf, 0, 'uav')],
+    }
+    for reason, messages in cases.items():
+        for message in messages:
+            assert ofdm_radar.frame_from_message(message, NUM) == reason, (reason, len(message))
+
+
+def test_a_numerology_beyond_the_frame_cap_is_refused_by_name():
+    big = ofdm_radar.numerology(SystemParams(bandwidth_hz=20e6), RadarParams(subcarriers=4096, symbols=128))
+    with pytest.raises(ParameterError, match='radar.subcarriers = 4096, radar.symbols = 128: 524288 cells'):
+        ofdm_radar.check_numerology(big, 1415.0, 70.0)

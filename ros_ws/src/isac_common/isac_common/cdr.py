@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import struct
+from dataclasses import dataclass
 
 _ENCAPSULATION = {b'\x00\x00': '>', b'\x00\x01': '<'}  # CDR_BE, CDR_LE
 
@@ -170,6 +171,41 @@ def range_reading(data: bytes) -> tuple[int, int, float, float] | None:
     return sec, nanosec, range_m, variance
 
 
+@dataclass(frozen=True)
+class ImageFields:
+    """What sensor_msgs/msg/Image says of its pixels, and where they are in the bytes."""
+
+    sec: int
+    nanosec: int
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: bool
+    step: int
+    data_offset: int  # the pixels are data[data_offset : data_offset + data_length]
+    data_length: int
+
+
+def image_fields(data: bytes, max_encoding_chars: int = 32) -> ImageFields | None:
+    """The layout of a serialized sensor_msgs/msg/Image, its pixels left in place (a frame is
+    100 kB: copied only once it is known to be whole), or None if the bytes are no such message.
+    Whether the layout is the one expected is the caller's to check."""
+    try:
+        reader = _Reader(data)
+        sec, nanosec = reader.int32(), reader.uint32()
+        reader.skip_string()  # header.frame_id
+        height, width = reader.uint32(), reader.uint32()
+        encoding = reader.string()
+        is_bigendian = reader.octet()
+        step = reader.uint32()
+        data_length = reader.count(min_bytes_each=1)
+    except (ValueError, KeyError, IndexError, struct.error):
+        return None
+    if nanosec >= 1_000_000_000 or is_bigendian > 1 or len(encoding) > max_encoding_chars:
+        return None
+    return ImageFields(sec, nanosec, height, width, encoding, bool(is_bigendian), step, reader.pos, data_length)
+
+
 # -- writing -----------------------------------------------------------------------------------
 #
 # The nodes publish their per-slot messages as the CDR bytes rclpy would make of them (Publisher
@@ -319,6 +355,19 @@ def point_cloud_cdr(
     out.uint32(point_step * width)
     out.octets(data)
     out.buf += b'\x01' if is_dense else b'\x00'
+    return out.done()
+
+
+def image_cdr(stamp_ns: int, frame_id: str, height: int, width: int, encoding: str, step: int, data: bytes) -> bytes:
+    """sensor_msgs/msg/Image, little-endian pixels."""
+    out = Writer()
+    out.header(stamp_ns, frame_id)
+    out.uint32(height)
+    out.uint32(width)
+    out.string(encoding)
+    out.buf += b'\x00'  # is_bigendian
+    out.uint32(step)
+    out.octets(data)
     return out.done()
 
 

@@ -28,12 +28,20 @@ from typing import Any
 
 import numpy as np
 
+from .cdr import image_cdr, image_fields
 from .model import SPEED_OF_LIGHT_MPS
 from .params import ParameterError, RadarParams, SystemParams, db_to_linear, dbm_to_watt
 
 BOLTZMANN_J_PER_K = 1.380649e-23
 REFERENCE_TEMPERATURE_K = 290.0  # T0 of the noise figure's definition
 BYTES_PER_CELL = 8  # a complex64 sample
+# The frame on its topic: a sensor_msgs/Image of N rows (subcarriers) by M columns (symbols), each
+# cell two float32 (real, imaginary): a standard message and encoding that the recorder, rosbags
+# and Foxglove read without a package of ours, its layout checked by its own fields.
+FRAME_ENCODING = '32FC2'
+# The most cells a frame may have (2 MB): the numerology is refused beyond it, and so is a frame
+# from outside, before anything is allocated for it.
+MAX_FRAME_CELLS = 262_144
 
 
 @dataclass(frozen=True)
@@ -137,6 +145,11 @@ def check_numerology(num: Numerology, max_range_m: float, max_range_rate_mps: fl
             f'radar.cyclic_prefix_s = {num.cyclic_prefix_s:g}: shorter than the longest round trip of the area, '
             f'{longest_delay_s:.3g} s ({max_range_m:.0f} m): its echo would spill into the next symbol'
         )
+    if num.processing_gain > MAX_FRAME_CELLS:
+        raise ParameterError(
+            f'radar.subcarriers = {num.subcarriers}, radar.symbols = {num.symbols}: {num.processing_gain} cells a '
+            f'frame, more than the {MAX_FRAME_CELLS} a frame may have'
+        )
     largest_doppler_hz = 2.0 * max_range_rate_mps * num.carrier_hz / SPEED_OF_LIGHT_MPS
     if largest_doppler_hz >= num.max_doppler_hz:
         raise ParameterError(
@@ -225,3 +238,35 @@ def doppler_crb_hz2(integrated_snr: Any, num: Numerology) -> np.ndarray:
     """The same bound on the Doppler: a tone over the M symbols, var(2 pi f T_s) >= 6 / (SNR (M^2 - 1))."""
     m = num.symbols
     return 6.0 / ((2.0 * math.pi * num.symbol_s) ** 2 * np.asarray(integrated_snr, dtype=float) * (m * m - 1))
+
+
+def frame_message(frame: np.ndarray, stamp_ns: int, frame_id: str) -> bytes:
+    """A slot's frame as the serialized sensor_msgs/Image of its topic."""
+    rows, columns = frame.shape
+    pixels = np.ascontiguousarray(frame, dtype='<c8').tobytes()
+    return image_cdr(stamp_ns, frame_id, rows, columns, FRAME_ENCODING, columns * BYTES_PER_CELL, pixels)
+
+
+def frame_from_message(data: bytes, num: Numerology) -> tuple[int, np.ndarray] | str:
+    """(stamp in ns, the N x M frame) of a serialized frame message, or why it is refused: 'malformed'
+    (no Image), 'wrong_layout' (not this numerology's N x M cells of 32FC2, or its byte count not
+    its rows times its step) or 'not_finite' (a NaN or infinite sample). Its layout is checked
+    before its pixels are copied; no frame larger than this numerology's is ever allocated."""
+    fields = image_fields(data)
+    if fields is None:
+        return 'malformed'
+    expected_step = num.symbols * BYTES_PER_CELL
+    if (
+        fields.encoding != FRAME_ENCODING
+        or fields.height != num.subcarriers
+        or fields.width != num.symbols
+        or fields.step != expected_step
+        or fields.data_length != fields.height * fields.step  # (image_fields: all of it in the bytes)
+    ):
+        return 'wrong_layout'
+    dtype = '>c8' if fields.is_bigendian else '<c8'
+    frame = np.frombuffer(data, dtype=dtype, count=num.processing_gain, offset=fields.data_offset)
+    frame = frame.reshape(num.subcarriers, num.symbols).astype(np.complex64)
+    if not np.all(np.isfinite(frame)):
+        return 'not_finite'
+    return fields.sec * 1_000_000_000 + fields.nanosec, frame
