@@ -84,13 +84,17 @@ def parameters_table() -> str:
                     f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
                     f'{spec.range_text()} | {meaning} |'
                 )
-    from isac_common.params import ScenarioParams
+    from isac_common.params import RadarParams, ScenarioParams
 
-    for spec in specs_of(ScenarioParams):
-        rows.append(
-            f'| scenario YAML `run:` | `{spec.name}` | {spec.default:g} | {spec.unit} | {spec.range_text()} | '
-            f'{spec.description.replace("|", "/")} |'
-        )
+    # The scenario's own sections: what the simulator and the batch loop read (the radar's
+    # waveform model only the batch loop so far: docs/radar.md).
+    for section, cls in (('run', ScenarioParams), ('radar', RadarParams)):
+        for spec in specs_of(cls):
+            default = repr(spec.default) if isinstance(spec.default, str) else f'{spec.default:g}'
+            rows.append(
+                f'| scenario YAML `{section}:` | `{spec.name}` | {default} | {spec.unit} | {spec.range_text()} | '
+                f'{spec.description.replace("|", "/")} |'
+            )
     rows += ['', TABLE_END]
     return '\n'.join(rows)
 

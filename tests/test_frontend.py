@@ -259,3 +259,58 @@ def test_a_numerology_beyond_the_frame_cap_is_refused_by_name():
     big = ofdm_radar.numerology(SystemParams(bandwidth_hz=20e6), RadarParams(subcarriers=4096, symbols=128))
     with pytest.raises(ParameterError, match='radar.subcarriers = 4096, radar.symbols = 128: 524288 cells'):
         ofdm_radar.check_numerology(big, 1415.0, 70.0)
+
+
+# -- in the closed loop (radar.model: waveform, the batch loop) --------------------------------
+
+
+def waveform_scenario(**overrides):
+    from isac_sim.world import load_scenario
+
+    return load_scenario(None, {'radar.model': 'waveform', **overrides})
+
+
+def test_each_detection_s_variance_is_what_its_range_error_shows():
+    """The world's frame at the radar equation's SNR, through the front end: Bob's range error over
+    the variance the detection states (the bound at its measured SNR) has a mean square of 1, as an
+    efficient estimator's does (200 slots put it within 0.25 of 1), the UAV following him at a ground
+    offset that grows from 40 to 150 m (a slant range of 64 to 158 m: 28 to 44 dB)."""
+    from isac_common import model
+    from isac_sim.world import World
+    from isac_sensing.frontend import echoes_of, front_end_for
+
+    scenario = waveform_scenario(**{'run.slots': 200, 'uav_start_xy': [390.0, 470.0]})
+    world, fe = World(scenario), front_end_for(scenario.system, scenario.radar)
+    normalised = []
+    for n in range(200):
+        obs = world.observe()
+        echoes = echoes_of(
+            fe.process(obs.radar_frame, ofdm_radar.transmit_symbols(scenario.radar.symbol_seed, n, fe.num))
+        )
+        truth = float(
+            model.slant_range_m(obs.uav_xy, model.state_position_xy(obs.bob_state), scenario.system.altitude_m)
+        )
+        assert 50.0 < truth < 175.0, (n, truth)
+        misses = model.range_from_delay_m(echoes.delay_s) - truth
+        k = int(np.argmin(np.abs(misses)))
+        normalised.append(misses[k] ** 2 / echoes.range_var_m2[k])
+        world.advance(model.state_position_xy(obs.bob_state) + [40.0 + 110.0 * n / 200, 0.0])
+    assert abs(np.mean(normalised) - 1.0) <= 0.25, np.mean(normalised)
+
+
+def test_the_closed_loop_flies_on_the_waveform_model_and_tracks_bob_near_him():
+    """At alpha = 0.5 the UAV stays near Bob (within about 100 m: 37 dB and more, a range error
+    under 0.7 m by the bound): his echo is taken in nearly every slot and the tracking is better
+    than with the paper's 2 m range error on the same seed."""
+    from isac_sim.loop import run_closed_loop
+
+    waveform = run_closed_loop(waveform_scenario(**{'run.slots': 150}))
+    paper = run_closed_loop(waveform_scenario(**{'run.slots': 150, 'radar.model': 'measurement'}))
+    assert np.mean(waveform.bob_echo_chosen == 1.0) >= 0.95
+    rmse = {name: float(np.sqrt(np.nanmean(r.tracking_error_m**2))) for name, r in (('w', waveform), ('p', paper))}
+    assert rmse['w'] < rmse['p'], rmse
+
+
+def test_a_waveform_scenario_whose_numerology_folds_the_area_is_refused_at_load():
+    with pytest.raises(ParameterError, match='radar.subcarriers = 64: the unambiguous range'):
+        waveform_scenario(**{'system.bandwidth_hz': 20e6, 'radar.subcarriers': 64})

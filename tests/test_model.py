@@ -138,3 +138,74 @@ def test_secrecy_zero_where_eve_is_closer_and_noise_equal():
     # And it is positive where Bob is the closer one.
     _, _, rs_swapped = model.link_rates_bps(p, uav, eve, bob)
     assert np.all(rs_swapped > 0)
+
+
+def test_the_speed_of_light_is_the_si_value():
+    assert model.SPEED_OF_LIGHT_MPS == 299_792_458.0  # exact by the definition of the metre
+
+
+def test_suspending_a_negative_secrecy_is_asked_for_by_name():
+    with pytest.raises(TypeError):
+        model.secrecy_rate_bps(1.0, 2.0, False)  # a bare True/False would read as a third rate
+    assert model.secrecy_rate_bps(1.0, 2.0, suspend_when_negative=False) == -1.0
+
+
+def test_the_weighted_objective_is_alpha_r_b_minus_one_minus_alpha_r_w():
+    params = SystemParams()
+    uav, bob, eve = np.array([300.0, 400.0]), np.array([350.0, 470.0]), np.array([650.0, 300.0])
+    rate_bob, rate_eve, _ = model.link_rates_bps(params, uav, bob, eve)
+    for alpha in (0.0, 0.3, 1.0):
+        want = alpha * float(rate_bob) - (1.0 - alpha) * float(rate_eve)
+        assert float(model.weighted_objective_bps(params, alpha, uav, bob, eve)) == pytest.approx(want, rel=1e-12)
+
+
+def test_echo_measurements_are_one_row_an_echo_for_any_count():
+    assert model.echo_measurements([], [], 2.4e9).shape == (0, 2)
+    delays = model.delay_from_range_s(np.array([100.0, 200.0, 300.0]))
+    dopplers = np.array([0.0, 160.0, -320.0])
+    rows = model.echo_measurements(delays, dopplers, 2.4e9)
+    np.testing.assert_allclose(rows[:, 0], [100.0, 200.0, 300.0])
+    np.testing.assert_allclose(rows[:, 1], model.range_rate_from_doppler_mps(dopplers, 2.4e9))
+
+
+def test_the_range_rate_and_both_jacobians_broadcast_over_uav_positions():
+    """One Bob state against several UAV positions (a planner's candidates): each row as the single
+    call gives it."""
+    rng = np.random.default_rng(3)
+    state = np.array([400.0, 3.0, 500.0, -2.0])
+    uavs, uav_velocities = rng.uniform(0, 1000, size=(4, 2)), rng.uniform(-20, 20, size=(4, 2))
+    bob, bob_velocity = model.state_position_xy(state), model.state_velocity_xy(state)
+    rates = model.range_rate_mps(uavs, uav_velocities, bob, bob_velocity, 50.0)
+    range_jac = model.measurement_jacobian(state, uavs, 50.0)
+    rate_jac = model.range_rate_jacobian(state, uavs, uav_velocities, 50.0)
+    assert rates.shape == (4,) and range_jac.shape == (4, 4) and rate_jac.shape == (4, 4)
+    for k in range(4):
+        assert rates[k] == pytest.approx(
+            float(model.range_rate_mps(uavs[k], uav_velocities[k], bob, bob_velocity, 50.0))
+        )
+        np.testing.assert_allclose(range_jac[k], model.measurement_jacobian(state, uavs[k], 50.0))
+        np.testing.assert_allclose(rate_jac[k], model.range_rate_jacobian(state, uavs[k], uav_velocities[k], 50.0))
+
+
+def test_without_cross_covariance_zeroes_the_position_velocity_terms_only():
+    rng = np.random.default_rng(4)
+    a = rng.standard_normal((4, 4))
+    cov = a @ a.T
+    out = model.without_cross_covariance(cov)
+    pos, vel = list(model.POSITION_INDICES), list(model.VELOCITY_INDICES)
+    assert np.all(out[np.ix_(pos, vel)] == 0.0) and np.all(out[np.ix_(vel, pos)] == 0.0)
+    np.testing.assert_array_equal(out[np.ix_(pos, pos)], cov[np.ix_(pos, pos)])
+    np.testing.assert_array_equal(out[np.ix_(vel, vel)], cov[np.ix_(vel, vel)])
+
+
+def test_position_std_is_the_widest_axis_and_zero_for_a_rounding_negative():
+    assert model.position_std_m(np.diag([0.25, 9.0, 0.09, 9.0])) == pytest.approx(0.5)
+    # A covariance a hair from singular whose position block rounds to a negative eigenvalue: 0, not NaN.
+    assert model.position_std_m(np.diag([-1e-15, 1.0, -2e-15, 1.0])) == 0.0
+
+
+def test_the_echo_caps_are_the_ones_the_topic_contract_states():
+    from isac_common import topics
+
+    assert f'at most {model.MAX_CANDIDATE_ECHOES},' in topics.BOB_ECHO.meaning
+    assert f'at most {model.MAX_OTHER_ECHOES})' in topics.OTHER_ECHOES.meaning

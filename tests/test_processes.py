@@ -264,6 +264,8 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
         # Valid for the batch loop, too long for one Eve-path message:
         # refused at once, not after minutes of building her path.
         (['--slots', '10000000'], 'run.slots = 10000000: a run of the node graph'),
+        # Only the batch loop has the waveform radar so far: said at once, with the way out.
+        (['--set', 'radar.model=waveform'], "radar.model = 'waveform': the node graph does not fly"),
     ],
 )
 def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text):

@@ -160,6 +160,10 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
             ['--association-study', '--set', 'run.clutter_echoes=3'],
             '--set run.clutter_echoes: isac-reproduce sets it per setting of the study',
         ),
+        (
+            ['--sensing-study', '--set', 'radar.model=waveform'],
+            '--set radar.model: isac-reproduce sets it per setting of the study',
+        ),
     ],
 )
 def test_bad_arguments_are_refused(tmp_path, args, text):
@@ -424,3 +428,32 @@ def test_the_eve_study_compares_her_track_with_her_known_path_on_the_same_seeds(
     }
     gain = np.mean([secrecy(prior, k) - secrecy({}, k) for k in range(runs)])
     assert study['range_doppler/prior']['secrecy_vs_known_bps']['mean'] == pytest.approx(gain, rel=1e-9, abs=1e-6)
+
+
+def test_the_sensing_study_holds_the_front_end_to_its_theory_and_flies_both_models(tmp_path):
+    from isac_experiments import sensing_study
+
+    runs, slots = 1, 40
+    study, table = run_study(tmp_path, '--sensing-study', runs, slots, 2, 'sensing', 'fig10_sensing.png')
+    fe = study['front_end']
+    # Above the threshold the front end is at its bound; far below it, it misses the target.
+    for e in fe['estimation']:
+        if e['snr_db'] >= 25.0:
+            assert e['missed'] == 0 and e['range_rmse_m'] <= 1.5 * e['range_crb_std_m'], e
+    assert fe['estimation'][0]['missed'] > 0.9 * fe['estimation'][0]['frames']  # -5 dB
+    assert all(abs(d['measured'] - d['theory']) <= 0.05 for d in fe['detection']), fe['detection']
+    assert 0.5 <= fe['false_alarms']['rate'] / fe['false_alarms']['design'] <= 2.0
+    assert set(study['closed_loop']) == set(sensing_study.MODELS)
+    for m, by_b in study['closed_loop'].items():
+        assert list(by_b) == ['1 MHz', '20 MHz']
+        for b, by_a in by_b.items():
+            assert list(by_a) == [f'{a:g}' for a in sensing_study.ALPHAS]
+            for a, v in by_a.items():
+                assert f'| {m} | {b} | {a} |' in table
+                assert 0.0 <= v['bob_echo_taken_fraction'] <= 1.0 and v['mean_secrecy_mbps'] >= 0.0
+    # The measurement model has Bob's echo in every slot, whatever alpha: the oracle.
+    assert all(
+        v['bob_echo_taken_fraction'] == 1.0
+        for by_a in study['closed_loop']['measurement'].values()
+        for v in by_a.values()
+    )

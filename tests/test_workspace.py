@@ -122,3 +122,16 @@ def test_each_manifest_names_what_its_package_imports(pkg):
 
     assert undeclared_imports(TOP / 'ros_ws' / 'src' / pkg, TOP / 'requirements.txt') == []
     assert unresolved_entry_points(TOP / 'ros_ws' / 'src' / pkg) == []
+
+
+@pytest.mark.process
+def test_the_commands_the_docs_name_are_on_the_environment_s_path():
+    # make figures runs `scripts/isac-env isac-reproduce`: after isac-reproduce moved to
+    # isac_experiments, a fresh clone found no such command (an old install kept a stale copy).
+    tools = {'isac-reproduce': 'isac_experiments', 'isac-sweep': 'isac_experiments', 'run': 'isac_bringup'}
+    tools.update({'record': 'isac_bringup', 'replay': 'isac_bringup'})
+    for tool, pkg in tools.items():
+        found = subprocess.run(
+            [str(TOP / 'scripts' / 'isac-env'), 'which', tool], capture_output=True, text=True, timeout=60
+        ).stdout.strip()
+        assert pathlib.Path(found) == INSTALL / pkg / 'lib' / pkg / tool, (tool, found)

@@ -601,14 +601,14 @@ def check_args(args: argparse.Namespace) -> RunPlan:
         from isac_common.params import SimNodeParams
 
         SimNodeParams(stall_restart_slots=args.stall_restart_slots)
-    from isac_sim.world import check_graph_run_length, parse_overrides
+    from isac_sim.world import check_graph_run, parse_overrides
 
     overrides = parse_overrides(args.set)
     if args.slots is not None:
         overrides['run.slots'] = args.slots
     source = args.scenario or default_scenario_path()
     scenario = load_scenario(source, overrides)
-    check_graph_run_length(scenario)
+    check_graph_run(scenario)
     return RunPlan(args, scenario, source, overrides, namespace)
 
 

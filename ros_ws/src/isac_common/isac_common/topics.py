@@ -113,8 +113,9 @@ BOB_ECHO = Topic(
     'slot',
     (SENSING,),
     (TRACKER,),
-    "the row of `isac/echoes` the front end took as Bob's (same fields; no row: no detection): "
-    'the range-rate measurement of `tracker.measurement: range_doppler` comes from its `doppler`',
+    'the rows of `isac/echoes` inside the range gate, nearest first, at most 32, the first the one taken '
+    "as Bob's (same fields; no row: no detection): the candidates of the tracker's PDA, and the "
+    'range-rate measurement of `tracker.measurement: range_doppler` from the first `doppler`',
 )
 OTHER_ECHOES = Topic(
     'isac/echoes/others',

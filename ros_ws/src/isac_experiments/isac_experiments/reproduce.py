@@ -2,7 +2,7 @@
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
                    [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study | --association-study |
-                   --eve-study]
+                   --eve-study | --sensing-study]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -19,6 +19,11 @@ fig8_association.png.
 
 With --eve-study, Eve tracked from her echoes against her known path (isac_experiments.eve_study):
 eve_study.md, eve_study.json and fig9_eve_tracking.png.
+
+With --sensing-study, the radar at the signal level (isac_experiments.sensing_study: the OFDM front
+end against its Cramer-Rao bounds and its detection curve, then the closed loop with the paper's
+measurement model against the waveform model at 1 and 20 MHz over alpha): sensing_study.md,
+sensing_study.json and fig10_sensing.png.
 
 With --planner-study it runs the planner study instead (isac_experiments.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
@@ -40,7 +45,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from . import association_study, doppler_study, eve_study, planner_study, studies
+from . import association_study, doppler_study, eve_study, planner_study, sensing_study, studies
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from isac_sim.world import default_scenario_path, load_scenario, parse_overrides
@@ -519,6 +524,21 @@ def _eve_report(analysis: dict) -> list[str]:
     return lines
 
 
+def _sensing_report(analysis: dict) -> list[str]:
+    lines = []
+    for m, by_b in analysis['closed_loop'].items():
+        for b, by_a in by_b.items():
+            lines.append(
+                f'{m}, {b}: mean secrecy [Mbit/s] by alpha '
+                + ', '.join(f'{a}: {v["mean_secrecy_mbps"]:.3f}' for a, v in by_a.items())
+                + "; Bob's echo taken "
+                + ', '.join(f'{a}: {100 * v["bob_echo_taken_fraction"]:.0f} %' for a, v in by_a.items())
+            )
+    fa = analysis['front_end']['false_alarms']
+    lines.append(f'front end: false alarms {fa["rate"]:.3g} against the design {fa["design"]:g}')
+    return lines
+
+
 def _doppler_report(analysis: dict) -> list[str]:
     r = analysis['range']
     lines = [f'range only: RMSE {r["rmse_m"]:.3f} m, {r["ratio_to_bound"]:.3f} x its bound']
@@ -585,6 +605,12 @@ def main(argv: list[str] | None = None) -> int:
         action='store_true',
         help='Eve tracked from her echoes against her known path, on --scenario (fig9_eve_tracking.png, eve_study.md)',
     )
+    choice.add_argument(
+        '--sensing-study',
+        action='store_true',
+        help='the OFDM radar front end against its bounds, then the closed loop with the measurement and the '
+        'waveform model at 1 and 20 MHz over alpha, on --scenario (fig10_sensing.png, sensing_study.md)',
+    )
     args = parser.parse_args(argv)
     scale = QUICK if args.quick else DEFAULTS
     runs = args.runs if args.runs is not None else scale['runs']
@@ -599,7 +625,7 @@ def main(argv: list[str] | None = None) -> int:
         per_run = next(
             (
                 study.PARAMETERS
-                for study in (doppler_study, association_study, eve_study)
+                for study in (doppler_study, association_study, eve_study, sensing_study)
                 if getattr(args, f'{study.NAME}_study')
             ),
             STUDY_PARAMETERS if args.planner_study else FIGURE_PARAMETERS,
@@ -638,6 +664,7 @@ def main(argv: list[str] | None = None) -> int:
         (doppler_study, _doppler_report),
         (association_study, _association_report),
         (eve_study, _eve_report),
+        (sensing_study, _sensing_report),
     ):
         if getattr(args, f'{study.NAME}_study'):
             return _study(

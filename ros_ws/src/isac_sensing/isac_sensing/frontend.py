@@ -36,8 +36,10 @@ import scipy.ndimage
 import scipy.signal
 import scipy.signal.windows
 
+from isac_common import model
 from isac_common.model import SPEED_OF_LIGHT_MPS
-from isac_common.ofdm_radar import Numerology, doppler_crb_hz2, range_crb_m2
+from isac_common.ofdm_radar import Numerology, doppler_crb_hz2, numerology, range_crb_m2
+from isac_common.params import RadarParams, SystemParams
 
 NEWTON_STEPS = 3  # each alternates a range and a Doppler step; 3 reach the bound (tests/test_frontend.py)
 
@@ -185,3 +187,37 @@ def _newton(samples: np.ndarray, index: np.ndarray, angle: float, sign: int) -> 
     if second >= 0.0:  # not at a maximum's side: keep the start
         return angle
     return angle - first / second
+
+
+def front_end_for(system: SystemParams, radar: RadarParams) -> FrontEnd:
+    """The front end of a scenario's system and radar parameters."""
+    return FrontEnd(
+        numerology(system, radar),
+        radar.cfar_pfa,
+        radar.cfar_guard_cells,
+        radar.cfar_training_cells,
+        radar.max_detections,
+    )
+
+
+@dataclass(frozen=True)
+class Echoes:
+    """A slot's detections in the echo cloud's terms (isac/echoes): what the measurement model's
+    world hands sensing, here measured, with each range's variance besides."""
+
+    delay_s: np.ndarray
+    doppler_hz: np.ndarray
+    snr_db: np.ndarray  # integrated, float32 as the cloud carries it
+    range_var_m2: np.ndarray
+    cut: int
+
+
+def echoes_of(result: FrameResult) -> Echoes:
+    d = result.detections
+    return Echoes(
+        delay_s=model.delay_from_range_s(np.array([x.range_m for x in d])),
+        doppler_hz=np.array([x.doppler_hz for x in d]),
+        snr_db=np.array([10.0 * math.log10(x.integrated_snr) for x in d], dtype=np.float32),
+        range_var_m2=np.array([x.range_var_m2 for x in d]),
+        cut=result.cut,
+    )

@@ -16,7 +16,8 @@ import numpy as np
 
 from isac_planner.eve_source import PlannerEve
 from isac_planner.horizon import make_planner, plan_next
-from isac_common import model
+from isac_common import model, ofdm_radar
+from isac_sensing.frontend import echoes_of, front_end_for
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, wire_range
 from isac_tracker.ekf import BobTracker
 from isac_tracker.eve import EveTracker
@@ -97,6 +98,9 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
     planner_eve = PlannerEve(scenario.system, scenario.eve)
     planner = make_planner(scenario.system, scenario.planner)
     variance = wire_range(scenario.sensing.sigma_range_m**2)
+    # radar.model: waveform: each slot's frame through the front end, whose detections stand for
+    # the world's echoes, each range with its own variance (the bound at its measured SNR).
+    front_end = front_end_for(scenario.system, scenario.radar) if scenario.waveform else None
     n_slots = scenario.run.slots
     rows: dict[str, list] = {k: [] for k in RECORD_FIELDS}
 
@@ -106,10 +110,18 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
 
     for n in range(n_slots):
         obs = world.observe()
+        echo_delay_s, echo_doppler_hz, echo_snr_db = obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db
+        range_variances = None
+        if front_end is not None:
+            assert obs.radar_frame is not None
+            symbols = ofdm_radar.transmit_symbols(scenario.radar.symbol_seed, n, front_end.num)
+            echoes = echoes_of(front_end.process(obs.radar_frame, symbols))
+            echo_delay_s, echo_doppler_hz, echo_snr_db = echoes.delay_s, echoes.doppler_hz, echoes.snr_db
+            range_variances = echoes.range_var_m2
         prior = tracker.predicted.position_xy if tracker.predicted is not None and n > 0 else None
         pick = pick_bob_echo(
-            obs.echo_delay_s,
-            obs.echo_snr_db,
+            echo_delay_s,
+            echo_snr_db,
             predicted_range_m(prior, obs.uav_xy, scenario.system.altitude_m),
             scenario.sensing,
         )
@@ -117,23 +129,24 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         # row 0's range rate for the Doppler update, every row for PDA.
         in_gate = list(pick.in_gate)
         candidates = (
-            model.echo_measurements(obs.echo_delay_s[in_gate], obs.echo_doppler_hz[in_gate], scenario.system.carrier_hz)
+            model.echo_measurements(echo_delay_s[in_gate], echo_doppler_hz[in_gate], scenario.system.carrier_hz)
             if in_gate
             else None
         )
         range_rate = None if candidates is None else float(candidates[0, 1])
-        outcome = tracker.step(n, obs.uav_xy, pick.range_m, variance, obs.feedback, range_rate, candidates)
+        slot_variance = variance
+        if range_variances is not None and pick.index is not None:
+            slot_variance = wire_range(range_variances[pick.index])
+        outcome = tracker.step(n, obs.uav_xy, pick.range_m, slot_variance, obs.feedback, range_rate, candidates)
         gap = nees = math.nan
         eve_estimate, eve_usable, eve_predicted, eve_planned = np.full(2, np.nan), math.nan, None, np.full(2, np.nan)
         if eve_tracker is not None:
             # Every echo but the one taken as Bob's, as sensing publishes them on isac/echoes/others.
-            others = pick.others(len(obs.echo_delay_s))
+            others = pick.others(len(echo_delay_s))
             eve = eve_tracker.step(
                 n,
                 obs.uav_xy,
-                model.echo_measurements(
-                    obs.echo_delay_s[others], obs.echo_doppler_hz[others], scenario.system.carrier_hz
-                ),
+                model.echo_measurements(echo_delay_s[others], echo_doppler_hz[others], scenario.system.carrier_hz),
             )
             eve_estimate, eve_usable = eve.filtered.position_xy, float(eve.usable)
             # As the planner gets it on isac/eve/predicted (an Odometry).
@@ -146,7 +159,15 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         if outcome is not None and outcome.association is not None:
             best = outcome.association.best
             chosen = None if best is None else in_gate[best]
-        chosen_is_bob = math.nan if chosen is None else float(chosen == World.BOB_ECHO)
+        bob_echo = World.BOB_ECHO
+        if front_end is not None:
+            # The detection of Bob: the nearest to his true range, if within one range cell of it.
+            true_range = float(
+                model.slant_range_m(obs.uav_xy, model.state_position_xy(obs.bob_state), scenario.system.altitude_m)
+            )
+            misses = np.abs(model.range_from_delay_m(echo_delay_s) - true_range)
+            bob_echo = int(np.argmin(misses)) if len(misses) and misses.min() <= front_end.num.range_bin_m else -1
+        chosen_is_bob = math.nan if chosen is None else float(chosen == bob_echo)
         if outcome is None:
             waypoint, solve_time, iterations = obs.uav_xy, 0.0, 0
             filtered = predicted = np.full(2, np.nan)

@@ -39,7 +39,7 @@ from isac_common.slots import DIAGNOSTICS_LEAD, slot_of, stamp_ns_of
 
 from isac_common.params import SimNodeParams
 
-from .world import World, check_graph_run_length, load_scenario
+from .world import World, check_graph_run, load_scenario
 
 _ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw reader gives it
 _STALE_LEVEL = DiagnosticStatus.STALE[0]  # an onboard node alive but waiting for its inputs
@@ -59,7 +59,7 @@ class SimNode(Node):
         super().__init__(topics.SIM, **kwargs)
         self.params = declare_params(self, SimNodeParams)
         self.scenario = load_scenario(self.params.scenario_file or None)
-        check_graph_run_length(self.scenario)
+        check_graph_run(self.scenario)
         self.world = World(self.scenario)
         self.dt = self.scenario.system.slot_s
         self.finished = False  # every slot flown

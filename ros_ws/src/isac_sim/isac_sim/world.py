@@ -16,11 +16,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from isac_common import model, topics
+from isac_common import model, ofdm_radar, topics
 from isac_common.params import (
     EveParams,
     ParameterError,
     PlannerParams,
+    RadarParams,
     ScenarioParams,
     SensingParams,
     SystemParams,
@@ -43,6 +44,7 @@ class Scenario:
     sensing: SensingParams = field(default_factory=SensingParams)
     run: ScenarioParams = field(default_factory=ScenarioParams)
     eve: EveParams = field(default_factory=EveParams)
+    radar: RadarParams = field(default_factory=RadarParams)
     bob_start_xy: np.ndarray = field(default_factory=lambda: np.array([350.0, 470.0]))
     bob_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([10.0, 10.0]))
     bob_turns: tuple[Turn, ...] = (Turn(75, np.array([10.0 * math.sqrt(2.0), 0.0])),)
@@ -56,6 +58,23 @@ class Scenario:
         if self.uav_start_xy is not None:
             return np.asarray(self.uav_start_xy, dtype=float)
         return 0.5 * (self.bob_start_xy + self.eve_start_xy)
+
+    @property
+    def waveform(self) -> bool:
+        """Echoes as the OFDM frame of eq. (1) and the front end's detections, not eq. (4)'s ranges."""
+        return self.radar.model == 'waveform'
+
+    @property
+    def numerology(self) -> ofdm_radar.Numerology:
+        return ofdm_radar.numerology(self.system, self.radar)
+
+    @property
+    def largest_range_rate_mps(self) -> float:
+        """What a ground target's echo can show of range rate: the UAV at V_max and the fastest of
+        Bob's velocities (his start and his turns) and Eve's, all towards each other."""
+        speeds = [np.hypot(*self.bob_velocity_mps), np.hypot(*self.eve_velocity_mps)]
+        speeds += [float(np.hypot(*t.velocity_mps)) for t in self.bob_turns]
+        return self.system.v_max_mps + float(max(speeds))
 
     @property
     def has_eve_echo(self) -> bool:
@@ -74,6 +93,7 @@ _SECTIONS: dict[str, Any] = {  # section -> its parameter class (each has from_m
     'sensing': SensingParams,
     'run': ScenarioParams,
     'eve': EveParams,
+    'radar': RadarParams,
 }
 _VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy')
 
@@ -141,6 +161,13 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
             raise ParameterError(
                 f"{name}: '{key}' = {xy.tolist()} lies outside the area [0, {area[0]:g}] x [0, {area[1]:g}]"
             )
+    if scenario.waveform:
+        try:
+            ofdm_radar.check_numerology(
+                scenario.numerology, scenario.system.max_range_m, scenario.largest_range_rate_mps
+            )
+        except ParameterError as exc:
+            raise ParameterError(f'{name}: {exc}') from None
     return scenario
 
 
@@ -282,9 +309,16 @@ def parse_overrides(items: list[str]) -> dict:
     return overrides
 
 
-def check_graph_run_length(scenario: Scenario) -> None:
-    """A run of the node graph carries Eve's whole path in one message (topics.EVE_PATH_MAX_POSES):
-    a longer run is refused before anything is built, naming the value and the way out."""
+def check_graph_run(scenario: Scenario) -> None:
+    """What the node graph cannot fly, refused before anything is built, naming the value and the
+    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES), and the
+    waveform radar model, which only the batch loop has so far."""
+    if scenario.waveform:
+        raise ParameterError(
+            "radar.model = 'waveform': the node graph does not fly the waveform model yet (its frame topic "
+            'and the front end in sensing_node are still to come); the batch loop does: isac-reproduce '
+            '--sensing-study, or radar.model: measurement for a graph run'
+        )
     most = topics.EVE_PATH_MAX_POSES - 1
     if scenario.run.slots > most:
         raise ParameterError(
@@ -311,6 +345,9 @@ class SlotWorld:
     echo_doppler_hz: np.ndarray
     echo_snr_db: np.ndarray
     feedback: FeedbackReport | None
+    # radar.model: waveform: the slot's received frame Y[k, m] (the echo arrays above are then
+    # empty: what the radar sees of the echoes is the front end's to find in the frame).
+    radar_frame: np.ndarray | None = None
 
 
 class World:
@@ -321,10 +358,10 @@ class World:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        # A sixth generator for the Doppler noise, a seventh for Eve's echo: the first five children
-        # are the same whatever the count, so adding them left every earlier draw (and the paper's
-        # figures) as it was.
-        seeds = np.random.SeedSequence(scenario.run.seed).spawn(7)
+        # A sixth generator for the Doppler noise, a seventh for Eve's echo, an eighth for the radar
+        # frame's phases and noise: the first five children are the same whatever the count, so
+        # adding them left every earlier draw (and the paper's figures) as it was.
+        seeds = np.random.SeedSequence(scenario.run.seed).spawn(8)
         (
             self.motion_rng,
             self.echo_rng,
@@ -333,6 +370,7 @@ class World:
             eve_rng,
             self.doppler_rng,
             self.eve_echo_rng,
+            self.radar_rng,
         ) = (np.random.default_rng(s) for s in seeds)
         self.eve_offset_xy = scenario.run.eve_path_error_std_m * eve_rng.standard_normal(2)
         self.slot = 0
@@ -362,15 +400,15 @@ class World:
             )
         )
         ranges = [measured]
+        true_ranges = [true_range]  # what the waveform model's frame is made of (no eq. (4) error)
         dopplers = [float(model.doppler_from_range_rate_hz(rate, sys_.carrier_hz))]
         snrs = [sc.run.echo_snr_db]
         eve_xy = self.eve_xy(n)
         eve_doppler_noise = 0.0
         if sc.has_eve_echo:  # second, after Bob's (World.EVE_ECHO)
             noise = self.eve_echo_rng.standard_normal(2)
-            ranges.append(
-                float(model.slant_range_m(self.uav_xy, eve_xy, sys_.altitude_m)) + sc.run.echo_noise_std_m * noise[0]
-            )
+            true_ranges.append(float(model.slant_range_m(self.uav_xy, eve_xy, sys_.altitude_m)))
+            ranges.append(true_ranges[-1] + sc.run.echo_noise_std_m * noise[0])
             eve_rate = model.range_rate_mps(
                 self.uav_xy, self.uav_velocity_xy, eve_xy, self.eve_velocity_xy(n), sys_.altitude_m
             )
@@ -379,6 +417,7 @@ class World:
             eve_doppler_noise = sc.run.echo_doppler_std_hz * noise[1]
         for _ in range(sc.run.clutter_echoes):
             ranges.append(float(self.clutter_rng.uniform(sys_.altitude_m, sys_.max_range_m)))
+            true_ranges.append(ranges[-1])
             dopplers.append(float(self.clutter_rng.normal(0.0, 50.0)))
             snrs.append(float(self.clutter_rng.uniform(0.0, sc.run.echo_snr_db)))
         # Every echo's Doppler carries the same noise, drawn whatever the std so that the stream does
@@ -397,6 +436,22 @@ class World:
                 velocity_xy=model.state_velocity_xy(self.bob_state) + vel_std * noise[[1, 3]],
                 cov=np.diag([pos_std**2, vel_std**2, pos_std**2, vel_std**2]),
             )
+        if sc.waveform:
+            # The frame of eq. (1): every reflector at its true range and Doppler, its strength from
+            # the radar equation, its phase uniform; the error is what the front end makes of it.
+            rcs = [sc.radar.bob_rcs_dbsm] + [sc.radar.eve_rcs_dbsm] * sc.has_eve_echo
+            rcs += [sc.radar.clutter_rcs_dbsm] * sc.run.clutter_echoes
+            return SlotWorld(
+                slot=n,
+                uav_xy=self.uav_xy.copy(),
+                bob_state=self.bob_state.copy(),
+                eve_xy=eve_xy,
+                echo_delay_s=np.empty(0),
+                echo_doppler_hz=np.empty(0),
+                echo_snr_db=np.empty(0, dtype=np.float32),
+                feedback=feedback,
+                radar_frame=self.radar_frame(n, np.array(true_ranges), np.array(dopplers), np.array(rcs)),
+            )
         return SlotWorld(
             slot=n,
             uav_xy=self.uav_xy.copy(),
@@ -406,6 +461,17 @@ class World:
             echo_doppler_hz=doppler_hz,
             echo_snr_db=np.array(snrs, dtype=np.float32),
             feedback=feedback,
+        )
+
+    def radar_frame(self, slot: int, ranges_m: np.ndarray, dopplers_hz: np.ndarray, rcs_dbsm: np.ndarray) -> np.ndarray:
+        """The received frame of a slot's sensing symbols, its noise and phases from radar_rng."""
+        sc = self.scenario
+        num = sc.numerology
+        symbols = ofdm_radar.transmit_symbols(sc.radar.symbol_seed, slot, num)
+        snr = ofdm_radar.echo_snr(sc.system, sc.radar, ranges_m, rcs_dbsm)
+        phases = np.exp(2j * np.pi * self.radar_rng.uniform(size=len(ranges_m)))
+        return ofdm_radar.synthesise(
+            symbols, model.delay_from_range_s(ranges_m), dopplers_hz, np.sqrt(snr) * phases, num, self.radar_rng
         )
 
     def eve_velocity_xy(self, slot: int) -> np.ndarray:
