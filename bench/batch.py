@@ -18,10 +18,16 @@ def run() -> None:
     from isac_sim.loop import run_closed_loop
     from isac_sim.world import load_scenario
 
-    per_slot = {'exact': [], 'ipopt': []}
+    # The planner's solvers, and the radar's waveform model (issue 26: at least 200 slots/s a worker).
+    settings = {
+        'exact': {'planner.solver': 'exact'},
+        'ipopt': {'planner.solver': 'ipopt'},
+        'exact, radar.model waveform': {'planner.solver': 'exact', 'radar.model': 'waveform'},
+    }
+    per_slot: dict[str, list] = {name: [] for name in settings}
     for seed in range(3):
-        for solver in per_slot:  # interleaved, so that both see the same load
-            scenario = load_scenario(None, {'run.seed': seed, 'run.slots': 300, 'planner.solver': solver})
+        for solver, overrides in settings.items():  # interleaved, so that all see the same load
+            scenario = load_scenario(None, {'run.seed': seed, 'run.slots': 300, **overrides})
             stamps = []
             run_closed_loop(scenario, progress=lambda done, total: stamps.append(time.perf_counter()))
             per_slot[solver].append(np.diff(stamps))

@@ -69,6 +69,12 @@ EXCLUDED_OPERATORS = [
 # mutated line and the operator: the report names the reason beside each.
 EQUIVALENT = [
     (
+        'model',
+        '-1, 2',
+        'NumberReplacer',
+        'NumPy 2 takes any negative size in a reshape as its one unknown dimension: -2 shapes as -1',
+    ),
+    (
         'slots',
         'len(self.pending) >= self.max_pending',
         'ReplaceComparisonOperator_GtE_Eq',
@@ -127,6 +133,15 @@ EQUIVALENT = [
 
 # What the table alone does not say, by module.
 NOTES = {
+    'model': (
+        'Against tests/test_model.py alone, 75 of the 142 mutants were killed (52.8 %): the models are '
+        "exercised mostly through the tracker's Jacobians and Doppler, so test_doppler.py and test_ekf.py "
+        'joined its guard list: 112 killed (78.9 %). The 30 survivors (the weighted objective of (17), '
+        'without_cross_covariance, position_std_m, the broadcast over UAV positions, echo_measurements of '
+        'several echoes, the SI speed of light, the echo caps the topic contract states, the keyword-only '
+        'suspend flag) were killed by the tests after test_secrecy_zero_where_eve_is_closer_and_noise_equal '
+        'in test_model.py: 141 killed in the run below; the last is equivalent.'
+    ),
     'slots': (
         'The first 106 mutants ran against the tests of their time: 87 killed, 19 survived. Tests were '
         'then written against the survivors (tests/test_slots.py, the ones after test_before_its_first_'

@@ -159,13 +159,15 @@ def check_numerology(num: Numerology, max_range_m: float, max_range_rate_mps: fl
         )
 
 
+_QPSK = (np.array([1 + 1j, 1 - 1j, -1 + 1j, -1 - 1j]) / math.sqrt(2.0)).astype(np.complex64)
+
+
 def transmit_symbols(seed: int, slot: int, num: Numerology) -> np.ndarray:
     """The QPSK data symbols X[k, m] of a slot's sensing frame, of unit power: drawn from the
-    shared seed and the slot, so that the radar receiver knows what the transmitter sent."""
+    shared seed and the slot, so that the radar receiver knows what the transmitter sent. (One
+    draw of 0-3 a cell, looked up: two bits drawn and combined took 0.6 ms a frame.)"""
     rng = np.random.default_rng([seed, slot])
-    bits = rng.integers(0, 2, size=(2, num.subcarriers, num.symbols), dtype=np.int8)
-    scale = np.float32(1.0 / math.sqrt(2.0))
-    return ((1 - 2 * bits[0]) + 1j * (1 - 2 * bits[1])).astype(np.complex64) * scale
+    return _QPSK[rng.integers(0, 4, size=(num.subcarriers, num.symbols), dtype=np.uint8)]
 
 
 def noise_power_w(bandwidth_hz: float, noise_figure_db: float) -> float:
