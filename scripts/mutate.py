@@ -69,6 +69,18 @@ EXCLUDED_OPERATORS = [
 # mutated line and the operator: the report names the reason beside each.
 EQUIVALENT = [
     (
+        'sensing',
+        'bad_delays: int = 0',
+        'NumberReplacer',
+        'every Pick the code makes names its bad_delays: the default is never taken',
+    ),
+    (
+        'sensing',
+        'np.isfinite(delays) & (delays > 0.0)',
+        'ReplaceBinaryOperator_BitAnd_Mul',
+        'the product of two boolean arrays is their logical and',
+    ),
+    (
         'model',
         '-1, 2',
         'NumberReplacer',
@@ -133,6 +145,13 @@ EQUIVALENT = [
 
 # What the table alone does not say, by module.
 NOTES = {
+    'sensing': (
+        'Against tests/test_sensing.py, 32 of 45 were killed at first (71.1 %). The 13 survivors: a Pick '
+        'that could be changed, the others of a pick in the middle, a zero delay, a NaN SNR against a '
+        "negative one, an echo exactly at the gate's edge, the range of the nearest of several in the gate, "
+        'no prediction: killed by the tests after the line "against the mutants that survived" in '
+        'test_sensing.py, in the run below; two are equivalent.'
+    ),
     'model': (
         'Against tests/test_model.py alone, 75 of the 142 mutants were killed (52.8 %): the models are '
         "exercised mostly through the tracker's Jacobians and Doppler, so test_doppler.py and test_ekf.py "

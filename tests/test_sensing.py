@@ -196,3 +196,52 @@ def test_node_passes_on_bobs_echo_and_counts_a_cloud_without_doppler():
     assert bob_echoes[0]['doppler'][0] == 0.0 and np.isnan(bob_echoes[1]['doppler'][0])
     # The echo is the one the range came from.
     assert float(model.range_from_delay_m(bob_echoes[2]['delay'][0])) == pytest.approx(ranges[2], abs=1e-4)
+
+
+# -- against the mutants that survived make mutate (docs/mutation.md) ---------------------------
+
+
+def test_a_pick_cannot_be_changed_once_made():
+    import dataclasses
+
+    pick = pick_bob_echo(model.delay_from_range_s(np.array([200.0])), np.array([10.0]), None, PARAMS)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        pick.range_m = 0.0
+
+
+def test_the_others_are_every_echo_but_the_one_taken_wherever_it_is():
+    pick = pick_bob_echo(
+        model.delay_from_range_s(np.array([300.0, 250.0, 200.0, 400.0, 500.0])), np.zeros(5), 201.0, PARAMS
+    )
+    assert pick.index == 2
+    assert pick.others(5) == [0, 1, 3, 4]
+
+
+def test_a_zero_delay_is_no_echo():
+    pick = pick_bob_echo(np.array([0.0, model.delay_from_range_s(200.0)]), np.array([30.0, 10.0]), None, PARAMS)
+    assert pick.index == 1 and pick.bad_delays == 1
+
+
+def test_a_nan_snr_is_never_the_strongest_even_against_a_negative_one():
+    delays = model.delay_from_range_s(np.array([150.0, 200.0]))
+    assert pick_bob_echo(delays, np.array([np.nan, -3.0]), None, PARAMS).index == 1
+
+
+def test_an_echo_exactly_at_the_gate_is_inside_it():
+    delays = model.delay_from_range_s(np.array([90.0, 180.0]))
+    ranges = model.range_from_delay_m(delays)
+    predicted = float(ranges[1] - PARAMS.gate_m)  # exact: 180 and 155 share their binary exponent
+    assert abs(ranges[1] - predicted) == PARAMS.gate_m
+    pick = pick_bob_echo(delays, np.zeros(2), predicted, PARAMS)
+    assert pick.index == 1 and pick.in_gate == (1,)
+    # And with a nearer echo, the one at the gate's edge is still a candidate, after it.
+    near = model.delay_from_range_s(np.array([predicted + 3.0]))
+    both = pick_bob_echo(np.concatenate([delays, near]), np.zeros(3), predicted, PARAMS)
+    assert both.in_gate == (2, 1) and both.range_m == wire_range(float(model.range_from_delay_m(near[0])))
+
+
+def test_no_prediction_gives_no_predicted_range():
+    from isac_sensing.sensing import predicted_range_m
+
+    assert predicted_range_m(None, np.array([0.0, 0.0]), 50.0) is None
+    assert predicted_range_m(np.array([30.0, 40.0]), np.array([0.0, 0.0]), 120.0) == pytest.approx(130.0)
