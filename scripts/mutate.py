@@ -150,7 +150,7 @@ NOTES = {
         'that could be changed, the others of a pick in the middle, a zero delay, a NaN SNR against a '
         "negative one, an echo exactly at the gate's edge, the range of the nearest of several in the gate, "
         'no prediction: killed by the tests after the line "against the mutants that survived" in '
-        'test_sensing.py, in the run below; two are equivalent.'
+        'test_sensing.py, in the run below; three are equivalent (two of them mutants of one default).'
     ),
     'model': (
         'Against tests/test_model.py alone, 75 of the 142 mutants were killed (52.8 %): the models are '
