@@ -29,7 +29,7 @@ OUT = ROOT / 'build' / 'mutate'
 REPORT = ROOT / 'docs' / 'mutation.md'
 
 # The tracker's components are tested together, through the tracker as well as one by one.
-TRACKER_TESTS = ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_doppler.py']
+TRACKER_TESTS = ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_doppler.py', 'tests/test_gate.py']
 # module -> (package, the unit-tier test files that guard it)
 MODULES = {
     'slots': ('isac_common', ['tests/test_slots.py']),
@@ -68,6 +68,12 @@ EXCLUDED_OPERATORS = [
 # Survivors held equivalent (no test can tell them from the code), by module, a piece of the
 # mutated line and the operator: the report names the reason beside each.
 EQUIVALENT = [
+    (
+        'gate',
+        'if probability > 0.0 else math.inf',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'a gate probability is never negative (tracker.gate_probability lies in [0, 1)): > 0 and != 0 agree',
+    ),
     (
         'sensing',
         'bad_delays: int = 0',
