@@ -29,7 +29,12 @@ OUT = ROOT / 'build' / 'mutate'
 REPORT = ROOT / 'docs' / 'mutation.md'
 
 # The tracker's components are tested together, through the tracker as well as one by one.
-TRACKER_TESTS = ['tests/test_ekf.py', 'tests/test_association.py', 'tests/test_doppler.py', 'tests/test_gate.py']
+TRACKER_TESTS = [
+    'tests/test_ekf.py',
+    'tests/test_association.py',
+    'tests/test_doppler.py',
+    'tests/test_tracker_parts.py',
+]
 # module -> (package, the unit-tier test files that guard it)
 MODULES = {
     'slots': ('isac_common', ['tests/test_slots.py']),

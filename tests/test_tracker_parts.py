@@ -1,0 +1,102 @@
+"""The tracker's components one by one at their exact edges: the gate (what counts as a measurement)
+and the state (its belief, process noise and what counts as a covariance). Written against the
+mutants that survived make mutate (docs/mutation.md); the components are tested together through
+the tracker in test_ekf.py, test_association.py and test_doppler.py."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from isac_common.params import SystemParams
+from isac_tracker.gate import (
+    MAX_RANGE_RATE_MPS,
+    InnovationGate,
+    check_range,
+    check_range_rate,
+    range_bounds_m,
+)
+from isac_tracker.updater import Innovation
+
+pytestmark = pytest.mark.unit
+
+SYSTEM = SystemParams()
+
+
+def test_a_range_rate_of_exactly_1000_m_s_is_a_measurement_and_a_hair_more_is_not():
+    assert MAX_RANGE_RATE_MPS == 1000.0
+    assert check_range_rate(1000.0) is None and check_range_rate(-1000.0) is None
+    assert 'beyond 1000 m/s' in check_range_rate(1000.001)
+    assert 'not finite' in check_range_rate(math.nan)
+
+
+def test_the_gate_accepts_an_innovation_exactly_at_its_quantile():
+    gate = InnovationGate(0.99)
+    assert gate.threshold == pytest.approx(6.6349, abs=1e-4)  # chi-square, 1 dof, 99 %
+    gate.threshold = 4.0  # a quantile an innovation can meet exactly: 2^2 / 1
+    assert Innovation(residual_m=2.0, variance_m2=1.0).nis == 4.0
+    assert gate.accepts(Innovation(residual_m=2.0, variance_m2=1.0))
+    assert not gate.accepts(Innovation(residual_m=2.0, variance_m2=0.999))
+    assert InnovationGate(0.0).threshold == math.inf  # off
+
+
+def test_a_range_may_fall_six_sigma_past_either_end_of_the_area():
+    low, high = range_bounds_m(SYSTEM, 2.0)
+    assert (low, high) == (SYSTEM.altitude_m - 12.0, SYSTEM.max_range_m + 12.0)
+    assert check_range(low, SYSTEM, 2.0) is None and check_range(high, SYSTEM, 2.0) is None
+    assert 'below the altitude' in check_range(math.nextafter(low, 0.0), SYSTEM, 2.0)
+    assert 'beyond the largest range' in check_range(math.nextafter(high, math.inf), SYSTEM, 2.0)
+
+
+@pytest.mark.parametrize(
+    'range_m, reason', [(-0.5, 'negative'), (0.0, 'below the altitude'), (0.5, 'below the altitude')]
+)
+def test_only_a_range_under_zero_is_called_negative(range_m, reason):
+    assert reason in check_range(range_m, SYSTEM, 2.0)
+
+
+# -- isac_tracker.state, against its survivors ---------------------------------------------------
+
+
+def test_a_belief_cannot_be_changed_once_made():
+    import dataclasses
+
+    import numpy as np
+
+    from isac_tracker.state import Belief
+
+    belief = Belief(np.zeros(4), np.eye(4))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        belief.mean = np.ones(4)
+
+
+def test_the_process_noise_is_the_squares_of_its_four_stds():
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.state import process_noise
+
+    params = TrackerParams(sigma_x_m=0.5, sigma_vx_mps=0.3, sigma_y_m=0.7, sigma_vy_mps=2.0)
+    np.testing.assert_allclose(process_noise(params), np.diag([0.25, 0.09, 0.49, 4.0]), rtol=1e-15)
+
+
+def test_only_a_finite_symmetric_positive_definite_4x4_is_a_covariance():
+    import numpy as np
+
+    from isac_tracker.state import is_positive_definite
+
+    cov = np.diag([4.0, 1.0, 9.0, 0.25])
+    cov[0, 2] = cov[2, 0] = 1.5
+    assert is_positive_definite(cov)
+    assert not is_positive_definite(np.eye(3)) and not is_positive_definite(np.eye(5))
+    nan = cov.copy()
+    nan[1, 1] = np.nan
+    assert not is_positive_definite(nan)
+    relative = cov.copy()
+    relative[0, 2] *= 1.0 + 1e-6  # a millionth off its mirror: not symmetric (rtol 1e-9)
+    assert not is_positive_definite(relative)
+    absolute = cov.copy()
+    absolute[0, 1] = 1e-3  # its mirror is 0: not symmetric (atol 1e-12)
+    assert not is_positive_definite(absolute)
+    assert not is_positive_definite(-cov)  # symmetric, not positive definite
