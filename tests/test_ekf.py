@@ -286,7 +286,7 @@ def test_feedback_checks():
     not_pd = FeedbackReport(np.array([1.0, 2.0]), np.array([0.0, 0.0]), np.diag([1.0, -1.0, 1.0, 1.0]))
     assert 'positive definite' in check_feedback(not_pd)
     nan_pos = FeedbackReport(np.array([math.nan, 2.0]), np.array([0.0, 0.0]), P0)
-    assert 'not finite' in check_feedback(nan_pos)
+    assert 'not two finite numbers each' in check_feedback(nan_pos)
 
 
 def test_closed_loop_tracking_is_held_to_its_posterior_cramer_rao_bound():

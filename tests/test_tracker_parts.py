@@ -100,3 +100,33 @@ def test_only_a_finite_symmetric_positive_definite_4x4_is_a_covariance():
     absolute[0, 1] = 1e-3  # its mirror is 0: not symmetric (atol 1e-12)
     assert not is_positive_definite(absolute)
     assert not is_positive_definite(-cov)  # symmetric, not positive definite
+
+
+# -- isac_tracker.initiator, against its survivors -----------------------------------------------
+
+
+def test_a_report_without_a_covariance_starts_from_the_squares_of_the_initial_stds():
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.initiator import FeedbackInitiator, FeedbackReport
+
+    initiator = FeedbackInitiator(TrackerParams(init_position_std_m=3.0, init_velocity_std_mps=0.5))
+    belief = initiator.initiate(FeedbackReport(np.array([10.0, 20.0]), np.array([1.0, -2.0]), None))
+    np.testing.assert_array_equal(belief.mean, [10.0, 1.0, 20.0, -2.0])
+    np.testing.assert_allclose(belief.cov, np.diag([9.0, 0.25, 9.0, 0.25]), rtol=1e-15)
+
+
+def test_a_report_is_fixed_once_made_and_one_of_the_wrong_size_is_refused():
+    import dataclasses
+
+    import numpy as np
+
+    from isac_tracker.initiator import FeedbackReport, check_feedback
+
+    report = FeedbackReport(np.zeros(2), np.zeros(2), None)
+    assert check_feedback(report) is None
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        report.cov = np.eye(4)
+    for position in (np.zeros(1), np.zeros(3)):  # three or five values in all, not four
+        assert 'not two finite numbers each' in check_feedback(FeedbackReport(position, np.zeros(2), None))

@@ -46,7 +46,7 @@ class FeedbackInitiator:
 def check_feedback(report: FeedbackReport) -> str | None:
     values = np.concatenate([np.ravel(report.position_xy), np.ravel(report.velocity_xy)])
     if values.shape != (4,) or not np.all(np.isfinite(values)):
-        return 'feedback position or velocity is not finite'
+        return 'feedback position or velocity is not two finite numbers each'
     if report.cov is not None and not is_positive_definite(np.asarray(report.cov, dtype=float)):
         return 'feedback covariance is not symmetric positive definite'
     return None
