@@ -130,3 +130,46 @@ def test_a_report_is_fixed_once_made_and_one_of_the_wrong_size_is_refused():
         report.cov = np.eye(4)
     for position in (np.zeros(1), np.zeros(3)):  # three or five values in all, not four
         assert 'not two finite numbers each' in check_feedback(FeedbackReport(position, np.zeros(2), None))
+
+
+# -- isac_tracker.association, against its survivors ---------------------------------------------
+
+
+def _pda_one_dimension(residuals, gate_threshold=4.0, clutter_density=0.01):
+    """PDA on a range alone where S = H P H^T + R = 0.5 + 0.5 = 1 exactly."""
+    import numpy as np
+
+    from isac_tracker.association import pda_update
+    from isac_tracker.state import Belief
+
+    prior = Belief(np.zeros(4), np.diag([0.5, 1.0, 0.5, 1.0]))
+    jac = np.array([[1.0, 0.0, 0.0, 0.0]])
+    return pda_update(
+        prior,
+        np.array(residuals, dtype=float).reshape(-1, 1),
+        jac,
+        np.array([[0.5]]),
+        clutter_density=clutter_density,
+        detection_probability=0.9,
+        gate_threshold=gate_threshold,
+        gate_probability=0.95,
+    )
+
+
+def test_pda_weighs_a_candidate_by_the_gaussian_density_of_its_innovation_against_clutter():
+    import math
+
+    _, posterior, weights = _pda_one_dimension([1.0])
+    density = math.exp(-0.5) / math.sqrt(2.0 * math.pi)  # N(1; 0, 1)
+    ratio = 0.9 * density / 0.01
+    miss = 1.0 - 0.9 * 0.95
+    assert weights.echoes[0] == pytest.approx(ratio / (miss + ratio), rel=1e-12)
+    assert weights.none == pytest.approx(miss / (miss + ratio), rel=1e-12)
+    assert posterior is not None and weights.best == 0
+
+
+def test_a_candidate_exactly_at_the_gate_is_inside_it_and_none_inside_means_no_best():
+    _, posterior, weights = _pda_one_dimension([2.0])  # d2 = 4 = the threshold, exactly
+    assert posterior is not None and weights.echoes[0] > 0.0
+    _, posterior, weights = _pda_one_dimension([2.5, -3.0])
+    assert posterior is None and weights.best is None
