@@ -135,20 +135,20 @@ def test_a_report_is_fixed_once_made_and_one_of_the_wrong_size_is_refused():
 # -- isac_tracker.association, against its survivors ---------------------------------------------
 
 
-def _pda_one_dimension(residuals, gate_threshold=4.0, clutter_density=0.01):
-    """PDA on a range alone where S = H P H^T + R = 0.5 + 0.5 = 1 exactly."""
+def _pda_one_dimension(residuals, gate_threshold=4.0, clutter_density=0.01, half_s=0.5):
+    """PDA on a range alone where S = H P H^T + R = 2 half_s exactly (1 by default)."""
     import numpy as np
 
     from isac_tracker.association import pda_update
     from isac_tracker.state import Belief
 
-    prior = Belief(np.zeros(4), np.diag([0.5, 1.0, 0.5, 1.0]))
+    prior = Belief(np.zeros(4), np.diag([half_s, 1.0, 0.5, 1.0]))
     jac = np.array([[1.0, 0.0, 0.0, 0.0]])
     return pda_update(
         prior,
         np.array(residuals, dtype=float).reshape(-1, 1),
         jac,
-        np.array([[0.5]]),
+        np.array([[half_s]]),
         clutter_density=clutter_density,
         detection_probability=0.9,
         gate_threshold=gate_threshold,
@@ -166,6 +166,10 @@ def test_pda_weighs_a_candidate_by_the_gaussian_density_of_its_innovation_agains
     assert weights.echoes[0] == pytest.approx(ratio / (miss + ratio), rel=1e-12)
     assert weights.none == pytest.approx(miss / (miss + ratio), rel=1e-12)
     assert posterior is not None and weights.best == 0
+    # With S = 3 the density's normalisation, sqrt(2 pi S), counts too.
+    _, _, weights = _pda_one_dimension([1.0], gate_threshold=9.0, half_s=1.5)
+    ratio = 0.9 * math.exp(-0.5 / 3.0) / math.sqrt(2.0 * math.pi * 3.0) / 0.01
+    assert weights.echoes[0] == pytest.approx(ratio / (miss + ratio), rel=1e-12)
 
 
 def test_a_candidate_exactly_at_the_gate_is_inside_it_and_none_inside_means_no_best():
