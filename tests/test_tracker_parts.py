@@ -100,6 +100,9 @@ def test_only_a_finite_symmetric_positive_definite_4x4_is_a_covariance():
     absolute[0, 1] = 1e-3  # its mirror is 0: not symmetric (atol 1e-12)
     assert not is_positive_definite(absolute)
     assert not is_positive_definite(-cov)  # symmetric, not positive definite
+    rounding = cov.copy()
+    rounding[0, 2] += 1e-14  # a rounding error from its mirror, as a filter's products leave it
+    assert is_positive_definite(rounding)
 
 
 # -- isac_tracker.initiator, against its survivors -----------------------------------------------
