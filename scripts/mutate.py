@@ -156,6 +156,30 @@ EQUIVALENT = [
 
 # What the table alone does not say, by module.
 NOTES = {
+    'predictor': 'All 29 killed in the first run.',
+    'gate': (
+        'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an '
+        'innovation at its quantile, a range at either bound, zero) and the 6-sigma slack: killed by '
+        'tests/test_tracker_parts.py in the run below; the last is equivalent.'
+    ),
+    'state': (
+        'First run: 34 of 50 killed. The survivors: the process noise squared with unit stds (1^2 = 1^3), '
+        'a frozen Belief, covariances of the wrong size, not finite or a millionth from symmetric: the run '
+        'below, with tests/test_tracker_parts.py, killed 48. Its 2 survivors (negative tolerances of the '
+        'symmetry check, which NumPy passes for exactly equal values) were then killed by the test of a '
+        'covariance a rounding error from symmetric, each checked by hand.'
+    ),
+    'initiator': (
+        'First run: 14 of 41 killed: 24 of the survivors squared unit default stds (1^2 = 1^3), the rest a '
+        'frozen report and a feedback of the wrong size (then reported as "not finite": its message now '
+        'says what it is). tests/test_tracker_parts.py killed 39 in the run below; its 2 survivors halved the '
+        'initial velocity std, which its test had set to 0.5 (0.5^2 = 0.5 / 2): at 0.4 both fail, checked by hand.'
+    ),
+    'association': (
+        'First run: 55 of 59 killed. The 4 survivors (no best when every weight is 0, a candidate exactly '
+        "at the gate, the density's normalisation by sqrt((2 pi)^m det S), twice) fail on the PDA tests of "
+        'tests/test_tracker_parts.py, each checked by hand (one needed S = 3: with S = 1, det S is 1).'
+    ),
     'sensing': (
         'Against tests/test_sensing.py, 32 of 45 were killed at first (71.1 %). The 13 survivors: a Pick '
         'that could be changed, the others of a pick in the middle, a zero delay, a NaN SNR against a '

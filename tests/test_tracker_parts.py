@@ -114,10 +114,11 @@ def test_a_report_without_a_covariance_starts_from_the_squares_of_the_initial_st
     from isac_common.params import TrackerParams
     from isac_tracker.initiator import FeedbackInitiator, FeedbackReport
 
-    initiator = FeedbackInitiator(TrackerParams(init_position_std_m=3.0, init_velocity_std_mps=0.5))
+    # 0.4, not 0.5: 0.5^2 = 0.5 / 2 would hide a halved std.
+    initiator = FeedbackInitiator(TrackerParams(init_position_std_m=3.0, init_velocity_std_mps=0.4))
     belief = initiator.initiate(FeedbackReport(np.array([10.0, 20.0]), np.array([1.0, -2.0]), None))
     np.testing.assert_array_equal(belief.mean, [10.0, 1.0, 20.0, -2.0])
-    np.testing.assert_allclose(belief.cov, np.diag([9.0, 0.25, 9.0, 0.25]), rtol=1e-15)
+    np.testing.assert_allclose(belief.cov, np.diag([9.0, 0.16, 9.0, 0.16]), rtol=1e-15)
 
 
 def test_a_report_is_fixed_once_made_and_one_of_the_wrong_size_is_refused():
