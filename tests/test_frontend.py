@@ -8,8 +8,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.integrate
-import scipy.stats
 
 from isac_common import ofdm_radar
 from isac_common.model import SPEED_OF_LIGHT_MPS
@@ -125,20 +123,6 @@ def test_range_and_doppler_errors_are_at_the_cramer_rao_bound_above_the_threshol
     assert d.doppler_var_hz2 == pytest.approx(float(ofdm_radar.doppler_crb_hz2(d.integrated_snr, NUM)))
 
 
-def theoretical_detection_probability(peak_snr: float, fe: FrontEnd) -> float:
-    """A non-fluctuating target in its cell under CA-CFAR: 2 P / noise is noncentral chi-square
-    (2 degrees, noncentrality 2 s), the threshold alpha times the ring's mean, which is Gamma with
-    the ring's effective number of cells; P_d is the chi-square tail averaged over that mean."""
-    n = fe.training_effective
-    mean = scipy.stats.gamma(n, scale=1.0 / n)
-
-    def tail(x: float) -> float:
-        return float(scipy.stats.ncx2.sf(2.0 * fe.alpha * x, 2, 2.0 * peak_snr)) * float(mean.pdf(x))
-
-    value, _ = scipy.integrate.quad(tail, 0.0, mean.ppf(1.0 - 1e-12), limit=200)
-    return value
-
-
 def test_the_detection_probability_follows_the_theoretical_curve():
     """A target at a cell's centre, 2000 frames a point from P_d near 0.1 to near 1: the share of
     frames whose target cell crosses the threshold within 0.05 of the curve (the binomial std of
@@ -148,10 +132,7 @@ def test_the_detection_probability_follows_the_theoretical_curve():
     # On the cell grid: range cell 4, Doppler cell 5.
     range_m, doppler_hz = 4 * NUM.range_bin_m, 5 * NUM.doppler_bin_hz
     # The Hann windows keep (sum w)^2 / (N sum w^2) = 2/3 of the SNR in each dimension at the peak.
-    window_loss = (np.sum(fe.window_range) ** 2 / (NUM.subcarriers * np.sum(fe.window_range**2))) * (
-        np.sum(fe.window_doppler) ** 2 / (NUM.symbols * np.sum(fe.window_doppler**2))
-    )
-    assert window_loss == pytest.approx(4.0 / 9.0)
+    assert fe.window_loss == pytest.approx(4.0 / 9.0)
     symbols = ofdm_radar.transmit_symbols(2, 0, NUM)
     for snr_db in (14.0, 17.0, 20.0):
         snr = 10 ** (snr_db / 10)
@@ -160,7 +141,7 @@ def test_the_detection_probability_follows_the_theoretical_curve():
             _, power = fe.range_doppler_map(one_target_frame(range_m, doppler_hz, snr, rng, symbols), symbols)
             threshold, _ = fe.threshold(power)
             hits += bool(power[4, 5] > threshold[4, 5])
-        want = theoretical_detection_probability(snr * window_loss, fe)
+        want = fe.detection_probability(snr)
         assert abs(hits / 2000 - want) <= 0.05, (snr_db, hits / 2000, want)
 
 

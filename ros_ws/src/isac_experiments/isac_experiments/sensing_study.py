@@ -79,9 +79,6 @@ def build_jobs(runs: int, slots: int, seed: int, extra: dict | None, scenario_pa
 
 def front_end_against_theory(seed: int = 1) -> dict:
     """Part 1, on the default numerology at 1 MHz: one target between cells at each SNR."""
-    import scipy.integrate
-    import scipy.stats
-
     from isac_common import model, ofdm_radar
     from isac_common.params import RadarParams, SystemParams
     from isac_sensing.frontend import front_end_for
@@ -123,10 +120,6 @@ def front_end_against_theory(seed: int = 1) -> dict:
             }
         )
     # Detection on a cell's centre (range cell 4, Doppler cell 5), against CA-CFAR's curve.
-    window_loss = (np.sum(fe.window_range) ** 2 / (num.subcarriers * np.sum(fe.window_range**2))) * (
-        np.sum(fe.window_doppler) ** 2 / (num.symbols * np.sum(fe.window_doppler**2))
-    )
-    mean = scipy.stats.gamma(fe.training_effective, scale=1.0 / fe.training_effective)
     detection = []
     symbols = ofdm_radar.transmit_symbols(seed, 0, num)
     for snr_db in DETECTION_SNR_DB:
@@ -136,14 +129,9 @@ def front_end_against_theory(seed: int = 1) -> dict:
             _, power = fe.range_doppler_map(frame(4 * num.range_bin_m, 5 * num.doppler_bin_hz, snr, symbols), symbols)
             threshold, _ = fe.threshold(power)
             hits += bool(power[4, 5] > threshold[4, 5])
-        peak = snr * window_loss
-        theory, _ = scipy.integrate.quad(
-            lambda x, peak=peak: float(scipy.stats.ncx2.sf(2.0 * fe.alpha * x, 2, 2.0 * peak)) * float(mean.pdf(x)),
-            0.0,
-            mean.ppf(1.0 - 1e-12),
-            limit=200,
+        detection.append(
+            {'snr_db': snr_db, 'measured': hits / DETECTION_FRAMES, 'theory': fe.detection_probability(snr)}
         )
-        detection.append({'snr_db': snr_db, 'measured': hits / DETECTION_FRAMES, 'theory': theory})
     from isac_sensing.frontend import FrontEnd
 
     alarms = FrontEnd(num, FALSE_ALARM_PFA, radar.cfar_guard_cells, radar.cfar_training_cells, radar.max_detections)

@@ -112,6 +112,36 @@ class FrontEnd:
         self.alpha = cfar_factor(self.training_effective, pfa)
         self.max_detections = max_detections
 
+    @property
+    def window_loss(self) -> float:
+        """The share of the integrated SNR the Hann windows keep at a cell-centred peak:
+        (sum w)^2 / (N sum w^2) in each dimension (2/3 each)."""
+        n, m = self.num.subcarriers, self.num.symbols
+        return float(
+            np.sum(self.window_range) ** 2
+            / (n * np.sum(self.window_range**2))
+            * np.sum(self.window_doppler) ** 2
+            / (m * np.sum(self.window_doppler**2))
+        )
+
+    def detection_probability(self, integrated_snr: float) -> float:
+        """The theory this detector is held to, for a non-fluctuating target on a cell's centre:
+        2 P / noise is noncentral chi-square (2 degrees, noncentrality 2 s, s the peak's SNR), the
+        threshold alpha times the ring's mean, which is Gamma with the ring's effective number of
+        cells; P_d is the chi-square tail averaged over that mean."""
+        import scipy.integrate
+        import scipy.stats
+
+        n = self.training_effective
+        mean = scipy.stats.gamma(n, scale=1.0 / n)
+        peak = integrated_snr * self.window_loss
+
+        def tail(x: float) -> float:
+            return float(scipy.stats.ncx2.sf(2.0 * self.alpha * x, 2, 2.0 * peak)) * float(mean.pdf(x))
+
+        value, _ = scipy.integrate.quad(tail, 0.0, mean.ppf(1.0 - 1e-12), limit=200)
+        return float(value)
+
     def range_doppler_map(self, frame: np.ndarray, symbols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Z, power): the frame with the symbols divided out, and the windowed map's power,
         range cell along axis 0 (delay tau at cell tau B), Doppler cell along axis 1."""
