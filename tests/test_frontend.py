@@ -295,3 +295,11 @@ def test_the_closed_loop_flies_on_the_waveform_model_and_tracks_bob_near_him():
 def test_a_waveform_scenario_whose_numerology_folds_the_area_is_refused_at_load():
     with pytest.raises(ParameterError, match='radar.subcarriers = 64: the unambiguous range'):
         waveform_scenario(**{'system.bandwidth_hz': 20e6, 'radar.subcarriers': 64})
+
+
+def test_a_cfar_window_wider_than_the_map_is_refused_at_load_by_name():
+    # 2 (2 + 30) + 1 = 65 cells against 56 symbols: refused with the scenario, not at its first slot.
+    with pytest.raises(ParameterError, match='radar.cfar_training_cells = 30: the CFAR window of 65 cells'):
+        waveform_scenario(**{'radar.cfar_training_cells': 30})
+    with pytest.raises(ParameterError, match='wider than the map'):
+        FrontEnd(NUM, 1e-6, 2, 30, 16)

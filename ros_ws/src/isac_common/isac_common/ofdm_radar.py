@@ -162,6 +162,17 @@ def check_numerology(num: Numerology, max_range_m: float, max_range_rate_mps: fl
 _QPSK = (np.array([1 + 1j, 1 - 1j, -1 + 1j, -1 - 1j]) / math.sqrt(2.0)).astype(np.complex64)
 
 
+def check_cfar_window(num: Numerology, guard_cells: int, training_cells: int) -> None:
+    """Refuses, naming the values, a CFAR window (guard and training cells on each side of the
+    cell under test) wider than the range-Doppler map it slides over."""
+    outer = 2 * (guard_cells + training_cells) + 1
+    if outer > min(num.subcarriers, num.symbols):
+        raise ParameterError(
+            f'radar.cfar_guard_cells = {guard_cells}, radar.cfar_training_cells = {training_cells}: '
+            f'the CFAR window of {outer} cells is wider than the map ({num.subcarriers} x {num.symbols})'
+        )
+
+
 def transmit_symbols(seed: int, slot: int, num: Numerology) -> np.ndarray:
     """The QPSK data symbols X[k, m] of a slot's sensing frame, of unit power: drawn from the
     shared seed and the slot, so that the radar receiver knows what the transmitter sent. (One

@@ -38,7 +38,7 @@ import scipy.signal.windows
 
 from isac_common import model
 from isac_common.model import SPEED_OF_LIGHT_MPS
-from isac_common.ofdm_radar import Numerology, doppler_crb_hz2, numerology, range_crb_m2
+from isac_common.ofdm_radar import Numerology, check_cfar_window, doppler_crb_hz2, numerology, range_crb_m2
 from isac_common.params import RadarParams, SystemParams
 
 NEWTON_STEPS = 3  # each alternates a range and a Doppler step; 3 reach the bound (tests/test_frontend.py)
@@ -99,13 +99,9 @@ class FrontEnd:
         self.window = np.outer(self.window_range, self.window_doppler).astype(np.float32)
         # The noise power of one map cell, per unit of noise power per frame cell: sum of w^2.
         self.noise_gain = float(np.sum(self.window_range**2) * np.sum(self.window_doppler**2))
+        check_cfar_window(num, guard_cells, training_cells)
         inner = 2 * guard_cells + 1
         outer = 2 * (guard_cells + training_cells) + 1
-        if outer > min(n, m):
-            raise ValueError(
-                f'radar.cfar_guard_cells = {guard_cells}, radar.cfar_training_cells = {training_cells}: '
-                f'the CFAR window of {outer} cells is wider than the map ({n} x {m})'
-            )
         self.inner, self.outer = inner, outer
         self.training_count = outer * outer - inner * inner
         self.training_effective = effective_training_cells(self.window_range, self.window_doppler, inner, outer)

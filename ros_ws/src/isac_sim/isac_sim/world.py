@@ -166,6 +166,10 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
             ofdm_radar.check_numerology(
                 scenario.numerology, scenario.system.max_range_m, scenario.largest_range_rate_mps
             )
+            # Here, not when the first slot's front end is built: a batch of runs fails at once.
+            ofdm_radar.check_cfar_window(
+                scenario.numerology, scenario.radar.cfar_guard_cells, scenario.radar.cfar_training_cells
+            )
         except ParameterError as exc:
             raise ParameterError(f'{name}: {exc}') from None
     return scenario
