@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import pytest
 
-from isac_bringup.run import Child, Supervisor
+from isac_bringup.run import Child, Supervisor, last_stack_dump
 from isac_sim.sim_node import STALL_TEXT
 
 pytestmark = pytest.mark.unit
@@ -61,3 +63,37 @@ def test_a_restart_is_placed_by_the_dead_process_s_own_statuses_when_the_recorde
     # A bag without process ids keeps the clock's lower bound (what the report said before).
     [report] = restart_report([event], clock_log, reported, 399)
     assert (report['slot'], report['back_at_slot']) == (31, 32)
+
+
+@pytest.mark.process
+def test_a_hung_childs_last_stack_dump_is_taken_from_its_log(tmp_path):
+    # The dump a child writes on STACK_DUMP_SIGNAL, by faulthandler itself in a real process,
+    # after lines of its own and an earlier dump (the teardown's, SHUTDOWN_TRACE_S): run shows the
+    # last one only, and none of the node's own lines.
+    log = tmp_path / 'sim_node.log'
+    script = (
+        'import faulthandler, sys, threading, time\n'
+        "print('[INFO] [1.0] [sim_node]: slot 50', flush=True)\n"
+        'faulthandler.dump_traceback(all_threads=True)\n'
+        "print('[INFO] [2.0] [sim_node]: still here', flush=True)\n"
+        'def parked_in_teardown():\n'
+        '    time.sleep(30)\n'
+        'threading.Thread(target=parked_in_teardown, daemon=True).start()\n'
+        'time.sleep(0.2)\n'
+        'faulthandler.dump_traceback(all_threads=True)\n'
+    )
+    with open(log, 'w') as out:
+        subprocess.run([sys.executable, '-c', script], stdout=out, stderr=subprocess.STDOUT, check=True, timeout=60)
+    stacks = last_stack_dump(log)
+    assert stacks[0].startswith(('Thread 0x', 'Current thread 0x'))
+    assert any('parked_in_teardown' in line for line in stacks)
+    assert not any('[sim_node]' in line for line in stacks)
+    assert sum(line.startswith(('Thread 0x', 'Current thread 0x')) for line in stacks) == 2
+
+
+def test_a_log_without_stacks_or_no_log_says_so(tmp_path):
+    log = tmp_path / 'record.log'
+    log.write_text('[INFO] [1.0] [record]: stopping\n')
+    assert last_stack_dump(log) == ['(no stacks in its log)']
+    assert last_stack_dump(tmp_path / 'missing.log') == ['(its log could not be read)']
+    assert last_stack_dump(None) == ['(its log could not be read)']

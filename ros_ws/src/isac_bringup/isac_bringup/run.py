@@ -27,6 +27,7 @@ import datetime
 import json
 import os
 import pathlib
+import re
 import shutil
 import signal
 import subprocess
@@ -230,10 +231,31 @@ class Child:
     up: threading.Event = field(default_factory=threading.Event)
     up_at: float = 0.0  # when this process was configured and active (monotonic s)
     spawned_at: float = 0.0
+    log_path: pathlib.Path | None = None  # this process's log (stdout and stderr)
     done: threading.Event = field(default_factory=threading.Event)  # the simulator's last slot
     matched: threading.Event = field(default_factory=threading.Event)  # this recorder process's match
     history: threading.Event = field(default_factory=threading.Event)  # and its writers' histories
     threads: list[threading.Thread] = field(default_factory=list)
+
+
+STACK_DUMP_LINES = 120  # at most this many lines of a hung child's stacks go to run's own output
+
+
+def last_stack_dump(log_path: pathlib.Path | None) -> list[str]:
+    """The last block of faulthandler's thread stacks at the end of a log (at most STACK_DUMP_LINES).
+
+    A child that hangs in its teardown is seen once in hundreds of runs; its stacks in run's own
+    output reach a CI log, where the child's log file does not."""
+    try:
+        lines = log_path.read_text(errors='replace').splitlines()[-4 * STACK_DUMP_LINES :]
+    except (OSError, AttributeError):
+        return ['(its log could not be read)']
+    dump_line = re.compile(r'^(Thread 0x|Current thread 0x|  File |  <no Python frame>|  \.\.\.|$)')
+    start = len(lines)
+    while start > 0 and dump_line.match(lines[start - 1]):
+        start -= 1
+    block = [line for line in lines[start:] if line]
+    return block[-STACK_DUMP_LINES:] or ['(no stacks in its log)']
 
 
 class Supervisor:
@@ -291,7 +313,7 @@ class Supervisor:
             )
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
-        child.up, child.spawned_at = threading.Event(), time.monotonic()
+        child.up, child.spawned_at, child.log_path = threading.Event(), time.monotonic(), log_path
         marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
         thread = threading.Thread(
             target=_follow, args=(child.proc, log_path, child.echo, marks, self._on_line), daemon=True
@@ -475,9 +497,12 @@ class Supervisor:
                     # Where it hangs goes to its log first (run_node dumps its stacks on this signal).
                     child.proc.send_signal(STACK_DUMP_SIGNAL)
                     time.sleep(1.0)
+                    stacks = last_stack_dump(child.log_path)
                     print(
-                        f"  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed (its threads' "
-                        f'stacks are at the end of {self.logs}/{child.name}*.log)',
+                        f"  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed; its threads' "
+                        f'stacks (from the end of {child.log_path}):',
+                        *(f'    {line}' for line in stacks),
+                        sep='\n',
                         flush=True,
                     )
                     child.proc.kill()
