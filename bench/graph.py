@@ -45,8 +45,13 @@ def _children_cpu_s(parent: int) -> dict[str, float]:
     return out
 
 
-def _run(out: pathlib.Path, slots: int, realtime: bool) -> tuple[pathlib.Path, list]:
-    cmd = [sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(slots)]
+# radar.model: waveform: the simulator sends each slot's frame (112 KiB), sensing_node's front end
+# finds the echoes; with the frames in the bag and without them.
+WAVEFORM = ('--set', 'radar.model=waveform')
+
+
+def _run(out: pathlib.Path, slots: int, realtime: bool, *extra: str) -> tuple[pathlib.Path, list]:
+    cmd = [sys.executable, '-m', 'isac_bringup.run', '--out', str(out), '--slots', str(slots), *extra]
     if realtime:
         cmd.append('--realtime')
     proc = subprocess.Popen(
@@ -83,18 +88,26 @@ def _by_slot(bag, topic, dt):
     return times
 
 
+def _lockstep(out: pathlib.Path, slots: int, dt: float, *extra: str):
+    """(slot 0 -> 1, the later slots' durations, slots/s from slot 1 on, CPU ms a slot per process)."""
+    bag, samples = _run(out, slots, False, *extra)
+    clock = _by_slot(bag, '/clock', dt)
+    ordered = np.array([clock[n] for n in sorted(clock)], dtype=float) * 1e-9
+    cpu = _cpu_per_slot(samples, np.array([clock[n] for n in sorted(clock)]))
+    # Slot 0 -> 1 also waits for the last DDS endpoint matches of start-up (now and then ~2 s
+    # between processes); it is reported on its own row, not mixed into the steady state.
+    return np.diff(ordered[:2]), np.diff(ordered[1:]), (len(ordered) - 2) / (ordered[-1] - ordered[1]), cpu
+
+
 def run(slots: int = 500) -> None:
     dt = 0.1
     with tempfile.TemporaryDirectory() as tmp:
-        bag, samples = _run(pathlib.Path(tmp) / 'lockstep', slots, realtime=False)
-        clock = _by_slot(bag, '/clock', dt)
-        ordered = np.array([clock[n] for n in sorted(clock)], dtype=float) * 1e-9
-        cpu_ms, cpu_slots = _cpu_per_slot(samples, np.array([clock[n] for n in sorted(clock)]))
-        # Slot 0 -> 1 also waits for the last DDS endpoint matches of start-up (now and then ~2 s
-        # between processes); it is reported on its own row, not mixed into the steady state.
-        startup = np.diff(ordered[:2])
-        per_slot = np.diff(ordered[1:])
-        rate = (len(ordered) - 2) / (ordered[-1] - ordered[1])
+        startup, per_slot, rate, (cpu_ms, cpu_slots) = _lockstep(pathlib.Path(tmp) / 'lockstep', slots, dt)
+        # The waveform model side by side, in the same minutes of this machine.
+        _, wf_slot, wf_rate, (wf_cpu, _) = _lockstep(pathlib.Path(tmp) / 'waveform', slots, dt, *WAVEFORM)
+        _, wfn_slot, wfn_rate, _ = _lockstep(
+            pathlib.Path(tmp) / 'waveform-nf', slots, dt, *WAVEFORM, '--without-radar-frames'
+        )
         rt_slots = min(slots, 300)
         bag_rt, _ = _run(pathlib.Path(tmp) / 'realtime', rt_slots, realtime=True)
         echoes = _by_slot(bag_rt, '/isac/echoes', dt)
@@ -105,6 +118,12 @@ def run(slots: int = 500) -> None:
     rows = [
         Row(f'lockstep slot, {slots} slots as processes', per_slot, f'{rate:.1f} slots/s from slot 1 on'),
         Row('lockstep start-up: slot 0 -> slot 1', startup, 'includes the end of DDS discovery'),
+        Row(f'lockstep slot, radar.model waveform, {slots} slots', wf_slot, f'{wf_rate:.1f} slots/s from slot 1 on'),
+        Row(
+            'the same, --without-radar-frames (not in the bag)',
+            wfn_slot,
+            f'{wfn_rate:.1f} slots/s from slot 1 on',
+        ),
         Row(
             f'real time: echoes out -> waypoint in, slots 10-{rt_slots - 1}',
             latency,
@@ -118,3 +137,8 @@ def run(slots: int = 500) -> None:
         for name, ms in sorted(cpu_ms.items()):
             print(f'  {name:<16} {ms:5.2f} ms')
         print(f'  {"all":<16} {sum(cpu_ms.values()):5.2f} ms')
+    if wf_cpu:
+        print('\nThe same, radar.model waveform:')
+        for name, ms in sorted(wf_cpu.items()):
+            print(f'  {name:<16} {ms:5.2f} ms')
+        print(f'  {"all":<16} {sum(wf_cpu.values()):5.2f} ms')

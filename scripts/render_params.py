@@ -40,9 +40,12 @@ def config_files() -> dict[pathlib.Path, list]:
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
     try:  # the sensing front end and the simulator add their groups once they exist
-        from isac_common.params import SensingParams
+        from isac_common.params import RADAR_PARAM_PREFIX, RadarParams, SensingParams
 
-        files[SRC / 'isac_sensing' / 'config' / 'sensing.yaml'] = [('sensing_node', SensingParams)]
+        files[SRC / 'isac_sensing' / 'config' / 'sensing.yaml'] = [
+            ('sensing_node', SensingParams),
+            ('sensing_node', RadarParams, RADAR_PARAM_PREFIX),
+        ]
     except ImportError:
         pass
     try:
@@ -86,8 +89,8 @@ def parameters_table() -> str:
                 )
     from isac_common.params import RadarParams, ScenarioParams
 
-    # The scenario's own sections: what the simulator and the batch loop read (the radar's
-    # waveform model only the batch loop so far: docs/radar.md).
+    # The scenario's own sections: what the simulator and the batch loop read (run passes the
+    # radar's to sensing_node as its radar_* parameters).
     for section, cls in (('run', ScenarioParams), ('radar', RadarParams)):
         for spec in specs_of(cls):
             default = repr(spec.default) if isinstance(spec.default, str) else f'{spec.default:g}'

@@ -125,6 +125,12 @@ def pytest_configure(config):
     rclpy.context.Context.init = _observed('ros', rclpy.context.Context.init)
 
 
+def _stop_observing(seen: set) -> None:
+    # By identity: list.remove compares by equality, and two observers that have seen the same (a
+    # fixture set up inside a test, request.getfixturevalue) would take each other's place.
+    del _observers[next(i for i, observer in enumerate(_observers) if observer is seen)]
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_fixture_setup(fixturedef, request):
     seen: set = set()
@@ -132,7 +138,7 @@ def pytest_fixture_setup(fixturedef, request):
     try:
         yield
     finally:
-        _observers.remove(seen)
+        _stop_observing(seen)
         fixturedef.isac_needs = getattr(fixturedef, 'isac_needs', set()) | seen
 
 
@@ -155,7 +161,7 @@ def pytest_runtest_call(item):
         yield
     finally:
         _forbid.pop()
-        _observers.remove(seen)
+        _stop_observing(seen)
     above = sorted(need for need in seen if _NEEDS_OF[need] > level)
     if above:  # raised in the test, and failed here should the code under test have caught it
         pytest.fail(

@@ -334,3 +334,55 @@ def test_foxglove_mcap_names_a_bad_bag(tmp_path):
         timeout=60,
     )
     assert result.returncode == 2 and 'nope' in result.stderr
+
+
+def test_a_waveform_bags_frames_become_range_doppler_maps_with_the_target_where_it_is(tmp_path):
+    """Frames of one target on a cell's centre, written to a bag as the recorder writes them: the
+    MCAP view has a map per slot, its brightest pixel at the target's range cell and Doppler cell
+    (zero Doppler in the middle column), and a frame refused is counted and not shown."""
+    from mcap.reader import make_reader
+
+    from isac_bringup.bag import BagWriter
+    from isac_bringup.foxglove_view import bag_to_mcap
+    from isac_bringup.view import RANGE_DOPPLER_TOPIC, RangeDopplerView
+    from isac_common import model, ofdm_radar
+    from isac_common.params import RadarParams
+
+    radar = RadarParams(model='waveform')
+    num = ofdm_radar.numerology(SYSTEM, radar)
+    range_cell, doppler_cell = 4, 2
+    rng = np.random.default_rng(5)
+    bag = tmp_path / 'bag'
+    writer = BagWriter(bag)
+    writer.add_topic(topics.RADAR_FRAME.resolved(), topics.RADAR_FRAME.type_name)
+    slots = 5
+    for n in range(slots):
+        symbols = ofdm_radar.transmit_symbols(radar.symbol_seed, n, num)
+        frame = ofdm_radar.synthesise(
+            symbols,
+            model.delay_from_range_s([range_cell * num.range_bin_m]),
+            [doppler_cell / (num.symbols * num.symbol_s)],
+            [np.sqrt(1e3 / num.processing_gain)],
+            num,
+            rng,
+        )
+        stamp_ns = round(n * SYSTEM.slot_s * 1e9)
+        writer.write(topics.RADAR_FRAME.resolved(), ofdm_radar.frame_message(frame, stamp_ns, 'uav'), stamp_ns)
+    # And one that is no Image: refused, counted by the view, not shown.
+    writer.write(topics.RADAR_FRAME.resolved(), b'\x00\x01\x00\x00' + bytes(8), round(slots * SYSTEM.slot_s * 1e9))
+    writer.close()
+    out = tmp_path / 'view.mcap'
+    bag_to_mcap(bag, out, SYSTEM, radar=radar)
+    view = RangeDopplerView(SYSTEM, radar)
+    assert view.rows == int(np.ceil(SYSTEM.max_range_m / num.range_bin_m)) + 1 < num.subcarriers
+    images = []
+    with open(out, 'rb') as f:
+        for schema, _, message in make_reader(f).iter_messages(topics=[RANGE_DOPPLER_TOPIC]):
+            images.append(_decoder(schema.name, schema.encoding, schema.data)(message.data))
+    assert len(images) == slots
+    for image in images:
+        assert (image.encoding, image.height, image.width) == ('mono8', view.rows, num.symbols)
+        pixels = np.frombuffer(image.data, np.uint8).reshape(image.height, image.width)
+        assert np.unravel_index(np.argmax(pixels), pixels.shape) == (range_cell, num.symbols // 2 + doppler_cell)
+        assert pixels.max() == 255 and np.median(pixels) < 128  # 30 dB over the noise, 40 dB shown
+    assert view.image(b'\x00\x01\x00\x00' + bytes(8), SYSTEM.slot_s) is None and view.refused == {'malformed': 1}

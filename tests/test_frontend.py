@@ -202,17 +202,17 @@ def test_a_frame_crosses_its_topic_whole_and_a_bad_one_is_refused_by_its_reason(
     frame = one_target_frame(500.0, 100.0, 1e3, rng, symbols)
     data = ofdm_radar.frame_message(frame, 1_234_500_000, 'uav')
     assert len(data) < NUM.frame_bytes + 100
-    stamp_ns, back = ofdm_radar.frame_from_message(data, NUM)
-    assert stamp_ns == 1_234_500_000 and np.array_equal(back, frame)
+    read = ofdm_radar.frame_from_message(data, NUM)
+    assert read.stamp == (1, 234_500_000) and read.refused == '' and np.array_equal(read.frame, frame)
     big_endian = bytearray(
         image_cdr(0, 'uav', NUM.subcarriers, NUM.symbols, '32FC2', NUM.symbols * 8, frame.astype('>c8').tobytes())
     )
     big_endian[big_endian.index(b'32FC2') + 6] = 1  # is_bigendian, after the string's NUL
-    assert np.array_equal(ofdm_radar.frame_from_message(bytes(big_endian), NUM)[1], frame)
+    assert np.array_equal(ofdm_radar.frame_from_message(bytes(big_endian), NUM).frame, frame)
 
     def image(height=NUM.subcarriers, width=NUM.symbols, encoding='32FC2', step=NUM.symbols * 8, pixels=None):
         pixels = frame.astype('<c8').tobytes() if pixels is None else pixels
-        return image_cdr(0, 'uav', height, width, encoding, step, pixels)
+        return image_cdr(2_500_000_000, 'uav', height, width, encoding, step, pixels)
 
     nan = frame.copy()
     nan[3, 4] = np.nan
@@ -229,11 +229,15 @@ def test_a_frame_crosses_its_topic_whole_and_a_bad_one_is_refused_by_its_reason(
             image(pixels=frame.astype('<c8').tobytes()[:-8]),  # a cell short of its rows times its step
             image(height=2**31, width=2**31, step=2**31),  # claims exabytes: refused, nothing allocated
         ],
-        'not_finite': [ofdm_radar.frame_message(nan, 0, 'uav'), ofdm_radar.frame_message(inf, 0, 'uav')],
+        'not_finite': [ofdm_radar.frame_message(x, 2_500_000_000, 'uav') for x in (nan, inf)],
     }
     for reason, messages in cases.items():
         for message in messages:
-            assert ofdm_radar.frame_from_message(message, NUM) == reason, (reason, len(message))
+            read = ofdm_radar.frame_from_message(message, NUM)
+            assert (read.refused, read.frame) == (reason, None), (reason, len(message))
+            # The slot of a refused Image is kept, for it to go on as "no detection"; bytes that
+            # are no Image have none.
+            assert read.stamp == (None if reason == 'malformed' else (2, 500_000_000)), (reason, len(message))
 
 
 def test_a_numerology_beyond_the_frame_cap_is_refused_by_name():

@@ -65,19 +65,29 @@ MODES = {
         {'measurement': 'range_doppler', 'association': 'pda'},
         {'source': 'tracked', 'particles': 500, 'path_fallback': 0},
     ),
+    # radar.model: waveform (a fourth group, the scenario's radar section): the simulator sends the
+    # frame, sensing_node's front end finds the echoes in it, each range with its own variance.
+    'waveform': ({}, {}, {}, {'model': 'waveform'}),
+    'waveform-doppler-pda-eve-tracked': (
+        {},
+        {'measurement': 'range_doppler', 'association': 'pda'},
+        {'source': 'tracked', 'particles': 500, 'path_fallback': 0},
+        {'model': 'waveform'},
+    ),
 }
-SHORT_MODES = {'range-pda', 'eve-tracked-range', 'eve-tracked-doppler-pda'}
+SHORT_MODES = {'range-pda', 'eve-tracked-range', 'eve-tracked-doppler-pda', 'waveform-doppler-pda-eve-tracked'}
 
 
 @pytest.mark.parametrize('mode', MODES)
 def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
     slots = 40 if mode in SHORT_MODES else 100
-    planner, tracker, eve = MODES[mode]
+    planner, tracker, eve, *more = MODES[mode]
+    radar = more[0] if more else {}
     path = short_scenario(tmp_path, slots, clutter_echoes=3, eve_path_error_std_m=10.0 if planner else 0.0)
-    if eve:  # the scenario's eve section: the simulator gives Eve an echo
-        data = yaml.safe_load(path.read_text())
-        data['eve'] = eve
-        path.write_text(yaml.safe_dump(data))
+    data = yaml.safe_load(path.read_text())
+    data['eve'] = eve  # the scenario's eve section: with source tracked the simulator gives Eve an echo
+    data['radar'] = radar
+    path.write_text(yaml.safe_dump(data))
     expected = run_closed_loop(
         load_scenario(
             path, {**{f'planner.{k}': v for k, v in planner.items()}, **{f'tracker.{k}': v for k, v in tracker.items()}}
@@ -98,7 +108,11 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         on_sim_time = [Parameter('use_sim_time', value=True)]
         nodes = [
             sim,
-            SensingNode(context=ctx, autostart=True, parameter_overrides=on_sim_time),
+            SensingNode(
+                context=ctx,
+                autostart=True,
+                parameter_overrides=on_sim_time + [Parameter(f'radar_{k}', value=v) for k, v in radar.items()],
+            ),
             TrackerNode(
                 context=ctx,
                 autostart=True,
@@ -153,8 +167,8 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         )
     if eve:  # Eve's track ran in the loop the graph equals
         assert np.all(np.isfinite(expected.eve_estimate_xy)) and not np.any(np.isnan(expected.eve_track_usable))
-    if (planner or tracker) and mode not in SHORT_MODES:  # and the mode flew otherwise than the paper's system
-        paper = run_closed_loop(load_scenario(path))
+    if (planner or tracker or radar) and mode not in SHORT_MODES:  # and the mode flew otherwise than the paper's system
+        paper = run_closed_loop(load_scenario(path, {'radar.model': 'measurement'}))
         assert np.max(np.hypot(*(paper.waypoint_xy - expected.waypoint_xy).T)) > 0.01  # the graph matched to 1e-9
 
 

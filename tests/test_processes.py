@@ -7,6 +7,7 @@ import os
 import pathlib
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -33,20 +34,33 @@ def exe(package, name):
     return str(INSTALL / package / 'lib' / package / name)
 
 
+def run_to(out: pathlib.Path, *args: str, env=None) -> pathlib.Path:
+    result = subprocess.run(
+        [exe('isac_bringup', 'run'), '--out', str(out), '--slots', str(SLOTS), *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env or os.environ,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return out / 'latest'
+
+
 @pytest.fixture(scope='module')
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp('runs')
     # Every node of this run also profiles its spin loop (ISAC_PROFILE_DIR): checked below.
-    env = {**os.environ, 'ISAC_PROFILE_DIR': str(out / 'profiles')}
-    result = subprocess.run(
-        [exe('isac_bringup', 'run'), '--out', str(out), '--slots', str(SLOTS)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
-    return out / 'latest'
+    return run_to(out, env={**os.environ, 'ISAC_PROFILE_DIR': str(out / 'profiles')})
+
+
+# radar.model: waveform, with clutter: the simulator sends each slot's received frame, and
+# sensing_node's front end finds Bob's echo (and the clutter's) in it.
+WAVEFORM = ('--set', 'radar.model=waveform', '--set', 'run.clutter_echoes=2')
+
+
+@pytest.fixture(scope='module')
+def waveform_run_dir(tmp_path_factory):
+    return run_to(tmp_path_factory.mktemp('waveform'), *WAVEFORM)
 
 
 def test_isac_profile_dir_leaves_a_readable_profile_of_every_node(run_dir):
@@ -135,6 +149,45 @@ def test_rosbags_reads_every_message_of_the_bag_through_its_folder(run_dir):
     assert pose.pose.position.z == 50.0
 
 
+def test_a_waveform_run_records_each_slots_frame_and_ranges_with_their_own_variance(waveform_run_dir):
+    from rosbags.highlevel import AnyReader
+
+    from isac_common import ofdm_radar
+    from isac_sim.world import load_scenario
+
+    summary = json.loads((waveform_run_dir / 'summary.json').read_text())
+    assert set(summary['process_exit_codes'].values()) == {0}
+    # Nothing refused or cut, each counter reported (at 0) by its name.
+    for name in ('frame_malformed', 'frame_wrong_layout', 'frame_not_finite', 'detections_cut'):
+        assert summary['late_or_dropped'][f'sensing_node.{name}'] == 0, name
+    meta = yaml.safe_load((waveform_run_dir / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    assert counts['/isac/radar/frame'] == SLOTS and counts['/isac/echoes'] == 0  # the frame, in its place
+    num = load_scenario(None, {'radar.model': 'waveform'}).numerology
+    with AnyReader([waveform_run_dir / 'bag']) as reader:  # as a user without ROS reads it
+        frames = [(conn, raw) for conn, _, raw in reader.messages() if conn.topic == '/isac/radar/frame']
+        image = reader.deserialize(frames[0][1], frames[0][0].msgtype)
+    assert (image.height, image.width, image.encoding) == (num.subcarriers, num.symbols, '32FC2')
+    assert len(frames[0][1]) < 128 * 1024  # the issue's bound on a slot's frame
+    ours = ofdm_radar.frame_from_message(bytes(frames[0][1]), num).frame
+    assert np.array_equal(np.frombuffer(bytes(image.data), '<c8').reshape(num.subcarriers, num.symbols), ours)
+    # Each range's variance is the bound at its echo's SNR: it changes as the UAV flies, where the
+    # measurement model's is sigma_d^2 in every slot.
+    variances = [msg.variance for _, _, _, msg, _ in read_messages(waveform_run_dir / 'bag', ['/isac/bob/range'])]
+    assert len(set(variances)) > SLOTS // 2 and 4.0 not in variances
+    echo = next(msg for _, _, _, msg, _ in read_messages(waveform_run_dir / 'bag', ['/isac/bob/echo']))
+    assert [f.name for f in echo.fields] == ['delay', 'doppler', 'snr', 'range_var', 'doppler_var']
+
+
+def test_a_run_without_radar_frames_leaves_them_out_of_its_bag(tmp_path):
+    run = run_to(tmp_path, *WAVEFORM, '--without-radar-frames')
+    meta = yaml.safe_load((run / 'bag' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']}
+    assert '/isac/radar/frame' not in counts
+    assert counts['/isac/bob/range'] == SLOTS  # the rest of the flight, all there
+    assert sum(f.stat().st_size for f in (run / 'bag').glob('*.mcap')) < SLOTS * 64 * 1024
+
+
 def recorded_xy(run_dir, topic):
     out = {}
     for _, _, _, msg, _ in read_messages(run_dir / 'bag', [topic]):
@@ -142,7 +195,17 @@ def recorded_xy(run_dir, topic):
     return [out[k] for k in sorted(out)]
 
 
-def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir):
+# The simulator's topics of each radar model, and what the fresh sensing node is told.
+REPLAYED = {
+    'run_dir': (['/isac/echoes'], []),
+    'waveform_run_dir': (['/isac/radar/frame'], [Parameter('radar_model', value='waveform')]),
+}
+
+
+@pytest.mark.parametrize('recording', REPLAYED)
+def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(recording, request):
+    run_dir = request.getfixturevalue(recording)
+    radar_topics, radar_params = REPLAYED[recording]
     # The replay runs on wall time, so the nodes' wall-time guards would make the outcome depend on
     # how fast this process runs (three nodes and the test in one interpreter, on a loaded machine,
     # can fall behind a 5x replay by seconds): the stale-prediction failsafe (0.3 s without a
@@ -151,7 +214,7 @@ def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir)
     patient = [Parameter('max_prediction_age_slots', value=100_000), Parameter('max_future_slots', value=10_000)]
     with ros_context() as ctx:
         nodes = [
-            cls(context=ctx, autostart=True, parameter_overrides=patient)
+            cls(context=ctx, autostart=True, parameter_overrides=patient + (radar_params if cls is SensingNode else []))
             for cls in (SensingNode, TrackerNode, PlannerNode)
         ]
         probe = Probe(ctx, {'/isac/bob/predicted': PoseStamped, '/isac/uav/waypoint': PoseStamped})
@@ -165,7 +228,7 @@ def test_replaying_the_inputs_through_fresh_nodes_reproduces_the_flight(run_dir)
                 '--rate',
                 '5',
                 '--topics',
-                '/isac/echoes',
+                *radar_topics,
                 '/isac/uav/pose',
                 '/isac/bob/feedback',
                 '/isac/eve/path',
@@ -264,8 +327,8 @@ def test_killed_recorder_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path):
         # Valid for the batch loop, too long for one Eve-path message:
         # refused at once, not after minutes of building her path.
         (['--slots', '10000000'], 'run.slots = 10000000: a run of the node graph'),
-        # Only the batch loop has the waveform radar so far: said at once, with the way out.
-        (['--set', 'radar.model=waveform'], "radar.model = 'waveform': the node graph does not fly"),
+        # A waveform whose CFAR window does not fit its range-Doppler map: refused with the scenario.
+        (['--set', 'radar.model=waveform', '--set', 'radar.cfar_training_cells=40'], 'cfar_training_cells'),
     ],
 )
 def test_run_refuses_bad_settings_before_starting_anything(tmp_path, args, text):
@@ -407,3 +470,53 @@ def test_a_recorder_stopped_under_a_burst_keeps_or_counts_every_message(tmp_path
     assert 0 <= lost['first_stamp_ns'] <= lost['last_stamp_ns'] < sent * 100_000_000, lost
     assert status.level == b'\x01' and dict((v.key, v.value) for v in status.values)['/clock'] != '0'
     assert 'messages not in the bag so far' in log.read_text()
+
+
+# A reader in a process of its own, to be stopped: it counts the frames it takes and says so.
+FRAME_READER = """
+import sys, time
+import rclpy
+from sensor_msgs.msg import Image
+from isac_ros.qos import SLOT_QOS
+rclpy.init()
+node = rclpy.create_node('frame_reader')
+got = []
+node.create_subscription(Image, '/isac/radar/frame', lambda m: got.append(m.header.stamp.sec), SLOT_QOS)
+said, heard_at, started = 0, time.monotonic(), time.monotonic()
+print('ready', flush=True)
+while time.monotonic() - heard_at < 20 and time.monotonic() - started < 120:
+    rclpy.spin_once(node, timeout_sec=0.1)
+    if node.count_publishers('/isac/radar/frame') and said == 0:
+        print('matched', flush=True)
+        said = -1
+    if len(got) != max(said, 0):
+        said = len(got)
+        heard_at = time.monotonic()
+        print(f'got {said}', flush=True)
+"""
+
+
+def test_replay_waits_for_a_stalled_reader_to_take_its_last_frames(waveform_run_dir):
+    """The reader is stopped (SIGSTOP) while the replay plays 50 frames (5.6 MB, more than a
+    socket holds) and for a second after, then continued. The replay waits for its readers'
+    acknowledgements before its publishers go, and the reader gets every frame; with a fixed
+    half second the replayer left first, and the frames still unsent went with it."""
+    from procutil import WatchedProcess
+
+    reader = WatchedProcess([sys.executable, '-c', FRAME_READER])
+    reader.wait_for('ready')
+    replay = WatchedProcess(
+        [exe('isac_bringup', 'replay'), str(waveform_run_dir / 'bag'), '--rate', '10', '--topics', '/isac/radar/frame']
+    )
+    try:
+        reader.wait_for('matched')
+        os.kill(reader.proc.pid, signal.SIGSTOP)
+        try:
+            time.sleep(1.5)  # the replay plays for 0.5 s
+        finally:
+            os.kill(reader.proc.pid, signal.SIGCONT)
+        reader.wait_for(f'got {SLOTS}')
+        assert replay.proc.wait() == 0, replay.output
+    finally:
+        reader.kill()
+        replay.kill()

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from sensor_msgs.msg import PointCloud2, PointField, Range
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image, PointCloud2, PointField, Range
 from std_msgs.msg import Header
 
 from isac_common import model
-from isac_ros.echo_cloud import ECHO_DTYPE, MalformedCloud, echo_cloud, has_doppler, read_echoes
+from isac_ros.echo_cloud import ECHO_DTYPE, VARIANCE_DTYPE, MalformedCloud, echo_cloud, has_doppler, read_echoes
 from isac_common.params import SystemParams
 from isac_ros.ros_convert import pose_msg, slot_stamp
 from isac_common.params import SensingParams
@@ -124,27 +125,36 @@ def test_a_cloud_without_doppler_reads_with_nan_there():
     assert not has_doppler(without('doppler')) and has_doppler(_cloud())
 
 
-def _node_run(clouds):
-    """Sends slot n's UAV pose and cloud (and a prediction from slot 1 on); returns ranges and counters."""
+def _node_run(clouds, frames=None):
+    """Sends slot n's UAV pose and cloud (and a prediction from slot 1 on); returns ranges and counters.
+
+    With ``frames`` (radar_model: waveform), slot n's serialized messages on isac/radar/frame
+    instead of clouds: each a list, the last of which completes the slot; also returns the Ranges
+    and Bob's echo clouds whole."""
+    waveform = frames is not None
+    radar_topic, radar_type = ('/isac/radar/frame', Image) if waveform else ('/isac/echoes', PointCloud2)
     with ros_context() as ctx:
-        node = SensingNode(context=ctx, autostart=True)
+        params = [Parameter('radar_model', value='waveform')] if waveform else []
+        node = SensingNode(context=ctx, autostart=True, parameter_overrides=params)
         probe = Probe(ctx, {'/isac/bob/range': Range, '/isac/bob/echo': PointCloud2, '/diagnostics': DiagnosticArray})
         for topic, t in (
-            ('/isac/echoes', PointCloud2),
+            (radar_topic, radar_type),
             ('/isac/uav/pose', PoseStamped),
             ('/isac/bob/predicted', PoseStamped),
         ):
             probe.publisher(topic, t)
         executor = make_executor(ctx, node, probe)
-        probe.wait_for_subscribers(executor, ['/isac/echoes', '/isac/uav/pose', '/isac/bob/predicted'])
+        probe.wait_for_subscribers(executor, [radar_topic, '/isac/uav/pose', '/isac/bob/predicted'])
         spin_until(executor, lambda: probe.count_publishers('/isac/bob/range') > 0)
         uav, bob = np.array([500.0, 500.0]), np.array([560.0, 480.0])
-        for n, cloud in enumerate(clouds):
-            cloud.header.stamp = slot_stamp(n, SYSTEM.slot_s)
+        for n, slot_input in enumerate(frames if waveform else clouds):
             if n > 0:
                 probe.publisher('/isac/bob/predicted', PoseStamped).publish(pose_msg(bob, 0.0, n, SYSTEM.slot_s))
             probe.publisher('/isac/uav/pose', PoseStamped).publish(pose_msg(uav, SYSTEM.altitude_m, n, SYSTEM.slot_s))
-            probe.publisher('/isac/echoes', PointCloud2).publish(cloud)
+            if not waveform:
+                slot_input.header.stamp = slot_stamp(n, SYSTEM.slot_s)
+            for message in slot_input if waveform else [slot_input]:
+                probe.publisher(radar_topic, radar_type).publish(message)
             spin_until(
                 executor,
                 lambda: len(probe.received['/isac/bob/range']) > n and len(probe.received['/isac/bob/echo']) > n,
@@ -152,10 +162,11 @@ def _node_run(clouds):
         ranges = [m.range for m in probe.received['/isac/bob/range']]
         bob_echoes = [read_echoes(m) for m in probe.received['/isac/bob/echo']]
         counters = dict(node.bad_input)
+        whole = (list(probe.received['/isac/bob/range']), list(probe.received['/isac/bob/echo']))
         executor.shutdown()
         node.destroy_node()
         probe.destroy_node()
-    return ranges, counters, bob_echoes
+    return (ranges, counters, bob_echoes, *whole) if waveform else (ranges, counters, bob_echoes)
 
 
 def good_cloud():
@@ -196,6 +207,57 @@ def test_node_passes_on_bobs_echo_and_counts_a_cloud_without_doppler():
     assert bob_echoes[0]['doppler'][0] == 0.0 and np.isnan(bob_echoes[1]['doppler'][0])
     # The echo is the one the range came from.
     assert float(model.range_from_delay_m(bob_echoes[2]['delay'][0])) == pytest.approx(ranges[2], abs=1e-4)
+
+
+@pytest.mark.ros
+def test_node_finds_bobs_echo_in_each_frame_and_counts_the_frames_it_refuses():
+    from isac_common import ofdm_radar
+    from isac_common.params import RadarParams
+    from isac_sensing.frontend import echoes_of, front_end_for
+
+    radar = RadarParams(model='waveform')
+    front_end = front_end_for(SYSTEM, radar)
+    num = front_end.num
+    rng = np.random.default_rng(4)
+    d = float(model.slant_range_m([500.0, 500.0], [560.0, 480.0], SYSTEM.altitude_m))
+
+    def frame(n):  # Bob alone, 30 dB after integration
+        symbols = ofdm_radar.transmit_symbols(radar.symbol_seed, n, num)
+        amplitude = math.sqrt(1e3 / num.processing_gain)
+        return ofdm_radar.synthesise(symbols, model.delay_from_range_s([d]), [40.0], [amplitude], num, rng)
+
+    def message(x, n):
+        return ofdm_radar.frame_message(
+            x, int(slot_stamp(n, SYSTEM.slot_s).sec * 10**9 + slot_stamp(n, SYSTEM.slot_s).nanosec), 'uav'
+        )
+
+    good = {n: frame(n) for n in (0, 3)}
+    nan = frame(1)
+    nan[7, 9] = math.nan
+    narrow = message(frame(2)[:, :-1], 2)  # one symbol short of the numerology
+    slots = [
+        [message(good[0], 0)],
+        [message(nan, 1)],
+        [narrow],
+        [b'\x00\x01\x00\x00' + bytes(6), message(good[3], 3)],  # bytes that are no Image, then slot 3's frame
+    ]
+    ranges, counters, bob_echoes, range_msgs, echo_msgs = _node_run(None, frames=slots)
+    assert {k: counters[k] for k in ('frame_not_finite', 'frame_wrong_layout', 'frame_malformed')} == dict.fromkeys(
+        ('frame_not_finite', 'frame_wrong_layout', 'frame_malformed'), 1
+    )
+    assert math.isinf(ranges[1]) and math.isinf(ranges[2])  # refused: "no detection", the slot goes on
+    for n in (0, 3):
+        # What the front end finds in the same frame: the range, its variance (the bound at the
+        # measured SNR, not sigma_d^2) and the cloud's variance fields, to the wire's precision.
+        expected = echoes_of(front_end.process(good[n], ofdm_radar.transmit_symbols(radar.symbol_seed, n, num)))
+        assert len(expected.delay_s) == 1
+        assert ranges[n] == wire_range(float(model.range_from_delay_m(expected.delay_s[0])))
+        assert abs(ranges[n] - d) < num.range_bin_m / 4
+        assert range_msgs[n].variance == wire_range(expected.range_var_m2[0]) != wire_range(PARAMS.sigma_range_m**2)
+        fields = np.frombuffer(bytes(echo_msgs[n].data), dtype=VARIANCE_DTYPE)
+        assert fields['range_var'][0] == expected.range_var_m2[0]
+        assert fields['doppler_var'][0] == expected.doppler_var_hz2[0]
+        assert bob_echoes[n]['doppler'][0] == expected.doppler_hz[0]
 
 
 # -- against the mutants that survived make mutate (docs/mutation.md) ---------------------------

@@ -95,9 +95,14 @@ def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
             for node in nodes:
                 node.destroy_node()
             nodes[-1].writer.close()  # the recorder's bag
+    # The policy lets the simulator send, and sensing take, the radar input of either radar.model
+    # (a graph runs one, the scenario's: here the paper's); the recorder subscribes to both.
+    unused = {t.resolved(namespace) for t in topics.unused_under('measurement')}
     for name in graph:
         for kind in ('publish', 'subscribe', 'reply', 'request'):
-            assert graph[name][kind] == policy[name][kind], (name, kind)
+            allowed = policy[name][kind] - (unused if name != RECORDER else set())
+            assert graph[name][kind] == allowed, (name, kind)
+    assert unused <= policy[topics.SIM]['publish'] and unused <= policy[topics.SENSING]['subscribe']
     # Not vacuous: every node both publishes and is reached somehow.
     assert all(graph[name]['publish'] for name in graph)
     assert f'{namespace.rstrip("/")}/isac/uav/waypoint' in graph[topics.PLANNER]['publish']

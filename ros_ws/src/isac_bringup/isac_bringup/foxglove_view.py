@@ -23,13 +23,13 @@ from rclpy.serialization import serialize_message
 
 from isac_common import topics
 from isac_common.model import POSITION_INDICES
-from isac_common.params import FoxgloveViewParams, SystemParams
+from isac_common.params import RADAR_PARAM_PREFIX, FoxgloveViewParams, RadarParams, SystemParams
 from isac_ros.qos import subscription
 from isac_ros.ros_convert import odometry_state, pose_xy, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
 
 from .bag import BagError, message_definition, read_messages
-from .view import FlightView, ViewChannels
+from .view import FlightView, RangeDopplerView, ViewChannels
 
 
 # What the view reads, by contract topic.
@@ -67,6 +67,9 @@ class FoxgloveView(Node):
 
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, FoxgloveViewParams)
+        # radar_model: waveform: each slot's frame shown as its range-Doppler map.
+        radar = declare_params(self, RadarParams, RADAR_PARAM_PREFIX)
+        self.range_doppler = RangeDopplerView(self.system, radar) if radar.model == 'waveform' else None
         self.view = FlightView(self.system)
         self.foxglove_context = foxglove.Context()
         self.channels = ViewChannels(self.foxglove_context, message_definition(topics.DIAGNOSTICS.type_name))
@@ -81,11 +84,24 @@ class FoxgloveView(Node):
         for topic, kind in VIEW_INPUTS.items():
             subscription(self, topic, lambda msg, k=kind: self.on_input(k, msg))
         subscription(self, topics.DIAGNOSTICS, self.on_diagnostics)
+        if self.range_doppler is not None:
+            subscription(self, topics.RADAR_FRAME, self.on_radar_frame, raw=True)
         self.get_logger().info(f'Foxglove view on ws://127.0.0.1:{self.server.port}')
 
     def on_input(self, kind: str, msg) -> None:
         for frame in feed(self.view, kind, msg, time.monotonic()):
             self.channels.log_frame(self.view, frame)
+
+    def on_radar_frame(self, data: bytes) -> None:
+        assert self.range_doppler is not None
+        shown = self.range_doppler.image(data, self.system.slot_s)
+        if shown is None:
+            self.get_logger().warning(
+                f'a radar frame refused, not shown (so far: {dict(self.range_doppler.refused)})',
+                throttle_duration_sec=5.0,
+            )
+            return
+        self.channels.log_range_doppler(*shown, self.system.slot_s)
 
     def on_diagnostics(self, msg) -> None:
         if of_namespace(msg, self.get_namespace()):
@@ -100,8 +116,11 @@ def main(args=None) -> int:
     return run_node(FoxgloveView, args)
 
 
-def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, namespace: str | None = None) -> int:
-    """The view's channels of a recorded flight, into an MCAP file; returns the frames written."""
+def bag_to_mcap(
+    bag: pathlib.Path, out: pathlib.Path, system: SystemParams, namespace: str | None = None, radar=None
+) -> int:
+    """The view's channels of a recorded flight, into an MCAP file; returns the slots written.
+    With ``radar`` (RadarParams) of the waveform model, the bag's frames as range-Doppler maps too."""
     import foxglove
 
     from .summary import bag_namespace
@@ -112,10 +131,15 @@ def bag_to_mcap(bag: pathlib.Path, out: pathlib.Path, system: SystemParams, name
     context = foxglove.Context()
     writer = foxglove.open_mcap(str(out), allow_overwrite=True, context=context)
     channels = ViewChannels(context, message_definition(topics.DIAGNOSTICS.type_name))
+    range_doppler = RangeDopplerView(system, radar) if radar is not None and radar.model == 'waveform' else None
+    frame_topic = topics.RADAR_FRAME.resolved(namespace)
     frames = 0
     try:
         for topic, _, _, msg, raw in read_messages(bag, allow_truncated=True):
-            if topic in wanted:
+            if topic == frame_topic and range_doppler is not None:
+                if (shown := range_doppler.image(raw, system.slot_s)) is not None:
+                    channels.log_range_doppler(*shown, system.slot_s)
+            elif topic in wanted:
                 for frame in feed(view, wanted[topic], msg):
                     channels.log_frame(view, frame)
                     frames += 1
@@ -148,8 +172,9 @@ def mcap_main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     scenario_path = args.scenario or args.bag.parent / 'scenario.yaml'
     try:
-        system = load_scenario(scenario_path).system if scenario_path.is_file() else SystemParams()
-        frames = bag_to_mcap(args.bag, args.out, system, args.namespace)
+        scenario = load_scenario(scenario_path) if scenario_path.is_file() else None
+        system = scenario.system if scenario is not None else SystemParams()
+        frames = bag_to_mcap(args.bag, args.out, system, args.namespace, scenario.radar if scenario else None)
     except (BagError, ParameterError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

@@ -1,9 +1,11 @@
 """record: subscribes to every topic of the contract (isac_common.topics), in its namespace, and
 writes what arrives, raw CDR, to a bag.
 
-Usage: ``record --out BAG_FOLDER [--append]`` (ros2 run isac_bringup record --out ...). SIGINT
-(Ctrl-C), SIGTERM or SIGHUP closes the bag cleanly; a kill leaves the MCAP readable up to its last
-chunk. ``--append`` continues a bag whose recorder died, in its next storage file.
+Usage: ``record --out BAG_FOLDER [--append] [--without-radar-frames]`` (ros2 run isac_bringup
+record --out ...). SIGINT (Ctrl-C), SIGTERM or SIGHUP closes the bag cleanly; a kill leaves the
+MCAP readable up to its last chunk. ``--append`` continues a bag whose recorder died, in its next
+storage file. ``--without-radar-frames`` leaves out isac/radar/frame (radar.model: waveform), which
+is most of a bag: 112 KiB a slot at the default numerology, against some 10 KiB for the rest.
 """
 
 from __future__ import annotations
@@ -39,14 +41,17 @@ _WARN = 1
 
 
 class Recorder(Node):
-    def __init__(self, writer: BagWriter, **kwargs) -> None:
+    def __init__(self, writer: BagWriter, left_out: frozenset[topics.Topic] = frozenset(), **kwargs) -> None:
         super().__init__('recorder', **kwargs)
+        self.left_out = left_out
         self.writer = writer
         self.messages_taken = 0  # run_node takes what is still queued on a stop until this stops growing
         self.write_error_said = False
         self.subscriptions_by_topic = {}
         self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)
         for topic in CONTRACT:
+            if topic in left_out:
+                continue
             # Relative names resolve in the recorder's namespace: run --namespace uav1 records
             # /uav1/isac/..., and /diagnostics (global) with every UAV's statuses.
             name = self.resolve_topic_name(topic.name)
@@ -110,11 +115,16 @@ class Recorder(Node):
 
         This is the recorder's side of each match; a writer sends its history once it has matched
         the recorder from its own side, which HISTORY_TEXT shows."""
-        # The recorder's own status writer is one of the /diagnostics writers it sees.
+        # The recorder's own status writer is one of the /diagnostics writers it sees. Of the radar
+        # inputs only the run's model has a writer (the recorder does not know which): one of them
+        # is enough, and none when one was left out.
+        counts = {topic: sub.get_publisher_count() for topic, sub in self.subscriptions_by_topic.items()}
+        radar = set(topics.RADAR_INPUT.values())
         if all(
-            sub.get_publisher_count() >= len(topic.publishers) + (topic is topics.DIAGNOSTICS)
-            for topic, sub in self.subscriptions_by_topic.items()
-        ):
+            count >= len(topic.publishers) + (topic is topics.DIAGNOSTICS)
+            for topic, count in counts.items()
+            if topic not in radar
+        ) and (radar & self.left_out or any(counts.get(topic, 0) >= 1 for topic in radar)):
             self.get_logger().info(f'{MATCHED_TEXT} of {len(self.subscriptions_by_topic)} topics')
             self.match_timer.cancel()
 
@@ -162,6 +172,11 @@ def main(args=None) -> int:
     parser.add_argument(
         '--append', action='store_true', help='add the next storage file to an existing bag (a restarted recorder)'
     )
+    parser.add_argument(
+        '--without-radar-frames',
+        action='store_true',
+        help=f'leave {topics.RADAR_FRAME.name} out of the bag (radar.model: waveform; 112 KiB a slot)',
+    )
     options = parser.parse_args(argv)
     try:
         writer = BagWriter(options.out, append=options.append)
@@ -172,7 +187,7 @@ def main(args=None) -> int:
 
     def make() -> Recorder:
         nonlocal recorder
-        recorder = Recorder(writer)
+        recorder = Recorder(writer, frozenset({topics.RADAR_FRAME}) if options.without_radar_frames else frozenset())
         return recorder
 
     try:

@@ -22,6 +22,7 @@ from rclpy.node import Node
 
 from isac_common import stop_signal, topics
 from isac_ros.qos import SLOT_QOS, qos_of
+from isac_ros.ros_params import ACK_WAIT_S, wait_for_acknowledgements
 
 from .bag import BagError, FileRead, read_messages
 
@@ -158,10 +159,17 @@ def main(args=None) -> int:
                 file=sys.stderr,
             )
         count = node.play(options.rate)
-        # Let the last messages leave before the publishers go away (latched ones stay for late joiners).
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+        # The last messages leave before the publishers go away: until every subscriber has
+        # acknowledged them (bounded, ACK_WAIT_S). A fixed half second lost the last 13 frames of a
+        # 50-slot waveform replay on a loaded machine (112 KiB each, still in flight).
+        unacknowledged = wait_for_acknowledgements(node)
+        if unacknowledged:
+            print(
+                f'warning: not every subscriber acknowledged what was replayed on {", ".join(unacknowledged)} '
+                f'within {ACK_WAIT_S:g} s: its last messages may not have reached them',
+                file=sys.stderr,
+            )
+            short = True
         print(
             f'replayed {count} messages from {options.bag}' + (' (not all it announces)' if short else ''),
             file=sys.stderr,

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import yaml
 
 from isac_common import topics
-from isac_common.params import EVE_PARAM_PREFIX, ParameterError
+from isac_common.params import EVE_PARAM_PREFIX, RADAR_PARAM_PREFIX, ParameterError
 from isac_ros.ros_params import ACK_WAIT_S, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
@@ -118,12 +118,14 @@ def node_params_file(
         return node if namespace == '/' else f'{namespace}/{node}'
 
     eve = {f'{EVE_PARAM_PREFIX}{k}': v for k, v in scenario.eve.to_dict().items()}  # both take Eve's group
+    radar = {f'{RADAR_PARAM_PREFIX}{k}': v for k, v in scenario.radar.to_dict().items()}
     params = {
         '/**': {'ros__parameters': shared},
         key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **eve, **onboard}},
         key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **eve, **onboard}},
-        key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **onboard}},
+        key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **radar, **onboard}},
         key(topics.SIM): {'ros__parameters': sim},
+        key('foxglove_view'): {'ros__parameters': radar},  # a waveform run's view shows its range-Doppler maps
     }
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
@@ -562,6 +564,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action='store_true',
         help='lockstep: only the timeout makes the run degraded, not a node missing from the graph',
     )
+    parser.add_argument(
+        '--without-radar-frames',
+        action='store_true',
+        help='leave the received radar frames (radar.model: waveform, 112 KiB a slot) out of the bag',
+    )
     parser.add_argument('--max-restarts', type=int, default=3, help='restarts allowed per node (default 3)')
     parser.add_argument(
         '--no-respawn', action='store_true', help='stop the run when a node dies instead of restarting it'
@@ -726,6 +733,7 @@ def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supe
     status = 0
     try:
         recorder = sim_prefix + [executable('isac_bringup', 'record'), '--out', str(out / 'bag')]
+        recorder += ['--without-radar-frames'] if args.without_radar_frames else []
         recorder_ros = ['--ros-args'] + remaps if remaps else []
         supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
         for package, name in NODES:

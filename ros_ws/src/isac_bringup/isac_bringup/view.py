@@ -11,6 +11,10 @@ Channels (topics of the view, beside the graph's own):
   simulator's truth, as the summary computes them) and the tracking error.
 - ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``, the graph's own CDR): for the
   diagnostics panels.
+- ``/isac/view/range_doppler`` (``foxglove.RawImage``, mono8; ``radar.model: waveform``): each
+  slot's range-Doppler map as the front end makes it from the received frame, in dB, range cells
+  down (to the area's largest range), Doppler across with zero in the middle, the strongest cell
+  white and RANGE_DOPPLER_SPAN_DB below it black.
 
 Every message is logged at its slot's time t_n, live or from a bag.
 """
@@ -27,6 +31,8 @@ from isac_common.model import link_rates_bps
 from isac_common.params import SystemParams
 
 SCENE_TOPIC = '/isac/view/scene'
+RANGE_DOPPLER_TOPIC = '/isac/view/range_doppler'
+RANGE_DOPPLER_SPAN_DB = 40.0  # the map's shown dynamic range: clutter and Bob at 20-40 dB above the noise
 METRICS_TOPIC = '/isac/view/metrics'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 FRAME = 'map'
@@ -259,6 +265,46 @@ class FlightView:
         return SceneUpdate(entities=entities)
 
 
+class RangeDopplerView:
+    """Each slot's received frame as its range-Doppler map, an 8-bit image (radar.model: waveform):
+    the front end's own map (isac_sensing.frontend), so that what is shown is what it detected in."""
+
+    def __init__(self, system: SystemParams, radar) -> None:
+        from isac_common import ofdm_radar
+        from isac_sensing.frontend import front_end_for
+
+        self.radar = radar
+        self.front_end = front_end_for(system, radar)
+        num = self.front_end.num
+        # Range cells beyond the area's largest range hold noise only: not shown.
+        self.rows = min(num.subcarriers, int(math.ceil(system.max_range_m / num.range_bin_m)) + 1)
+        self.refused: dict[str, int] = collections.Counter()  # frames not shown, by ofdm_radar's reason
+        self._read = ofdm_radar.frame_from_message
+        self._symbols = ofdm_radar.transmit_symbols
+
+    def image(self, data: bytes, slot_s: float) -> tuple[int, np.ndarray] | None:
+        """(slot, rows x M uint8) of a serialized frame message; None (counted) if it is refused."""
+        from isac_common.slots import slot_of
+
+        read = self._read(data, self.front_end.num)
+        if read.frame is None or read.stamp is None:
+            self.refused[read.refused] += 1
+            return None
+        slot = slot_of(read.stamp[0] + read.stamp[1] * 1e-9, slot_s)
+        _, power = self.front_end.range_doppler_map(
+            read.frame, self._symbols(self.radar.symbol_seed, slot, self.front_end.num)
+        )
+        return slot, range_doppler_image(power, self.rows)
+
+
+def range_doppler_image(power: np.ndarray, rows: int, span_db: float = RANGE_DOPPLER_SPAN_DB) -> np.ndarray:
+    """A map's power as 8-bit grey: its first ``rows`` range cells, in dB, the strongest cell 255
+    and ``span_db`` below it 0, zero Doppler in the middle column."""
+    db = 10.0 * np.log10(np.maximum(power[:rows], np.finfo(float).tiny))
+    grey = np.clip((db - (db.max() - span_db)) * (255.0 / span_db), 0.0, 255.0)
+    return np.fft.fftshift(np.round(grey).astype(np.uint8), axes=1)
+
+
 def ellipse(centre_xy, cov_xy, sigmas: float = 2.0, points: int = 36) -> np.ndarray:
     """The ``sigmas``-sigma ellipse of a 2 x 2 position covariance, as a closed polygon."""
     values, vectors = np.linalg.eigh(0.5 * (cov_xy + cov_xy.T))
@@ -275,6 +321,8 @@ class ViewChannels:
         import foxglove
         from foxglove.channels import SceneUpdateChannel
 
+        self.context = context
+        self.range_doppler = None
         self.scene = SceneUpdateChannel(SCENE_TOPIC, context=context)
         self.metrics = foxglove.Channel(METRICS_TOPIC, schema=METRICS_SCHEMA, context=context)
         self.diagnostics = foxglove.Channel(
@@ -293,6 +341,27 @@ class ViewChannels:
 
     def log_diagnostics(self, cdr: bytes, log_ns: int) -> None:
         self.diagnostics.log(bytes(cdr), log_time=log_ns)
+
+    def log_range_doppler(self, slot: int, image: np.ndarray, slot_s: float) -> None:
+        from foxglove.channels import RawImageChannel
+        from foxglove.messages import RawImage, Timestamp
+
+        if self.range_doppler is None:  # made at the first map: a measurement-model view has none
+            self.range_doppler = RawImageChannel(RANGE_DOPPLER_TOPIC, context=self.context)
+        log_ns = int(round(slot * slot_s * 1e9))
+        height, width = image.shape
+        self.range_doppler.log(
+            RawImage(
+                timestamp=Timestamp(sec=log_ns // 1_000_000_000, nsec=log_ns % 1_000_000_000),
+                frame_id='range_doppler',
+                width=width,
+                height=height,
+                encoding='mono8',
+                step=width,
+                data=image.tobytes(),
+            ),
+            log_time=log_ns,
+        )
 
 
 def layout_json(system: SystemParams | None = None) -> str:
@@ -342,9 +411,18 @@ def layout_json(system: SystemParams | None = None) -> str:
     diagnostics = L.DiagnosticsSummaryPanel(
         title='Diagnostics', config=L.DiagnosticsSummaryConfig(topic_to_render=DIAGNOSTICS_TOPIC, sort_by_level=True)
     )
+    range_doppler = L.ImagePanel(
+        title='Range-Doppler map [dB] (radar.model: waveform)',
+        config=L.ImageConfig(image_mode=L.ImageModeConfig(image_topic=RANGE_DOPPLER_TOPIC)),
+    )
     right = L.SplitContainer(
         direction='column',
-        items=[L.SplitItem(content=rates), L.SplitItem(content=error), L.SplitItem(content=diagnostics)],
+        items=[
+            L.SplitItem(content=rates),
+            L.SplitItem(content=error),
+            L.SplitItem(content=range_doppler),
+            L.SplitItem(content=diagnostics),
+        ],
     )
     return L.Layout(
         content=L.SplitContainer(

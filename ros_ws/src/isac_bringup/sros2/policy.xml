@@ -13,6 +13,7 @@
             <topic>isac/bob/feedback</topic>
             <topic>isac/echoes</topic>
             <topic>isac/eve/path</topic>
+            <topic>isac/radar/frame</topic>
             <topic>isac/truth/bob</topic>
             <topic>isac/truth/eve</topic>
             <topic>isac/uav/pose</topic>
@@ -49,6 +50,7 @@
             <topic>/clock</topic>
             <topic>isac/bob/predicted</topic>
             <topic>isac/echoes</topic>
+            <topic>isac/radar/frame</topic>
             <topic>isac/uav/pose</topic>
           </topics>
           <services reply="ALLOW">
@@ -164,6 +166,7 @@
             <topic>isac/eve/path</topic>
             <topic>isac/eve/predicted</topic>
             <topic>isac/eve/state</topic>
+            <topic>isac/radar/frame</topic>
             <topic>isac/truth/bob</topic>
             <topic>isac/truth/eve</topic>
             <topic>isac/uav/pose</topic>

@@ -14,7 +14,19 @@ SLOT_INBOX = ('stale_input', 'future_input', 'conflicting_input', 'inbox_overflo
 # expected and not reported as a loss).
 SLOT_INBOX_FIGURES = ('clock_unwitnessed', 'catch_up_slots')
 
-SENSING = ('malformed_cloud', 'bad_delay', 'no_bob_echo', 'prediction_stale', 'no_doppler_field')
+SENSING = (
+    'malformed_cloud',
+    'bad_delay',
+    'no_bob_echo',
+    'prediction_stale',
+    'no_doppler_field',
+    # radar_model: waveform: frames refused by reason (ofdm_radar.FrameRead), and detections beyond
+    # radar_max_detections left out (the weakest).
+    'frame_malformed',
+    'frame_wrong_layout',
+    'frame_not_finite',
+    'detections_cut',
+)
 TRACKER = (
     'range_not_usable',
     'pose_not_finite',

@@ -260,14 +260,26 @@ def frame_message(frame: np.ndarray, stamp_ns: int, frame_id: str) -> bytes:
     return image_cdr(stamp_ns, frame_id, rows, columns, FRAME_ENCODING, columns * BYTES_PER_CELL, pixels)
 
 
-def frame_from_message(data: bytes, num: Numerology) -> tuple[int, np.ndarray] | str:
-    """(stamp in ns, the N x M frame) of a serialized frame message, or why it is refused: 'malformed'
-    (no Image), 'wrong_layout' (not this numerology's N x M cells of 32FC2, or its byte count not
-    its rows times its step) or 'not_finite' (a NaN or infinite sample). Its layout is checked
-    before its pixels are copied; no frame larger than this numerology's is ever allocated."""
+@dataclass(frozen=True)
+class FrameRead:
+    """What a serialized frame message gave: its stamp (None when the bytes are no Image at all),
+    and its N x M frame or why it is refused: 'malformed' (no Image), 'wrong_layout' (not this
+    numerology's N x M cells of 32FC2, or its byte count not its rows times its step) or
+    'not_finite' (a NaN or infinite sample)."""
+
+    stamp: tuple[int, int] | None  # (sec, nanosec) of its header
+    frame: np.ndarray | None
+    refused: str = ''
+
+
+def frame_from_message(data: bytes, num: Numerology) -> FrameRead:
+    """A serialized frame message read, or refused with its stamp kept where it has one (so that
+    its slot can go on as "no detection"). Its layout is checked before its pixels are copied; no
+    frame larger than this numerology's is ever allocated."""
     fields = image_fields(data)
     if fields is None:
-        return 'malformed'
+        return FrameRead(None, None, 'malformed')
+    stamp = (fields.sec, fields.nanosec)
     expected_step = num.symbols * BYTES_PER_CELL
     if (
         fields.encoding != FRAME_ENCODING
@@ -276,10 +288,10 @@ def frame_from_message(data: bytes, num: Numerology) -> tuple[int, np.ndarray] |
         or fields.step != expected_step
         or fields.data_length != fields.height * fields.step  # (image_fields: all of it in the bytes)
     ):
-        return 'wrong_layout'
+        return FrameRead(stamp, None, 'wrong_layout')
     dtype = '>c8' if fields.is_bigendian else '<c8'
     frame = np.frombuffer(data, dtype=dtype, count=num.processing_gain, offset=fields.data_offset)
     frame = frame.reshape(num.subcarriers, num.symbols).astype(np.complex64)
     if not np.all(np.isfinite(frame)):
-        return 'not_finite'
-    return fields.sec * 1_000_000_000 + fields.nanosec, frame
+        return FrameRead(stamp, None, 'not_finite')
+    return FrameRead(stamp, frame)

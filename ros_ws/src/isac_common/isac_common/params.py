@@ -508,6 +508,7 @@ class PlannerParams(Validated):
 
 
 EVE_PARAM_PREFIX = 'eve_'  # EveParams' ROS names on the nodes that declare them
+RADAR_PARAM_PREFIX = 'radar_'  # RadarParams' ROS names on sensing_node (the simulator reads the scenario)
 
 
 @dataclass(frozen=True)

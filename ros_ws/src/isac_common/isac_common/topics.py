@@ -81,7 +81,22 @@ ECHOES = Topic(
     'slot',
     (SIM,),
     (SENSING,),
-    'one row per echo of slot n; fields `delay` (float64, s, round trip), `doppler` (float64, Hz), `snr` (float32, dB)',
+    'one row per echo of slot n; fields `delay` (float64, s, round trip), `doppler` (float64, Hz), `snr` (float32, dB); '
+    "with `radar.model: measurement` (the paper's eq. (4)) only",
+)
+# The received frame: N subcarriers x M symbols of complex64 after the receiver's per-symbol FFT
+# (isac_common.ofdm_radar), 112 KiB a slot at the default numerology. A standard Image of 32FC2,
+# not a message package of our own: every ROS tool, rosbags and Foxglove read it with no build
+# step (docs/radar.md argues the choice).
+RADAR_FRAME = Topic(
+    'isac/radar/frame',
+    'sensor_msgs/msg/Image',
+    'slot',
+    (SIM,),
+    (SENSING,),
+    'with `radar.model: waveform`, in place of `isac/echoes`: the received OFDM frame Y[k, m] of slot n, '
+    '`height` N subcarriers x `width` M symbols, `encoding` 32FC2 (complex64, real then imaginary, '
+    'little-endian); sensing_node finds the echoes in it (range-Doppler map, CA-CFAR)',
 )
 UAV_POSE = Topic(
     'isac/uav/pose',
@@ -105,7 +120,8 @@ BOB_RANGE = Topic(
     'slot',
     (SENSING,),
     (TRACKER,),
-    "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2; +inf: no detection (REP 117)",
+    "Bob's measured range d_b[n] = c * delay / 2, `variance` = sigma_d^2 (`radar.model: waveform`: the "
+    "Cramer-Rao bound at his echo's measured SNR); +inf: no detection (REP 117)",
 )
 BOB_ECHO = Topic(
     'isac/bob/echo',
@@ -114,7 +130,9 @@ BOB_ECHO = Topic(
     (SENSING,),
     (TRACKER,),
     'the rows of `isac/echoes` inside the range gate, nearest first, at most 32, the first the one taken '
-    "as Bob's (same fields; no row: no detection): the candidates of the tracker's PDA, and the "
+    "as Bob's (same fields, and with `radar.model: waveform` also `range_var` (float64, m^2) and "
+    "`doppler_var` (float64, Hz^2), the Cramer-Rao bounds at each detection's SNR; no row: no detection): "
+    "the candidates of the tracker's PDA, and the "
     'range-rate measurement of `tracker.measurement: range_doppler` from the first `doppler`',
 )
 OTHER_ECHOES = Topic(
@@ -123,7 +141,7 @@ OTHER_ECHOES = Topic(
     'slot',
     (SENSING,),
     (TRACKER,),
-    "the slot's echoes but the one taken as Bob's (same fields, at most 256): Eve's track "
+    "the slot's echoes but the one taken as Bob's (same fields as `isac/bob/echo`, at most 256): Eve's track "
     '(`eve_source: tracked`) is initiated and updated from them',
 )
 BOB_PREDICTED = Topic(
@@ -212,6 +230,7 @@ DIAGNOSTICS = Topic(
 CONTRACT: tuple[Topic, ...] = (
     CLOCK,
     ECHOES,
+    RADAR_FRAME,
     OTHER_ECHOES,
     UAV_POSE,
     BOB_FEEDBACK,
@@ -228,6 +247,20 @@ CONTRACT: tuple[Topic, ...] = (
     TRUTH_EVE,
     DIAGNOSTICS,
 )
+
+
+# What the simulator sends sensing_node each slot, by radar.model: one of the two, never both.
+RADAR_INPUT = {'measurement': ECHOES, 'waveform': RADAR_FRAME}
+
+
+def radar_input(model: str) -> Topic:
+    """The topic that carries a slot's echoes to sensing under ``radar.model`` = ``model``."""
+    return RADAR_INPUT[model]
+
+
+def unused_under(model: str) -> frozenset[Topic]:
+    """The contract's topics that no node publishes under this radar model."""
+    return frozenset(t for m, t in RADAR_INPUT.items() if m != model)
 
 
 def normalise_namespace(namespace: str | None) -> str:

@@ -1,5 +1,7 @@
 """/isac/echoes as sensor_msgs/PointCloud2: fields delay (float64, s), doppler (float64, Hz), snr
-(float32, dB), one row per echo. Building and checking clouds (node-shell code: message types only)."""
+(float32, dB), one row per echo; sensing's clouds of detections (radar.model: waveform) add
+range_var (float64, m^2) and doppler_var (float64, Hz^2). Building and checking clouds (node-shell
+code: message types only); a reader takes the first three and leaves the variances."""
 
 from __future__ import annotations
 
@@ -12,17 +14,37 @@ from isac_common.cdr import point_cloud_cdr
 ECHO_DTYPE = np.dtype([('delay', '<f8'), ('doppler', '<f8'), ('snr', '<f4')])
 _FIELDS = (('delay', PointField.FLOAT64, 0), ('doppler', PointField.FLOAT64, 8), ('snr', PointField.FLOAT32, 16))
 _FIELDS_CDR = tuple((name, int(datatype), offset) for name, datatype, offset in _FIELDS)
+# The variances at 8-byte offsets, as a C struct would place them.
+VARIANCE_DTYPE = np.dtype(
+    {
+        'names': ['delay', 'doppler', 'snr', 'range_var', 'doppler_var'],
+        'formats': ['<f8', '<f8', '<f4', '<f8', '<f8'],
+        'offsets': [0, 8, 16, 24, 32],
+        'itemsize': 40,
+    }
+)
+_VARIANCE_FIELDS_CDR = _FIELDS_CDR + (
+    ('range_var', int(PointField.FLOAT64), 24),
+    ('doppler_var', int(PointField.FLOAT64), 32),
+)
 
 
 class MalformedCloud(ValueError):
     """An echo cloud that does not follow the topic contract; the message says how."""
 
 
-def echo_cloud_cdr(delay_s, doppler_hz, snr_db, stamp_ns: int, frame_id: str) -> bytes:
-    """The cloud of these echoes as the CDR bytes a publisher takes (the per-slot form)."""
-    rows = np.zeros(len(delay_s), dtype=ECHO_DTYPE)
+def echo_cloud_cdr(
+    delay_s, doppler_hz, snr_db, stamp_ns: int, frame_id: str, range_var_m2=None, doppler_var_hz2=None
+) -> bytes:
+    """The cloud of these echoes as the CDR bytes a publisher takes (the per-slot form); with
+    ``range_var_m2`` and ``doppler_var_hz2`` given, the cloud carries them too (VARIANCE_DTYPE)."""
+    with_variances = range_var_m2 is not None
+    dtype, fields = (VARIANCE_DTYPE, _VARIANCE_FIELDS_CDR) if with_variances else (ECHO_DTYPE, _FIELDS_CDR)
+    rows = np.zeros(len(delay_s), dtype=dtype)
     rows['delay'], rows['doppler'], rows['snr'] = delay_s, doppler_hz, snr_db
-    return point_cloud_cdr(stamp_ns, frame_id, _FIELDS_CDR, ECHO_DTYPE.itemsize, len(rows), rows.tobytes())
+    if with_variances:
+        rows['range_var'], rows['doppler_var'] = range_var_m2, doppler_var_hz2
+    return point_cloud_cdr(stamp_ns, frame_id, fields, dtype.itemsize, len(rows), rows.tobytes())
 
 
 def echo_cloud(delay_s, doppler_hz, snr_db, header) -> PointCloud2:

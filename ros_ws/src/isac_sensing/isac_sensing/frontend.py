@@ -235,6 +235,7 @@ class Echoes:
     doppler_hz: np.ndarray
     snr_db: np.ndarray  # integrated, float32 as the cloud carries it
     range_var_m2: np.ndarray
+    doppler_var_hz2: np.ndarray
     cut: int
 
 
@@ -245,5 +246,6 @@ def echoes_of(result: FrameResult) -> Echoes:
         doppler_hz=np.array([x.doppler_hz for x in d]),
         snr_db=np.array([10.0 * math.log10(x.integrated_snr) for x in d], dtype=np.float32),
         range_var_m2=np.array([x.range_var_m2 for x in d]),
+        doppler_var_hz2=np.array([x.doppler_var_hz2 for x in d]),
         cut=result.cut,
     )

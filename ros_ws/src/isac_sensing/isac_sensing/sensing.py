@@ -42,6 +42,14 @@ def wire_range(range_m: float) -> float:
     return float(np.float32(range_m))
 
 
+def range_variance(params: SensingParams, range_vars_m2: np.ndarray | None, index: int | None) -> float:
+    """The variance a slot's Range carries (as the wire does, float32): the paper's sigma_d^2, or
+    with the front end's measured variances (radar.model: waveform) that of the echo taken."""
+    if range_vars_m2 is None or index is None:
+        return wire_range(params.sigma_range_m**2)
+    return wire_range(range_vars_m2[index])
+
+
 def pick_bob_echo(
     delay_s: np.ndarray, snr_db: np.ndarray, predicted_range_m: float | None, params: SensingParams
 ) -> Pick:

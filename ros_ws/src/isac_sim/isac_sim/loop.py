@@ -18,7 +18,7 @@ from isac_planner.eve_source import PlannerEve
 from isac_planner.horizon import make_planner, plan_next
 from isac_common import model, ofdm_radar
 from isac_sensing.frontend import echoes_of, front_end_for
-from isac_sensing.sensing import pick_bob_echo, predicted_range_m, wire_range
+from isac_sensing.sensing import pick_bob_echo, predicted_range_m, range_variance
 from isac_tracker.ekf import BobTracker
 from isac_tracker.eve import EveTracker
 
@@ -97,7 +97,6 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
     )
     planner_eve = PlannerEve(scenario.system, scenario.eve)
     planner = make_planner(scenario.system, scenario.planner)
-    variance = wire_range(scenario.sensing.sigma_range_m**2)
     # radar.model: waveform: each slot's frame through the front end, whose detections stand for
     # the world's echoes, each range with its own variance (the bound at its measured SNR).
     front_end = front_end_for(scenario.system, scenario.radar) if scenario.waveform else None
@@ -134,9 +133,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             else None
         )
         range_rate = None if candidates is None else float(candidates[0, 1])
-        slot_variance = variance
-        if range_variances is not None and pick.index is not None:
-            slot_variance = wire_range(range_variances[pick.index])
+        slot_variance = range_variance(scenario.sensing, range_variances, pick.index)
         outcome = tracker.step(n, obs.uav_xy, pick.range_m, slot_variance, obs.feedback, range_rate, candidates)
         gap = nees = math.nan
         eve_estimate, eve_usable, eve_predicted, eve_planned = np.full(2, np.nan), math.nan, None, np.full(2, np.nan)

@@ -19,7 +19,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path
 from rclpy.node import Node
 
-from isac_common import model, topics
+from isac_common import model, ofdm_radar, topics
 from isac_ros.echo_cloud import echo_cloud_cdr
 from isac_ros.qos import publisher, subscription
 from isac_ros.ros_convert import (
@@ -51,6 +51,8 @@ STALL_TEXT = 'stalled: '
 # its onboard writers (/clock and /diagnostics are no link: nodes on wall time have no clock, and a
 # node that reports nothing yet is still in the loop; what only the recorder reads is none either).
 _LOOP = [t for t in topics.CONTRACT if t.subscribers and t not in (topics.CLOCK, topics.DIAGNOSTICS)]
+# How often a graph that never gets ready says which link it lacks.
+_NOT_READY_SAY_S = 5.0
 _GRAPH_CHECK_S = 0.25
 
 
@@ -80,7 +82,12 @@ class SimNode(Node):
         self.slot_published_at = 0.0
         self.pub_clock = publisher(self, topics.CLOCK)
         self.pub_pose = publisher(self, topics.UAV_POSE)
-        self.pub_echoes = publisher(self, topics.ECHOES)
+        # The slot's echoes as the paper's list (radar.model: measurement) or as the received frame
+        # (waveform), which sensing_node's front end turns into echoes: one topic or the other.
+        self.radar_model = self.scenario.radar.model
+        self.pub_radar = publisher(self, topics.radar_input(self.radar_model))
+        self.loop_topics = [t for t in _LOOP if t not in topics.unused_under(self.radar_model)]
+        self.not_ready_said_at = time.monotonic()
         self.pub_truth = publisher(self, topics.TRUTH_BOB)
         self.pub_truth_eve = publisher(self, topics.TRUTH_EVE)
         self.pub_feedback = publisher(self, topics.BOB_FEEDBACK)
@@ -111,17 +118,35 @@ class SimNode(Node):
         def nodes(endpoints) -> set[str]:
             return {e.node_name for e in endpoints if e.node_namespace == ns}
 
-        for topic in _LOOP:
+        for topic in self.loop_topics:
             name = topic.resolved(ns)
             if not set(topic.subscribers) <= nodes(self.get_subscriptions_info_by_topic(name)):
+                self.say_not_ready(topic, nodes)
                 return False
             if not set(topic.publishers) - {topics.SIM} <= nodes(self.get_publishers_info_by_topic(name)):
                 return False
         # Our own writers must also have matched every reader that discovery shows.
-        for pub in (self.pub_echoes, self.pub_pose, self.pub_feedback, self.pub_eve):
+        for pub in (self.pub_radar, self.pub_pose, self.pub_feedback, self.pub_eve):
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return False
         return True
+
+    def say_not_ready(self, topic: topics.Topic, nodes) -> None:
+        """Now and then, which reader the loop still lacks; and a sensing node that reads the other
+        radar model's topic by name (its radar_model is not the scenario's), which never resolves."""
+        now = time.monotonic()
+        if now - self.not_ready_said_at < _NOT_READY_SAY_S:
+            return
+        self.not_ready_said_at = now
+        ns = self.get_namespace()
+        text = f'waiting for {", ".join(topic.subscribers)} to subscribe to {topic.resolved(ns)}'
+        for other in topics.unused_under(self.radar_model):
+            if topics.SENSING in nodes(self.get_subscriptions_info_by_topic(other.resolved(ns))):
+                text += (
+                    f'; {topics.SENSING} subscribes to {other.resolved(ns)} instead: its radar_model is not the '
+                    f"scenario's '{self.radar_model}' (set {topics.SENSING}'s radar_model: {self.radar_model})"
+                )
+        self.get_logger().warning(text)
 
     def refuse_a_second_graph(self) -> None:
         """Two graphs of the same names on one domain (two runs without a namespace started together)
@@ -344,9 +369,14 @@ class SimNode(Node):
         if obs.feedback is not None:
             fb = obs.feedback
             self.pub_feedback.publish(odometry_cdr(fb.position_xy, fb.velocity_xy, fb.cov, n, self.dt))
-        self.pub_echoes.publish(
-            echo_cloud_cdr(obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, stamp_ns_of(n, self.dt), UAV_FRAME)
-        )
+        if obs.radar_frame is not None:
+            self.pub_radar.publish(ofdm_radar.frame_message(obs.radar_frame, stamp_ns_of(n, self.dt), UAV_FRAME))
+        else:
+            self.pub_radar.publish(
+                echo_cloud_cdr(
+                    obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db, stamp_ns_of(n, self.dt), UAV_FRAME
+                )
+            )
         # The onboard loop's inputs first, then what only the recorder reads: a slot's chain starts
         # as soon as sensing has its echoes and pose.
         self.pub_pose.publish(pose_cdr(obs.uav_xy, sys_.altitude_m, n, self.dt))

@@ -315,14 +315,7 @@ def parse_overrides(items: list[str]) -> dict:
 
 def check_graph_run(scenario: Scenario) -> None:
     """What the node graph cannot fly, refused before anything is built, naming the value and the
-    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES), and the
-    waveform radar model, which only the batch loop has so far."""
-    if scenario.waveform:
-        raise ParameterError(
-            "radar.model = 'waveform': the node graph does not fly the waveform model yet (its frame topic "
-            'and the front end in sensing_node are still to come); the batch loop does: isac-reproduce '
-            '--sensing-study, or radar.model: measurement for a graph run'
-        )
+    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES)."""
     most = topics.EVE_PATH_MAX_POSES - 1
     if scenario.run.slots > most:
         raise ParameterError(
