@@ -345,7 +345,7 @@ def test_a_waveform_bags_frames_become_range_doppler_maps_with_the_target_where_
     from isac_bringup.bag import BagWriter
     from isac_bringup.foxglove_view import bag_to_mcap
     from isac_bringup.view import RANGE_DOPPLER_TOPIC, RangeDopplerView
-    from isac_common import model, ofdm_radar
+    from isac_common import ofdm_radar
     from isac_common.params import RadarParams
 
     radar = RadarParams(model='waveform')
@@ -358,13 +358,8 @@ def test_a_waveform_bags_frames_become_range_doppler_maps_with_the_target_where_
     slots = 5
     for n in range(slots):
         symbols = ofdm_radar.transmit_symbols(radar.symbol_seed, n, num)
-        frame = ofdm_radar.synthesise(
-            symbols,
-            model.delay_from_range_s([range_cell * num.range_bin_m]),
-            [doppler_cell / (num.symbols * num.symbol_s)],
-            [np.sqrt(1e3 / num.processing_gain)],
-            num,
-            rng,
+        frame = ofdm_radar.one_target_frame(
+            symbols, range_cell * num.range_bin_m, doppler_cell / (num.symbols * num.symbol_s), 1e3, num, rng, 0.0
         )
         stamp_ns = round(n * SYSTEM.slot_s * 1e9)
         writer.write(topics.RADAR_FRAME.resolved(), ofdm_radar.frame_message(frame, stamp_ns, 'uav'), stamp_ns)

@@ -26,8 +26,7 @@ def front_end(pfa: float = RADAR.cfar_pfa, num: ofdm_radar.Numerology = NUM) -> 
 
 
 def one_target_frame(range_m, doppler_hz, integrated_snr, rng, symbols, num=NUM):
-    amplitude = math.sqrt(integrated_snr / num.processing_gain) * np.exp(1j * rng.uniform(0.0, 2.0 * math.pi))
-    return ofdm_radar.synthesise(symbols, [2.0 * range_m / SPEED_OF_LIGHT_MPS], [doppler_hz], [amplitude], num, rng)
+    return ofdm_radar.one_target_frame(symbols, range_m, doppler_hz, integrated_snr, num, rng)
 
 
 def test_the_synthesis_is_eq_1_cell_by_cell():

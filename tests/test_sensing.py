@@ -223,8 +223,7 @@ def test_node_finds_bobs_echo_in_each_frame_and_counts_the_frames_it_refuses():
 
     def frame(n):  # Bob alone, 30 dB after integration
         symbols = ofdm_radar.transmit_symbols(radar.symbol_seed, n, num)
-        amplitude = math.sqrt(1e3 / num.processing_gain)
-        return ofdm_radar.synthesise(symbols, model.delay_from_range_s([d]), [40.0], [amplitude], num, rng)
+        return ofdm_radar.one_target_frame(symbols, d, 40.0, 1e3, num, rng, phase_rad=0.0)
 
     def message(x, n):
         return ofdm_radar.frame_message(

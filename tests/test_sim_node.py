@@ -265,3 +265,28 @@ def test_the_simulator_counts_under_the_names_the_summary_reports(tmp_path):
         finally:
             node.destroy_node()
     assert names - {'slots_flown'} == set(counters.SIM)
+
+
+def test_slot_0_waits_for_the_recorders_ok_and_no_other_status_starts_it(tmp_path):
+    """With recorder_wait_s the flight starts only once the recorder says it has matched every
+    writer (its OK status, as record sends it): a node killed early then cannot take messages the
+    bag never had with it. A WARN from the recorder, or an OK from another UAV's recorder, is not it."""
+    from isac_bringup.record import MATCHED_TEXT
+
+    with sim_in_silent_graph(short_scenario(tmp_path, 3), recorder_wait_s=120.0, lockstep_timeout_s=0.2) as (
+        node,
+        poses,
+        _,
+        executor,
+    ):
+        status = publisher(node, topics.DIAGNOSTICS)
+        not_it = [('recorder', DiagnosticStatus.WARN), ('uav2/recorder', DiagnosticStatus.OK)]
+        for name, level in not_it:
+            status.publish(diagnostics_msg(name, 0, 0.1, {}, level, MATCHED_TEXT))
+        end = time.monotonic() + 3.0  # the graph is ready at once; only the recorder is awaited
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        assert node.ready_since is not None and not node.started and not poses
+        status.publish(diagnostics_msg('recorder', 0, 0.1, {}, DiagnosticStatus.OK, MATCHED_TEXT))
+        spin_until(executor, lambda: node.finished)
+    assert node.recorder_matched

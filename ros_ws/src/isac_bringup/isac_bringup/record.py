@@ -37,7 +37,7 @@ MATCH_POLL_S = 0.1
 WRITE_ERROR_TEXT = 'cannot write the bag: '
 LOST_CAUSE = 'not received: dropped by its writer before the recorder took it (DDS sample lost)'
 LOSS_STATUS_PERIOD_S = 1.0  # the recorder's status on /diagnostics, while it has lost anything
-_WARN = 1
+_OK, _WARN = 0, 1
 
 
 class Recorder(Node):
@@ -127,6 +127,10 @@ class Recorder(Node):
         ) and (radar & self.left_out or any(counts.get(topic, 0) >= 1 for topic in radar)):
             self.get_logger().info(f'{MATCHED_TEXT} of {len(self.subscriptions_by_topic)} topics')
             self.match_timer.cancel()
+            # Said on /diagnostics too: the simulator waits for it before slot 0 (recorder_wait_s).
+            self.pub_status.publish(
+                cdr.diagnostic_array_cdr(self.newest_clock_ns, _OK, self.status_name, MATCHED_TEXT, HARDWARE_ID, [])
+            )
 
     def on_lost(self, topic: str, event) -> None:
         """DDS says samples of ``topic`` were lost to this reader: counted, with the span where the

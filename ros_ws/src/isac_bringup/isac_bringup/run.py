@@ -44,6 +44,10 @@ from isac_ros.ros_params import ACK_WAIT_S, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, U
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+# The simulator waits this long at most, once the graph is ready, for the recorder to have matched
+# every writer before slot 0: in CI a tracker killed at slot 100 (half a second into a lockstep
+# run) had never been matched by the recorder, and its predictions were missing from the bag unsaid.
+RECORDER_START_WAIT_S = 30.0
 STOP_WAIT_S = 14.0  # a child still there this long after its SIGINT is killed (ros_params.SHUTDOWN_TRACE_S)
 # A restarted recorder gets the transient-local history of each writer once it has matched it
 # (it logs record.MATCHED_TEXT then): until then stopping a node would lose its history. The
@@ -107,6 +111,7 @@ def node_params_file(
         'lockstep': 0 if realtime else 1,
         'exit_when_done': 0,
         'counters_file': str(out / SIM_COUNTERS_FILE),
+        'recorder_wait_s': RECORDER_START_WAIT_S,
         **(sim_params or {}),
     }
     shared = scenario.system.to_dict()

@@ -227,6 +227,24 @@ def synthesise(
     return frame.astype(np.complex64, copy=False)
 
 
+def one_target_frame(
+    symbols: np.ndarray,
+    range_m: float,
+    doppler_hz: float,
+    integrated_snr: float,
+    num: Numerology,
+    rng: np.random.Generator | None,
+    phase_rad: float | None = None,
+) -> np.ndarray:
+    """The frame of one reflector whose echo has the integrated SNR N M |a|^2 ``integrated_snr``:
+    the case the front end's theory is stated for (its studies and tests). Its phase is drawn
+    uniform from ``rng`` (before the noise) unless ``phase_rad`` is given."""
+    if phase_rad is None:
+        phase_rad = 2.0 * math.pi * rng.uniform() if rng is not None else 0.0
+    amplitude = math.sqrt(integrated_snr / num.processing_gain) * np.exp(1j * phase_rad)
+    return synthesise(symbols, [2.0 * range_m / SPEED_OF_LIGHT_MPS], [doppler_hz], [amplitude], num, rng)
+
+
 def _phasor(cycles: np.ndarray) -> np.ndarray:
     """exp(j 2 pi cycles) as complex64: the phase reduced to one turn in double precision, then
     cos and sin in single (a complex exp costs five times as much, and complex64 is what a frame

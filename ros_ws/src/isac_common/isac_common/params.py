@@ -854,6 +854,15 @@ class SimNodeParams(Validated):
         low=0.0,
         high=600.0,
     )
+    recorder_wait_s: float = spec_field(
+        0.0,
+        "Before slot 0, wait up to this long (after the graph is ready) for the recorder's OK status "
+        'that it has matched every writer (run sets it): a node that dies before the recorder matched '
+        'its writers takes what it published with it. 0: do not wait',
+        unit='s',
+        low=0.0,
+        high=600.0,
+    )
     graph_check: int = spec_field(
         1,
         'Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded '

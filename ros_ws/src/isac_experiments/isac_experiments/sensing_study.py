@@ -79,7 +79,7 @@ def build_jobs(runs: int, slots: int, seed: int, extra: dict | None, scenario_pa
 
 def front_end_against_theory(seed: int = 1) -> dict:
     """Part 1, on the default numerology at 1 MHz: one target between cells at each SNR."""
-    from isac_common import model, ofdm_radar
+    from isac_common import ofdm_radar
     from isac_common.params import RadarParams, SystemParams
     from isac_sensing.frontend import front_end_for
 
@@ -89,10 +89,7 @@ def front_end_against_theory(seed: int = 1) -> dict:
     rng = np.random.default_rng(seed)
 
     def frame(range_m: float, doppler_hz: float, snr: float, symbols: np.ndarray) -> np.ndarray:
-        amplitude = math.sqrt(snr / num.processing_gain) * np.exp(2j * math.pi * rng.uniform())
-        return ofdm_radar.synthesise(
-            symbols, [float(model.delay_from_range_s(range_m))], [doppler_hz], [amplitude], num, rng
-        )
+        return ofdm_radar.one_target_frame(symbols, range_m, doppler_hz, snr, num, rng)
 
     estimation = []
     for snr_db in ESTIMATION_SNR_DB:

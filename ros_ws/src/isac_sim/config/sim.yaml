@@ -10,6 +10,8 @@ sim_node:
     lockstep_timeout_s: 5.0
     # Wall time to wait before slot 0 (at least; also until every node is discovered). DDS discovery between processes that start together can take about 2 s to complete on all pairs [s]; allowed [0, 600]
     start_delay_s: 3.0
+    # Before slot 0, wait up to this long (after the graph is ready) for the recorder's OK status that it has matched every writer (run sets it): a node that dies before the recorder matched its writers takes what it published with it. 0: do not wait [s]; allowed [0, 600]
+    recorder_wait_s: 0.0
     # Lockstep: 1: an onboard node missing from the ROS graph makes the run degraded at once; 0: only the lockstep timeout does; allowed [0, 1]
     graph_check: 1
     # Where to write the simulator's own counts (JSON) when it is done or stopped: a record that does not go over DDS, for the run summary. Empty: none; allowed any string

@@ -41,6 +41,7 @@ from isac_common.params import SimNodeParams
 
 from .world import World, check_graph_run, load_scenario
 
+_OK_LEVEL = DiagnosticStatus.OK[0]
 _ERROR_LEVEL = DiagnosticStatus.ERROR[0]  # the level byte as an int, as the raw reader gives it
 _STALE_LEVEL = DiagnosticStatus.STALE[0]  # an onboard node alive but waiting for its inputs
 # What sim_node logs when an onboard node has gone silent; run restarts the node it names.
@@ -101,6 +102,11 @@ class SimNode(Node):
         self.conflicting_waypoints = 0  # a second, different waypoint for a slot ahead (the first stands)
         # The onboard nodes of this UAV, as their statuses on the global /diagnostics name them.
         self.onboard_keys = {topics.node_key(self.get_namespace(), name): name for name in DIAGNOSTICS_LEAD}
+        # The recorder's OK status: it has matched every writer (isac_bringup.record), for
+        # recorder_wait_s. (Anyone may send it: a forged one only starts the flight before the bag
+        # is sure of every writer; it cannot hold the loop.)
+        self.recorder_key = topics.node_key(self.get_namespace(), 'recorder')
+        self.recorder_matched = False
         self.start_at = time.monotonic() + self.params.start_delay_s
         period = 0.01 if self.params.lockstep else self.dt
         self.timer = self.create_timer(period, self.on_timer)
@@ -169,6 +175,8 @@ class SimNode(Node):
                 self.ready_since = now
             # Discovery is pairwise: what the simulator sees, the other nodes see a moment later.
             if self.ready_since is not None and now >= max(self.start_at, self.ready_since + 0.5):
+                if not self.recorder_ready(now):
+                    return
                 self.started = True
                 self.pub_eve.publish(self.eve_path())
                 self.publish_slot()
@@ -200,6 +208,21 @@ class SimNode(Node):
             self.step(waypoint)
         else:
             self.step(None)
+
+    def recorder_ready(self, now: float) -> bool:
+        """The recorder has matched every writer, or is not waited for (recorder_wait_s 0), or has
+        been waited for long enough (said: the bag may then miss a node that dies early)."""
+        wait = self.params.recorder_wait_s
+        if self.recorder_matched or wait == 0.0:
+            return True
+        assert self.ready_since is not None
+        if now - self.ready_since < wait:
+            return False
+        self.get_logger().warning(
+            f'the recorder has not said it matched every writer within {wait:g} s: flying anyway '
+            '(the bag may miss what a node publishes before the recorder matches it)'
+        )
+        return True
 
     def check_graph(self, now: float) -> None:
         """Which onboard nodes the ROS graph lacks (a node that exits leaves it at once; one that is
@@ -243,6 +266,9 @@ class SimNode(Node):
         sec, nanosec, statuses = parsed
         slot = slot_of(sec + nanosec * 1e-9, self.dt)
         for status_name, level in statuses:
+            if status_name == self.recorder_key and level == _OK_LEVEL:
+                self.recorder_matched = True
+                continue
             # A node in ERROR is not doing its part (a planner holding in its failsafe, a tracker
             # blind for a period), nor one in STALE (alive, waiting for its inputs): neither counts
             # as back.
