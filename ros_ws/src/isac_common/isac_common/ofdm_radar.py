@@ -242,7 +242,9 @@ def one_target_frame(
     if phase_rad is None:
         phase_rad = 2.0 * math.pi * rng.uniform() if rng is not None else 0.0
     amplitude = math.sqrt(integrated_snr / num.processing_gain) * np.exp(1j * phase_rad)
-    return synthesise(symbols, [2.0 * range_m / SPEED_OF_LIGHT_MPS], [doppler_hz], [amplitude], num, rng)
+    return synthesise(
+        symbols, np.array([2.0 * range_m / SPEED_OF_LIGHT_MPS]), np.array([doppler_hz]), np.array([amplitude]), num, rng
+    )
 
 
 def _phasor(cycles: np.ndarray) -> np.ndarray:
