@@ -184,3 +184,11 @@ def end_started_since(count: int) -> int:
             ended += 1
     del WatchedProcess.started[count:]
     return ended
+
+
+def unclean_exits(summary: dict) -> dict[str, int]:
+    """The processes of a run's summary that did not stop cleanly: an exit code other than 0, but
+    for one named in ``release_hung`` (its work done, its DDS release hung at the stop and was
+    ended: counted and named by run, a Fast DDS teardown deadlock, not a stop of ours that failed)."""
+    hung = set(summary.get('release_hung', []))
+    return {name: code for name, code in summary['process_exit_codes'].items() if code != 0 and name not in hung}

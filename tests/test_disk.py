@@ -15,7 +15,7 @@ import pytest
 
 from isac_bringup.bag import BagError, BagWriter, read_messages, recorded_losses
 from isac_common.cdr import pose_stamped_cdr
-from procutil import RunProcess, exe
+from procutil import RunProcess, exe, unclean_exits
 
 pytestmark = pytest.mark.process
 
@@ -74,7 +74,7 @@ def test_a_run_whose_disk_fills_up_flies_on_and_names_what_the_bag_lacks(tmp_pat
         bag_poses = summary['messages_per_topic']['/isac/uav/pose']
     # The flight itself is untouched: every slot flown, no restart, every process ended cleanly.
     assert summary['simulator_counted']['slots_flown'] == slots
-    assert summary['restarts'] == [] and set(summary['process_exit_codes'].values()) == {0}
+    assert summary['restarts'] == [] and unclean_exits(summary) == {}
     lost = summary['recording_lost']
     # One pose and one tick a slot (slots 0 to N-1): each in the bag or counted lost, the ones not
     # written from the slot after the last kept to the last. (Under load a tick can also be lost at

@@ -21,7 +21,7 @@ import yaml
 from isac_bringup.bag import read_messages
 from isac_common.params import SystemParams
 from isac_common import topics
-from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, stop_with, xy
+from procutil import RunProcess, alive, bag_by_slot, child_pids, exe, last_rmse, stop_with, unclean_exits, xy
 
 pytestmark = pytest.mark.process
 
@@ -206,7 +206,7 @@ def test_a_signal_stops_the_run_cleanly(tmp_path, signum, status):
     assert not [name for name, pid in children.items() if alive(pid)]
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     assert 50 <= summary['slots'] < 5000
-    assert summary['process_exit_codes'] == {name: 0 for name in children}
+    assert set(summary['process_exit_codes']) == set(children) and unclean_exits(summary) == {}
     assert (run.run_dir / 'bag' / 'metadata.yaml').is_file()
     assert sum(1 for _ in read_messages(run.run_dir / 'bag', ['/isac/uav/pose'])) == summary['slots']
 

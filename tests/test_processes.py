@@ -18,6 +18,7 @@ from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 
 from conftest import INSTALL
+from procutil import unclean_exits
 from isac_bringup.bag import BagError, BagWriter, read_messages
 from isac_common.topics import CONTRACT
 from isac_planner.planner_node import PlannerNode
@@ -76,13 +77,8 @@ def test_isac_profile_dir_leaves_a_readable_profile_of_every_node(run_dir):
 
 def test_run_finishes_and_every_process_exits_cleanly(run_dir):
     summary = json.loads((run_dir / 'summary.json').read_text())
-    assert summary['process_exit_codes'] == {
-        'record': 0,
-        'sensing_node': 0,
-        'tracker_node': 0,
-        'planner_node': 0,
-        'sim_node': 0,
-    }
+    assert set(summary['process_exit_codes']) == {'record', 'sensing_node', 'tracker_node', 'planner_node', 'sim_node'}
+    assert unclean_exits(summary) == {}
     assert summary['slots'] == SLOTS
     assert summary['late_or_dropped']['sim_node.lockstep_timeouts'] == 0
     assert 0 < summary['mean_secrecy_mbps'] <= summary['mean_rate_bob_mbps']
@@ -109,7 +105,8 @@ def test_bag_holds_every_topic_with_the_expected_count(run_dir):
     assert {t: counts[t] for t in per_slot} == {t: SLOTS for t in per_slot}
     assert counts['/isac/bob/feedback'] == SLOTS // 10
     assert counts['/isac/eve/path'] == 1
-    assert counts['/diagnostics'] == 4 * SLOTS  # sim, sensing, tracker and planner, once a slot each
+    # sim, sensing, tracker and planner, once a slot each, and the recorder's OK once it matched every writer
+    assert counts['/diagnostics'] == 4 * SLOTS + 1
     assert meta['storage_identifier'] == 'mcap' and meta['message_count'] == sum(counts.values())
 
 
@@ -156,7 +153,7 @@ def test_a_waveform_run_records_each_slots_frame_and_ranges_with_their_own_varia
     from isac_sim.world import load_scenario
 
     summary = json.loads((waveform_run_dir / 'summary.json').read_text())
-    assert set(summary['process_exit_codes'].values()) == {0}
+    assert unclean_exits(summary) == {}
     # Nothing refused or cut, each counter reported (at 0) by its name.
     for name in ('frame_malformed', 'frame_wrong_layout', 'frame_not_finite', 'detections_cut'):
         assert summary['late_or_dropped'][f'sensing_node.{name}'] == 0, name
@@ -366,7 +363,7 @@ def test_interrupted_run_stops_every_process_and_keeps_the_bag(tmp_path):
     assert (run_dir / 'bag' / 'metadata.yaml').is_file()  # the recorder closed its bag
     summary = json.loads((run_dir / 'summary.json').read_text())
     assert 50 <= summary['slots'] < 5000
-    assert all(code == 0 for name, code in summary['process_exit_codes'].items()), summary['process_exit_codes']
+    assert unclean_exits(summary) == {}, summary['process_exit_codes']
 
 
 def test_a_run_with_eve_tracked_publishes_her_track_and_summarises_it(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -97,3 +98,43 @@ def test_a_log_without_stacks_or_no_log_says_so(tmp_path):
     assert last_stack_dump(log) == ['(no stacks in its log)']
     assert last_stack_dump(tmp_path / 'missing.log') == ['(its log could not be read)']
     assert last_stack_dump(None) == ['(its log could not be read)']
+
+
+# A child as run_node stops: on SIGINT it says its work is done (or not), then hangs or leaves.
+CHILD = """
+import faulthandler, signal, sys, time
+faulthandler.register(signal.SIGUSR1, all_threads=True)  # as run_node: run asks for the stacks
+say, hang = sys.argv[1] == 'say', sys.argv[2] == 'hang'
+def stop(signum, frame):
+    if say:
+        print('[child] {text}', file=sys.stderr, flush=True)
+    if not hang:
+        sys.exit(0)
+    time.sleep(120)  # a release that never returns
+signal.signal(signal.SIGINT, stop)
+print('up', flush=True)
+while True:
+    time.sleep(0.1)
+"""
+
+
+@pytest.mark.process
+def test_a_child_that_hangs_releasing_after_its_work_is_named_and_one_hung_at_work_fails(tmp_path):
+    """At the stop, a child that said its work was done (RELEASING_TEXT) and then hung is killed
+    and named in release_hung, and its exit code kept; one that hung without saying so is killed
+    and is no such case."""
+    from isac_bringup.run import STOP_WAIT_S
+    from isac_ros.ros_params import RELEASING_TEXT
+
+    supervisor = Supervisor(tmp_path, max_restarts=0, respawn_delay_s=1.0)
+    script = CHILD.format(text=RELEASING_TEXT)
+    for name, say, hang in (('released', 'say', 'leave'), ('release_hung', 'say', 'hang'), ('work_hung', 'no', 'hang')):
+        supervisor.start(name, [sys.executable, '-c', script, say, hang], dict(os.environ), respawn=False)
+    for child in supervisor.children.values():
+        while 'up' not in child.log_path.read_text():
+            time.sleep(0.05)
+    started = time.monotonic()
+    supervisor.stop_all()
+    assert time.monotonic() - started < STOP_WAIT_S + 10.0  # both hung ones ended by the one deadline
+    assert supervisor.release_hung == ['release_hung']
+    assert supervisor.exit_codes() == {'released': 0, 'release_hung': -9, 'work_hung': -9}

@@ -195,7 +195,7 @@ def main(args=None) -> int:
         return recorder
 
     try:
-        status = run_node(make, args)
+        status = run_node(make, args, done_before_release=False)
     finally:
         try:
             writer.close()

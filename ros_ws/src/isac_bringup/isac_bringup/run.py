@@ -40,7 +40,7 @@ import yaml
 
 from isac_common import topics
 from isac_common.params import EVE_PARAM_PREFIX, RADAR_PARAM_PREFIX, ParameterError
-from isac_ros.ros_params import ACK_WAIT_S, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
+from isac_ros.ros_params import ACK_WAIT_S, RELEASING_TEXT, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
 STOP_SIGNALS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
@@ -245,6 +245,14 @@ class Child:
     threads: list[threading.Thread] = field(default_factory=list)
 
 
+def said_done(log_path: pathlib.Path | None) -> bool:
+    """The process said RELEASING_TEXT (ros_params.run_node): its work was done when it hung."""
+    try:
+        return RELEASING_TEXT in log_path.read_text(errors='replace')[-64 * 1024 :]
+    except (OSError, AttributeError):
+        return False
+
+
 STACK_DUMP_LINES = 120  # at most this many lines of a hung child's stacks go to run's own output
 
 
@@ -282,6 +290,9 @@ class Supervisor:
         # stall limit's own length of wall time is held to the declaration.
         self.fresh_grace_s = fresh_grace_s
         self.children: dict[str, Child] = {}
+        # Children killed at the stop after they had said their work was done (said_done): their
+        # DDS release hung. Counted and named; their exit codes stay as they were (-9).
+        self.release_hung: list[str] = []
         self.events: list[dict] = []
         # topic -> the nodes that stopped before every reader acknowledged what they sent on it
         self.unacknowledged: dict[str, set[str]] = {}
@@ -505,9 +516,15 @@ class Supervisor:
                     child.proc.send_signal(STACK_DUMP_SIGNAL)
                     time.sleep(1.0)
                     stacks = last_stack_dump(child.log_path)
+                    if said_done(child.log_path):
+                        self.release_hung.append(child.name)
+                    what = (
+                        'had done its work but hung releasing its DDS entities'
+                        if child.name in self.release_hung
+                        else f'did not stop within {STOP_WAIT_S:g} s'
+                    )
                     print(
-                        f"  run: {child.name} did not stop within {STOP_WAIT_S:g} s: killed; its threads' "
-                        f'stacks (from the end of {child.log_path}):',
+                        f"  run: {child.name} {what}: killed; its threads' stacks (from the end of {child.log_path}):",
                         *(f'    {line}' for line in stacks),
                         sep='\n',
                         flush=True,
@@ -819,7 +836,14 @@ def finish(
     checked and closed, summary.json and the figures, and every loss said. The run's exit status."""
     scenario, namespace, env = plan.scenario, plan.namespace, launch.env
     exits = supervisor.exit_codes()
-    if status == 0 and any(code != 0 for code in exits.values()):
+    unclean = {name: code for name, code in exits.items() if code != 0 and name not in supervisor.release_hung}
+    if supervisor.release_hung:
+        print(
+            f'warning: {", ".join(supervisor.release_hung)} had done their work but hung releasing their DDS '
+            'entities at the stop, and were killed (nothing lost; summary.json release_hung)',
+            file=sys.stderr,
+        )
+    if status == 0 and unclean:
         print(f'error: not every process exited cleanly: {exits}', file=sys.stderr)
         status = 1
     taken = supervisor.names_taken()
@@ -874,6 +898,7 @@ def finish(
         summary['unacknowledged_at_exit'] = unacknowledged
         summary['wall_time_s'] = elapsed
         summary['process_exit_codes'] = exits
+        summary['release_hung'] = list(supervisor.release_hung)
         summary['exit_status'] = status
         (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     except OSError as exc:

@@ -164,6 +164,12 @@ SHUTDOWN_TRACE_S = 11.0
 # default action), with no Python code needed: once in CI a recorder and a sensing node outlived a
 # killed run by 30 s and more, neither logging its stop, so nothing in them ran any more.
 ORPHAN_EXIT_S = 15
+# Said by a stopping node once its work is done (its inputs taken, its readers' acknowledgements
+# waited for, its executor shut down), before it releases its DDS entities: run can then tell a
+# release that hangs (CI found sensing_node stuck for good in slot_node.destroy_node, in the
+# lifecycle state machine's teardown down in rcl and Fast DDS) from a node that hung at its work.
+# Such a release loses nothing; run ends it, and counts and names it (summary: release_hung).
+RELEASING_TEXT = 'work done, releasing its DDS entities'
 ORPHAN_WATCH_S = 0.5
 
 
@@ -231,7 +237,7 @@ def wait_for_acknowledgements(node: Node) -> list[str]:
     return sorted(set(unacknowledged))
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, done_before_release: bool = True) -> int:
     """Entry-point body in the style of ros2/demos: init, spin, leave quietly on a stop.
 
     SIGINT (Ctrl-C), SIGTERM (systemd, ``docker stop``, a supervisor) and SIGHUP all end the node
@@ -240,7 +246,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     executor's C++ frames comes out as a RuntimeError instead of a clean stop.
 
     A node whose parameters are invalid exits with status 2 and a one-line reason. A node with an
-    ``exit_requested`` attribute (the simulator) returns once it turns true.
+    ``exit_requested`` attribute (the simulator) returns once it turns true. With
+    ``done_before_release`` the node says RELEASING_TEXT before it releases its DDS entities (the
+    recorder does not: its bag is closed after this returns).
     """
     previous = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS}
     # The entry point took the stop signals before its imports (stop_signal.start): a stop that
@@ -302,6 +310,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
                     node.get_logger().warning(UNACKED_TEXT + ', '.join(unacknowledged))
             if executor is not None:
                 executor.shutdown(timeout_sec=SHUTDOWN_WAIT_S)
+            if node is not None and done_before_release:
+                if hasattr(node, 'finish_work'):
+                    node.finish_work()  # what it writes at its end (the simulator's counters)
+                print(f'[{node.get_name()}] {RELEASING_TEXT}', file=sys.stderr, flush=True)
             if node is not None:
                 node.destroy_node()
             if rclpy.ok():

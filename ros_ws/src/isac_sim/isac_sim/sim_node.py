@@ -375,8 +375,14 @@ class SimNode(Node):
         except OSError as exc:
             self.get_logger().error(f'could not write {path}: {exc}')
 
-    def destroy_node(self) -> None:
+    def finish_work(self) -> None:
+        """At its stop, before its DDS entities go (run_node): its counters, for the summary."""
         self.write_counters()
+        self.counters_written = True
+
+    def destroy_node(self) -> None:
+        if not getattr(self, 'counters_written', False):  # destroyed in a test, not by run_node
+            self.write_counters()
         super().destroy_node()
 
     def eve_path(self) -> Path:
