@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
 
 import pytest
 
-from isac_bringup.run import Child, Supervisor, last_stack_dump
+from isac_bringup.run import Child, Supervisor, last_stack_dump, said_done
 from isac_sim.sim_node import STALL_TEXT
 
 pytestmark = pytest.mark.unit
@@ -104,12 +105,14 @@ def test_a_log_without_stacks_or_no_log_says_so(tmp_path):
 CHILD = """
 import faulthandler, signal, sys, time
 faulthandler.register(signal.SIGUSR1, all_threads=True)  # as run_node: run asks for the stacks
-say, hang = sys.argv[1] == 'say', sys.argv[2] == 'hang'
+say, then = sys.argv[1] == 'say', sys.argv[2]
 def stop(signum, frame):
     if say:
         print('[child] {text}', file=sys.stderr, flush=True)
-    if not hang:
+    if then == 'leave':
         sys.exit(0)
+    if then == 'bounded':  # as run_node bounds a release: stacks dumped, status 1
+        faulthandler.dump_traceback_later(0.5, exit=True)
     time.sleep(120)  # a release that never returns
 signal.signal(signal.SIGINT, stop)
 print('up', flush=True)
@@ -128,13 +131,62 @@ def test_a_child_that_hangs_releasing_after_its_work_is_named_and_one_hung_at_wo
 
     supervisor = Supervisor(tmp_path, max_restarts=0, respawn_delay_s=1.0)
     script = CHILD.format(text=RELEASING_TEXT)
-    for name, say, hang in (('released', 'say', 'leave'), ('release_hung', 'say', 'hang'), ('work_hung', 'no', 'hang')):
-        supervisor.start(name, [sys.executable, '-c', script, say, hang], dict(os.environ), respawn=False)
+    children = (
+        ('released', 'say', 'leave'),
+        ('release_hung', 'say', 'hang'),
+        ('release_bounded', 'say', 'bounded'),
+        ('work_hung', 'no', 'hang'),
+    )
+    for name, say, then in children:
+        supervisor.start(name, [sys.executable, '-c', script, say, then], dict(os.environ), respawn=False)
     for child in supervisor.children.values():
         while 'up' not in child.log_path.read_text():
             time.sleep(0.05)
     started = time.monotonic()
     supervisor.stop_all()
     assert time.monotonic() - started < STOP_WAIT_S + 10.0  # both hung ones ended by the one deadline
-    assert supervisor.release_hung == ['release_hung']
-    assert supervisor.exit_codes() == {'released': 0, 'release_hung': -9, 'work_hung': -9}
+    assert sorted(supervisor.release_hung) == ['release_bounded', 'release_hung']
+    assert supervisor.exit_codes() == {'released': 0, 'release_hung': -9, 'release_bounded': 1, 'work_hung': -9}
+
+
+# A node whose release hangs: run_node bounds it from C (faulthandler), whatever Python can do.
+HUNG_RELEASE = """
+import time
+from rclpy.node import Node
+from isac_ros.ros_params import run_node
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck_release')
+        print('up', flush=True)
+
+    def destroy_node(self):
+        time.sleep(120)  # as rcl_node_fini once did in CI
+
+raise SystemExit(run_node(Stuck))
+"""
+
+
+@pytest.mark.process
+def test_run_node_ends_a_release_that_hangs_with_its_stacks_and_status_1(tmp_path):
+    from isac_ros.ros_params import RELEASE_LIMIT_S, RELEASING_TEXT
+
+    log = tmp_path / 'stuck.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen(
+            [sys.executable, '-c', HUNG_RELEASE], stdout=out, stderr=subprocess.STDOUT, env=os.environ
+        )
+    try:
+        while 'up' not in log.read_text():
+            assert proc.poll() is None, log.read_text()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        status = proc.wait(timeout=RELEASE_LIMIT_S + 30.0)  # the acknowledgement wait, then the bound
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = log.read_text()
+    assert status == 1, text
+    assert RELEASING_TEXT in text and 'in destroy_node' in text  # said, then where it hung
+    assert said_done(log) and last_stack_dump(log)[0].startswith(('Thread 0x', 'Current thread 0x'))

@@ -532,6 +532,19 @@ class Supervisor:
                     child.proc.kill()
                     child.proc.wait()
         for child in self.children.values():
+            # A release that bounded itself (ros_params.RELEASE_LIMIT_S: stacks dumped, status 1),
+            # at this stop or at an exit of its own before it: its work was done.
+            code = child.proc.returncode if child.proc is not None else None
+            if code not in (0, None) and child.name not in self.release_hung and said_done(child.log_path):
+                self.release_hung.append(child.name)
+                print(
+                    f'  run: {child.name} had done its work but hung releasing its DDS entities, and ended itself '
+                    f"(status {code}); its threads' stacks (from the end of {child.log_path}):",
+                    *(f'    {line}' for line in last_stack_dump(child.log_path)),
+                    sep='\n',
+                    flush=True,
+                )
+        for child in self.children.values():
             for thread in child.threads:
                 thread.join(timeout=5)
 

@@ -170,6 +170,10 @@ ORPHAN_EXIT_S = 15
 # lifecycle state machine's teardown down in rcl and Fast DDS) from a node that hung at its work.
 # Such a release loses nothing; run ends it, and counts and names it (summary: release_hung).
 RELEASING_TEXT = 'work done, releasing its DDS entities'
+# The release is bounded from C, not from Python: in CI a hung release (rclpy's destroy_node in
+# rcl_node_fini) held the GIL, so that no Python thread ran again (the orphan watch never woke).
+# faulthandler's own thread dumps every stack and ends the process (status 1) after this long.
+RELEASE_LIMIT_S = 4.0
 ORPHAN_WATCH_S = 0.5
 
 
@@ -314,6 +318,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, done_be
                 if hasattr(node, 'finish_work'):
                     node.finish_work()  # what it writes at its end (the simulator's counters)
                 print(f'[{node.get_name()}] {RELEASING_TEXT}', file=sys.stderr, flush=True)
+                faulthandler.dump_traceback_later(RELEASE_LIMIT_S, exit=True)
             if node is not None:
                 node.destroy_node()
             if rclpy.ok():
