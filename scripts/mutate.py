@@ -74,6 +74,13 @@ EXCLUDED_OPERATORS = [
 # mutated line and the operator: the report names the reason beside each.
 EQUIVALENT = [
     (
+        'eve_source',
+        "return self.params.source == 'tracked'",
+        'ReplaceComparisonOperator_Eq_GtE',
+        "eve.source is one of 'known_path' and 'tracked' (its spec's choices): 'known_path' < 'tracked' as strings, "
+        'so >= and == agree on both',
+    ),
+    (
         'gate',
         'if probability > 0.0 else math.inf',
         'ReplaceComparisonOperator_Gt_NotEq',
@@ -156,6 +163,12 @@ EQUIVALENT = [
 
 # What the table alone does not say, by module.
 NOTES = {
+    'eve_source': (
+        'First run: 35 of 50 killed. The survivors: the branch before any usable track (the mean of a '
+        'track too uncertain, the area centre for none or a NaN one, the clip to the area), a track '
+        "exactly at its std bound, and the refusals' texts: killed by the tests after "
+        'test_the_planner_takes_the_track... in tests/test_eve.py, in the run below; one is equivalent.'
+    ),
     'predictor': 'All 29 killed in the first run.',
     'gate': (
         'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an '
@@ -185,7 +198,11 @@ NOTES = {
         'that could be changed, the others of a pick in the middle, a zero delay, a NaN SNR against a '
         "negative one, an echo exactly at the gate's edge, the range of the nearest of several in the gate, "
         'no prediction: killed by the tests after the line "against the mutants that survived" in '
-        'test_sensing.py, in the run below; three are equivalent (two of them mutants of one default).'
+        'test_sensing.py, in the run below; three are equivalent (two of them mutants of one default). '
+        'Then range_variance joined the module (issue 26: the Range variance of the waveform model): its '
+        '10 new mutants survived the unit tests (the node test that covers it is of the ros tier) until '
+        'test_the_range_variance_is_sigma_d_squared_or_the_measured_one_of_the_echo_taken, at a sigma_d of '
+        '3 m (at 2 m, sigma ** 2, sigma * 2 and sigma + 2 agree).'
     ),
     'model': (
         'Against tests/test_model.py alone, 75 of the 142 mutants were killed (52.8 %): the models are '

@@ -135,3 +135,34 @@ def test_the_planner_takes_the_track_while_usable_then_the_path_or_the_last_good
     assert source == 'track not yet usable' and np.all(np.isfinite(at(0)))  # never NaN
     known = PlannerEve(SYSTEM, EveParams())
     assert known.choose(3, predicted([600.0, 300.0], 1.0), path_at)[1] == 'path'
+
+
+# -- against the mutants that survived make mutate (docs/mutation.md) ---------------------------
+
+
+def test_before_any_usable_track_the_planner_takes_the_tracks_mean_inside_the_area_or_the_centre():
+    centre = [0.5 * SYSTEM.area_x_m, 0.5 * SYSTEM.area_y_m]
+    cases = [
+        (None, centre),  # no prediction at all
+        (predicted([np.nan, 300.0], 2.0), centre),  # a mean that is not finite
+        (predicted([620.0, 310.0], 50.0), [620.0, 310.0]),  # finite but too uncertain: its mean
+        (predicted([5000.0, -40.0], 2.0), [SYSTEM.area_x_m, 0.0]),  # outside: brought to the edge
+    ]
+    for guess, want in cases:
+        eve = PlannerEve(SYSTEM, EveParams(source='tracked', max_position_std_m=10.0, path_fallback=0))
+        at, source = eve.choose(0, guess, None)
+        assert source == 'track not yet usable'
+        assert at(0).tolist() == want and at(7).tolist() == want, (guess, want)  # held over a horizon
+
+
+def test_a_track_exactly_at_its_std_bound_is_usable_and_the_refusals_name_their_values():
+    from isac_planner.eve_source import eve_track_problem
+
+    params = EveParams(source='tracked', max_position_std_m=10.0)
+    position, velocity, cov = predicted([600.0, 300.0], 10.0)  # a position std of exactly 10 m
+    assert model.position_std_m(cov) == 10.0
+    assert eve_track_problem(position, velocity, cov, SYSTEM, params) is None
+    outside = eve_track_problem([1234.56, 300.0], velocity, cov, SYSTEM, params)
+    assert outside == 'position [1234.6, 300.0] is outside the area'
+    wide = eve_track_problem(position, velocity, predicted([600.0, 300.0], 12.5)[2], SYSTEM, params)
+    assert wide == 'position std 12.5 m above eve_max_position_std_m = 10 m'

@@ -306,3 +306,16 @@ def test_no_prediction_gives_no_predicted_range():
 
     assert predicted_range_m(None, np.array([0.0, 0.0]), 50.0) is None
     assert predicted_range_m(np.array([30.0, 40.0]), np.array([0.0, 0.0]), 120.0) == pytest.approx(130.0)
+
+
+def test_the_range_variance_is_sigma_d_squared_or_the_measured_one_of_the_echo_taken():
+    from isac_sensing.sensing import range_variance
+
+    params = SensingParams(sigma_range_m=3.0)  # not 2 m, where sigma^2 = 2 sigma = sigma + 2
+    measured = np.array([0.25, 9.5, 0.1])
+    # The measurement model (no measured variances), or no echo taken: the paper's sigma_d^2.
+    assert range_variance(params, None, None) == range_variance(params, None, 1) == 9.0
+    assert range_variance(params, measured, None) == 9.0
+    # The waveform model: the variance of the echo taken, as the wire carries it (float32).
+    assert [range_variance(params, measured, k) for k in range(3)] == [0.25, 9.5, float(np.float32(0.1))]
+    assert float(np.float32(0.1)) != 0.1
