@@ -283,10 +283,11 @@ def test_slot_0_waits_for_the_recorders_ok_and_no_other_status_starts_it(tmp_pat
         not_it = [('recorder', DiagnosticStatus.WARN), ('uav2/recorder', DiagnosticStatus.OK)]
         for name, level in not_it:
             status.publish(diagnostics_msg(name, 0, 0.1, {}, level, MATCHED_TEXT))
-        end = time.monotonic() + 3.0  # the graph is ready at once; only the recorder is awaited
+        spin_until(executor, lambda: node.ready_since is not None)  # the graph is ready (however slowly)
+        end = time.monotonic() + 2.0  # and past its 0.5 s settling: only the recorder is awaited
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
-        assert node.ready_since is not None and not node.started and not poses
+        assert not node.started and not poses
         status.publish(diagnostics_msg('recorder', 0, 0.1, {}, DiagnosticStatus.OK, MATCHED_TEXT))
         spin_until(executor, lambda: node.finished)
     assert node.recorder_matched
