@@ -105,7 +105,12 @@ def test_kill_9_of_an_onboard_node_is_survived(tmp_path, reference, mode, victim
     assert kill_at <= restart['slot'] < kill_at + 50 and restart['back_at_slot'] is not None, (restart, run.output)
     counters = summary['late_or_dropped']
     if mode == 'lockstep':
-        assert counters['sim_node.degraded_slots'] > 0 and counters['sim_node.lockstep_timeouts'] == 1
+        # The kill's own timeout, once, within the slots after it; a loaded machine may add one
+        # at start-up, slot 1 waiting on the first solve longer than the 1 s (CI of 2026-12-18).
+        timed_out = [int(n) for n in re.findall(r'no waypoint for slot (\d+) within', run.output)]
+        after_kill = [n for n in timed_out if n > kill_at]
+        assert len(after_kill) == 1 and after_kill[0] < kill_at + 50, (timed_out, run.output)
+        assert counters['sim_node.lockstep_timeouts'] == len(timed_out) and counters['sim_node.degraded_slots'] > 0
     else:
         assert counters['sim_node.late_slots'] > 0
     if victim == 'tracker_node':
