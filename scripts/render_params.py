@@ -40,11 +40,14 @@ def config_files() -> dict[pathlib.Path, list]:
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
     try:  # the sensing front end and the simulator add their groups once they exist
-        from isac_common.params import RADAR_PARAM_PREFIX, RadarParams, SensingParams
+        from isac_common.params import RADAR_PARAM_PREFIX, SENSING_PARAM_PREFIX, RadarParams, SensingParams
 
         files[SRC / 'isac_sensing' / 'config' / 'sensing.yaml'] = [
             ('sensing_node', SensingParams),
             ('sensing_node', RadarParams, RADAR_PARAM_PREFIX),
+            # planner.sensing's model of the radar: the same groups, on the planner.
+            ('planner_node', SensingParams, SENSING_PARAM_PREFIX),
+            ('planner_node', RadarParams, RADAR_PARAM_PREFIX),
         ]
     except ImportError:
         pass

@@ -144,6 +144,30 @@ def test_the_detection_probability_follows_the_theoretical_curve():
         assert abs(hits / 2000 - want) <= 0.05, (snr_db, hits / 2000, want)
 
 
+def test_the_detection_probability_quadrature_is_scipys_adaptive_one():
+    """The Gauss-Laguerre quadrature of P_d over the ring's Gamma mean against scipy's adaptive
+    quadrature of the same integral, from 5 to 25 dB and at both false-alarm rates the tests use;
+    an array in, an array out."""
+    import scipy.integrate
+    import scipy.stats
+
+    for pfa in (1e-4, 1e-6):
+        fe = front_end(pfa)
+        n = fe.training_effective
+        mean = scipy.stats.gamma(n, scale=1.0 / n)
+        snrs = 10.0 ** (np.arange(5.0, 26.0, 2.5) / 10.0)
+        for snr, fast in zip(snrs, fe.detection_probability(snrs), strict=True):
+            peak = snr * fe.window_loss
+            want, _ = scipy.integrate.quad(
+                lambda x, peak=peak: scipy.stats.ncx2.sf(2.0 * fe.alpha * x, 2, 2.0 * peak) * mean.pdf(x),
+                0.0,
+                mean.ppf(1.0 - 1e-12),
+                limit=200,
+            )
+            assert fast == pytest.approx(want, abs=1e-9), (pfa, snr)
+            assert fe.detection_probability(float(snr)) == pytest.approx(fast, abs=1e-15)
+
+
 @pytest.mark.parametrize('pfa', [1e-4, 1e-5])
 def test_false_alarms_over_ten_million_noise_cells_are_the_design_rate(pfa):
     """Noise alone, at least 10^7 cells: the share above the threshold within a factor 2 of the

@@ -68,6 +68,14 @@ MODES = {
     # radar.model: waveform (a fourth group, the scenario's radar section): the simulator sends the
     # frame, sensing_node's front end finds the echoes in it, each range with its own variance.
     'waveform': ({}, {}, {}, {'model': 'waveform'}),
+    # planner.sensing: bob at alpha = 0, where the paper's plan flies out of the radar's reach of
+    # Bob: the planner reads the radar's group and Bob's predicted covariance off the graph.
+    'waveform-keep-sensing': (
+        {'sensing': 'bob', 'max_bob_position_std_m': 2.5, 'alpha': 0.0},
+        {},
+        {},
+        {'model': 'waveform'},
+    ),
     'waveform-doppler-pda-eve-tracked': (
         {},
         {'measurement': 'range_doppler', 'association': 'pda'},
@@ -123,7 +131,10 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
             PlannerNode(
                 context=ctx,
                 autostart=True,
-                parameter_overrides=on_sim_time + eve_params + [Parameter(k, value=v) for k, v in planner.items()],
+                parameter_overrides=on_sim_time
+                + eve_params
+                + [Parameter(k, value=v) for k, v in planner.items()]
+                + [Parameter(f'radar_{k}', value=v) for k, v in radar.items()],
             )
         )
         probe = Probe(
@@ -167,6 +178,9 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         )
     if eve:  # Eve's track ran in the loop the graph equals
         assert np.all(np.isfinite(expected.eve_estimate_xy)) and not np.any(np.isnan(expected.eve_track_usable))
+    if planner.get('sensing') == 'bob':  # the restriction was in play: the waypoints differ from the paper's on it
+        free = run_closed_loop(load_scenario(path, {'planner.alpha': planner['alpha']}))
+        assert np.max(np.hypot(*(free.waypoint_xy - expected.waypoint_xy).T)) > 1.0
     if (planner or tracker or radar) and mode not in SHORT_MODES:  # and the mode flew otherwise than the paper's system
         paper = run_closed_loop(load_scenario(path, {'radar.model': 'measurement'}))
         assert np.max(np.hypot(*(paper.waypoint_xy - expected.waypoint_xy).T)) > 0.01  # the graph matched to 1e-9

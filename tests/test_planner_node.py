@@ -353,6 +353,50 @@ def test_a_horizon_switched_on_at_run_time_plans_from_the_predicted_state_and_re
         h.close()
 
 
+def test_keeping_sensing_switched_on_at_run_time_plans_from_the_covariance_and_falls_back_without_it():
+    """planner.sensing: bob set on a running node (as ros2 param set does): its slot is the core's
+    restricted plan from Bob's predicted covariance, with the restriction on /diagnostics; without
+    a predicted state the slot is the paper's, counted; a mode it cannot run with is refused."""
+    from isac_common.params import RadarParams, SensingParams
+    from isac_sensing.information import RangeInformation
+
+    information = RangeInformation(SYSTEM, RadarParams(model='waveform'), SensingParams())
+    core = ScaPlanner(SYSTEM, PlannerParams(sensing='bob', max_bob_position_std_m=2.0), information=information)
+    paper = ScaPlanner(SYSTEM, PlannerParams())
+    with ros_context() as ctx:
+        h = Harness(ctx, [Parameter('radar_model', value='waveform')])
+        state_pub = h.probe.publisher('/isac/bob/predicted_state', Odometry)
+        h.probe.wait_for_subscribers(h.executor, ['/isac/bob/predicted_state'])
+        diagnostics = h.probe.received['/diagnostics']
+        assert h.node.set_parameters([Parameter('sensing', value='bob')])[0].successful
+        assert h.node.set_parameters([Parameter('max_bob_position_std_m', value=2.0)])[0].successful
+        refused = h.node.set_parameters([Parameter('horizon_slots', value=3)])[0]
+        assert not refused.successful and 'horizon_slots = 3 (needs 1)' in refused.reason
+        # Bob 200 m off at alpha 0.5 with a 3 m track: the paper flies its own way, this one closes in.
+        uav, bob, velocity = np.array([500.0, 420.0]), np.array([640.0, 560.0]), np.array([1.0, 0.0])
+        cov = np.diag([9.0, 1.0, 9.0, 1.0])
+        state_pub.publish(odometry_msg(bob, velocity, cov, 1, DT))
+        got = h.slot(0, uav, bob)
+        spin_until(h.executor, lambda: diagnostics and diagnostics[-1].header.stamp.nanosec == 100_000_000)
+        want = core.plan(uav, bob, eve_at(1), 0.5, np.diag([9.0, 9.0]))
+        np.testing.assert_allclose(got, want.uav_xy, rtol=0, atol=1e-9)
+        assert np.linalg.norm(got - paper.plan(uav, bob, eve_at(1), 0.5).uav_xy) > 1.0
+        values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        assert float(values['sensing_rho_max_m']) == pytest.approx(want.sensing.rho_max_m)
+        assert values['sensing_closing_in'] == str(want.sensing.closing_in)
+        # No usable predicted state for slot 2 (a covariance that is none): planned as the paper's, and counted.
+        bad = cov.copy()
+        bad[2, 2] = math.nan
+        state_pub.publish(odometry_msg(bob, velocity, bad, 2, DT))
+        got = h.slot(1, want.uav_xy, bob)
+        spin_until(h.executor, lambda: diagnostics[-1].header.stamp.nanosec == 200_000_000)
+        np.testing.assert_array_equal(got, paper.plan(want.uav_xy, bob, eve_at(2), 0.5).uav_xy)
+        values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
+        assert values['predicted_state_invalid'] == '1' and values['predicted_state_missing'] == '1'
+        assert 'sensing_rho_max_m' not in values
+        h.close()
+
+
 def test_a_tracked_eve_is_planned_against_while_usable_and_her_path_taken_while_not():
     """eve_source: tracked: the planner waits for isac/eve/predicted each slot and plans against it
     while its covariance says the track is usable; then her known path (eve_path_fallback 1)."""

@@ -190,6 +190,19 @@ def sq(q, bob, eve, dx, dy):
     return (x - bob[0]) ** 2 + (y - bob[1]) ** 2, (x - eve[0]) ** 2 + (y - eve[1]) ** 2
 
 
+def surrogate(q, q_r, b, w, alpha):
+    """(30) with the slack on its bound, up to a constant; q may be (..., 2) points."""
+    h2 = SYSTEM.altitude_m**2
+    q, q_r, b, w = (np.asarray(v, dtype=float) for v in (q, q_r, b, w))
+    u_r = np.sum((q_r - b) ** 2)
+    snr = SYSTEM.snr_ref_bob / (h2 + u_r)
+    k = SYSTEM.bandwidth_hz * snr / ((1 + snr) * (h2 + u_r) * math.log(2))
+    lin = np.sum((q_r - w) ** 2) + 2 * np.sum((q_r - w) * (q - q_r), axis=-1)
+    return -alpha * k * np.sum((q - b) ** 2, axis=-1) - (1 - alpha) * SYSTEM.bandwidth_hz * np.log2(
+        1 + SYSTEM.snr_ref_eve / (h2 + np.maximum(lin, 0.0))
+    )
+
+
 def test_exact_subproblem_is_the_optimum_of_problem_30():
     # The subproblem alone, from q^r anywhere in the disk (not only at its centre, as in SCA's
     # first iteration), against IPOPT on the same convex NLP: feasible, and never worse.
@@ -198,16 +211,6 @@ def test_exact_subproblem_is_the_optimum_of_problem_30():
     exact = ExactSubproblem(SYSTEM)
     reference = ScaPlanner(SYSTEM, PlannerParams(solver='ipopt'))
     rng = np.random.default_rng(31)
-    h2 = SYSTEM.altitude_m**2
-
-    def surrogate(q, q_r, b, w, alpha):  # (30) with the slack on its bound, up to a constant
-        u_r = np.sum((q_r - b) ** 2)
-        snr = SYSTEM.snr_ref_bob / (h2 + u_r)
-        k = SYSTEM.bandwidth_hz * snr / ((1 + snr) * (h2 + u_r) * math.log(2))
-        lin = np.sum((q_r - w) ** 2) + 2 * np.dot(q_r - w, q - q_r)
-        return -alpha * k * np.sum((q - b) ** 2) - (1 - alpha) * SYSTEM.bandwidth_hz * np.log2(
-            1 + SYSTEM.snr_ref_eve / (h2 + max(lin, 0.0))
-        )
 
     for _ in range(400):
         c = rng.uniform(0, 1000, 2)

@@ -9,6 +9,7 @@
 
   <depend>isac_common</depend>
   <depend>isac_ros</depend>
+  <depend>isac_sensing</depend>
   <depend>rclpy</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>

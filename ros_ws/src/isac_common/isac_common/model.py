@@ -147,11 +147,16 @@ def without_cross_covariance(cov: Any) -> np.ndarray:
     return out
 
 
+def position_cov(cov: Any) -> np.ndarray:
+    """The 2x2 position block of a 4x4 covariance over [x, v_x, y, v_y]."""
+    pos = list(POSITION_INDICES)
+    return np.asarray(cov, dtype=float)[np.ix_(pos, pos)]
+
+
 def position_std_m(cov: Any) -> float:
     """The std of a 4x4 covariance over [x, v_x, y, v_y] along its position block's widest axis:
     what decides whether Eve's track is usable, in her tracker and in the planner alike."""
-    pos = list(POSITION_INDICES)
-    return float(np.sqrt(max(float(np.max(np.linalg.eigvalsh(np.asarray(cov, dtype=float)[np.ix_(pos, pos)]))), 0.0)))
+    return float(np.sqrt(max(float(np.max(np.linalg.eigvalsh(position_cov(cov)))), 0.0)))
 
 
 def measurement_range_m(state: Any, uav_xy: Any, altitude_m: float) -> np.ndarray:

@@ -505,10 +505,48 @@ class PlannerParams(Validated):
         low=1,
         high=10_000_000,
     )
+    # Beyond the paper (issue 27): planning that keeps sensing (isac_planner.keep_sensing).
+    sensing: str = spec_field(
+        'none',
+        "'none': the paper's planner, as if its radar did not depend on where it flies; 'bob': "
+        'each waypoint kept where the next range measurement (its information at the SNR the '
+        "radar equation gives there, under radar.model: waveform) holds Bob's predicted position "
+        'error under max_bob_position_std_m (needs solver exact and the greedy mean mode)',
+        choices=('none', 'bob'),
+        dynamic=True,
+    )
+    max_bob_position_std_m: float = spec_field(
+        3.0,
+        "With sensing: bob: the bound on Bob's position error (square root of the trace of his "
+        'position covariance) after the next measurement, from its least favourable direction',
+        unit='m',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+        dynamic=True,
+    )
+
+    def _check_relations(self) -> None:
+        if self.sensing != 'none':
+            others = {
+                'solver': (self.solver, 'exact'),
+                'horizon_slots': (self.horizon_slots, 1),
+                'objective': (self.objective, 'mean'),
+                'eve_position_std_m': (self.eve_position_std_m, 0.0),
+            }
+            wrong = [f'{k} = {v!r} (needs {want!r})' for k, (v, want) in others.items() if v != want]
+            if wrong:
+                raise ParameterError(
+                    f'planner.sensing = {self.sensing!r} plans the greedy slot with the exact subproblem: '
+                    + ', '.join(wrong)
+                )
 
 
 EVE_PARAM_PREFIX = 'eve_'  # EveParams' ROS names on the nodes that declare them
-RADAR_PARAM_PREFIX = 'radar_'  # RadarParams' ROS names on sensing_node (the simulator reads the scenario)
+RADAR_PARAM_PREFIX = (
+    'radar_'  # RadarParams' ROS names on sensing_node and planner_node (the simulator reads the scenario)
+)
+SENSING_PARAM_PREFIX = 'sensing_'  # SensingParams' ROS names on planner_node (sensing_node declares them bare)
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ import numpy as np
 
 from isac_common import model
 from isac_common.params import PlannerParams, SystemParams
+from isac_sensing.information import RangeInformation
 
 from .geometry import is_feasible, project_feasible_xy
 from .sca import LENGTH_UNIT_M, LN2, RATE_UNIT_BPS, PlanResult, ScaPlanner, sca_iterations, solver_rate
@@ -110,7 +111,7 @@ def bob_forecast(
         return xy, None
     cov = np.asarray(cov, dtype=float)
     pos, vel = list(model.POSITION_INDICES), list(model.VELOCITY_INDICES)
-    p_pp, p_pv, p_vv = cov[np.ix_(pos, pos)], cov[np.ix_(pos, vel)], cov[np.ix_(vel, vel)]
+    p_pp, p_pv, p_vv = model.position_cov(cov), cov[np.ix_(pos, vel)], cov[np.ix_(vel, vel)]
     k = lead[:, None, None]
     return xy, p_pp[None] + k * (p_pv + p_pv.T)[None] + k * k * p_vv[None]
 
@@ -147,7 +148,7 @@ def check_predicted_state(position_xy, velocity_xy, cov) -> str | None:
 def needs_forecast(params: PlannerParams) -> bool:
     """Whether the planner needs Bob's velocity and covariance (isac/bob/predicted_state), not his
     predicted position alone."""
-    return params.horizon_slots > 1 or params.objective == 'expected'
+    return params.horizon_slots > 1 or params.objective == 'expected' or params.sensing != 'none'
 
 
 def is_greedy_mean(params: PlannerParams) -> bool:
@@ -384,13 +385,19 @@ def plan_next(
     position ``bob_xy``, the horizon one from his predicted state (position, velocity, 4x4 covariance
     over [x, v_x, y, v_y]; None: his position alone, at rest). ``eve_at(k)``: Eve's w[k]."""
     if isinstance(planner, ScaPlanner):
-        return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha)
+        cov = None if bob_state is None or bob_state[2] is None else model.position_cov(bob_state[2])
+        return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, cov)
     position, velocity, cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
     horizon_xy, horizon_cov = bob_forecast(position, velocity, cov, planner.horizon, slot_s)
     eve = np.array([eve_at(slot + h) for h in range(planner.horizon)], dtype=float)
     return planner.plan(uav_xy, horizon_xy, horizon_cov, eve, alpha)
 
 
-def make_planner(system: SystemParams, params: PlannerParams) -> ScaPlanner | HorizonPlanner:
-    """The paper's greedy planner for its own mode, the horizon planner for any other."""
-    return ScaPlanner(system, params) if is_greedy_mean(params) else HorizonPlanner(system, params)
+def make_planner(
+    system: SystemParams, params: PlannerParams, information: RangeInformation | None = None
+) -> ScaPlanner | HorizonPlanner:
+    """The paper's greedy planner for its own mode, the horizon planner for any other.
+    ``information``: the radar's, for planner.sensing (the greedy planner's only)."""
+    if is_greedy_mean(params):
+        return ScaPlanner(system, params, information=information)
+    return HorizonPlanner(system, params)

@@ -16,11 +16,21 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
 
 from isac_common.model import link_rates_bps
-from isac_common.params import EVE_PARAM_PREFIX, EveParams, PlannerParams, SystemParams
+from isac_common.params import (
+    EVE_PARAM_PREFIX,
+    RADAR_PARAM_PREFIX,
+    SENSING_PARAM_PREFIX,
+    EveParams,
+    PlannerParams,
+    RadarParams,
+    SensingParams,
+    SystemParams,
+)
 from isac_common import counters, topics
 from isac_ros.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
+from isac_sensing.information import RangeInformation
 
 from .eve_path import EvePath
 from .eve_source import PlannerEve
@@ -38,9 +48,22 @@ class PlannerNode(SlotNode):
         self.system = declare_params(self, SystemParams)
         self.params = declare_params(self, PlannerParams)
         self.planner_eve = PlannerEve(self.system, declare_params(self, EveParams, EVE_PARAM_PREFIX))
-        self.planner = make_planner(self.system, self.params)  # builds the NLP: here, never inside a slot
+        # The radar's information on Bob by distance (planner.sensing: bob), made whatever the mode,
+        # so that switching sensing on at run time needs nothing built: a table, 40 ms.
+        self.information = RangeInformation(
+            self.system,
+            declare_params(self, RadarParams, RADAR_PARAM_PREFIX),
+            declare_params(self, SensingParams, SENSING_PARAM_PREFIX),
+        )
+        self.planner = make_planner(
+            self.system, self.params, self.information
+        )  # builds the NLP: here, never inside a slot
         # The paper's planner, for a slot whose predicted state did not come (a horizon mode's fallback).
-        self.greedy = self.planner if isinstance(self.planner, ScaPlanner) else ScaPlanner(self.system, self.params)
+        self.greedy = (
+            self.planner
+            if isinstance(self.planner, ScaPlanner)
+            else ScaPlanner(self.system, self.params, information=self.information)
+        )
         self._rebuild_lock = threading.Lock()
         self._rebuild_generation = 0
         self._rebuilt = None  # a planner built on the rebuild thread, not yet in use
@@ -102,7 +125,7 @@ class PlannerNode(SlotNode):
         )
 
         def build() -> None:
-            planner = make_planner(self.system, params)
+            planner = make_planner(self.system, params, self.information)
             with self._rebuild_lock:
                 if generation == self._rebuild_generation:  # a later change supersedes this one
                     self._rebuilt = planner
@@ -226,12 +249,13 @@ class PlannerNode(SlotNode):
         planner = self.planner
         state = inputs.get('predicted_state')
         # The planner in use decides (a new mode's may still be building): its own parameters.
-        if not reason and isinstance(planner, HorizonPlanner) and state is None and needs_forecast(planner.params):
+        if not reason and state is None and needs_forecast(planner.params):
             self._warn(
                 'predicted_state_missing',
                 f"no usable predicted state of Bob for slot {slot}: planning this slot with the paper's greedy planner",
             )
-            planner = self.greedy
+            if isinstance(planner, HorizonPlanner):
+                planner = self.greedy  # (the greedy planner, given no covariance, plans as the paper's)
         if not reason:
             result = plan_next(planner, uav_xy, bob_xy, state, eve_at, slot, sys_.slot_s, alpha=self.params.alpha)
             waypoint = result.uav_xy
@@ -246,6 +270,15 @@ class PlannerNode(SlotNode):
                 predicted_secrecy_bps=float(secrecy),
                 start_projected=result.start_projected,
             )
+            if result.sensing is not None:
+                kept = result.sensing
+                figures.update(
+                    sensing_required_kappa=kept.required_kappa,
+                    sensing_rho_min_m=kept.rho_min_m,
+                    sensing_rho_max_m=kept.rho_max_m,
+                    sensing_relaxed=kept.relaxed,
+                    sensing_closing_in=kept.closing_in,
+                )
             if self.params.certificate_max_boxes > 0:
                 figures.update(
                     optimality_gap_bps=result.optimality_gap_bps,

@@ -23,9 +23,11 @@ import casadi as ca
 import numpy as np
 
 from isac_common.params import PlannerParams, SystemParams
+from isac_sensing.information import RangeInformation
 
 from .certificate import GlobalBound
 from .geometry import is_feasible, project_feasible_xy
+from .keep_sensing import Restriction, restriction
 from .subproblem import ExactSubproblem
 
 LENGTH_UNIT_M = 100.0  # the solver's unit of length
@@ -59,6 +61,8 @@ class PlanResult:
     final_objective_bps: float = math.nan
     # The receding-horizon planner's whole plan q[n+1..n+H], (H, 2); the first row is uav_xy.
     plan_xy: np.ndarray | None = None
+    # planner.sensing: bob: the slot's restriction to where the radar keeps Bob's track (None: off).
+    sensing: Restriction | None = None
 
     @property
     def objective_bps(self) -> float:
@@ -142,9 +146,18 @@ SQP_START_FRACTION = 0.99
 class ScaPlanner:
     """Designs q[n] from q[n-1], the predicted b[n|n-1] and Eve's w[n] (Algorithm 1's inner loop)."""
 
-    def __init__(self, system: SystemParams, params: PlannerParams, *, rebuild_every_iteration: bool = False) -> None:
+    def __init__(
+        self,
+        system: SystemParams,
+        params: PlannerParams,
+        *,
+        rebuild_every_iteration: bool = False,
+        information: RangeInformation | None = None,
+    ) -> None:
         self.system = system
         self.params = params
+        # The radar's information on Bob by distance, for planner.sensing: bob (isac_planner.keep_sensing).
+        self.information = information
         # Only the benchmark's baseline rebuilds; the planner builds the NLP once, here.
         self.rebuild_every_iteration = rebuild_every_iteration
         self._exact = ExactSubproblem(system)
@@ -229,8 +242,16 @@ class ScaPlanner:
         return (min(max(start[0] + reach * gx, 0.0), area_x), min(max(start[1] + reach * gy, 0.0), area_y))
 
     def plan(
-        self, uav_prev_xy: np.ndarray, bob_xy: np.ndarray, eve_xy: np.ndarray, alpha: float | None = None
+        self,
+        uav_prev_xy: np.ndarray,
+        bob_xy: np.ndarray,
+        eve_xy: np.ndarray,
+        alpha: float | None = None,
+        bob_position_cov: np.ndarray | None = None,
     ) -> PlanResult:
+        """q[n] from q[n-1], Bob's predicted position and Eve's. With ``planner.sensing: bob``,
+        Bob's 2 x 2 predicted position covariance restricts the plan to where the next measurement
+        holds his track (without it, or without the radar's information, the paper's plan)."""
         started = time.perf_counter()
         alpha = float(self.params.alpha if alpha is None else alpha)
         area_x, area_y = self._area
@@ -240,10 +261,22 @@ class ScaPlanner:
         start_projected = start != prev
         bob = (float(bob_xy[0]), float(bob_xy[1]))
         eve = (float(eve_xy[0]), float(eve_xy[1]))
-        best, trace, iterations, status, flagged = self._sca(start, start, bob, eve, alpha)
+        kept = None
+        if self.params.sensing == 'bob' and self.information is not None and bob_position_cov is not None:
+            kept = restriction(
+                self.information, self._exact, self.params.max_bob_position_std_m, start, bob, bob_position_cov
+            )
+        if kept is not None and kept.closing_in:
+            value = self._objective(*kept.initial, bob, eve, alpha)
+            flagged: list[str] = []
+            best, trace, iterations, status = kept.initial, [value], 0, 'closing_in'
+        else:
+            initial = start if kept is None else kept.initial
+            best, trace, iterations, status, flagged = self._sca(start, initial, bob, eve, alpha, kept)
         sca_value = max(trace)
         upper, certified, restarted, final = math.nan, False, False, math.nan
-        if self.params.certificate_max_boxes > 0:
+        # The global check bounds the unrestricted problem (17): not the restricted one.
+        if self.params.certificate_max_boxes > 0 and kept is None:
             tolerance = self.params.certificate_tolerance_bps
             bound = self._bound.bound(start, bob, eve, alpha, tolerance, self.params.certificate_max_boxes, known=best)
             upper, certified = bound.upper_bps, bound.certified
@@ -268,6 +301,7 @@ class ScaPlanner:
             restarted=restarted,
             sca_objective_bps=sca_value,
             final_objective_bps=final,
+            sensing=kept,
         )
 
     def _sca(
@@ -277,15 +311,20 @@ class ScaPlanner:
         bob: tuple[float, float],
         eve: tuple[float, float],
         alpha: float,
+        kept: Restriction | None = None,
     ) -> tuple[tuple[float, float], list[float], int, str, list[str]]:
         """The paper's SCA over disk(start) ∩ area from the feasible point ``initial``: the best
-        point, the objective trace, iterations, status and what was flagged."""
+        point, the objective trace, iterations, status and what was flagged. ``kept``: the sensing
+        restriction, each iteration's subproblem cut to it (the exact solver only)."""
         area_x, area_y = self._area
         radius = self._radius
         exact = self._solver is None
 
         def step(q_r):
-            if exact:
+            if kept is not None:
+                candidate = self._exact.solve(q_r, bob, eve, start, alpha, kept.halfplanes(q_r, bob), kept.rho_max_m)
+                problem = None
+            elif exact:
                 candidate, problem = self._exact.solve(q_r, bob, eve, start, alpha), None
             else:
                 candidate, problem = self._solve_casadi(q_r, bob, eve, start, alpha)

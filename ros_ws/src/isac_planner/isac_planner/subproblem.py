@@ -36,6 +36,11 @@ from isac_common.params import SystemParams
 LN2 = math.log(2.0)
 ROOT_ITERATIONS = 200  # a bracket halves at worst each iteration: far more than double precision needs
 _REL_TOL = 1e-13  # Newton converges quadratically: a step this small leaves an error far below it
+# The reach about Bob (solve's reach_m): its multiplier found to this distance from the circle,
+# within this many halvings, and given up (the nearest point taken) this far above a's scale.
+REACH_TOL_M = 1e-6
+REACH_ITERATIONS = 100
+MAX_REACH_MULTIPLIER = 1e12
 
 
 def _root(f, lo: float, hi: float, x: float) -> float:
@@ -110,14 +115,77 @@ class ExactSubproblem:
         eve: tuple[float, float],
         centre: tuple[float, float],
         alpha: float,
+        halfplanes: tuple[tuple[float, float, float], ...] = (),
+        reach_m: float = math.inf,
     ) -> tuple[float, float]:
+        """The maximiser of (30) over C, further cut by ``halfplanes`` (each (n_x, n_y, c): the
+        points with n_x x + n_y y >= c) and by the disk ||q - b|| <= ``reach_m`` about Bob (the
+        planner's sensing restrictions, isac_planner.sca; none in the paper's planner).
+
+        The disk about Bob has the form of Bob's own term, -a ||q - b||^2: its Lagrangian is phi
+        with a + mu for a, so the constrained maximiser is the solve at the least mu >= 0 that
+        brings the point within reach. ||q(mu) - b|| falls with mu (the standard monotonicity of a
+        single constraint's value along its multiplier), so mu is one monotone root. Where no point
+        of C is within reach, the point as mu grows goes to the point of C nearest Bob, returned
+        once mu is MAX_REACH_MULTIPLIER times a's scale."""
+        qrx, qry, bx, by = float(q_r[0]), float(q_r[1]), float(bob[0]), float(bob[1])
+        u_r = (qrx - bx) ** 2 + (qry - by) ** 2
+        snr_r = self.gamma_bob / (self.h2 + u_r)
+        slope_bob = self.bandwidth_hz * snr_r / ((1.0 + snr_r) * (self.h2 + u_r) * LN2)  # k = -dR_b/du at u^r
+        a = float(alpha) * slope_bob  # phi = -a ||q - b||^2 - (e / gamma_w) ln(1 + gamma_w / z) + const
+        args = (q_r, bob, eve, centre, alpha, halfplanes)
+        point = self._solve(a, *args)
+        if not math.isfinite(reach_m) or math.hypot(point[0] - bx, point[1] - by) <= reach_m:
+            return point
+
+        def excess(mu: float) -> tuple[float, tuple[float, float]]:
+            x, y = self._solve(a + mu, *args)
+            return math.hypot(x - bx, y - by) - reach_m, (x, y)
+
+        # Bracket the root: mu doubles from the scale at which Bob's term matches Eve's pull.
+        scale = max(a, self.bandwidth_hz * self.gamma_eve / LN2 / (self.h2 * (self.h2 + self.gamma_eve)), 1e-300)
+        lo, hi = 0.0, scale
+        value, point = excess(hi)
+        while value > 0.0:
+            if hi >= MAX_REACH_MULTIPLIER * scale:
+                return point  # nothing of C within reach: the point nearest Bob
+            lo, hi = hi, 4.0 * hi
+            value, point = excess(hi)
+        best = point
+        # Bisection in the multiplier: the excess is monotone but may have kinks (a face of C
+        # turning active), where a secant step would crawl.
+        for _ in range(REACH_ITERATIONS):
+            mid = 0.5 * (lo + hi)
+            value, point = excess(mid)
+            if value > 0.0:
+                lo = mid
+            else:
+                hi, best = mid, point
+                if value >= -REACH_TOL_M:
+                    break
+            if hi - lo <= 1e-15 * hi:
+                break
+        return best
+
+    def nearest(self, target: tuple[float, float], centre: tuple[float, float]) -> tuple[float, float]:
+        """The point of the step's disk about ``centre`` and the area nearest ``target``: (30) with
+        Bob's term alone (alpha = 1) and no Eve (her point at q^r, so no bound (29))."""
+        return self._solve(1.0, centre, target, centre, centre, 1.0, ())
+
+    def _solve(
+        self,
+        a: float,
+        q_r: tuple[float, float],
+        bob: tuple[float, float],
+        eve: tuple[float, float],
+        centre: tuple[float, float],
+        alpha: float,
+        halfplanes: tuple[tuple[float, float, float], ...],
+    ) -> tuple[float, float]:
+        """(30) over C cut by ``halfplanes``, with the weight ``a`` of ||q - b||^2."""
         h2, gamma_e, radius = self.h2, self.gamma_eve, self.radius_m
         qrx, qry, bx, by = float(q_r[0]), float(q_r[1]), float(bob[0]), float(bob[1])
         cx, cy, wx, wy, alpha = float(centre[0]), float(centre[1]), float(eve[0]), float(eve[1]), float(alpha)
-        u_r = (qrx - bx) ** 2 + (qry - by) ** 2
-        snr_r = self.gamma_bob / (h2 + u_r)
-        slope_bob = self.bandwidth_hz * snr_r / ((1.0 + snr_r) * (h2 + u_r) * LN2)  # k = -dR_b/du at u^r
-        a = alpha * slope_bob  # phi = -a ||q - b||^2 - (e / gamma_w) ln(1 + gamma_w / z) + const
         e = (1.0 - alpha) * self.bandwidth_hz * gamma_e / LN2  # so that m(z) = e / (z (z + gamma_w))
         gx, gy = 2.0 * (qrx - wx), 2.0 * (qry - wy)
         g_sq = gx * gx + gy * gy
@@ -132,6 +200,7 @@ class ExactSubproblem:
                 and -tol_xy <= x <= self.area_x_m + tol_xy
                 and -tol_xy <= y <= self.area_y_m + tol_xy
                 and (g_sq == 0.0 or l_0 + gx * x + gy * y >= -tol_l)
+                and all(nx * x + ny * y >= c - tol_xy for nx, ny, c in halfplanes)
             )
 
         if a == 0.0 and not leaks:
@@ -175,9 +244,11 @@ class ExactSubproblem:
         if g_sq > 0.0:
             norm = math.sqrt(g_sq)
             lines.append(((-l_0 * gx / g_sq, -l_0 * gy / g_sq), (-gy / norm, gx / norm)))
+        for nx, ny, c in halfplanes:  # unit normals: the line's nearest point to the origin is c n
+            lines.append(((c * nx, c * ny), (-ny, nx)))
         best, best_value = None, -math.inf
         for (px, py), (dx, dy) in lines:
-            segment = self._feasible_segment(px, py, dx, dy, cx, cy, gx, gy, g_sq, l_0, tol_l)
+            segment = self._feasible_segment(px, py, dx, dy, cx, cy, gx, gy, g_sq, l_0, tol_l, halfplanes)
             if segment is None:
                 continue
             along = _along(gx, gy, dx, dy, g_sq)  # dL/dtau
@@ -244,8 +315,9 @@ class ExactSubproblem:
         scale = radius / math.hypot(x - cx, y - cy)
         return cx + (x - cx) * scale, cy + (y - cy) * scale
 
-    def _feasible_segment(self, px, py, dx, dy, cx, cy, gx, gy, g_sq, l_0, tol_l):
-        """[tau_1, tau_2] of the line p + tau d (|d| = 1) inside C, or None if it misses C."""
+    def _feasible_segment(self, px, py, dx, dy, cx, cy, gx, gy, g_sq, l_0, tol_l, halfplanes=()):
+        """[tau_1, tau_2] of the line p + tau d (|d| = 1) inside C and ``halfplanes``, or None if it
+        misses them."""
         ox, oy = px - cx, py - cy
         half_b = ox * dx + oy * dy
         disc = half_b * half_b - (ox * ox + oy * oy - self.radius_m**2)
@@ -269,4 +341,14 @@ class ExactSubproblem:
                 hi = min(hi, -at_p / along)
             elif at_p < -tol_l:
                 return None
+        for nx, ny, c in halfplanes:  # n.(p + tau d) >= c; a line of its own is on its edge
+            along = nx * dx + ny * dy
+            at_p = nx * px + ny * py - c
+            if abs(along) <= 1e-12:
+                if at_p < -1e-9 * (1.0 + abs(c)):
+                    return None
+            elif along > 0.0:
+                lo = max(lo, -at_p / along)
+            else:
+                hi = min(hi, -at_p / along)
         return (lo, hi) if lo <= hi else None

@@ -127,7 +127,11 @@ def on_dynamic_change(node: Node, current: Callable[[], T], apply: Callable[[T],
             except ParameterError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         if updates:
-            apply(dataclasses.replace(params_now, **updates))
+            try:  # the rules between fields (Validated._check_relations) are checked on the whole
+                changed = dataclasses.replace(params_now, **updates)
+            except ParameterError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            apply(changed)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(callback)

@@ -41,6 +41,7 @@ from isac_common.model import SPEED_OF_LIGHT_MPS
 from isac_common.ofdm_radar import Numerology, check_cfar_window, doppler_crb_hz2, numerology, range_crb_m2
 from isac_common.params import RadarParams, SystemParams
 
+PD_QUADRATURE_NODES = 32  # detection_probability's quadrature (24 already agree with scipy's to 1e-12)
 NEWTON_STEPS = 3  # each alternates a range and a Doppler step; 3 reach the bound (tests/test_frontend.py)
 
 
@@ -120,23 +121,24 @@ class FrontEnd:
             / (m * np.sum(self.window_doppler**2))
         )
 
-    def detection_probability(self, integrated_snr: float) -> float:
+    def detection_probability(self, integrated_snr):
         """The theory this detector is held to, for a non-fluctuating target on a cell's centre:
         2 P / noise is noncentral chi-square (2 degrees, noncentrality 2 s, s the peak's SNR), the
-        threshold alpha times the ring's mean, which is Gamma with the ring's effective number of
-        cells; P_d is the chi-square tail averaged over that mean."""
-        import scipy.integrate
+        threshold alpha times the ring's mean, which is Gamma with the ring's effective number n of
+        cells; P_d is the chi-square tail averaged over that mean, by Gauss-generalised-Laguerre
+        quadrature on the Gamma's density (PD_QUADRATURE_NODES nodes: scipy's adaptive quadrature to
+        1e-12, tests/test_frontend.py, at a thousandth of its cost). Takes and returns an array, or a
+        float for a float."""
+        import scipy.special
         import scipy.stats
 
         n = self.training_effective
-        mean = scipy.stats.gamma(n, scale=1.0 / n)
-        peak = integrated_snr * self.window_loss
-
-        def tail(x: float) -> float:
-            return float(scipy.stats.ncx2.sf(2.0 * self.alpha * x, 2, 2.0 * peak)) * float(mean.pdf(x))
-
-        value, _ = scipy.integrate.quad(tail, 0.0, mean.ppf(1.0 - 1e-12), limit=200)
-        return float(value)
+        nodes, weights = scipy.special.roots_genlaguerre(PD_QUADRATURE_NODES, n - 1.0)
+        weights = weights / scipy.special.gamma(n)  # of x^(n-1) e^-x / Gamma(n); the mean is x / n
+        peak = np.asarray(integrated_snr, dtype=float)[..., None] * self.window_loss
+        tail = scipy.stats.ncx2.sf(2.0 * self.alpha * nodes / n, 2, 2.0 * peak)
+        value = np.clip(np.sum(weights * tail, axis=-1), 0.0, 1.0)
+        return float(value) if np.ndim(integrated_snr) == 0 else value
 
     def range_doppler_map(self, frame: np.ndarray, symbols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Z, power): the frame with the symbols divided out, and the windowed map's power,

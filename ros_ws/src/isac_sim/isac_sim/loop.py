@@ -16,6 +16,7 @@ import numpy as np
 
 from isac_planner.eve_source import PlannerEve
 from isac_planner.horizon import make_planner, plan_next
+from isac_sensing.information import RangeInformation
 from isac_common import model, ofdm_radar
 from isac_sensing.frontend import echoes_of, front_end_for
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, range_variance
@@ -96,7 +97,12 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         EveTracker(scenario.system, scenario.tracker, scenario.eve) if scenario.eve.source == 'tracked' else None
     )
     planner_eve = PlannerEve(scenario.system, scenario.eve)
-    planner = make_planner(scenario.system, scenario.planner)
+    information = (
+        RangeInformation(scenario.system, scenario.radar, scenario.sensing)
+        if scenario.planner.sensing != 'none'
+        else None
+    )
+    planner = make_planner(scenario.system, scenario.planner, information)
     # radar.model: waveform: each slot's frame through the front end, whose detections stand for
     # the world's echoes, each range with its own variance (the bound at its measured SNR).
     front_end = front_end_for(scenario.system, scenario.radar) if scenario.waveform else None

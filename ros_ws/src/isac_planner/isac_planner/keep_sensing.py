@@ -1,0 +1,109 @@
+"""Tracking-aware planning (``planner.sensing: bob``, issue 27): the slot's waypoint is kept where
+the next range measurement will hold Bob's position error under ``planner.max_bob_position_std_m``.
+
+The radar's expected information on Bob's position, kappa(rho) at horizontal distance rho
+(isac_sensing.information), must reach what his predicted covariance needs from one measurement
+from its least favourable direction (information.required_kappa). On rho that is an interval
+[rho_min, rho_max] about the information's peak; the planner restricts SCA's subproblem (30) to it:
+
+- rho <= rho_max is a disk about Bob's predicted position: convex, kept exactly (subproblem.py's
+  reach_m);
+- rho >= rho_min is the outside of a disk, not convex: SCA replaces it, around each iterate q^r,
+  by the half-plane beyond the circle's tangent at the point nearest q^r, which lies wholly outside
+  the disk (a convex restriction, the same device as the paper's bound (29) on Eve's distance).
+
+Each iteration's feasible set then contains q^r whenever the slot's first point meets both, and
+the surrogate is a minorant touching (17) at q^r: the trace stays monotone as in the paper. The
+first point is made to meet them: where the UAV starts outside the interval, the restriction is
+relaxed to what its one step can reach (a UAV out of Bob's reach closes in at full speed, one above
+him moves out), so that every slot still has a feasible plan. Why a constraint and not a weighted
+term: a weight trades the track against secrecy at a rate that depends on alpha and on the
+distances, and would have to be tuned per scenario; the bound on the error is what a tracker needs,
+in metres, and the secrecy it costs is what the study measures. No rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from isac_sensing.information import RangeInformation, required_kappa
+
+from .subproblem import ExactSubproblem
+
+# Where the UAV's one step can come no nearer to the reach than this, it flies its step straight
+# at Bob (the subproblem's feasible set would be a sliver of this width).
+CLOSING_IN_TOL_M = 1e-3
+# The first point, moved into the reach, lies this far inside it.
+INSIDE_M = 1e-6
+
+
+@dataclass(frozen=True)
+class Restriction:
+    """One slot's sensing restriction: rho_min_m <= ||q - b|| <= rho_max_m (rho_max_m may be inf),
+    as relaxed to what the step reaches; ``initial`` a point of the step's disk that meets it."""
+
+    required_kappa: float
+    rho_min_m: float
+    rho_max_m: float
+    initial: tuple[float, float]
+    relaxed: bool  # the interval had to be widened to what one step reaches
+    closing_in: bool  # Bob out of reach: ``initial`` is the step straight at him, the slot's plan
+
+    def halfplanes(self, q_r: tuple[float, float], bob: tuple[float, float]) -> tuple[tuple[float, float, float], ...]:
+        """rho >= rho_min around q^r: the half-plane beyond the tangent at the circle's point
+        nearest q^r (none where rho_min is 0)."""
+        if self.rho_min_m <= 0.0:
+            return ()
+        dx, dy = q_r[0] - bob[0], q_r[1] - bob[1]
+        norm = math.hypot(dx, dy)
+        if norm == 0.0:
+            return ()  # only with rho_min 0, which returned above; kept for safety
+        nx, ny = dx / norm, dy / norm
+        return ((nx, ny, nx * bob[0] + ny * bob[1] + self.rho_min_m),)
+
+
+def restriction(
+    information: RangeInformation,
+    exact: ExactSubproblem,
+    max_std_m: float,
+    start: tuple[float, float],
+    bob: tuple[float, float],
+    position_cov: np.ndarray,
+) -> Restriction:
+    """The slot's restriction from Bob's predicted position and its 2 x 2 covariance."""
+    need = required_kappa(position_cov, max_std_m)
+    rho_min, rho_max = information.interval(need)
+    rho_start = math.hypot(start[0] - bob[0], start[1] - bob[1])
+    if rho_min <= rho_start <= rho_max:
+        return Restriction(need, rho_min, rho_max, start, False, False)
+    if rho_start > rho_max:
+        nearest = exact.nearest(bob, start)
+        rho_near = math.hypot(nearest[0] - bob[0], nearest[1] - bob[1])
+        if rho_near >= rho_max - CLOSING_IN_TOL_M:
+            return Restriction(need, min(rho_min, rho_near), rho_near, nearest, True, True)
+        # Along the segment from the start to the nearest point (inside the step's convex set) the
+        # distance to Bob falls: the point where it crosses the reach, just inside.
+        target = rho_max - INSIDE_M
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            x, y = start[0] + mid * (nearest[0] - start[0]), start[1] + mid * (nearest[1] - start[1])
+            if math.hypot(x - bob[0], y - bob[1]) > target:
+                lo = mid
+            else:
+                hi = mid
+        point = (start[0] + hi * (nearest[0] - start[0]), start[1] + hi * (nearest[1] - start[1]))
+        rho_point = math.hypot(point[0] - bob[0], point[1] - bob[1])
+        return Restriction(need, min(rho_min, rho_point), rho_max, point, rho_point < rho_min, False)
+    # Too close (above Bob): the point of the step's set farthest out along the way from him.
+    dx, dy = start[0] - bob[0], start[1] - bob[1]
+    norm = math.hypot(dx, dy)
+    ux, uy = (dx / norm, dy / norm) if norm > 0.0 else (1.0, 0.0)
+    far = exact.nearest((start[0] + 10.0 * exact.radius_m * ux, start[1] + 10.0 * exact.radius_m * uy), start)
+    rho_far = math.hypot(far[0] - bob[0], far[1] - bob[1])
+    if rho_far >= rho_min:
+        return Restriction(need, rho_min, rho_max, far, False, False)
+    return Restriction(need, rho_far, rho_max, far, True, False)
