@@ -160,8 +160,13 @@ MODES = {
         'eve_position_std_m': 10.0,
         'eve_model': 'worst_case',
     },
+    # planner.sensing (issue 27) on the waveform model, with Bob's position std 4 m a side (a trace
+    # of 32 m^2 against the bound's 9 or 4): the restriction in play on every slot.
+    'greedy, sensing: bob, 3 m (waveform)': {'sensing': 'bob', 'max_bob_position_std_m': 3.0},
+    'greedy, sensing: bob, 2 m (waveform)': {'sensing': 'bob', 'max_bob_position_std_m': 2.0},
 }
 FLIGHT_SLOTS = 5
+SENSING_COV = np.diag([16.0, 1.0, 16.0, 1.0])
 
 
 def run_modes(count: int = 200) -> list[Row]:
@@ -169,11 +174,13 @@ def run_modes(count: int = 200) -> list[Row]:
     (so that the horizon planners warm-start from their shifted plan, as they do in flight), the
     modes interleaved instance by instance. Bob moves at a seeded velocity with a fixed covariance,
     Eve along a seeded walk."""
-    from isac_common.params import PlannerParams, SystemParams
+    from isac_common.params import PlannerParams, RadarParams, SensingParams, SystemParams
     from isac_planner.horizon import make_planner, plan_next
+    from isac_sensing.information import RangeInformation
 
     system = SystemParams()
-    planners = {name: make_planner(system, PlannerParams(**mode)) for name, mode in MODES.items()}
+    information = RangeInformation(system, RadarParams(model='waveform'), SensingParams())
+    planners = {name: make_planner(system, PlannerParams(**mode), information) for name, mode in MODES.items()}
     times = {name: [] for name in MODES}
     iterations = {name: [] for name in MODES}
     rng = np.random.default_rng(3)
@@ -192,7 +199,8 @@ def run_modes(count: int = 200) -> list[Row]:
                     return np.clip(w + (k - 1) * dt * eve_velocity, 0, AREA_M)
 
                 start = time.perf_counter()
-                result = plan_next(planner, uav, bob, (bob, velocity, cov), eve_at, n + 1, dt, alpha)
+                state_cov = SENSING_COV if 'sensing' in MODES[name] else cov
+                result = plan_next(planner, uav, bob, (bob, velocity, state_cov), eve_at, n + 1, dt, alpha)
                 times[name].append(time.perf_counter() - start)
                 iterations[name].append(result.iterations)
                 uav = result.uav_xy

@@ -164,11 +164,31 @@ def test_batch_workers_give_the_same_runs_as_the_plain_loop():
             ['--sensing-study', '--set', 'radar.model=waveform'],
             '--set radar.model: isac-reproduce sets it per setting of the study',
         ),
+        (
+            ['--sensing-planner-study', '--set', 'planner.sensing=bob'],
+            '--set planner.sensing: isac-reproduce sets it per setting of the study',
+        ),
     ],
 )
-def test_bad_arguments_are_refused(tmp_path, args, text):
-    result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2 and text in result.stderr, result.stderr
+@pytest.mark.unit
+def test_bad_arguments_are_refused(tmp_path, args, text, capsys):
+    # In this process (each case through the entry point cost 4-8 s of imports): main's own refusals
+    # return 2, argparse's exit with it; the installed entry point's exit status is the test below.
+    from isac_experiments import reproduce
+
+    try:
+        code = reproduce.main(['--out', str(tmp_path)] + args)
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2 and text in err, err
+    assert not (tmp_path / 'runs').exists()  # refused before any run
+
+
+def test_the_installed_entry_point_exits_2_naming_a_bad_argument(tmp_path):
+    for args, text in ((['--runs', '0'], '--runs = 0'), (['--doppler-study', '--planner-study'], 'not allowed with')):
+        result = subprocess.run([str(EXE), '--out', str(tmp_path)] + args, capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2 and text in result.stderr, result.stderr
 
 
 @pytest.mark.unit
@@ -457,3 +477,27 @@ def test_the_sensing_study_holds_the_front_end_to_its_theory_and_flies_both_mode
         for by_a in study['closed_loop']['measurement'].values()
         for v in by_a.values()
     )
+
+
+def test_the_sensing_planner_study_keeps_bob_seen_where_the_papers_planner_loses_him(tmp_path):
+    from isac_experiments import sensing_planner_study as study_module
+
+    runs, slots = 1, 150
+    study, table = run_study(
+        tmp_path, '--sensing-planner-study', runs, slots, 2, 'sensing_planner', 'fig11_sensing_planner.png'
+    )
+    period = study['tracking_period_slots']
+    by_mode = study['by_mode']
+    assert list(by_mode) == [study_module.mode_label(m) for m in study_module.MODES]
+    for label, by_a in by_mode.items():
+        assert list(by_a) == [f'{a:g}' for a in study_module.ALPHAS]
+        for a, v in by_a.items():
+            assert f'| {label} | {a} |' in table
+            assert 0.0 <= v['bob_echo_taken_fraction'] <= 1.0 and v['longest_gap_slots'] >= 0
+            assert 0.0 < v['solve_time_median_ms'] <= v['solve_time_p99_ms']
+    paper, kept = by_mode['paper (none)'], by_mode['bob, 3 m']
+    assert all(v['secrecy_minus_paper_mbps_ci95'][0] == 0.0 for v in paper.values())  # the reference itself
+    # alpha = 0 flies the paper's planner out of the radar's reach of Bob; the tracking-aware one
+    # keeps his echo within every tracking period.
+    assert paper['0']['longest_gap_slots'] > period and paper['0']['bob_echo_taken_fraction'] < 0.9
+    assert kept['0']['longest_gap_slots'] <= period and kept['0']['bob_echo_taken_fraction'] > 0.9

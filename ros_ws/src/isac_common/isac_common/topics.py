@@ -160,7 +160,8 @@ BOB_PREDICTED_STATE = Topic(
     (PLANNER,),
     'x[n+1 given n] with its covariance (position and velocity blocks; an Odometry has no '
     'room for the terms between), stamped t_{n+1}: the receding-horizon and expected-rate '
-    'planners forecast Bob from it',
+    'planners forecast Bob from it; planner.sensing: bob keeps the next measurement able to hold '
+    'its position covariance',
 )
 BOB_STATE = Topic(
     'isac/bob/state',

@@ -2,7 +2,7 @@
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
                    [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study | --association-study |
-                   --eve-study | --sensing-study]
+                   --eve-study | --sensing-study | --sensing-planner-study]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -25,6 +25,11 @@ end against its Cramer-Rao bounds and its detection curve, then the closed loop 
 measurement model against the waveform model at 1 and 20 MHz over alpha): sensing_study.md,
 sensing_study.json and fig10_sensing.png.
 
+With --sensing-planner-study, planning that keeps sensing (isac_experiments.sensing_planner_study:
+the paper's planner against planner.sensing: bob on the waveform model over alpha, Bob's echo taken,
+its longest gap, RMSE and the paired secrecy difference): sensing_planner_study.md,
+sensing_planner_study.json and fig11_sensing_planner.png.
+
 With --planner-study it runs the planner study instead (isac_experiments.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
 planner_study.json and fig7_planners.png.
@@ -45,7 +50,7 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from . import association_study, doppler_study, eve_study, planner_study, sensing_study, studies
+from . import association_study, doppler_study, eve_study, planner_study, sensing_planner_study, sensing_study, studies
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from isac_sim.world import default_scenario_path, load_scenario, parse_overrides
@@ -539,6 +544,20 @@ def _sensing_report(analysis: dict) -> list[str]:
     return lines
 
 
+def _sensing_planner_report(analysis: dict) -> list[str]:
+    lines = []
+    for label, by_a in analysis['by_mode'].items():
+        lines.append(
+            f"{label}: Bob's echo taken by alpha "
+            + ', '.join(f'{a}: {100 * v["bob_echo_taken_fraction"]:.0f} %' for a, v in by_a.items())
+            + '; longest gap '
+            + ', '.join(f'{a}: {v["longest_gap_slots"]}' for a, v in by_a.items())
+            + '; mean secrecy [Mbit/s] '
+            + ', '.join(f'{a}: {v["mean_secrecy_mbps"]:.3f}' for a, v in by_a.items())
+        )
+    return lines
+
+
 def _doppler_report(analysis: dict) -> list[str]:
     r = analysis['range']
     lines = [f'range only: RMSE {r["rmse_m"]:.3f} m, {r["ratio_to_bound"]:.3f} x its bound']
@@ -606,6 +625,12 @@ def main(argv: list[str] | None = None) -> int:
         help='Eve tracked from her echoes against her known path, on --scenario (fig9_eve_tracking.png, eve_study.md)',
     )
     choice.add_argument(
+        '--sensing-planner-study',
+        action='store_true',
+        help="the paper's planner against planner.sensing: bob on the waveform model over alpha, on --scenario "
+        '(fig11_sensing_planner.png, sensing_planner_study.md)',
+    )
+    choice.add_argument(
         '--sensing-study',
         action='store_true',
         help='the OFDM radar front end against its bounds, then the closed loop with the measurement and the '
@@ -625,7 +650,7 @@ def main(argv: list[str] | None = None) -> int:
         per_run = next(
             (
                 study.PARAMETERS
-                for study in (doppler_study, association_study, eve_study, sensing_study)
+                for study in (doppler_study, association_study, eve_study, sensing_study, sensing_planner_study)
                 if getattr(args, f'{study.NAME}_study')
             ),
             STUDY_PARAMETERS if args.planner_study else FIGURE_PARAMETERS,
@@ -665,6 +690,7 @@ def main(argv: list[str] | None = None) -> int:
         (association_study, _association_report),
         (eve_study, _eve_report),
         (sensing_study, _sensing_report),
+        (sensing_planner_study, _sensing_planner_report),
     ):
         if getattr(args, f'{study.NAME}_study'):
             return _study(
