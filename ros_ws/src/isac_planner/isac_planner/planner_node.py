@@ -55,9 +55,8 @@ class PlannerNode(SlotNode):
             declare_params(self, RadarParams, RADAR_PARAM_PREFIX),
             declare_params(self, SensingParams, SENSING_PARAM_PREFIX),
         )
-        self.planner = make_planner(
-            self.system, self.params, self.information
-        )  # builds the NLP: here, never inside a slot
+        # Builds the NLP: here, never inside a slot.
+        self.planner = make_planner(self.system, self.params, self.information)
         # The paper's planner, for a slot whose predicted state did not come (a horizon mode's fallback).
         self.greedy = (
             self.planner

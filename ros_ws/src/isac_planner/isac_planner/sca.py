@@ -321,11 +321,9 @@ class ScaPlanner:
         exact = self._solver is None
 
         def step(q_r):
-            if kept is not None:
-                candidate = self._exact.solve(q_r, bob, eve, start, alpha, kept.halfplanes(q_r, bob), kept.rho_max_m)
-                problem = None
-            elif exact:
-                candidate, problem = self._exact.solve(q_r, bob, eve, start, alpha), None
+            if exact or kept is not None:
+                cuts, reach = ((), math.inf) if kept is None else (kept.halfplanes(q_r, bob), kept.rho_max_m)
+                candidate, problem = self._exact.solve(q_r, bob, eve, start, alpha, cuts, reach), None
             else:
                 candidate, problem = self._solve_casadi(q_r, bob, eve, start, alpha)
             if not (math.isfinite(candidate[0]) and math.isfinite(candidate[1])):
