@@ -139,9 +139,17 @@ def test_degraded_lockstep_resumes_once_every_node_reports_without_error(tmp_pat
             spin_until(executor, lambda: node.world.slot > n)
         assert node.degraded_reason is not None
         degraded = node.degraded_slots
-        n = answer()
-        spin_until(executor, lambda: node.world.slot > n)
-        assert node.degraded_reason is None and node.degraded_slots == degraded
+        # Degraded slots go on every 0.1 s of wall time: under load one may come before the answer
+        # to it is taken (a 4-worker suite, 2026-12-18), and the answer is then for a slot gone by.
+        # Each such miss is one degraded slot; the answer that is in time ends it, uncounted.
+        missed = 0
+        while True:
+            n = answer()
+            spin_until(executor, lambda: node.world.slot > n)
+            if node.degraded_reason is None or missed == 20:
+                break
+            missed += 1
+        assert node.degraded_reason is None and node.degraded_slots == degraded + missed
         for _ in range(5):  # lockstep again: each waypoint moves the simulator on at once
             n = answer()
             spin_until(executor, lambda: node.world.slot > n)

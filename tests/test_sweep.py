@@ -222,7 +222,7 @@ def test_one_process_a_local_cluster_and_a_two_worker_cluster_with_a_worker_kill
         tmp_path,
         {
             **SMALL,
-            'slots': 300,
+            'slots': 120,  # 300 took 60-90 s of the suite for the same three paths through the engine
             'seeds': [1, 2, 3],
             'axes': {'planner.alpha': [0.0, 0.5, 1.0], 'system.tx_power_dbm': [15, 20]},
         },

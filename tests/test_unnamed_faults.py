@@ -256,7 +256,9 @@ def test_forged_clock_ticks_hold_no_node(tmp_path):
     """While someone sends forged ticks on /clock (a ramp from far ahead, and an old time again and
     again), every slot is still flown, the flight ends, and each forged tick is counted; no node's
     clock is held after the forger stops."""
-    slots = 3000
+    # 1200 slots: the 2 s of forgery from slot 100 end by slot 700 even at 300 slots/s, and at the
+    # 60 slots/s of a loaded machine the flight still goes on long after them.
+    slots = 1200
     run = RunProcess(tmp_path, '--slots', str(slots))
     run.wait_for(f'sim: slot {STALL_AT}/')
     sent = _forge_clock(2.0)

@@ -31,10 +31,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft
-import scipy.ndimage
-import scipy.signal
-import scipy.signal.windows
 
 from isac_common import model
 from isac_common.model import SPEED_OF_LIGHT_MPS
@@ -85,6 +81,8 @@ def effective_training_cells(window_range: np.ndarray, window_doppler: np.ndarra
     ring[lo : lo + inner, lo : lo + inner] = 0.0
     lags = np.arange(-(outer - 1), outer)
     kernel = np.outer(power_correlation(window_range, lags), power_correlation(window_doppler, lags))
+    import scipy.signal  # here, not at the top: see FrontEnd
+
     pairs = float(np.sum(scipy.signal.fftconvolve(ring, kernel, mode='same') * ring))
     return float(np.sum(ring)) ** 2 / pairs
 
@@ -93,6 +91,13 @@ class FrontEnd:
     """The processing of one numerology, its windows and CFAR constants made once."""
 
     def __init__(self, num: Numerology, pfa: float, guard_cells: int, training_cells: int, max_detections: int) -> None:
+        # scipy.signal, .fft and .ndimage are imported by the front end that uses them, not by the
+        # module: importing them cost each process that imports this one (the planner, for its
+        # model of the radar; sensing_node with the measurement model) about 1 s of CPU.
+        import scipy.fft
+        import scipy.ndimage
+        import scipy.signal.windows
+
         self.num = num
         n, m = num.subcarriers, num.symbols
         self.window_range = scipy.signal.windows.hann(n, sym=False)
@@ -143,18 +148,24 @@ class FrontEnd:
     def range_doppler_map(self, frame: np.ndarray, symbols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(Z, power): the frame with the symbols divided out, and the windowed map's power,
         range cell along axis 0 (delay tau at cell tau B), Doppler cell along axis 1."""
+        import scipy.fft  # (a lookup in sys.modules once the constructor has imported it)
+
         z = frame * np.conj(symbols)
         spectrum = scipy.fft.fft(scipy.fft.ifft(z * self.window, axis=0, norm='forward'), axis=1)
         return z, (spectrum.real**2 + spectrum.imag**2)
 
     def threshold(self, power: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(threshold, noise level): alpha times the training ring's mean, per cell, and the mean."""
+        import scipy.ndimage
+
         outer_sum = scipy.ndimage.uniform_filter(power, self.outer, mode='wrap') * self.outer**2
         inner_sum = scipy.ndimage.uniform_filter(power, self.inner, mode='wrap') * self.inner**2
         noise = (outer_sum - inner_sum) / self.training_count
         return self.alpha * noise, noise
 
     def process(self, frame: np.ndarray, symbols: np.ndarray) -> FrameResult:
+        import scipy.ndimage
+
         z, power = self.range_doppler_map(frame, symbols)
         threshold, noise = self.threshold(power)
         peaks = (power > threshold) & (power >= scipy.ndimage.maximum_filter(power, 3, mode='wrap'))

@@ -32,8 +32,6 @@ import numpy as np
 from isac_common import ofdm_radar
 from isac_common.params import RadarParams, SensingParams, SystemParams
 
-from .frontend import front_end_for
-
 # kappa is tabulated once on this grid of horizontal distance (metres): fine enough that linear
 # interpolation moves an interval's end by well under a metre.
 RHO_STEP_M = 0.5
@@ -56,6 +54,8 @@ class RangeInformation:
         if radar.model == 'measurement':
             self.kappa = geometry / sensing.sigma_range_m**2
         else:
+            from .frontend import front_end_for  # scipy's signal processing: only for the waveform model
+
             front_end = front_end_for(system, radar)
             num = front_end.num
             snr = ofdm_radar.echo_snr(system, radar, np.sqrt(d2), radar.bob_rcs_dbsm) * num.processing_gain

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import math
 
-from scipy.stats import chi2
+# chi2.ppf(p, k) = 2 gammaincinv(k / 2, p), bit for bit: scipy.special, not scipy.stats, whose
+# import alone cost every tracker process 1.2 s of CPU at start.
+from scipy.special import gammaincinv
 
 from isac_common.params import SystemParams
 
@@ -34,7 +36,7 @@ class InnovationGate:
     """
 
     def __init__(self, probability: float, dof: int = 1) -> None:
-        self.threshold = float(chi2.ppf(probability, df=dof)) if probability > 0.0 else math.inf
+        self.threshold = 2.0 * float(gammaincinv(0.5 * dof, probability)) if probability > 0.0 else math.inf
 
     def accepts(self, innovation: Innovation | JointInnovation) -> bool:
         return innovation.nis <= self.threshold
