@@ -48,8 +48,9 @@ MODULES = {
     'initiator': ('isac_tracker', TRACKER_TESTS),
     'ekf': ('isac_tracker', TRACKER_TESTS),
     'sensing': ('isac_sensing', ['tests/test_sensing.py']),
-    'sca': ('isac_planner', ['tests/test_sca.py', 'tests/test_certificate.py']),
-    'subproblem': ('isac_planner', ['tests/test_sca.py']),
+    'sca': ('isac_planner', ['tests/test_sca.py', 'tests/test_certificate.py', 'tests/test_keep_sensing.py']),
+    # The restricted subproblem (planner.sensing) is held to its grid in test_keep_sensing.py.
+    'subproblem': ('isac_planner', ['tests/test_sca.py', 'tests/test_keep_sensing.py']),
     'eve_source': ('isac_planner', ['tests/test_eve.py']),
 }
 

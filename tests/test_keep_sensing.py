@@ -205,6 +205,10 @@ def test_a_track_within_its_bound_leaves_the_plan_the_papers(waveform_informatio
     got = planner.plan(q, b, w, 0.0, small)
     assert got.sensing.required_kappa == 0.0
     np.testing.assert_array_equal(got.uav_xy, paper.plan(q, b, w, 0.0).uav_xy)
+    # A covariance that is none: the paper's plan, no restriction (the node refuses it before this).
+    nan = planner.plan(q, b, w, 0.0, np.full((2, 2), np.nan))
+    assert nan.sensing is None
+    np.testing.assert_array_equal(nan.uav_xy, paper.plan(q, b, w, 0.0).uav_xy)
     # The same slot with the track grown: Bob 424 m off, out of the radar's reach: straight at him.
     grown = planner.plan(q, b, w, 0.0, np.diag([8.0, 8.0]))
     assert grown.sensing.closing_in and grown.status == 'closing_in'

@@ -262,7 +262,9 @@ class ScaPlanner:
         bob = (float(bob_xy[0]), float(bob_xy[1]))
         eve = (float(eve_xy[0]), float(eve_xy[1]))
         kept = None
-        if self.params.sensing == 'bob' and self.information is not None and bob_position_cov is not None:
+        # A covariance that is none (not finite) says nothing of how uncertain Bob is: the paper's plan.
+        usable_cov = bob_position_cov is not None and bool(np.all(np.isfinite(bob_position_cov)))
+        if self.params.sensing == 'bob' and self.information is not None and usable_cov:
             kept = restriction(
                 self.information, self._exact, self.params.max_bob_position_std_m, start, bob, bob_position_cov
             )
