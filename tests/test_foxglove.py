@@ -50,6 +50,40 @@ def test_a_slot_is_shown_once_complete_with_its_rates():
     assert view.add('pose', 3, q) == []  # a slot already shown is not shown again
 
 
+def _type_unions(node, path='#'):
+    """The paths in a JSON schema whose "type" is a list (a union)."""
+    if isinstance(node, dict):
+        if isinstance(node.get('type'), list):
+            yield path
+        for key, value in node.items():
+            yield from _type_unions(value, f'{path}/{key}')
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _type_unions(value, f'{path}/{i}')
+
+
+def test_the_metrics_schema_has_one_type_per_field_and_holds_every_slots_metrics():
+    """Foxglove Studio 1.48 fails on "type": ["number", "null"] and plots nothing of the channel
+    (issue 29): no unions, a missing value left out; and a plain JSON-schema validator takes the
+    schema and every slot's metrics, with an estimate and before the first."""
+    import jsonschema
+
+    from isac_bringup.view import METRICS_SCHEMA
+
+    jsonschema.Draft202012Validator.check_schema(METRICS_SCHEMA)
+    assert list(_type_unions(METRICS_SCHEMA)) == []
+    view = FlightView(SYSTEM)
+    # Slot 0 without an estimate of Bob: shown once slot 1 has one and a waypoint newer than it.
+    slot_inputs(view, 0, ('pose', 'bob', 'eve'))
+    slot_inputs(view, 1, ('pose', 'bob', 'eve', 'state'))
+    first, second = view.add('waypoint', 2, [0.0, 0.0])
+    assert 'tracking_error_m' not in first.metrics and 'tracking_error_m' in second.metrics
+    for frame in (first, second):
+        jsonschema.validate(frame.metrics, METRICS_SCHEMA)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({**first.metrics, 'tracking_error_m': None}, METRICS_SCHEMA)
+
+
 def slot_inputs(view, n, kinds=FlightView.KINDS, now_s=None):
     """Every input of ``kinds`` for slot n (the waypoint planned in n is stamped n + 1)."""
     shown = []
@@ -71,7 +105,7 @@ def test_an_incomplete_slot_is_shown_once_a_newer_slot_has_what_it_lacks_and_bad
     shown = view.add('waypoint', 4, [0.0, 0.0])
     assert [f.slot for f in shown] == [0, 1, 2, 3] and shown[0].estimate_xy is None
     assert shown[3].waypoint_xy is not None and min(view.pending) == 4
-    assert shown[0].metrics['tracking_error_m'] is None
+    assert 'tracking_error_m' not in shown[0].metrics  # no estimate yet: left out, not null
     with pytest.raises(ValueError, match='unknown kind'):
         view.add('rumour', 0, [0.0, 0.0])
 

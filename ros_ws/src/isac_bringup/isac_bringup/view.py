@@ -47,6 +47,9 @@ TRAIL_SLOTS = 2000  # points kept per trail: a long flight's view stays bounded
 PENDING_SLOTS = 400
 HOLD_S = 3.0
 
+# One type per field, no unions: Foxglove Studio 1.48 fails to parse a schema with
+# "type": ["number", "null"] and leaves every plot of the channel empty (issue 29). A value a slot
+# does not have (the tracking error before Bob's first estimate) is left out, not null.
 METRICS_SCHEMA = {
     'type': 'object',
     'title': 'isac.SlotMetrics',
@@ -56,10 +59,11 @@ METRICS_SCHEMA = {
         'rate_bob_mbps': {'type': 'number'},
         'rate_eve_mbps': {'type': 'number'},
         'secrecy_mbps': {'type': 'number'},
-        'tracking_error_m': {'type': ['number', 'null']},
+        'tracking_error_m': {'type': 'number'},
         'uav_x_m': {'type': 'number'},
         'uav_y_m': {'type': 'number'},
     },
+    'required': ['slot', 't_s', 'rate_bob_mbps', 'rate_eve_mbps', 'secrecy_mbps', 'uav_x_m', 'uav_y_m'],
 }
 
 
@@ -169,7 +173,7 @@ class FlightView:
                 'rate_bob_mbps': float(rate_bob) / 1e6,
                 'rate_eve_mbps': float(rate_eve) / 1e6,
                 'secrecy_mbps': float(secrecy) / 1e6,
-                'tracking_error_m': error,
+                **({} if error is None else {'tracking_error_m': error}),
                 'uav_x_m': float(q[0]),
                 'uav_y_m': float(q[1]),
             },
