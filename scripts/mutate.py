@@ -107,6 +107,21 @@ EQUIVALENT = [
     ),
     (
         'slots',
+        'isinstance(b, np.ndarray) and (a.dtype.names or b.dtype.names)',
+        'ReplaceOrWithAnd',
+        'where only one of the two is a structured array, the dtype test (or) and np.array_equal (and: a '
+        'TypeError it catches) both answer False',
+    ),
+    (
+        'updater',
+        ') + w',
+        'ReplaceBinaryOperator_Add_Sub',
+        'w = R K - (B P) H^T is zero in exact arithmetic for the Kalman gain (K S = P H^T): the Joseph '
+        "form's + w K terms carry round-off alone, and their sign moves the covariance by about 1e-16 of "
+        'its size, below any tolerance a test of the update can hold',
+    ),
+    (
+        'slots',
         'len(self.pending) >= self.max_pending',
         'ReplaceComparisonOperator_GtE_Eq',
         'the inbox grows one slot at a time and is cut back at the bound: it never passes it',

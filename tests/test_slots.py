@@ -465,3 +465,36 @@ def test_a_claim_two_ticks_ahead_is_a_resync_and_the_next_tick_is_not():
     assert inbox.set_clock(12) == 'claimed' and inbox.resyncing()
     other = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=8)
     assert other.set_clock(11) == 'claimed' and not other.resyncing()
+
+
+# Against the mutants that survived the run of 2026-12-18 (docs/mutation.md).
+
+
+def test_an_older_witness_never_moves_the_witness_back():
+    """A pose older than the newest witnessed one (a late repeat) vouches for nothing new: the
+    witness stays where the newest pose put it (`sim_slot > witness_slot`, not `!=`)."""
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=9)
+    inbox.put(8, 'pose', 1.0)
+    assert inbox.witness_slot == 9
+    inbox.put(10, 'pose', 1.0)
+    assert inbox.witness_slot == 10
+
+
+def test_a_stream_exactly_at_the_ahead_limit_is_plausible_and_one_past_it_is_not():
+    """newest_of: a stream whose newest slot is the ahead limit itself counts (`newest > limit`
+    refuses, not `>=`); an input past the limit is refused as it comes."""
+    inbox = SlotInbox(lambda s: {'pose', 'range'}, follows_clock=True, window=10, clock_slot=5)
+    limit = inbox.ahead_limit()
+    assert limit == 15
+    assert inbox.put(limit, 'range', 1.0) is None
+    assert inbox.newest_of('range') == limit
+    assert inbox.put(limit + 1, 'range', 1.0) == 'future' and inbox.future_dropped == 1
+    assert inbox.newest_of('range') == limit
+
+
+def test_the_repeat_counters_start_at_zero_and_count_each_repeat_once():
+    inbox = SlotInbox(lambda s: {'pose', 'range'})
+    assert (inbox.duplicates, inbox.conflicting) == (0, 0)
+    assert inbox.put(3, 'pose', 1.0) is None
+    assert inbox.put(3, 'pose', 1.0) == 'duplicate' and (inbox.duplicates, inbox.conflicting) == (1, 0)
+    assert inbox.put(3, 'pose', 2.0) == 'conflicting' and (inbox.duplicates, inbox.conflicting) == (2, 1)
