@@ -107,6 +107,20 @@ EQUIVALENT = [
     ),
     (
         'slots',
+        'slot <= newest_complete',
+        'ReplaceComparisonOperator_LtE_Lt',
+        'the newest complete slot is released by is_complete in the same test: <= and < release the same slots',
+    ),
+    (
+        'slots',
+        'return newest is not None and newest > slot',
+        'ReplaceComparisonOperator_Gt_GtE',
+        "a kind whose stream's newest is the slot itself has its input in that slot (put stores what moves "
+        'newest, unless the slot is already released or older than a full inbox: then it is not waiting), so a '
+        'missing kind never has newest == slot',
+    ),
+    (
+        'slots',
         'isinstance(b, np.ndarray) and (a.dtype.names or b.dtype.names)',
         'ReplaceOrWithAnd',
         'where only one of the two is a structured array, the dtype test (or) and np.array_equal (and: a '
@@ -230,15 +244,23 @@ NOTES = {
         'in test_model.py: 141 killed in the run below; the last is equivalent.'
     ),
     'slots': (
-        'The first 106 mutants ran against the tests of their time: 87 killed, 19 survived. Tests were '
-        'then written against the survivors (tests/test_slots.py, the ones after test_before_its_first_'
-        'clock...). With each survivor applied by hand, 11 of them now fail; 6 are held equivalent (below); '
-        '1 is open: `newest > slot` to `>=` in `_never_coming`. The 19th is no mutant: a first run, '
-        "stopped, had left its mutant of the claims' expiry (`>=` for `>`) in the installed copy, which "
-        'this run then took for the original, so its "mutant" there was the real line. (mutate.py now '
-        'refuses to start on an installed copy that differs from the source, and restores it when '
-        'stopped.) The 19 were set back to not yet run, for the next make mutate to measure them against '
-        'the real code and the tests as they are.'
+        'The first 106 mutants ran against the tests of their time: 87 killed, 19 survived; tests were then '
+        'written against them (tests/test_slots.py, after test_before_its_first_clock...). On 2026-12-18 the '
+        'module was run again from a fresh session (its sources had moved since the first): its survivors, '
+        'an older witness moving the witness back, a stream exactly at the ahead limit, the repeat counters, '
+        "the wall clock's reference in the planner's index, the next tick's resync, a pose vouching for its "
+        'own simulator slot, the claims a new clock drops, the claim time-to-live, a slot at the limit pruned '
+        'and structured rows compared by dtype, shape and bytes, were killed by the tests after "Against the '
+        'mutants that survived the run of 2026-12-18", each checked against its mutant; `newest > slot` in '
+        '_never_coming, open since the first run, is held equivalent (below, with why). The run was stopped '
+        'part way (the mutants not yet run are counted): the rest is for the next make mutate.'
+    ),
+    'updater': (
+        "First run (2026-12-18, stopped part way): its survivors are the Joseph form's + w K terms, zero in "
+        'exact arithmetic for the Kalman gain and held equivalent (below), and the frozen innovation record, '
+        "the index of innovation()'s result and JointInnovation's range part and 1-d NIS: killed by the "
+        "tests after \"Against the updater's mutants\" in tests/test_tracker_parts.py, each checked against "
+        'its mutant.'
     ),
 }
 

@@ -498,3 +498,80 @@ def test_the_repeat_counters_start_at_zero_and_count_each_repeat_once():
     assert inbox.put(3, 'pose', 1.0) is None
     assert inbox.put(3, 'pose', 1.0) == 'duplicate' and (inbox.duplicates, inbox.conflicting) == (1, 0)
     assert inbox.put(3, 'pose', 2.0) == 'conflicting' and (inbox.duplicates, inbox.conflicting) == (2, 1)
+
+
+def test_on_wall_time_the_window_counts_from_the_wall_clocks_slot_in_the_nodes_index():
+    """reference() on wall time is now_slot + lead (the planner's index runs one ahead)."""
+    inbox = SlotInbox(lambda s: {'pose'}, lead=1, window=10, now_slot=5)
+    assert inbox.reference() == 6 and inbox.ahead_limit() == 16
+    assert inbox.put(16, 'pose', 1.0) is None and inbox.put(17, 'pose', 1.0) == 'future'
+
+
+def test_without_a_clock_the_window_counts_from_the_last_slot_done_then_the_oldest_waiting():
+    inbox = SlotInbox(lambda s: {'pose', 'range'}, window=10)
+    assert inbox.reference() is None
+    inbox.put(7, 'pose', 1.0)
+    assert inbox.reference() == 7  # the oldest waiting
+    inbox.put(7, 'range', 1.0)
+    assert [s for s, _ in inbox.pop_ready()] == [7] and not inbox.pending
+    assert inbox.reference() == 7  # the last done
+
+
+def test_the_next_tick_unwitnessed_keeps_give_ups_on_and_two_ahead_pauses_them():
+    """Only a tick beyond the next one is a resync (`slot > clock + 1`)."""
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=8)
+    inbox.enable_give_up()
+    assert inbox.set_clock(11) == 'claimed' and inbox.give_up_enabled
+    assert inbox.set_clock(13) == 'claimed' and not inbox.give_up_enabled
+
+
+def test_a_pose_before_its_tick_vouches_for_its_own_simulator_slot_in_the_nodes_index():
+    """The planner (lead 1) got the pose of its slot 12, the simulator's slot 11: that vouches for
+    a tick up to 12, not for a claim of 14 (`newest - lead`, not `+ lead`)."""
+    inbox = SlotInbox(lambda s: {'pose'}, lead=1, follows_clock=True, witness='pose', clock_slot=10, witness_slot=10)
+    inbox.put(12, 'pose', 1.0)
+    assert inbox.set_clock(14) == 'claimed'
+    assert inbox.clock_slot == 10 and inbox.witness_slot == 11
+
+
+def test_a_new_clock_drops_every_claim_at_or_below_it():
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=9)
+    assert inbox.set_clock(12) == 'claimed' and inbox.set_clock(11) == 'claimed'
+    assert set(inbox.claims) == {11, 12}
+    inbox.put(12, 'pose', 1.0)  # the pose of slot 12 vouches for both ticks
+    assert inbox.clock_slot == 12 and inbox.claims == {}
+
+
+def test_a_claim_expires_after_its_time_to_live_and_not_before():
+    now = [0.0]
+    inbox = SlotInbox(
+        lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=9, monotonic=lambda: now[0]
+    )
+    assert inbox.claim_ttl_s == 3.0  # a forged tick is believed this long at most (docs/robustness.md)
+    assert inbox.set_clock(13) == 'claimed'
+    now[0] = 2.99
+    inbox.pop_ready()
+    assert 13 in inbox.claims and inbox.clock_unwitnessed == 0
+    now[0] = 3.01
+    inbox.pop_ready()
+    assert 13 not in inbox.claims and inbox.clock_unwitnessed == 1
+
+
+def test_a_slot_waiting_exactly_at_the_ahead_limit_is_not_pruned():
+    inbox = SlotInbox(lambda s: {'pose', 'range'}, follows_clock=True, window=10, clock_slot=5)
+    assert inbox.put(15, 'range', 1.0) is None
+    assert inbox.pop_ready() == [] and 15 in inbox.pending and inbox.future_dropped == 0
+
+
+def test_structured_rows_are_the_same_only_with_the_same_dtype_shape_and_bytes():
+    import numpy as np
+
+    from isac_common.slots import same_value
+
+    rows = np.array([(1.0,), (2.0,)], dtype=[('range', 'f8')])
+    other_values = np.array([(2.0,), (1.0,)], dtype=[('range', 'f8')])
+    other_shape = rows.reshape(1, 2)
+    other_dtype = np.array([(1.0,), (2.0,)], dtype=[('doppler', 'f8')])
+    assert same_value(rows, rows.copy())
+    for other in (other_values, other_shape, other_dtype):
+        assert not same_value(rows, other) and not same_value(other, rows)

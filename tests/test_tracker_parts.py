@@ -181,3 +181,39 @@ def test_a_candidate_exactly_at_the_gate_is_inside_it_and_none_inside_means_no_b
     assert posterior is not None and weights.echoes[0] > 0.0
     _, posterior, weights = _pda_one_dimension([2.5, -3.0])
     assert posterior is None and weights.best is None
+
+
+# Against the updater's mutants that survived the run of 2026-12-18 (docs/mutation.md).
+
+
+def test_an_innovation_is_frozen_and_the_updater_hands_it_out_whole():
+    import dataclasses
+
+    import numpy as np
+
+    from isac_tracker.state import Belief
+    from isac_tracker.updater import RangeUpdater
+
+    innov = Innovation(3.0, 4.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        innov.residual_m = 0.0  # type: ignore[misc]
+    updater = RangeUpdater(50.0)
+    prior = Belief(np.array([100.0, 1.0, 200.0, -1.0]), np.diag([4.0, 1.0, 9.0, 1.0]))
+    got = updater.innovation(prior, 300.0, np.array([0.0, 0.0]), 2.0)
+    d = math.sqrt(50.0**2 + 100.0**2 + 200.0**2)
+    hx, hy = 100.0 / d, 200.0 / d
+    assert isinstance(got, Innovation)
+    assert got.residual_m == pytest.approx(300.0 - d) and got.variance_m2 == pytest.approx(4 * hx**2 + 9 * hy**2 + 2.0)
+
+
+def test_a_joint_innovation_reports_its_range_part_and_its_nis_in_one_and_two_dimensions():
+    import numpy as np
+
+    from isac_tracker.updater import JointInnovation
+
+    joint = JointInnovation(np.array([3.0, -2.0]), np.array([[4.0, 1.0], [1.0, 9.0]]))
+    assert (joint.residual_m, joint.variance_m2) == (3.0, 4.0)
+    r, s = joint.residual, joint.cov
+    assert joint.nis == pytest.approx(float(r @ np.linalg.solve(s, r)))
+    one = JointInnovation(np.array([3.0]), np.array([[4.0]]))  # PDA on ranges alone
+    assert (one.residual_m, one.variance_m2, one.nis) == (3.0, 4.0, 2.25)
