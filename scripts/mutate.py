@@ -259,7 +259,7 @@ NOTES = {
         "First run (2026-12-18, stopped part way): its survivors are the Joseph form's + w K terms, zero in "
         'exact arithmetic for the Kalman gain and held equivalent (below), and the frozen innovation record, '
         "the index of innovation()'s result and JointInnovation's range part and 1-d NIS: killed by the "
-        "tests after \"Against the updater's mutants\" in tests/test_tracker_parts.py, each checked against "
+        'tests after "Against the updater\'s mutants" in tests/test_tracker_parts.py, each checked against '
         'its mutant.'
     ),
 }

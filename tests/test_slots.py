@@ -522,7 +522,7 @@ def test_the_next_tick_unwitnessed_keeps_give_ups_on_and_two_ahead_pauses_them()
     inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=8)
     inbox.enable_give_up()
     assert inbox.set_clock(11) == 'claimed' and inbox.give_up_enabled
-    assert inbox.set_clock(13) == 'claimed' and not inbox.give_up_enabled
+    assert inbox.set_clock(12) == 'claimed' and not inbox.give_up_enabled
 
 
 def test_a_pose_before_its_tick_vouches_for_its_own_simulator_slot_in_the_nodes_index():
