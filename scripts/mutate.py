@@ -249,7 +249,8 @@ NOTES = {
         'module was run again from a fresh session (its sources had moved since the first): its survivors, '
         'an older witness moving the witness back, a stream exactly at the ahead limit, the repeat counters, '
         "the wall clock's reference in the planner's index, the next tick's resync, a pose vouching for its "
-        'own simulator slot, the claims a new clock drops, the claim time-to-live, a slot at the limit pruned '
+        'own simulator slot, the claims a new clock drops, the claim time-to-live, a resync claim pushed out '
+        'of a full list (it ends the resync a tick later, only an expiry at once), a slot at the limit pruned '
         'and structured rows compared by dtype, shape and bytes, were killed by the tests after "Against the '
         'mutants that survived the run of 2026-12-18", each checked against its mutant; `newest > slot` in '
         '_never_coming, open since the first run, is held equivalent (below, with why). The run was stopped '

@@ -575,3 +575,19 @@ def test_structured_rows_are_the_same_only_with_the_same_dtype_shape_and_bytes()
     assert same_value(rows, rows.copy())
     for other in (other_values, other_shape, other_dtype):
         assert not same_value(rows, other) and not same_value(other, rows)
+
+
+def test_a_resync_claim_pushed_out_of_a_full_claim_list_ends_the_resync_one_tick_later_as_ever():
+    """Give-ups paused by a claim two ahead resume one tick after the resync ends, whether its
+    claim was witnessed or pushed out by a newer one (the full list, counted as unwitnessed); only
+    an expiry ends the resync at once (`if expired`, not `if not expired`)."""
+    inbox = SlotInbox(
+        lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=8, max_claims=1
+    )
+    inbox.enable_give_up()
+    assert inbox.set_clock(12) == 'claimed' and not inbox.give_up_enabled
+    assert inbox.set_clock(11) == 'claimed' and inbox.clock_unwitnessed == 1 and set(inbox.claims) == {11}
+    inbox.put(11, 'pose', 1.0)  # witnesses tick 11
+    assert inbox.clock_slot == 11 and not inbox.give_up_enabled
+    assert inbox.set_clock(12) is None  # witnessed by the pose of 11: taken at once
+    assert inbox.clock_slot == 12 and inbox.give_up_enabled
