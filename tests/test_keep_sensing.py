@@ -99,6 +99,9 @@ def test_the_required_information_holds_the_error_from_every_direction_and_is_ti
         assert posterior_trace(cov, need, vec[:, 0]) == pytest.approx(s**2, rel=1e-9)
         assert posterior_trace(cov, 0.99 * need, vec[:, 0]) > s**2
     assert checked > 50
+    # The edge: the largest axis alone is the bound (lam = D), which only an infinite information
+    # along the least favourable axis would meet.
+    assert required_kappa(np.diag([4.0, 9.0]), 3.0) == math.inf
 
 
 def restricted_grid_best(q_r, b, w, c, alpha, halfplanes, reach, rings=120, spokes=360):
