@@ -233,3 +233,37 @@ def test_sensing_needs_the_greedy_exact_planner_and_says_what_is_wrong():
         PlannerParams(sensing='bob', horizon_slots=3)
     with pytest.raises(ParameterError, match='max_bob_position_std_m'):
         PlannerParams(sensing='bob', max_bob_position_std_m=0.0)
+
+
+class FixedInterval:
+    """An information model whose interval is given: restriction()'s edges, one at a time."""
+
+    def __init__(self, rho_min_m: float, rho_max_m: float) -> None:
+        self.bounds = (rho_min_m, rho_max_m)
+
+    def interval(self, kappa_required: float) -> tuple[float, float]:
+        return self.bounds
+
+
+def test_the_restrictions_edges_one_at_a_time():
+    from isac_planner.keep_sensing import CLOSING_IN_TOL_M, Restriction
+
+    exact = ExactSubproblem(SYSTEM)
+    start, bob, cov = (500.0, 500.0), (600.0, 500.0), np.diag([30.0, 30.0])  # the nearest point: 95 m off
+    # Within the closing-in tolerance of the reach: the full step at Bob, no sliver of a set.
+    kept = restriction(FixedInterval(10.0, 95.0 + 0.5 * CLOSING_IN_TOL_M), exact, 3.0, start, bob, cov)
+    assert kept.closing_in and kept.initial == pytest.approx((505.0, 500.0))
+    kept = restriction(FixedInterval(10.0, 95.0 + 2.0 * CLOSING_IN_TOL_M), exact, 3.0, start, bob, cov)
+    assert not kept.closing_in and not kept.relaxed
+    # Moved into the reach: the first point lies just inside it, never outside.
+    kept = restriction(FixedInterval(10.0, 97.5), exact, 3.0, start, bob, cov)
+    rho = math.hypot(kept.initial[0] - bob[0], kept.initial[1] - bob[1])
+    assert 97.5 - 1e-3 < rho <= 97.5 and not kept.relaxed
+    # A reach that leaves no room above rho_min: the inner bound gives way to the point, said so.
+    kept = restriction(FixedInterval(97.5, 97.5), exact, 3.0, start, bob, cov)
+    assert kept.relaxed and kept.rho_min_m < 97.5
+    # The inner bound as a half-plane even where it is small: beyond the tangent at q^r's nearest point.
+    small = Restriction(0.0, 0.5, math.inf, start, False, False)
+    [(nx, ny, c)] = small.halfplanes((503.0, 504.0), (500.0, 500.0))
+    assert (nx, ny) == pytest.approx((0.6, 0.8)) and c == pytest.approx(0.6 * 500.0 + 0.8 * 500.0 + 0.5)
+    assert Restriction(0.0, 0.0, math.inf, start, False, False).halfplanes((503.0, 504.0), (500.0, 500.0)) == ()
