@@ -107,6 +107,18 @@ EQUIVALENT = [
     ),
     (
         'slots',
+        'if a is None or b is None:',
+        'ReplaceOrWithAnd',
+        'with one of the two None, the checks after (arrays, dataclasses, ==) all answer False, as `a is b` does',
+    ),
+    (
+        'slots',
+        'type(a) is type(b)',
+        'ReplaceComparisonOperator_Is_Eq',
+        'two classes are equal exactly when they are the same class',
+    ),
+    (
+        'slots',
         'slot <= newest_complete',
         'ReplaceComparisonOperator_LtE_Lt',
         'the newest complete slot is released by is_complete in the same test: <= and < release the same slots',

@@ -591,3 +591,31 @@ def test_a_resync_claim_pushed_out_of_a_full_claim_list_ends_the_resync_one_tick
     assert inbox.clock_slot == 11 and not inbox.give_up_enabled
     assert inbox.set_clock(12) is None  # witnessed by the pose of 11: taken at once
     assert inbox.clock_slot == 12 and inbox.give_up_enabled
+
+
+def test_an_older_input_never_moves_its_streams_newest_back():
+    inbox = SlotInbox(lambda s: {'pose', 'range'}, window=100)
+    inbox.put(10, 'range', 1.0)
+    inbox.put(5, 'range', 1.0)
+    assert inbox.newest_of('range') == 10
+
+
+def test_the_planners_pose_witnesses_its_simulator_slot_as_it_comes():
+    """lead 1: the pose of the planner's slot 12 is the simulator's slot 11 (`slot - lead`)."""
+    inbox = SlotInbox(lambda s: {'pose'}, lead=1, follows_clock=True, witness='pose', clock_slot=12, witness_slot=10)
+    inbox.put(12, 'pose', 1.0)
+    assert inbox.witness_slot == 11
+
+
+def test_without_a_witness_a_tick_up_to_the_window_ahead_is_taken():
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=10, clock_slot=10)
+    assert inbox.set_clock(20) is None and inbox.clock_slot == 20
+    assert inbox.set_clock(31) == 'claimed' and inbox.clock_slot == 20
+
+
+def test_on_wall_time_a_slot_after_the_newest_complete_one_still_waits():
+    inbox = SlotInbox(lambda s: {'pose', 'range'}, window=100)
+    inbox.put(5, 'pose', 1.0)
+    inbox.put(5, 'range', 1.0)
+    inbox.put(6, 'pose', 1.0)
+    assert [s for s, _ in inbox.pop_ready()] == [5] and 6 in inbox.pending

@@ -211,7 +211,11 @@ def test_a_joint_innovation_reports_its_range_part_and_its_nis_in_one_and_two_di
 
     from isac_tracker.updater import JointInnovation
 
+    import dataclasses
+
     joint = JointInnovation(np.array([3.0, -2.0]), np.array([[4.0, 1.0], [1.0, 9.0]]))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        joint.cov = np.eye(2)  # type: ignore[misc]
     assert (joint.residual_m, joint.variance_m2) == (3.0, 4.0)
     r, s = joint.residual, joint.cov
     assert joint.nis == pytest.approx(float(r @ np.linalg.solve(s, r)))
