@@ -107,6 +107,26 @@ EQUIVALENT = [
     ),
     (
         'slots',
+        'sim_slot <= max(ticks) and (self.witness_slot is None or sim_slot > self.witness_slot)',
+        'ReplaceComparisonOperator_Gt_GtE',
+        'the witness set to the slot it already holds changes nothing, and the settle it then runs is the one '
+        "the node's release runs after every input anyway",
+    ),
+    (
+        'updater',
+        'if self.cov.shape == (1, 1):',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'a joint innovation is 1 x 1 (PDA on ranges) or 2 x 2: (2, 2) <= (1, 1) is False as == is',
+    ),
+    (
+        'updater',
+        'return float(self.residual[0]) ** 2 / float(self.cov[0, 0])',
+        'NumberReplacer',
+        'on a one-element axis index -1 is index 0 (the 1-d case): the exponent mutants are killed, the '
+        'indices the same element',
+    ),
+    (
+        'slots',
         'if a is None or b is None:',
         'ReplaceOrWithAnd',
         'with one of the two None, the checks after (arrays, dataclasses, ==) all answer False, as `a is b` does',
@@ -269,9 +289,10 @@ NOTES = {
         'part way (the mutants not yet run are counted): the rest is for the next make mutate.'
     ),
     'updater': (
-        "First run (2026-12-18, stopped part way): its survivors are the Joseph form's + w K terms, zero in "
+        "First run (2026-12-18, every mutant): its survivors are the Joseph form's + w K terms, zero in "
         'exact arithmetic for the Kalman gain and held equivalent (below), and the frozen innovation record, '
-        "the index of innovation()'s result and JointInnovation's range part and 1-d NIS: killed by the "
+        "the NIS, the index of innovation()'s result, a frozen JointInnovation and its range part and 1-d NIS: "
+        'killed by the '
         'tests after "Against the updater\'s mutants" in tests/test_tracker_parts.py, each checked against '
         'its mutant.'
     ),

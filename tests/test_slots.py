@@ -619,3 +619,38 @@ def test_on_wall_time_a_slot_after_the_newest_complete_one_still_waits():
     inbox.put(5, 'range', 1.0)
     inbox.put(6, 'pose', 1.0)
     assert [s for s, _ in inbox.pop_ready()] == [5] and 6 in inbox.pending
+
+
+def test_on_the_simulators_clock_the_window_counts_from_the_clock_in_the_nodes_index():
+    """reference() is clock_slot + lead (the planner's index runs one ahead)."""
+    inbox = SlotInbox(lambda s: {'pose'}, lead=1, follows_clock=True, window=10, clock_slot=5)
+    assert inbox.reference() == 6 and inbox.ahead_limit() == 16
+
+
+def test_the_same_tick_again_is_no_move_of_the_clock():
+    """A repeated tick leaves 'when the clock last moved' alone: the wall-time allowance for a node
+    stopped for 5 s (50 slots) stays (`slot <= clock_slot` returns before the tick is taken)."""
+    now = [0.0]
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=10, slot_s=0.1, monotonic=lambda: now[0])
+    assert inbox.set_clock(10) is None
+    now[0] = 5.0
+    assert inbox.set_clock(10) is None
+    assert inbox.ahead_limit() == 10 + 10 + 50
+
+
+def test_give_ups_resume_only_on_a_tick_after_the_resync_ended_even_if_a_claim_expires_meanwhile():
+    """The resync ends (regain after the clock it ended at); a forged claim expiring at that same
+    clock must not resume give-ups before the next tick (`clock > regain`, not `>=`)."""
+    now = [0.0]
+    inbox = SlotInbox(
+        lambda s: {'pose'}, follows_clock=True, witness='pose', clock_slot=10, witness_slot=9, monotonic=lambda: now[0]
+    )
+    inbox.enable_give_up()
+    assert inbox.set_clock(12) == 'claimed' and not inbox.give_up_enabled  # a resync
+    inbox.put(12, 'pose', 1.0)  # witnessed: the clock at 12, the resync over; give-ups after 12
+    assert inbox.clock_slot == 12 and inbox.regain_give_up_after == 12 and not inbox.give_up_enabled
+    assert inbox.set_clock(20) == 'claimed'  # a forgery, never witnessed
+    now[0] = 10.0
+    inbox.pop_ready()  # it expires at clock 12
+    assert 20 not in inbox.claims and not inbox.give_up_enabled
+    assert inbox.set_clock(13) is None and inbox.give_up_enabled

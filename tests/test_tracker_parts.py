@@ -195,6 +195,7 @@ def test_an_innovation_is_frozen_and_the_updater_hands_it_out_whole():
     from isac_tracker.updater import RangeUpdater
 
     innov = Innovation(3.0, 4.0)
+    assert innov.nis == 2.25
     with pytest.raises(dataclasses.FrozenInstanceError):
         innov.residual_m = 0.0  # type: ignore[misc]
     updater = RangeUpdater(50.0)
