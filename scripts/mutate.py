@@ -232,11 +232,6 @@ NOTES = {
         'test_the_planner_takes_the_track... in tests/test_eve.py, in the run below; one is equivalent.'
     ),
     'predictor': 'All 29 killed in the first run.',
-    'gate': (
-        'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an '
-        'innovation at its quantile, a range at either bound, zero) and the 6-sigma slack: killed by '
-        'tests/test_tracker_parts.py in the run below; the last is equivalent.'
-    ),
     'state': (
         'First run: 34 of 50 killed. The survivors: the process noise squared with unit stds (1^2 = 1^3), '
         'a frozen Belief, covariances of the wrong size, not finite or a millionth from symmetric: the run '
@@ -287,6 +282,13 @@ NOTES = {
         'mutants that survived the run of 2026-12-18", each checked against its mutant; `newest > slot` in '
         '_never_coming, open since the first run, is held equivalent (below, with why). The run was stopped '
         'part way (the mutants not yet run are counted): the rest is for the next make mutate.'
+    ),
+    'gate': (
+        'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an innovation '
+        'at its quantile, a range at either bound, zero) and the 6-sigma slack: killed by tests/test_tracker_parts.py. '
+        'Run again on 2026-12-18 (its lines had moved: the quantile now from scipy.special): 60 mutants, one new '
+        'survivor, 0.5 * dof as 0.5 / dof (equal at 1 dof), killed by '
+        'test_the_gate_threshold_is_chi_squares_quantile_at_each_dimension; the last is equivalent.'
     ),
     'updater': (
         "First run (2026-12-18, every mutant): its survivors are the Joseph form's + w K terms, zero in "

@@ -222,3 +222,16 @@ def test_a_joint_innovation_reports_its_range_part_and_its_nis_in_one_and_two_di
     assert joint.nis == pytest.approx(float(r @ np.linalg.solve(s, r)))
     one = JointInnovation(np.array([3.0]), np.array([[4.0]]))  # PDA on ranges alone
     assert (one.residual_m, one.variance_m2, one.nis) == (3.0, 4.0, 2.25)
+
+
+def test_the_gate_threshold_is_chi_squares_quantile_at_each_dimension():
+    """2 gammaincinv(dof / 2, p): the range gate (1 dof) and the range and range-rate gate (2 dof);
+    at 2 dof, 0.5 / dof would be 0.25, not 1 (a survivor of the gate's run of 2026-12-18)."""
+    from scipy.stats import chi2
+
+    from isac_tracker.gate import InnovationGate
+
+    for dof in (1, 2):
+        for p in (0.9, 0.99, 0.999):
+            assert InnovationGate(p, dof).threshold == pytest.approx(float(chi2.ppf(p, df=dof)), rel=1e-12)
+    assert InnovationGate(0.99, 2).threshold == pytest.approx(9.2103404, rel=1e-7)
