@@ -263,8 +263,12 @@ class ScaPlanner:
         eve = (float(eve_xy[0]), float(eve_xy[1]))
         kept = None
         # A covariance that is none (not finite) says nothing of how uncertain Bob is: the paper's plan.
-        usable_cov = bob_position_cov is not None and bool(np.all(np.isfinite(bob_position_cov)))
-        if self.params.sensing == 'bob' and self.information is not None and usable_cov:
+        if (
+            self.params.sensing == 'bob'
+            and self.information is not None
+            and bob_position_cov is not None
+            and bool(np.all(np.isfinite(bob_position_cov)))
+        ):
             kept = restriction(
                 self.information, self._exact, self.params.max_bob_position_std_m, start, bob, bob_position_cov
             )
