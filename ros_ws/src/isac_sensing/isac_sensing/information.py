@@ -45,11 +45,9 @@ class RangeInformation:
     horizontal distances (0 to its diagonal)."""
 
     def __init__(self, system: SystemParams, radar: RadarParams, sensing: SensingParams) -> None:
-        self.altitude_m = float(system.altitude_m)
-        self.model = radar.model
         diagonal = math.hypot(system.area_x_m, system.area_y_m)
         self.rho_m = np.arange(0.0, diagonal + RHO_STEP_M, RHO_STEP_M)
-        d2 = self.altitude_m**2 + self.rho_m**2
+        d2 = float(system.altitude_m) ** 2 + self.rho_m**2
         geometry = self.rho_m**2 / d2  # (rho / d)^2
         if radar.model == 'measurement':
             self.kappa = geometry / sensing.sigma_range_m**2
