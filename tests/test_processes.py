@@ -83,6 +83,8 @@ def test_run_finishes_and_every_process_exits_cleanly(run_dir):
     assert summary['late_or_dropped']['sim_node.lockstep_timeouts'] == 0
     assert 0 < summary['mean_secrecy_mbps'] <= summary['mean_rate_bob_mbps']
     assert summary['tracking_rmse_m'] < 10.0
+    # Every topic that carries a message each slot, and every node's statuses, whole in the bag.
+    assert summary['missing_from_bag'] == {}, summary['missing_from_bag']
     for png in ('trajectories.png', 'rates.png'):
         assert (run_dir / png).stat().st_size > 10_000
 
@@ -154,6 +156,7 @@ def test_a_waveform_run_records_each_slots_frame_and_ranges_with_their_own_varia
 
     summary = json.loads((waveform_run_dir / 'summary.json').read_text())
     assert unclean_exits(summary) == {}
+    assert summary['missing_from_bag'] == {}, summary['missing_from_bag']
     # Nothing refused or cut, each counter reported (at 0) by its name.
     for name in ('frame_malformed', 'frame_wrong_layout', 'frame_not_finite', 'detections_cut'):
         assert summary['late_or_dropped'][f'sensing_node.{name}'] == 0, name

@@ -68,6 +68,32 @@ def test_a_restart_is_placed_by_the_dead_process_s_own_statuses_when_the_recorde
 
 
 @pytest.mark.process
+def test_what_the_bag_lacks_is_counted_per_topic_from_its_first_message_to_the_last_slot_flown():
+    from isac_bringup.summary import missing_slots, missing_text, slot_spans
+
+    assert slot_spans([]) == []
+    assert slot_spans([4]) == [[4, 4]]
+    assert slot_spans([1, 2, 3, 7, 9, 10]) == [[1, 3], [7, 7], [9, 10]]
+    held = {
+        '/isac/uav/pose': set(range(0, 280)),  # the end of the flight lost
+        '/isac/uav/waypoint': set(range(1, 300)) - {50, 51, 52},  # the planner's start at slot 1 is not a loss
+        '/isac/bob/state': set(range(0, 300)),
+    }
+    missing = missing_slots(held, 299)
+    assert missing == {
+        '/isac/uav/pose': {'slots': 20, 'spans': [[280, 299]]},
+        '/isac/uav/waypoint': {'slots': 3, 'spans': [[50, 52]]},
+    }
+    assert missing_slots(held, 279) == {'/isac/uav/waypoint': {'slots': 3, 'spans': [[50, 52]]}}
+    assert missing_text(missing) == (
+        'the bag lacks /isac/uav/pose: 20 slots (280-299); /isac/uav/waypoint: 3 slots (50-52)'
+    )
+    assert missing_text({'/t': {'slots': 5, 'spans': [[1, 1], [3, 3], [5, 5], [7, 7], [9, 9]]}}) == (
+        'the bag lacks /t: 5 slots (1, 3, 5, ...)'
+    )
+    assert missing_text({'/t': {'slots': 1, 'spans': [[8, 8]]}}) == 'the bag lacks /t: 1 slot (8)'
+
+
 def test_a_hung_childs_last_stack_dump_is_taken_from_its_log(tmp_path):
     # The dump a child writes on STACK_DUMP_SIGNAL, by faulthandler itself in a real process,
     # after lines of its own and an earlier dump (the teardown's, SHUTDOWN_TRACE_S): run shows the

@@ -354,7 +354,8 @@ def test_an_axis_of_names_sweeps_and_plots_on_categorical_positions(tmp_path):
         assert (tmp_path / 'out' / name).stat().st_size > 10_000
     import csv
 
-    rows = list(csv.DictReader(open(tmp_path / 'out' / 'runs.csv')))
+    with open(tmp_path / 'out' / 'runs.csv') as f:
+        rows = list(csv.DictReader(f))
     by_solver = {}
     for row in rows:
         by_solver.setdefault(row['planner.solver'], []).append(float(row['mean_secrecy_mbps']))

@@ -21,7 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from isac_common import topics
 from isac_ros.qos import qos_of
 from isac_ros.ros_convert import diagnostics_msg
-from procutil import RunProcess, alive, bag_by_slot, child_pids
+from procutil import DT, RunProcess, alive, bag_by_slot, child_pids
 from rosutil import ros_context
 from test_faults import SLOTS, check_flight
 
@@ -272,8 +272,8 @@ def test_forged_clock_ticks_hold_no_node(tmp_path):
     assert summary['slots_without_waypoint'] == 0, counters  # every slot planned, through the forgery
 
 
-# The topics every slot of a flight has a message on (the sim's, and each onboard node's output).
-EVERY_SLOT = ['/isac/uav/pose', '/isac/truth/bob', '/isac/echoes', '/isac/bob/range', '/isac/bob/state']
+# The topics every slot of this flight has a message on (the contract's, in the paper's mode).
+EVERY_SLOT = [t.resolved() for t in topics.EVERY_SLOT if t not in topics.unused_under('measurement')]
 
 
 def _stop_the_recorder_over_the_end(tmp_path, after_done_s: float) -> tuple[RunProcess, int]:
@@ -302,10 +302,14 @@ def test_a_recorder_stopped_over_the_end_of_a_run_loses_nothing_it_could_get_bac
     run, status = _stop_the_recorder_over_the_end(tmp_path, 2.5)
     assert status == 0, run.output
     by_slot = bag_by_slot(run.run_dir / 'bag')
-    missing = {t: [n for n in range(SLOTS) if n not in by_slot.get(t, {})] for t in EVERY_SLOT}
+    present = [t for t in EVERY_SLOT if t in by_slot]
+    assert {'/isac/uav/pose', '/isac/bob/state', '/isac/uav/waypoint'} <= set(present), sorted(by_slot)
+    first = {t: min(by_slot[t]) for t in present}
+    missing = {t: [n for n in range(first[t], SLOTS) if n not in by_slot[t]] for t in present}
     assert not any(missing.values()), {t: (len(m), m[:5]) for t, m in missing.items() if m}
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     assert set(summary['recording_lost']) <= {'/clock'}, summary['recording_lost']
+    assert summary['missing_from_bag'] == {}, summary['missing_from_bag']
     # Not asserted: that every acknowledgement came within the nodes' wait. Under load the recorder
     # can take every message back and acknowledge late; the warning then says so, rightly.
 
@@ -325,3 +329,23 @@ def test_a_recorder_stopped_past_the_acknowledgement_wait_is_said(tmp_path):
     assert 'stopped before every reader acknowledged what they sent on' in run.output
     # What it says is so: the bag lacks the end of the flight.
     assert max(bag_by_slot(run.run_dir / 'bag')['/isac/uav/pose']) < SLOTS - 1
+    # And it is counted, slot by slot: what rosbags (a reader of its own) finds missing of each
+    # topic of every slot is what summary.json and run's warning say the bag lacks.
+    from rosbags.highlevel import AnyReader
+
+    held: dict[str, set[int]] = {}
+    with AnyReader([run.run_dir / 'bag']) as reader:
+        for conn, _, raw in reader.messages([c for c in reader.connections if c.topic in EVERY_SLOT]):
+            stamp = reader.deserialize(raw, conn.msgtype).header.stamp
+            held.setdefault(conn.topic, set()).add(round((stamp.sec + stamp.nanosec * 1e-9) / DT))
+    lacking = {t: [n for n in range(min(slots), SLOTS) if n not in slots] for t, slots in held.items()}
+    for topic in ('/isac/uav/pose', '/isac/bob/state'):
+        assert lacking[topic], (topic, sorted(held[topic])[-5:])
+    found = summary['missing_from_bag']
+    assert {t for t, slots in lacking.items() if slots} == {t for t in found if not t.startswith('/diagnostics')}
+    for topic, slots in lacking.items():
+        if slots:
+            assert found[topic]['slots'] == len(slots), (topic, found[topic], slots[:5])
+            assert [n for a, b in found[topic]['spans'] for n in range(a, b + 1)] == slots, topic
+    assert 'warning: the bag lacks ' in run.output
+    assert f'/isac/uav/pose: {len(lacking["/isac/uav/pose"])} slots (' in run.output, run.output[-2000:]

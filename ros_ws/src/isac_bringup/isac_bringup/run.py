@@ -880,7 +880,7 @@ def finish(
     except BagError:
         print('error: no bag was written', file=sys.stderr)
         return status or 1
-    from .summary import summarize
+    from .summary import missing_text, summarize
 
     try:
         summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
@@ -922,6 +922,8 @@ def finish(
     print(done_text(summary, elapsed))
     for name, problems in summary['bag_problems'].items():
         print(f'warning: bag file {name}: ' + '; '.join(problems), file=sys.stderr)
+    if summary['missing_from_bag']:
+        print(f'warning: {missing_text(summary["missing_from_bag"])}', file=sys.stderr)
     print(f'wrote {out}/summary.json, trajectories.png, rates.png and the bag {out}/bag')
     return status
 

@@ -180,6 +180,7 @@ def summarize(
     # Whatever the bag holds is summarised: a damaged or cut-short bag gives a summary of what is
     # readable, with the damage listed, never a traceback.
     conflicting: dict[str, int] = {}  # topic -> later messages of a slot that differ from its first
+    every_slot: dict[str, set[int]] = {}  # a topic of topics.EVERY_SLOT, or a node's statuses -> slots held
     ignored_statuses = 0  # statuses stamped beyond any slot the simulator had published
 
     def first(table: dict, slot: int, value, topic: str) -> None:
@@ -202,6 +203,8 @@ def summarize(
         if msg is None:
             ignored_statuses += 1  # an array of more statuses than any node sends: not decoded
             continue
+        if kind in topics.EVERY_SLOT:
+            every_slot.setdefault(topic, set()).add(_slot(msg, dt))
         if kind is topics.CLOCK:
             clock_log.append((log_ns, slot_of(msg.clock.sec + msg.clock.nanosec * 1e-9, dt)))
         elif kind is topics.UAV_POSE:
@@ -228,6 +231,7 @@ def summarize(
                     ignored_statuses += 1  # from a slot not yet flown: no node of ours sent it
                     continue
                 values = {kv.key: kv.value for kv in status.values}
+                every_slot.setdefault(f'{topics.DIAGNOSTICS.name} {name}', set()).add(_slot(msg, dt))
                 if _level(status) != STALE_LEVEL:  # a STALE status: alive, but no slot done
                     reported.setdefault(name, set()).add(_slot(msg, dt))
                     pid = _number(values.get('process_id'))
@@ -262,6 +266,11 @@ def summarize(
     def mean(values):
         return float(np.mean(values)) if len(values) else None
 
+    simulator_counted = _simulator_counted(bag.parent / SIM_COUNTERS_FILE)
+    # The simulator's own count of the slots it flew, where it wrote one: a bag that lacks the end
+    # of the flight cannot say how long the flight was.
+    sim_last = (simulator_counted or {}).get('slots_flown', 0) - 1
+    bag_last = max([last_slot] + [s for _, s in clock_log])
     bag_problems = {str(r.path.name): r.problems() for r in reports if r.problems()}
     recording_lost, lost_problem = recording_losses(bag, dt)
     if lost_problem is not None:
@@ -301,9 +310,10 @@ def summarize(
         'messages_per_topic': counts,
         'bag_problems': bag_problems,
         'recording_lost': recording_lost,
+        'missing_from_bag': missing_slots(every_slot, sim_last if sim_last >= 0 else bag_last),
         'conflicting_messages': conflicting,
         'ignored_statuses': ignored_statuses,
-        'simulator_counted': _simulator_counted(bag.parent / SIM_COUNTERS_FILE),
+        'simulator_counted': simulator_counted,
         'figures_from': FIGURES_FROM,
     }
     (out_dir / 'summary.json').write_text(json.dumps(summary, indent=2))
@@ -327,6 +337,43 @@ def summarize(
 
 
 SIM_COUNTERS_FILE = 'sim_counters.json'  # beside the bag: where run has sim_node write its own counts
+
+
+def slot_spans(slots: list[int]) -> list[list[int]]:
+    """Sorted slots as runs of consecutive ones, [first, last] each: [1, 2, 3, 7] -> [[1, 3], [7, 7]]."""
+    spans: list[list[int]] = []
+    for n in slots:
+        if spans and n == spans[-1][1] + 1:
+            spans[-1][1] = n
+        else:
+            spans.append([n, n])
+    return spans
+
+
+def missing_slots(held: dict[str, set[int]], last_slot: int) -> dict[str, dict]:
+    """Per topic that carries a message every slot (or per node's statuses), the slots the bag
+    lacks between the topic's first message and ``last_slot``, the last slot flown: their count
+    and spans. Whatever the cause (a node down, a loss the recorder counted, messages unacknowledged
+    at the stop), every slot missing is in it; the other fields of the summary say why."""
+    out = {}
+    for name, slots in sorted(held.items()):
+        missing = [n for n in range(min(slots), last_slot + 1) if n not in slots]
+        if missing:
+            out[name] = {'slots': len(missing), 'spans': slot_spans(missing)}
+    return out
+
+
+def missing_text(missing: dict[str, dict], spans_shown: int = 3) -> str:
+    """One line for summary.json's missing_from_bag: each topic with its count and first spans."""
+
+    def spans(entry: dict) -> str:
+        shown = [f'{a}' if a == b else f'{a}-{b}' for a, b in entry['spans'][:spans_shown]]
+        return ', '.join(shown) + (', ...' if len(entry['spans']) > spans_shown else '')
+
+    return 'the bag lacks ' + '; '.join(
+        f'{name}: {entry["slots"]} slot{"s" if entry["slots"] != 1 else ""} ({spans(entry)})'
+        for name, entry in missing.items()
+    )
 
 
 def recording_losses(bag: pathlib.Path, dt: float) -> tuple[dict, str | None]:

@@ -250,6 +250,27 @@ CONTRACT: tuple[Topic, ...] = (
 )
 
 
+# The topics that carry one message in every slot while their writer is up (stamped with that
+# slot, or the next for a prediction): the summary counts, per topic, the slots the bag lacks of
+# them. Bob's feedback (once a tracking period), Eve's path (once) and the clock (depth 1: a tick
+# may overwrite the last) are not among them.
+EVERY_SLOT: tuple[Topic, ...] = (
+    ECHOES,
+    RADAR_FRAME,
+    OTHER_ECHOES,
+    UAV_POSE,
+    BOB_RANGE,
+    BOB_ECHO,
+    BOB_PREDICTED,
+    BOB_PREDICTED_STATE,
+    BOB_STATE,
+    EVE_STATE,
+    EVE_PREDICTED,
+    WAYPOINT,
+    TRUTH_BOB,
+    TRUTH_EVE,
+)
+
 # What the simulator sends sensing_node each slot, by radar.model: one of the two, never both.
 RADAR_INPUT = {'measurement': ECHOES, 'waveform': RADAR_FRAME}
 
