@@ -15,7 +15,7 @@ ROS2TOOLS ?= ../shared/ros2tools
 ROS2_STAMP := $(VENV)/.ros2-tools-installed
 SOURCES := $(shell find ros_ws/src -type f \( -name '*.py' -o -name '*.xml' -o -name '*.cfg' -o -name '*.yaml' -o -name '*.launch.py' \) -not -path '*/__pycache__/*') $(wildcard ros_ws/src/*/resource/*)
 
-.PHONY: setup ros2-tools test test-unit lint typecheck colcon-test mutate docs demo figures bench clean
+.PHONY: setup ros2-tools test test-unit test-browser browser-setup lint typecheck colcon-test mutate docs demo figures bench clean
 
 setup: $(BUILD_STAMP)
 
@@ -41,7 +41,27 @@ ros2-tools: $(VENV_STAMP)
 # and each worker has a DDS domain of its own. TEST_WORKERS=0 runs it in this process alone.
 TEST_WORKERS ?= 3
 test: setup ros2-tools
-	$(ENV) python -m pytest tests $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) $(PYTEST_ARGS)
+	$(ENV) python -m pytest tests -m 'not browser' $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) $(PYTEST_ARGS)
+
+# The live view in a real browser (tests/test_browser.py): Foxglove Studio 1.48's web app from npm
+# (tests/browser/package-lock.json pins it, React and puppeteer-core) in Debian's Chromium, which is
+# installed by name (Debian's archive keeps only its newest security build of Chromium; the test
+# records the version it ran). Screenshots in build/browser/.
+BROWSER_STAMP := tests/browser/node_modules/.isac-installed
+browser-setup: $(BROWSER_STAMP)
+	@command -v chromium >/dev/null || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null || \
+	    { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >/dev/null; }; \
+	  else echo "error: Chromium is missing: sudo apt-get install chromium" >&2; exit 1; fi; }
+	@chromium --version
+
+$(BROWSER_STAMP): tests/browser/package.json tests/browser/package-lock.json
+	cd tests/browser && npm ci --no-audit --no-fund
+	@touch $@
+
+test-browser: setup browser-setup
+	ISAC_BROWSER_REQUIRED=1 $(ENV) python -m pytest tests -m browser $(PYTEST_ARGS)
 
 # The tests that need no rclpy context and no process (tests/conftest.py holds each to its tier).
 test-unit: setup

@@ -141,15 +141,17 @@ def main() -> int:
         if not args.check:
             path.write_text(text)
             print(f'wrote {path.relative_to(TOP)}')
-    from isac_bringup.view import layout_json
+    from isac_bringup.view import layout_json, studio_layout_json
 
-    layout = SRC / 'isac_bringup' / 'foxglove' / 'isac.json'
-    if not (layout.exists() and layout.read_text() == layout_json() + '\n'):
-        stale.append(layout)
-        if not args.check:
-            layout.parent.mkdir(exist_ok=True)
-            layout.write_text(layout_json() + '\n')
-            print(f'wrote {layout.relative_to(TOP)}')
+    # One layout, in the current Foxglove app's format and in Foxglove Studio 1.x's.
+    for name, text in (('isac.json', layout_json()), ('isac-studio-1.x.json', studio_layout_json())):
+        layout = SRC / 'isac_bringup' / 'foxglove' / name
+        if not (layout.exists() and layout.read_text() == text + '\n'):
+            stale.append(layout)
+            if not args.check:
+                layout.parent.mkdir(exist_ok=True)
+                layout.write_text(text + '\n')
+                print(f'wrote {layout.relative_to(TOP)}')
     for page, rendered in rendered_pages().items():
         if rendered != page.read_text():
             stale.append(page)

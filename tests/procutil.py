@@ -8,6 +8,7 @@ import os
 import pathlib
 import queue
 import signal
+import socket
 import subprocess
 import threading
 
@@ -141,6 +142,13 @@ def bag_by_slot(bag: pathlib.Path) -> dict[str, dict[int, list]]:
             continue
         out.setdefault(topic, {}).setdefault(slot, []).append(msg)
     return out
+
+
+def free_port() -> int:
+    """A TCP port on loopback that nothing listens on now (the kernel's pick)."""
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
 
 
 def xy(msg) -> np.ndarray:

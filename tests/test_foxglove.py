@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import base64
 import json
-import socket
 import struct
 import subprocess
 import time
@@ -14,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import INSTALL, TOP
-from procutil import RunProcess
+from procutil import RunProcess, free_port
 from isac_bringup.bag import read_messages
 from isac_bringup.view import (
     HOLD_S,
@@ -161,13 +160,50 @@ def test_the_shipped_layout_is_the_one_the_code_makes():
     assert SCENE_TOPIC in panels and f'{METRICS_TOPIC}.secrecy_mbps' in panels and '/diagnostics' in panels
 
 
+def test_the_studio_1x_layout_holds_the_same_panels_topics_and_proportions():
+    """The layout for Foxglove Studio 1.x (the web app the browser test opens, test_browser.py) is
+    made from the same definition: each panel of isac.json once, under its 1.x type, with its
+    topics, its title and its share of the split it is in."""
+    from isac_bringup.view import studio_layout, studio_layout_json
+
+    shipped = TOP / 'ros_ws' / 'src' / 'isac_bringup' / 'foxglove' / 'isac-studio-1.x.json'
+    assert shipped.read_text() == studio_layout_json() + '\n'
+    current = json.loads(layout_json())
+    old = studio_layout(current)
+    assert set(old) == {'configById', 'globalVariables', 'userNodes', 'playbackConfig', 'layout'}
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])
+
+    ids = leaves(old['layout'])
+    assert sorted(ids) == sorted(old['configById']) and len(set(ids)) == len(ids)
+    types = [i.split('!')[0] for i in ids]
+    assert types == ['3D', 'Plot', 'Plot', 'ImageViewPanel', 'DiagnosticSummary']
+    configs = [old['configById'][i] for i in ids]
+    assert configs[0]['topics'] == {SCENE_TOPIC: {'visible': True}}
+    assert configs[0]['cameraState']['targetOffset'] == [500.0, 500.0, 0.0]  # the area's centre
+    assert [p['value'] for p in configs[1]['paths']] == [
+        f'{METRICS_TOPIC}.rate_bob_mbps',
+        f'{METRICS_TOPIC}.rate_eve_mbps',
+        f'{METRICS_TOPIC}.secrecy_mbps',
+    ]
+    assert configs[3]['cameraTopic'] == '/isac/view/range_doppler'
+    assert configs[4]['topicToRender'] == '/diagnostics'
+    titles = [c['foxglovePanelTitle'] for c in configs]
+    assert titles[:3] == ['Flight (map frame)', 'Rates [Mbit/s]', 'Tracking error [m]']
+    # The scene takes 1.4 of 2.4 of the row; the column of four is split evenly, one binary split at a time.
+    assert old['layout']['direction'] == 'row'
+    assert old['layout']['splitPercentage'] == pytest.approx(100 * 1.4 / 2.4)
+    column = old['layout']['second']
+    shares = []
+    while isinstance(column, dict):
+        assert column['direction'] == 'column'
+        shares.append(column['splitPercentage'])
+        column = column['second']
+    assert shares == pytest.approx([25.0, 100 / 3, 50.0])
+
+
 # -- live: a client as the Foxglove app connects ------------------------------------------------
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
 
 
 def _decoder(schema_name: str, encoding: str, schema: bytes):
@@ -229,7 +265,7 @@ def live(tmp_path_factory):
     from websockets.sync.client import connect
 
     out = tmp_path_factory.mktemp('live')
-    port = _free_port()
+    port = free_port()
     run = RunProcess(out, '--slots', '80', '--foxglove', '--foxglove-port', str(port))
     proc = run.proc
     uri = f'ws://127.0.0.1:{port}'

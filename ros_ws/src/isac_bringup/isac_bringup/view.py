@@ -433,3 +433,98 @@ def layout_json(system: SystemParams | None = None) -> str:
             direction='row', items=[L.SplitItem(proportion=1.4, content=scene), L.SplitItem(content=right)]
         )
     ).to_json()
+
+
+# Foxglove Studio 1.x (the web app on npm, @foxglove/studio-base 1.48) reads another layout
+# format than the current app: panels by id in configById ('3D!a'), laid out by a binary
+# react-mosaic tree, each panel type under its 1.x name. studio_layout_json converts the one
+# definition above into it, so that both files show the same panels with the same topics.
+STUDIO_PANEL_TYPES = {
+    'ThreeDee': '3D',
+    'Plot': 'Plot',
+    'DiagnosticsSummary': 'DiagnosticSummary',
+    'Image': 'ImageViewPanel',
+}
+
+
+def _studio_config(panel_type: str, config: dict) -> dict:
+    """A panel's settings as 1.x names them (what each 1.x panel reads; the rest take defaults)."""
+    if panel_type == 'ThreeDee':
+        camera = {
+            # 1.x looks at targetOffset from the followed frame (the current app names it target).
+            'targetOffset': list(config['cameraState']['target']),
+            'targetOrientation': [0.0, 0.0, 0.0, 1.0],
+            'fovy': 45.0,
+            'near': 0.5,
+            'far': 5000.0,
+            **config['cameraState'],
+        }
+        return {**config, 'cameraState': camera}
+    if panel_type == 'Plot':
+        return {
+            'paths': config['paths'],
+            'showLegend': config.get('showLegend', True),
+            'legendDisplay': 'floating',
+            'showPlotValuesInLegend': False,
+            'showXAxisLabels': True,
+            'showYAxisLabels': True,
+            'isSynced': True,
+            'xAxisVal': 'timestamp',
+        }
+    if panel_type == 'DiagnosticsSummary':
+        return {
+            'topicToRender': config['topicToRender'],
+            'sortByLevel': config.get('sortByLevel', True),
+            'minLevel': 0,
+            'pinnedIds': [],
+            'hardwareIdFilter': '',
+        }
+    if panel_type == 'Image':
+        return {'cameraTopic': config['imageMode']['imageTopic']}
+    raise ValueError(f'no Foxglove Studio 1.x form of the panel type {panel_type!r}')
+
+
+def studio_layout(layout: dict) -> dict:
+    """The layout ``layout`` (the current app's format, as layout_json writes it) in Foxglove
+    Studio 1.x's format: the same panels, configs and proportions."""
+    config_by_id: dict[str, dict] = {}
+
+    def node(content: dict):
+        if content['type'] == 'panel':
+            kind = content['panelType']
+            panel_id = f'{STUDIO_PANEL_TYPES[kind]}!isac{len(config_by_id)}'
+            config_by_id[panel_id] = {**_studio_config(kind, content['config']), 'foxglovePanelTitle': content['title']}
+            return panel_id
+        if content['type'] != 'split':
+            raise ValueError(f'no Foxglove Studio 1.x form of the layout node {content["type"]!r}')
+        items = [(float(item.get('proportion', 1)), node(item['content'])) for item in content['items']]
+
+        def fold(items):  # a split of n items as nested binary splits, keeping each item's share
+            if len(items) == 1:
+                return items[0][1]
+            head, rest = items[0], items[1:]
+            total = head[0] + sum(p for p, _ in rest)
+            return {
+                'direction': content['direction'],
+                'first': head[1],
+                'second': fold(rest),
+                'splitPercentage': 100.0 * head[0] / total,
+            }
+
+        return fold(items)
+
+    tree = node(layout['content'])
+    return {
+        'configById': config_by_id,
+        'globalVariables': {},
+        'userNodes': {},
+        'playbackConfig': {'speed': 1.0},
+        'layout': tree,
+    }
+
+
+def studio_layout_json(system: SystemParams | None = None) -> str:
+    """The view's layout for Foxglove Studio 1.x (shipped as foxglove/isac-studio-1.x.json)."""
+    import json
+
+    return json.dumps(studio_layout(json.loads(layout_json(system))), indent=2)
