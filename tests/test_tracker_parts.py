@@ -183,6 +183,57 @@ def test_a_candidate_exactly_at_the_gate_is_inside_it_and_none_inside_means_no_b
     assert posterior is None and weights.best is None
 
 
+def test_pda_on_range_and_range_rate_normalises_by_the_two_dimensional_gaussian():
+    """With range and Doppler (m = 2) the density of an innovation is N(v; 0, S) in two dimensions:
+    its normalisation is sqrt((2 pi)^2 det S), which in one dimension equals 2 pi S, 2 pi / 1 and
+    (2 pi)^1 alike (the 1-d test cannot tell them apart)."""
+    import numpy as np
+    from scipy.stats import multivariate_normal
+
+    from isac_tracker.association import pda_update
+    from isac_tracker.state import Belief
+
+    prior = Belief(np.zeros(4), np.diag([1.0, 2.0, 0.5, 0.7]))
+    jac = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    noise = np.diag([2.0, 1.5])
+    s = jac @ prior.cov @ jac.T + noise  # diag(3, 2)
+    residuals = np.array([[1.0, -0.5], [-2.0, 1.0]])
+    _, posterior, weights = pda_update(
+        prior,
+        residuals,
+        jac,
+        noise,
+        clutter_density=0.01,
+        detection_probability=0.9,
+        gate_threshold=9.21,
+        gate_probability=0.99,
+    )
+    ratio = 0.9 * multivariate_normal(np.zeros(2), s).pdf(residuals) / 0.01
+    miss = 1.0 - 0.9 * 0.99
+    assert weights.echoes == pytest.approx(ratio / (miss + ratio.sum()), rel=1e-12)
+    assert weights.none == pytest.approx(miss / (miss + ratio.sum()), rel=1e-12)
+    assert posterior is not None and weights.best == 0
+
+
+def test_pda_weights_are_frozen_and_its_figures_are_passed_by_name():
+    """A slot's association cannot be changed after the fact, and the four figures of the
+    clutter and the detector (all floats) cannot be swapped by their position in a call."""
+    import dataclasses
+
+    import numpy as np
+
+    from isac_tracker.association import pda_update
+    from isac_tracker.state import Belief
+
+    _, _, weights = _pda_one_dimension([1.0])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        weights.none = 0.0
+    prior = Belief(np.zeros(4), np.eye(4))
+    jac = np.array([[1.0, 0.0, 0.0, 0.0]])
+    with pytest.raises(TypeError):
+        pda_update(prior, np.array([[1.0]]), jac, np.array([[1.0]]), 0.01, 0.9, 4.0, 0.95)
+
+
 # Against the updater's mutants that survived the run of 2026-12-18 (docs/mutation.md).
 
 
@@ -235,3 +286,126 @@ def test_the_gate_threshold_is_chi_squares_quantile_at_each_dimension():
         for p in (0.9, 0.99, 0.999):
             assert InnovationGate(p, dof).threshold == pytest.approx(float(chi2.ppf(p, df=dof)), rel=1e-12)
     assert InnovationGate(0.99, 2).threshold == pytest.approx(9.2103404, rel=1e-7)
+
+
+# Against the tracker's (ekf.py) mutants that survived the run of 2026-12-21 (docs/mutation.md).
+
+
+def _report(x: float, y: float, position_var: float):
+    import numpy as np
+
+    from isac_tracker.initiator import FeedbackReport
+
+    return FeedbackReport(np.array([x, y]), np.zeros(2), np.diag([position_var, 1.0, position_var, 1.0]))
+
+
+def test_each_feedback_restarts_the_track_once_and_bobs_identity_is_checked_against_both_uncertainties():
+    """Bob's report is checked against the track's prediction with the two covariances added
+    (P + R), at the 99.9 % quantile of two degrees of freedom (13.8): a miss of 40 m with
+    P = R' = 100 and R = 50 has NIS 1600 / 150 = 10.7 (confirmed; with P - R it would be 32), one of
+    47.4 m has NIS 15 (lost; inside the 3-dof quantile, 16.3)."""
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.ekf import BobTracker
+    from isac_tracker.state import Belief
+
+    tracker = BobTracker(SYSTEM, TrackerParams())
+    assert tracker.step(0, None, None, feedback=_report(300.0, 400.0, 1.0)).restarted
+    assert tracker.counters.restarts == 1
+    for slot, miss_m, confirmed in ((10, 40.0, True), (20, math.sqrt(15.0 * 150.0), False)):
+        tracker.predicted = Belief(np.array([300.0, 0.0, 400.0, 0.0]), np.diag([100.0, 1.0, 100.0, 1.0]))
+        outcome = tracker.step(slot, None, None, feedback=_report(300.0 + miss_m, 400.0, 50.0))
+        assert outcome.identity_confirmed is confirmed, (slot, miss_m)
+    counters = tracker.counters
+    assert (counters.restarts, counters.identity_confirmed, counters.identity_lost) == (3, 1, 1)
+
+
+def test_the_trackers_gates_have_the_degrees_of_freedom_of_what_they_gate():
+    from scipy.stats import chi2
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.ekf import BobTracker
+    from isac_tracker.gate import IDENTITY_PROBABILITY
+
+    tracker = BobTracker(SYSTEM, TrackerParams(gate_probability=0.99))
+    assert tracker.gate.threshold == pytest.approx(chi2.ppf(0.99, 1), rel=1e-12)  # a range
+    assert tracker.joint_gate.threshold == pytest.approx(chi2.ppf(0.99, 2), rel=1e-12)  # range and range rate
+    assert tracker.identity_gate.threshold == pytest.approx(chi2.ppf(IDENTITY_PROBABILITY, 2), rel=1e-12)  # x, y
+
+
+def _doppler_tracker(**params):
+    """A range_doppler tracker with a track from slot 0 and the UAV's velocity known from slot 1."""
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.ekf import BobTracker
+
+    tracker = BobTracker(SYSTEM, TrackerParams(measurement='range_doppler', **params))
+    uav0 = np.array([400.0, 420.0])
+    tracker.step(0, uav0, None, feedback=_report(350.0, 470.0, 9.0))
+    return tracker, uav0 + np.array([1.0, 0.0])
+
+
+def _range(uav, bob_xy) -> float:
+    return math.sqrt((uav[0] - bob_xy[0]) ** 2 + (uav[1] - bob_xy[1]) ** 2 + SYSTEM.altitude_m**2)
+
+
+def test_a_gated_range_and_range_rate_is_named_with_the_joint_gates_threshold():
+    tracker, uav = _doppler_tracker(gate_probability=0.99)
+    far = _range(uav, (350.0, 470.0)) + 60.0  # a valid range, far outside the gate
+    outcome = tracker.step(1, uav, far, range_rate_mps=0.0)
+    assert not outcome.range_used and tracker.counters.gated == 1
+    assert outcome.innovation.residual.shape == (2,)
+    assert f'> {tracker.joint_gate.threshold:.1f}' in outcome.rejected_reason, outcome.rejected_reason
+    assert f'{tracker.gate.threshold:.1f}' not in outcome.rejected_reason
+
+
+def test_pda_takes_the_range_rates_only_when_every_candidates_is_possible():
+    """One candidate's range rate of 5000 m/s (no echo moves so fast): the PDA then weighs the
+    candidates on their ranges alone (a 1-d innovation), as the docstring says."""
+    import numpy as np
+
+    tracker, uav = _doppler_tracker(association='pda')
+    near = _range(uav, (350.0, 470.0))
+    outcome = tracker.step(1, uav, near, range_rate_mps=0.0, candidates=np.array([[near, 0.0], [near + 3.0, 5000.0]]))
+    assert outcome.innovation.residual.shape == (1,)
+    tracker, uav = _doppler_tracker(association='pda')
+    outcome = tracker.step(1, uav, near, range_rate_mps=0.0, candidates=np.array([[near, 0.0], [near + 3.0, 1.0]]))
+    assert outcome.innovation.residual.shape == (2,)
+
+
+def test_pda_counts_the_missed_detection_with_the_gates_probability_or_one_without_a_gate():
+    """beta_0 / beta_1 is (1 - P_D P_G) / ratio: with the same candidate inside both gates, the
+    odds with P_G = 0.99 over those without a gate (P_G = 0: every echo in, P_G taken as 1) are
+    (1 - 0.99 P_D) / (1 - P_D)."""
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.ekf import BobTracker
+
+    odds = {}
+    for gate_probability in (0.99, 0.0):
+        params = TrackerParams(association='pda', gate_probability=gate_probability, detection_probability=0.9)
+        tracker = BobTracker(SYSTEM, params)
+        uav = np.array([400.0, 420.0])
+        measured = _range(uav, (350.0, 470.0)) + 1.0
+        outcome = tracker.step(
+            0, uav, measured, feedback=_report(350.0, 470.0, 9.0), candidates=np.array([[measured, 0.0]])
+        )
+        odds[gate_probability] = outcome.association.none / outcome.association.echoes[0]
+    assert odds[0.99] / odds[0.0] == pytest.approx((1.0 - 0.9 * 0.99) / (1.0 - 0.9), rel=1e-9)
+
+
+def test_pda_drops_and_counts_each_candidate_whose_range_cannot_be_bobs_but_the_first():
+    """Row 0 is the range the slot's Range carried, already checked (and counted when bad); of the
+    others each impossible range (beyond the area) is one bad_range, and it gets no weight."""
+    import numpy as np
+
+    tracker, uav = _doppler_tracker(association='pda')
+    near = _range(uav, (350.0, 470.0))
+    candidates = np.array([[near, 0.0], [5000.0, 0.0], [near + 2.0, 0.0], [9000.0, 0.0]])
+    outcome = tracker.step(1, uav, near, range_rate_mps=0.0, candidates=candidates)
+    assert tracker.counters.bad_range == 2
+    assert outcome.association.echoes[1] == 0.0 and outcome.association.echoes[3] == 0.0
+    assert outcome.association.echoes[0] > 0.0 and outcome.range_used
