@@ -144,6 +144,15 @@ def bag_by_slot(bag: pathlib.Path) -> dict[str, dict[int, list]]:
     return out
 
 
+def foxglove_mcap(bag: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
+    """The Foxglove view of ``bag`` written by the installed ``foxglove-mcap`` into ``out``."""
+    result = subprocess.run(
+        [exe('isac_bringup', 'foxglove-mcap'), str(bag), '--out', str(out)], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    return out
+
+
 def free_port() -> int:
     """A TCP port on loopback that nothing listens on now (the kernel's pick)."""
     with socket.socket() as s:

@@ -23,8 +23,8 @@ import subprocess
 import pytest
 
 from browser_host import HERE, Host, installed
-from conftest import INSTALL, TOP
-from procutil import RunProcess, free_port
+from conftest import TOP
+from procutil import RunProcess, foxglove_mcap, free_port
 
 pytestmark = [pytest.mark.process, pytest.mark.browser]
 
@@ -130,19 +130,7 @@ def test_a_recorded_flight_opens_from_its_foxglove_mcap_file(tmp_path):
     slots = 300
     run = RunProcess(tmp_path, '--slots', str(slots))
     assert run.finish() == 0, run.output[-3000:]
-    mcap = tmp_path / 'view.mcap'
-    made = subprocess.run(
-        [
-            str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
-            str(run.run_dir / 'bag'),
-            '--out',
-            str(mcap),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert made.returncode == 0, made.stderr
+    mcap = foxglove_mcap(run.run_dir / 'bag', tmp_path / 'view.mcap')
     # Opened 5 s before the end and played, as a user would: the scene then holds the trails of
     # nearly the whole flight, the plots the whole file, and the Diagnostics panel each node's
     # statuses since the start of play.

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import INSTALL, TOP
-from procutil import RunProcess, free_port
+from procutil import RunProcess, foxglove_mcap, free_port
 from isac_bringup.bag import read_messages
 from isac_bringup.view import (
     HOLD_S,
@@ -363,19 +363,7 @@ def test_live_scene_and_metrics_show_the_flight_the_bag_recorded(live):
 def test_a_bag_becomes_the_same_view_as_an_mcap_file(live, tmp_path):
     from mcap.reader import make_reader
 
-    out = tmp_path / 'view.mcap'
-    result = subprocess.run(
-        [
-            str(INSTALL / 'isac_bringup' / 'lib' / 'isac_bringup' / 'foxglove-mcap'),
-            str(live['run'] / 'bag'),
-            '--out',
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert result.returncode == 0, result.stderr
+    out = foxglove_mcap(live['run'] / 'bag', tmp_path / 'view.mcap')
     scenes, metrics = {}, {}
     with open(out, 'rb') as f:
         for schema, channel, message in make_reader(f).iter_messages(topics=[SCENE_TOPIC, METRICS_TOPIC]):
