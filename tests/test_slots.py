@@ -348,6 +348,22 @@ def test_claims_past_their_time_are_each_counted_once():
     assert inbox.clock_unwitnessed == 2 and not inbox.claims
 
 
+def test_a_claim_is_believed_for_its_time_to_live_and_not_a_moment_more():
+    """A claim made at t = 0 still stands at exactly claim_ttl_s (its time to live is a closed
+    interval), and is dropped, counted, just after."""
+    now = [0.0]
+    inbox = SlotInbox(lambda s: {'pose'}, follows_clock=True, window=100, witness='pose', monotonic=lambda: now[0])
+    inbox.put(0, 'pose', 0)
+    inbox.set_clock(0)
+    inbox.set_clock(5)
+    now[0] = inbox.claim_ttl_s
+    inbox.pop_ready()
+    assert inbox.clock_unwitnessed == 0 and 5 in inbox.claims
+    now[0] = inbox.claim_ttl_s + 1e-6
+    inbox.pop_ready()
+    assert inbox.clock_unwitnessed == 1 and not inbox.claims
+
+
 def test_on_wall_time_the_newest_complete_slot_releases_every_earlier_one():
     """Feedback is due at slots 0 and 10 and never comes: slot 11 complete releases 0, 1, 10 and
     11; the oldest complete one (1) would release only 0 and 1."""

@@ -319,6 +319,7 @@ def test_each_feedback_restarts_the_track_once_and_bobs_identity_is_checked_agai
         assert outcome.identity_confirmed is confirmed, (slot, miss_m)
     counters = tracker.counters
     assert (counters.restarts, counters.identity_confirmed, counters.identity_lost) == (3, 1, 1)
+    assert counters.slots == 3  # each slot run with a track
 
 
 def test_the_trackers_gates_have_the_degrees_of_freedom_of_what_they_gate():
@@ -373,6 +374,8 @@ def test_pda_takes_the_range_rates_only_when_every_candidates_is_possible():
     tracker, uav = _doppler_tracker(association='pda')
     outcome = tracker.step(1, uav, near, range_rate_mps=0.0, candidates=np.array([[near, 0.0], [near + 3.0, 1.0]]))
     assert outcome.innovation.residual.shape == (2,)
+    # Its second row a range rate's residual (a few m/s here), not a range's (hundreds of metres).
+    assert abs(outcome.innovation.residual[1]) < 10.0 and outcome.range_used, outcome.innovation
 
 
 def test_pda_counts_the_missed_detection_with_the_gates_probability_or_one_without_a_gate():
@@ -409,3 +412,59 @@ def test_pda_drops_and_counts_each_candidate_whose_range_cannot_be_bobs_but_the_
     assert tracker.counters.bad_range == 2
     assert outcome.association.echoes[1] == 0.0 and outcome.association.echoes[3] == 0.0
     assert outcome.association.echoes[0] > 0.0 and outcome.range_used
+
+
+def test_a_range_without_its_variance_takes_sigma_d_squared():
+    """A Range of variance 0 (or none) is taken with sigma_d^2: the same slot as one that carries
+    9 m^2 when sigma_d = 3 m (at the default 2 m, sigma ** 2 and sigma + 2 agree)."""
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.ekf import BobTracker
+
+    outcomes = []
+    for variance in (None, 0.0, 9.0, 5.0):
+        tracker = BobTracker(SYSTEM, TrackerParams(sigma_range_m=3.0))
+        uav = np.array([400.0, 420.0])
+        measured = _range(uav, (350.0, 470.0)) + 2.0
+        outcomes.append(tracker.step(0, uav, measured, variance, feedback=_report(350.0, 470.0, 9.0)))
+    none, zero, nine, five = (o.innovation.variance_m2 for o in outcomes)
+    assert none == zero == nine != five
+    assert np.array_equal(outcomes[0].filtered.mean, outcomes[2].filtered.mean)
+
+
+def test_pda_with_one_certain_echo_and_no_gate_is_the_kalman_update_of_its_range():
+    """P_D = 1 with the gate off leaves no weight to "none of them": PDA's update with its one
+    candidate is the nearest-echo tracker's, to round-off (the range's Jacobian has no velocity
+    terms)."""
+    import numpy as np
+
+    from isac_common.params import TrackerParams
+    from isac_tracker.ekf import BobTracker
+
+    filtered = {}
+    for association in ('nearest', 'pda'):
+        tracker = BobTracker(SYSTEM, TrackerParams(association=association, detection_probability=1.0))
+        uav = np.array([400.0, 420.0])
+        tracker.step(0, uav, None, feedback=_report(350.0, 470.0, 9.0))
+        measured = _range(uav, (352.0, 468.0))
+        outcome = tracker.step(1, uav, measured, candidates=np.array([[measured, 0.0]]))
+        assert outcome.range_used
+        filtered[association] = outcome.filtered
+    assert filtered['pda'].mean == pytest.approx(filtered['nearest'].mean, rel=1e-12, abs=1e-9)
+    assert filtered['pda'].cov == pytest.approx(filtered['nearest'].cov, rel=1e-9, abs=1e-12)
+
+
+def test_pda_clutter_on_range_and_range_rate_is_per_metre_and_per_metre_a_second():
+    """Clutter spread uniformly over a range-rate interval twice as wide is half as dense there:
+    the odds of "none of them" against an echo halve."""
+    import numpy as np
+
+    odds = {}
+    for width in (10.0, 20.0):
+        tracker, uav = _doppler_tracker(association='pda', clutter_range_rate_width_mps=width)
+        near = _range(uav, (350.0, 470.0))
+        outcome = tracker.step(1, uav, near, range_rate_mps=0.0, candidates=np.array([[near, 0.0]]))
+        assert outcome.innovation.residual.shape == (2,)
+        odds[width] = outcome.association.none / outcome.association.echoes[0]
+    assert odds[20.0] / odds[10.0] == pytest.approx(0.5, rel=1e-9)
