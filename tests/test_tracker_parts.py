@@ -468,3 +468,15 @@ def test_pda_clutter_on_range_and_range_rate_is_per_metre_and_per_metre_a_second
         assert outcome.innovation.residual.shape == (2,)
         odds[width] = outcome.association.none / outcome.association.echoes[0]
     assert odds[20.0] / odds[10.0] == pytest.approx(0.5, rel=1e-9)
+
+
+def test_a_pda_slot_with_every_candidate_outside_the_gate_says_how_many_and_counts_once():
+    import numpy as np
+
+    tracker, uav = _doppler_tracker(association='pda', gate_probability=0.99)
+    near = _range(uav, (350.0, 470.0))
+    candidates = np.array([[near + 80.0, 0.0], [near + 120.0, 0.0]])
+    outcome = tracker.step(1, uav, near + 80.0, range_rate_mps=0.0, candidates=candidates)
+    assert not outcome.range_used and outcome.filtered is not None
+    assert outcome.rejected_reason == 'none of the 2 candidate echoes is inside the PDA gate'
+    assert tracker.counters.gated == 1 and tracker.counters.predict_only == 2  # slot 0 had no range
