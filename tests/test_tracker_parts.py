@@ -313,13 +313,15 @@ def test_each_feedback_restarts_the_track_once_and_bobs_identity_is_checked_agai
     tracker = BobTracker(SYSTEM, TrackerParams())
     assert tracker.step(0, None, None, feedback=_report(300.0, 400.0, 1.0)).restarted
     assert tracker.counters.restarts == 1
-    for slot, miss_m, confirmed in ((10, 40.0, True), (20, math.sqrt(15.0 * 150.0), False)):
+    assert not tracker.step(1, None, None).restarted  # a slot without feedback goes on with the track
+    checks = ((10, 40.0, True), (20, 30.0, True), (30, math.sqrt(15.0 * 150.0), False))
+    for slot, miss_m, confirmed in checks:
         tracker.predicted = Belief(np.array([300.0, 0.0, 400.0, 0.0]), np.diag([100.0, 1.0, 100.0, 1.0]))
         outcome = tracker.step(slot, None, None, feedback=_report(300.0 + miss_m, 400.0, 50.0))
         assert outcome.identity_confirmed is confirmed, (slot, miss_m)
     counters = tracker.counters
-    assert (counters.restarts, counters.identity_confirmed, counters.identity_lost) == (3, 1, 1)
-    assert counters.slots == 3  # each slot run with a track
+    assert (counters.restarts, counters.identity_confirmed, counters.identity_lost) == (4, 2, 1)
+    assert counters.slots == 5  # each slot run with a track
 
 
 def test_the_trackers_gates_have_the_degrees_of_freedom_of_what_they_gate():
@@ -480,3 +482,18 @@ def test_a_pda_slot_with_every_candidate_outside_the_gate_says_how_many_and_coun
     assert not outcome.range_used and outcome.filtered is not None
     assert outcome.rejected_reason == 'none of the 2 candidate echoes is inside the PDA gate'
     assert tracker.counters.gated == 1 and tracker.counters.predict_only == 2  # slot 0 had no range
+
+
+def test_the_uavs_velocity_comes_only_from_the_pose_of_the_slot_just_before():
+    import numpy as np
+
+    from isac_tracker.ekf import PoseVelocity
+
+    poses = PoseVelocity(0.1)
+    assert poses.update(4, np.array([0.0, 0.0])) is None  # no pose before
+    assert poses.update(5, np.array([1.0, 2.0])) == pytest.approx(np.array([10.0, 20.0]))
+    assert poses.update(5, np.array([2.0, 2.0])) is None  # the same slot again: no time between
+    assert poses.update(4, np.array([2.0, 3.0])) is None  # an older slot
+    assert poses.update(7, np.array([3.0, 3.0])) is None  # a gap: slot 6 is missing
+    assert poses.update(8, None) is None
+    assert poses.update(9, np.array([3.0, 3.0])) is None  # the slot before had no pose
