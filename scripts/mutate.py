@@ -10,13 +10,17 @@ after each mutant; `make setup` afterwards rebuilds that copy from the sources i
     make mutate [MUTATE_MODULES='slots model']
 
 Writes build/mutate/<module>.sqlite (cosmic-ray's session: a second run goes on where the first
-stopped) and docs/mutation.md (per module: mutants, killed, survived, the survivors by line).
-Not in CI: it takes minutes per module (a pytest process per mutant).
+stopped), docs/mutation.json (what each module's session measured, committed, so that a fresh
+checkout can report it and a new session need not run again a mutant whose module and tests are
+unchanged since) and docs/mutation.md (per module: mutants, killed, survived, the survivors by line).
+Not in CI: it takes minutes to hours per module (a pytest process per mutant).
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import hashlib
 import json
 import pathlib
 import subprocess
@@ -27,6 +31,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 SITE = 'lib/python3.11/site-packages'
 OUT = ROOT / 'build' / 'mutate'
 REPORT = ROOT / 'docs' / 'mutation.md'
+RECORD = ROOT / 'docs' / 'mutation.json'
 
 # The tracker's components are tested together, through the tracker as well as one by one.
 TRACKER_TESTS = [
@@ -80,6 +85,97 @@ EQUIVALENT = [
         'ReplaceComparisonOperator_Eq_GtE',
         "eve.source is one of 'known_path' and 'tracked' (its spec's choices): 'known_path' < 'tracked' as strings, "
         'so >= and == agree on both',
+    ),
+    (
+        'association',
+        'if np.any(self.echoes > 0.0) else None',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'a weight is never negative (each is a ratio of a non-negative density to a positive total): '
+        '> 0 and != 0 agree',
+    ),
+    (
+        'ekf',
+        'return slot % self.params.tracking_period_slots == 0',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'a slot modulo a positive period is never negative: <= 0 and == 0 agree',
+    ),
+    (
+        'ekf',
+        "self.uses_doppler = self.params.measurement == 'range_doppler'",
+        'ReplaceComparisonOperator_Eq_GtE',
+        "tracker.measurement is 'range' or 'range_doppler' (its spec's choices): 'range' is a prefix of the "
+        'other, so it orders before it, and >= and == agree on both',
+    ),
+    (
+        'ekf',
+        "self.uses_pda = self.params.association == 'pda'",
+        'ReplaceComparisonOperator_Eq_GtE',
+        "tracker.association is 'nearest' or 'pda' (its spec's choices): 'nearest' < 'pda', so >= and == agree on both",
+    ),
+    (
+        'ekf',
+        'elif range_m == math.inf:',
+        'ReplaceComparisonOperator_Eq_GtE',
+        'no float is above +inf: >= inf and == inf agree',
+    ),
+    (
+        'ekf',
+        'if self.params.gate_probability > 0 else 1.0',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'tracker.gate_probability is never negative (its spec: [0, 1)): > 0 and != 0 agree',
+    ),
+    (
+        'ekf',
+        'np.count_nonzero(~usable[1:])',
+        'NumberReplacer',
+        "row 0 is the slot's range_m, checked before the PDA runs (a bad one returns first): counting "
+        'from row 0 adds nothing (from row 2 is killed)',
+    ),
+    (
+        'ekf',
+        '{0 if candidates is None else len(candidates)}',
+        'NumberReplacer',
+        'the PDA ran, so the candidates are there (association is set only by _update_pda, which is '
+        'called only with candidates): the None branch of the message is never taken',
+    ),
+    (
+        'ekf',
+        'measured = candidates[:, :2] if rates_ok',
+        'NumberReplacer',
+        'the candidates are (K, 2), range and range rate: their first 3 columns are their first 2 '
+        '(the first 1 is killed)',
+    ),
+    (
+        'ekf',
+        'residuals[~usable] = 0.0',
+        'NumberReplacer',
+        "an unusable candidate's residual is masked out of the PDA (no weight, so nothing of it reaches the "
+        'combined innovation or its spread): any finite value gives the same update',
+    ),
+    (
+        'slots',
+        'if slot > self.newest.get(kind, slot - 1):',
+        'ReplaceComparisonOperator_Gt_GtE',
+        "with slot equal to the stream's newest, >= writes the value newest already holds",
+    ),
+    (
+        'slots',
+        'if slot < self.clock_slot:',
+        'ReplaceComparisonOperator_Lt_NotEq',
+        'reached only for a tick at or behind the clock (slot <= clock_slot): there < and != agree',
+    ),
+    (
+        'slots',
+        'if slot < oldest:',
+        'ReplaceComparisonOperator_Lt_LtE',
+        'the slot is not in the inbox and the oldest is: they are never equal, so < and <= agree',
+    ),
+    (
+        'slots',
+        'if slot > self.newest.get(kind, slot - 1):',
+        'NumberReplacer',
+        'the default stands for a stream with no input yet: any value below slot (slot - 2 as slot - 1) '
+        'lets its first input set newest',
     ),
     (
         'gate',
@@ -233,22 +329,24 @@ NOTES = {
     ),
     'predictor': 'All 29 killed in the first run.',
     'state': (
-        'First run: 34 of 50 killed. The survivors: the process noise squared with unit stds (1^2 = 1^3), '
-        'a frozen Belief, covariances of the wrong size, not finite or a millionth from symmetric: the run '
-        'below, with tests/test_tracker_parts.py, killed 48. Its 2 survivors (negative tolerances of the '
-        'symmetry check, which NumPy passes for exactly equal values) were then killed by the test of a '
-        'covariance a rounding error from symmetric, each checked by hand.'
+        'First run: 34 of 50 killed; tests/test_tracker_parts.py was written against its survivors (the '
+        'process noise squared with unit stds, 1^2 = 1^3, a frozen Belief, covariances of the wrong size, not '
+        'finite or a rounding error from symmetric). Run again from a fresh session on 2026-12-21: all 50 killed.'
     ),
     'initiator': (
         'First run: 14 of 41 killed: 24 of the survivors squared unit default stds (1^2 = 1^3), the rest a '
-        'frozen report and a feedback of the wrong size (then reported as "not finite": its message now '
-        'says what it is). tests/test_tracker_parts.py killed 39 in the run below; its 2 survivors halved the '
-        'initial velocity std, which its test had set to 0.5 (0.5^2 = 0.5 / 2): at 0.4 both fail, checked by hand.'
+        'frozen report and a feedback of the wrong size; tests/test_tracker_parts.py was written against them '
+        '(its initial velocity std at 0.4, since 0.5^2 = 0.5 / 2). Run again from a fresh session on '
+        '2026-12-21: all 41 killed.'
     ),
     'association': (
-        'First run: 55 of 59 killed. The 4 survivors (no best when every weight is 0, a candidate exactly '
-        "at the gate, the density's normalisation by sqrt((2 pi)^m det S), twice) fail on the PDA tests of "
-        'tests/test_tracker_parts.py, each checked by hand (one needed S = 3: with S = 1, det S is 1).'
+        'First run: 55 of 59 killed. Run again from a fresh session on 2026-12-21: 54 killed, 5 survivors: '
+        "the density's normalisation (2 pi)^m as (2 pi) * m and (2 pi) / m (equal in one dimension: the "
+        'PDA test was 1-d), a PdaWeights that could be changed, the figures of pda_update passable by '
+        'position, and no best for weights != 0 (equivalent, below). The first four were killed by the tests '
+        'after test_a_candidate_exactly_at_the_gate... in tests/test_tracker_parts.py (a 2-d PDA against '
+        "scipy's multivariate normal, a frozen record, a call by position refused), each checked against "
+        'its mutant; the survivors were then run again against them (the run below).'
     ),
     'sensing': (
         'Against tests/test_sensing.py, 32 of 45 were killed at first (71.1 %). The 13 survivors: a Pick '
@@ -271,17 +369,14 @@ NOTES = {
         'in test_model.py: 141 killed in the run below; the last is equivalent.'
     ),
     'slots': (
-        'The first 106 mutants ran against the tests of their time: 87 killed, 19 survived; tests were then '
-        'written against them (tests/test_slots.py, after test_before_its_first_clock...). On 2026-12-18 the '
-        'module was run again from a fresh session (its sources had moved since the first): its survivors, '
-        'an older witness moving the witness back, a stream exactly at the ahead limit, the repeat counters, '
-        "the wall clock's reference in the planner's index, the next tick's resync, a pose vouching for its "
-        'own simulator slot, the claims a new clock drops, the claim time-to-live, a resync claim pushed out '
-        'of a full list (it ends the resync a tick later, only an expiry at once), a slot at the limit pruned '
-        'and structured rows compared by dtype, shape and bytes, were killed by the tests after "Against the '
-        'mutants that survived the run of 2026-12-18", each checked against its mutant; `newest > slot` in '
-        '_never_coming, open since the first run, is held equivalent (below, with why). The run was stopped '
-        'part way (the mutants not yet run are counted): the rest is for the next make mutate.'
+        'The first runs (to 2026-12-18) had tests written against their survivors (tests/test_slots.py, after '
+        'test_before_its_first_clock... and after "Against the mutants that survived the run of 2026-12-18"). '
+        'Run again from a fresh session on 2026-12-21, every mutant: 382 of 404 killed. Of the 22 survivors, '
+        'one was a claim at exactly its time to live (> as >=), killed by '
+        'test_a_claim_is_believed_for_its_time_to_live_and_not_a_moment_more and the survivors run again (the '
+        'run below); the others are equivalent, each with why (below). None of them is in the give-up rules '
+        "or counters as behaviour: the counters' and bounds' survivors are comparisons that the inbox's own "
+        'invariants (it grows one slot at a time, a claim only above the clock) make equal.'
     ),
     'gate': (
         'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an innovation '
@@ -289,6 +384,19 @@ NOTES = {
         'Run again on 2026-12-18 (its lines had moved: the quantile now from scipy.special): 60 mutants, one new '
         'survivor, 0.5 * dof as 0.5 / dof (equal at 1 dof), killed by '
         'test_the_gate_threshold_is_chi_squares_quantile_at_each_dimension; the last is equivalent.'
+    ),
+    'ekf': (
+        'First run (2026-12-21, every mutant of the tracker, BobTracker and PoseVelocity): 158 of 209 killed. '
+        "The 51 survivors were the tracker's own bookkeeping and branches that its components' tests did not "
+        "reach: the identity check's P + R and its 2-dof quantile, the restart, slot and gated counters, the "
+        "gates' degrees of freedom, the joint gate named in a gated Doppler update, the PDA on range and "
+        "range rate (its clutter per m and per m/s, its residual's range-rate row, range rates taken only "
+        "when every candidate's is possible, P_G of the missed detection, bad candidate ranges counted), "
+        'sigma_d^2 for a Range without variance (at 3 m), the range Jacobian of the range-only PDA, the '
+        "UAV's velocity from the slot just before only, and the reason text's candidate count. Tests after "
+        '"Against the tracker\'s (ekf.py) mutants" in tests/test_tracker_parts.py kill them, each checked '
+        'against its mutant; the survivors were run again against them (the run below), and the rest are '
+        'equivalent (below).'
     ),
     'updater': (
         "First run (2026-12-18, every mutant): its survivors are the Joseph form's + w K terms, zero in "
@@ -371,6 +479,10 @@ def run_module(module: str) -> dict:
         if baseline.returncode != 0:
             session.unlink()
             raise SystemExit(f'error: the unit tests of {module} fail without any mutant: nothing to measure')
+        (OUT / f'{module}.fingerprint.json').write_text(json.dumps(fingerprint(module)))
+        seeded = seed_from_record(module, session)
+        if seeded:
+            print(f'mutate: {module}: {seeded} mutants taken from {RECORD.name} (module and tests unchanged)')
     started = time.monotonic()
     try:
         subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True)
@@ -379,12 +491,53 @@ def run_module(module: str) -> dict:
     return dict(results_of(module), seconds=time.monotonic() - started)
 
 
+def fingerprint(module: str) -> dict[str, str]:
+    """What a mutant's outcome depends on: the module's source and the test files that guard it
+    (with the conftest that holds them to their tier)."""
+    source = installed_and_source(module)[1]
+    tests = [ROOT / t for t in MODULES[module][1]] + [ROOT / 'tests' / 'conftest.py']
+    return {
+        'source_sha256': hashlib.sha256(source.read_bytes()).hexdigest(),
+        'tests_sha256': hashlib.sha256(b''.join(t.read_bytes() for t in tests)).hexdigest(),
+    }
+
+
+def _key(mutation: dict) -> str:
+    return f'{mutation["operator_name"]}#{mutation["occurrence"]}'
+
+
+def seed_from_record(module: str, session: pathlib.Path) -> int:
+    """A new session's mutants that the record holds an outcome of, under the same fingerprint,
+    set to that outcome: a mutant of unchanged code against unchanged tests fares as it did."""
+    entry = load_record().get(module)
+    if not entry or entry.get('fingerprint') != fingerprint(module) or not entry.get('outcomes'):
+        return 0
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
+
+    seeded = 0
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        for item in list(db.pending_work_items):
+            keys = {f'{m.operator_name}#{m.occurrence}' for m in item.mutations}
+            outcomes = {entry['outcomes'].get(k) for k in keys}
+            if len(outcomes) == 1 and None not in outcomes:
+                result = WorkResult(
+                    worker_outcome=WorkerOutcome.NORMAL,
+                    test_outcome=TestOutcome(outcomes.pop()),
+                    output=f'taken from {RECORD.name}: the same outcome under the same module and tests',
+                )
+                db.set_result(item.job_id, result)
+                seeded += 1
+    return seeded
+
+
 def results_of(module: str) -> dict:
-    """What a module's session holds so far (a stopped run counts its mutants not yet run as pending)."""
+    """What a module's session holds so far (a stopped run counts its mutants not yet run as
+    pending), with each mutant's outcome and the fingerprint the session was made under."""
     session = OUT / f'{module}.sqlite'
     dump = subprocess.run([tool('cosmic-ray'), 'dump', str(session)], check=True, capture_output=True, text=True)
     counts = {'killed': 0, 'survived': 0, 'incompetent': 0, 'skipped': 0, 'pending': 0}
-    survivors = []
+    survivors, outcomes = [], {}
     for line in dump.stdout.splitlines():
         item, result = json.loads(line)
         if result is None:
@@ -393,26 +546,35 @@ def results_of(module: str) -> dict:
         if result['worker_outcome'] == 'skipped':
             counts['skipped'] += 1
             continue
-        outcome = result['test_outcome']
+        outcome = str(result['test_outcome']).lower()  # the sqlite holds the enum's name or value
         counts[outcome] = counts.get(outcome, 0) + 1
-        if outcome == 'survived':
-            for mutation in item['mutations']:
+        for mutation in item['mutations']:
+            outcomes[_key(mutation)] = outcome
+            if outcome == 'survived':
                 survivors.append((mutation['start_pos'][0], mutation['operator_name'], mutation['occurrence']))
     tested = counts['killed'] + counts['survived']
+    made_under = OUT / f'{module}.fingerprint.json'
     return {
         'module': module,
+        'measured': datetime.date.fromtimestamp(session.stat().st_mtime).isoformat(),
         'counts': counts,
         'killed_fraction': counts['killed'] / tested if tested else None,
         'survivors': sorted(survivors),
+        'fingerprint': json.loads(made_under.read_text()) if made_under.exists() else None,
+        'outcomes': dict(sorted(outcomes.items())),
     }
 
 
+def load_record() -> dict[str, dict]:
+    return json.loads(RECORD.read_text()) if RECORD.exists() else {}
+
+
 def write_report(results: list[dict]) -> None:
-    old = {}
-    if (OUT / 'results.json').exists():
-        old = {r['module']: r for r in json.loads((OUT / 'results.json').read_text())}
-    old.update({r['module']: r for r in results})
-    (OUT / 'results.json').write_text(json.dumps(list(old.values()), indent=2))
+    old = load_record()
+    old.update({r['module']: {k: v for k, v in r.items() if k not in ('module', 'seconds')} for r in results})
+    old = {m: old[m] for m in MODULES if m in old}
+    RECORD.write_text(json.dumps(old, indent=1) + '\n')
+    old = {m: dict(r, module=m) for m, r in old.items()}
     lines = [
         '# Mutation testing',
         '',
@@ -421,19 +583,20 @@ def write_report(results: list[dict]) -> None:
         'line with the operator that made them; each is either to be killed by a new test or named',
         'below as equivalent (a change no test could see, because the behaviour is the same).',
         '',
-        '| module | mutants tested | killed | survived | killed % | equivalent survivors | not yet run | timeout or error |',
-        '|---|---|---|---|---|---|---|---|',
+        '| module | measured | mutants tested | killed | survived | killed % | equivalent survivors | not yet run | '
+        'timeout or error |',
+        '|---|---|---|---|---|---|---|---|---|',
     ]
     for module in MODULES:
         r = old.get(module)
         if r is None:
-            lines.append(f'| {module} | not run yet | | | | | | |')
+            lines.append(f'| {module} | not run yet | | | | | | | |')
             continue
         c = r['counts']
         fraction = '' if r['killed_fraction'] is None else f'{100 * r["killed_fraction"]:.1f}'
         equivalent = sum(1 for line, op, _ in r['survivors'] if equivalence(module, line, op))
         lines.append(
-            f'| {module} | {c["killed"] + c["survived"]} | {c["killed"]} | {c["survived"]} | {fraction} | '
+            f'| {module} | {r.get("measured", "")} | {c["killed"] + c["survived"]} | {c["killed"]} | {c["survived"]} | {fraction} | '
             f'{equivalent} | {c.get("pending", 0)} | {c.get("incompetent", 0)} |'
         )
     notes = [(module, NOTES[module]) for module in MODULES if module in NOTES and module in old]
@@ -464,7 +627,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         '--report-only',
         action='store_true',
-        help='write docs/mutation.md from the sessions as they are, running nothing',
+        help='write docs/mutation.json and docs/mutation.md from the sessions in build/mutate as they are '
+        '(the record alone where there is none), running nothing',
     )
     args = parser.parse_args(argv)
     unknown = sorted(set(args.modules) - set(MODULES))
