@@ -67,7 +67,6 @@ def test_a_restart_is_placed_by_the_dead_process_s_own_statuses_when_the_recorde
     assert (report['slot'], report['back_at_slot']) == (31, 32)
 
 
-@pytest.mark.process
 def test_what_the_bag_lacks_is_counted_per_topic_from_its_first_message_to_the_last_slot_flown():
     from isac_bringup.summary import missing_slots, missing_text, slot_spans
 
@@ -94,6 +93,7 @@ def test_what_the_bag_lacks_is_counted_per_topic_from_its_first_message_to_the_l
     assert missing_text({'/t': {'slots': 1, 'spans': [[8, 8]]}}) == 'the bag lacks /t: 1 slot (8)'
 
 
+@pytest.mark.process
 def test_a_hung_childs_last_stack_dump_is_taken_from_its_log(tmp_path):
     # The dump a child writes on STACK_DUMP_SIGNAL, by faulthandler itself in a real process,
     # after lines of its own and an earlier dump (the teardown's, SHUTDOWN_TRACE_S): run shows the
