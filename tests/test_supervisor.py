@@ -91,6 +91,11 @@ def test_what_the_bag_lacks_is_counted_per_topic_from_its_first_message_to_the_l
         'the bag lacks /t: 5 slots (1, 3, 5, ...)'
     )
     assert missing_text({'/t': {'slots': 1, 'spans': [[8, 8]]}}) == 'the bag lacks /t: 1 slot (8)'
+    # Hostile stamps and counts stay bounded: nothing before slot 0, nothing past the longest graph run.
+    from isac_common.topics import EVE_PATH_MAX_POSES
+
+    forged = missing_slots({'/t': {-(2**31) * 10, 0, 2}}, 10**15)
+    assert forged['/t']['spans'] == [[1, 1], [3, EVE_PATH_MAX_POSES]]
 
 
 @pytest.mark.process

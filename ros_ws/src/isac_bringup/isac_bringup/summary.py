@@ -356,8 +356,11 @@ def missing_slots(held: dict[str, set[int]], last_slot: int) -> dict[str, dict]:
     and spans. Whatever the cause (a node down, a loss the recorder counted, messages unacknowledged
     at the stop), every slot missing is in it; the other fields of the summary say why."""
     out = {}
+    # A graph run flies at most EVE_PATH_MAX_POSES slots (run refuses a longer one): a forged stamp
+    # far before slot 0 or a count far beyond cannot make this walk billions of slots.
+    last_slot = min(last_slot, topics.EVE_PATH_MAX_POSES)
     for name, slots in sorted(held.items()):
-        missing = [n for n in range(min(slots), last_slot + 1) if n not in slots]
+        missing = [n for n in range(max(0, min(slots)), last_slot + 1) if n not in slots]
         if missing:
             out[name] = {'slots': len(missing), 'spans': slot_spans(missing)}
     return out
