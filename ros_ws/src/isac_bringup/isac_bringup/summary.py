@@ -227,11 +227,13 @@ def summarize(
                 name = node_of.get(status.name)
                 if name is None:
                     continue  # another UAV's node (or no node of ours) on the global topic
+                # In the bag, whether or not its figures are taken below (a status can come after
+                # its slot's tick in the bag, or with no tick at all where /clock lost its ticks).
+                every_slot.setdefault(f'{topics.DIAGNOSTICS.name} {name}', set()).add(_slot(msg, dt))
                 if _slot(msg, dt) > newest_clock + DIAGNOSTICS_LEAD.get(name, 0) + _STATUS_SLACK_SLOTS:
                     ignored_statuses += 1  # from a slot not yet flown: no node of ours sent it
                     continue
                 values = {kv.key: kv.value for kv in status.values}
-                every_slot.setdefault(f'{topics.DIAGNOSTICS.name} {name}', set()).add(_slot(msg, dt))
                 if _level(status) != STALE_LEVEL:  # a STALE status: alive, but no slot done
                     reported.setdefault(name, set()).add(_slot(msg, dt))
                     pid = _number(values.get('process_id'))
