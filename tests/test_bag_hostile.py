@@ -409,3 +409,43 @@ def test_a_decompression_bomb_is_refused_before_its_memory_is_taken(tmp_path, an
         list(read_messages(path))
     grown_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
     assert grown_kib < 200 * 1024  # well under the 4 GiB announced (the test's own 80 MiB payload aside)
+
+
+def test_what_the_bag_lacks_is_counted_from_the_bag_itself_not_from_what_the_summary_trusts(tmp_path):
+    """A bag whose /clock kept only its first ticks (depth 1: a stalled recorder loses the rest):
+    the statuses past them are not taken for their figures (ignored_statuses), but they are in the
+    bag, so they are not missing from it. The three poses the bag lacks are, and no more."""
+    import json
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from isac_ros.ros_convert import diagnostics_msg
+
+    folder = tmp_path / 'run' / 'bag'
+    writer = BagWriter(folder)
+    types = {
+        '/clock': 'rosgraph_msgs/msg/Clock',
+        '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
+        '/isac/truth/bob': 'nav_msgs/msg/Odometry',
+        '/isac/truth/eve': 'nav_msgs/msg/Odometry',
+        '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    }
+    for topic, type_name in types.items():
+        writer.add_topic(topic, type_name)
+    t = 1_000_000_000
+    for n in range(40):
+        t += 1000
+        if n <= 5:
+            writer.write('/clock', serialize_message(Clock(clock=Time(sec=0, nanosec=n * 100_000_000))), t)
+        if n not in (30, 31, 32):
+            writer.write('/isac/uav/pose', serialize_message(pose_msg([500.0 + n, 500.0], 50.0, n, DT)), t)
+        for topic, msg in (
+            ('/isac/truth/bob', odometry_msg([350.0 + n, 470.0], [10.0, 10.0], None, n, DT)),
+            ('/isac/truth/eve', odometry_msg([650.0, 300.0 + n], [0.0, 4.0], None, n, DT)),
+            ('/diagnostics', diagnostics_msg('sim_node', n, DT, {'degraded_slots': 0})),
+        ):
+            writer.write(topic, serialize_message(msg), t)
+    writer.close()
+    (folder.parent / 'sim_counters.json').write_text(json.dumps({'slots_flown': 40}))
+    summary = summarize(folder, SystemParams(), folder.parent)
+    assert summary['ignored_statuses'] == 40 - 16  # past tick 5 + the summary's slack of 10
+    assert summary['missing_from_bag'] == {'/isac/uav/pose': {'slots': 3, 'spans': [[30, 32]]}}
