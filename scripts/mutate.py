@@ -22,6 +22,7 @@ import argparse
 import datetime
 import hashlib
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -57,6 +58,12 @@ MODULES = {
     # The restricted subproblem (planner.sensing) is held to its grid in test_keep_sensing.py.
     'subproblem': ('isac_planner', ['tests/test_sca.py', 'tests/test_keep_sensing.py']),
     'eve_source': ('isac_planner', ['tests/test_eve.py']),
+}
+# Tests that take most of a module's run (the grid checks over thousands of instances) run last,
+# by scripts/mutate_order.py: a mutant that a quick test kills does not wait for them.
+RUN_LAST = {
+    'sca': ['test_sca_reaches_the_dense_grid_optimum_on_10000_instances'],
+    'subproblem': ['test_sca_reaches_the_dense_grid_optimum_on_10000_instances'],
 }
 
 # The operators left out: swaps to bitwise, shift, power, modulo and floor-division operators
@@ -424,7 +431,7 @@ def config_text(module: str) -> str:
     path = ROOT / 'ros_ws' / 'install' / package / SITE / package / f'{module}.py'
     if not path.is_file():
         raise SystemExit(f'error: {path} is not installed: run make setup first')
-    command = f'{ROOT}/scripts/isac-env python -m pytest -x -q -p no:cacheprovider --tier unit ' + ' '.join(
+    command = f'{ROOT}/scripts/isac-env python -m pytest -x -q -p no:cacheprovider -p mutate_order --tier unit ' + ' '.join(
         str(ROOT / t) for t in tests
     )
     excluded = ', '.join(json.dumps(pattern) for pattern in EXCLUDED_OPERATORS)
@@ -437,6 +444,14 @@ def config_text(module: str) -> str:
         '[cosmic-ray.distributor]\nname = "local"\n\n'
         f'[cosmic-ray.filters.operators-filter]\nexclude-operators = [{excluded}]\n'
     )
+
+
+def test_env(module: str) -> dict[str, str]:
+    """The environment of a module's test runs: scripts/ importable for the ordering plugin."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(ROOT / 'scripts'), env.get('PYTHONPATH', '')) if p)
+    env['ISAC_MUTATE_RUN_LAST'] = ','.join(RUN_LAST.get(module, []))
+    return env
 
 
 def tool(name: str) -> str:
@@ -475,7 +490,7 @@ def run_module(module: str) -> dict:
     if not session.exists():
         subprocess.run([tool('cosmic-ray'), 'init', str(config), str(session)], check=True)
         subprocess.run([tool('cr-filter-operators'), str(session), str(config)], check=True)
-        baseline = subprocess.run([tool('cosmic-ray'), 'baseline', str(config)])
+        baseline = subprocess.run([tool('cosmic-ray'), 'baseline', str(config)], env=test_env(module))
         if baseline.returncode != 0:
             session.unlink()
             raise SystemExit(f'error: the unit tests of {module} fail without any mutant: nothing to measure')
@@ -485,7 +500,7 @@ def run_module(module: str) -> dict:
             print(f'mutate: {module}: {seeded} mutants taken from {RECORD.name} (module and tests unchanged)')
     started = time.monotonic()
     try:
-        subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True)
+        subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True, env=test_env(module))
     finally:
         restore(module)
     return dict(results_of(module), seconds=time.monotonic() - started)
