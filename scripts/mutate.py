@@ -431,8 +431,9 @@ def config_text(module: str) -> str:
     path = ROOT / 'ros_ws' / 'install' / package / SITE / package / f'{module}.py'
     if not path.is_file():
         raise SystemExit(f'error: {path} is not installed: run make setup first')
-    command = f'{ROOT}/scripts/isac-env python -m pytest -x -q -p no:cacheprovider -p mutate_order --tier unit ' + ' '.join(
-        str(ROOT / t) for t in tests
+    command = (
+        f'{ROOT}/scripts/isac-env python -m pytest -x -q -p no:cacheprovider -p mutate_order --tier unit '
+        + ' '.join(str(ROOT / t) for t in tests)
     )
     excluded = ', '.join(json.dumps(pattern) for pattern in EXCLUDED_OPERATORS)
     return (
