@@ -54,10 +54,14 @@ MODULES = {
     'initiator': ('isac_tracker', TRACKER_TESTS),
     'ekf': ('isac_tracker', TRACKER_TESTS),
     'sensing': ('isac_sensing', ['tests/test_sensing.py']),
-    'sca': ('isac_planner', ['tests/test_sca.py', 'tests/test_certificate.py', 'tests/test_keep_sensing.py']),
+    'sca': (
+        'isac_planner',
+        ['tests/test_sca.py', 'tests/test_certificate.py', 'tests/test_keep_sensing.py', 'tests/test_find_eve.py'],
+    ),
     # The restricted subproblem (planner.sensing) is held to its grid in test_keep_sensing.py.
     'subproblem': ('isac_planner', ['tests/test_sca.py', 'tests/test_keep_sensing.py']),
     'eve_source': ('isac_planner', ['tests/test_eve.py']),
+    'find_eve': ('isac_planner', ['tests/test_find_eve.py']),
 }
 # Tests that take most of a module's run (the grid checks over thousands of instances) run last,
 # by scripts/mutate_order.py: a mutant that a quick test kills does not wait for them.

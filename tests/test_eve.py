@@ -1,5 +1,5 @@
 """Eve tracked from her echoes (issue 13 part 4): her echo in the world, the particle filter's ring
-and convergence, a diverged track dropped, and the planner's choice of Eve with its fallbacks."""
+and convergence, a lost track dropped, and the planner's choice of Eve with its fallbacks."""
 
 from __future__ import annotations
 
@@ -84,23 +84,86 @@ def test_with_doppler_and_a_prior_region_the_track_converges_and_the_planner_use
     assert np.max(np.hypot(*(record.eve_planned_xy[usable] - record.eve_estimate_xy[usable]).T)) < 2.0
 
 
-def test_a_track_that_grows_past_its_bound_is_dropped_and_started_again():
+def converged_track(particles=500):
+    """A track started from a tight prior about her and fed her true ranges for 5 slots."""
     eve = EveTracker(
         SYSTEM,
         TrackerParams(measurement='range_doppler'),
-        EveParams(source='tracked', prior_x_m=650.0, prior_y_m=300.0, prior_std_m=3.0, particles=500),
+        EveParams(source='tracked', prior_x_m=650.0, prior_y_m=300.0, prior_std_m=3.0, particles=particles),
     )
-    uav = np.array([500.0, 500.0])
-    truth = np.array([650.0, 300.0])
+    uav, truth = np.array([500.0, 500.0]), np.array([650.0, 300.0])
     for n in range(5):
         measured = float(model.slant_range_m(uav + [n, 0.0], truth, SYSTEM.altitude_m))
         outcome = eve.step(n, uav + [n, 0.0], np.array([[measured, np.nan]]))
     assert outcome.usable and eve.counters.restarts == 1
-    eve.particles[:, [0, 2]] = np.random.default_rng(3).uniform(0, 1000, (500, 2))  # the cloud blown apart
-    dropped = eve.step(5, uav + [5.0, 0.0], None)
-    assert dropped.dropped and not dropped.usable
+    return eve, uav, truth
+
+
+def test_a_track_that_explains_no_echo_for_lost_slots_in_a_row_is_dropped_and_started_again():
+    eve, uav, truth = converged_track()
+    lost = EveParams().lost_slots
+    for n in range(5, 5 + lost):
+        # Her echo 100 m beyond where the track has her (50 sigma_d): the track does not explain it.
+        far = float(model.slant_range_m(uav + [n, 0.0], truth, SYSTEM.altitude_m)) + 100.0
+        outcome = eve.step(n, uav + [n, 0.0], np.array([[far, np.nan]]))
+        assert outcome.dropped == (n == 4 + lost), n
     assert eve.counters.dropped == 1 and eve.counters.restarts == 2
-    assert np.all(np.isfinite(dropped.predicted.mean)) and np.all(np.isfinite(dropped.predicted.cov))
+    assert np.all(np.isfinite(outcome.predicted.mean)) and np.all(np.isfinite(outcome.predicted.cov))
+
+
+def test_slots_without_an_echo_or_with_one_it_explains_do_not_count_towards_a_loss():
+    eve, uav, truth = converged_track()
+    lost = EveParams().lost_slots
+    n = 5
+    for _ in range(3):
+        for _ in range(lost - 1):
+            far = float(model.slant_range_m(uav + [n, 0.0], truth, SYSTEM.altitude_m)) + 100.0
+            assert not eve.step(n, uav + [n, 0.0], np.array([[far, np.nan]])).dropped
+            n += 1
+        assert not eve.step(n, uav + [n, 0.0], None).dropped  # a miss: no echo at all
+        n += 1
+        measured = float(model.slant_range_m(uav + [n, 0.0], truth, SYSTEM.altitude_m))
+        assert not eve.step(n, uav + [n, 0.0], np.array([[measured, np.nan]])).dropped  # hers again
+        n += 1
+    assert eve.counters.dropped == 0
+
+
+def test_a_track_grown_wide_is_kept_while_it_explains_her_echoes():
+    # Where the UAV's path tells little of her a track widens by itself; it still holds what it knew.
+    eve, uav, truth = converged_track()
+    eve.particles[:, [0, 2]] = np.random.default_rng(3).uniform(0, 1000, (500, 2))  # the cloud blown apart
+    for n in range(5, 8):
+        measured = float(model.slant_range_m(uav + [n, 0.0], truth, SYSTEM.altitude_m))
+        outcome = eve.step(n, uav + [n, 0.0], np.array([[measured, np.nan]]))
+        assert not outcome.dropped and not outcome.usable
+    assert eve.counters.dropped == 0 and eve.counters.restarts == 1
+
+
+def test_a_track_without_a_prior_starts_on_the_first_echoes_rings_at_the_exact_posterior():
+    # The particles are drawn on the rings, but their weights make them the posterior of a uniform
+    # prior over the area given the first echoes: its mean and spread, by brute force on a grid.
+    tracker = TrackerParams()
+    params = EveParams(source='tracked', particles=40_000, particle_seed=5)
+    eve = EveTracker(SYSTEM, tracker, params)
+    uav, truth = np.array([300.0, 250.0]), np.array([650.0, 300.0])
+    measured = float(model.slant_range_m(uav, truth, SYSTEM.altitude_m))
+    echoes = np.array([[measured, np.nan], [measured + 180.0, np.nan]])  # hers and a clutter echo
+    outcome = eve.step(0, uav, echoes)
+    grid = np.stack(np.meshgrid(np.arange(0.5, 1000.0, 1.0), np.arange(0.5, 1000.0, 1.0)), axis=-1).reshape(-1, 2)
+    d = model.slant_range_m(uav, grid, SYSTEM.altitude_m)
+    var = tracker.sigma_range_m**2
+    gauss = np.exp(-0.5 * (d[:, None] - echoes[None, :, 0]) ** 2 / var) / math.sqrt(2 * math.pi * var)
+    p_d = params.detection_probability
+    posterior = (1 - p_d) + p_d / tracker.clutter_density_per_m * gauss.sum(axis=1)
+    posterior /= posterior.sum()
+    mean = posterior @ grid
+    std = np.sqrt(posterior @ (grid - mean) ** 2)
+    np.testing.assert_allclose(outcome.filtered.position_xy, mean, atol=6.0)
+    np.testing.assert_allclose(np.sqrt(np.diag(outcome.filtered.cov)[[0, 2]]), std, rtol=0.03)
+    # And most particles sit on a ring (all but the background share), not spread over the area.
+    ranges = model.slant_range_m(uav, eve.particles[:, [0, 2]], SYSTEM.altitude_m)
+    near = np.min(np.abs(ranges[:, None] - echoes[None, :, 0]), axis=1) < 4 * tracker.sigma_range_m
+    assert np.mean(near) > 0.75
 
 
 def predicted(xy, std):

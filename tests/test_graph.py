@@ -76,6 +76,13 @@ MODES = {
         {},
         {'model': 'waveform'},
     ),
+    # planner.sensing: both, Eve tracked without a prior: the planner searches for her from her
+    # cloud on isac/eve/cloud (isac_planner.find_eve) while keeping Bob's restriction.
+    'find-eve-both-doppler': (
+        {'sensing': 'both'},
+        {'measurement': 'range_doppler'},
+        {'source': 'tracked', 'particles': 500, 'path_fallback': 0},
+    ),
     'waveform-doppler-pda-eve-tracked': (
         {},
         {'measurement': 'range_doppler', 'association': 'pda'},
@@ -83,7 +90,13 @@ MODES = {
         {'model': 'waveform'},
     ),
 }
-SHORT_MODES = {'range-pda', 'eve-tracked-range', 'eve-tracked-doppler-pda', 'waveform-doppler-pda-eve-tracked'}
+SHORT_MODES = {
+    'range-pda',
+    'eve-tracked-range',
+    'eve-tracked-doppler-pda',
+    'find-eve-both-doppler',
+    'waveform-doppler-pda-eve-tracked',
+}
 
 
 @pytest.mark.parametrize('mode', MODES)
@@ -178,6 +191,8 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
         )
     if eve:  # Eve's track ran in the loop the graph equals
         assert np.all(np.isfinite(expected.eve_estimate_xy)) and not np.any(np.isnan(expected.eve_track_usable))
+    if planner.get('sensing') in ('eve', 'both'):  # the search flew, from the cloud the graph carried
+        assert 0 < np.sum(expected.eve_searching) < slots
     if planner.get('sensing') == 'bob':  # the restriction was in play: the waypoints differ from the paper's on it
         free = run_closed_loop(load_scenario(path, {'planner.alpha': planner['alpha']}))
         assert np.max(np.hypot(*(free.waypoint_xy - expected.waypoint_xy).T)) > 1.0

@@ -431,3 +431,54 @@ def diagnostics(h, slot: int) -> dict:
 
     spin_until(h.executor, of_slot)
     return {kv.key: kv.value for kv in of_slot()[-1].status[0].values}
+
+
+def test_searching_for_eve_switched_on_at_run_time_plans_from_her_cloud_and_refuses_a_bad_one():
+    """planner.sensing: eve with eve_source: tracked: while her track is not usable the slot is the
+    core's search from isac/eve/cloud; a cloud that cannot be weighed is counted and the slot is the
+    paper's; once her track is usable the plan is the paper's against it."""
+    from isac_common.eve_cloud import EveCloud
+    from isac_common.slots import stamp_ns_of
+    from isac_ros.echo_cloud import eve_cloud_cdr
+    from sensor_msgs.msg import PointCloud2
+
+    core = ScaPlanner(SYSTEM, PlannerParams(sensing='eve'))
+    rng = np.random.default_rng(4)
+    particles = np.zeros((40, 4))
+    particles[:, [0, 2]] = np.repeat([[650.0, 480.0], [650.0, 320.0]], 20, axis=0) + rng.normal(0, 0.5, (40, 2))
+    cloud = EveCloud(particles, 4.0, None, 0.9)
+    broken = EveCloud(np.where(np.arange(40)[:, None] == 3, np.nan, particles), 4.0, None, 0.9)
+    unusable = np.diag([2500.0, 0.01, 2500.0, 0.01])  # 50 m: her track is not usable
+    with ros_context() as ctx:
+        h = Harness(ctx, overrides=[Parameter('eve_source', value='tracked'), Parameter('eve_path_fallback', value=1)])
+        eve_pub = h.probe.publisher('/isac/eve/predicted', Odometry)
+        cloud_pub = h.probe.publisher('/isac/eve/cloud', PointCloud2)
+        h.probe.wait_for_subscribers(h.executor, ['/isac/eve/predicted', '/isac/eve/cloud'])
+        assert h.node.set_parameters([Parameter('sensing', value='eve')])[0].successful
+        uav, bob = np.array([500.0, 400.0]), np.array([450.0, 420.0])
+        eve_pub.publish(odometry_msg([650.0, 400.0], [0.0, 0.0], unusable, 1, DT))
+        cloud_pub.publish(eve_cloud_cdr(cloud, stamp_ns_of(1, DT), 'map'))
+        got = h.slot(0, uav, bob)
+        want = core.plan(uav, bob, eve_at(1), 0.5, None, cloud)
+        assert want.eve_search is not None
+        np.testing.assert_allclose(got, want.uav_xy, rtol=0, atol=1e-9)
+        values = diagnostics(h, 1)
+        assert values['eve_searching'] == 'True'
+        assert float(values['eve_pairs_told_apart']) == pytest.approx(want.eve_search.pairs_told_apart)
+        # A cloud with a particle not finite: refused, counted, and the slot is the paper's.
+        eve_pub.publish(odometry_msg([650.0, 400.0], [0.0, 0.0], unusable, 2, DT))
+        cloud_pub.publish(eve_cloud_cdr(broken, stamp_ns_of(2, DT), 'map'))
+        again = h.slot(1, got, bob)
+        np.testing.assert_array_equal(again, core.plan(got, bob, eve_at(2), 0.5).uav_xy)
+        values = diagnostics(h, 2)
+        assert values['eve_cloud_invalid'] == '1' and values['eve_cloud_missing'] == '1'
+        assert 'eve_searching' not in values
+        # Her track usable: planned against it, no search, whatever the cloud.
+        eve_xy = np.array([650.0, 320.0])
+        eve_pub.publish(odometry_msg(eve_xy, [0.0, 0.0], np.diag([4.0, 0.01, 4.0, 0.01]), 3, DT))
+        cloud_pub.publish(eve_cloud_cdr(cloud, stamp_ns_of(3, DT), 'map'))
+        third = h.slot(2, again, bob)
+        np.testing.assert_array_equal(third, core.plan(again, bob, eve_xy, 0.5).uav_xy)
+        values = diagnostics(h, 3)
+        assert 'eve_searching' not in values and values['eve_cloud_missing'] == '1'
+        h.close()

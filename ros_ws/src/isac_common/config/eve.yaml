@@ -22,8 +22,10 @@ tracker_node:
     eve_velocity_noise_std_mps: 0.2
     # Probability that Eve's echo is among a slot's other echoes; allowed (0, 1)
     eve_detection_probability: 0.9
-    # Eve's track is used while its position std (largest axis) is at most this; a track that grows past it is dropped (reported) and started again [m]; allowed (0, 10000]
+    # Eve's track is used while its position std (largest axis) is at most this [m]; allowed (0, 10000]
     eve_max_position_std_m: 10.0
+    # Eve's track is dropped (reported) and started again from the next echoes after this many slots in a row whose echoes it does not explain (the density it predicts for her echo at each of them below the clutter's): a wide track is kept, a wrong one is not [slots]; allowed [1, 100000]
+    eve_lost_slots: 10
     # 1: while Eve's track is not usable, the planner takes her known path if it has one; 0 (or no path): her last usable estimate, held; allowed [0, 1]
     eve_path_fallback: 1
 planner_node:
@@ -48,7 +50,9 @@ planner_node:
     eve_velocity_noise_std_mps: 0.2
     # Probability that Eve's echo is among a slot's other echoes; allowed (0, 1)
     eve_detection_probability: 0.9
-    # Eve's track is used while its position std (largest axis) is at most this; a track that grows past it is dropped (reported) and started again [m]; allowed (0, 10000]
+    # Eve's track is used while its position std (largest axis) is at most this [m]; allowed (0, 10000]
     eve_max_position_std_m: 10.0
+    # Eve's track is dropped (reported) and started again from the next echoes after this many slots in a row whose echoes it does not explain (the density it predicts for her echo at each of them below the clutter's): a wide track is kept, a wrong one is not [slots]; allowed [1, 100000]
+    eve_lost_slots: 10
     # 1: while Eve's track is not usable, the planner takes her known path if it has one; 0 (or no path): her last usable estimate, held; allowed [0, 1]
     eve_path_fallback: 1

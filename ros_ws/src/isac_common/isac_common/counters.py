@@ -55,6 +55,10 @@ PLANNER = (
     'predicted_state_missing',
     'solver_flagged',
     'eve_track_unusable',
+    # planner.sensing: eve | both: Eve clouds refused (layout or content), and slots that wanted one
+    # to search for her and had none (planned as the paper's).
+    'eve_cloud_invalid',
+    'eve_cloud_missing',
 )
 # sim_node's pacing and what it refused (its slots_flown is a count of work done, not of a loss).
 SIM = (

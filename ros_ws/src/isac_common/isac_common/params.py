@@ -511,8 +511,22 @@ class PlannerParams(Validated):
         "'none': the paper's planner, as if its radar did not depend on where it flies; 'bob': "
         'each waypoint kept where the next range measurement (its information at the SNR the '
         "radar equation gives there, under radar.model: waveform) holds Bob's predicted position "
-        'error under max_bob_position_std_m (needs solver exact and the greedy mean mode)',
-        choices=('none', 'bob'),
+        "error under max_bob_position_std_m; 'eve' (with eve.source: tracked): while Eve's track is "
+        'not usable, the waypoint whose next echo tells most of her, within eve_search_share of the '
+        "slot's expected objective (isac_planner.find_eve); 'both': the two together (each needs "
+        'solver exact and the greedy mean mode)',
+        choices=('none', 'bob', 'eve', 'both'),
+        dynamic=True,
+    )
+    # Picked from 0.01, 0.03 and 0.1 on seeds 1-20 of the paper's scenario (docs/studies.md):
+    # 0.03 and 0.1 found her as often and cost 15-280 kbit/s more.
+    eve_search_share: float = spec_field(
+        0.01,
+        "With sensing: eve or both: the share of the slot's best expected objective (17), over "
+        "Eve's particle cloud, that the planner may give up to fly where her next echo tells most",
+        unit='',
+        low=0.0,
+        high=1.0,
         dynamic=True,
     )
     max_bob_position_std_m: float = spec_field(
@@ -616,13 +630,20 @@ class EveParams(Validated):
     )
     max_position_std_m: float = spec_field(
         10.0,
-        "Eve's track is used while its position std (largest axis) is "
-        'at most this; a track that grows past it is dropped (reported) and '
-        'started again',
+        "Eve's track is used while its position std (largest axis) is at most this",
         unit='m',
         low=0.0,
         low_open=True,
         high=1e4,
+    )
+    lost_slots: int = spec_field(
+        10,
+        "Eve's track is dropped (reported) and started again from the next echoes after this many "
+        'slots in a row whose echoes it does not explain (the density it predicts for her echo at '
+        "each of them below the clutter's): a wide track is kept, a wrong one is not",
+        unit='slots',
+        low=1,
+        high=100_000,
     )
     path_fallback: int = spec_field(
         1,

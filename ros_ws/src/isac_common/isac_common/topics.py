@@ -200,6 +200,17 @@ EVE_PREDICTED = Topic(
     "Eve's tracked x[n+1 given n] with its covariance, stamped t_{n+1}: the planner's Eve with "
     '`eve_source: tracked` while the covariance says the track is usable',
 )
+EVE_CLOUD = Topic(
+    'isac/eve/cloud',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (TRACKER,),
+    (PLANNER,),
+    "Eve's tracked x_i[n+1 given n] as 64 equally weighted particles (`eve_source: tracked`), stamped "
+    "t_{n+1}: fields `x`, `vx`, `y`, `vy` (float64, m and m/s) and, the same on every row, the filter's "
+    '`range_var` (m^2), `range_rate_var` ((m/s)^2, NaN: ranges alone) and `detection_probability`; '
+    '`planner_node` with `sensing: eve | both` searches for her with it while her track is not usable',
+)
 WAYPOINT = Topic(
     'isac/uav/waypoint',
     'geometry_msgs/msg/PoseStamped',
@@ -243,6 +254,7 @@ CONTRACT: tuple[Topic, ...] = (
     EVE_PATH,
     EVE_STATE,
     EVE_PREDICTED,
+    EVE_CLOUD,
     WAYPOINT,
     TRUTH_BOB,
     TRUTH_EVE,
@@ -266,6 +278,7 @@ EVERY_SLOT: tuple[Topic, ...] = (
     BOB_STATE,
     EVE_STATE,
     EVE_PREDICTED,
+    EVE_CLOUD,
     WAYPOINT,
     TRUTH_BOB,
     TRUTH_EVE,

@@ -28,7 +28,9 @@ planner_node:
     max_prediction_age_slots: 3
     # Longest Eve path accepted on /isac/eve/path (a longer one is refused before it is read; the simulator sends run.slots + 1 poses) [poses]; allowed [1, 10000000]
     max_eve_path_poses: 50000
-    # 'none': the paper's planner, as if its radar did not depend on where it flies; 'bob': each waypoint kept where the next range measurement (its information at the SNR the radar equation gives there, under radar.model: waveform) holds Bob's predicted position error under max_bob_position_std_m (needs solver exact and the greedy mean mode); allowed one of 'none', 'bob'; may be changed while running
+    # 'none': the paper's planner, as if its radar did not depend on where it flies; 'bob': each waypoint kept where the next range measurement (its information at the SNR the radar equation gives there, under radar.model: waveform) holds Bob's predicted position error under max_bob_position_std_m; 'eve' (with eve.source: tracked): while Eve's track is not usable, the waypoint whose next echo tells most of her, within eve_search_share of the slot's expected objective (isac_planner.find_eve); 'both': the two together (each needs solver exact and the greedy mean mode); allowed one of 'none', 'bob', 'eve', 'both'; may be changed while running
     sensing: 'none'
+    # With sensing: eve or both: the share of the slot's best expected objective (17), over Eve's particle cloud, that the planner may give up to fly where her next echo tells most; allowed [0, 1]; may be changed while running
+    eve_search_share: 0.01
     # With sensing: bob: the bound on Bob's position error (square root of the trace of his position covariance) after the next measurement, from its least favourable direction [m]; allowed (0, 10000]; may be changed while running
     max_bob_position_std_m: 3.0

@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 
 from isac_common import model
+from isac_common.eve_cloud import EveCloud
 from isac_common.params import EveParams, SystemParams
 
 from .geometry import clip_to_area, in_area
@@ -45,6 +46,12 @@ class PlannerEve:
     @property
     def tracked(self) -> bool:
         return self.params.source == 'tracked'
+
+    def cloud_to_search(self, label: str, cloud: EveCloud | None) -> EveCloud | None:
+        """The cloud the planner's search for Eve weighs (planner.sensing: eve or both): the
+        tracker's, while the slot's Eve came from anything but a usable track (``label`` from
+        :meth:`choose`); None once she is tracked, or with her path known."""
+        return cloud if self.tracked and label != 'track' else None
 
     def choose(
         self, slot: int, predicted: tuple | None, path_at: Callable[[int], np.ndarray] | None

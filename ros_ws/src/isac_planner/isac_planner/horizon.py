@@ -41,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from isac_common import model
+from isac_common.eve_cloud import EveCloud
 from isac_common.params import PlannerParams, SystemParams
 from isac_sensing.information import RangeInformation
 
@@ -148,7 +149,7 @@ def check_predicted_state(position_xy, velocity_xy, cov) -> str | None:
 def needs_forecast(params: PlannerParams) -> bool:
     """Whether the planner needs Bob's velocity and covariance (isac/bob/predicted_state), not his
     predicted position alone."""
-    return params.horizon_slots > 1 or params.objective == 'expected' or params.sensing != 'none'
+    return params.horizon_slots > 1 or params.objective == 'expected' or params.sensing in ('bob', 'both')
 
 
 def is_greedy_mean(params: PlannerParams) -> bool:
@@ -380,13 +381,16 @@ def plan_next(
     slot: int,
     slot_s: float,
     alpha: float | None = None,
+    eve_cloud: EveCloud | None = None,
 ) -> PlanResult:
     """Slot ``slot``'s waypoint from q[slot-1] by either planner: the greedy one from Bob's predicted
     position ``bob_xy``, the horizon one from his predicted state (position, velocity, 4x4 covariance
-    over [x, v_x, y, v_y]; None: his position alone, at rest). ``eve_at(k)``: Eve's w[k]."""
+    over [x, v_x, y, v_y]; None: his position alone, at rest). ``eve_at(k)``: Eve's w[k];
+    ``eve_cloud``: her particles while she is to be found (planner.sensing: eve or both, the greedy
+    planner's only)."""
     if isinstance(planner, ScaPlanner):
         cov = None if bob_state is None or bob_state[2] is None else model.position_cov(bob_state[2])
-        return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, cov)
+        return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, cov, eve_cloud)
     position, velocity, cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
     horizon_xy, horizon_cov = bob_forecast(position, velocity, cov, planner.horizon, slot_s)
     eve = np.array([eve_at(slot + h) for h in range(planner.horizon)], dtype=float)

@@ -52,6 +52,15 @@ class Restriction:
     relaxed: bool  # the interval had to be widened to what one step reaches
     closing_in: bool  # Bob out of reach: ``initial`` is the step straight at him, the slot's plan
 
+    def admits(self, points_xy: np.ndarray, bob: tuple[float, float]) -> np.ndarray:
+        """Which rows of ``points_xy`` (C, 2) meet rho_min <= ||q - b|| <= rho_max (closing in: none,
+        the step straight at Bob being the slot's only plan)."""
+        points = np.asarray(points_xy, dtype=float)
+        if self.closing_in:
+            return np.zeros(len(points), dtype=bool)
+        rho = np.hypot(points[:, 0] - bob[0], points[:, 1] - bob[1])
+        return (rho >= self.rho_min_m) & (rho <= self.rho_max_m)
+
     def halfplanes(self, q_r: tuple[float, float], bob: tuple[float, float]) -> tuple[tuple[float, float, float], ...]:
         """rho >= rho_min around q^r: the half-plane beyond the tangent at the circle's point
         nearest q^r (none where rho_min is 0)."""

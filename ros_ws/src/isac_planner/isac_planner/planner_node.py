@@ -3,7 +3,8 @@
 
 Slot m = n + 1 is planned once both b[m|n] (isac/bob/predicted, stamped t_m) and q[n]
 (isac/uav/pose, stamped t_n) are in; Eve's w[m] comes from isac/eve/path, or with
-``eve_source: tracked`` from isac/eve/predicted (isac_planner.eve_source). The waypoint q[m]
+``eve_source: tracked`` from isac/eve/predicted (isac_planner.eve_source), and with
+``sensing: eve | both`` her cloud isac/eve/cloud too (isac_planner.find_eve). The waypoint q[m]
 goes out on isac/uav/waypoint stamped t_m, with the slot's figures on /diagnostics.
 """
 
@@ -14,6 +15,7 @@ import threading
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
+from sensor_msgs.msg import PointCloud2
 
 from isac_common.model import link_rates_bps
 from isac_common.params import (
@@ -27,6 +29,7 @@ from isac_common.params import (
     SystemParams,
 )
 from isac_common import counters, topics
+from isac_ros.echo_cloud import MalformedCloud, read_eve_cloud
 from isac_ros.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
@@ -80,6 +83,11 @@ class PlannerNode(SlotNode):
         # Taken as objects only in a mode that uses them: the paper's planner reads neither.
         self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state, wanted=lambda: needs_forecast(self.params))
         self.subscribe(topics.EVE_PREDICTED, self.on_eve_predicted, wanted=lambda: self.planner_eve.tracked)
+        self.subscribe(topics.EVE_CLOUD, self.on_eve_cloud, wanted=self._searches_for_eve)
+
+    def _searches_for_eve(self) -> bool:
+        """planner.sensing: eve | both with Eve tracked: her cloud is an input of every slot."""
+        return self.planner_eve.tracked and self.params.sensing in ('eve', 'both')
 
     def release(self) -> None:
         self.planner = self.greedy = None
@@ -91,7 +99,9 @@ class PlannerNode(SlotNode):
         if self.input_age('predicted', slot) > self.params.max_prediction_age_slots:
             return {'pose'}
         need = {'predicted', 'pose', 'predicted_state'} if needs_forecast(self.params) else {'predicted', 'pose'}
-        return need | {'eve_predicted'} if self.planner_eve.tracked else need
+        if self.planner_eve.tracked:
+            need = need | {'eve_predicted'}
+        return need | {'eve_cloud'} if self._searches_for_eve() else need
 
     def on_eve_predicted(self, msg: Odometry) -> None:
         """Eve's predicted state from her track; whether it is usable is decided when the slot is
@@ -99,6 +109,17 @@ class PlannerNode(SlotNode):
         if not self.planner_eve.tracked:
             return
         self._put(slot_of_header(msg.header, self.system.slot_s), 'eve_predicted', odometry_state(msg))
+
+    def on_eve_cloud(self, msg: PointCloud2) -> None:
+        """Eve's cloud for the slot it is stamped with; one that cannot be weighed is counted and
+        stands as none (the slot is then planned as the paper's)."""
+        slot = slot_of_header(msg.header, self.system.slot_s)
+        try:
+            cloud = read_eve_cloud(msg)
+        except MalformedCloud as exc:
+            self._warn('eve_cloud_invalid', f"Eve's cloud for slot {slot} refused: {exc}")
+            cloud = None
+        self._put(slot, 'eve_cloud', cloud)
 
     def _set_params(self, params: PlannerParams) -> None:
         if params.alpha != self.params.alpha:
@@ -255,8 +276,18 @@ class PlannerNode(SlotNode):
             )
             if isinstance(planner, HorizonPlanner):
                 planner = self.greedy  # (the greedy planner, given no covariance, plans as the paper's)
+        eve_cloud = None
+        if not reason and eve_at is not None and self._searches_for_eve():
+            eve_cloud = self.planner_eve.cloud_to_search(eve_source, inputs.get('eve_cloud'))
+            if eve_cloud is None and eve_source != 'track':
+                self._warn(
+                    'eve_cloud_missing',
+                    f"slot {slot}: no usable cloud of Eve to search for her with: the paper's plan",
+                )
         if not reason:
-            result = plan_next(planner, uav_xy, bob_xy, state, eve_at, slot, sys_.slot_s, alpha=self.params.alpha)
+            result = plan_next(
+                planner, uav_xy, bob_xy, state, eve_at, slot, sys_.slot_s, alpha=self.params.alpha, eve_cloud=eve_cloud
+            )
             waypoint = result.uav_xy
             rate_bob, rate_eve, secrecy = link_rates_bps(sys_, waypoint, bob_xy, eve_xy)
             figures.update(
@@ -277,6 +308,14 @@ class PlannerNode(SlotNode):
                     sensing_rho_max_m=kept.rho_max_m,
                     sensing_relaxed=kept.relaxed,
                     sensing_closing_in=kept.closing_in,
+                )
+            if result.eve_search is not None:
+                found = result.eve_search
+                figures.update(
+                    eve_searching=True,
+                    eve_pairs_told_apart=found.pairs_told_apart,
+                    eve_search_expected_objective_bps=found.expected_objective_bps,
+                    eve_search_best_expected_objective_bps=found.best_expected_objective_bps,
                 )
             if self.params.certificate_max_boxes > 0:
                 figures.update(

@@ -22,10 +22,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from isac_common.eve_cloud import EveCloud
 from isac_common.params import PlannerParams, SystemParams
 from isac_sensing.information import RangeInformation
 
 from .certificate import GlobalBound
+from .find_eve import SearchResult, search
 from .geometry import is_feasible, project_feasible_xy
 from .keep_sensing import Restriction, restriction
 from .subproblem import ExactSubproblem
@@ -63,6 +65,10 @@ class PlanResult:
     plan_xy: np.ndarray | None = None
     # planner.sensing: bob: the slot's restriction to where the radar keeps Bob's track (None: off).
     sensing: Restriction | None = None
+    # planner.sensing: eve or both, while Eve's track is not usable: the search that chose uav_xy
+    # (None: the plan is SCA's); eve_cloud_problem: why a cloud given could not be weighed.
+    eve_search: SearchResult | None = None
+    eve_cloud_problem: str | None = None
 
     @property
     def objective_bps(self) -> float:
@@ -248,10 +254,13 @@ class ScaPlanner:
         eve_xy: np.ndarray,
         alpha: float | None = None,
         bob_position_cov: np.ndarray | None = None,
+        eve_cloud: EveCloud | None = None,
     ) -> PlanResult:
         """q[n] from q[n-1], Bob's predicted position and Eve's. With ``planner.sensing: bob``,
         Bob's 2 x 2 predicted position covariance restricts the plan to where the next measurement
-        holds his track (without it, or without the radar's information, the paper's plan)."""
+        holds his track (without it, or without the radar's information, the paper's plan). With
+        ``eve`` or ``both``, ``eve_cloud`` (given while her track is not usable) turns the plan into
+        the search for her (isac_planner.find_eve); a cloud that cannot be weighed leaves SCA's plan."""
         started = time.perf_counter()
         alpha = float(self.params.alpha if alpha is None else alpha)
         area_x, area_y = self._area
@@ -264,7 +273,7 @@ class ScaPlanner:
         kept = None
         # A covariance that is none (not finite) says nothing of how uncertain Bob is: the paper's plan.
         if (
-            self.params.sensing == 'bob'
+            self.params.sensing in ('bob', 'both')
             and self.information is not None
             and bob_position_cov is not None
             and bool(np.all(np.isfinite(bob_position_cov)))
@@ -291,6 +300,21 @@ class ScaPlanner:
                 again, again_trace, _, _, again_flagged = self._sca(start, bound.best_xy, bob, eve, alpha)
                 flagged += [f'restart: {text}' for text in again_flagged]
                 restarted, best, final = True, again, max(again_trace)
+        found, cloud_problem = None, None
+        if self.params.sensing in ('eve', 'both') and eve_cloud is not None:
+            cloud_problem = eve_cloud.problem()
+            if cloud_problem is None:
+                found = search(
+                    self.system,
+                    alpha,
+                    self.params.eve_search_share,
+                    start,
+                    best,
+                    bob,
+                    eve_cloud,
+                    None if kept is None else (lambda points: kept.admits(points, bob)),
+                )
+                best = found.point
         best_xy = np.array(best)
         if not is_feasible(best_xy, start, radius, area_x, area_y):
             raise RuntimeError(f'planner produced an infeasible point {best_xy.tolist()}')  # a bug, never input
@@ -308,6 +332,8 @@ class ScaPlanner:
             sca_objective_bps=sca_value,
             final_objective_bps=final,
             sensing=kept,
+            eve_search=found,
+            eve_cloud_problem=cloud_problem,
         )
 
     def _sca(

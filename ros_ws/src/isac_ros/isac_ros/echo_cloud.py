@@ -1,7 +1,8 @@
 """/isac/echoes as sensor_msgs/PointCloud2: fields delay (float64, s), doppler (float64, Hz), snr
 (float32, dB), one row per echo; sensing's clouds of detections (radar.model: waveform) add
 range_var (float64, m^2) and doppler_var (float64, Hz^2). Building and checking clouds (node-shell
-code: message types only); a reader takes the first three and leaves the variances."""
+code: message types only); a reader takes the first three and leaves the variances. And
+isac/eve/cloud, Eve's predicted particles for the planner's search for her (EVE_CLOUD_FIELDS)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
 from isac_common.cdr import point_cloud_cdr
+from isac_common.eve_cloud import CLOUD_POINTS, EveCloud
 
 ECHO_DTYPE = np.dtype([('delay', '<f8'), ('doppler', '<f8'), ('snr', '<f4')])
 _FIELDS = (('delay', PointField.FLOAT64, 0), ('doppler', PointField.FLOAT64, 8), ('snr', PointField.FLOAT32, 16))
@@ -61,58 +63,108 @@ _FORMATS = {PointField.FLOAT64: '<f8', PointField.FLOAT32: '<f4'}
 OPTIONAL_FIELDS = frozenset({'doppler'})
 
 
-def read_echoes(msg: PointCloud2) -> np.ndarray:
-    """The echoes of a cloud as a structured array (ECHO_DTYPE; ``doppler`` NaN if the cloud has
-    none), or :class:`MalformedCloud` saying what is wrong.
+def read_rows(
+    msg: PointCloud2, layout, optional: frozenset = frozenset(), max_points: int = MAX_ECHOES, what: str = 'echo cloud'
+) -> np.ndarray:
+    """The rows of a cloud as a structured array of the fields in ``layout`` ((name, datatype,
+    offset) as written; those in ``optional`` may be missing and are left out), or
+    :class:`MalformedCloud` saying what is wrong.
 
     Everything is checked before anything is indexed: each field's datatype and its bytes inside
     ``point_step``, ``row_step`` equal to ``point_step * width``, the data as long as the layout
     says, and the number of points bounded. A message from outside can claim any layout."""
     fields = {f.name: f for f in msg.fields}
     count = int(msg.width) * int(msg.height)
-    if count > MAX_ECHOES:
-        raise MalformedCloud(f'echo cloud claims {msg.width} x {msg.height} points; at most {MAX_ECHOES} are read')
+    if count > max_points:
+        raise MalformedCloud(f'{what} claims {msg.width} x {msg.height} points; at most {max_points} are read')
     step = int(msg.point_step)
-    present = [(name, datatype) for name, datatype, _ in _FIELDS if name in fields or name not in OPTIONAL_FIELDS]
+    present = [(name, datatype) for name, datatype, _ in layout if name in fields or name not in optional]
     for name, datatype in present:
         if name not in fields:
-            raise MalformedCloud(f"echo cloud has no field '{name}' (fields: {sorted(fields)[:8]})")
+            raise MalformedCloud(f"{what} has no field '{name}' (fields: {sorted(fields)[:8]})")
         field = fields[name]
         if field.datatype != datatype:
-            raise MalformedCloud(f"echo cloud field '{name}' has datatype {field.datatype}, expected {datatype}")
+            raise MalformedCloud(f"{what} field '{name}' has datatype {field.datatype}, expected {datatype}")
         if field.count < 1 or field.offset + _SIZES[datatype] > step:
             raise MalformedCloud(
-                f"echo cloud field '{name}' at offset {field.offset} (count {field.count}) does not "
+                f"{what} field '{name}' at offset {field.offset} (count {field.count}) does not "
                 f'fit in a point of {step} bytes'
             )
     if msg.is_bigendian:
-        raise MalformedCloud('echo cloud is big-endian; the contract is little-endian')
+        raise MalformedCloud(f'{what} is big-endian; the contract is little-endian')
     if count and int(msg.row_step) != step * int(msg.width):
-        raise MalformedCloud(f'echo cloud row_step {msg.row_step} is not point_step {step} x width {msg.width}')
+        raise MalformedCloud(f'{what} row_step {msg.row_step} is not point_step {step} x width {msg.width}')
     needed = count * step
     if len(msg.data) < needed:
-        raise MalformedCloud(f'echo cloud data is truncated: {len(msg.data)} bytes for {count} points of {step} bytes')
-    if count == 0:
-        return np.zeros(0, dtype=ECHO_DTYPE)
+        raise MalformedCloud(f'{what} data is truncated: {len(msg.data)} bytes for {count} points of {step} bytes')
     try:
         dtype = np.dtype(
             {
                 'names': [n for n, _ in present],
                 'formats': [_FORMATS[t] for _, t in present],
                 'offsets': [fields[n].offset for n, _ in present],
-                'itemsize': step,
+                'itemsize': max(step, 1),
             }
         )
     except (ValueError, TypeError) as exc:  # e.g. fields that overlap
-        raise MalformedCloud(f'echo cloud layout is not readable: {exc}') from None
-    rows = np.frombuffer(bytes(msg.data[:needed]), dtype=dtype, count=count)
-    if len(present) == len(_FIELDS):
+        raise MalformedCloud(f'{what} layout is not readable: {exc}') from None
+    if count == 0:
+        return np.zeros(0, dtype=dtype)
+    return np.frombuffer(bytes(msg.data[:needed]), dtype=dtype, count=count)
+
+
+def read_echoes(msg: PointCloud2) -> np.ndarray:
+    """The echoes of a cloud as a structured array (ECHO_DTYPE; ``doppler`` NaN if the cloud has
+    none), or :class:`MalformedCloud` saying what is wrong (:func:`read_rows`)."""
+    rows = read_rows(msg, _FIELDS, OPTIONAL_FIELDS)
+    if len(rows.dtype.names) == len(_FIELDS):
         return rows
-    out = np.empty(count, dtype=ECHO_DTYPE)
+    out = np.empty(len(rows), dtype=ECHO_DTYPE)
     out['doppler'] = np.nan  # a radar without Doppler: range-only tracking still works
-    for name, _ in present:
+    for name in rows.dtype.names:
         out[name] = rows[name]
     return out
+
+
+# isac/eve/cloud: Eve's predicted particles (isac_common.eve_cloud.EveCloud), one row each, every
+# field float64: the state [x, v_x, y, v_y] and, repeated on every row, the filter's measurement
+# model (range_rate_var NaN: ranges alone).
+EVE_CLOUD_FIELDS = ('x', 'vx', 'y', 'vy', 'range_var', 'range_rate_var', 'detection_probability')
+_EVE_CLOUD_LAYOUT = tuple((name, PointField.FLOAT64, 8 * k) for k, name in enumerate(EVE_CLOUD_FIELDS))
+_EVE_CLOUD_CDR = tuple((name, int(datatype), offset) for name, datatype, offset in _EVE_CLOUD_LAYOUT)
+EVE_CLOUD_DTYPE = np.dtype([(name, '<f8') for name in EVE_CLOUD_FIELDS])
+
+
+def eve_cloud_cdr(cloud: EveCloud, stamp_ns: int, frame_id: str) -> bytes:
+    rows = np.zeros(len(cloud.particles), dtype=EVE_CLOUD_DTYPE)
+    for k, name in enumerate(EVE_CLOUD_FIELDS[:4]):
+        rows[name] = cloud.particles[:, k]
+    rows['range_var'] = cloud.range_variance_m2
+    rate = cloud.range_rate_variance_m2ps2
+    rows['range_rate_var'] = np.nan if rate is None else rate
+    rows['detection_probability'] = cloud.detection_probability
+    return point_cloud_cdr(stamp_ns, frame_id, _EVE_CLOUD_CDR, EVE_CLOUD_DTYPE.itemsize, len(rows), rows.tobytes())
+
+
+def read_eve_cloud(msg: PointCloud2) -> EveCloud:
+    """An isac/eve/cloud message as an EveCloud that the planner can weigh, or MalformedCloud
+    saying what is wrong: the layout (:func:`read_rows`), a measurement model that is not one for
+    all rows, or a cloud the planner cannot weigh (EveCloud.problem)."""
+    rows = read_rows(msg, _EVE_CLOUD_LAYOUT, max_points=CLOUD_POINTS, what='Eve cloud')
+    if len(rows) == 0:
+        raise MalformedCloud('Eve cloud has no particles')
+    model_fields = ('range_var', 'range_rate_var', 'detection_probability')
+    first = [float(rows[name][0]) for name in model_fields]
+    for name, value in zip(model_fields, first):
+        column = rows[name]
+        if not np.all((column == value) | (np.isnan(column) & np.isnan(value))):
+            raise MalformedCloud(f"Eve cloud field '{name}' differs between rows")
+    particles = np.column_stack([rows[name] for name in EVE_CLOUD_FIELDS[:4]]).astype(float)
+    cloud = EveCloud(particles, first[0], None if np.isnan(first[1]) else first[1], first[2])
+    problem = cloud.problem()
+    if problem is not None:
+        raise MalformedCloud(f'Eve cloud refused: {problem}')
+    return cloud
 
 
 def has_doppler(msg: PointCloud2) -> bool:

@@ -45,6 +45,7 @@ RECORD_FIELDS = (
     'eve_estimate_xy',
     'eve_track_usable',
     'eve_planned_xy',
+    'eve_searching',
 )
 
 
@@ -76,6 +77,8 @@ class RunRecord:
     eve_estimate_xy: np.ndarray
     eve_track_usable: np.ndarray
     eve_planned_xy: np.ndarray
+    # planner.sensing: eve or both: 1 where slot n+1's waypoint was the search for her, else 0.
+    eve_searching: np.ndarray
 
     @property
     def bob_state(self) -> np.ndarray:
@@ -143,6 +146,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         outcome = tracker.step(n, obs.uav_xy, pick.range_m, slot_variance, obs.feedback, range_rate, candidates)
         gap = nees = math.nan
         eve_estimate, eve_usable, eve_predicted, eve_planned = np.full(2, np.nan), math.nan, None, np.full(2, np.nan)
+        eve_cloud, searching = None, 0.0
         if eve_tracker is not None:
             # Every echo but the one taken as Bob's, as sensing publishes them on isac/echoes/others.
             others = pick.others(len(echo_delay_s))
@@ -158,6 +162,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                 eve.predicted.velocity_xy,
                 model.without_cross_covariance(eve.predicted.cov),
             )
+            eve_cloud = eve.cloud
         chosen = pick.index
         if outcome is not None and outcome.association is not None:
             best = outcome.association.best
@@ -183,12 +188,20 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                 predicted_belief.velocity_xy,
                 model.without_cross_covariance(predicted_belief.cov),
             )
-            eve_at, _ = planner_eve.choose(n + 1, eve_predicted, eve_known)
+            eve_at, eve_from = planner_eve.choose(n + 1, eve_predicted, eve_known)
             assert eve_at is not None  # the batch loop always has Eve's path to fall back on
             eve_planned = eve_at(n + 1)
             result = plan_next(
-                planner, obs.uav_xy, predicted_belief.position_xy, state, eve_at, n + 1, scenario.system.slot_s
+                planner,
+                obs.uav_xy,
+                predicted_belief.position_xy,
+                state,
+                eve_at,
+                n + 1,
+                scenario.system.slot_s,
+                eve_cloud=planner_eve.cloud_to_search(eve_from, eve_cloud),
             )
+            searching = float(result.eve_search is not None)
             waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
             gap = result.optimality_gap_bps
             filtered, predicted = outcome.filtered.position_xy, outcome.predicted.position_xy
@@ -216,6 +229,7 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             ('eve_estimate_xy', eve_estimate),
             ('eve_track_usable', eve_usable),
             ('eve_planned_xy', eve_planned),
+            ('eve_searching', searching),
         ):
             rows[key].append(value)
         world.advance(waypoint)

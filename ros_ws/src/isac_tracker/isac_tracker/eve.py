@@ -10,8 +10,13 @@ Each slot: the particles move at constant velocity with the model's noise, then 
 the likelihood of the slot's echoes that were not taken as Bob's, against clutter and a missed
 detection: p(Z | x) is proportional to (1 - P_D) + (P_D / lambda) sum_i N(z_i; h(x), R), so no
 echo has to be named hers. The estimate is the particles' weighted mean and covariance; it is
-*usable* while its position std (largest axis) is at most ``eve.max_position_std_m``. A usable
-track that grows past the bound (diverges) is dropped, reported, and started again from the prior.
+*usable* while its position std (largest axis) is at most ``eve.max_position_std_m``. A track
+whose cloud explains none of the slot's echoes for ``eve.lost_slots`` slots in a row (its
+predicted density of her echo at each below the clutter's) has lost her: it is dropped, reported,
+and started again from the prior, or without one from the next echoes' rings. (A track was once
+dropped when its std grew past the bound; but a track grows wide by itself where the UAV's path
+tells little of her, ranges alone from a UAV hovering over Bob, and dropping it threw away all it
+knew: with that rule the error at slot 299 was 7-38 m on 6 seeds, without it 1-18 m but one.)
 
 Deterministic for its seed (``eve.particle_seed``): the graph's tracker node and the batch loop
 draw the same numbers in the same order.
@@ -25,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from isac_common import model
+from isac_common.eve_cloud import CLOUD_POINTS, EveCloud
 from isac_common.params import EveParams, SystemParams, TrackerParams
 
 from .ekf import PoseVelocity
@@ -39,8 +45,9 @@ class EveOutcome:
     filtered: Belief
     predicted: Belief
     usable: bool
-    dropped: bool  # the track diverged in this slot and was started again
+    dropped: bool  # the track lost her in this slot and was started again
     echoes_used: int
+    cloud: EveCloud  # x_i[n+1|n] as CLOUD_POINTS equally weighted particles: the planner's search for her
 
 
 @dataclass
@@ -57,6 +64,12 @@ class EveCounters:
         return {f'eve_{k}': v for k, v in self.__dict__.items()}
 
 
+# Of a track started from the first echoes (no prior), the share of particles spread over the area
+# rather than on the echoes' rings: her echo may be missing from the slot (1 - P_D = 0.1 by default),
+# and the background is what lets the track find her later then.
+RING_BACKGROUND_SHARE = 0.2
+
+
 class EveTracker:
     def __init__(self, system: SystemParams, tracker: TrackerParams, params: EveParams) -> None:
         self.system, self.params = system, params
@@ -70,7 +83,7 @@ class EveTracker:
         self.clutter_range_rate_width_mps = tracker.clutter_range_rate_width_mps
         self.counters = EveCounters()
         self.pose_velocity = PoseVelocity(system.slot_s)
-        self.was_usable = False
+        self.unexplained_slots = 0  # slots in a row whose echoes the track does not explain
         self._initialise()
 
     def _initialise(self) -> None:
@@ -86,7 +99,51 @@ class EveTracker:
         self.particles[:, list(model.VELOCITY_INDICES)] = velocity
         self.log_weights = np.full(n, -math.log(n))
         self.counters.restarts += 1
-        self.was_usable = False
+        self.unexplained_slots = 0
+        # Without a prior, the first slot with echoes draws the particles again, on their rings.
+        self.awaiting_echoes = p.prior_std_m <= 0
+
+    def _draw_from_rings(self, uav_xy: np.ndarray, ranges_m: np.ndarray) -> None:
+        """A track without a prior starts where the first echoes put her: on their rings.
+
+        Spread uniformly over the area, the particles would put about 13 of 2000 within a few sigma_d of
+        a 180 m ring (the area is 1 km^2), and the first resampling would leave the ring held by those
+        few points, 80 m apart: the track then settled on whichever lay nearest the next rings, often
+        far from her, and was confident there (measured: with 100 000 particles spread the same way the
+        error at slot 299 fell from about 200 m to 2-31 m, ranges alone, 6 seeds). So the first slot's
+        echoes propose the particles instead: a share RING_BACKGROUND_SHARE spread over the area (she
+        may not be among the echoes), the rest on the ring of an echo picked at random (range drawn
+        about its measured range with the filter's sigma_d, bearing uniform). Each particle's weight is
+        the uniform prior over the proposal's density at it, so that the echoes' likelihood, weighed in
+        next as for every slot, gives the filter's exact posterior: only the particles' places change,
+        not what they stand for. A ring's density in the plane at slant range d is
+        N(d; z, sigma_d^2) / (2 pi d) (bearing uniform; the map from range to ground distance rho has
+        d rho / d d = d / rho, and the plane's area element is rho d rho d theta)."""
+        n, h = self.params.particles, float(self.system.altitude_m)
+        area = np.array([self.system.area_x_m, self.system.area_y_m])
+        n_ring = n - int(round(RING_BACKGROUND_SHARE * n))
+        pick = self.rng.integers(0, len(ranges_m), n_ring)
+        slant = ranges_m[pick] + math.sqrt(self.range_variance) * self.rng.standard_normal(n_ring)
+        rho = np.sqrt(np.maximum(slant**2 - h**2, 0.0))
+        bearing = 2.0 * math.pi * self.rng.random(n_ring)
+        ring_xy = uav_xy + rho[:, None] * np.column_stack([np.cos(bearing), np.sin(bearing)])
+        xy = np.vstack([ring_xy, self.rng.uniform(0.0, 1.0, (n - n_ring, 2)) * area])
+        self.particles[:, list(model.POSITION_INDICES)] = xy
+        self.particles[:, list(model.VELOCITY_INDICES)] = self.params.init_velocity_std_mps * self.rng.standard_normal(
+            (n, 2)
+        )
+        d = model.slant_range_m(uav_xy, xy, h)
+        ring = np.mean(
+            np.exp(-0.5 * (d[:, None] - ranges_m[None, :]) ** 2 / self.range_variance)
+            / math.sqrt(2.0 * math.pi * self.range_variance),
+            axis=1,
+        ) / (2.0 * math.pi * d)
+        proposal = RING_BACKGROUND_SHARE / float(area[0] * area[1]) + (1.0 - RING_BACKGROUND_SHARE) * ring
+        inside = np.all((xy >= 0.0) & (xy <= area), axis=1)
+        with np.errstate(divide='ignore'):
+            log_weights = np.where(inside, -np.log(proposal), -np.inf)
+        self.log_weights = log_weights - _logsumexp(log_weights)
+        self.awaiting_echoes = False
 
     def _move(self) -> None:
         """Constant velocity with the model's noise; Eve stays on the ground inside the area."""
@@ -120,6 +177,11 @@ class EveTracker:
             ) ** 2 / self.range_rate_variance - 0.5 * math.log(2.0 * math.pi * self.range_rate_variance)
             density /= self.clutter_range_rate_width_mps
         p_d = self.params.detection_probability
+        # Her echo's predicted density at each echo, over the cloud, against the clutter's: the track
+        # explains the slot where it is above the clutter's at one echo at least.
+        predicted_density = _logsumexp(self.log_weights[:, None] + log_lik, axis=0)
+        explained = bool(np.max(predicted_density) > math.log(density))
+        self.unexplained_slots = 0 if explained else self.unexplained_slots + 1
         echo_term = math.log(p_d / density) + _logsumexp(log_lik, axis=1)
         self.log_weights += np.logaddexp(math.log(1.0 - p_d), echo_term)
         self.log_weights -= _logsumexp(self.log_weights)
@@ -142,6 +204,20 @@ class EveTracker:
         cov = (centred.T * weights) @ centred
         return Belief(mean, 0.5 * (cov + cov.T))
 
+    def cloud(self, points: int = CLOUD_POINTS) -> EveCloud:
+        """The particles predicted to the next slot, ``points`` of them picked by systematic
+        selection at a fixed offset (the filter's random draws are not touched, so a run draws the
+        same numbers whether or not anyone asks), carried at their velocity without noise."""
+        weights = np.exp(self.log_weights)
+        positions = (0.5 + np.arange(points)) / points
+        index = np.minimum(np.searchsorted(np.cumsum(weights), positions), len(weights) - 1)
+        return EveCloud(
+            particles=self.particles[index] @ self.phi.T,
+            range_variance_m2=self.range_variance,
+            range_rate_variance_m2ps2=self.range_rate_variance if self.uses_doppler else None,
+            detection_probability=self.params.detection_probability,
+        )
+
     def step(self, slot: int, uav_xy: np.ndarray | None, echoes: np.ndarray | None) -> EveOutcome:
         """Slot n: move the particles to it (from slot 1 on), weigh them by its echoes that were
         not taken as Bob's ([range, range rate] rows; None or none: a slot without her echo),
@@ -152,22 +228,24 @@ class EveTracker:
             self._move()
         used = 0
         if uav_xy is not None and np.all(np.isfinite(uav_xy)) and echoes is not None and len(echoes):
+            ranges = np.asarray(echoes, dtype=float)[:, 0]
+            ranges = ranges[np.isfinite(ranges)]
+            if self.awaiting_echoes and len(ranges):
+                self._draw_from_rings(np.asarray(uav_xy, dtype=float), ranges)
             used = self._weigh(np.asarray(uav_xy, dtype=float), uav_velocity_xy, np.asarray(echoes, dtype=float))
         elif echoes is None or not len(echoes):
             self.counters.no_echoes += 1
-        belief = self.estimate()
-        usable = model.position_std_m(belief.cov) <= self.params.max_position_std_m
-        dropped = self.was_usable and not usable
+        dropped = self.unexplained_slots >= self.params.lost_slots
         if dropped:
             self.counters.dropped += 1
             self._initialise()
-            belief = self.estimate()
-        else:
-            self.was_usable = usable
+        belief = self.estimate()
+        usable = model.position_std_m(belief.cov) <= self.params.max_position_std_m
+        if not dropped:
             self._resample_if_degenerate()
         self.counters.usable_slots += int(usable and not dropped)
         predicted = Belief(self.phi @ belief.mean, self.phi @ belief.cov @ self.phi.T + self.q)
-        return EveOutcome(belief, predicted, usable and not dropped, dropped, used)
+        return EveOutcome(belief, predicted, usable and not dropped, dropped, used, self.cloud())
 
 
 def _logsumexp(values: np.ndarray, axis: int | None = None) -> np.ndarray | float:

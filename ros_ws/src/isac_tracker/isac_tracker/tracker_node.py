@@ -18,11 +18,12 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import PointCloud2
 
 from isac_common.cdr import range_reading
-from isac_ros.echo_cloud import MalformedCloud, read_echoes
+from isac_common.slots import stamp_ns_of
+from isac_ros.echo_cloud import MalformedCloud, eve_cloud_cdr, read_echoes
 from isac_common.model import MAX_CANDIDATE_ECHOES, MAX_OTHER_ECHOES, echo_measurements
 from isac_common.params import EVE_PARAM_PREFIX, EveParams, SystemParams, TrackerParams
 from isac_common import counters, topics
-from isac_ros.ros_convert import odometry_cdr, odometry_state, pose_cdr, slot_of_header, slot_of_stamp
+from isac_ros.ros_convert import WORLD_FRAME, odometry_cdr, odometry_state, pose_cdr, slot_of_header, slot_of_stamp
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
 
@@ -50,6 +51,7 @@ class TrackerNode(SlotNode):
         )
         self.pub_eve_state = self.publisher(topics.EVE_STATE)
         self.pub_eve_predicted = self.publisher(topics.EVE_PREDICTED)
+        self.pub_eve_cloud = self.publisher(topics.EVE_CLOUD)
         self.pub_predicted = self.publisher(topics.BOB_PREDICTED)
         self.pub_predicted_state = self.publisher(topics.BOB_PREDICTED_STATE)
         self.pub_state = self.publisher(topics.BOB_STATE)
@@ -147,15 +149,16 @@ class TrackerNode(SlotNode):
         if outcome.dropped:
             self._warn(
                 'eve_track_dropped',
-                f"slot {slot}: Eve's track grew past eve_max_position_std_m = "
-                f'{self.eve_params.max_position_std_m:g} m: dropped and started again',
+                f"slot {slot}: Eve's track explained none of its echoes for eve_lost_slots = "
+                f'{self.eve_params.lost_slots} slots in a row: dropped and started again',
             )
         return outcome
 
     def _publish_eve(self, slot: int, outcome) -> None:
-        """Eve's x[n+1|n] first (the planner waits for it), then x[n]."""
+        """Eve's x[n+1|n] and her cloud first (the planner waits for them), then x[n]."""
         frame = 'eve' if outcome.usable else 'eve_unusable'
         predicted, filtered = outcome.predicted, outcome.filtered
+        self.pub_eve_cloud.publish(eve_cloud_cdr(outcome.cloud, stamp_ns_of(slot + 1, self.system.slot_s), WORLD_FRAME))
         self.pub_eve_predicted.publish(
             odometry_cdr(
                 predicted.position_xy,
