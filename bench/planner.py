@@ -164,9 +164,37 @@ MODES = {
     # of 32 m^2 against the bound's 9 or 4): the restriction in play on every slot.
     'greedy, sensing: bob, 3 m (waveform)': {'sensing': 'bob', 'max_bob_position_std_m': 3.0},
     'greedy, sensing: bob, 2 m (waveform)': {'sensing': 'bob', 'max_bob_position_std_m': 2.0},
+    # planner.sensing: eve | both (issue 27, part 2), each slot a search: Eve's cloud two mirror modes
+    # across a line through the UAV and a background over the area, with the Doppler's variance
+    # (the heavier case: range rates at every candidate).
+    'greedy, sensing: eve (a cloud of 64, Doppler)': {'sensing': 'eve'},
+    'greedy, sensing: both, 3 m (waveform; a cloud of 64, Doppler)': {'sensing': 'both', 'max_bob_position_std_m': 3.0},
 }
 FLIGHT_SLOTS = 5
 SENSING_COV = np.diag([16.0, 1.0, 16.0, 1.0])
+
+
+def mirror_cloud(rng, uav, eve):
+    """Eve's cloud as a search meets it: 40 % about her, 40 % about her mirror image across a line
+    through the UAV in a random direction, 20 % anywhere in the area; walking velocities."""
+    from isac_common.eve_cloud import CLOUD_POINTS, EveCloud
+
+    heading = rng.uniform(0.0, 2.0 * np.pi)
+    u = np.array([np.cos(heading), np.sin(heading)])
+    rel = eve - uav
+    mirror = uav + 2.0 * (rel @ u) * u - rel
+    mode = int(0.4 * CLOUD_POINTS)
+    xy = np.vstack(
+        [
+            eve + rng.normal(0, 3.0, (mode, 2)),
+            mirror + rng.normal(0, 3.0, (mode, 2)),
+            rng.uniform(0, AREA_M, (CLOUD_POINTS - 2 * mode, 2)),
+        ]
+    )
+    particles = np.zeros((CLOUD_POINTS, 4))
+    particles[:, [0, 2]] = np.clip(xy, 0, AREA_M)
+    particles[:, [1, 3]] = rng.normal(0, 1.0, (CLOUD_POINTS, 2))
+    return EveCloud(particles, 4.0, 0.033, 0.9)
 
 
 def run_modes(count: int = 200) -> list[Row]:
@@ -184,6 +212,7 @@ def run_modes(count: int = 200) -> list[Row]:
     times = {name: [] for name in MODES}
     iterations = {name: [] for name in MODES}
     rng = np.random.default_rng(3)
+    cloud_rng = np.random.default_rng(5)  # its own draws: the other modes' instances stay as they were
     cov = np.diag([4.0, 1.0, 4.0, 1.0])
     dt = system.slot_s
     for q, b, w, alpha in hard_instances(count):
@@ -198,9 +227,13 @@ def run_modes(count: int = 200) -> list[Row]:
                 def eve_at(k, n=n):
                     return np.clip(w + (k - 1) * dt * eve_velocity, 0, AREA_M)
 
+                sensing = MODES[name].get('sensing', 'none')
+                cloud = mirror_cloud(cloud_rng, uav, eve_at(n + 1)) if sensing in ('eve', 'both') else None
                 start = time.perf_counter()
-                state_cov = SENSING_COV if 'sensing' in MODES[name] else cov
-                result = plan_next(planner, uav, bob, (bob, velocity, state_cov), eve_at, n + 1, dt, alpha)
+                state_cov = SENSING_COV if sensing != 'none' else cov
+                result = plan_next(
+                    planner, uav, bob, (bob, velocity, state_cov), eve_at, n + 1, dt, alpha, eve_cloud=cloud
+                )
                 times[name].append(time.perf_counter() - start)
                 iterations[name].append(result.iterations)
                 uav = result.uav_xy

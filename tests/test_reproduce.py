@@ -501,3 +501,21 @@ def test_the_sensing_planner_study_keeps_bob_seen_where_the_papers_planner_loses
     # keeps his echo within every tracking period.
     assert paper['0']['longest_gap_slots'] > period and paper['0']['bob_echo_taken_fraction'] < 0.9
     assert kept['0']['longest_gap_slots'] <= period and kept['0']['bob_echo_taken_fraction'] > 0.9
+    # Finding Eve: every measurement and setting, the known path the reference of its measurement.
+    find_eve = study['find_eve']
+    assert list(find_eve) == list(study_module.EVE_MEASUREMENTS)
+    assert '## Finding Eve' in table
+    for measurement, by_setting in find_eve.items():
+        assert list(by_setting) == list(study_module.EVE_SETTINGS)
+        assert by_setting['known_path']['secrecy_minus_known_path_kbps_ci95'][0] == 0.0
+        assert by_setting['none']['secrecy_minus_none_kbps_ci95'][0] == 0.0
+        for setting, v in by_setting.items():
+            assert f'| {measurement} | {"her known path" if setting == "known_path" else setting} |' in table
+            if setting != 'known_path':
+                assert 0 <= v['runs_found'] <= runs and len(v['eve_error_median_per_slot_m']) == slots
+                # Only the modes that search for her do, and not in every slot: they stop once she is found.
+                searches = setting in ('eve', 'both')
+                assert (0.0 < v['searching_fraction'] < 1.0) if searches else v['searching_fraction'] == 0.0
+    # With the Doppler the search finds her within these 150 slots (the default seed's run; the paper's planner
+    # against her track does too: the study's 20 runs say what it costs, docs/studies.md).
+    assert find_eve['range_doppler']['eve']['runs_found'] == runs

@@ -360,3 +360,14 @@ def test_an_axis_of_names_sweeps_and_plots_on_categorical_positions(tmp_path):
     for row in rows:
         by_solver.setdefault(row['planner.solver'], []).append(float(row['mean_secrecy_mbps']))
     np.testing.assert_allclose(by_solver['exact'], by_solver['ipopt'], rtol=1e-6)
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize('name', sorted(p.name for p in (TOP / 'sweeps').glob('*.yaml')))
+def test_every_shipped_sweep_loads_with_as_many_runs_as_its_comment_says(name):
+    import re
+
+    path = TOP / 'sweeps' / name
+    said = re.search(r'= (\d+) runs', path.read_text())
+    assert said, f'{name} does not say how many runs it makes'
+    assert len(load_sweep(path).jobs()) == int(said.group(1))

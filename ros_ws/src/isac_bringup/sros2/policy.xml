@@ -80,6 +80,7 @@
             <topic>isac/bob/predicted</topic>
             <topic>isac/bob/predicted_state</topic>
             <topic>isac/bob/state</topic>
+            <topic>isac/eve/cloud</topic>
             <topic>isac/eve/predicted</topic>
             <topic>isac/eve/state</topic>
             <topic>~/transition_event</topic>
@@ -123,6 +124,7 @@
             <topic>/clock</topic>
             <topic>isac/bob/predicted</topic>
             <topic>isac/bob/predicted_state</topic>
+            <topic>isac/eve/cloud</topic>
             <topic>isac/eve/path</topic>
             <topic>isac/eve/predicted</topic>
             <topic>isac/uav/pose</topic>
@@ -163,6 +165,7 @@
             <topic>isac/bob/state</topic>
             <topic>isac/echoes</topic>
             <topic>isac/echoes/others</topic>
+            <topic>isac/eve/cloud</topic>
             <topic>isac/eve/path</topic>
             <topic>isac/eve/predicted</topic>
             <topic>isac/eve/state</topic>

@@ -25,7 +25,7 @@ end against its Cramer-Rao bounds and its detection curve, then the closed loop 
 measurement model against the waveform model at 1 and 20 MHz over alpha): sensing_study.md,
 sensing_study.json and fig10_sensing.png.
 
-With --sensing-planner-study, planning that keeps sensing (isac_experiments.sensing_planner_study:
+With --sensing-planner-study, planning that keeps sensing and finds Eve (isac_experiments.sensing_planner_study:
 the paper's planner against planner.sensing: bob on the waveform model over alpha, Bob's echo taken,
 its longest gap, RMSE and the paired secrecy difference): sensing_planner_study.md,
 sensing_planner_study.json and fig11_sensing_planner.png.
@@ -554,6 +554,21 @@ def _sensing_planner_report(analysis: dict) -> list[str]:
             + ', '.join(f'{a}: {v["longest_gap_slots"]}' for a, v in by_a.items())
             + '; mean secrecy [Mbit/s] '
             + ', '.join(f'{a}: {v["mean_secrecy_mbps"]:.3f}' for a, v in by_a.items())
+        )
+    for measurement, by_setting in analysis['find_eve'].items():
+        lines.append(
+            f'finding Eve, {measurement}: found in '
+            + ', '.join(
+                f'{setting} {v["runs_found"]}/{analysis["runs"]}'
+                for setting, v in by_setting.items()
+                if 'runs_found' in v
+            )
+            + '; secrecy minus her known path [kbit/s] '
+            + ', '.join(
+                f'{setting} {v["secrecy_minus_known_path_kbps_ci95"][0]:+.1f}'
+                for setting, v in by_setting.items()
+                if setting != 'known_path'
+            )
         )
     return lines
 
