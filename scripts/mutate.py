@@ -59,7 +59,7 @@ MODULES = {
         ['tests/test_sca.py', 'tests/test_certificate.py', 'tests/test_keep_sensing.py', 'tests/test_find_eve.py'],
     ),
     # The restricted subproblem (planner.sensing) is held to its grid in test_keep_sensing.py.
-    'subproblem': ('isac_planner', ['tests/test_sca.py', 'tests/test_keep_sensing.py']),
+    'subproblem': ('isac_planner', ['tests/test_subproblem.py', 'tests/test_sca.py', 'tests/test_keep_sensing.py']),
     'eve_source': ('isac_planner', ['tests/test_eve.py']),
     'find_eve': ('isac_planner', ['tests/test_find_eve.py']),
 }

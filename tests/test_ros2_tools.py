@@ -146,6 +146,14 @@ def test_ros2_run_with_ros2_lifecycle_and_ros2_param(tmp_path):
         assert 'Set parameter successful' in accepted.stdout, accepted.stdout
         read_back = ros2_found('param', 'get', '--no-daemon', '/planner_node', 'alpha')
         assert 'Double value is: 1.0' in read_back.stdout, read_back.stdout
+        # Finding Eve switched on at run time, as docs/studies.md says; a mode that is none refused by name.
+        switched = ros2_found('param', 'set', '--no-daemon', '/planner_node', 'sensing', 'eve')
+        assert 'Set parameter successful' in switched.stdout, switched.stdout + switched.stderr
+        wrong = ros2_found('param', 'set', '--no-daemon', '/planner_node', 'sensing', 'everywhere')
+        said = wrong.stdout + wrong.stderr
+        assert 'Setting parameter failed' in said and 'everywhere' in said, said
+        read_back = ros2_found('param', 'get', '--no-daemon', '/planner_node', 'sensing')
+        assert 'String value is: eve' in read_back.stdout, read_back.stdout
     finally:
         status = node.stop()
     assert status == 0, node.output
