@@ -78,6 +78,7 @@ MODES = {
     ),
     # planner.sensing: both, Eve tracked without a prior: the planner searches for her from her
     # cloud on isac/eve/cloud (isac_planner.find_eve) while keeping Bob's restriction.
+    'find-eve-range': ({'sensing': 'eve'}, {}, {'source': 'tracked', 'particles': 500, 'path_fallback': 0}),
     'find-eve-both-doppler': (
         {'sensing': 'both'},
         {'measurement': 'range_doppler'},
@@ -94,6 +95,7 @@ SHORT_MODES = {
     'range-pda',
     'eve-tracked-range',
     'eve-tracked-doppler-pda',
+    'find-eve-range',
     'find-eve-both-doppler',
     'waveform-doppler-pda-eve-tracked',
 }
