@@ -36,6 +36,7 @@ No rclpy.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -78,6 +79,12 @@ def candidates(
     return np.asarray(points, dtype=float)
 
 
+@functools.lru_cache(maxsize=8)
+def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The index pairs i < j of k particles (the cloud's size is fixed: made once, not per slot)."""
+    return np.triu_indices(k, k=1)
+
+
 def pairs_told_apart(
     points_xy: np.ndarray, start: tuple[float, float], cloud: EveCloud, altitude_m: float, slot_s: float
 ) -> np.ndarray:
@@ -88,7 +95,7 @@ def pairs_told_apart(
     particles = np.asarray(cloud.particles, dtype=float)
     eve_xy = model.state_position_xy(particles)[None, :, :]  # (1, K, 2)
     ranges = model.slant_range_m(q, eve_xy, altitude_m)  # (C, K)
-    i, j = np.triu_indices(len(particles), k=1)
+    i, j = _pairs(len(particles))
     separation = (ranges[:, i] - ranges[:, j]) ** 2 / cloud.range_variance_m2
     if cloud.range_rate_variance_m2ps2 is not None:
         uav_velocity = (q - np.asarray(start, dtype=float)) / slot_s
