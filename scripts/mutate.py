@@ -13,7 +13,10 @@ Writes build/mutate/<module>.sqlite (cosmic-ray's session: a second run goes on 
 stopped), docs/mutation.json (what each module's session measured, committed, so that a fresh
 checkout can report it and a new session need not run again a mutant whose module and tests are
 unchanged since) and docs/mutation.md (per module: mutants, killed, survived, the survivors by line).
-Not in CI: it takes minutes to hours per module (a pytest process per mutant).
+Not in CI: it takes minutes to hours per module (a pytest process per mutant). Two modules never
+run at once in one checkout: the one's tests import the other, whose installed copy holds a mutant
+while it runs (a baseline that failed so, 2026-12-21, is how this was found); run them one after
+the other, or in separate clones.
 """
 
 from __future__ import annotations
@@ -90,6 +93,48 @@ EXCLUDED_OPERATORS = [
 # Survivors held equivalent (no test can tell them from the code), by module, a piece of the
 # mutated line and the operator: the report names the reason beside each.
 EQUIVALENT = [
+    (
+        'find_eve',
+        'STEP_SHARES = (1.0, 0.5)',
+        'NumberReplacer',
+        'a step beyond V_max dt is made feasible by projection onto the disk, whose edge the full step '
+        'already reaches (2.0 for 1.0: the same candidates), and -0.5 for 0.5 is the half ring reflected '
+        'through the start, the same points again (the headings are symmetric)',
+    ),
+    (
+        'find_eve',
+        '@functools.lru_cache(maxsize=8)',
+        'NumberReplacer',
+        "the cache's size decides how many clouds' sizes keep their pair indices, not what they are",
+    ),
+    (
+        'find_eve',
+        'raw = (start[0] + share * step_m * math.cos(a), start[1] + share * step_m * math.sin(a))',
+        'ReplaceBinaryOperator_Add_Sub',
+        'the DIRECTIONS headings are evenly spaced from 0, a set that a reflection in either axis maps onto '
+        'itself: the candidates are the same points in another order, which decides only exact ties of both '
+        'the pairs told apart and the expected objective',
+    ),
+    (
+        'find_eve',
+        'within = value >= best - share * abs(best)',
+        'ReplaceComparisonOperator_GtE_Gt',
+        'the best candidate is within at share > 0 either way; at share 0 nothing is within, every score is '
+        '-inf, all tie and the best expected objective is taken: the same point',
+    ),
+    (
+        'find_eve',
+        'score = np.where(within, information, -np.inf)',
+        'ReplaceUnaryOperator_USub_Not',
+        'not inf is 0: a candidate outside the budget then scores 0, which ties the top only where no '
+        'candidate tells any pair apart, and then the best expected objective, within the budget, is taken',
+    ),
+    (
+        'find_eve',
+        'ties = np.flatnonzero(score >= top - INFORMATION_TIE)',
+        'ReplaceComparisonOperator_GtE_Gt',
+        'top is finite (the best candidate is always within), so the top itself is above top - 1e-9 either way',
+    ),
     (
         'eve_source',
         "return self.params.source == 'tracked'",
@@ -332,6 +377,19 @@ EQUIVALENT = [
 
 # What the table alone does not say, by module.
 NOTES = {
+    'sca': (
+        'A first run on 2026-12-21, stopped with 437 mutants pending (each a pytest run of test_sca, '
+        'test_certificate, test_keep_sensing and test_find_eve: 10-30 s here, the grid check over 10 000 '
+        'instances last): 84 of the 114 run killed (73.7 %). Its 30 survivors are not yet analysed; the run '
+        'goes on from build/mutate/sca.sqlite in a later session.'
+    ),
+    'subproblem': (
+        'Not yet measured. A first run on 2026-12-21 was thrown away: for its first 20 minutes sca ran in the '
+        "same checkout, and subproblem's tests import sca, so a mutant of sca could have killed a mutant of "
+        'subproblem (356 run, 252 killed, 680 pending when stopped). Its survivors clustered in the '
+        "safeguarded Newton root (_root), Eve's cubic (_eve_root) and a line's feasible segment: "
+        'tests/test_subproblem.py was written against them and joined the guard list.'
+    ),
     'eve_source': (
         'First run: 35 of 50 killed. The survivors: the branch before any usable track (the mean of a '
         'track too uncertain, the area centre for none or a NaN one, the clip to the area), a track '

@@ -229,3 +229,15 @@ def test_a_track_exactly_at_its_std_bound_is_usable_and_the_refusals_name_their_
     assert outside == 'position [1234.6, 300.0] is outside the area'
     wide = eve_track_problem(position, velocity, predicted([600.0, 300.0], 12.5)[2], SYSTEM, params)
     assert wide == 'position std 12.5 m above eve_max_position_std_m = 10 m'
+
+
+def test_the_planner_searches_with_her_cloud_only_while_her_track_is_not_what_it_plans_against():
+    cloud = object()  # what the planner hands on, whatever it is
+    tracked = PlannerEve(SYSTEM, EveParams(source='tracked'))
+    for label in ('track not yet usable', 'last usable estimate', 'path: track not usable'):
+        assert tracked.cloud_to_search(label, cloud) is cloud
+    assert tracked.cloud_to_search('track', cloud) is None
+    assert tracked.cloud_to_search('track not yet usable', None) is None
+    known = PlannerEve(SYSTEM, EveParams(source='known_path'))
+    for label in ('path', 'track', 'track not yet usable'):
+        assert known.cloud_to_search(label, cloud) is None

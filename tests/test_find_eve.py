@@ -49,12 +49,59 @@ def test_flying_along_the_mirror_line_tells_the_modes_apart_not_at_all_and_acros
     assert np.all(told_across > 10.0 * told_along)
     if not doppler:
         # Across it, the pairs between the modes (400 of the 780) part by the modes' range difference
-        # Delta: P_D (1 - exp(-Delta^2 / (8 sigma_d^2))) each.
+        # Delta: P_D (1 - exp(-Delta^2 / (8 sigma_d^2))) each, near enough.
         modes = np.array([[650.0, 480.0], [650.0, 320.0]])
         for q, told in zip(across, told_across):
             delta = np.diff(model.slant_range_m(q, modes, SYSTEM.altitude_m))[0]
             expected = 0.9 * (400 / 780) * -math.expm1(-(delta**2) / (8 * cloud.range_variance_m2))
             assert told == pytest.approx(expected, rel=0.1, abs=0.02)
+    # And exactly, pair by pair, as the formula says (one minus the Bhattacharyya coefficient of two
+    # Gaussians of the same covariance R: exp(-(h_i - h_j)^T R^-1 (h_i - h_j) / 8)).
+    for q, told in zip(np.vstack([along, across]), np.concatenate([told_along, told_across])):
+        h = [measurement(q, START, p, cloud) for p in cloud.particles]
+        inverse = np.diag([1 / cloud.range_variance_m2] + ([1 / cloud.range_rate_variance_m2ps2] if doppler else []))
+        parts = [
+            1 - math.exp(-(h[i] - h[j]) @ inverse @ (h[i] - h[j]) / 8)
+            for i in range(len(h))
+            for j in range(i + 1, len(h))
+        ]
+        assert told == pytest.approx(0.9 * np.mean(parts), rel=1e-9)
+
+
+def measurement(q, start, particle, cloud):
+    """The echo a particle would give from q, the UAV flying there from start in a slot: its range,
+    and with the Doppler its range rate."""
+    velocity = (np.asarray(q) - np.asarray(start)) / SYSTEM.slot_s
+    position, eve_velocity = particle[[0, 2]], particle[[1, 3]]
+    rng = float(model.slant_range_m(q, position, SYSTEM.altitude_m))
+    if cloud.range_rate_variance_m2ps2 is None:
+        return np.array([rng])
+    return np.array([rng, float((position - q) @ (eve_velocity - velocity)) / rng])
+
+
+def test_the_candidates_are_the_plan_the_hover_and_the_full_and_half_step_every_22_5_degrees():
+    planned = (START[0] + 1.0, START[1] - 2.0)
+    points = candidates(START, planned, SYSTEM.step_m, AREA)
+    assert len(points) == 34
+    np.testing.assert_array_equal(points[0], planned)
+    np.testing.assert_array_equal(points[1], START)
+    offsets = points[2:] - START
+    for ring, share in enumerate((1.0, 0.5)):
+        ring_offsets = offsets[16 * ring : 16 * (ring + 1)]
+        np.testing.assert_allclose(np.hypot(*ring_offsets.T), share * SYSTEM.step_m, rtol=1e-12)
+        headings = np.sort(np.mod(np.degrees(np.arctan2(ring_offsets[:, 1], ring_offsets[:, 0])), 360.0))
+        np.testing.assert_allclose(headings, 22.5 * np.arange(16), atol=1e-9)
+    # By an edge of the area, the steps across it are made feasible (projected onto it).
+    corner = candidates((1.0, 1.0), (1.0, 1.0), SYSTEM.step_m, AREA)
+    assert np.all(corner >= 0.0) and np.all(np.hypot(*(corner - 1.0).T) <= SYSTEM.step_m + 1e-9)
+
+
+def test_a_search_result_is_frozen_as_the_plan_result_that_carries_it():
+    import dataclasses
+
+    found = search(SYSTEM, 0.5, 0.01, START, START, (450.0, 420.0), mirror_cloud())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        found.point = (0.0, 0.0)
 
 
 def test_a_cloud_of_one_point_has_nothing_to_tell_and_the_best_expected_objective_is_flown():
