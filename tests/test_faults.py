@@ -159,7 +159,11 @@ def test_a_node_stopped_for_seconds_catches_up_without_a_restart(tmp_path, refer
     assert summary['restarts'] == []
     counters = summary['late_or_dropped']
     if mode == 'lockstep':
-        assert counters['sim_node.degraded_slots'] >= 10, counters  # the simulator flew on without it
+        # The simulator flew on without it. How many slots it flew degraded depends on when its 1 s
+        # timeout fires on this machine's load, not on the node: in one loaded CI run the timeout came
+        # after most of the 3 s stop and one slot was flown degraded (2026-12-21), so the count is held
+        # to its existence, and the catching up below to every slot.
+        assert counters['sim_node.degraded_slots'] >= 1, counters
         assert 'lockstep again' in run.output
     else:
         assert counters['sim_node.late_slots'] >= 10, counters

@@ -30,6 +30,7 @@ def test_every_node_endpoint_comes_from_the_contract():
         'isac/bob/predicted_state',
         'isac/uav/pose',
         'isac/eve/predicted',
+        'isac/eve/cloud',
         'isac/eve/path',
     }
     # Every topic but the truth and the state (for the recorder and viewers) links two nodes.

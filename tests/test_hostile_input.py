@@ -175,6 +175,17 @@ TRACKER_MODES = {
     ],
 }
 EVE_TRACKED = [Parameter('eve_source', value='tracked')]
+FIND_EVE = EVE_TRACKED + [Parameter('sensing', value='eve')]
+
+
+@st.composite
+def stamped_eve_clouds(draw) -> PointCloud2:
+    """Eve's clouds of any layout and contents (tests/test_eve_cloud.py), stamped like the rest."""
+    from test_eve_cloud import clouds as eve_clouds
+
+    return stamped(draw, draw(eve_clouds()))
+
+
 NODES = {
     'sensing': (
         SensingNode,
@@ -218,6 +229,18 @@ NODES = {
     'planner': (
         PlannerNode,
         {'on_predicted': poses(), 'on_pose': poses(), 'on_eve_path': paths()},
+        {'/isac/uav/waypoint': PoseStamped},
+    ),
+    # Searching for Eve (planner.sensing: eve): her cloud is an input of every slot as well.
+    'planner_find_eve': (
+        lambda **kw: PlannerNode(**dict(kw, parameter_overrides=kw['parameter_overrides'] + FIND_EVE)),
+        {
+            'on_predicted': poses(),
+            'on_pose': poses(),
+            'on_eve_path': paths(),
+            'on_eve_predicted': odometries(),
+            'on_eve_cloud': stamped_eve_clouds(),
+        },
         {'/isac/uav/waypoint': PoseStamped},
     ),
 }
@@ -366,12 +389,13 @@ def test_a_flood_of_future_ranges_does_not_stop_the_tracker(tmp_path):
 # The raw input subscriptions a mode leaves unread: what comes on them is dropped as bytes.
 UNREAD_IN_MODE = {
     'tracker': {'/isac/bob/echo', '/isac/echoes/others'},
-    'planner': {'/isac/bob/predicted_state', '/isac/eve/predicted'},
-    'planner_eve': {'/isac/bob/predicted_state'},
+    'planner': {'/isac/bob/predicted_state', '/isac/eve/predicted', '/isac/eve/cloud'},
+    'planner_eve': {'/isac/bob/predicted_state', '/isac/eve/cloud'},
+    'planner_find_eve': {'/isac/bob/predicted_state'},
 }
 
 
-@pytest.mark.parametrize('name', ['sensing', 'tracker', 'tracker_eve', 'planner', 'planner_eve'])
+@pytest.mark.parametrize('name', ['sensing', 'tracker', 'tracker_eve', 'planner', 'planner_eve', 'planner_find_eve'])
 def test_every_raw_subscription_counts_bytes_that_are_no_message_and_never_raises(name):
     """Through the subscriptions' own callbacks, as DDS delivers: the raw readers (poses, the range,
     the clock) and the inputs a mode reads only when it uses them."""

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .geometry import rounded
+
 # How far a replacement path may differ from the one in use over the slots already flown.
 AGREE_TOLERANCE_M = 1e-6
 
@@ -44,7 +46,7 @@ class EvePath:
             if np.any(outside):
                 k = int(np.argmax(outside))
                 raise ValueError(
-                    f'the Eve path leaves the area at pose {k}: {points[k].round(2).tolist()} is outside '
+                    f'the Eve path leaves the area at pose {k}: {rounded(points[k], 2)} is outside '
                     f'[0, {area_xy_m[0]:g}] x [0, {area_xy_m[1]:g}]'
                 )
         return cls(times, points)

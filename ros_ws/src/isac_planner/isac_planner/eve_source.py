@@ -20,7 +20,7 @@ from isac_common import model
 from isac_common.eve_cloud import EveCloud
 from isac_common.params import EveParams, SystemParams
 
-from .geometry import clip_to_area, in_area
+from .geometry import clip_to_area, in_area, rounded
 from .horizon import check_predicted_state
 
 
@@ -30,7 +30,7 @@ def eve_track_problem(position_xy, velocity_xy, cov, system: SystemParams, param
     if problem is not None:
         return problem
     if not in_area(position_xy, system.area_x_m, system.area_y_m):
-        return f'position {np.round(position_xy, 1).tolist()} is outside the area'
+        return f'position {rounded(position_xy, 1)} is outside the area'
     std = model.position_std_m(cov)
     if std > params.max_position_std_m:
         return f'position std {std:.1f} m above eve_max_position_std_m = {params.max_position_std_m:g} m'

@@ -84,3 +84,9 @@ def project_feasible_xy(
     if dist > radius_m:
         bx, by = cx + (bx - cx) * (radius_m / dist), cy + (by - cy) * (radius_m / dist)
     return min(max(bx, 0.0), area_x_m), min(max(by, 0.0), area_y_m)
+
+
+def rounded(xy, digits: int) -> list[float]:
+    """A point's coordinates rounded for a message. Python's round, not numpy's: numpy's multiplies
+    by 10^digits first, which overflows (a warning) on a forged coordinate near the float maximum."""
+    return [round(float(v), digits) for v in np.asarray(xy, dtype=float).ravel()]

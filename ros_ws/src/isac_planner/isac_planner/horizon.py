@@ -45,7 +45,7 @@ from isac_common.eve_cloud import EveCloud
 from isac_common.params import PlannerParams, SystemParams
 from isac_sensing.information import RangeInformation
 
-from .geometry import is_feasible, project_feasible_xy
+from .geometry import is_feasible, project_feasible_xy, rounded
 from .sca import LENGTH_UNIT_M, LN2, RATE_UNIT_BPS, PlanResult, ScaPlanner, sca_iterations, solver_rate
 
 # An isotropic 2-D Gaussian puts 95 % of its mass within sqrt(-2 ln 0.05) = 2.448 std of its mean.
@@ -130,7 +130,7 @@ def check_predicted_state(position_xy, velocity_xy, cov) -> str | None:
         return 'position or velocity not finite'
     if np.max(np.abs(position_xy)) > MAX_PREDICTED_POSITION_M or np.hypot(*velocity_xy) > MAX_PREDICTED_SPEED_MPS:
         return (
-            f'position {np.round(position_xy, 1).tolist()} m or speed {np.hypot(*velocity_xy):.3g} m/s beyond '
+            f'position {rounded(position_xy, 1)} m or speed {np.hypot(*velocity_xy):.3g} m/s beyond '
             f'{MAX_PREDICTED_POSITION_M:g} m, {MAX_PREDICTED_SPEED_MPS:g} m/s'
         )
     if cov is None:

@@ -37,7 +37,7 @@ from isac_sensing.information import RangeInformation
 
 from .eve_path import EvePath
 from .eve_source import PlannerEve
-from .geometry import clip_to_area, in_area, is_feasible
+from .geometry import clip_to_area, in_area, is_feasible, rounded
 from .horizon import HorizonPlanner, check_predicted_state, make_planner, mode_key, needs_forecast, plan_next
 from .sca import ScaPlanner
 
@@ -261,7 +261,7 @@ class PlannerNode(SlotNode):
         elif not in_area(bob_xy, sys_.area_x_m, sys_.area_y_m):
             self._warn(
                 'prediction_outside_area',
-                f'prediction {bob_xy.round(2).tolist()} is outside the area: planning towards its nearest point inside',
+                f'prediction {rounded(bob_xy, 2)} is outside the area: planning towards its nearest point inside',
             )
             bob_xy = clip_to_area(bob_xy, sys_.area_x_m, sys_.area_y_m)
         figures: dict = {'slot': slot, 'alpha': self.params.alpha, 'eve_source': eve_source}

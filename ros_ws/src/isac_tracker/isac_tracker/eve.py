@@ -121,6 +121,14 @@ class EveTracker:
         d rho / d d = d / rho, and the plane's area element is rho d rho d theta)."""
         n, h = self.params.particles, float(self.system.altitude_m)
         area = np.array([self.system.area_x_m, self.system.area_y_m])
+        # Only ranges she could be at: from H (straight below) to the area's diagonal, with sigma_d's
+        # spread; and only from a UAV over the area. Anything else (a forged echo, a forged pose)
+        # leaves the track waiting for the next slot's echoes, as a slot without any does.
+        sigma = math.sqrt(self.range_variance)
+        farthest = math.sqrt(h * h + float(area @ area)) + 5.0 * sigma
+        ranges_m = ranges_m[(ranges_m >= h - 5.0 * sigma) & (ranges_m <= farthest)]
+        if not len(ranges_m) or not bool(np.all((uav_xy >= 0.0) & (uav_xy <= area))):
+            return
         n_ring = n - int(round(RING_BACKGROUND_SHARE * n))
         pick = self.rng.integers(0, len(ranges_m), n_ring)
         slant = ranges_m[pick] + math.sqrt(self.range_variance) * self.rng.standard_normal(n_ring)
@@ -178,8 +186,10 @@ class EveTracker:
             density /= self.clutter_range_rate_width_mps
         p_d = self.params.detection_probability
         # Her echo's predicted density at each echo, over the cloud, against the clutter's: the track
-        # explains the slot where it is above the clutter's at one echo at least.
-        predicted_density = _logsumexp(self.log_weights[:, None] + log_lik, axis=0)
+        # explains the slot where it is above the clutter's at one echo at least (an echo no particle
+        # could give has log density -inf: explained by none).
+        with np.errstate(divide='ignore'):
+            predicted_density = _logsumexp(self.log_weights[:, None] + log_lik, axis=0)
         explained = bool(np.max(predicted_density) > math.log(density))
         self.unexplained_slots = 0 if explained else self.unexplained_slots + 1
         echo_term = math.log(p_d / density) + _logsumexp(log_lik, axis=1)
