@@ -275,6 +275,21 @@ def test_appending_to_a_closed_bag_lists_every_file(good_bag, tmp_path):
     assert sum(1 for _ in read_messages(bag)) == len(written) + 1
 
 
+def summary_bag(tmp_path):
+    """A bag of the topics the run summary reads a flight from, its folder and writer."""
+    folder = tmp_path / 'run' / 'bag'
+    writer = BagWriter(folder)
+    for topic, type_name in {
+        '/clock': 'rosgraph_msgs/msg/Clock',
+        '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
+        '/isac/truth/bob': 'nav_msgs/msg/Odometry',
+        '/isac/truth/eve': 'nav_msgs/msg/Odometry',
+        '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    }.items():
+        writer.add_topic(topic, type_name)
+    return folder, writer
+
+
 def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_the_future(tmp_path):
     """A second writer's later pose for a slot, and statuses stamped far past every tick, must not
     rewrite summary.json: the first message of a slot stands (counted otherwise), the statuses are
@@ -285,17 +300,7 @@ def test_the_summary_keeps_each_slots_first_message_and_ignores_statuses_from_th
     from builtin_interfaces.msg import Time
     from isac_ros.ros_convert import diagnostics_msg
 
-    folder = tmp_path / 'run' / 'bag'
-    writer = BagWriter(folder)
-    types = {
-        '/clock': 'rosgraph_msgs/msg/Clock',
-        '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
-        '/isac/truth/bob': 'nav_msgs/msg/Odometry',
-        '/isac/truth/eve': 'nav_msgs/msg/Odometry',
-        '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-    }
-    for topic, type_name in types.items():
-        writer.add_topic(topic, type_name)
+    folder, writer = summary_bag(tmp_path)
     t = 1_000_000_000
     for n in range(20):
         t += 1000
@@ -420,17 +425,7 @@ def test_what_the_bag_lacks_is_counted_from_the_bag_itself_not_from_what_the_sum
     from rosgraph_msgs.msg import Clock
     from isac_ros.ros_convert import diagnostics_msg
 
-    folder = tmp_path / 'run' / 'bag'
-    writer = BagWriter(folder)
-    types = {
-        '/clock': 'rosgraph_msgs/msg/Clock',
-        '/isac/uav/pose': 'geometry_msgs/msg/PoseStamped',
-        '/isac/truth/bob': 'nav_msgs/msg/Odometry',
-        '/isac/truth/eve': 'nav_msgs/msg/Odometry',
-        '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-    }
-    for topic, type_name in types.items():
-        writer.add_topic(topic, type_name)
+    folder, writer = summary_bag(tmp_path)
     t = 1_000_000_000
     for n in range(40):
         t += 1000

@@ -241,3 +241,35 @@ def test_the_planner_searches_with_her_cloud_only_while_her_track_is_not_what_it
     known = PlannerEve(SYSTEM, EveParams(source='known_path'))
     for label in ('path', 'track', 'track not yet usable'):
         assert known.cloud_to_search(label, cloud) is None
+
+
+def test_echoes_she_could_not_give_or_a_uav_off_the_area_leave_the_track_waiting_for_real_rings():
+    eve = EveTracker(SYSTEM, TrackerParams(), EveParams(source='tracked', particles=2000))
+    spread = eve.particles.copy()
+    uav, truth = np.array([500.0, 500.0]), np.array([650.0, 300.0])
+    measured = float(model.slant_range_m(uav, truth, SYSTEM.altitude_m))
+    # A range beyond the area's diagonal, one below the altitude, and a real one seen from a UAV
+    # off the area: none can start her rings.
+    for n, (at, echo) in enumerate(((uav, 5000.0), (uav, 10.0), (np.array([-400.0, 500.0]), measured))):
+        eve.step(n, at, np.array([[echo, np.nan]]))
+        assert eve.awaiting_echoes, (at, echo)
+    positions = list(model.POSITION_INDICES)
+    # Still the area-wide cloud, only moved by the motion model (0.3 m a slot per axis).
+    assert np.max(np.abs(eve.particles[:, positions] - spread[:, positions])) < 10.0
+    eve.step(3, uav, np.array([[measured, np.nan]]))
+    assert not eve.awaiting_echoes
+    ranges = model.slant_range_m(uav, eve.particles[:, positions], SYSTEM.altitude_m)
+    assert np.mean(np.abs(ranges - measured) < 4 * 2.0) > 0.75  # on her ring now
+
+
+def test_a_forged_position_near_the_float_maximum_is_refused_by_its_value_without_a_warning():
+    # Warnings are errors in the tests: numpy's round (x 10^digits first) overflowed here.
+    from isac_planner.eve_source import eve_track_problem
+    from isac_planner.geometry import rounded
+    from isac_planner.horizon import check_predicted_state
+
+    huge = np.array([1.7e308, -1.7e308])
+    assert rounded(huge, 2) == [1.7e308, -1.7e308]
+    problem = eve_track_problem(huge, np.zeros(2), np.diag([1.0, 0.01, 1.0, 0.01]), SYSTEM, EveParams())
+    assert problem is not None and '1.7e+308' in problem
+    assert '1.7e+308' in check_predicted_state(huge, np.zeros(2), None)

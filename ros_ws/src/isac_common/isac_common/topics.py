@@ -17,6 +17,8 @@ import importlib
 import re
 from dataclasses import dataclass
 
+from .eve_cloud import CLOUD_POINTS
+
 # The QoS of each kind of topic, as rmw names its policies (rosbag2 metadata writes them so).
 QOS_POLICIES = {
     # Per-slot data: reliable, with room for a burst of slots (lockstep runs as fast as it can), and
@@ -206,7 +208,7 @@ EVE_CLOUD = Topic(
     'slot',
     (TRACKER,),
     (PLANNER,),
-    "Eve's tracked x_i[n+1 given n] as 64 equally weighted particles (`eve_source: tracked`), stamped "
+    f"Eve's tracked x_i[n+1 given n] as {CLOUD_POINTS} equally weighted particles (`eve_source: tracked`), stamped "
     "t_{n+1}: fields `x`, `vx`, `y`, `vy` (float64, m and m/s) and, the same on every row, the filter's "
     '`range_var` (m^2), `range_rate_var` ((m/s)^2, NaN: ranges alone) and `detection_probability`; '
     '`planner_node` with `sensing: eve | both` searches for her with it while her track is not usable',

@@ -131,7 +131,7 @@ class EveTracker:
             return
         n_ring = n - int(round(RING_BACKGROUND_SHARE * n))
         pick = self.rng.integers(0, len(ranges_m), n_ring)
-        slant = ranges_m[pick] + math.sqrt(self.range_variance) * self.rng.standard_normal(n_ring)
+        slant = ranges_m[pick] + sigma * self.rng.standard_normal(n_ring)
         rho = np.sqrt(np.maximum(slant**2 - h**2, 0.0))
         bearing = 2.0 * math.pi * self.rng.random(n_ring)
         ring_xy = uav_xy + rho[:, None] * np.column_stack([np.cos(bearing), np.sin(bearing)])
@@ -143,7 +143,7 @@ class EveTracker:
         d = model.slant_range_m(uav_xy, xy, h)
         ring = np.mean(
             np.exp(-0.5 * (d[:, None] - ranges_m[None, :]) ** 2 / self.range_variance)
-            / math.sqrt(2.0 * math.pi * self.range_variance),
+            / (math.sqrt(2.0 * math.pi) * sigma),
             axis=1,
         ) / (2.0 * math.pi * d)
         proposal = RING_BACKGROUND_SHARE / float(area[0] * area[1]) + (1.0 - RING_BACKGROUND_SHARE) * ring
