@@ -63,6 +63,33 @@ def hard_instances(count: int, seed: int = 2):
     return out
 
 
+# Where the jammer's block works hardest (issue 28): right above Eve, right above Bob, between the
+# two, at an area corner, and far from both.
+JAMMER_KINDS = ('above_eve', 'above_bob', 'between', 'area_corner', 'far')
+
+
+def hard_jammer_instances(count: int, seed: int = 3):
+    """The hard instances with a jammer's start j[n-1] cycling through JAMMER_KINDS, as
+    (q[n-1], j[n-1], b, w, alpha), every point inside the area."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i, (q, b, w, alpha) in enumerate(hard_instances(count, seed)):
+        kind = JAMMER_KINDS[i % len(JAMMER_KINDS)]
+        if kind == 'above_eve':
+            j = w + rng.normal(0, 1.0, 2)
+        elif kind == 'above_bob':
+            j = b + rng.normal(0, 1.0, 2)
+        elif kind == 'between':
+            j = b + rng.uniform(0.2, 0.8) * (w - b) + rng.normal(0, 3.0, 2)
+        elif kind == 'area_corner':
+            corner = np.array([rng.choice([0.0, AREA_M]), rng.choice([0.0, AREA_M])])
+            j = corner + np.sign(AREA_M / 2 - corner) * rng.uniform(0, 5, 2)
+        else:
+            j = rng.uniform(0, AREA_M, 2)
+        out.append((q, np.clip(j, 0, AREA_M), b, w, alpha))
+    return out
+
+
 def direct_ipopt(system):
     """IPOPT on (17) itself, in the same solver units, built once; returns a plan(q, b, w, alpha) function."""
     import casadi as ca
@@ -248,6 +275,42 @@ def run_modes(count: int = 200) -> list[Row]:
     ]
 
 
+def run_jammer(count: int = 500) -> list[Row]:
+    """Both UAVs planned together (issue 28) on the hard jammer instances, against the paper's
+    planner alone on the same slots, interleaved instance by instance (the same machine load)."""
+    from isac_common.params import JammerParams, PlannerParams, SystemParams
+    from isac_planner.jammer_plan import JointPlanner
+    from isac_planner.sca import ScaPlanner
+
+    system = SystemParams()
+    params = PlannerParams()
+    variants = {
+        'jammer: ISAC UAV + jammer + its power (BCD)': JointPlanner(system, params, JammerParams(enabled=1)),
+        'jammer: power fixed (BCD)': JointPlanner(system, params, JammerParams(enabled=1, power='fixed')),
+        'jammer: Bob cancels (BCD)': JointPlanner(system, params, JammerParams(enabled=1, bob_cancels=1)),
+    }
+    paper = ScaPlanner(system, params)
+    times: dict[str, list[float]] = {name: [] for name in [*variants, 'jammer: the paper alone (same slots)']}
+    rounds: dict[str, list[int]] = {name: [] for name in variants}
+    for q, j, b, w, alpha in hard_jammer_instances(count):
+        for name, planner in variants.items():
+            start = time.perf_counter()
+            result = planner.plan(q, j, b, w, alpha)
+            times[name].append(time.perf_counter() - start)
+            rounds[name].append(result.rounds)
+        start = time.perf_counter()
+        paper.plan(q, b, w, alpha)
+        times['jammer: the paper alone (same slots)'].append(time.perf_counter() - start)
+    return [
+        Row(
+            name,
+            np.array(values),
+            f'rounds mean {np.mean(rounds[name]):.2f}, max {max(rounds[name])}' if name in rounds else 'reference',
+        )
+        for name, values in times.items()
+    ]
+
+
 def run(count: int = 1000) -> None:
     from isac_common.params import PlannerParams, SystemParams
     from isac_planner.sca import ScaPlanner
@@ -274,9 +337,10 @@ def run(count: int = 1000) -> None:
     )
     rows += measure('hard', hard_instances(count), variants, reference)
     rows += run_modes(count // 5)
+    rows += run_jammer(count // 2)
     print_table(
         f'Planner: one slot, {count} seeded instances per set (modes: {count // 5} hard instances, each '
-        f'a {FLIGHT_SLOTS}-slot flight; epsilon = '
-        f'{PlannerParams().sca_tolerance_bps:g} bit/s; hard: {", ".join(HARD_KINDS)})',
+        f'a {FLIGHT_SLOTS}-slot flight; jammer: {count // 2} hard instances, its start {", ".join(JAMMER_KINDS)}; '
+        f'epsilon = {PlannerParams().sca_tolerance_bps:g} bit/s; hard: {", ".join(HARD_KINDS)})',
         rows,
     )

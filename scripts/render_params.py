@@ -14,6 +14,7 @@ import sys
 
 from isac_common.params import (
     EVE_PARAM_PREFIX,
+    TRACKER_PARAM_PREFIX,
     EveParams,
     InboxParams,
     LifecycleParams,
@@ -36,7 +37,11 @@ def config_files() -> dict[pathlib.Path, list]:
             ('tracker_node', EveParams, EVE_PARAM_PREFIX),
             ('planner_node', EveParams, EVE_PARAM_PREFIX),
         ],
-        SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [('tracker_node', TrackerParams)],
+        SRC / 'isac_tracker' / 'config' / 'tracker.yaml': [
+            ('tracker_node', TrackerParams),
+            # planner.sensing's model of what the tracker measures: the same group, on the planner.
+            ('planner_node', TrackerParams, TRACKER_PARAM_PREFIX),
+        ],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
     }
     try:  # the sensing front end and the simulator add their groups once they exist
@@ -90,11 +95,11 @@ def parameters_table() -> str:
                     f'| `{path.relative_to(SRC)}` `{node}` | `{spec.name}` | {default} | {spec.unit} | '
                     f'{spec.range_text()} | {meaning} |'
                 )
-    from isac_common.params import RadarParams, ScenarioParams
+    from isac_common.params import JammerParams, RadarParams, ScenarioParams
 
     # The scenario's own sections: what the simulator and the batch loop read (run passes the
-    # radar's to sensing_node as its radar_* parameters).
-    for section, cls in (('run', ScenarioParams), ('radar', RadarParams)):
+    # radar's to sensing_node as its radar_* parameters; the jammer flies in the batch loop).
+    for section, cls in (('run', ScenarioParams), ('radar', RadarParams), ('jammer', JammerParams)):
         for spec in specs_of(cls):
             default = repr(spec.default) if isinstance(spec.default, str) else f'{spec.default:g}'
             rows.append(

@@ -120,6 +120,11 @@ def _tier_name(level: int) -> str:
 def pytest_configure(config):
     import rclpy.context
 
+    # matplotlib builds its font cache at its first import on a machine, running fc-list (a
+    # process): built here, before any test is held to its tier, or the unit test that happens to
+    # import it first on a fresh machine fails as one that "starts a process" (found 2026-12-22).
+    import matplotlib.font_manager  # noqa: F401
+
     subprocess.Popen.__init__ = _observed('process', subprocess.Popen.__init__)
     multiprocessing.process.BaseProcess.start = _observed('process', multiprocessing.process.BaseProcess.start)
     rclpy.context.Context.init = _observed('ros', rclpy.context.Context.init)

@@ -18,7 +18,8 @@ from isac_tracker.ekf import BobTracker, PoseVelocity
 from isac_tracker.initiator import FeedbackReport
 from isac_tracker.predictor import Predictor
 from isac_tracker.state import Belief, is_positive_definite
-from isac_tracker.updater import RangeDopplerUpdater, range_rate_variance_m2ps2
+from isac_common.model import range_rate_variance_m2ps2
+from isac_tracker.updater import RangeDopplerUpdater
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
 pytestmark = pytest.mark.unit

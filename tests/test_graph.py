@@ -69,10 +69,11 @@ MODES = {
     # frame, sensing_node's front end finds the echoes in it, each range with its own variance.
     'waveform': ({}, {}, {}, {'model': 'waveform'}),
     # planner.sensing: bob at alpha = 0, where the paper's plan flies out of the radar's reach of
-    # Bob: the planner reads the radar's group and Bob's predicted covariance off the graph.
+    # Bob: the planner reads the radar's group and Bob's predicted covariance off the graph, and
+    # with the Doppler the tracker's group too (the range rate's information, keep_sensing).
     'waveform-keep-sensing': (
         {'sensing': 'bob', 'max_bob_position_std_m': 2.5, 'alpha': 0.0},
-        {},
+        {'measurement': 'range_doppler'},
         {},
         {'model': 'waveform'},
     ),
@@ -96,7 +97,6 @@ SHORT_MODES = {
     'eve-tracked-range',
     'eve-tracked-doppler-pda',
     'find-eve-range',
-    'find-eve-both-doppler',
     'waveform-doppler-pda-eve-tracked',
 }
 
@@ -149,7 +149,8 @@ def test_four_nodes_in_lockstep_equal_the_plain_loop(tmp_path, mode):
                 parameter_overrides=on_sim_time
                 + eve_params
                 + [Parameter(k, value=v) for k, v in planner.items()]
-                + [Parameter(f'radar_{k}', value=v) for k, v in radar.items()],
+                + [Parameter(f'radar_{k}', value=v) for k, v in radar.items()]
+                + [Parameter(f'tracker_{k}', value=v) for k, v in tracker.items()],
             )
         )
         probe = Probe(

@@ -497,6 +497,19 @@ def test_the_sensing_planner_study_keeps_bob_seen_where_the_papers_planner_loses
             assert 0.0 < v['solve_time_median_ms'] <= v['solve_time_p99_ms']
     paper, kept = by_mode['paper (none)'], by_mode['bob, 3 m']
     assert all(v['secrecy_minus_paper_mbps_ci95'][0] == 0.0 for v in paper.values())  # the reference itself
+    # With the Doppler the paper's planner with the Doppler is the reference, and the range rate's
+    # count is paired with the range's alone (its own table).
+    assert all(v['secrecy_minus_paper_mbps_ci95'][0] == 0.0 for v in by_mode['+Doppler: paper (none)'].values())
+    counted, alone = (
+        by_mode['+Doppler: bob, 3 m, with the range rate'],
+        by_mode["+Doppler: bob, 3 m, the range's alone"],
+    )
+    assert '## Counting the range rate' in table
+    for a, v in counted.items():
+        d = v['secrecy_minus_range_alone_mbps_ci95'][0]
+        assert d == pytest.approx(v['mean_secrecy_mbps'] - alone[a]['mean_secrecy_mbps'], abs=1e-12)
+        assert f'| +Doppler: bob, 3 m, with the range rate | {a} | {d:+.4f}' in table
+    assert all('secrecy_minus_range_alone_mbps_ci95' not in v for v in alone.values())
     # alpha = 0 flies the paper's planner out of the radar's reach of Bob; the tracking-aware one
     # keeps his echo within every tracking period.
     assert paper['0']['longest_gap_slots'] > period and paper['0']['bob_echo_taken_fraction'] < 0.9

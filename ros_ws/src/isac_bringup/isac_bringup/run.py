@@ -39,7 +39,13 @@ from dataclasses import dataclass, field
 import yaml
 
 from isac_common import topics
-from isac_common.params import EVE_PARAM_PREFIX, RADAR_PARAM_PREFIX, SENSING_PARAM_PREFIX, ParameterError
+from isac_common.params import (
+    EVE_PARAM_PREFIX,
+    RADAR_PARAM_PREFIX,
+    SENSING_PARAM_PREFIX,
+    TRACKER_PARAM_PREFIX,
+    ParameterError,
+)
 from isac_ros.ros_params import ACK_WAIT_S, RELEASING_TEXT, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
 
 NODES = [('isac_sensing', topics.SENSING), ('isac_tracker', topics.TRACKER), ('isac_planner', topics.PLANNER)]
@@ -126,10 +132,14 @@ def node_params_file(
     radar = {f'{RADAR_PARAM_PREFIX}{k}': v for k, v in scenario.radar.to_dict().items()}
     # The planner's model of its radar (planner.sensing) takes the radar's and sensing's groups.
     sensing = {f'{SENSING_PARAM_PREFIX}{k}': v for k, v in scenario.sensing.to_dict().items()}
+    # ... and the tracker's, for what it measures (the range rate's information, with the Doppler).
+    tracker = {f'{TRACKER_PARAM_PREFIX}{k}': v for k, v in scenario.tracker.to_dict().items()}
     params = {
         '/**': {'ros__parameters': shared},
         key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **eve, **onboard}},
-        key(topics.PLANNER): {'ros__parameters': {**scenario.planner.to_dict(), **eve, **radar, **sensing, **onboard}},
+        key(topics.PLANNER): {
+            'ros__parameters': {**scenario.planner.to_dict(), **eve, **radar, **sensing, **tracker, **onboard}
+        },
         key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **radar, **onboard}},
         key(topics.SIM): {'ros__parameters': sim},
         key('foxglove_view'): {'ros__parameters': radar},  # a waveform run's view shows its range-Doppler maps

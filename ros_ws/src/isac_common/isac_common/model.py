@@ -117,6 +117,12 @@ def range_rate_from_doppler_mps(doppler_hz: Any, carrier_hz: float) -> np.ndarra
         return -SPEED_OF_LIGHT_MPS * np.asarray(doppler_hz, dtype=float) / (2.0 * carrier_hz)
 
 
+def range_rate_variance_m2ps2(sigma_doppler_hz: float, carrier_hz: float) -> float:
+    """The range-rate variance of a Doppler std: (c sigma_f / (2 f_c))^2 (the tracker's, and the
+    planner's model of it)."""
+    return float(range_rate_from_doppler_mps(sigma_doppler_hz, carrier_hz)) ** 2
+
+
 def range_rate_mps(
     uav_xy: Any, uav_velocity_xy: Any, ground_xy: Any, ground_velocity_xy: Any, altitude_m: float
 ) -> np.ndarray:

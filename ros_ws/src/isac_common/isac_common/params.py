@@ -16,6 +16,7 @@ No rclpy here: this module is core code.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -123,14 +124,21 @@ def spec_field(
     return field(default=default, metadata={'spec': spec})
 
 
-def specs_of(cls_or_obj: Any, prefix: str = '') -> list[ParamSpec]:
+def specs_of(cls_or_obj: Any, prefix: str = '') -> tuple[ParamSpec, ...]:
     """The specs of a parameter dataclass, in declaration order, each named after its field (with
     ``prefix`` before it: the ROS name of a group that several nodes declare, ``eve_source``)."""
-    return [
+    return _specs_of_class(cls_or_obj if isinstance(cls_or_obj, type) else type(cls_or_obj), prefix)
+
+
+@functools.lru_cache(maxsize=None)
+def _specs_of_class(cls: type, prefix: str) -> tuple[ParamSpec, ...]:
+    # Once per class and prefix: every construction of a parameter set checks its fields against
+    # them (the jammer's planner makes a system a block, issue 28), and the specs never change.
+    return tuple(
         dataclasses.replace(f.metadata['spec'], name=prefix + f.name)
-        for f in dataclasses.fields(cls_or_obj)
+        for f in dataclasses.fields(cls)
         if 'spec' in f.metadata
-    ]
+    )
 
 
 class Validated:
@@ -539,6 +547,15 @@ class PlannerParams(Validated):
         high=1e4,
         dynamic=True,
     )
+    bob_range_rate: int = spec_field(
+        1,
+        "With sensing: bob or both and tracker.measurement: range_doppler: 1 counts the range rate's "
+        'information on Bob too (a second plan, taken where the two together hold the bound and '
+        "its objective is no lower, isac_planner.keep_sensing); 0: the range's alone",
+        low=0,
+        high=1,
+        dynamic=True,
+    )
 
     def _check_relations(self) -> None:
         if self.sensing != 'none':
@@ -561,6 +578,9 @@ RADAR_PARAM_PREFIX = (
     'radar_'  # RadarParams' ROS names on sensing_node and planner_node (the simulator reads the scenario)
 )
 SENSING_PARAM_PREFIX = 'sensing_'  # SensingParams' ROS names on planner_node (sensing_node declares them bare)
+# TrackerParams' ROS names on planner_node (tracker_node declares them bare): planner.sensing counts the
+# range rate's information on Bob where the tracker measures it, with the variance the tracker assumes.
+TRACKER_PARAM_PREFIX = 'tracker_'
 
 
 @dataclass(frozen=True)
@@ -649,6 +669,58 @@ class EveParams(Validated):
         1,
         "1: while Eve's track is not usable, the planner takes her known path if "
         'it has one; 0 (or no path): her last usable estimate, held',
+        low=0,
+        high=1,
+    )
+
+
+@dataclass(frozen=True)
+class JammerParams(Validated):
+    """A friendly jammer UAV (issue 28): a second UAV at its own altitude that sends Gaussian noise,
+    heard by Eve and by Bob through the paper's path loss (isac_common.jamming). A scenario's
+    ``jammer:`` section; off by default, so that every figure stays the paper's."""
+
+    enabled: int = spec_field(
+        0,
+        '1: a jammer UAV flies with the ISAC UAV and its noise counts in both SINRs; 0: the paper (no jammer)',
+        low=0,
+        high=1,
+    )
+    power_dbm: float = spec_field(
+        10.0,
+        "The jammer's transmit power p_j: its most, with power: planned",
+        unit='dBm',
+        symbol='p_j',
+        low=-100.0,
+        high=50.0,
+    )
+    power: str = spec_field(
+        'planned',
+        "'planned': the jammer's power is a variable of each slot's plan, in [0, power_dbm]; 'fixed': "
+        'it always sends at power_dbm',
+        choices=('planned', 'fixed'),
+    )
+    altitude_m: float = spec_field(
+        60.0,
+        "The jammer's altitude H_j (its own: a vertical separation from the ISAC UAV at the paper's H)",
+        unit='m',
+        symbol='H_j',
+        low=0.0,
+        low_open=True,
+        high=1e4,
+    )
+    v_max_mps: float = spec_field(
+        50.0,
+        "The jammer's largest ground speed",
+        unit='m/s',
+        low=0.0,
+        low_open=True,
+        high=1000.0,
+    )
+    bob_cancels: int = spec_field(
+        0,
+        "1: Bob knows the jamming sequence and cancels it (the literature's upper case: only Eve hears "
+        'the noise); 0: Bob cannot, and the noise counts in his SINR as in hers',
         low=0,
         high=1,
     )

@@ -18,7 +18,7 @@ import pathlib
 import numpy as np
 
 from isac_common.params import DOPPLER_STD_ONE_SLOT_HZ
-from isac_tracker.updater import range_rate_variance_m2ps2
+from isac_common.model import range_rate_variance_m2ps2
 from isac_tracker.pcrb import position_mse_bound_m2, posterior_crb
 
 from .batch import Job, run_job

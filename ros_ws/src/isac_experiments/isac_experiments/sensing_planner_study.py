@@ -3,7 +3,9 @@
 Keeping Bob: on the waveform model (the radar at the signal level, radar.model: waveform, the paper's 1 MHz),
 for alpha from 0 to 1 and the same seeds in every setting: the paper's planner (planner.sensing:
 none) against the tracking-aware one (planner.sensing: bob) at each bound on Bob's position error
-in MAX_STDS_M. Per setting: the share of slots whose echo taken as Bob's was his, the longest run
+in MAX_STDS_M; and with the Doppler (tracker.measurement: range_doppler), the paper's planner against
+the tracking-aware one at 3 m counting the range's information alone (planner.bob_range_rate: 0)
+and the range rate's too (1). Per setting: the share of slots whose echo taken as Bob's was his, the longest run
 of slots without it (against the tracking period: the goal is that none is longer), the tracking
 RMSE, the mean secrecy, and the secrecy's paired difference to the paper's planner with its 95 %
 interval over the runs; and the planner's solve time.
@@ -35,12 +37,19 @@ from .sweep import mean_ci95
 
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
 MAX_STDS_M = (3.0, 2.0)  # planner.max_bob_position_std_m of the tracking-aware settings
-# (planner.sensing, planner.max_bob_position_std_m): the paper's planner first, the reference.
-MODES: tuple[tuple[str, float | None], ...] = (('none', None),) + tuple(('bob', s) for s in MAX_STDS_M)
+# (planner.sensing, planner.max_bob_position_std_m, tracker.measurement, planner.bob_range_rate):
+# for each measurement the paper's planner first, the reference of the others.
+Mode = tuple[str, float | None, str, int]
+MODES: tuple[Mode, ...] = (
+    (('none', None, 'range', 1),)
+    + tuple(('bob', s, 'range', 1) for s in MAX_STDS_M)
+    + (('none', None, 'range_doppler', 1), ('bob', 3.0, 'range_doppler', 0), ('bob', 3.0, 'range_doppler', 1))
+)
 PARAMETERS = (
     'radar.model',
     'planner.sensing',
     'planner.max_bob_position_std_m',
+    'planner.bob_range_rate',
     'planner.alpha',
     'eve.source',
     'eve.path_fallback',
@@ -56,9 +65,18 @@ EVE_SETTINGS = ('known_path', 'none', 'bob', 'eve', 'both')
 EVE_FOUND_M = 10.0  # the issue's bar: her error below 10 m for good
 
 
-def mode_label(mode: tuple[str, float | None]) -> str:
-    sensing, std = mode
-    return 'paper (none)' if std is None else f'bob, {std:g} m'
+def mode_label(mode: Mode) -> str:
+    sensing, std, measurement, range_rate = mode
+    if measurement == 'range':
+        return 'paper (none)' if std is None else f'bob, {std:g} m'
+    if std is None:
+        return '+Doppler: paper (none)'
+    return f'+Doppler: bob, {std:g} m, ' + ('with the range rate' if range_rate else "the range's alone")
+
+
+def reference_of(mode: Mode) -> Mode:
+    """The paper's planner with the same measurement: what a mode is paired with."""
+    return next(m for m in MODES if m[0] == 'none' and m[2] == mode[2])
 
 
 def study_keep(record: RunRecord) -> dict:
@@ -94,14 +112,20 @@ def settings() -> list[tuple]:
 
 def build_jobs(runs: int, slots: int, seed: int, extra: dict | None, scenario_path: str | None) -> list[Job]:
     jobs = []
-    for (sensing, std), alpha in keep_bob_settings():
-        values = {**(extra or {}), 'radar.model': 'waveform', 'planner.sensing': sensing, 'planner.alpha': alpha}
+    for mode, alpha in keep_bob_settings():
+        sensing, std, measurement, range_rate = mode
+        values = {
+            **(extra or {}),
+            'radar.model': 'waveform',
+            'planner.sensing': sensing,
+            'planner.alpha': alpha,
+            'tracker.measurement': measurement,
+            'planner.bob_range_rate': range_rate,
+        }
         if std is not None:
             values['planner.max_bob_position_std_m'] = std
         for k in range(runs):
-            jobs.append(
-                Job(((sensing, std), alpha, k), scenario_path, {**values, 'run.seed': seed + k, 'run.slots': slots})
-            )
+            jobs.append(Job((mode, alpha, k), scenario_path, {**values, 'run.seed': seed + k, 'run.slots': slots}))
     for key in find_eve_settings():
         _, measurement, setting = key
         values = {**(extra or {}), 'tracker.measurement': measurement}
@@ -163,12 +187,13 @@ def analyse_find_eve(results: dict, runs: int) -> dict:
 
 def analyse(results: dict, runs: int) -> dict:
     table: dict = {}
-    paper = MODES[0]
     tracking_period_slots = int(next(iter(results.values()))['tracking_period_slots'])
     for mode, alpha in keep_bob_settings():
         these = [results[(mode, alpha, k)] for k in range(runs)]
         secrecy = np.array([np.mean(r['secrecy_bps']) for r in these]) / 1e6
-        reference = np.array([np.mean(results[(paper, alpha, k)]['secrecy_bps']) for k in range(runs)]) / 1e6
+        reference = (
+            np.array([np.mean(results[(reference_of(mode), alpha, k)]['secrecy_bps']) for k in range(runs)]) / 1e6
+        )
         taken = np.array([np.mean(r['bob_echo_chosen'] == 1.0) for r in these])
         gaps = np.array([longest_gap_slots(r['bob_echo_chosen']) for r in these])
         solve_ms = np.concatenate([r['solve_time_s'] for r in these]) * 1e3
@@ -186,6 +211,13 @@ def analyse(results: dict, runs: int) -> dict:
             'solve_time_median_ms': float(np.median(solve_ms)),
             'solve_time_p99_ms': float(np.percentile(solve_ms, 99)),
         }
+        if mode[2] == 'range_doppler' and mode[0] != 'none' and mode[3] == 1:
+            # What counting the range rate gives: against the range's alone, at the same bound.
+            alone = (mode[0], mode[1], mode[2], 0)
+            without = np.array([np.mean(results[(alone, alpha, k)]['secrecy_bps']) for k in range(runs)]) / 1e6
+            table[mode_label(mode)][f'{alpha:g}']['secrecy_minus_range_alone_mbps_ci95'] = list(
+                mean_ci95(secrecy - without)
+            )
     return {
         'tracking_period_slots': tracking_period_slots,
         'runs': runs,
@@ -219,6 +251,26 @@ def markdown(analysis: dict, meta: dict) -> str:
                 f'{d:+.3f} [{dlo:+.3f}, {dhi:+.3f}] | {v["median_distance_to_bob_m"]:.0f} | '
                 f'{v["solve_time_p99_ms"]:.2f} |'
             )
+    counted = [(label, a, v) for label, by_a in analysis['by_mode'].items() for a, v in by_a.items()]
+    counted = [
+        (label, a, v['secrecy_minus_range_alone_mbps_ci95'])
+        for label, a, v in counted
+        if 'secrecy_minus_range_alone_mbps_ci95' in v
+    ]
+    if counted:
+        lines += [
+            '',
+            '## Counting the range rate',
+            '',
+            "With the Doppler: the secrecy of the tracking-aware planner counting the range rate's information "
+            "(planner.bob_range_rate: 1) minus that of the same planner counting the range's alone (0), paired by "
+            'seed, 95 % CI over the runs.',
+            '',
+            '| planner | alpha | secrecy difference [Mbit/s] (95 % CI) |',
+            '|---|---|---|',
+        ]
+        for label, a, (d, dlo, dhi) in counted:
+            lines.append(f'| {label} | {a} | {d:+.4f} [{dlo:+.4f}, {dhi:+.4f}] |')
     lines += [
         '',
         '## Finding Eve',
@@ -257,7 +309,7 @@ def write_figure(path: pathlib.Path, analysis: dict, slot_s: float) -> None:
     axes = grid[0]
     for label, by_a in analysis['by_mode'].items():
         alphas = [float(a) for a in by_a]
-        style = dict(marker='o', ls='--' if label.startswith('paper') else '-', label=label)
+        style = dict(marker='o', ls='--' if 'paper' in label else '-', label=label)
         axes[0].plot(alphas, [100 * v['bob_echo_taken_fraction'] for v in by_a.values()], **style)
         axes[1].plot(alphas, [v['longest_gap_slots'] for v in by_a.values()], **style)
         axes[2].plot(alphas, [v['mean_secrecy_mbps'] for v in by_a.values()], **style)

@@ -34,3 +34,5 @@ planner_node:
     eve_search_share: 0.01
     # With sensing: bob: the bound on Bob's position error (square root of the trace of his position covariance) after the next measurement, from its least favourable direction [m]; allowed (0, 10000]; may be changed while running
     max_bob_position_std_m: 3.0
+    # With sensing: bob or both and tracker.measurement: range_doppler: 1 counts the range rate's information on Bob too (a second plan, taken where the two together hold the bound and its objective is no lower, isac_planner.keep_sensing); 0: the range's alone; allowed [0, 1]; may be changed while running
+    bob_range_rate: 1

@@ -46,6 +46,7 @@ from isac_common.params import PlannerParams, SystemParams
 from isac_sensing.information import RangeInformation
 
 from .geometry import is_feasible, project_feasible_xy, rounded
+from .keep_sensing import count_range_rate
 from .sca import LENGTH_UNIT_M, LN2, RATE_UNIT_BPS, PlanResult, ScaPlanner, sca_iterations, solver_rate
 
 # An isotropic 2-D Gaussian puts 95 % of its mass within sqrt(-2 ln 0.05) = 2.448 std of its mean.
@@ -389,8 +390,16 @@ def plan_next(
     ``eve_cloud``: her particles while she is to be found (planner.sensing: eve or both, the greedy
     planner's only)."""
     if isinstance(planner, ScaPlanner):
-        cov = None if bob_state is None or bob_state[2] is None else model.position_cov(bob_state[2])
-        return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, cov, eve_cloud)
+        position, velocity, state_cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
+        if state_cov is None:
+            return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, None, eve_cloud)
+        result = planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, model.position_cov(state_cov), eve_cloud)
+        if bool(np.all(np.isfinite(state_cov)) and np.all(np.isfinite(velocity))):
+            # With the Doppler, the range rate's information on Bob as well (keep_sensing).
+            result = count_range_rate(
+                planner, result, uav_xy, (position, velocity, state_cov), eve_at(slot), alpha, eve_cloud
+            )
+        return result
     position, velocity, cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
     horizon_xy, horizon_cov = bob_forecast(position, velocity, cov, planner.horizon, slot_s)
     eve = np.array([eve_at(slot + h) for h in range(planner.horizon)], dtype=float)

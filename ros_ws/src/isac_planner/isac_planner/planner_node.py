@@ -22,11 +22,13 @@ from isac_common.params import (
     EVE_PARAM_PREFIX,
     RADAR_PARAM_PREFIX,
     SENSING_PARAM_PREFIX,
+    TRACKER_PARAM_PREFIX,
     EveParams,
     PlannerParams,
     RadarParams,
     SensingParams,
     SystemParams,
+    TrackerParams,
 )
 from isac_common import counters, topics
 from isac_ros.echo_cloud import MalformedCloud, read_eve_cloud
@@ -57,6 +59,7 @@ class PlannerNode(SlotNode):
             self.system,
             declare_params(self, RadarParams, RADAR_PARAM_PREFIX),
             declare_params(self, SensingParams, SENSING_PARAM_PREFIX),
+            declare_params(self, TrackerParams, TRACKER_PARAM_PREFIX),
         )
         # Builds the NLP: here, never inside a slot.
         self.planner = make_planner(self.system, self.params, self.information)
@@ -308,6 +311,7 @@ class PlannerNode(SlotNode):
                     sensing_rho_max_m=kept.rho_max_m,
                     sensing_relaxed=kept.relaxed,
                     sensing_closing_in=kept.closing_in,
+                    sensing_counted_range_rate=kept.counted_range_rate,
                 )
             if result.eve_search is not None:
                 found = result.eve_search

@@ -20,7 +20,15 @@ reduction factor" of tracking with missed detections). ``kappa`` depends on rho 
   and then falls as rho^-4 times P_d: far away Bob is not seen.
 
 The planner keeps the UAV where kappa is at least what Bob's predicted covariance needs
-(:func:`required_kappa`), which on rho is an interval: see isac_planner.sca. No rclpy.
+(:func:`required_kappa`), which on rho is an interval: see isac_planner.sca.
+
+With ``tracker.measurement: range_doppler`` the echo's range rate is measured too, with the
+variance the tracker assumes. Its gradient on Bob's position, (u_rel - rate r / d) / d with r and
+u_rel the relative position and velocity, depends on where the UAV flies and how fast, not on rho
+alone; and on his velocity as well, so his velocity's uncertainty takes from what it tells of his
+position. :func:`expected_posterior_cov` gives the 4 x 4 covariance after the slot's expected
+measurement from a given waypoint, range alone or with the range rate (isac_planner.keep_sensing
+counts it). No rclpy.
 """
 
 from __future__ import annotations
@@ -29,8 +37,8 @@ import math
 
 import numpy as np
 
-from isac_common import ofdm_radar
-from isac_common.params import RadarParams, SensingParams, SystemParams
+from isac_common import model, ofdm_radar
+from isac_common.params import RadarParams, SensingParams, SystemParams, TrackerParams
 
 # kappa is tabulated once on this grid of horizontal distance (metres): fine enough that linear
 # interpolation moves an interval's end by well under a metre.
@@ -42,23 +50,37 @@ PEAK_SHARE = 0.9
 
 class RangeInformation:
     """kappa(rho) of one system, radar and sensing configuration, tabulated over the area's
-    horizontal distances (0 to its diagonal)."""
+    horizontal distances (0 to its diagonal), with the detection probability and range variance it
+    is made of. ``tracker``: what the tracker measures; with ``range_doppler`` the range rate's
+    variance it assumes is ``range_rate_variance_m2ps2`` (None: ranges alone)."""
 
-    def __init__(self, system: SystemParams, radar: RadarParams, sensing: SensingParams) -> None:
+    def __init__(
+        self, system: SystemParams, radar: RadarParams, sensing: SensingParams, tracker: TrackerParams | None = None
+    ) -> None:
+        self.altitude_m = float(system.altitude_m)
+        self.slot_s = float(system.slot_s)
         diagonal = math.hypot(system.area_x_m, system.area_y_m)
         self.rho_m = np.arange(0.0, diagonal + RHO_STEP_M, RHO_STEP_M)
-        d2 = float(system.altitude_m) ** 2 + self.rho_m**2
+        d2 = self.altitude_m**2 + self.rho_m**2
         geometry = self.rho_m**2 / d2  # (rho / d)^2
         if radar.model == 'measurement':
-            self.kappa = geometry / sensing.sigma_range_m**2
+            self.detection_probability = np.ones_like(self.rho_m)
+            self.range_variance_m2 = np.full_like(self.rho_m, sensing.sigma_range_m**2)
         else:
             from .frontend import front_end_for  # scipy's signal processing: only for the waveform model
 
             front_end = front_end_for(system, radar)
             num = front_end.num
             snr = ofdm_radar.echo_snr(system, radar, np.sqrt(d2), radar.bob_rcs_dbsm) * num.processing_gain
-            self.kappa = front_end.detection_probability(snr) * geometry / ofdm_radar.range_crb_m2(snr, num)
+            self.detection_probability = np.asarray(front_end.detection_probability(snr), dtype=float)
+            self.range_variance_m2 = np.asarray(ofdm_radar.range_crb_m2(snr, num), dtype=float)
+        self.kappa = self.detection_probability * geometry / self.range_variance_m2
         self.peak_index = int(np.argmax(self.kappa))
+        self.range_rate_variance_m2ps2 = (
+            model.range_rate_variance_m2ps2(tracker.sigma_doppler_hz, system.carrier_hz)
+            if tracker is not None and tracker.measurement == 'range_doppler'
+            else None
+        )
 
     def at(self, rho_m) -> np.ndarray:
         """kappa at the horizontal distances ``rho_m`` (1/m^2), by linear interpolation."""
@@ -87,6 +109,45 @@ class RangeInformation:
         rho_min = rho[lo] if lo == 0 else _crossing(rho[lo - 1], rho[lo], k[lo - 1], k[lo], need)
         rho_max = math.inf if hi == len(k) - 1 else _crossing(rho[hi], rho[hi + 1], k[hi], k[hi + 1], need)
         return float(rho_min), float(rho_max)
+
+
+def expected_posterior_cov(
+    information: RangeInformation,
+    cov: np.ndarray,
+    state: np.ndarray,
+    uav_xy: tuple[float, float],
+    uav_velocity_xy: tuple[float, float],
+    with_range: bool = True,
+    with_range_rate: bool = True,
+) -> np.ndarray:
+    """Bob's 4 x 4 covariance over [x, v_x, y, v_y] after the slot's expected measurement from the
+    UAV at ``uav_xy`` flying at ``uav_velocity_xy``: his prior ``cov`` and ``state`` (its mean),
+    the expected Fisher information P_d (h h^T / var) of the range and, where the tracker measures
+    it (``with_range_rate`` and a range-rate variance), of the range rate added in information form.
+    The Kalman form of that sum (P - P H^T (H P H^T + R / P_d)^-1 H P) keeps P_d -> 0 finite."""
+    cov = np.asarray(cov, dtype=float)
+    rho = math.hypot(uav_xy[0] - float(state[model.IX]), uav_xy[1] - float(state[model.IY]))
+    detection = float(np.interp(rho, information.rho_m, information.detection_probability))
+    if detection <= 0.0:
+        return cov
+    rows, variances = [], []
+    if with_range:
+        rows.append(model.measurement_jacobian(state, np.asarray(uav_xy, dtype=float), information.altitude_m))
+        variances.append(float(np.interp(rho, information.rho_m, information.range_variance_m2)))
+    if with_range_rate and information.range_rate_variance_m2ps2 is not None:
+        rows.append(
+            model.range_rate_jacobian(
+                state, np.asarray(uav_xy, dtype=float), np.asarray(uav_velocity_xy, dtype=float), information.altitude_m
+            )
+        )
+        variances.append(information.range_rate_variance_m2ps2)
+    if not rows:
+        return cov
+    jac = np.vstack(rows)
+    innovation_cov = jac @ cov @ jac.T + np.diag(variances) / detection
+    gain = np.linalg.solve(innovation_cov, jac @ cov).T
+    posterior = cov - gain @ jac @ cov
+    return 0.5 * (posterior + posterior.T)
 
 
 def _crossing(x0: float, x1: float, y0: float, y1: float, level: float) -> float:

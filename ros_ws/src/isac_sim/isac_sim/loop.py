@@ -16,8 +16,9 @@ import numpy as np
 
 from isac_planner.eve_source import PlannerEve
 from isac_planner.horizon import make_planner, plan_next
+from isac_planner.jammer_plan import JointPlanner
 from isac_sensing.information import RangeInformation
-from isac_common import model, ofdm_radar
+from isac_common import jamming, model, ofdm_radar
 from isac_sensing.frontend import echoes_of, front_end_for
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, range_variance
 from isac_tracker.ekf import BobTracker
@@ -46,6 +47,8 @@ RECORD_FIELDS = (
     'eve_track_usable',
     'eve_planned_xy',
     'eve_searching',
+    'jammer_xy',
+    'jammer_power_w',
 )
 
 
@@ -79,6 +82,9 @@ class RunRecord:
     eve_planned_xy: np.ndarray
     # planner.sensing: eve or both: 1 where slot n+1's waypoint was the search for her, else 0.
     eve_searching: np.ndarray
+    # jammer.enabled: the jammer UAV's position and power in slot n (NaN without a jammer).
+    jammer_xy: np.ndarray
+    jammer_power_w: np.ndarray
 
     @property
     def bob_state(self) -> np.ndarray:
@@ -101,11 +107,21 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
     )
     planner_eve = PlannerEve(scenario.system, scenario.eve)
     information = (
-        RangeInformation(scenario.system, scenario.radar, scenario.sensing)
+        RangeInformation(scenario.system, scenario.radar, scenario.sensing, scenario.tracker)
         if scenario.planner.sensing != 'none'
         else None
     )
     planner = make_planner(scenario.system, scenario.planner, information)
+    # jammer.enabled: both UAVs planned together (isac_planner.jammer_plan). The jammer starts where
+    # the scenario puts it, silent until its first plan.
+    joint = (
+        JointPlanner(scenario.system, scenario.planner, scenario.jammer, information)
+        if scenario.jammer.enabled
+        else None
+    )
+    jammer_xy = scenario.jammer_start.copy() if joint is not None else np.full(2, np.nan)
+    jammer_power_w = 0.0 if joint is not None else math.nan
+    next_jammer_xy, next_jammer_power_w = jammer_xy, jammer_power_w
     # radar.model: waveform: each slot's frame through the front end, whose detections stand for
     # the world's echoes, each range with its own variance (the bound at its measured SNR).
     front_end = front_end_for(scenario.system, scenario.radar) if scenario.waveform else None
@@ -191,24 +207,42 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             eve_at, eve_from = planner_eve.choose(n + 1, eve_predicted, eve_known)
             assert eve_at is not None  # the batch loop always has Eve's path to fall back on
             eve_planned = eve_at(n + 1)
-            result = plan_next(
-                planner,
-                obs.uav_xy,
-                predicted_belief.position_xy,
-                state,
-                eve_at,
-                n + 1,
-                scenario.system.slot_s,
-                eve_cloud=planner_eve.cloud_to_search(eve_from, eve_cloud),
-            )
-            searching = float(result.eve_search is not None)
-            waypoint, solve_time, iterations = result.uav_xy, time.perf_counter() - started, result.iterations
-            gap = result.optimality_gap_bps
+            if joint is not None:
+                keeps_bob = scenario.planner.sensing == 'bob'
+                plan = joint.plan(
+                    obs.uav_xy,
+                    jammer_xy,
+                    predicted_belief.position_xy,
+                    eve_planned,
+                    bob_position_cov=model.position_cov(state[2]) if keeps_bob else None,
+                )
+                waypoint, iterations = plan.uav_xy, plan.rounds
+                next_jammer_xy, next_jammer_power_w = plan.jammer_xy, plan.power_w
+            else:
+                result = plan_next(
+                    planner,
+                    obs.uav_xy,
+                    predicted_belief.position_xy,
+                    state,
+                    eve_at,
+                    n + 1,
+                    scenario.system.slot_s,
+                    eve_cloud=planner_eve.cloud_to_search(eve_from, eve_cloud),
+                )
+                searching = float(result.eve_search is not None)
+                waypoint, iterations = result.uav_xy, result.iterations
+                gap = result.optimality_gap_bps
+            solve_time = time.perf_counter() - started
             filtered, predicted = outcome.filtered.position_xy, outcome.predicted.position_xy
             err = obs.bob_state - outcome.filtered.mean
             nees = float(err @ np.linalg.solve(outcome.filtered.cov, err))
         bob_xy = model.state_position_xy(obs.bob_state)
-        rate_bob, rate_eve, secrecy = model.link_rates_bps(scenario.system, obs.uav_xy, bob_xy, obs.eve_xy)
+        if joint is not None:
+            rate_bob, rate_eve, secrecy = jamming.link_rates_bps(
+                scenario.system, scenario.jammer, obs.uav_xy, bob_xy, obs.eve_xy, jammer_xy, jammer_power_w
+            )
+        else:
+            rate_bob, rate_eve, secrecy = model.link_rates_bps(scenario.system, obs.uav_xy, bob_xy, obs.eve_xy)
         for key, value in (
             ('uav_xy', obs.uav_xy),
             ('bob_xy', bob_xy),
@@ -230,9 +264,13 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             ('eve_track_usable', eve_usable),
             ('eve_planned_xy', eve_planned),
             ('eve_searching', searching),
+            ('jammer_xy', jammer_xy),
+            ('jammer_power_w', jammer_power_w),
         ):
             rows[key].append(value)
         world.advance(waypoint)
+        # The jammer flies to its waypoint and sends at its planned power (it holds where no plan was made).
+        jammer_xy, jammer_power_w = next_jammer_xy, next_jammer_power_w
         if progress is not None:
             progress(n + 1, n_slots)
     return RunRecord(scenario=scenario, **{k: np.asarray(v, dtype=float) for k, v in rows.items()})

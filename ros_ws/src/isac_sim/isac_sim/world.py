@@ -19,6 +19,7 @@ import yaml
 from isac_common import model, ofdm_radar, topics
 from isac_common.params import (
     EveParams,
+    JammerParams,
     ParameterError,
     PlannerParams,
     RadarParams,
@@ -45,12 +46,14 @@ class Scenario:
     run: ScenarioParams = field(default_factory=ScenarioParams)
     eve: EveParams = field(default_factory=EveParams)
     radar: RadarParams = field(default_factory=RadarParams)
+    jammer: JammerParams = field(default_factory=JammerParams)
     bob_start_xy: np.ndarray = field(default_factory=lambda: np.array([350.0, 470.0]))
     bob_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([10.0, 10.0]))
     bob_turns: tuple[Turn, ...] = (Turn(75, np.array([10.0 * math.sqrt(2.0), 0.0])),)
     eve_start_xy: np.ndarray = field(default_factory=lambda: np.array([650.0, 300.0]))
     eve_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([-3.0, 4.0]))
     uav_start_xy: np.ndarray | None = None  # None: the midpoint between Bob and Eve (Section V)
+    jammer_start_xy: np.ndarray | None = None  # None: above Eve's start (jammer.enabled: 1)
     name: str = 'paper-default'
 
     @property
@@ -58,6 +61,12 @@ class Scenario:
         if self.uav_start_xy is not None:
             return np.asarray(self.uav_start_xy, dtype=float)
         return 0.5 * (self.bob_start_xy + self.eve_start_xy)
+
+    @property
+    def jammer_start(self) -> np.ndarray:
+        if self.jammer_start_xy is not None:
+            return np.asarray(self.jammer_start_xy, dtype=float)
+        return np.asarray(self.eve_start_xy, dtype=float)
 
     @property
     def waveform(self) -> bool:
@@ -94,8 +103,9 @@ _SECTIONS: dict[str, Any] = {  # section -> its parameter class (each has from_m
     'run': ScenarioParams,
     'eve': EveParams,
     'radar': RadarParams,
+    'jammer': JammerParams,
 }
-_VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy')
+_VECTORS = ('bob_start_xy', 'bob_velocity_mps', 'eve_start_xy', 'eve_velocity_mps', 'uav_start_xy', 'jammer_start_xy')
 
 
 def short(value: Any, limit: int = 60) -> str:
@@ -155,12 +165,14 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
     kwargs['name'] = scenario_name
     scenario = Scenario(**kwargs)
     area = np.array([scenario.system.area_x_m, scenario.system.area_y_m])
-    for key in ('bob_start_xy', 'eve_start_xy', 'uav_start_xy'):
+    for key in ('bob_start_xy', 'eve_start_xy', 'uav_start_xy', 'jammer_start_xy'):
         xy = getattr(scenario, key)
         if xy is not None and (np.any(xy < 0) or np.any(xy > area)):
             raise ParameterError(
                 f"{name}: '{key}' = {xy.tolist()} lies outside the area [0, {area[0]:g}] x [0, {area[1]:g}]"
             )
+    if scenario.jammer.enabled:
+        _check_jammer_planning(scenario, name)
     if scenario.waveform:
         try:
             ofdm_radar.check_numerology(
@@ -173,6 +185,25 @@ def scenario_from_dict(data: dict, *, name: str = 'scenario') -> Scenario:
         except ParameterError as exc:
             raise ParameterError(f'{name}: {exc}') from None
     return scenario
+
+
+def _check_jammer_planning(scenario: Scenario, name: str) -> None:
+    """What the joint planner of both UAVs (isac_planner.jammer_plan) plans: the paper's greedy
+    slot with the exact subproblem, keeping Bob's track or not, not the horizon, a CasADi solver or
+    the search for Eve."""
+    planner = scenario.planner
+    wanted = {
+        'planner.solver': (planner.solver, ('exact',)),
+        'planner.horizon_slots': (planner.horizon_slots, (1,)),
+        'planner.objective': (planner.objective, ('mean',)),
+        'planner.eve_position_std_m': (planner.eve_position_std_m, (0.0,)),
+        'planner.sensing': (planner.sensing, ('none', 'bob')),
+    }
+    wrong = [f'{k} = {v!r} (needs {" or ".join(map(repr, ok))})' for k, (v, ok) in wanted.items() if v not in ok]
+    if wrong:
+        raise ParameterError(
+            f'{name}: jammer.enabled = 1 plans both UAVs by block coordinate descent: ' + ', '.join(wrong)
+        )
 
 
 SCENARIO_DIR_NAME = 'scenarios'
@@ -315,7 +346,13 @@ def parse_overrides(items: list[str]) -> dict:
 
 def check_graph_run(scenario: Scenario) -> None:
     """What the node graph cannot fly, refused before anything is built, naming the value and the
-    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES)."""
+    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES), and a
+    jammer UAV (its vehicle's graph is not built yet: the batch loop flies it)."""
+    if scenario.jammer.enabled:
+        raise ParameterError(
+            'jammer.enabled = 1: the node graph does not fly the jammer UAV yet (issue 28 builds its '
+            "vehicle's graph); the batch loop does (isac-reproduce, isac-sweep, isac_sim.loop.run_closed_loop)"
+        )
     most = topics.EVE_PATH_MAX_POSES - 1
     if scenario.run.slots > most:
         raise ParameterError(

@@ -35,7 +35,6 @@ from isac_common.params import EveParams, SystemParams, TrackerParams
 
 from .ekf import PoseVelocity
 from .state import Belief, transition_matrix
-from .updater import range_rate_variance_m2ps2
 
 
 @dataclass
@@ -78,7 +77,7 @@ class EveTracker:
         self.q = np.diag([params.position_noise_std_m**2, params.velocity_noise_std_mps**2] * 2)
         self.range_variance = tracker.sigma_range_m**2
         self.uses_doppler = tracker.measurement == 'range_doppler'
-        self.range_rate_variance = range_rate_variance_m2ps2(tracker.sigma_doppler_hz, system.carrier_hz)
+        self.range_rate_variance = model.range_rate_variance_m2ps2(tracker.sigma_doppler_hz, system.carrier_hz)
         self.clutter_density_per_m = tracker.clutter_density_per_m
         self.clutter_range_rate_width_mps = tracker.clutter_range_rate_width_mps
         self.counters = EveCounters()

@@ -188,9 +188,4 @@ class RangeDopplerUpdater:
         return Belief(prior.mean + gain @ innov.residual, symmetric(cov))
 
 
-def range_rate_variance_m2ps2(sigma_doppler_hz: float, carrier_hz: float) -> float:
-    """The range-rate variance of a Doppler std: (c sigma_f / (2 f_c))^2."""
-    return float(model.range_rate_from_doppler_mps(sigma_doppler_hz, carrier_hz)) ** 2
-
-
 # Bob's report is taken as confirming the track unless it lies outside the prediction's region of
