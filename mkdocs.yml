@@ -20,6 +20,7 @@ nav:
   - Architecture: architecture.md
   - Design notes: design.md
   - The radar at the signal level: radar.md
+  - A friendly jammer UAV: jammer.md
   - Benchmarks: benchmarks.md
   - Mutation testing: mutation.md
   - Development: development.md

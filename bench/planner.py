@@ -191,12 +191,16 @@ MODES = {
     # of 32 m^2 against the bound's 9 or 4): the restriction in play on every slot.
     'greedy, sensing: bob, 3 m (waveform)': {'sensing': 'bob', 'max_bob_position_std_m': 3.0},
     'greedy, sensing: bob, 2 m (waveform)': {'sensing': 'bob', 'max_bob_position_std_m': 2.0},
+    # ... with the tracker measuring the range rate: the second plan that counts it (keep_sensing).
+    'greedy, sensing: bob, 3 m (waveform), with the range rate': {'sensing': 'bob', 'max_bob_position_std_m': 3.0},
     # planner.sensing: eve | both (issue 27, part 2), each slot a search: Eve's cloud two mirror modes
     # across a line through the UAV and a background over the area, with the Doppler's variance
     # (the heavier case: range rates at every candidate).
     'greedy, sensing: eve (a cloud of 64, Doppler)': {'sensing': 'eve'},
     'greedy, sensing: both, 3 m (waveform; a cloud of 64, Doppler)': {'sensing': 'both', 'max_bob_position_std_m': 3.0},
 }
+# The modes planned with the tracker's range rate in the radar's information (tracker.measurement: range_doppler).
+DOPPLER_MODES = {'greedy, sensing: bob, 3 m (waveform), with the range rate'}
 FLIGHT_SLOTS = 5
 SENSING_COV = np.diag([16.0, 1.0, 16.0, 1.0])
 
@@ -229,13 +233,19 @@ def run_modes(count: int = 200) -> list[Row]:
     (so that the horizon planners warm-start from their shifted plan, as they do in flight), the
     modes interleaved instance by instance. Bob moves at a seeded velocity with a fixed covariance,
     Eve along a seeded walk."""
-    from isac_common.params import PlannerParams, RadarParams, SensingParams, SystemParams
+    from isac_common.params import PlannerParams, RadarParams, SensingParams, SystemParams, TrackerParams
     from isac_planner.horizon import make_planner, plan_next
     from isac_sensing.information import RangeInformation
 
     system = SystemParams()
     information = RangeInformation(system, RadarParams(model='waveform'), SensingParams())
-    planners = {name: make_planner(system, PlannerParams(**mode), information) for name, mode in MODES.items()}
+    with_rate = RangeInformation(
+        system, RadarParams(model='waveform'), SensingParams(), TrackerParams(measurement='range_doppler')
+    )
+    planners = {
+        name: make_planner(system, PlannerParams(**mode), with_rate if name in DOPPLER_MODES else information)
+        for name, mode in MODES.items()
+    }
     times = {name: [] for name in MODES}
     iterations = {name: [] for name in MODES}
     rng = np.random.default_rng(3)

@@ -248,7 +248,7 @@ def test_the_batch_loop_flies_the_jammer_within_its_step_and_gains_where_eve_is_
     assert np.all((jammed.jammer_xy >= 0) & (jammed.jammer_xy <= [SYSTEM.area_x_m, SYSTEM.area_y_m]))
     assert np.all((jammed.jammer_power_w >= 0) & (jammed.jammer_power_w <= jamming.max_power_w(JAMMER)))
     assert jammed.jammer_power_w[0] == 0.0  # silent until its first plan
-    np.testing.assert_allclose(jammed.jammer_xy[0], load_scenario(None).eve_start_xy)
+    np.testing.assert_allclose(jammed.jammer_xy[0], load_scenario(None).uav_start)  # it starts with the ISAC UAV
     # The secrecy the loop reports is the SINR's, at the jammer's own position and power.
     want = jamming.link_rates_bps(
         SYSTEM, JAMMER, jammed.uav_xy, jammed.bob_xy, jammed.eve_xy, jammed.jammer_xy, jammed.jammer_power_w

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import json
 import os
 import subprocess
@@ -532,3 +533,32 @@ def test_the_sensing_planner_study_keeps_bob_seen_where_the_papers_planner_loses
     # With the Doppler the search finds her within these 150 slots (the default seed's run; the paper's planner
     # against her track does too: the study's 20 runs say what it costs, docs/studies.md).
     assert find_eve['range_doppler']['eve']['runs_found'] == runs
+
+
+def test_the_jammer_study_pairs_each_jammer_with_the_isac_uav_alone_on_the_same_seeds(tmp_path):
+    from isac_experiments import jammer_study
+
+    runs, slots = 2, 60
+    study, table = run_study(tmp_path, '--jammer-study', runs, slots, 2, 'jammer', 'fig12_jammer.png')
+    assert list(study['by_eve']) == list(jammer_study.EVES)
+    alone = jammer_study.label(jammer_study.ALONE)
+    for eve, by_alpha in study['by_eve'].items():
+        assert list(by_alpha) == [f'{a:g}' for a in jammer_study.ALPHAS]
+        for alpha, by_setting in by_alpha.items():
+            assert list(by_setting) == [jammer_study.label(p) for p in jammer_study.jammers()]
+            assert by_setting[alone]['secrecy_minus_alone_mbps_ci95'][0] == 0.0  # the reference itself
+            for name, v in by_setting.items():
+                assert f'| {eve.replace("_", " ")} | {alpha} | {name} |' in table
+                assert 0.0 <= v['mean_jammer_power_mw'] <= 100.0  # 20 dBm, the largest power of the study
+                if name == alone:
+                    assert math.isnan(v['median_jammer_to_eve_m'])
+                else:
+                    assert v['median_jammer_to_eve_m'] >= 0.0 and v['median_jammer_to_bob_m'] >= 0.0
+        # alpha = 1 weighs Bob's rate alone: a jammer can only take from it, and keeps silent.
+        for v in by_alpha['1'].values():
+            assert v['mean_jammer_power_mw'] == 0.0 and v['secrecy_minus_alone_mbps_ci95'][0] == pytest.approx(
+                0.0, abs=1e-9
+            )
+    # At the paper's alpha, with Eve's path known, a 10 dBm jammer lifts the secrecy (measured over
+    # 20 runs of 300 slots: docs/jammer.md).
+    assert study['by_eve']['known_path']['0.5']['jammer, 10 dBm']['secrecy_minus_alone_mbps_ci95'][0] > 0.5

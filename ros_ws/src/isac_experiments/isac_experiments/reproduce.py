@@ -2,7 +2,7 @@
 
     isac-reproduce --out DIR [--quick] [--runs R] [--slots N] [--workers W | --scheduler tcp://HOST:8786]
                    [--scenario FILE] [--seed S] [--set SECTION.NAME=VALUE ...] [--planner-study | --doppler-study | --association-study |
-                   --eve-study | --sensing-study | --sensing-planner-study]
+                   --eve-study | --sensing-study | --sensing-planner-study | --jammer-study]
 
 Writes into DIR: fig2a_rate_bob_cdf.png, fig2b_secrecy_cdf.png, fig3_noise_ratio_cdf.png,
 fig4_rmse.png, fig5_trajectories.png, the CSV behind each (fig2_rates_by_alpha.csv,
@@ -30,6 +30,10 @@ the paper's planner against planner.sensing: bob on the waveform model over alph
 its longest gap, RMSE and the paired secrecy difference): sensing_planner_study.md,
 sensing_planner_study.json and fig11_sensing_planner.png.
 
+With --jammer-study, a friendly jammer UAV beside the ISAC UAV (isac_experiments.jammer_study: both
+UAVs and the jammer's power planned together against the ISAC UAV alone, over the jammer's power
+and alpha, Eve's path known and Eve tracked): jammer_study.md, jammer_study.json and fig12_jammer.png.
+
 With --planner-study it runs the planner study instead (isac_experiments.planner_study: receding horizon,
 expected rate, Eve's position error against the paper's planner): planner_study.md,
 planner_study.json and fig7_planners.png.
@@ -50,7 +54,16 @@ import numpy as np
 
 from isac_common.params import ParameterError
 
-from . import association_study, doppler_study, eve_study, planner_study, sensing_planner_study, sensing_study, studies
+from . import (
+    association_study,
+    doppler_study,
+    eve_study,
+    jammer_study,
+    planner_study,
+    sensing_planner_study,
+    sensing_study,
+    studies,
+)
 from .batch import Job, report_stop, run_batch
 from .engine import Engine, EngineError
 from isac_sim.world import default_scenario_path, load_scenario, parse_overrides
@@ -573,6 +586,21 @@ def _sensing_planner_report(analysis: dict) -> list[str]:
     return lines
 
 
+def _jammer_report(analysis: dict) -> list[str]:
+    lines = []
+    for eve, by_alpha in analysis['by_eve'].items():
+        for name in next(iter(by_alpha.values())):
+            if name == jammer_study.label(jammer_study.ALONE):
+                continue
+            lines.append(
+                f'{name}, Eve {eve.replace("_", " ")}: secrecy minus the ISAC UAV alone [Mbit/s] by alpha '
+                + ', '.join(
+                    f'{a}: {by_a[name]["secrecy_minus_alone_mbps_ci95"][0]:+.3f}' for a, by_a in by_alpha.items()
+                )
+            )
+    return lines
+
+
 def _doppler_report(analysis: dict) -> list[str]:
     r = analysis['range']
     lines = [f'range only: RMSE {r["rmse_m"]:.3f} m, {r["ratio_to_bound"]:.3f} x its bound']
@@ -646,6 +674,12 @@ def main(argv: list[str] | None = None) -> int:
         '(fig11_sensing_planner.png, sensing_planner_study.md)',
     )
     choice.add_argument(
+        '--jammer-study',
+        action='store_true',
+        help="a friendly jammer UAV: both UAVs planned together against the ISAC UAV alone over the jammer's "
+        'power and alpha, Eve known and tracked, on --scenario (fig12_jammer.png, jammer_study.md)',
+    )
+    choice.add_argument(
         '--sensing-study',
         action='store_true',
         help='the OFDM radar front end against its bounds, then the closed loop with the measurement and the '
@@ -665,7 +699,14 @@ def main(argv: list[str] | None = None) -> int:
         per_run = next(
             (
                 study.PARAMETERS
-                for study in (doppler_study, association_study, eve_study, sensing_study, sensing_planner_study)
+                for study in (
+                    doppler_study,
+                    association_study,
+                    eve_study,
+                    sensing_study,
+                    sensing_planner_study,
+                    jammer_study,
+                )
                 if getattr(args, f'{study.NAME}_study')
             ),
             STUDY_PARAMETERS if args.planner_study else FIGURE_PARAMETERS,
@@ -706,6 +747,7 @@ def main(argv: list[str] | None = None) -> int:
         (eve_study, _eve_report),
         (sensing_study, _sensing_report),
         (sensing_planner_study, _sensing_planner_report),
+        (jammer_study, _jammer_report),
     ):
         if getattr(args, f'{study.NAME}_study'):
             return _study(

@@ -53,7 +53,8 @@ class Scenario:
     eve_start_xy: np.ndarray = field(default_factory=lambda: np.array([650.0, 300.0]))
     eve_velocity_mps: np.ndarray = field(default_factory=lambda: np.array([-3.0, 4.0]))
     uav_start_xy: np.ndarray | None = None  # None: the midpoint between Bob and Eve (Section V)
-    jammer_start_xy: np.ndarray | None = None  # None: above Eve's start (jammer.enabled: 1)
+    # None: with the ISAC UAV, above its start (at its own altitude): no head start over Eve tracked.
+    jammer_start_xy: np.ndarray | None = None
     name: str = 'paper-default'
 
     @property
@@ -66,7 +67,7 @@ class Scenario:
     def jammer_start(self) -> np.ndarray:
         if self.jammer_start_xy is not None:
             return np.asarray(self.jammer_start_xy, dtype=float)
-        return np.asarray(self.eve_start_xy, dtype=float)
+        return self.uav_start
 
     @property
     def waveform(self) -> bool:
