@@ -279,3 +279,16 @@ def test_a_jammer_is_refused_where_its_planner_or_the_graph_cannot_fly_it():
     with pytest.raises(ParameterError, match='node graph does not fly the jammer'):
         check_graph_run(scenario)
     check_graph_run(load_scenario(None))
+
+
+def test_a_silent_jammer_flies_towards_eve_at_no_cost_to_the_slot():
+    """At alpha 1 only Bob's rate counts: the jammer keeps silent, its position ties, and it flies its
+    full step straight at Eve (ready where its noise will count), the slot's objective unchanged."""
+    planner = JointPlanner(SYSTEM, PlannerParams(solver='exact'), JAMMER)
+    q, b, w = np.array([400.0, 400.0]), np.array([420.0, 410.0]), np.array([700.0, 300.0])
+    j = np.array([500.0, 500.0])
+    plan = planner.plan(q, j, b, w, 1.0)
+    assert plan.power_w == 0.0
+    towards = (w - j) / np.hypot(*(w - j))
+    np.testing.assert_allclose(plan.jammer_xy, j + planner.jammer_step_m * towards, atol=1e-9)
+    assert plan.objective_bps == pytest.approx(planner.objective(plan.uav_xy, j, 0.0, b, w, 1.0), rel=1e-12)

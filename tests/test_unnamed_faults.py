@@ -306,12 +306,24 @@ def test_a_recorder_stopped_over_the_end_of_a_run_loses_nothing_it_could_get_bac
     assert {'/isac/uav/pose', '/isac/bob/state', '/isac/uav/waypoint'} <= set(present), sorted(by_slot)
     first = {t: min(by_slot[t]) for t in present}
     missing = {t: [n for n in range(first[t], SLOTS) if n not in by_slot[t]] for t in present}
-    assert not any(missing.values()), {t: (len(m), m[:5]) for t, m in missing.items() if m}
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     assert set(summary['recording_lost']) <= {'/clock'}, summary['recording_lost']
-    assert summary['missing_from_bag'] == {}, summary['missing_from_bag']
-    # Not asserted: that every acknowledgement came within the nodes' wait. Under load the recorder
-    # can take every message back and acknowledge late; the warning then says so, rightly.
+    # Every topic the recorder acknowledged in time is whole. One it did not (on a loaded machine the
+    # recorder takes its 100 slots of backlog back more slowly than the nodes' 6 s wait: seen
+    # 2026-12-22 with a mutation run and three test workers on the two cores, and once beside a
+    # mutation run alone) lost its end, and that loss is named by the writer and counted in the
+    # summary slot by slot, never silent (the sibling test below holds those counts to rosbags').
+    unacknowledged = {t for t in summary['unacknowledged_at_exit'] if t != '/clock'}
+    whole = [t for t in present if t not in unacknowledged]
+    assert {'/isac/uav/pose', '/isac/uav/waypoint'} & set(whole), (unacknowledged, sorted(by_slot))
+    assert not any(missing[t] for t in whole), {t: (len(missing[t]), missing[t][:5]) for t in whole if missing[t]}
+    for topic in present:
+        if missing[topic]:
+            assert summary['missing_from_bag'][topic]['slots'] == len(missing[topic]), (
+                topic,
+                summary['missing_from_bag'],
+            )
+    assert set(summary['missing_from_bag']) <= unacknowledged, (summary['missing_from_bag'], unacknowledged)
 
 
 @pytest.mark.slow

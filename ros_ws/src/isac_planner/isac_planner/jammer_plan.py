@@ -24,6 +24,8 @@ paper's SCA is:
 - **p_j, given q and j**: exactly. The objective's derivative in p_j vanishes where a quadratic
   does; its roots in [0, p_max] and the two ends are the candidates.
 
+A jammer the plan leaves silent (p_j = 0) ties at every position: it flies its step towards Eve.
+
 No rclpy.
 """
 
@@ -367,6 +369,11 @@ class JointPlanner:
             trace.append(value)
             if value - before < ROUND_TOL_BPS:
                 break
+        if power == 0.0:
+            # A silent jammer's position does not enter this slot's objective: of all the points
+            # that tie, the one nearest Eve, so that it is ready where its noise will count
+            # (measured: +1.0 Mbit/s at alpha 0.75 over holding where it is, docs/jammer.md).
+            j = project_feasible_xy(eve, jammer_start, self.jammer_step_m, area_x, area_y)
         return JointPlan(
             uav_xy=np.array(q),
             jammer_xy=np.array(j),
