@@ -292,3 +292,59 @@ def test_a_silent_jammer_flies_towards_eve_at_no_cost_to_the_slot():
     towards = (w - j) / np.hypot(*(w - j))
     np.testing.assert_allclose(plan.jammer_xy, j + planner.jammer_step_m * towards, atol=1e-9)
     assert plan.objective_bps == pytest.approx(planner.objective(plan.uav_xy, j, 0.0, b, w, 1.0), rel=1e-12)
+
+
+def test_the_jammers_noise_at_the_isac_radar_lowers_each_echo_snr_by_n_over_n_plus_i():
+    """The waveform model's frame with the jammer's noise at the UAV's own receiver: Bob's detected
+    SNR falls by 10 log10((N + I) / N), here I = 9 N (10 dB), the same seeds otherwise."""
+    from isac_common import ofdm_radar
+    from isac_sensing.frontend import echoes_of, front_end_for
+    from isac_sim.world import World, load_scenario
+
+    scenario = load_scenario(None, {'radar.model': 'waveform', 'run.seed': 5})
+    receiver_w = ofdm_radar.noise_power_w(scenario.system.bandwidth_hz, scenario.radar.noise_figure_db)
+    front_end = front_end_for(scenario.system, scenario.radar)
+    drops = []
+    for slot in range(5):
+        snr = []
+        for interference in (0.0, 9.0 * receiver_w):
+            world = World(scenario)
+            world.slot = slot
+            obs = world.observe(radar_interference_w=interference)
+            symbols = ofdm_radar.transmit_symbols(scenario.radar.symbol_seed, slot, front_end.num)
+            echoes = echoes_of(front_end.process(obs.radar_frame, symbols))
+            true_range = float(
+                model.slant_range_m(obs.uav_xy, model.state_position_xy(obs.bob_state), SYSTEM.altitude_m)
+            )
+            nearest = int(np.argmin(np.abs(model.range_from_delay_m(echoes.delay_s) - true_range)))
+            snr.append(float(echoes.snr_db[nearest]))
+        drops.append(snr[0] - snr[1])
+    assert np.median(drops) == pytest.approx(10.0, abs=1.0), drops
+    # A jammer 10 m above the UAV at 10 dBm is 37 dB above this receiver's noise: it blinds the radar.
+    at = jamming.at_radar_w(SYSTEM, JAMMER, [500.0, 500.0], [500.0, 500.0], jamming.max_power_w(JAMMER))
+    assert 10 * math.log10(at / receiver_w) == pytest.approx(37.0, abs=1.0)
+
+
+def test_a_jammer_right_above_the_isac_uav_blinds_its_radar_in_the_batch_loop():
+    """The loop hands the jammer's noise at the UAV to the waveform model's frame: a jammer that
+    stays 10 m above the ISAC UAV at 20 dBm (47 dB above the receiver's noise) leaves Bob's echo
+    undetected in most slots, where without a jammer it is taken in every one."""
+    from isac_sim.loop import run_closed_loop
+    from isac_sim.world import load_scenario
+
+    common = {'radar.model': 'waveform', 'run.slots': 40}
+    alone = run_closed_loop(load_scenario(None, common))
+    blinded = run_closed_loop(
+        load_scenario(
+            None,
+            {
+                **common,
+                'jammer.enabled': 1,
+                'jammer.power': 'fixed',
+                'jammer.power_dbm': 20.0,
+                'jammer.v_max_mps': 0.001,
+            },
+        )
+    )
+    assert np.mean(alone.bob_echo_chosen == 1.0) == 1.0
+    assert np.mean(blinded.bob_echo_chosen == 1.0) < 0.5

@@ -89,6 +89,15 @@ def weighted_objective_bps(
     return alpha * rate_bob - (1.0 - alpha) * rate_eve
 
 
+def at_radar_w(system: SystemParams, jammer: JammerParams, uav_xy: Any, jammer_xy: Any, power_w: float) -> float:
+    """The jammer's noise at the ISAC UAV's own radar receiver, in W: the same path loss over the
+    UAVs' distance, (H_j - H)^2 + ||j - q||^2, no nearer than the path loss's 1 m reference (rho_0
+    is the gain at 1 m). Its noise is white over the band, so it adds to the receiver's."""
+    gap = np.asarray(jammer_xy, dtype=float) - np.asarray(uav_xy, dtype=float)
+    distance_sq = (jammer.altitude_m - system.altitude_m) ** 2 + float(np.sum(gap * gap))
+    return float(power_w) * system.rho0 / max(distance_sq, 1.0)
+
+
 def max_power_w(jammer: JammerParams) -> float:
     """p_max, in W."""
     return float(dbm_to_watt(jammer.power_dbm))

@@ -133,7 +133,13 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         return scenario.eve_xy(min(slot, n_slots))
 
     for n in range(n_slots):
-        obs = world.observe()
+        # A jammer's noise reaches the ISAC UAV's own radar too (the waveform model's frame).
+        interference = (
+            jamming.at_radar_w(scenario.system, scenario.jammer, world.uav_xy, jammer_xy, jammer_power_w)
+            if joint is not None
+            else 0.0
+        )
+        obs = world.observe(radar_interference_w=interference)
         echo_delay_s, echo_doppler_hz, echo_snr_db = obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db
         range_variances = None
         if front_end is not None:

@@ -423,7 +423,10 @@ class World:
     def is_feedback_slot(self, slot: int) -> bool:
         return slot % self.scenario.tracker.tracking_period_slots == 0
 
-    def observe(self) -> SlotWorld:
+    def observe(self, radar_interference_w: float = 0.0) -> SlotWorld:
+        """Slot n as the UAV sees it. ``radar_interference_w``: noise from outside at the UAV's own
+        radar receiver (a friendly jammer's, isac_common.jamming.at_radar_w), white over the band:
+        it lowers every echo's SNR in the waveform model's frame (the measurement model has no SNR)."""
         sc, sys_ = self.scenario, self.scenario.system
         n = self.slot
         bob_xy = model.state_position_xy(self.bob_state)
@@ -485,7 +488,9 @@ class World:
                 echo_doppler_hz=np.empty(0),
                 echo_snr_db=np.empty(0, dtype=np.float32),
                 feedback=feedback,
-                radar_frame=self.radar_frame(n, np.array(true_ranges), np.array(dopplers), np.array(rcs)),
+                radar_frame=self.radar_frame(
+                    n, np.array(true_ranges), np.array(dopplers), np.array(rcs), radar_interference_w
+                ),
             )
         return SlotWorld(
             slot=n,
@@ -498,12 +503,23 @@ class World:
             feedback=feedback,
         )
 
-    def radar_frame(self, slot: int, ranges_m: np.ndarray, dopplers_hz: np.ndarray, rcs_dbsm: np.ndarray) -> np.ndarray:
-        """The received frame of a slot's sensing symbols, its noise and phases from radar_rng."""
+    def radar_frame(
+        self,
+        slot: int,
+        ranges_m: np.ndarray,
+        dopplers_hz: np.ndarray,
+        rcs_dbsm: np.ndarray,
+        interference_w: float = 0.0,
+    ) -> np.ndarray:
+        """The received frame of a slot's sensing symbols, its noise and phases from radar_rng; the
+        frame's noise is the receiver's plus ``interference_w`` (each SNR scaled by N / (N + I))."""
         sc = self.scenario
         num = sc.numerology
         symbols = ofdm_radar.transmit_symbols(sc.radar.symbol_seed, slot, num)
         snr = ofdm_radar.echo_snr(sc.system, sc.radar, ranges_m, rcs_dbsm)
+        if interference_w > 0.0:
+            receiver_w = ofdm_radar.noise_power_w(sc.system.bandwidth_hz, sc.radar.noise_figure_db)
+            snr = snr * receiver_w / (receiver_w + interference_w)
         phases = np.exp(2j * np.pi * self.radar_rng.uniform(size=len(ranges_m)))
         return ofdm_radar.synthesise(
             symbols, model.delay_from_range_s(ranges_m), dopplers_hz, np.sqrt(snr) * phases, num, self.radar_rng
