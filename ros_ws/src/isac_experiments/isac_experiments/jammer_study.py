@@ -20,7 +20,7 @@ from isac_sim.loop import RunRecord
 
 from .batch import Job, run_job
 from .plots import plt
-from .studies import setting_line
+from .studies import ci_text, setting_line
 from .sweep import mean_ci95
 
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -131,15 +131,12 @@ def markdown(analysis: dict, meta: dict) -> str:
     for eve, by_alpha in analysis['by_eve'].items():
         for alpha, by_setting in by_alpha.items():
             for name, v in by_setting.items():
-                d, dlo, dhi = v['secrecy_minus_alone_mbps_ci95']
-                b, blo, bhi = v['rate_bob_minus_alone_mbps_ci95']
-                w, wlo, whi = v['rate_eve_minus_alone_mbps_ci95']
                 jammer = name != label(ALONE)
                 lines.append(
                     f'| {eve.replace("_", " ")} | {alpha} | {name} | {v["mean_secrecy_mbps"]:.3f} | '
                     + (
-                        f'{d:+.3f} [{dlo:+.3f}, {dhi:+.3f}] | {b:+.3f} [{blo:+.3f}, {bhi:+.3f}] | '
-                        f'{w:+.3f} [{wlo:+.3f}, {whi:+.3f}] | {v["mean_jammer_power_mw"]:.2f} | '
+                        f'{ci_text(v["secrecy_minus_alone_mbps_ci95"])} | {ci_text(v["rate_bob_minus_alone_mbps_ci95"])} | '
+                        f'{ci_text(v["rate_eve_minus_alone_mbps_ci95"])} | {v["mean_jammer_power_mw"]:.2f} | '
                         f'{v["median_jammer_to_eve_m"]:.0f} / {v["median_jammer_to_bob_m"]:.0f} |'
                         if jammer
                         else '- | - | - | - | - |'

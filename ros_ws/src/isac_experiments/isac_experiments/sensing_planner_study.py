@@ -32,7 +32,7 @@ from isac_sim.loop import RunRecord
 
 from .batch import Job, run_job
 from .plots import plt
-from .studies import setting_line
+from .studies import ci_text, setting_line
 from .sweep import mean_ci95
 
 ALPHAS = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -269,8 +269,8 @@ def markdown(analysis: dict, meta: dict) -> str:
             '| planner | alpha | secrecy difference [Mbit/s] (95 % CI) |',
             '|---|---|---|',
         ]
-        for label, a, (d, dlo, dhi) in counted:
-            lines.append(f'| {label} | {a} | {d:+.4f} [{dlo:+.4f}, {dhi:+.4f}] |')
+        for label, a, ci in counted:
+            lines.append(f'| {label} | {a} | {ci_text(ci, 4)} |')
     lines += [
         '',
         '## Finding Eve',

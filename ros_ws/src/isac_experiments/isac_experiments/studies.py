@@ -21,6 +21,12 @@ def setting_line(meta: dict) -> str:
     )
 
 
+def ci_text(ci, digits: int = 3) -> str:
+    """A (mean, low, high) interval as the tables write it: +1.234 [+1.000, +1.468]."""
+    mean, low, high = ci
+    return f'{mean:+.{digits}f} [{low:+.{digits}f}, {high:+.{digits}f}]'
+
+
 def run_study(
     study,
     out: pathlib.Path,
