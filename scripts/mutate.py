@@ -569,15 +569,32 @@ def run_module(module: str) -> dict:
     return dict(results_of(module), seconds=time.monotonic() - started)
 
 
-def fingerprint(module: str) -> dict[str, str]:
+def fingerprint(module: str) -> dict:
     """What a mutant's outcome depends on: the module's source and the test files that guard it
-    (with the conftest that holds them to their tier)."""
+    (with the conftest that holds them to their tier), together and file by file."""
     source = installed_and_source(module)[1]
     tests = [ROOT / t for t in MODULES[module][1]] + [ROOT / 'tests' / 'conftest.py']
     return {
         'source_sha256': hashlib.sha256(source.read_bytes()).hexdigest(),
         'tests_sha256': hashlib.sha256(b''.join(t.read_bytes() for t in tests)).hexdigest(),
+        'test_files_sha256': {str(t.relative_to(ROOT)): hashlib.sha256(t.read_bytes()).hexdigest() for t in tests},
     }
+
+
+def seedable(recorded: dict | None, now: dict) -> str | None:
+    """Which of a recorded run's outcomes still hold: 'all' where the module and its tests are
+    unchanged; 'killed' where the module is unchanged and so is every test file the run had, new
+    files having joined the guard list (a mutant one of the old files failed fails it still; a
+    survivor may now be killed, so it runs again); None otherwise (a record without file-by-file
+    hashes included)."""
+    if not recorded or recorded.get('source_sha256') != now['source_sha256']:
+        return None
+    if recorded.get('tests_sha256') == now['tests_sha256']:
+        return 'all'
+    files = recorded.get('test_files_sha256')
+    if files and all(now['test_files_sha256'].get(path) == digest for path, digest in files.items()):
+        return 'killed'
+    return None
 
 
 def _key(mutation: dict) -> str:
@@ -585,10 +602,12 @@ def _key(mutation: dict) -> str:
 
 
 def seed_from_record(module: str, session: pathlib.Path) -> int:
-    """A new session's mutants that the record holds an outcome of, under the same fingerprint,
-    set to that outcome: a mutant of unchanged code against unchanged tests fares as it did."""
+    """A new session's mutants that the record holds an outcome of, set to that outcome where it
+    still holds (:func:`seedable`): a mutant of unchanged code against unchanged tests fares as it
+    did, and one that unchanged tests killed is killed still."""
     entry = load_record().get(module)
-    if not entry or entry.get('fingerprint') != fingerprint(module) or not entry.get('outcomes'):
+    holds = seedable(entry.get('fingerprint') if entry else None, fingerprint(module))
+    if holds is None or not entry.get('outcomes'):
         return 0
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
@@ -598,11 +617,18 @@ def seed_from_record(module: str, session: pathlib.Path) -> int:
         for item in list(db.pending_work_items):
             keys = {f'{m.operator_name}#{m.occurrence}' for m in item.mutations}
             outcomes = {entry['outcomes'].get(k) for k in keys}
+            if holds == 'killed' and outcomes != {'killed'}:
+                continue  # a survivor (or a mutant the record lacks) runs against the new tests
             if len(outcomes) == 1 and None not in outcomes:
                 result = WorkResult(
                     worker_outcome=WorkerOutcome.NORMAL,
                     test_outcome=TestOutcome(outcomes.pop()),
-                    output=f'taken from {RECORD.name}: the same outcome under the same module and tests',
+                    output=f'taken from {RECORD.name}: '
+                    + (
+                        'the same outcome under the same module and tests'
+                        if holds == 'all'
+                        else 'killed by test files unchanged since, the module unchanged'
+                    ),
                 )
                 db.set_result(item.job_id, result)
                 seeded += 1
