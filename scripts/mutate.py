@@ -59,7 +59,15 @@ MODULES = {
     'sensing': ('isac_sensing', ['tests/test_sensing.py']),
     'sca': (
         'isac_planner',
-        ['tests/test_sca.py', 'tests/test_certificate.py', 'tests/test_keep_sensing.py', 'tests/test_find_eve.py'],
+        [
+            'tests/test_sca.py',
+            'tests/test_certificate.py',
+            'tests/test_keep_sensing.py',
+            'tests/test_find_eve.py',
+            # Written against the survivors of the run of 2026-12-22 (its outcomes under the files above hold).
+            'tests/test_sca_loop.py',
+            'tests/test_sca_plan.py',
+        ],
     ),
     # The restricted subproblem (planner.sensing) is held to its grid in test_keep_sensing.py.
     'subproblem': ('isac_planner', ['tests/test_subproblem.py', 'tests/test_sca.py', 'tests/test_keep_sensing.py']),
@@ -93,6 +101,33 @@ EXCLUDED_OPERATORS = [
 # Survivors held equivalent (no test can tell them from the code), by module, a piece of the
 # mutated line and the operator: the report names the reason beside each.
 EQUIVALENT = [
+    (
+        'sca',
+        "LENGTH_UNIT_M = 100.0  # the solver's unit of length",
+        'NumberReplacer',
+        "the CasADi NLP's unit of length (the exact solver has none): a scale of its variables, the same "
+        "point to the solvers' tolerance (tests/test_sca_plan.py holds IPOPT and sqpmethod to the exact "
+        "solver's waypoint to 1 mm with it at 101 m)",
+    ),
+    (
+        'sca',
+        "RATE_UNIT_BPS = 1e6  # the solver's unit of rate (Mbit/s)",
+        'NumberReplacer',
+        "the CasADi NLP's unit of rate: a scale of its objective, the same point (checked as the unit of length)",
+    ),
+    (
+        'sca',
+        "'ipopt.print_level': 0,",
+        'NumberReplacer',
+        "IPOPT's verbosity: what it prints, not what it solves",
+    ),
+    (
+        'sca',
+        "'ipopt.bound_push': 1e-6,",
+        'NumberReplacer',
+        'how far inside its bounds IPOPT starts (1 + 1e-6 for 1e-6): its iterations, not its point '
+        '(the same waypoint to 1 mm, tests/test_sca_plan.py)',
+    ),
     (
         'find_eve',
         'STEP_SHARES = (1.0, 0.5)',
@@ -378,17 +413,26 @@ EQUIVALENT = [
 # What the table alone does not say, by module.
 NOTES = {
     'sca': (
-        'A first run on 2026-12-21, stopped with 437 mutants pending (each a pytest run of test_sca, '
-        'test_certificate, test_keep_sensing and test_find_eve: 10-30 s here, the grid check over 10 000 '
-        'instances last): 84 of the 114 run killed (73.7 %). Its 30 survivors are not yet analysed; the run '
-        'goes on from build/mutate/sca.sqlite in a later session.'
+        'Run in full on 2026-12-22 (its first session of 2026-12-21 went with that machine): 420 of 551 killed '
+        '(76.2 %), 6530 s in a clone of its own beside other work. Against the guard tests of the stop before '
+        "(f0a2dde); tests/conftest.py has changed since only by building matplotlib's font cache before the "
+        'tiers are held, which no outcome depends on, so the record carries the fingerprint of the files as '
+        'they are now. The 131 survivors cluster in the CasADi subproblem (its units, solver options and '
+        "tolerances, the bounding square, the sqpmethod start), the SCA loop, the plan's record and the "
+        'global check. tests/test_sca_loop.py and tests/test_sca_plan.py were written against the first '
+        "of them, each test seen to fail on a survivor (the loop's breaks, its loss and convergence "
+        "comparisons, the flag, the horizon's tolerance; the certified and restarted defaults, the check with "
+        "one box, closing in, a non-finite point in either coordinate, IPOPT's tolerance), and joined the "
+        'guard list after this run: the next session takes the killed over (scripts/mutate.py seedable) and '
+        'runs the survivors again against them. Six are held equivalent (below); the rest are not yet analysed.'
     ),
     'subproblem': (
-        'Not yet measured. A first run on 2026-12-21 was thrown away: for its first 20 minutes sca ran in the '
-        "same checkout, and subproblem's tests import sca, so a mutant of sca could have killed a mutant of "
-        'subproblem (356 run, 252 killed, 680 pending when stopped). Its survivors clustered in the '
-        "safeguarded Newton root (_root), Eve's cubic (_eve_root) and a line's feasible segment: "
-        'tests/test_subproblem.py was written against them and joined the guard list.'
+        'Started on 2026-12-22 in a clone of its own and stopped after 158 of 1036 (122 killed, 36 survived), '
+        'to be gone on with: the record seeds the next session (module and tests unchanged). A first run on '
+        "2026-12-21 was thrown away: sca ran in the same checkout for its first 20 minutes, and subproblem's "
+        "tests import sca. Its survivors clustered in the safeguarded Newton root (_root), Eve's cubic "
+        "(_eve_root) and a line's feasible segment: tests/test_subproblem.py was written against them and "
+        'joined the guard list.'
     ),
     'eve_source': (
         'First run: 35 of 50 killed. The survivors: the branch before any usable track (the mean of a '

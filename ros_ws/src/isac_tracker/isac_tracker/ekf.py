@@ -29,6 +29,7 @@ from .updater import (
     JointInnovation,
     RangeDopplerUpdater,
     RangeUpdater,
+    range_rate_variance_m2ps2,
     update_matrix_form,
 )
 
@@ -109,7 +110,7 @@ class BobTracker:
         self.uses_doppler = self.params.measurement == 'range_doppler'
         self.uses_pda = self.params.association == 'pda'
         self.identity_gate = InnovationGate(IDENTITY_PROBABILITY, dof=2)
-        self.range_rate_variance = model.range_rate_variance_m2ps2(self.params.sigma_doppler_hz, self.system.carrier_hz)
+        self.range_rate_variance = range_rate_variance_m2ps2(self.params.sigma_doppler_hz, self.system.carrier_hz)
         self.pose_velocity = PoseVelocity(self.system.slot_s)
 
     @property

@@ -188,4 +188,8 @@ class RangeDopplerUpdater:
         return Belief(prior.mean + gain @ innov.residual, symmetric(cov))
 
 
+# The tracker's name for the model's one definition (isac_common.model), which the planner shares.
+range_rate_variance_m2ps2 = model.range_rate_variance_m2ps2
+
+
 # Bob's report is taken as confirming the track unless it lies outside the prediction's region of
