@@ -390,14 +390,15 @@ def plan_next(
     ``eve_cloud``: her particles while she is to be found (planner.sensing: eve or both, the greedy
     planner's only)."""
     if isinstance(planner, ScaPlanner):
-        position, velocity, state_cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
+        _, velocity, state_cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
         if state_cov is None:
             return planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, None, eve_cloud)
         result = planner.plan(uav_xy, bob_xy, eve_at(slot), alpha, model.position_cov(state_cov), eve_cloud)
         if bool(np.all(np.isfinite(state_cov)) and np.all(np.isfinite(velocity))):
-            # With the Doppler, the range rate's information on Bob as well (keep_sensing).
+            # With the Doppler, the range rate's information on Bob as well (keep_sensing), about
+            # the same Bob as the first plan's.
             result = count_range_rate(
-                planner, result, uav_xy, (position, velocity, state_cov), eve_at(slot), alpha, eve_cloud
+                planner, result, uav_xy, (bob_xy, velocity, state_cov), eve_at(slot), alpha, eve_cloud
             )
         return result
     position, velocity, cov = bob_state if bob_state is not None else (bob_xy, np.zeros(2), None)
