@@ -427,7 +427,7 @@ NOTES = {
         'runs the survivors again against them. Six are held equivalent (below); the rest are not yet analysed.'
     ),
     'subproblem': (
-        'Started on 2026-12-22 in a clone of its own and stopped after 158 of 1036 (122 killed, 36 survived), '
+        'Started on 2026-12-22 in a clone of its own and stopped after 255 of 1036 (188 killed, 67 survived), '
         'to be gone on with: the record seeds the next session (module and tests unchanged). A first run on '
         "2026-12-21 was thrown away: sca ran in the same checkout for its first 20 minutes, and subproblem's "
         "tests import sca. Its survivors clustered in the safeguarded Newton root (_root), Eve's cubic "
