@@ -384,6 +384,8 @@ def test_keeping_sensing_switched_on_at_run_time_plans_from_the_covariance_and_f
         values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
         assert float(values['sensing_rho_max_m']) == pytest.approx(want.sensing.rho_max_m)
         assert values['sensing_closing_in'] == str(want.sensing.closing_in)
+        # The tracker here measures ranges alone (its group's default): no second plan counted the range rate.
+        assert values['sensing_counted_range_rate'] == 'False'
         # No usable predicted state for slot 2 (a covariance that is none): planned as the paper's, and counted.
         bad = cov.copy()
         bad[2, 2] = math.nan
