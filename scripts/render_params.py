@@ -14,9 +14,11 @@ import sys
 
 from isac_common.params import (
     EVE_PARAM_PREFIX,
+    JAMMER_PARAM_PREFIX,
     TRACKER_PARAM_PREFIX,
     EveParams,
     InboxParams,
+    JammerParams,
     LifecycleParams,
     PlannerParams,
     SystemParams,
@@ -43,6 +45,11 @@ def config_files() -> dict[pathlib.Path, list]:
             ('planner_node', TrackerParams, TRACKER_PARAM_PREFIX),
         ],
         SRC / 'isac_planner' / 'config' / 'planner.yaml': [('planner_node', PlannerParams)],
+        # A jammer run: the jammer vehicle's node takes the group bare, the ISAC planner prefixed.
+        SRC / 'isac_planner' / 'config' / 'jammer.yaml': [
+            ('jammer_node', JammerParams),
+            ('planner_node', JammerParams, JAMMER_PARAM_PREFIX),
+        ],
     }
     try:  # the sensing front end and the simulator add their groups once they exist
         from isac_common.params import RADAR_PARAM_PREFIX, SENSING_PARAM_PREFIX, RadarParams, SensingParams

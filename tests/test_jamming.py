@@ -264,8 +264,8 @@ def test_the_batch_loop_flies_the_jammer_within_its_step_and_gains_where_eve_is_
     np.testing.assert_allclose(whisper.secrecy_bps, paper.secrecy_bps, rtol=1e-6)
 
 
-def test_a_jammer_is_refused_where_its_planner_or_the_graph_cannot_fly_it():
-    from isac_sim.world import check_graph_run, load_scenario
+def test_a_jammer_is_refused_where_its_planner_cannot_fly_it():
+    from isac_sim.world import load_scenario
 
     for bad in (
         {'planner.horizon_slots': 3},
@@ -275,10 +275,7 @@ def test_a_jammer_is_refused_where_its_planner_or_the_graph_cannot_fly_it():
         with pytest.raises(ParameterError) as err:
             load_scenario(None, {'jammer.enabled': 1, **bad})
         assert 'jammer.enabled = 1' in str(err.value) and next(iter(bad)) in str(err.value)
-    scenario = load_scenario(None, {'jammer.enabled': 1, 'planner.sensing': 'bob'})  # kept: the track restriction
-    with pytest.raises(ParameterError, match='node graph does not fly the jammer'):
-        check_graph_run(scenario)
-    check_graph_run(load_scenario(None))
+    load_scenario(None, {'jammer.enabled': 1, 'planner.sensing': 'bob'})  # kept: the track restriction
 
 
 def test_a_silent_jammer_flies_towards_eve_at_no_cost_to_the_slot():

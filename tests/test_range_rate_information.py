@@ -207,10 +207,12 @@ def test_run_gives_the_planner_the_trackers_group_and_only_names_it_declares(tmp
     from isac_common import topics
     from isac_common.params import (
         EVE_PARAM_PREFIX,
+        JAMMER_PARAM_PREFIX,
         RADAR_PARAM_PREFIX,
         SENSING_PARAM_PREFIX,
         TRACKER_PARAM_PREFIX,
         EveParams,
+        JammerParams,
         specs_of,
     )
     from isac_sim.world import load_scenario
@@ -227,7 +229,17 @@ def test_run_gives_the_planner_the_trackers_group_and_only_names_it_declares(tmp
             (RadarParams, RADAR_PARAM_PREFIX),
             (SensingParams, SENSING_PARAM_PREFIX),
             (TrackerParams, TRACKER_PARAM_PREFIX),
+            (JammerParams, JAMMER_PARAM_PREFIX),
         )
         for s in specs_of(cls, prefix)
     }
     assert set(given) <= declared, sorted(set(given) - declared)
+    # A jammer run: the planner takes the jammer's group, and the jammer vehicle's node its own, in its namespace.
+    scenario = load_scenario(None, {'jammer.enabled': 1, 'jammer.power_dbm': 7.0})
+    params = yaml.safe_load(
+        node_params_file(scenario, tmp_path / 'scenario.yaml', tmp_path, namespace='/uav1').read_text()
+    )
+    assert params[f'/uav1/{topics.PLANNER}']['ros__parameters']['jammer_power_dbm'] == 7.0
+    jammer = params[f'/uav2/{topics.JAMMER}']['ros__parameters']
+    assert jammer['enabled'] == 1 and jammer['power_dbm'] == 7.0 and jammer['use_sim_time'] is True
+    assert set(jammer) <= {'use_sim_time'} | {s.name for s in specs_of(JammerParams)}

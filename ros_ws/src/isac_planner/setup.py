@@ -23,6 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'planner_node = isac_planner.entry:planner_node',
+            'jammer_node = isac_planner.entry:jammer_node',
         ],
     },
 )

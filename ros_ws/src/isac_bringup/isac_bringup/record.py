@@ -41,7 +41,13 @@ _OK, _WARN = 0, 1
 
 
 class Recorder(Node):
-    def __init__(self, writer: BagWriter, left_out: frozenset[topics.Topic] = frozenset(), **kwargs) -> None:
+    def __init__(
+        self,
+        writer: BagWriter,
+        left_out: frozenset[topics.Topic] = frozenset(),
+        jammer_namespace: str | None = None,
+        **kwargs,
+    ) -> None:
         super().__init__('recorder', **kwargs)
         self.left_out = left_out
         self.writer = writer
@@ -49,11 +55,16 @@ class Recorder(Node):
         self.write_error_said = False
         self.subscriptions_by_topic = {}
         self.clock_topic = self.resolve_topic_name(topics.CLOCK.name)
-        for topic in CONTRACT:
+        # A jammer run (jammer_namespace): the jammer vehicle's topics too, in its namespace, and the link.
+        fleet = topics.JAMMER_CONTRACT if jammer_namespace is not None else ()
+        for topic in CONTRACT + fleet:
             if topic in left_out:
                 continue
             # Relative names resolve in the recorder's namespace: run --namespace uav1 records
             # /uav1/isac/..., and /diagnostics (global) with every UAV's statuses.
+            if topic.vehicle == topics.JAMMER_VEHICLE:
+                assert jammer_namespace is not None
+                topic = topic.at(jammer_namespace)
             name = self.resolve_topic_name(topic.name)
             writer.add_topic(name, topic.type_name)
             # raw=True hands over the serialized CDR bytes: no deserialise and re-serialise. The
@@ -181,6 +192,12 @@ def main(args=None) -> int:
         action='store_true',
         help=f'leave {topics.RADAR_FRAME.name} out of the bag (radar.model: waveform; 112 KiB a slot)',
     )
+    parser.add_argument(
+        '--jammer-namespace',
+        default=None,
+        metavar='NS',
+        help="a two-vehicle run (jammer.enabled): record the jammer vehicle's topics in NS and the link too",
+    )
     options = parser.parse_args(argv)
     try:
         writer = BagWriter(options.out, append=options.append)
@@ -191,7 +208,11 @@ def main(args=None) -> int:
 
     def make() -> Recorder:
         nonlocal recorder
-        recorder = Recorder(writer, frozenset({topics.RADAR_FRAME}) if options.without_radar_frames else frozenset())
+        recorder = Recorder(
+            writer,
+            frozenset({topics.RADAR_FRAME}) if options.without_radar_frames else frozenset(),
+            jammer_namespace=options.jammer_namespace,
+        )
         return recorder
 
     try:

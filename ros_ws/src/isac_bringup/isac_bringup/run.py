@@ -4,6 +4,10 @@ recorded to a bag, then a summary and plots.
     run --out runs/demo [--scenario FILE] [--slots N] [--set planner.alpha=0.8] [--realtime]
         [--max-restarts 3 | --no-respawn] [--respawn-delay-s 1] [--namespace uav1] [--foxglove]
 
+With ``--set jammer.enabled=1`` (issue 28) run flies two vehicles: the ISAC UAV's graph in
+jammer.isac_namespace (/uav1) and the jammer's jammer_node in jammer.namespace (/uav2), fed over the
+link topics, both recorded in the one bag (docs/jammer.md).
+
 Each run writes a fresh folder OUT/<date-time>/ (OUT/latest points at it) holding the bag,
 the scenario and parameters it ran with, summary.json, trajectories.png and rates.png.
 
@@ -44,6 +48,7 @@ from isac_common.params import (
     RADAR_PARAM_PREFIX,
     SENSING_PARAM_PREFIX,
     TRACKER_PARAM_PREFIX,
+    JAMMER_PARAM_PREFIX,
     ParameterError,
 )
 from isac_ros.ros_params import ACK_WAIT_S, RELEASING_TEXT, STACK_DUMP_SIGNAL, SUPERVISOR_ENV, UNACKED_TEXT
@@ -121,6 +126,7 @@ def node_params_file(
         **(sim_params or {}),
     }
     shared = scenario.system.to_dict()
+    jammer_group = scenario.jammer.to_dict()
     # The onboard nodes follow the simulator's /clock: their results come from message stamps
     # alone, and the clock tells a (re)started node which slot is current (isac_ros.slot_node).
     onboard = {'use_sim_time': True}
@@ -134,16 +140,29 @@ def node_params_file(
     sensing = {f'{SENSING_PARAM_PREFIX}{k}': v for k, v in scenario.sensing.to_dict().items()}
     # ... and the tracker's, for what it measures (the range rate's information, with the Doppler).
     tracker = {f'{TRACKER_PARAM_PREFIX}{k}': v for k, v in scenario.tracker.to_dict().items()}
+    # ... and the jammer's: with jammer.enabled it plans both UAVs and shares the plan.
+    jammer = {f'{JAMMER_PARAM_PREFIX}{k}': v for k, v in jammer_group.items()}
     params = {
         '/**': {'ros__parameters': shared},
         key(topics.TRACKER): {'ros__parameters': {**scenario.tracker.to_dict(), **eve, **onboard}},
         key(topics.PLANNER): {
-            'ros__parameters': {**scenario.planner.to_dict(), **eve, **radar, **sensing, **tracker, **onboard}
+            'ros__parameters': {
+                **scenario.planner.to_dict(),
+                **eve,
+                **radar,
+                **sensing,
+                **tracker,
+                **jammer,
+                **onboard,
+            }
         },
         key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **radar, **onboard}},
         key(topics.SIM): {'ros__parameters': sim},
         key('foxglove_view'): {'ros__parameters': radar},  # a waveform run's view shows its range-Doppler maps
     }
+    if scenario.jammer.enabled:  # the jammer vehicle's node, in its own namespace
+        jammer_ns = topics.normalise_namespace(scenario.jammer.namespace)
+        params[f'{jammer_ns}/{topics.JAMMER}'] = {'ros__parameters': {**jammer_group, **onboard}}
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
@@ -688,6 +707,21 @@ def check_args(args: argparse.Namespace) -> RunPlan:
     source = args.scenario or default_scenario_path()
     scenario = load_scenario(source, overrides)
     check_graph_run(scenario)
+    if scenario.jammer.enabled:
+        # Two vehicles, each in its namespace: the ISAC UAV's is the scenario's, one definition.
+        isac_ns = topics.normalise_namespace(scenario.jammer.isac_namespace)
+        if namespace not in ('/', isac_ns):
+            raise ParameterError(
+                f"--namespace {args.namespace}: with jammer.enabled = 1 the ISAC vehicle's namespace is "
+                f'jammer.isac_namespace = {scenario.jammer.isac_namespace!r}; set that instead '
+                f'(--set jammer.isac_namespace={namespace.strip("/")})'
+            )
+        if args.sim_netns:
+            raise ParameterError(
+                '--sim-netns / --onboard-netns with jammer.enabled = 1: the two-host split of a '
+                'two-vehicle run is not built yet (issue 28, part 3); fly it on one host'
+            )
+        namespace = isac_ns
     return RunPlan(args, scenario, source, overrides, namespace)
 
 
@@ -778,14 +812,31 @@ def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supe
     remaps, ros_args, onboard_args = launch.remaps, launch.ros_args, launch.onboard_args
     started = time.monotonic()
     status = 0
+    jammer_ns = topics.normalise_namespace(scenario.jammer.namespace) if scenario.jammer.enabled else None
     try:
         recorder = sim_prefix + [executable('isac_bringup', 'record'), '--out', str(out / 'bag')]
         recorder += ['--without-radar-frames'] if args.without_radar_frames else []
+        recorder += ['--jammer-namespace', jammer_ns] if jammer_ns is not None else []
         recorder_ros = ['--ros-args'] + remaps if remaps else []
         supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
         for package, name in NODES:
             supervisor.start(
                 name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env, managed=name
+            )
+        if jammer_ns is not None:
+            # The jammer vehicle: its node in its namespace, on the one world's clock (the ISAC
+            # run's, remapped as the ISAC nodes' is). Driven by its absolute name.
+            jammer_args = ros_args[:3] + [
+                '-r',
+                f'__ns:={jammer_ns}',
+                '-r',
+                f'{topics.CLOCK.name}:={plan.namespace}{topics.CLOCK.name}',
+            ]
+            supervisor.start(
+                topics.JAMMER,
+                onboard_prefix + [executable('isac_planner', topics.JAMMER)] + jammer_args,
+                onboard_env,
+                managed=f'{jammer_ns}/{topics.JAMMER}',
             )
         if args.foxglove:
             view = [executable('isac_bringup', 'foxglove_view')] + ros_args
@@ -893,7 +944,14 @@ def finish(
     from .summary import missing_text, summarize
 
     try:
-        summary = summarize(bag, scenario.system, out, restarts=supervisor.events, namespace=namespace)
+        summary = summarize(
+            bag,
+            scenario.system,
+            out,
+            restarts=supervisor.events,
+            namespace=namespace,
+            jammer=scenario.jammer if scenario.jammer.enabled else None,
+        )
         # What the recorder had and could not write fails the run (a disk, a local fault); what DDS
         # says a writer dropped before it reached the recorder (a killed node's last sample, a
         # writer's history overrun) is the fault being survived: said and counted, no failure.

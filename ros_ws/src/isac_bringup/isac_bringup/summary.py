@@ -14,7 +14,11 @@ import pathlib
 
 import numpy as np
 
+from isac_common import jamming
 from isac_common.model import link_rates_bps
+from isac_common.params import JammerParams
+from isac_ros.echo_cloud import MalformedCloud
+from isac_ros.link_cloud import read_command
 from isac_common.params import SystemParams
 from isac_common.cdr import diagnostic_levels
 from isac_ros.ros_convert import slot_of_header
@@ -164,11 +168,18 @@ def summarize(
     out_dir: pathlib.Path,
     restarts: list[dict] | None = None,
     namespace: str | None = None,
+    jammer: JammerParams | None = None,
 ) -> dict:
-    """summary.json and plots of the flight of ``namespace`` (default: the bag's only one)."""
+    """summary.json and plots of the flight of ``namespace`` (default: the bag's only one); with
+    ``jammer`` (jammer.enabled) its rates count the jammer's noise where the world had it
+    (isac/truth/jammer)."""
     dt = system.slot_s
     namespace = bag_namespace(bag, namespace)
+    jammer_truth_topic = topics.TRUTH_JAMMER.resolved(namespace)
+    jammer_truth: dict[int, tuple[float, float, float]] = {}
     node_of = {topics.node_key(namespace, name): name for name in topics.NODES}
+    if jammer is not None:  # the jammer vehicle's node, in its own namespace
+        node_of[topics.node_key(jammer.namespace, topics.JAMMER)] = topics.JAMMER
     poses, truth, state, eve, eve_path, waypoints, eve_track = {}, {}, {}, {}, {}, {}, {}
     solve_times, iterations, counters = [], [], _LifeCounters()
     counts: dict[str, int] = {}
@@ -200,6 +211,13 @@ def summarize(
     for topic, _, log_ns, msg, _ in read_messages(bag, allow_truncated=True, reports=reports, decode_if=small_enough):
         counts[topic] = counts.get(topic, 0) + 1
         kind = _contract_topic(topic, namespace)
+        if jammer is not None and topic == jammer_truth_topic and msg is not None:
+            try:
+                command = read_command(msg, dt)
+            except MalformedCloud:
+                continue
+            first(jammer_truth, command.slot, command.row(), topic)
+            continue
         if msg is None:
             ignored_statuses += 1  # an array of more statuses than any node sends: not decoded
             continue
@@ -250,13 +268,17 @@ def summarize(
     # Eve's leakage comes from the simulator's truth. Only a bag recorded before /isac/truth/eve
     # existed falls back to the first Eve path it holds.
     eve = eve or eve_path
-    slots = sorted(set(poses) & set(truth) & set(eve))
+    slots = sorted(set(poses) & set(truth) & set(eve) & (set(jammer_truth) if jammer is not None else set(poses)))
     q = np.array([poses[n] for n in slots])
     b = np.array([truth[n] for n in slots])
     w = np.array([eve[n] for n in slots])
-    rate_bob, rate_eve, secrecy = (
-        link_rates_bps(system, q, b, w) if slots else (np.full(0, np.nan), np.full(0, np.nan), np.full(0, np.nan))
-    )
+    if not slots:
+        rate_bob, rate_eve, secrecy = np.full(0, np.nan), np.full(0, np.nan), np.full(0, np.nan)
+    elif jammer is not None:
+        j = np.array([jammer_truth[n] for n in slots])
+        rate_bob, rate_eve, secrecy = jamming.link_rates_bps(system, jammer, q, b, w, j[:, :2], j[:, 2])
+    else:
+        rate_bob, rate_eve, secrecy = link_rates_bps(system, q, b, w)
     tracked = [n for n in slots if n in state]
     err = np.array([np.hypot(state[n][0] - truth[n][0], state[n][1] - truth[n][1]) for n in tracked])
     eve_tracked = [n for n in sorted(eve_track) if n in eve]
@@ -308,6 +330,8 @@ def summarize(
         'slots_without_waypoint': sum(1 for n in flown[1:] if n not in waypoints),
         'planner_failsafe_slots': len(failsafe_slots),
         'namespace': namespace,
+        # jammer.enabled: the jammer's mean power over the slots summarised (None without one).
+        'jammer_mean_power_w': mean([jammer_truth[n][2] for n in slots]) if jammer is not None else None,
         'restarts': restart_report(restarts or [], clock_log, reported, last_slot, lives),
         'messages_per_topic': counts,
         'bag_problems': bag_problems,
@@ -501,7 +525,13 @@ def main(argv: list[str] | None = None) -> int:
                 f'warning: {options.run_dir}/bag was not closed; metadata.yaml written from its storage files',
                 file=sys.stderr,
             )
-        summary = summarize(options.run_dir / 'bag', scenario.system, options.run_dir, namespace=options.namespace)
+        jammer = scenario.jammer if scenario.jammer.enabled else None
+        namespace = options.namespace
+        if jammer is not None and namespace is None:  # two vehicles: the ISAC UAV's flight is the run's
+            namespace = jammer.isac_namespace
+        summary = summarize(
+            options.run_dir / 'bag', scenario.system, options.run_dir, namespace=namespace, jammer=jammer
+        )
     except (BagError, ParameterError, FileNotFoundError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

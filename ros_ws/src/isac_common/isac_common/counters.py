@@ -59,7 +59,16 @@ PLANNER = (
     # to search for her and had none (planned as the paper's).
     'eve_cloud_invalid',
     'eve_cloud_missing',
+    # jammer.enabled: link/jammer messages refused (layout, or content), and slots planned alone
+    # because the jammer's shared state was older than jammer.link_max_age_slots (or refused).
+    'link_malformed',
+    'link_invalid',
+    'jammer_link_stale',
 )
+# The jammer vehicle's jammer_node: link/plan messages refused, slots flown without a fresh shared
+# plan (silent, towards Eve's last estimate), and slots where it replanned its own blocks (no
+# proposal it could fly: not a loss, but the link's doing, so counted).
+JAMMER = ('link_malformed', 'link_invalid', 'pose_not_finite', 'link_stale', 'jammer_replanned')
 # sim_node's pacing and what it refused (its slots_flown is a count of work done, not of a loss).
 SIM = (
     'lockstep_timeouts',
@@ -70,7 +79,8 @@ SIM = (
     'implausible_statuses',
     'conflicting_waypoints',
     'stall_declarations',
+    'malformed_jammer_commands',
 )
 
 # What the run summary reports, from any node's status.
-REPORTED = frozenset(SLOT_INBOX + SLOT_INBOX_FIGURES + SENSING + TRACKER + PLANNER + SIM)
+REPORTED = frozenset(SLOT_INBOX + SLOT_INBOX_FIGURES + SENSING + TRACKER + PLANNER + JAMMER + SIM)

@@ -581,6 +581,9 @@ SENSING_PARAM_PREFIX = 'sensing_'  # SensingParams' ROS names on planner_node (s
 # TrackerParams' ROS names on planner_node (tracker_node declares them bare): planner.sensing counts the
 # range rate's information on Bob where the tracker measures it, with the variance the tracker assumes.
 TRACKER_PARAM_PREFIX = 'tracker_'
+# JammerParams' ROS names on planner_node (jammer_node declares them bare): with jammer.enabled the
+# ISAC planner plans both UAVs and shares the plan over the link (issue 28).
+JAMMER_PARAM_PREFIX = 'jammer_'
 
 
 @dataclass(frozen=True)
@@ -724,6 +727,38 @@ class JammerParams(Validated):
         low=0,
         high=1,
     )
+    namespace: str = spec_field(
+        'uav2',
+        "On the node graph: the jammer vehicle's ROS namespace (its jammer_node, its pose and waypoint, "
+        'and the link topic it shares, link/jammer)',
+    )
+    isac_namespace: str = spec_field(
+        'uav1',
+        "On the node graph: the ISAC vehicle's ROS namespace, where its planner shares link/plan",
+    )
+    link_max_age_slots: int = spec_field(
+        2,
+        'On the node graph: shared state over the link between the vehicles older than this many slots is '
+        "never used: the ISAC UAV then plans alone (the paper's planner) and the jammer holds, silent, "
+        "over Eve's last shared estimate, until the link is back",
+        unit='slots',
+        low=0,
+        high=1000,
+    )
+
+    def _check_relations(self) -> None:
+        normalise_namespace = topics.normalise_namespace
+        for name in ('namespace', 'isac_namespace'):
+            try:
+                if normalise_namespace(getattr(self, name)) == '/':
+                    raise ValueError(f'{name} must name a namespace: each vehicle has its own')
+            except ValueError as exc:
+                raise ParameterError(f"parameter '{name}' = {getattr(self, name)!r}: {exc}") from None
+        if normalise_namespace(self.namespace) == normalise_namespace(self.isac_namespace):
+            raise ParameterError(
+                f"parameter 'namespace' = {self.namespace!r} is the ISAC vehicle's too (isac_namespace): "
+                'each vehicle has a namespace of its own'
+            )
 
 
 @dataclass(frozen=True)

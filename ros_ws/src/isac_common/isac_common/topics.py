@@ -13,6 +13,7 @@ No rclpy here: the summary reads bags with this module alone. ``qos`` names a pr
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import re
 from dataclasses import dataclass
@@ -43,6 +44,10 @@ TRACKER = 'tracker_node'
 PLANNER = 'planner_node'
 ONBOARD = (SENSING, TRACKER, PLANNER)
 NODES = (SIM,) + ONBOARD
+# The jammer vehicle's onboard node (jammer.enabled): in its own namespace (jammer.namespace).
+JAMMER = 'jammer_node'
+# Which vehicle's namespace a topic lives in.
+ISAC_VEHICLE, JAMMER_VEHICLE = 'isac', 'jammer'
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,8 @@ class Topic:
     publishers: tuple[str, ...]
     subscribers: tuple[str, ...]
     meaning: str
+    # The vehicle whose namespace holds it (a jammer run's topics of the jammer vehicle: 'jammer').
+    vehicle: str = ISAC_VEHICLE
 
     @property
     def is_global(self) -> bool:
@@ -67,6 +74,10 @@ class Topic:
 
     def message_class(self):
         return message_class(self.type_name)
+
+    def at(self, namespace: str) -> Topic:
+        """This topic named absolutely in ``namespace``: how a node reaches another vehicle's topic."""
+        return dataclasses.replace(self, name=self.resolved(namespace))
 
 
 CLOCK = Topic(
@@ -241,6 +252,59 @@ DIAGNOSTICS = Topic(
     "health and per-slot figures, one status per node named `<namespace>/<node>` (`uav1/planner_node`; `planner_node` without a namespace). OK; WARN: a slot done with less (predict-only, a hold); ERROR: a failsafe (the planner holding for want of a fresh prediction, the tracker blind for a period). `sim_node` reads it as the loop's heartbeat. The recorder adds a WARN status `<namespace>/recorder` once a second while messages are missing from its bag, the count per topic",
 )
 
+# A jammer run (jammer.enabled: 1, issue 28): the jammer vehicle's own topics, in its namespace, and
+# the link between the vehicles (isac_common.link defines each message's content). The simulator
+# stands for the jammer's flight controller and radio as it does for the ISAC UAV's.
+JAMMER_POSE = Topic(
+    'isac/uav/pose',
+    'geometry_msgs/msg/PoseStamped',
+    'slot',
+    (SIM,),
+    (JAMMER,),
+    "in the jammer's namespace: its j[n] with z = H_j, from its flight controller (the sim)",
+    JAMMER_VEHICLE,
+)
+JAMMER_WAYPOINT = Topic(
+    'isac/uav/waypoint',
+    'geometry_msgs/msg/PoseStamped',
+    'slot',
+    (JAMMER,),
+    (SIM,),
+    "in the jammer's namespace: its j[n+1], stamped t_{n+1}, for its flight controller",
+    JAMMER_VEHICLE,
+)
+LINK_PLAN = Topic(
+    'link/plan',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (PLANNER,),
+    (JAMMER,),
+    "in the ISAC vehicle's namespace, to the jammer: one row stamped t_{n+1}, float64 fields `uav_x`, "
+    '`uav_y` (q[n+1]), `bob_x`, `bob_y` (b[n+1 given n]), `eve_x`, `eve_y` (Eve as planned against), '
+    "`alpha`, and the joint plan's proposal for the jammer `jammer_x`, `jammer_y`, `jammer_power_w` "
+    '(NaN: the ISAC UAV planned alone)',
+)
+LINK_JAMMER = Topic(
+    'link/jammer',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (JAMMER,),
+    (PLANNER, SIM),
+    "in the jammer's namespace: one row stamped t_m, float64 fields `x`, `y` (its j[m]) and `power_w` "
+    "(what it sends in slot m): the ISAC planner plans slot m + 1 against it, the sim's jammer radio sends it",
+    JAMMER_VEHICLE,
+)
+TRUTH_JAMMER = Topic(
+    'isac/truth/jammer',
+    'sensor_msgs/msg/PointCloud2',
+    'slot',
+    (SIM,),
+    (),
+    "where the world has the jammer and what it sends in slot n (one row, `link/jammer`'s fields): the "
+    "summary's rates count its noise from it, never from what the link says",
+)
+JAMMER_CONTRACT: tuple[Topic, ...] = (JAMMER_POSE, JAMMER_WAYPOINT, LINK_PLAN, LINK_JAMMER, TRUTH_JAMMER)
+
 CONTRACT: tuple[Topic, ...] = (
     CLOCK,
     ECHOES,
@@ -386,14 +450,21 @@ def message_class(type_name: str):
 
 
 def markdown_table() -> str:
-    """The topic table of docs/topics.md."""
-    rows = ['| topic | type | QoS | published by | subscribed by | content |', '|---|---|---|---|---|---|']
-    for t in CONTRACT:
-        rows.append(
+    """The topic table of docs/topics.md, and the table of what a jammer run adds."""
+    head = ['| topic | type | QoS | published by | subscribed by | content |', '|---|---|---|---|---|---|']
+
+    def row(t: Topic) -> str:
+        return (
             f'| `{t.name}` | `{t.type_name}` | {t.qos} | {", ".join(t.publishers)} | '
             f'{", ".join(t.subscribers) or "(recorder, viewers)"} | {t.meaning.replace("|", "/")} |'
         )
-    rows.append('')
+
+    rows = head + [row(t) for t in CONTRACT] + ['']
+    rows.append(
+        "A jammer run (`jammer.enabled: 1`) adds the jammer vehicle's topics, in its namespace "
+        '(`jammer.namespace`), and the link between the vehicles (isac_common.link):'
+    )
+    rows += [''] + head + [row(t) for t in JAMMER_CONTRACT] + ['']
     rows.append(
         'QoS: '
         + '; '.join(

@@ -5,3 +5,7 @@ from isac_common.stop_signal import start
 
 def planner_node() -> int:
     return start('isac_planner.planner_node')
+
+
+def jammer_node() -> int:
+    return start('isac_planner.jammer_node')

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from isac_common import jamming
+from isac_common.link import SharedPlan
 from isac_common.params import JammerParams, PlannerParams, SystemParams
 from isac_sensing.information import RangeInformation
 
@@ -54,6 +55,17 @@ GOLDEN_STEPS = 48
 # H_j^2 + u would reach 0): the true value is never below 0, so the minorant's point is inside.
 T_FLOOR_SHARE = 1e-9
 _INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+@dataclass(frozen=True)
+class JammerDecision:
+    """The jammer's waypoint and power for the next slot, and how it came to them: 'proposal' (the
+    joint plan's, flyable from where it is), 'replanned' (its own blocks against the ISAC UAV's
+    plan) or 'alone' (no fresh shared plan: silent, towards Eve's last shared estimate)."""
+
+    jammer_xy: np.ndarray
+    power_w: float
+    how: str
 
 
 @dataclass
@@ -323,6 +335,59 @@ class JointPlanner:
         # Round-off may leave the point a hair outside the disk or the area: back onto them.
         return project_feasible_xy(point, centre, radius, area_x, area_y)
 
+    def _where_silent(self, j, power_w: float, eve, jammer_start):
+        """A silent jammer's position does not enter this slot's objective: of all the points that
+        tie, the one nearest Eve, so that it is ready where its noise will count (measured: +1.0
+        Mbit/s at alpha 0.75 over holding where it is, docs/jammer.md)."""
+        if power_w != 0.0:
+            return j
+        return project_feasible_xy(eve, jammer_start, self.jammer_step_m, *self._area)
+
+    def _clipped(self, xy) -> tuple[float, float]:
+        area_x, area_y = self._area
+        return (min(max(float(xy[0]), 0.0), area_x), min(max(float(xy[1]), 0.0), area_y))
+
+    def reply(self, jammer_now_xy, shared: SharedPlan) -> JammerDecision:
+        """The jammer's own decision from the ISAC UAV's shared plan (on the graph, jammer_node's; in
+        the batch loop the same call). The proposal is taken where the jammer can fly it from where
+        it is (the ISAC UAV planned from the jammer's state it had: in lockstep the same). Else (no
+        proposal: the ISAC UAV planned alone; or the jammer is not where the ISAC UAV thought) the
+        jammer plans its own blocks, position and power, against the ISAC UAV's planned q by the
+        rounds of :meth:`plan` with q fixed: a monotone trace from where it is."""
+        start = self._clipped(jammer_now_xy)
+        if shared.proposes:
+            gap = math.hypot(shared.jammer_xy[0] - start[0], shared.jammer_xy[1] - start[1])
+            if gap <= self.jammer_step_m * (1.0 + 1e-9) + 1e-9:
+                return JammerDecision(np.array(shared.jammer_xy, dtype=float), float(shared.jammer_power_w), 'proposal')
+        q = self._clipped(shared.uav_xy)
+        bob, eve = self._clipped(shared.bob_xy), self._clipped(shared.eve_xy)
+        alpha = float(shared.alpha)
+        j = start
+        power = self._power(q, j, bob, eve, alpha)
+        value = self.objective(q, j, power, bob, eve, alpha)
+        for _ in range(MAX_ROUNDS):
+            before = value
+            j_new = self._jammer_block(start, j, q, power, bob, eve, alpha)
+            v = self.objective(q, j_new, power, bob, eve, alpha)
+            if v >= value:
+                j, value = j_new, v
+            p_new = self._power(q, j, bob, eve, alpha)
+            v = self.objective(q, j, p_new, bob, eve, alpha)
+            if v >= value:
+                power, value = p_new, v
+            if value - before < ROUND_TOL_BPS:
+                break
+        j = self._where_silent(j, power, eve, start)
+        return JammerDecision(np.array(j, dtype=float), float(power), 'replanned')
+
+    def alone(self, jammer_now_xy, eve_xy) -> JammerDecision:
+        """The jammer without a fresh shared plan: silent (its noise would fall on a Bob it no longer
+        knows), flying its step towards Eve's last shared estimate, or holding with none."""
+        start = self._clipped(jammer_now_xy)
+        if eve_xy is None or not np.all(np.isfinite(eve_xy)):
+            return JammerDecision(np.array(start), 0.0, 'alone')
+        return JammerDecision(np.array(self._where_silent(start, 0.0, self._clipped(eve_xy), start)), 0.0, 'alone')
+
     def plan(
         self,
         uav_prev_xy,
@@ -334,14 +399,9 @@ class JointPlanner:
     ) -> JointPlan:
         started = time.perf_counter()
         alpha = float(self.params.alpha if alpha is None else alpha)
-        area_x, area_y = self._area
         bob = (float(bob_xy[0]), float(bob_xy[1]))
         eve = (float(eve_xy[0]), float(eve_xy[1]))
-        uav_prev = (min(max(float(uav_prev_xy[0]), 0.0), area_x), min(max(float(uav_prev_xy[1]), 0.0), area_y))
-        jammer_start = (
-            min(max(float(jammer_prev_xy[0]), 0.0), area_x),
-            min(max(float(jammer_prev_xy[1]), 0.0), area_y),
-        )
+        uav_prev, jammer_start = self._clipped(uav_prev_xy), self._clipped(jammer_prev_xy)
         q, j = uav_prev, jammer_start
         power = self._power(q, j, bob, eve, alpha)
         value = self.objective(q, j, power, bob, eve, alpha)
@@ -369,11 +429,7 @@ class JointPlanner:
             trace.append(value)
             if value - before < ROUND_TOL_BPS:
                 break
-        if power == 0.0:
-            # A silent jammer's position does not enter this slot's objective: of all the points
-            # that tie, the one nearest Eve, so that it is ready where its noise will count
-            # (measured: +1.0 Mbit/s at alpha 0.75 over holding where it is, docs/jammer.md).
-            j = project_feasible_xy(eve, jammer_start, self.jammer_step_m, area_x, area_y)
+        j = self._where_silent(j, power, eve, jammer_start)
         return JointPlan(
             uav_xy=np.array(q),
             jammer_xy=np.array(j),

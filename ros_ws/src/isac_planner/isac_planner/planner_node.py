@@ -17,30 +17,36 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import PointCloud2
 
+from isac_common.link import SharedPlan, command_problem
 from isac_common.model import link_rates_bps
 from isac_common.params import (
     EVE_PARAM_PREFIX,
+    JAMMER_PARAM_PREFIX,
     RADAR_PARAM_PREFIX,
     SENSING_PARAM_PREFIX,
     TRACKER_PARAM_PREFIX,
     EveParams,
+    JammerParams,
     PlannerParams,
     RadarParams,
     SensingParams,
     SystemParams,
     TrackerParams,
 )
-from isac_common import counters, topics
+from isac_common import counters, jamming, model, topics
 from isac_ros.echo_cloud import MalformedCloud, read_eve_cloud
+from isac_ros.link_cloud import plan_cdr, read_command
 from isac_ros.ros_convert import odometry_state, pose_cdr, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
 from isac_ros.slot_node import SlotNode
 from isac_sensing.information import RangeInformation
+from isac_common.slots import stamp_ns_of
 
 from .eve_path import EvePath
 from .eve_source import PlannerEve
 from .geometry import clip_to_area, in_area, is_feasible, rounded
 from .horizon import HorizonPlanner, check_predicted_state, make_planner, mode_key, needs_forecast, plan_next
+from .jammer_plan import JointPlanner
 from .sca import ScaPlanner
 
 
@@ -77,6 +83,13 @@ class PlannerNode(SlotNode):
         self.last_pose_xy: np.ndarray | None = None
         self.pub_waypoint = self.publisher(topics.WAYPOINT)
         self.pub_diag = self.publisher(topics.DIAGNOSTICS)
+        # jammer.enabled: both UAVs planned together, the plan shared with the jammer vehicle over
+        # the link (isac_common.link); its state read from the jammer's namespace.
+        self.jammer = declare_params(self, JammerParams, JAMMER_PARAM_PREFIX)
+        self.joint = (
+            JointPlanner(self.system, self.params, self.jammer, self.information) if self.jammer.enabled else None
+        )
+        self.pub_link = self.publisher(topics.LINK_PLAN) if self.joint is not None else None
 
     def subscribe_inputs(self) -> None:
         # Poses raw: their x-y read straight from the bytes (SlotNode.read_pose).
@@ -87,13 +100,15 @@ class PlannerNode(SlotNode):
         self.subscribe(topics.BOB_PREDICTED_STATE, self.on_predicted_state, wanted=lambda: needs_forecast(self.params))
         self.subscribe(topics.EVE_PREDICTED, self.on_eve_predicted, wanted=lambda: self.planner_eve.tracked)
         self.subscribe(topics.EVE_CLOUD, self.on_eve_cloud, wanted=self._searches_for_eve)
+        if self.joint is not None:
+            self.subscribe(topics.LINK_JAMMER.at(self.jammer.namespace), self.on_jammer)
 
     def _searches_for_eve(self) -> bool:
         """planner.sensing: eve | both with Eve tracked: her cloud is an input of every slot."""
         return self.planner_eve.tracked and self.params.sensing in ('eve', 'both')
 
     def release(self) -> None:
-        self.planner = self.greedy = None
+        self.planner = self.greedy = self.joint = None
         self.eve_path = None
 
     def _required(self, slot: int) -> set[str]:
@@ -104,6 +119,8 @@ class PlannerNode(SlotNode):
         need = {'predicted', 'pose', 'predicted_state'} if needs_forecast(self.params) else {'predicted', 'pose'}
         if self.planner_eve.tracked:
             need = need | {'eve_predicted'}
+        if self.joint is not None and self.input_age('jammer', slot) <= self.jammer.link_max_age_slots:
+            need = need | {'jammer'}  # a stale link is not waited for: the slot is planned alone
         return need | {'eve_cloud'} if self._searches_for_eve() else need
 
     def on_eve_predicted(self, msg: Odometry) -> None:
@@ -112,6 +129,19 @@ class PlannerNode(SlotNode):
         if not self.planner_eve.tracked:
             return
         self._put(slot_of_header(msg.header, self.system.slot_s), 'eve_predicted', odometry_state(msg))
+
+    def on_jammer(self, msg: PointCloud2) -> None:
+        """The jammer's state of slot n (link/jammer): it serves the plan of slot n + 1. One that
+        cannot be used is counted and stands as none: that slot is planned alone."""
+        try:
+            command = read_command(msg, self.system.slot_s)
+        except MalformedCloud as exc:
+            self._warn('link_malformed', f'link/jammer refused: {exc}')
+            return
+        problem = command_problem(command, self.system.area_x_m, self.system.area_y_m, jamming.max_power_w(self.jammer))
+        if problem is not None:
+            self._warn('link_invalid', f'link/jammer for slot {command.slot} refused: {problem}')
+        self._put(command.slot + 1, 'jammer', None if problem else command)
 
     def on_eve_cloud(self, msg: PointCloud2) -> None:
         """Eve's cloud for the slot it is stamped with; one that cannot be weighed is counted and
@@ -287,11 +317,46 @@ class PlannerNode(SlotNode):
                     'eve_cloud_missing',
                     f"slot {slot}: no usable cloud of Eve to search for her with: the paper's plan",
                 )
-        if not reason:
+        shared_jammer = None
+        planned = False  # the waypoint is a plan (not a hold): shared with the jammer
+        if not reason and self.joint is not None:
+            command = inputs.get('jammer')
+            if command is None:
+                self._warn(
+                    'jammer_link_stale',
+                    f'slot {slot}: no usable state of the jammer within {self.jammer.link_max_age_slots} slots: '
+                    "planning alone (the paper's planner)",
+                )
+            else:
+                keeps_bob = self.params.sensing == 'bob' and state is not None
+                joint = self.joint.plan(
+                    uav_xy,
+                    command.xy,
+                    bob_xy,
+                    eve_xy,
+                    self.params.alpha,
+                    model.position_cov(state[2]) if keeps_bob else None,
+                )
+                waypoint, shared_jammer, planned = joint.uav_xy, (joint.jammer_xy, joint.power_w), True
+                rate_bob, rate_eve, secrecy = jamming.link_rates_bps(
+                    sys_, self.jammer, waypoint, bob_xy, eve_xy, joint.jammer_xy, joint.power_w
+                )
+                figures.update(
+                    solve_time_s=joint.solve_time_s,
+                    iterations=joint.rounds,
+                    predicted_rate_bob_bps=float(rate_bob),
+                    predicted_rate_eve_bps=float(rate_eve),
+                    predicted_secrecy_bps=float(secrecy),
+                    jammer_power_w=joint.power_w,
+                )
+                if joint.flagged:
+                    self._warn('solver_flagged', f'slot {slot}: ' + '; '.join(joint.flagged))
+                    reason = joint.flagged[-1]
+        if not reason and shared_jammer is None:
             result = plan_next(
                 planner, uav_xy, bob_xy, state, eve_at, slot, sys_.slot_s, alpha=self.params.alpha, eve_cloud=eve_cloud
             )
-            waypoint = result.uav_xy
+            waypoint, planned = result.uav_xy, True
             rate_bob, rate_eve, secrecy = link_rates_bps(sys_, waypoint, bob_xy, eve_xy)
             figures.update(
                 solve_time_s=result.solve_time_s,
@@ -334,8 +399,14 @@ class PlannerNode(SlotNode):
         if not (
             np.all(np.isfinite(waypoint)) and is_feasible(waypoint, hold, sys_.step_m, sys_.area_x_m, sys_.area_y_m)
         ):
-            waypoint, reason = hold, 'planned point failed the final check: holding'
+            waypoint, reason, planned = hold, 'planned point failed the final check: holding', False
         self.pub_waypoint.publish(pose_cdr(waypoint, sys_.altitude_m, slot, sys_.slot_s))
+        if self.pub_link is not None and planned:
+            # The plan the jammer decides from: what the ISAC UAV flies, against whom, and the joint
+            # plan's proposal for the jammer (NaN when this slot was planned alone).
+            proposal = shared_jammer if shared_jammer is not None else (np.full(2, np.nan), float('nan'))
+            shared = SharedPlan(slot, waypoint, bob_xy, eve_xy, self.params.alpha, *proposal)
+            self.pub_link.publish(plan_cdr(shared, stamp_ns_of(slot, sys_.slot_s)))
         figures.update(prediction_age_slots=self.input_age('predicted', slot), **self.bad_input, **self.inbox_figures())
         level = DiagnosticStatus.ERROR if failsafe else DiagnosticStatus.WARN if reason else DiagnosticStatus.OK
         self.publish_status(slot, figures, level, reason)

@@ -16,9 +16,10 @@ import numpy as np
 
 from isac_planner.eve_source import PlannerEve
 from isac_planner.horizon import make_planner, plan_next
-from isac_planner.jammer_plan import JointPlanner
+from isac_planner.jammer_plan import JammerDecision, JointPlanner
 from isac_sensing.information import RangeInformation
 from isac_common import jamming, model, ofdm_radar
+from isac_common.link import SharedPlan
 from isac_sensing.frontend import echoes_of, front_end_for
 from isac_sensing.sensing import pick_bob_echo, predicted_range_m, range_variance
 from isac_tracker.ekf import BobTracker
@@ -112,16 +113,13 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
         else None
     )
     planner = make_planner(scenario.system, scenario.planner, information)
-    # jammer.enabled: both UAVs planned together (isac_planner.jammer_plan). The jammer starts where
-    # the scenario puts it, silent until its first plan.
+    # jammer.enabled: both UAVs planned together (isac_planner.jammer_plan), the jammer deciding its
+    # own from the shared plan as jammer_node does. The world flies it (World.jammer_xy).
     joint = (
         JointPlanner(scenario.system, scenario.planner, scenario.jammer, information)
         if scenario.jammer.enabled
         else None
     )
-    jammer_xy = scenario.jammer_start.copy() if joint is not None else np.full(2, np.nan)
-    jammer_power_w = 0.0 if joint is not None else math.nan
-    next_jammer_xy, next_jammer_power_w = jammer_xy, jammer_power_w
     # radar.model: waveform: each slot's frame through the front end, whose detections stand for
     # the world's echoes, each range with its own variance (the bound at its measured SNR).
     front_end = front_end_for(scenario.system, scenario.radar) if scenario.waveform else None
@@ -134,12 +132,9 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
 
     for n in range(n_slots):
         # A jammer's noise reaches the ISAC UAV's own radar too (the waveform model's frame).
-        interference = (
-            jamming.at_radar_w(scenario.system, scenario.jammer, world.uav_xy, jammer_xy, jammer_power_w)
-            if joint is not None
-            else 0.0
-        )
-        obs = world.observe(radar_interference_w=interference)
+        obs = world.observe()
+        jammer_xy, jammer_power_w = obs.jammer_xy, obs.jammer_power_w
+        jammer_next: JammerDecision | None = None
         echo_delay_s, echo_doppler_hz, echo_snr_db = obs.echo_delay_s, obs.echo_doppler_hz, obs.echo_snr_db
         range_variances = None
         if front_end is not None:
@@ -223,7 +218,18 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
                     bob_position_cov=model.position_cov(state[2]) if keeps_bob else None,
                 )
                 waypoint, iterations = plan.uav_xy, plan.rounds
-                next_jammer_xy, next_jammer_power_w = plan.jammer_xy, plan.power_w
+                jammer_next = joint.reply(
+                    jammer_xy,
+                    SharedPlan(
+                        n + 1,
+                        plan.uav_xy,
+                        predicted_belief.position_xy,
+                        eve_planned,
+                        scenario.planner.alpha,
+                        plan.jammer_xy,
+                        plan.power_w,
+                    ),
+                )
             else:
                 result = plan_next(
                     planner,
@@ -274,9 +280,11 @@ def run_closed_loop(scenario: Scenario, progress: Callable[[int, int], None] | N
             ('jammer_power_w', jammer_power_w),
         ):
             rows[key].append(value)
-        world.advance(waypoint)
         # The jammer flies to its waypoint and sends at its planned power (it holds where no plan was made).
-        jammer_xy, jammer_power_w = next_jammer_xy, next_jammer_power_w
+        if jammer_next is None:
+            world.advance(waypoint)
+        else:
+            world.advance(waypoint, jammer_next.jammer_xy, jammer_next.power_w)
         if progress is not None:
             progress(n + 1, n_slots)
     return RunRecord(scenario=scenario, **{k: np.asarray(v, dtype=float) for k, v in rows.items()})

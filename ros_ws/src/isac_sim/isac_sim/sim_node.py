@@ -20,7 +20,9 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 
 from isac_common import model, ofdm_radar, topics
-from isac_ros.echo_cloud import echo_cloud_cdr
+from isac_ros.echo_cloud import MalformedCloud, echo_cloud_cdr
+from isac_common.link import JammerCommand
+from isac_ros.link_cloud import command_cdr, read_command
 from isac_ros.qos import publisher, subscription
 from isac_ros.ros_convert import (
     UAV_FRAME,
@@ -65,6 +67,19 @@ class SimNode(Node):
         check_graph_run(self.scenario)
         self.world = World(self.scenario)
         self.dt = self.scenario.system.slot_s
+        # jammer.enabled: the simulator is the jammer vehicle's flight controller and radio too, in
+        # its namespace (jammer.namespace); its jammer_node is watched as this UAV's nodes are.
+        ns = self.get_namespace()
+        self.jammer_ns = (
+            topics.normalise_namespace(self.scenario.jammer.namespace) if self.scenario.jammer.enabled else None
+        )
+        self.node_ns = {name: ns for name in topics.ONBOARD}
+        if self.jammer_ns is not None:
+            self.node_ns[topics.JAMMER] = self.jammer_ns
+        self.leads = {name: DIAGNOSTICS_LEAD[name] for name in self.node_ns}
+        self.jammer_waypoints: dict[int, np.ndarray] = {}
+        self.jammer_powers: dict[int, float] = {}
+        self.malformed_jammer_commands = 0
         self.finished = False  # every slot flown
         self.exit_requested = False  # run_node leaves once this is set
         self.started = False
@@ -88,6 +103,12 @@ class SimNode(Node):
         self.radar_model = self.scenario.radar.model
         self.pub_radar = publisher(self, topics.radar_input(self.radar_model))
         self.loop_topics = [t for t in _LOOP if t not in topics.unused_under(self.radar_model)]
+        if self.jammer_ns is not None:
+            self.loop_topics += [t for t in topics.JAMMER_CONTRACT if t.subscribers]
+            self.pub_jammer_pose = publisher(self, topics.JAMMER_POSE.at(self.jammer_ns))
+            self.pub_truth_jammer = publisher(self, topics.TRUTH_JAMMER)
+            subscription(self, topics.JAMMER_WAYPOINT.at(self.jammer_ns), self.on_jammer_waypoint, raw=True)
+            subscription(self, topics.LINK_JAMMER.at(self.jammer_ns), self.on_jammer_command)
         self.not_ready_said_at = time.monotonic()
         self.pub_truth = publisher(self, topics.TRUTH_BOB)
         self.pub_truth_eve = publisher(self, topics.TRUTH_EVE)
@@ -101,7 +122,7 @@ class SimNode(Node):
         self.malformed_waypoints = 0  # raw waypoints that are no PoseStamped
         self.conflicting_waypoints = 0  # a second, different waypoint for a slot ahead (the first stands)
         # The onboard nodes of this UAV, as their statuses on the global /diagnostics name them.
-        self.onboard_keys = {topics.node_key(self.get_namespace(), name): name for name in DIAGNOSTICS_LEAD}
+        self.onboard_keys = {topics.node_key(node_ns, name): name for name, node_ns in self.node_ns.items()}
         # The recorder's OK status: it has matched every writer (isac_bringup.record), for
         # recorder_wait_s. (Anyone may send it: a forged one only starts the flight before the bag
         # is sure of every writer; it cannot hold the loop.)
@@ -120,22 +141,32 @@ class SimNode(Node):
         everything must not pass for the onboard nodes): sim -> sensing, tracker, planner;
         sensing -> tracker; tracker -> sensing, planner; planner -> sim."""
         ns = self.get_namespace()
+        where = dict(self.node_ns, **{topics.SIM: ns})
 
         def nodes(endpoints) -> set[str]:
-            return {e.node_name for e in endpoints if e.node_namespace == ns}
+            return {e.node_name for e in endpoints if where.get(e.node_name) == e.node_namespace}
 
         for topic in self.loop_topics:
-            name = topic.resolved(ns)
+            name = self.topic_name(topic)
             if not set(topic.subscribers) <= nodes(self.get_subscriptions_info_by_topic(name)):
                 self.say_not_ready(topic, nodes)
                 return False
             if not set(topic.publishers) - {topics.SIM} <= nodes(self.get_publishers_info_by_topic(name)):
                 return False
         # Our own writers must also have matched every reader that discovery shows.
-        for pub in (self.pub_radar, self.pub_pose, self.pub_feedback, self.pub_eve):
+        writers = [self.pub_radar, self.pub_pose, self.pub_feedback, self.pub_eve]
+        writers += [self.pub_jammer_pose] if self.jammer_ns is not None else []
+        for pub in writers:
             if pub.get_subscription_count() < len(self.get_subscriptions_info_by_topic(pub.topic_name)):
                 return False
         return True
+
+    def topic_name(self, topic: topics.Topic) -> str:
+        """A topic's absolute name: in the jammer vehicle's namespace if it is one of its own."""
+        if topic.vehicle == topics.JAMMER_VEHICLE:
+            assert self.jammer_ns is not None
+            return topic.resolved(self.jammer_ns)
+        return topic.resolved(self.get_namespace())
 
     def say_not_ready(self, topic: topics.Topic, nodes) -> None:
         """Now and then, which reader the loop still lacks; and a sensing node that reads the other
@@ -145,7 +176,7 @@ class SimNode(Node):
             return
         self.not_ready_said_at = now
         ns = self.get_namespace()
-        text = f'waiting for {", ".join(topic.subscribers)} to subscribe to {topic.resolved(ns)}'
+        text = f'waiting for {", ".join(topic.subscribers)} to subscribe to {self.topic_name(topic)}'
         for other in topics.unused_under(self.radar_model):
             if topics.SENSING in nodes(self.get_subscriptions_info_by_topic(other.resolved(ns))):
                 text += (
@@ -159,7 +190,7 @@ class SimNode(Node):
         would take each other's inputs: neither starts, each naming the problem."""
         ns = self.get_namespace()
         names = [name for name, node_ns in self.get_node_names_and_namespaces() if node_ns == ns]
-        twice = sorted({name for name in names if names.count(name) > 1} & {topics.SIM, *DIAGNOSTICS_LEAD})
+        twice = sorted({name for name in names if names.count(name) > 1} & {topics.SIM, *topics.ONBOARD})
         if twice:
             raise ParameterError(
                 f'{", ".join(twice)} run twice in namespace {ns} on this ROS domain: another '
@@ -195,19 +226,17 @@ class SimNode(Node):
                     'time until every onboard node is back'
                 )
             if now - self.slot_published_at >= self.dt:
-                waypoint = self.waypoints.pop(self.world.slot + 1, None)
-                if waypoint is not None and self.loop_healthy():
+                if self.commands_in(self.world.slot + 1) and self.loop_healthy():
                     self.resume_lockstep()
                 else:
                     self.degraded_slots += 1
-                self.step(waypoint)
+                self.step()
         elif not self.run_complete():
-            waypoint = self.waypoints.pop(self.world.slot + 1, None)
-            if waypoint is None:
+            if not self.commands_in(self.world.slot + 1):
                 self.late_slots += 1
-            self.step(waypoint)
+            self.step()
         else:
-            self.step(None)
+            self.step()
 
     def recorder_ready(self, now: float) -> bool:
         """The recorder has matched every writer, or is not waited for (recorder_wait_s 0), or has
@@ -229,9 +258,8 @@ class SimNode(Node):
         killed stays until its DDS lease runs out, about 20 s: the lockstep timeout catches that)."""
         if self.params.graph_check and now - self.graph_checked_at >= _GRAPH_CHECK_S:
             self.graph_checked_at = now
-            ns = self.get_namespace()
-            names = {name for name, node_ns in self.get_node_names_and_namespaces() if node_ns == ns}
-            self.missing_nodes = set(DIAGNOSTICS_LEAD) - names
+            present = set(self.get_node_names_and_namespaces())
+            self.missing_nodes = {name for name, node_ns in self.node_ns.items() if (name, node_ns) not in present}
 
     def broken_loop(self, now: float) -> str | None:
         """Why lockstep cannot go on now, or None."""
@@ -246,7 +274,7 @@ class SimNode(Node):
         """Every onboard node is in the graph and has done its part of the current slot, none in ERROR."""
         n = self.world.slot
         return not self.missing_nodes and all(
-            self.reported.get(name, -1) >= n + ahead for name, ahead in DIAGNOSTICS_LEAD.items()
+            self.reported.get(name, -1) >= n + ahead for name, ahead in self.leads.items()
         )
 
     def resume_lockstep(self) -> None:
@@ -275,7 +303,7 @@ class SimNode(Node):
             name = self.onboard_keys.get(status_name)  # another UAV's nodes report here too
             if name is None:
                 continue
-            if slot > self.world.slot + DIAGNOSTICS_LEAD[name]:
+            if slot > self.world.slot + self.leads[name]:
                 # No node can have done a slot the simulator has not published yet: a status from
                 # further ahead is no heartbeat (anyone may publish on /diagnostics).
                 self.implausible_statuses += 1
@@ -300,19 +328,59 @@ class SimNode(Node):
                 self.conflicting_waypoints += 1
             return
         self.waypoints[slot] = xy
-        if not (self.params.lockstep and self.started and slot == self.world.slot + 1):
+        self.step_if_due(slot)
+
+    def on_jammer_waypoint(self, data: bytes) -> None:
+        """The jammer's waypoint for its flight controller, taken as the ISAC UAV's is."""
+        waypoint = pose_slot_xy(data, self.dt)
+        if waypoint is None:
+            self.malformed_waypoints += 1
+            return
+        slot, xy = waypoint
+        if slot <= self.world.slot:
+            return
+        if slot in self.jammer_waypoints:
+            if not np.array_equal(self.jammer_waypoints[slot], xy, equal_nan=True):
+                self.conflicting_waypoints += 1
+            return
+        self.jammer_waypoints[slot] = xy
+        self.step_if_due(slot)
+
+    def on_jammer_command(self, msg) -> None:
+        """The jammer's power for its radio (link/jammer); the world takes it only in [0, p_max]."""
+        try:
+            command = read_command(msg, self.dt)
+        except MalformedCloud:
+            self.malformed_jammer_commands += 1
+            return
+        if command.slot <= self.world.slot or command.slot in self.jammer_powers:
+            return  # late, or a repeat: the first stands
+        self.jammer_powers[command.slot] = command.power_w
+        self.step_if_due(command.slot)
+
+    def commands_in(self, slot: int) -> bool:
+        """Every vehicle's command for ``slot`` has come: the ISAC UAV's waypoint, and with a jammer
+        its waypoint and its power."""
+        if slot not in self.waypoints:
+            return False
+        return self.jammer_ns is None or (slot in self.jammer_waypoints and slot in self.jammer_powers)
+
+    def step_if_due(self, slot: int) -> None:
+        """Lockstep: the next slot starts once every command for it is in."""
+        if not (self.params.lockstep and self.started and slot == self.world.slot + 1 and self.commands_in(slot)):
             return
         if self.degraded_reason is not None:
             if not self.loop_healthy():
                 return  # a failsafe hold while a node is still down: taken at the next real-time step
             self.resume_lockstep()
-        self.step(self.waypoints.pop(slot))
+        self.step()
 
     def run_complete(self) -> bool:
         """Slot N - 1 was the last: no slot N is flown, and no waypoint for it can be late."""
         return self.world.slot + 1 >= self.scenario.run.slots
 
-    def step(self, waypoint_xy) -> None:
+    def step(self) -> None:
+        """Slot n + 1 with whatever commands for it came (none: a vehicle holds)."""
         if self.run_complete():
             self.finished = True
             self.exit_requested = bool(self.params.exit_when_done)
@@ -322,7 +390,13 @@ class SimNode(Node):
                 f'{self.degraded_slots} degraded slots, {self.late_slots} late slots'
             )
             return
-        self.world.advance(waypoint_xy)
+        nxt = self.world.slot + 1
+        self.world.advance(
+            self.waypoints.pop(nxt, None), self.jammer_waypoints.pop(nxt, None), self.jammer_powers.pop(nxt, None)
+        )
+        for held in (self.waypoints, self.jammer_waypoints, self.jammer_powers):
+            for old in [k for k in held if k <= nxt]:
+                del held[old]  # commands for slots already flown: no use left
         self.publish_slot()
         self.check_stalls()
 
@@ -335,7 +409,7 @@ class SimNode(Node):
         if not limit:
             return
         n = self.world.slot
-        for name, ahead in DIAGNOSTICS_LEAD.items():
+        for name, ahead in self.leads.items():
             since = max(self.heard.get(name, -1), self.stall_declared.get(name, -1))
             if n + ahead - since > limit:
                 self.stall_declared[name] = n + ahead
@@ -358,6 +432,7 @@ class SimNode(Node):
             'implausible_statuses': self.implausible_statuses,
             'conflicting_waypoints': self.conflicting_waypoints,
             'stall_declarations': self.stall_declarations,
+            'malformed_jammer_commands': self.malformed_jammer_commands,
         }
 
     def write_counters(self) -> None:
@@ -412,6 +487,8 @@ class SimNode(Node):
         # The onboard loop's inputs first, then what only the recorder reads: a slot's chain starts
         # as soon as sensing has its echoes and pose.
         self.pub_pose.publish(pose_cdr(obs.uav_xy, sys_.altitude_m, n, self.dt))
+        if self.jammer_ns is not None:
+            self.pub_jammer_pose.publish(pose_cdr(obs.jammer_xy, self.scenario.jammer.altitude_m, n, self.dt))
         self.slot_published_at = time.monotonic()
         self.pub_truth.publish(
             odometry_cdr(
@@ -423,6 +500,9 @@ class SimNode(Node):
         self.pub_truth_eve.publish(
             odometry_cdr(obs.eve_xy, self.scenario.eve_velocity_mps, None, n, self.dt, child_frame='eve')
         )
+        if self.jammer_ns is not None:
+            truth = JammerCommand(n, obs.jammer_xy, obs.jammer_power_w)
+            self.pub_truth_jammer.publish(command_cdr(truth, stamp_ns_of(n, self.dt)))
         if n % 50 == 0:
             self.get_logger().info(f'slot {n}/{self.scenario.run.slots}')
         counters = self.counters()

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from isac_common import model, ofdm_radar, topics
+from isac_common import jamming, model, ofdm_radar, topics
 from isac_common.params import (
     EveParams,
     JammerParams,
@@ -347,13 +347,7 @@ def parse_overrides(items: list[str]) -> dict:
 
 def check_graph_run(scenario: Scenario) -> None:
     """What the node graph cannot fly, refused before anything is built, naming the value and the
-    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES), and a
-    jammer UAV (its vehicle's graph is not built yet: the batch loop flies it)."""
-    if scenario.jammer.enabled:
-        raise ParameterError(
-            'jammer.enabled = 1: the node graph does not fly the jammer UAV yet (issue 28 builds its '
-            "vehicle's graph); the batch loop does (isac-reproduce, isac-sweep, isac_sim.loop.run_closed_loop)"
-        )
+    way out: a run longer than Eve's whole path in one message (topics.EVE_PATH_MAX_POSES)."""
     most = topics.EVE_PATH_MAX_POSES - 1
     if scenario.run.slots > most:
         raise ParameterError(
@@ -383,6 +377,9 @@ class SlotWorld:
     # radar.model: waveform: the slot's received frame Y[k, m] (the echo arrays above are then
     # empty: what the radar sees of the echoes is the front end's to find in the frame).
     radar_frame: np.ndarray | None = None
+    # jammer.enabled: the jammer UAV's j[n] and the power it sends in slot n (NaN without one).
+    jammer_xy: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    jammer_power_w: float = math.nan
 
 
 class World:
@@ -413,6 +410,11 @@ class World:
         self.bob_state = np.array([start[0], scenario.bob_velocity_mps[0], start[1], scenario.bob_velocity_mps[1]])
         self.uav_xy = np.clip(scenario.uav_start, 0.0, [scenario.system.area_x_m, scenario.system.area_y_m])
         self.uav_velocity_xy = np.zeros(2)
+        # A jammer UAV (jammer.enabled) starts where the scenario puts it, silent until its first plan.
+        self.jammer_xy, self.jammer_power_w = np.full(2, np.nan), math.nan
+        if scenario.jammer.enabled:
+            self.jammer_xy = np.clip(scenario.jammer_start, 0.0, [scenario.system.area_x_m, scenario.system.area_y_m])
+            self.jammer_power_w = 0.0
         self._turns = {t.slot: t.velocity_mps for t in scenario.bob_turns}
         self._phi = np.eye(4)
         self._phi[model.IX, model.IVX] = self._phi[model.IY, model.IVY] = scenario.system.slot_s
@@ -423,12 +425,20 @@ class World:
     def is_feedback_slot(self, slot: int) -> bool:
         return slot % self.scenario.tracker.tracking_period_slots == 0
 
-    def observe(self, radar_interference_w: float = 0.0) -> SlotWorld:
+    def observe(self, radar_interference_w: float | None = None) -> SlotWorld:
         """Slot n as the UAV sees it. ``radar_interference_w``: noise from outside at the UAV's own
-        radar receiver (a friendly jammer's, isac_common.jamming.at_radar_w), white over the band:
-        it lowers every echo's SNR in the waveform model's frame (the measurement model has no SNR)."""
+        radar receiver, white over the band (None: the world's jammer's, isac_common.jamming.at_radar_w;
+        none without one): it lowers every echo's SNR in the waveform model's frame (the measurement
+        model has no SNR)."""
         sc, sys_ = self.scenario, self.scenario.system
         n = self.slot
+        if radar_interference_w is None:
+            radar_interference_w = (
+                jamming.at_radar_w(sys_, sc.jammer, self.uav_xy, self.jammer_xy, self.jammer_power_w)
+                if sc.jammer.enabled
+                else 0.0
+            )
+        jammer_xy, jammer_power_w = self.jammer_xy.copy(), self.jammer_power_w
         bob_xy = model.state_position_xy(self.bob_state)
         true_range = float(model.slant_range_m(self.uav_xy, bob_xy, sys_.altitude_m))
         measured = true_range + sc.run.echo_noise_std_m * self.echo_rng.standard_normal()
@@ -491,6 +501,8 @@ class World:
                 radar_frame=self.radar_frame(
                     n, np.array(true_ranges), np.array(dopplers), np.array(rcs), radar_interference_w
                 ),
+                jammer_xy=jammer_xy,
+                jammer_power_w=jammer_power_w,
             )
         return SlotWorld(
             slot=n,
@@ -501,6 +513,8 @@ class World:
             echo_doppler_hz=doppler_hz,
             echo_snr_db=np.array(snrs, dtype=np.float32),
             feedback=feedback,
+            jammer_xy=jammer_xy,
+            jammer_power_w=jammer_power_w,
         )
 
     def radar_frame(
@@ -537,18 +551,34 @@ class World:
             [self.scenario.system.area_x_m, self.scenario.system.area_y_m],
         )
 
-    def fly_to(self, waypoint_xy: np.ndarray | None) -> np.ndarray:
-        """The flight controller: towards the waypoint, at most V_max dt, never out of the area."""
+    def fly_to(self, waypoint_xy: np.ndarray | None, start_xy=None, step_m: float | None = None) -> np.ndarray:
+        """The flight controller: from ``start_xy`` (the ISAC UAV's q[n]) towards the waypoint, at most
+        ``step_m`` (V_max dt), never out of the area; no usable waypoint: it holds."""
         sys_ = self.scenario.system
-        target = self.uav_xy if waypoint_xy is None or not np.all(np.isfinite(waypoint_xy)) else waypoint_xy
-        step = np.asarray(target, dtype=float) - self.uav_xy
+        start = self.uav_xy if start_xy is None else start_xy
+        step_m = sys_.step_m if step_m is None else step_m
+        target = start if waypoint_xy is None or not np.all(np.isfinite(waypoint_xy)) else waypoint_xy
+        step = np.asarray(target, dtype=float) - start
         dist = float(np.hypot(*step))
-        if dist > sys_.step_m:
-            step = step * (sys_.step_m / dist)
-        return np.clip(self.uav_xy + step, 0.0, [sys_.area_x_m, sys_.area_y_m])
+        if dist > step_m:
+            step = step * (step_m / dist)
+        return np.clip(start + step, 0.0, [sys_.area_x_m, sys_.area_y_m])
 
-    def advance(self, waypoint_xy: np.ndarray | None) -> None:
+    def advance(
+        self,
+        waypoint_xy: np.ndarray | None,
+        jammer_waypoint_xy: np.ndarray | None = None,
+        jammer_power_w: float | None = None,
+    ) -> None:
+        """Slot n + 1: the ISAC UAV flies to q[n+1]; a jammer UAV to its waypoint (its own step),
+        and sends its power from then on. A jammer given no waypoint holds; given no usable power
+        (none, or not in [0, p_max]) its radio keeps the last one."""
         sys_ = self.scenario.system
+        if self.scenario.jammer.enabled:
+            jammer = self.scenario.jammer
+            self.jammer_xy = self.fly_to(jammer_waypoint_xy, self.jammer_xy, jammer.v_max_mps * sys_.slot_s)
+            if jammer_power_w is not None and 0.0 <= jammer_power_w <= jamming.max_power_w(jammer) * (1.0 + 1e-9):
+                self.jammer_power_w = float(jammer_power_w)
         new_uav = self.fly_to(waypoint_xy)
         self.uav_velocity_xy = (new_uav - self.uav_xy) / sys_.slot_s
         self.uav_xy = new_uav
