@@ -123,3 +123,49 @@ def test_two_vehicles_on_the_graph_fly_as_the_batch_loop(tmp_path, jammer, plann
         np.array([c.power_w for c in commands[:slots]]),
     )
     np.testing.assert_allclose(secrecy, expected.secrecy_bps, rtol=0, atol=1e-6)
+
+
+@pytest.mark.process
+def test_run_with_the_jammer_starts_both_vehicles_and_the_bag_holds_both(tmp_path):
+    """`run --set jammer.enabled=1` as a user types it: the jammer_node in /uav2 beside the ISAC
+    nodes in /uav1, the summary's secrecy the batch loop's, and rosbags (a reader of its own) finds
+    both vehicles' topics, the link's among them, one message a slot."""
+    import json
+    import subprocess
+
+    from rosbags.highlevel import AnyReader
+
+    from procutil import RunProcess, exe, unclean_exits
+
+    slots = 30
+    run = RunProcess(tmp_path / 'out', '--slots', str(slots), '--set', 'jammer.enabled=1')
+    try:
+        assert run.finish() == 0, run.output
+    finally:
+        run.kill()
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert unclean_exits(summary) == {} and summary['missing_from_bag'] == {}, summary
+    assert summary['namespace'] == '/uav1'
+    expected = run_closed_loop(load_scenario(None, {'run.slots': slots, 'jammer.enabled': 1}))
+    assert summary['mean_secrecy_mbps'] == pytest.approx(np.mean(expected.secrecy_bps) / 1e6, rel=1e-9)
+    assert summary['jammer_mean_power_w'] == pytest.approx(np.mean(expected.jammer_power_w), rel=1e-9, abs=1e-15)
+    counted = {k: v for k, v in summary['late_or_dropped'].items() if k.startswith(('jammer_node.', 'planner_node.'))}
+    assert counted['jammer_node.link_stale'] == 0 and counted['planner_node.jammer_link_stale'] == 0, counted
+    assert counted['jammer_node.link_invalid'] == 0 and counted['planner_node.link_invalid'] == 0, counted
+    with AnyReader([run.run_dir / 'bag']) as reader:
+        counts: dict[str, int] = {}
+        for conn, _, _ in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    for topic in ('/uav1/isac/uav/pose', '/uav2/isac/uav/pose', '/uav2/isac/uav/waypoint', '/uav1/isac/truth/jammer'):
+        assert counts.get(topic, 0) >= slots - 1, (topic, counts)
+    assert counts.get('/uav1/link/plan', 0) >= slots - 1 and counts.get('/uav2/link/jammer', 0) >= slots, counts
+    # A --namespace that is not the jammer's ISAC namespace is refused before anything starts.
+    refused = subprocess.run(
+        [exe('isac_bringup', 'run'), '--out', str(tmp_path / 'bad'), '--slots', '3', '--namespace', 'uav7']
+        + ['--set', 'jammer.enabled=1'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert refused.returncode == 2 and 'uav7' in refused.stderr, refused.stderr
+    assert not (tmp_path / 'bad' / 'latest').exists()
