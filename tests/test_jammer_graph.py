@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
@@ -14,6 +15,7 @@ from sensor_msgs.msg import PointCloud2
 from isac_common import jamming
 from isac_planner.jammer_node import JammerNode
 from isac_planner.planner_node import PlannerNode
+from isac_ros.echo_cloud import MalformedCloud
 from isac_ros.link_cloud import read_command, read_plan
 from isac_sensing.sensing_node import SensingNode
 from isac_sim.loop import run_closed_loop
@@ -169,3 +171,210 @@ def test_run_with_the_jammer_starts_both_vehicles_and_the_bag_holds_both(tmp_pat
     )
     assert refused.returncode == 2 and 'uav7' in refused.stderr, refused.stderr
     assert not (tmp_path / 'bad' / 'latest').exists()
+
+
+def _node_kwargs(scenario, planner: dict) -> dict:
+    """Each of the two vehicles' nodes by name: its class, namespace and parameter overrides."""
+    on_sim_time = [Parameter('use_sim_time', value=True)]
+    jammer_params = [Parameter(k, value=v) for k, v in scenario.jammer.to_dict().items()]
+    return {
+        'sensing': (SensingNode, 'uav1', on_sim_time),
+        'tracker': (TrackerNode, 'uav1', on_sim_time),
+        'planner': (
+            PlannerNode,
+            'uav1',
+            on_sim_time
+            + [Parameter(k, value=v) for k, v in planner.items()]
+            + [Parameter(f'jammer_{k}', value=v) for k, v in scenario.jammer.to_dict().items()],
+        ),
+        'jammer': (JammerNode, 'uav2', on_sim_time + jammer_params),
+    }
+
+
+def _cloud(cdr: bytes) -> PointCloud2:
+    from rclpy.serialization import deserialize_message
+
+    return deserialize_message(cdr, PointCloud2)
+
+
+def test_each_vehicle_flies_alone_while_the_link_is_down_and_rejoins_and_refuses_forgeries(tmp_path):
+    """Part 4 of issue 28, in one run of both vehicles: the jammer's node gone for slots 20-40 (the
+    ISAC UAV plans alone, the paper's planner, within link_max_age_slots + 1 slots; counted), back
+    (the joint plan again); forged and malformed link messages refused and counted at each reader;
+    then the ISAC planner gone for slots 60-70 (the jammer silent, towards Eve's last shared
+    estimate; counted) and back. Stale shared state is never used: every plan while the jammer is
+    gone proposes nothing, every jammer decision while the planner is gone is silent."""
+    import math
+
+    from isac_common.link import JammerCommand, SharedPlan
+    from isac_common.slots import stamp_ns_of
+    from isac_ros.link_cloud import command_cdr, plan_cdr
+
+    slots = 90
+    path, scenario = jammer_scenario(tmp_path, slots, {}, {'alpha': 0.5})
+    dt = scenario.system.slot_s
+    bound = scenario.jammer.link_max_age_slots
+    ahead = -1
+    p_max = jamming.max_power_w(scenario.jammer)
+    kinds = _node_kwargs(scenario, {'alpha': 0.5})
+
+    def make(ctx, kind):
+        cls, ns, overrides = kinds[kind]
+        return cls(context=ctx, namespace=ns, autostart=True, parameter_overrides=overrides)
+
+    marks: dict[str, int] = {}
+    with ros_context() as ctx:
+        sim = SimNode(
+            context=ctx,
+            namespace='uav1',
+            parameter_overrides=[
+                Parameter('scenario_file', value=str(path)),
+                Parameter('start_delay_s', value=0.0),
+                Parameter('lockstep_timeout_s', value=60.0),
+            ],
+        )
+        nodes = {kind: make(ctx, kind) for kind in kinds}
+        probe = Probe(
+            ctx,
+            {
+                '/uav1/link/plan': PointCloud2,
+                '/uav2/link/jammer': PointCloud2,
+                '/uav1/isac/truth/jammer': PointCloud2,
+                '/diagnostics': DiagnosticArray,
+            },
+        )
+        forge_plan = probe.publisher('/uav1/link/plan', PointCloud2)
+        forge_command = probe.publisher('/uav2/link/jammer', PointCloud2)
+        executor = MultiThreadedExecutor(num_threads=4, context=ctx)
+        for node in [sim, probe, *nodes.values()]:
+            executor.add_node(node)
+        gone = []
+
+        def take_down(kind):
+            node = nodes.pop(kind)
+            executor.remove_node(node)
+            node.destroy_node()
+            gone.append(node)
+
+        def bring_back(kind):
+            nodes[kind] = make(ctx, kind)
+            executor.add_node(nodes[kind])
+
+        def at(slot):
+            spin_until(executor, lambda: sim.world.slot >= slot or sim.finished)
+            return sim.world.slot
+
+        marks['jammer_down'] = at(20)
+        take_down('jammer')
+        marks['jammer_back'] = at(40)
+        bring_back('jammer')
+        at(52)
+        stale_before_forgery = nodes['planner'].bad_input['jammer_link_stale']
+        # Forgeries, each for a slot still ahead: malformed (a layout the contract does not have),
+        # and well-formed with content no vehicle can use.
+        ahead = sim.world.slot + 3
+        bad_plan = SharedPlan(ahead, np.array([1.0, 1.0]), np.array([2.0, 2.0]), np.array([3.0, 3.0]), 5.0,
+                              np.full(2, math.nan), math.nan)  # fmt: skip
+        forge_plan.publish(_cloud(plan_cdr(bad_plan, stamp_ns_of(ahead, dt))))
+        forge_plan.publish(_cloud(command_cdr(JammerCommand(ahead, np.array([1.0, 1.0]), 0.0), stamp_ns_of(ahead, dt))))
+        forge_command.publish(
+            _cloud(command_cdr(JammerCommand(ahead, np.array([1.0, 1.0]), 10 * p_max), stamp_ns_of(ahead, dt)))
+        )
+        forge_command.publish(_cloud(plan_cdr(bad_plan, stamp_ns_of(ahead, dt))))
+        marks['planner_down'] = at(60)
+        first_planner_counts = dict(nodes['planner'].bad_input)
+        take_down('planner')
+        marks['planner_back'] = at(70)
+        bring_back('planner')
+        spin_until(executor, lambda: sim.finished)
+        planner, jammer = nodes['planner'], nodes['jammer']
+        planner_counts, jammer_counts = dict(planner.bad_input), dict(jammer.bad_input)
+        sim_counts = sim.counters()
+        received = {k: list(v) for k, v in probe.received.items()}
+        executor.shutdown()
+        for node in [sim, probe, *nodes.values()]:
+            node.destroy_node()
+
+    def readable(read, msgs):
+        out = []
+        for m in msgs:
+            try:
+                out.append(read(m, dt))
+            except MalformedCloud:
+                pass  # the forgeries, seen by the probe too
+        return out
+
+    plans = {p.slot: p for p in readable(read_plan, received['/uav1/link/plan']) if p.alpha <= 1.0}
+    commands: dict[int, list] = {}
+    for c in readable(read_command, received['/uav2/link/jammer']):
+        if c.power_w <= p_max:
+            commands.setdefault(c.slot, []).append(c)
+    truth = {c.slot: c for c in readable(read_command, received['/uav1/isac/truth/jammer'])}
+    decisions: dict[int, str] = {}  # the jammer's node's own word on each slot it decided
+    for array in received['/diagnostics']:
+        for status in array.status:
+            figures = {kv.key: kv.value for kv in status.values}
+            if status.name.endswith('jammer_node') and 'decision' in figures:
+                decisions[int(figures['slot'])] = figures['decision']
+    assert sim_counts['slots_flown'] == slots and sim_counts['degraded_slots'] > 0  # each outage counted there
+    # Stale shared state is never used: a plan that proposes for the jammer planned against its state
+    # of the slot before, and the world's jammer sends what the jammer commanded or, where the
+    # command came after the world had flown its slot (the degraded pace does not wait), nothing.
+    for slot, plan in plans.items():
+        if plan.proposes:
+            assert slot - 1 in commands, slot
+    late = [s for s, sent in commands.items() if s < slots and truth[s].power_w != sent[0].power_w]
+    assert all(truth[s].power_w == 0.0 for s in late) and len(late) <= 4, late
+    assert max(t.power_w for t in truth.values()) <= p_max
+
+    # The jammer's node gone: its last state is of slot c; the ISAC planner waits up to
+    # link_max_age_slots for the next, then plans alone (the paper's planner, nothing proposed)
+    # from slot c + bound + 2 until the jammer is back, each such slot counted; the world's jammer
+    # holds, its radio silent from the first slot it had no command for.
+    c_last = max(s for s in commands if s <= marks['jammer_back'])
+    c_back = min(s for s in commands if s > marks['jammer_back'])
+    assert c_last >= marks['jammer_down'] - 1
+    waited = [s for s in range(c_last + 2, c_last + bound + 2) if s in plans]
+    outage = [s for s in range(c_last + bound + 2, c_back + 1) if s in plans]
+    assert waited == [] and len(outage) >= (c_back - c_last - bound) // 2, sorted(plans)
+    assert not any(plans[s].proposes for s in outage)
+    alone_before_forgery = [s for s in plans if s < 52 and not plans[s].proposes]
+    assert stale_before_forgery == len(alone_before_forgery) == len(outage)
+    assert all(truth[s].power_w == 0.0 for s in range(c_last + 1, c_back))
+    # Back: the joint plan again from the slot after its first state, the jammer flying the proposals.
+    rejoined = [s for s in range(c_back + 1, 53) if s in plans]
+    assert len(rejoined) >= 5 and all(plans[s].proposes for s in rejoined)
+    # Each takes the proposal, but where the world flew a slot before the jammer's command came (the
+    # degraded pace right after it is back) the jammer is not where the ISAC UAV planned it from, and
+    # replans its own blocks.
+    replanned = [s for s in rejoined if decisions.get(s) == 'replanned']
+    assert all(decisions[s] in ('proposal', 'replanned') for s in rejoined if s in decisions), decisions
+    assert all(any(0 < s - m <= 2 for m in late) for s in replanned), (replanned, late)
+    assert all(
+        np.array_equal(commands[s][0].xy, plans[s].jammer_xy) for s in rejoined if decisions.get(s) == 'proposal'
+    )
+
+    # The forgeries: each refused and counted by its reader (the jammer's node, the ISAC planner,
+    # the world), none acted on.
+    assert (jammer_counts['link_malformed'], jammer_counts['link_invalid']) == (1, 1), jammer_counts
+    assert (first_planner_counts['link_malformed'], first_planner_counts['link_invalid']) == (1, 1)
+    assert sim_counts['malformed_jammer_commands'] == 2
+
+    # The ISAC planner gone: the last plan is of slot p; the jammer waits up to link_max_age_slots,
+    # then flies alone from slot p + bound + 1, silent, towards Eve as that plan had her, each slot
+    # counted; back, it takes the new planner's proposals.
+    p_last = max(s for s in plans if s <= marks['planner_back'])
+    p_back = min(s for s in plans if s > marks['planner_back'])
+    assert not [s for s in range(p_last + 1, p_last + bound + 1) if decisions.get(s) == 'alone']
+    alone = [s for s in range(p_last + bound + 1, p_back) if s in commands]
+    assert len(alone) >= (p_back - p_last - bound) // 2, sorted(commands)
+    assert all(decisions[s] == 'alone' and commands[s][0].power_w == 0.0 for s in alone)
+    assert not any(commands[s][0].power_w > 0.0 for s in range(p_last + 1, p_back) if s in commands)
+    eve, step = plans[p_last].eve_xy, scenario.jammer.v_max_mps * dt
+    gaps = [(s, float(np.hypot(*(commands[s][0].xy - eve)))) for s in alone]
+    for (_, a), (_, b) in zip(gaps, gaps[1:]):
+        assert b <= a + 1e-9 and (a - b >= step - 1e-6 or b < 1e-6), gaps  # its full step, or over her
+    new_alone = [s for s, how in decisions.items() if s > marks['jammer_back'] and how == 'alone']
+    assert jammer_counts['link_stale'] == len(new_alone)  # every slot flown alone, counted once
+    assert all(decisions[s] != 'alone' for s in range(p_back + 1, slots) if s in decisions)
+    assert planner_counts['jammer_link_stale'] == 0  # the new planner had the jammer's state from its first slot

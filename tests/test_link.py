@@ -301,7 +301,7 @@ def test_a_jammer_alone_is_silent_and_flies_towards_eves_last_estimate_or_holds(
 # The world's jammer ----------------------------------------------------------------------------
 
 
-def test_the_world_flies_a_jammer_its_own_step_and_keeps_its_radio_on_an_unusable_power():
+def test_the_world_flies_a_jammer_its_own_step_and_silences_its_radio_without_a_usable_power():
     from isac_sim.world import World, load_scenario
 
     scenario = load_scenario(None, {'jammer.enabled': 1})
@@ -313,15 +313,18 @@ def test_the_world_flies_a_jammer_its_own_step_and_keeps_its_radio_on_an_unusabl
     world.advance(world.uav_xy, far, 0.5 * P_MAX)
     np.testing.assert_allclose(world.jammer_xy, start + np.array([step, 0.0]))
     assert world.jammer_power_w == 0.5 * P_MAX
-    # No waypoint: it holds; a power out of range or NaN: the radio keeps the last one.
+    # No waypoint: it holds; no power, or one out of range or NaN: the radio falls silent (a
+    # dead man's switch: the link or the jammer's node lost), and sends again when told.
     here = world.jammer_xy.copy()
     for bad_power in (None, math.nan, -1.0, 2.0 * P_MAX):
+        world.advance(world.uav_xy, here, 0.5 * P_MAX)
+        assert world.jammer_power_w == 0.5 * P_MAX
         world.advance(world.uav_xy, None, bad_power)
         np.testing.assert_array_equal(world.jammer_xy, here)
-        assert world.jammer_power_w == 0.5 * P_MAX
-    world.advance(world.uav_xy, here, 0.0)
-    assert world.jammer_power_w == 0.0
+        assert world.jammer_power_w == 0.0, bad_power
+    world.advance(world.uav_xy, here, P_MAX)
+    assert world.jammer_power_w == P_MAX
     # The jammer is in what the world observes, its noise at the ISAC radar counted where it sends.
     observed = world.observe()
     np.testing.assert_array_equal(observed.jammer_xy, world.jammer_xy)
-    assert observed.jammer_power_w == 0.0
+    assert observed.jammer_power_w == P_MAX

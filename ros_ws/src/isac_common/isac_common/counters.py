@@ -80,6 +80,7 @@ SIM = (
     'conflicting_waypoints',
     'stall_declarations',
     'malformed_jammer_commands',
+    'conflicting_jammer_commands',
 )
 
 # What the run summary reports, from any node's status.

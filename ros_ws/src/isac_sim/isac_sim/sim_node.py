@@ -21,7 +21,8 @@ from rclpy.node import Node
 
 from isac_common import model, ofdm_radar, topics
 from isac_ros.echo_cloud import MalformedCloud, echo_cloud_cdr
-from isac_common.link import JammerCommand
+from isac_common import jamming
+from isac_common.link import JammerCommand, command_problem
 from isac_ros.link_cloud import command_cdr, read_command
 from isac_ros.qos import publisher, subscription
 from isac_ros.ros_convert import (
@@ -79,7 +80,8 @@ class SimNode(Node):
         self.leads = {name: DIAGNOSTICS_LEAD[name] for name in self.node_ns}
         self.jammer_waypoints: dict[int, np.ndarray] = {}
         self.jammer_powers: dict[int, float] = {}
-        self.malformed_jammer_commands = 0
+        self.malformed_jammer_commands = 0  # link/jammer messages refused: layout, or content (command_problem)
+        self.conflicting_jammer_commands = 0  # a second, different command for a slot ahead (the first stands)
         self.finished = False  # every slot flown
         self.exit_requested = False  # run_node leaves once this is set
         self.started = False
@@ -353,8 +355,18 @@ class SimNode(Node):
         except MalformedCloud:
             self.malformed_jammer_commands += 1
             return
-        if command.slot <= self.world.slot or command.slot in self.jammer_powers:
-            return  # late, or a repeat: the first stands
+        sys_ = self.scenario.system
+        if command_problem(command, sys_.area_x_m, sys_.area_y_m, jamming.max_power_w(self.scenario.jammer)):
+            # Refused before it takes the slot's place: a genuine command after it still counts.
+            self.malformed_jammer_commands += 1
+            return
+        if command.slot <= self.world.slot:
+            return  # late for its slot
+        if command.slot in self.jammer_powers:
+            # The first stands, as for the waypoints: a second writer must not set the power by sending later.
+            if self.jammer_powers[command.slot] != command.power_w:
+                self.conflicting_jammer_commands += 1
+            return
         self.jammer_powers[command.slot] = command.power_w
         self.step_if_due(command.slot)
 
@@ -433,6 +445,7 @@ class SimNode(Node):
             'conflicting_waypoints': self.conflicting_waypoints,
             'stall_declarations': self.stall_declarations,
             'malformed_jammer_commands': self.malformed_jammer_commands,
+            'conflicting_jammer_commands': self.conflicting_jammer_commands,
         }
 
     def write_counters(self) -> None:

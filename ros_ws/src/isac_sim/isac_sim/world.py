@@ -572,13 +572,14 @@ class World:
     ) -> None:
         """Slot n + 1: the ISAC UAV flies to q[n+1]; a jammer UAV to its waypoint (its own step),
         and sends its power from then on. A jammer given no waypoint holds; given no usable power
-        (none, or not in [0, p_max]) its radio keeps the last one."""
+        (none, or not in [0, p_max]) its radio falls silent: a dead man's switch, for noise sent
+        with nobody planning for it falls on Bob as much as on Eve."""
         sys_ = self.scenario.system
         if self.scenario.jammer.enabled:
             jammer = self.scenario.jammer
             self.jammer_xy = self.fly_to(jammer_waypoint_xy, self.jammer_xy, jammer.v_max_mps * sys_.slot_s)
-            if jammer_power_w is not None and 0.0 <= jammer_power_w <= jamming.max_power_w(jammer) * (1.0 + 1e-9):
-                self.jammer_power_w = float(jammer_power_w)
+            usable = jammer_power_w is not None and 0.0 <= jammer_power_w <= jamming.max_power_w(jammer) * (1.0 + 1e-9)
+            self.jammer_power_w = float(jammer_power_w) if usable else 0.0
         new_uav = self.fly_to(waypoint_xy)
         self.uav_velocity_xy = (new_uav - self.uav_xy) / sys_.slot_s
         self.uav_xy = new_uav
