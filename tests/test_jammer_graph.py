@@ -147,6 +147,7 @@ def test_run_with_the_jammer_starts_both_vehicles_and_the_bag_holds_both(tmp_pat
         run.kill()
     summary = json.loads((run.run_dir / 'summary.json').read_text())
     assert unclean_exits(summary) == {} and summary['missing_from_bag'] == {}, summary
+    assert f'the jammer sent {summary["jammer_mean_power_w"] * 1e3:.2f} mW on average' in run.output
     assert summary['namespace'] == '/uav1'
     expected = run_closed_loop(load_scenario(None, {'run.slots': slots, 'jammer.enabled': 1}))
     assert summary['mean_secrecy_mbps'] == pytest.approx(np.mean(expected.secrecy_bps) / 1e6, rel=1e-9)

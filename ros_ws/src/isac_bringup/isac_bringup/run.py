@@ -900,6 +900,11 @@ def done_text(summary: dict, elapsed: float) -> str:
                 if summary['eve_tracking_median_error_m'] is not None
                 else ''
             )
+            + (
+                f'; the jammer sent {summary["jammer_mean_power_w"] * 1e3:.2f} mW on average'
+                if summary.get('jammer_mean_power_w') is not None
+                else ''
+            )
             + (f'; restarted: {restarted}' if restarted else '')
         )
     return f'done in {elapsed:.1f} s: the bag holds no whole slot to summarise'
