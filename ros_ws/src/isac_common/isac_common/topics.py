@@ -401,9 +401,17 @@ def namespaces_in(names) -> set[str]:
     return {found[0] for name in names if (found := split(name)) is not None and not found[1].is_global}
 
 
-def endpoints(node: str) -> tuple[list[Topic], list[Topic]]:
-    """(published, subscribed) topics of one node of the graph."""
-    return ([t for t in CONTRACT if node in t.publishers], [t for t in CONTRACT if node in t.subscribers])
+def endpoints(node: str, jammer: bool = False) -> tuple[list[Topic], list[Topic]]:
+    """(published, subscribed) topics of one node of the graph; ``jammer``: of a jammer run, whose
+    nodes use the jammer vehicle's topics and the link too (JAMMER_CONTRACT). jammer_node also
+    publishes on /diagnostics and follows the one world's clock: not in those topics' lists, which
+    are what the simulator and the recorder wait for in every run."""
+    contract = CONTRACT + (JAMMER_CONTRACT if jammer else ())
+    published = [t for t in contract if node in t.publishers]
+    subscribed = [t for t in contract if node in t.subscribers]
+    if jammer and node == JAMMER:
+        published, subscribed = published + [DIAGNOSTICS], subscribed + [CLOCK]
+    return published, subscribed
 
 
 # The interface packages a message type may come from when a file names it (a bag's schema): the
