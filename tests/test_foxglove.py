@@ -49,6 +49,42 @@ def test_a_slot_is_shown_once_complete_with_its_rates():
     assert view.add('pose', 3, q) == []  # a slot already shown is not shown again
 
 
+def test_a_jammer_runs_view_waits_for_the_jammer_counts_its_noise_and_shows_it_at_its_altitude():
+    from isac_common import jamming
+    from isac_common.params import JammerParams
+
+    jammer = JammerParams(enabled=1)
+    p_max = jamming.max_power_w(jammer)
+    view = FlightView(SYSTEM, jammer)
+    q, b, w, j = (np.array(v) for v in ([500.0, 500.0], [520.0, 480.0], [700.0, 300.0], [690.0, 310.0]))
+    for kind, xy in (('pose', q), ('bob', b), ('eve', w), ('state', b)):
+        assert view.add(kind, 3, xy) == []
+    assert view.add('waypoint', 4, q) == []  # complete but for the jammer: its rates need its noise
+    assert view.add('jammer', 3, j, power_w=-1.0) == [] and view.add('jammer', 3, j, power_w=np.nan) == []
+    [frame] = view.add('jammer', 3, j, power_w=0.5 * p_max)
+    _, _, secrecy = jamming.link_rates_bps(SYSTEM, jammer, q, b, w, j, 0.5 * p_max)
+    assert frame.metrics['secrecy_mbps'] == pytest.approx(float(secrecy) / 1e6, rel=1e-12)
+    assert frame.metrics['secrecy_mbps'] > float(link_rates_bps(SYSTEM, q, b, w)[2]) / 1e6  # Eve drowned
+    assert frame.metrics['jammer_power_mw'] == pytest.approx(0.5 * p_max * 1e3)
+    scene = view.scene(frame)
+    schema = scene.get_schema()
+    entities = {e.id: e for e in _decoder(schema.name, schema.encoding, schema.data)(scene.encode()).entities}
+    sphere = entities['jammer'].spheres[0]
+    assert (sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z) == (690.0, 310.0, jammer.altitude_m)
+    assert sphere.size.x == pytest.approx(10.0)  # half of p_max: halfway from 6 m to 14 m
+    # A slot whose jammer never came is given up once a newer slot has it, and not shown: its
+    # rates would leave out a noise that was there.
+    for slot in (5, 6):
+        for kind, xy in (('pose', q), ('bob', b), ('eve', w), ('state', b)):
+            view.add(kind, slot, xy)
+        view.add('waypoint', slot + 1, q)
+    [shown] = view.add('jammer', 6, j, power_w=0.0)
+    assert shown.slot == 6 and view.pending == {}
+    # Without a jammer the view has no such kind.
+    with pytest.raises(ValueError, match="'jammer'"):
+        FlightView(SYSTEM).add('jammer', 3, j, power_w=0.0)
+
+
 def _type_unions(node, path='#'):
     """The paths in a JSON schema whose "type" is a list (a union)."""
     if isinstance(node, dict):

@@ -162,6 +162,29 @@ def test_run_with_the_jammer_starts_both_vehicles_and_the_bag_holds_both(tmp_pat
     for topic in ('/uav1/isac/uav/pose', '/uav2/isac/uav/pose', '/uav2/isac/uav/waypoint', '/uav1/isac/truth/jammer'):
         assert counts.get(topic, 0) >= slots - 1, (topic, counts)
     assert counts.get('/uav1/link/plan', 0) >= slots - 1 and counts.get('/uav2/link/jammer', 0) >= slots, counts
+    # The Foxglove view of the bag (foxglove-mcap, the scenario beside it): both vehicles, the
+    # jammer where the world had it, and the secrecy the summary's, slot by slot.
+    from mcap.reader import make_reader
+
+    from isac_bringup.view import METRICS_TOPIC, SCENE_TOPIC
+    from procutil import foxglove_mcap
+    from test_foxglove import _decoder
+
+    out = foxglove_mcap(run.run_dir / 'bag', tmp_path / 'view.mcap')
+    scenes, metrics = {}, {}
+    with open(out, 'rb') as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=[SCENE_TOPIC, METRICS_TOPIC]):
+            slot = round(message.log_time * 1e-9 / 0.1)  # the paper's slot of 0.1 s
+            (scenes if channel.topic == SCENE_TOPIC else metrics)[slot] = _decoder(
+                schema.name, schema.encoding, schema.data
+            )(message.data)
+    assert len(scenes) == slots
+    for slot, scene in scenes.items():
+        entities = {e.id: e for e in scene.entities}
+        at = entities['jammer'].spheres[0].pose.position
+        np.testing.assert_allclose([at.x, at.y], expected.jammer_xy[slot], atol=1e-9)
+        assert metrics[slot]['secrecy_mbps'] == pytest.approx(expected.secrecy_bps[slot] / 1e6, rel=1e-9, abs=1e-12)
+        assert metrics[slot]['jammer_power_mw'] == pytest.approx(expected.jammer_power_w[slot] * 1e3, abs=1e-12)
     # A --namespace that is not the jammer's ISAC namespace is refused before anything starts.
     refused = subprocess.run(
         [exe('isac_bringup', 'run'), '--out', str(tmp_path / 'bad'), '--slots', '3', '--namespace', 'uav7']

@@ -23,7 +23,16 @@ from rclpy.serialization import serialize_message
 
 from isac_common import topics
 from isac_common.model import POSITION_INDICES
-from isac_common.params import RADAR_PARAM_PREFIX, FoxgloveViewParams, RadarParams, SystemParams
+from isac_common.params import (
+    JAMMER_PARAM_PREFIX,
+    RADAR_PARAM_PREFIX,
+    FoxgloveViewParams,
+    JammerParams,
+    RadarParams,
+    SystemParams,
+)
+from isac_ros.echo_cloud import MalformedCloud
+from isac_ros.link_cloud import read_command
 from isac_ros.qos import subscription
 from isac_ros.ros_convert import odometry_state, pose_xy, slot_of_header, stamp_s
 from isac_ros.ros_params import declare_params, run_node
@@ -41,11 +50,23 @@ VIEW_INPUTS = {
     topics.BOB_STATE: 'state',
     topics.WAYPOINT: 'waypoint',
 }
+# ... and in a jammer run (jammer.enabled), where the world has the jammer and what it sends.
+JAMMER_INPUT = (topics.TRUTH_JAMMER, 'jammer')
+
+
+def view_inputs(jammer: JammerParams | None) -> dict:
+    return {**VIEW_INPUTS, **(dict([JAMMER_INPUT]) if jammer is not None and jammer.enabled else {})}
 
 
 def feed(view: FlightView, kind: str, msg, now_s: float | None = None):
     """One of the graph's messages into the view: a PoseStamped, or an Odometry (the tracker's
     state carries the covariance of its position). ``now_s``: the live view's monotonic time."""
+    if kind == 'jammer':  # one row of the link's fields (isac_common.link)
+        try:
+            command = read_command(msg, view.system.slot_s)
+        except MalformedCloud:
+            return view.add(kind, -1, (np.nan, np.nan), now_s=now_s)  # dropped, as any bad input
+        return view.add(kind, command.slot, command.xy, now_s=now_s, power_w=command.power_w)
     slot = slot_of_header(msg.header, view.system.slot_s)
     if kind == 'pose' or kind == 'waypoint':
         return view.add(kind, slot, pose_xy(msg), now_s=now_s)
@@ -54,10 +75,13 @@ def feed(view: FlightView, kind: str, msg, now_s: float | None = None):
     return view.add(kind, slot, position_xy, position_cov, now_s=now_s)
 
 
-def of_namespace(msg, namespace: str) -> bool:
-    """A /diagnostics array with a status of this UAV's nodes (the topic is global)."""
-    key = topics.node_key(namespace, '')
-    return any(status.name.startswith(key) for status in msg.status)
+def of_namespace(msg, namespace: str, jammer: JammerParams | None = None) -> bool:
+    """A /diagnostics array with a status of this UAV's nodes (the topic is global), or in a jammer
+    run of the jammer vehicle's."""
+    keys = [topics.node_key(namespace, '')]
+    if jammer is not None and jammer.enabled:
+        keys.append(topics.node_key(topics.normalise_namespace(jammer.namespace), ''))
+    return any(status.name.startswith(tuple(keys)) for status in msg.status)
 
 
 class FoxgloveView(Node):
@@ -70,7 +94,9 @@ class FoxgloveView(Node):
         # radar_model: waveform: each slot's frame shown as its range-Doppler map.
         radar = declare_params(self, RadarParams, RADAR_PARAM_PREFIX)
         self.range_doppler = RangeDopplerView(self.system, radar) if radar.model == 'waveform' else None
-        self.view = FlightView(self.system)
+        # A jammer run's view shows the jammer and counts its noise in the rates.
+        self.jammer = declare_params(self, JammerParams, JAMMER_PARAM_PREFIX)
+        self.view = FlightView(self.system, self.jammer)
         self.foxglove_context = foxglove.Context()
         self.channels = ViewChannels(self.foxglove_context, message_definition(topics.DIAGNOSTICS.type_name))
         try:
@@ -81,7 +107,7 @@ class FoxgloveView(Node):
             from isac_common.params import ParameterError
 
             raise ParameterError(f"parameter 'port' = {self.params.port}: cannot serve on it: {exc}") from exc
-        for topic, kind in VIEW_INPUTS.items():
+        for topic, kind in view_inputs(self.jammer).items():
             subscription(self, topic, lambda msg, k=kind: self.on_input(k, msg))
         subscription(self, topics.DIAGNOSTICS, self.on_diagnostics)
         if self.range_doppler is not None:
@@ -104,7 +130,7 @@ class FoxgloveView(Node):
         self.channels.log_range_doppler(*shown, self.system.slot_s)
 
     def on_diagnostics(self, msg) -> None:
-        if of_namespace(msg, self.get_namespace()):
+        if of_namespace(msg, self.get_namespace(), self.jammer):
             self.channels.log_diagnostics(serialize_message(msg), int(round(stamp_s(msg.header.stamp) * 1e9)))
 
     def destroy_node(self) -> None:
@@ -117,17 +143,23 @@ def main(args=None) -> int:
 
 
 def bag_to_mcap(
-    bag: pathlib.Path, out: pathlib.Path, system: SystemParams, namespace: str | None = None, radar=None
+    bag: pathlib.Path,
+    out: pathlib.Path,
+    system: SystemParams,
+    namespace: str | None = None,
+    radar=None,
+    jammer: JammerParams | None = None,
 ) -> int:
     """The view's channels of a recorded flight, into an MCAP file; returns the slots written.
-    With ``radar`` (RadarParams) of the waveform model, the bag's frames as range-Doppler maps too."""
+    With ``radar`` (RadarParams) of the waveform model, the bag's frames as range-Doppler maps too;
+    with ``jammer`` of a jammer run, the jammer and its noise in the rates."""
     import foxglove
 
     from .summary import bag_namespace
 
     namespace = bag_namespace(bag, namespace)
-    wanted = {topic.resolved(namespace): kind for topic, kind in VIEW_INPUTS.items()}
-    view = FlightView(system)
+    wanted = {topic.resolved(namespace): kind for topic, kind in view_inputs(jammer).items()}
+    view = FlightView(system, jammer)
     context = foxglove.Context()
     writer = foxglove.open_mcap(str(out), allow_overwrite=True, context=context)
     channels = ViewChannels(context, message_definition(topics.DIAGNOSTICS.type_name))
@@ -143,7 +175,7 @@ def bag_to_mcap(
                 for frame in feed(view, wanted[topic], msg):
                     channels.log_frame(view, frame)
                     frames += 1
-            elif topic == topics.DIAGNOSTICS.name and of_namespace(msg, namespace):
+            elif topic == topics.DIAGNOSTICS.name and of_namespace(msg, namespace, jammer):
                 channels.log_diagnostics(raw, int(round(stamp_s(msg.header.stamp) * 1e9)))
         for frame in view.flush():
             channels.log_frame(view, frame)
@@ -174,7 +206,17 @@ def mcap_main(argv: list[str] | None = None) -> int:
     try:
         scenario = load_scenario(scenario_path) if scenario_path.is_file() else None
         system = scenario.system if scenario is not None else SystemParams()
-        frames = bag_to_mcap(args.bag, args.out, system, args.namespace, scenario.radar if scenario else None)
+        namespace = args.namespace
+        if namespace is None and scenario is not None and scenario.jammer.enabled:
+            namespace = scenario.jammer.isac_namespace  # a jammer run's bag holds two vehicles: the ISAC one's flight
+        frames = bag_to_mcap(
+            args.bag,
+            args.out,
+            system,
+            namespace,
+            scenario.radar if scenario else None,
+            scenario.jammer if scenario else None,
+        )
     except (BagError, ParameterError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2

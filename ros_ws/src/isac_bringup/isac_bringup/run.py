@@ -158,7 +158,8 @@ def node_params_file(
         },
         key(topics.SENSING): {'ros__parameters': {**scenario.sensing.to_dict(), **radar, **onboard}},
         key(topics.SIM): {'ros__parameters': sim},
-        key('foxglove_view'): {'ros__parameters': radar},  # a waveform run's view shows its range-Doppler maps
+        # A waveform run's view shows its range-Doppler maps; a jammer run's, the jammer.
+        key('foxglove_view'): {'ros__parameters': {**radar, **jammer}},
     }
     if scenario.jammer.enabled:  # the jammer vehicle's node, in its own namespace
         jammer_ns = topics.normalise_namespace(scenario.jammer.namespace)

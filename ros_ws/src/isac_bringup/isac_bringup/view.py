@@ -6,9 +6,11 @@ Channels (topics of the view, beside the graph's own):
 
 - ``/isac/view/scene`` (``foxglove.SceneUpdate``): the area, the UAV at altitude H, Bob (truth, and
   the tracker's estimate with its 2-sigma covariance ellipse), Eve, the trail of each, and the
-  planned waypoint, in the ``map`` frame.
+  planned waypoint, in the ``map`` frame; in a jammer run (jammer.enabled) the jammer UAV too, at
+  its altitude H_j, where the world has it, its sphere larger the more power it sends.
 - ``/isac/view/metrics`` (JSON): per slot Bob's and Eve's rates and the secrecy rate (from the
-  simulator's truth, as the summary computes them) and the tracking error.
+  simulator's truth, as the summary computes them: with a jammer, its noise in both SINRs) and the
+  tracking error; in a jammer run, the jammer's power.
 - ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``, the graph's own CDR): for the
   diagnostics panels.
 - ``/isac/view/range_doppler`` (``foxglove.RawImage``, mono8; ``radar.model: waveform``): each
@@ -27,8 +29,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from isac_common import jamming
 from isac_common.model import link_rates_bps
-from isac_common.params import SystemParams
+from isac_common.params import JammerParams, SystemParams
 
 SCENE_TOPIC = '/isac/view/scene'
 RANGE_DOPPLER_TOPIC = '/isac/view/range_doppler'
@@ -62,6 +65,7 @@ METRICS_SCHEMA = {
         'tracking_error_m': {'type': 'number'},
         'uav_x_m': {'type': 'number'},
         'uav_y_m': {'type': 'number'},
+        'jammer_power_mw': {'type': 'number'},  # a jammer run's only
     },
     'required': ['slot', 't_s', 'rate_bob_mbps', 'rate_eve_mbps', 'secrecy_mbps', 'uav_x_m', 'uav_y_m'],
 }
@@ -79,30 +83,41 @@ class SlotFrame:
     estimate_cov: np.ndarray | None = None  # 2 x 2, of the position
     waypoint_xy: np.ndarray | None = None  # q[n+1], planned in slot n
     metrics: dict = field(default_factory=dict)
+    jammer_xy: np.ndarray | None = None  # a jammer run's: where the world has the jammer, and its power
+    jammer_power_w: float | None = None
 
 
 class FlightView:
     """Collects the graph's per-slot inputs and hands out a :class:`SlotFrame` per slot once it
-    is complete (the UAV pose, Bob's and Eve's truth, the tracker's state and the next waypoint), or
-    once newer slots show it will stay incomplete."""
+    is complete (the UAV pose, Bob's and Eve's truth, the tracker's state and the next waypoint; in
+    a jammer run the jammer's truth too), or once newer slots show it will stay incomplete."""
 
     KINDS = ('pose', 'bob', 'eve', 'state', 'waypoint')
 
-    def __init__(self, system: SystemParams) -> None:
+    def __init__(self, system: SystemParams, jammer: JammerParams | None = None) -> None:
         self.system = system
+        # A jammer run's view (jammer.enabled): the rates count its noise, so no slot is shown without it.
+        self.jammer = jammer if jammer is not None and jammer.enabled else None
+        self.kinds = self.KINDS + (('jammer',) if self.jammer is not None else ())
+        self.shown_with = ('pose', 'bob', 'eve') + (('jammer',) if self.jammer is not None else ())
         self.pending: dict[int, dict] = {}
         self.first_input_s: dict[int, float | None] = {}  # when each held slot had its first input
         self.newest_slot_of: dict[str, int] = {}  # by kind: the newest slot with an input of it
-        self.trails = {name: collections.deque(maxlen=TRAIL_SLOTS) for name in ('uav', 'bob', 'eve', 'estimate')}
+        trails = ('uav', 'bob', 'eve', 'estimate') + (('jammer',) if self.jammer is not None else ())
+        self.trails = {name: collections.deque(maxlen=TRAIL_SLOTS) for name in trails}
         self.last_done = -1
 
-    def add(self, kind: str, slot: int, xy, cov=None, now_s: float | None = None) -> list[SlotFrame]:
-        """One input (``cov``: the 2 x 2 covariance of the tracker's position estimate; ``now_s``:
-        the live view's monotonic time, None from a bag); returns the frames it completes, oldest
-        first. Inputs of a slot already shown, or not finite, are dropped (the graph's own checks
-        count those)."""
-        if kind not in self.KINDS:
+    def add(
+        self, kind: str, slot: int, xy, cov=None, now_s: float | None = None, power_w: float | None = None
+    ) -> list[SlotFrame]:
+        """One input (``cov``: the 2 x 2 covariance of the tracker's position estimate; ``power_w``:
+        the jammer's; ``now_s``: the live view's monotonic time, None from a bag); returns the frames
+        it completes, oldest first. Inputs of a slot already shown, or not finite, are dropped (the
+        graph's own checks count those)."""
+        if kind not in self.kinds:
             raise ValueError(f'unknown kind {kind!r}')
+        if kind == 'jammer' and (power_w is None or not math.isfinite(power_w) or power_w < 0.0):
+            return self._ready(now_s)
         if kind == 'waypoint':
             slot -= 1  # q[n+1] is shown with slot n, where it was planned
         xy = np.asarray(xy, dtype=float)
@@ -116,6 +131,8 @@ class FlightView:
         self.newest_slot_of[kind] = max(self.newest_slot_of.get(kind, slot), slot)
         if kind == 'state' and cov is not None:
             entry['cov'] = np.asarray(cov, dtype=float)
+        if kind == 'jammer':
+            entry['jammer_power_w'] = float(power_w)
         return self._ready(now_s)
 
     def _given_up(self, slot: int, entry: dict, now_s: float | None) -> bool:
@@ -125,20 +142,20 @@ class FlightView:
         since = self.first_input_s.get(slot)
         if now_s is not None and since is not None and now_s - since >= HOLD_S:
             return True
-        return all(self.newest_slot_of.get(k, slot) > slot for k in self.KINDS if k not in entry)
+        return all(self.newest_slot_of.get(k, slot) > slot for k in self.kinds if k not in entry)
 
     def _ready(self, now_s: float | None = None) -> list[SlotFrame]:
         out = []
         while self.pending:
             slot = min(self.pending)
             entry = self.pending[slot]
-            complete = all(k in entry for k in self.KINDS)
+            complete = all(k in entry for k in self.kinds)
             if not (complete or self._given_up(slot, entry, now_s)):
                 break
             del self.pending[slot]
             self.first_input_s.pop(slot, None)
             self.last_done = slot
-            if all(k in entry for k in ('pose', 'bob', 'eve')):
+            if all(k in entry for k in self.shown_with):
                 out.append(self._frame(slot, entry))
         return out
 
@@ -149,13 +166,17 @@ class FlightView:
             entry = self.pending.pop(slot)
             self.first_input_s.pop(slot, None)
             self.last_done = slot
-            if all(k in entry for k in ('pose', 'bob', 'eve')):
+            if all(k in entry for k in self.shown_with):
                 out.append(self._frame(slot, entry))
         return out
 
     def _frame(self, slot: int, entry: dict) -> SlotFrame:
         q, b, w = entry['pose'], entry['bob'], entry['eve']
-        rate_bob, rate_eve, secrecy = link_rates_bps(self.system, q, b, w)
+        j, power = entry.get('jammer'), entry.get('jammer_power_w')
+        if self.jammer is not None:
+            rate_bob, rate_eve, secrecy = jamming.link_rates_bps(self.system, self.jammer, q, b, w, j, power)
+        else:
+            rate_bob, rate_eve, secrecy = link_rates_bps(self.system, q, b, w)
         estimate = entry.get('state')
         cov = entry.get('cov')
         error = float(np.hypot(*(estimate - b))) if estimate is not None else None
@@ -176,13 +197,18 @@ class FlightView:
                 **({} if error is None else {'tracking_error_m': error}),
                 'uav_x_m': float(q[0]),
                 'uav_y_m': float(q[1]),
+                **({} if power is None else {'jammer_power_mw': power * 1e3}),
             },
+            j,
+            power,
         )
         self.trails['uav'].append(q)
         self.trails['bob'].append(b)
         self.trails['eve'].append(w)
         if estimate is not None:
             self.trails['estimate'].append(estimate)
+        if j is not None and self.jammer is not None:
+            self.trails['jammer'].append(j)
         return frame
 
     def scene(self, frame: SlotFrame):
@@ -210,6 +236,7 @@ class FlightView:
             'estimate': Color(r=0.6, g=1.0, b=0.6, a=0.9),
             'eve': Color(r=1.0, g=0.2, b=0.2, a=1.0),
             'waypoint': Color(r=1.0, g=0.85, b=0.1, a=1.0),
+            'jammer': Color(r=0.7, g=0.2, b=0.9, a=1.0),
             'area': Color(r=0.7, g=0.7, b=0.7, a=1.0),
         }
         identity = Pose(position=Vector3(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
@@ -258,6 +285,17 @@ class FlightView:
                     )
                 )
             entities.append(entity('bob_estimate', [sphere(frame.estimate_xy, 0.0, 'estimate', 6.0)], lines))
+        if frame.jammer_xy is not None and self.jammer is not None:
+            # Its sphere from 6 m silent to 14 m at p_max: how hard it jams, at a glance.
+            share = (frame.jammer_power_w or 0.0) / jamming.max_power_w(self.jammer)
+            h_j = float(self.jammer.altitude_m)
+            entities.append(
+                entity(
+                    'jammer',
+                    [sphere(frame.jammer_xy, h_j, 'jammer', 6.0 + 8.0 * min(max(share, 0.0), 1.0))],
+                    [line(self.trails['jammer'], h_j, 'jammer')],
+                )
+            )
         if frame.waypoint_xy is not None:
             entities.append(
                 entity(
