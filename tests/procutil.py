@@ -44,7 +44,15 @@ def child_pids(pid: int) -> dict[str, int]:
                 continue
             for arg in argv[:5]:
                 name = pathlib.Path(arg).name
-                if name in ('sensing_node', 'tracker_node', 'planner_node', 'sim_node', 'record', 'foxglove_view'):
+                if name in (
+                    'sensing_node',
+                    'tracker_node',
+                    'planner_node',
+                    'sim_node',
+                    'record',
+                    'foxglove_view',
+                    'jammer_node',
+                ):
                     found[name] = kid
     return found
 

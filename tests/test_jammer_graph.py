@@ -402,3 +402,29 @@ def test_each_vehicle_flies_alone_while_the_link_is_down_and_rejoins_and_refuses
     assert jammer_counts['link_stale'] == len(new_alone)  # every slot flown alone, counted once
     assert all(decisions[s] != 'alone' for s in range(p_back + 1, slots) if s in decisions)
     assert planner_counts['jammer_link_stale'] == 0  # the new planner had the jammer's state from its first slot
+
+
+@pytest.mark.process
+@pytest.mark.parametrize(
+    'args, text',
+    [
+        (['--sim-netns', 'a', '--onboard-netns', 'a', '--jammer-netns', 'b'], 'a jammer run'),
+        (['--set', 'jammer.enabled=1', '--sim-netns', 'a', '--onboard-netns', 'a'], '--jammer-netns'),
+        (['--set', 'jammer.enabled=1', '--sim-netns', 'a', '--onboard-netns', 'a', '--jammer-netns', 'a'], 'of its own'),
+        (['--set', 'jammer.enabled=1', '--sim-netns', 'c', '--onboard-netns', 'a', '--jammer-netns', 'b'], 'one of theirs'),
+        (['--set', 'jammer.enabled=1', '--jammer-netns', 'b'], 'goes with --onboard-netns'),
+    ],
+)  # fmt: skip
+def test_run_refuses_a_network_namespace_split_that_does_not_put_each_vehicle_in_its_own(tmp_path, args, text):
+    import subprocess
+
+    from procutil import exe
+
+    refused = subprocess.run(
+        [exe('isac_bringup', 'run'), '--out', str(tmp_path), '--slots', '3', *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert refused.returncode == 2 and text in refused.stderr, refused.stderr
+    assert list(tmp_path.iterdir()) == []  # refused before anything is made

@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from procutil import RunProcess, bag_by_slot, last_rmse, xy
+from procutil import RunProcess, bag_by_slot, child_pids, last_rmse, xy
 
 pytestmark = pytest.mark.process
 
@@ -170,3 +170,121 @@ def test_a_lossy_delayed_link_where_netem_exists(tmp_path):
     late = summary['late_or_dropped']['sim_node.late_slots']
     print(f'20 ms delay, 5 % loss: {1 - late / (SLOTS - 1):.1%} of waypoints on time')
     assert summary['slots'] == SLOTS
+
+
+# A jammer run's two vehicles (issue 28): the ISAC vehicle's nodes in one network namespace, the
+# jammer's jammer_node in the other, the simulator and recorder with either; the same two
+# namespaces and veth link as above.
+JAMMER_SLOTS = 60
+JAMMER_RUN = ('--set', 'jammer.enabled=1')
+VEHICLE_TOPICS = ('/uav1/isac/uav/pose', '/uav2/isac/uav/pose', '/uav2/isac/uav/waypoint', '/uav1/isac/uav/waypoint')
+
+
+def both_flown(bag, slots: int) -> dict:
+    by_slot = bag_by_slot(bag)
+    return {topic: {n: xy(m[0]).tolist() for n, m in by_slot[topic].items() if n < slots} for topic in VEHICLE_TOPICS}
+
+
+@pytest.fixture(scope='module')
+def jammer_loopback(tmp_path_factory):
+    out = tmp_path_factory.mktemp('jammer-loopback')
+    run = RunProcess(out, '--slots', str(JAMMER_SLOTS), *JAMMER_RUN)
+    assert run.finish() == 0, run.output
+    return out / 'latest' / 'bag'
+
+
+@pytest.mark.parametrize('sim_with', ['isac', 'jammer'])
+def test_two_vehicles_in_two_network_namespaces_fly_as_on_loopback(tmp_path, jammer_loopback, sim_with):
+    """Each vehicle in a network namespace of its own, the simulator with either: in lockstep the
+    same flight of both UAVs as on loopback, every message across the link."""
+    with two_hosts() as (isac_ns, jammer_ns, isac_if):
+        before = link_bytes(isac_ns, isac_if)
+        sim_ns = isac_ns if sim_with == 'isac' else jammer_ns
+        run = RunProcess(
+            tmp_path,
+            '--slots',
+            str(JAMMER_SLOTS),
+            *JAMMER_RUN,
+            '--sim-netns',
+            sim_ns,
+            '--onboard-netns',
+            isac_ns,
+            '--jammer-netns',
+            jammer_ns,
+        )
+        run.wait_for('sim: slot 0/')
+        # Each process in its vehicle's namespace, as the kernel has it.
+        where = {
+            name: ip('netns', 'identify', str(pid)).stdout.strip() for name, pid in child_pids(run.proc.pid).items()
+        }
+        assert where == {
+            'sim_node': sim_ns,
+            'record': sim_ns,
+            'sensing_node': isac_ns,
+            'tracker_node': isac_ns,
+            'planner_node': isac_ns,
+            'jammer_node': jammer_ns,
+        }, where
+        assert run.finish() == 0, run.output
+        carried = link_bytes(isac_ns, isac_if) - before
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert carried > 20_000, (
+        carried
+    )  # the link's (and, with the sim on the jammer's side, the ISAC's) traffic went across
+    assert summary['late_or_dropped']['planner_node.jammer_link_stale'] == 0
+    assert summary['late_or_dropped']['jammer_node.link_stale'] == 0
+    assert both_flown(run.run_dir / 'bag', JAMMER_SLOTS) == both_flown(jammer_loopback, JAMMER_SLOTS)
+
+
+def test_the_jammer_vehicle_cut_off_each_flies_alone_and_they_rejoin(tmp_path):
+    """The jammer vehicle's namespace cut off (its link down for 4 s from slot 50, then up): the
+    ISAC UAV plans alone (the paper's planner, nothing proposed), each such slot counted as
+    jammer_link_stale on /diagnostics; the world's jammer falls silent; back, the two plan jointly
+    again. The run flies every slot and ends cleanly."""
+    import time
+
+    from isac_bringup.bag import read_messages
+    from isac_ros.link_cloud import read_command, read_plan
+    from procutil import unclean_exits
+
+    slots = 150
+    with two_hosts() as (isac_ns, jammer_ns, isac_if):
+        run = RunProcess(
+            tmp_path,
+            '--slots',
+            str(slots),
+            *JAMMER_RUN,
+            '--sim-netns',
+            isac_ns,
+            '--onboard-netns',
+            isac_ns,
+            '--jammer-netns',
+            jammer_ns,
+            '--lockstep-timeout-s',
+            '1',
+        )
+        run.wait_for('sim: slot 50/')
+        assert ip('-n', isac_ns, 'link', 'set', 'dev', isac_if, 'down').returncode == 0
+        time.sleep(4.0)  # the fault's length, not a wait for readiness
+        assert ip('-n', isac_ns, 'link', 'set', 'dev', isac_if, 'up').returncode == 0
+        ip('-n', isac_ns, 'route', 'replace', '224.0.0.0/4', 'dev', isac_if)  # down took discovery's route with it
+        assert run.finish() == 0, run.output
+    summary = json.loads((run.run_dir / 'summary.json').read_text())
+    assert summary['slots'] == slots and unclean_exits(summary) == {}, summary
+    counted = summary['late_or_dropped']
+    assert counted['sim_node.degraded_slots'] > 0
+    plans, truth = {}, {}
+    for topic, _, _, msg, _ in read_messages(run.run_dir / 'bag', ['/uav1/link/plan', '/uav1/isac/truth/jammer']):
+        if topic == '/uav1/link/plan':
+            plan = read_plan(msg, 0.1)
+            plans[plan.slot] = plan
+        else:
+            command = read_command(msg, 0.1)
+            truth[command.slot] = command
+    alone = sorted(s for s, p in plans.items() if not p.proposes)
+    # Planned alone over the cut only, every such slot counted; jointly before it and after it.
+    assert len(alone) >= 5 and counted['planner_node.jammer_link_stale'] == len(alone), (alone, counted)
+    assert all(plans[s].proposes for s in range(1, 50)) and all(plans[s].proposes for s in range(slots - 20, slots))
+    # The world's jammer: silent while its commands were cut off, sending again once they came.
+    assert all(truth[s].power_w == 0.0 for s in alone)
+    assert max(truth[s].power_w for s in range(slots - 20, slots)) > 0.0

@@ -671,6 +671,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         metavar='NAME',
         help='start the onboard nodes inside this network namespace: the two-host split',
     )
+    parser.add_argument(
+        '--jammer-netns',
+        default=None,
+        metavar='NAME',
+        help="a jammer run's (jammer.enabled): start the jammer vehicle's jammer_node inside this network "
+        "namespace, another than --onboard-netns (the ISAC vehicle's); --sim-netns is either's",
+    )
     return parser.parse_args(argv)
 
 
@@ -717,12 +724,29 @@ def check_args(args: argparse.Namespace) -> RunPlan:
                 f'jammer.isac_namespace = {scenario.jammer.isac_namespace!r}; set that instead '
                 f'(--set jammer.isac_namespace={namespace.strip("/")})'
             )
-        if args.sim_netns:
+        if args.sim_netns and not args.jammer_netns:
             raise ParameterError(
-                '--sim-netns / --onboard-netns with jammer.enabled = 1: the two-host split of a '
-                'two-vehicle run is not built yet (issue 28, part 3); fly it on one host'
+                "--sim-netns / --onboard-netns with jammer.enabled = 1: name the jammer vehicle's network "
+                'namespace too (--jammer-netns), one per vehicle, the simulator in either'
             )
+        if args.jammer_netns:
+            if not args.sim_netns:
+                raise ParameterError(
+                    f"--jammer-netns {args.jammer_netns}: goes with --onboard-netns (the ISAC vehicle's) and "
+                    "--sim-netns (either vehicle's)"
+                )
+            if args.jammer_netns == args.onboard_netns:
+                raise ParameterError(
+                    f'--jammer-netns {args.jammer_netns} is --onboard-netns: each vehicle in a namespace of its own'
+                )
+            if args.sim_netns not in (args.onboard_netns, args.jammer_netns):
+                raise ParameterError(
+                    f'--sim-netns {args.sim_netns}: with two vehicles the simulator flies in one of theirs '
+                    f'(--onboard-netns {args.onboard_netns} or --jammer-netns {args.jammer_netns})'
+                )
         namespace = isac_ns
+    elif args.jammer_netns:
+        raise ParameterError(f"--jammer-netns {args.jammer_netns}: a jammer run's (--set jammer.enabled=1)")
     return RunPlan(args, scenario, source, overrides, namespace)
 
 
@@ -759,6 +783,8 @@ class Launch:
     remaps: list[str]
     ros_args: list[str]
     onboard_args: list[str]
+    # A jammer run's jammer vehicle: its network namespace (--jammer-netns) or the onboard side's.
+    jammer_prefix: list[str]
 
 
 def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
@@ -774,6 +800,7 @@ def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     env.setdefault('ROS_DOMAIN_ID', '42')
     sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env
+    jammer_prefix: list[str] = []
     if args.sim_netns:
         # Inside a network namespace of its own, a process's subnet is the veth link to the other
         # namespace and nothing else: discovery goes across that link only. UDP only: processes of
@@ -784,6 +811,7 @@ def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
             ['ip', 'netns', 'exec', args.onboard_netns],
         )
         sim_env = onboard_env = split
+        jammer_prefix = ['ip', 'netns', 'exec', args.jammer_netns] if args.jammer_netns else onboard_prefix
     # Every run flies a simulated world of its own, with a time of its own: under a namespace its
     # clock goes there too, so that two runs on one domain do not follow each other's time.
     remaps = (
@@ -797,7 +825,7 @@ def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
         # run's own process stays in the host's namespace, which the split graph cannot reach:
         # there the onboard nodes configure and activate themselves (their autostart).
         onboard_args = ros_args + ['-p', 'autostart:=1']
-    return Launch(env, sim_env, onboard_env, sim_prefix, onboard_prefix, remaps, ros_args, onboard_args)
+    return Launch(env, sim_env, onboard_env, sim_prefix, onboard_prefix, remaps, ros_args, onboard_args, jammer_prefix)
 
 
 def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supervisor, stop: dict) -> int:
@@ -833,9 +861,11 @@ def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supe
                 '-r',
                 f'{topics.CLOCK.name}:={plan.namespace}{topics.CLOCK.name}',
             ]
+            # Split across network namespaces it configures and activates itself, as the onboard nodes do.
+            jammer_args += onboard_args[len(ros_args) :]
             supervisor.start(
                 topics.JAMMER,
-                onboard_prefix + [executable('isac_planner', topics.JAMMER)] + jammer_args,
+                launch.jammer_prefix + [executable('isac_planner', topics.JAMMER)] + jammer_args,
                 onboard_env,
                 managed=f'{jammer_ns}/{topics.JAMMER}',
             )
