@@ -18,6 +18,7 @@ from isac_common.params import (
     TRACKER_PARAM_PREFIX,
     EveParams,
     InboxParams,
+    JammerNodeParams,
     JammerParams,
     LifecycleParams,
     PlannerParams,
@@ -48,6 +49,7 @@ def config_files() -> dict[pathlib.Path, list]:
         # A jammer run: the jammer vehicle's node takes the group bare, the ISAC planner prefixed.
         SRC / 'isac_planner' / 'config' / 'jammer.yaml': [
             ('jammer_node', JammerParams),
+            ('jammer_node', JammerNodeParams),
             ('planner_node', JammerParams, JAMMER_PARAM_PREFIX),
         ],
     }

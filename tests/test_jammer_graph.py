@@ -413,6 +413,9 @@ def test_each_vehicle_flies_alone_while_the_link_is_down_and_rejoins_and_refuses
         (['--set', 'jammer.enabled=1', '--sim-netns', 'a', '--onboard-netns', 'a', '--jammer-netns', 'a'], 'of its own'),
         (['--set', 'jammer.enabled=1', '--sim-netns', 'c', '--onboard-netns', 'a', '--jammer-netns', 'b'], 'one of theirs'),
         (['--set', 'jammer.enabled=1', '--jammer-netns', 'b'], 'goes with --onboard-netns'),
+        (['--vehicle', 'jammer'], "a jammer run's"),
+        (['--set', 'jammer.enabled=1', '--vehicle', 'jammer', '--sim-netns', 'a', '--onboard-netns', 'a'], 'give --jammer-netns'),
+        (['--set', 'jammer.enabled=1', '--vehicle', 'isac', '--jammer-netns', 'b'], 'starts no jammer_node'),
     ],
 )  # fmt: skip
 def test_run_refuses_a_network_namespace_split_that_does_not_put_each_vehicle_in_its_own(tmp_path, args, text):
@@ -428,3 +431,35 @@ def test_run_refuses_a_network_namespace_split_that_does_not_put_each_vehicle_in
     )
     assert refused.returncode == 2 and text in refused.stderr, refused.stderr
     assert list(tmp_path.iterdir()) == []  # refused before anything is made
+
+
+@pytest.mark.process
+def test_one_run_per_vehicle_on_one_domain_flies_as_one_run_of_both(tmp_path):
+    """`run --vehicle isac` and `run --vehicle jammer`, as two hosts would start them (here on one,
+    one ROS domain): the ISAC vehicle's run waits for the jammer's node, the two fly the batch
+    loop's flight, and the jammer's run ends by itself once it has decided the last slot."""
+    import json
+
+    from procutil import RunProcess, unclean_exits
+
+    slots = 30
+    isac = RunProcess(tmp_path / 'isac', '--slots', str(slots), '--set', 'jammer.enabled=1', '--vehicle', 'isac')
+    jammer = RunProcess(tmp_path / 'jammer', '--slots', str(slots), '--set', 'jammer.enabled=1', '--vehicle', 'jammer')
+    try:
+        assert isac.finish() == 0, isac.output
+        assert jammer.finish() == 0, jammer.output
+    finally:
+        isac.kill()
+        jammer.kill()
+    summary = json.loads((isac.run_dir / 'summary.json').read_text())
+    assert unclean_exits(summary) == {} and summary['missing_from_bag'] == {}, summary
+    assert 'jammer_node' not in summary['process_exit_codes']  # the other run's
+    expected = run_closed_loop(load_scenario(None, {'run.slots': slots, 'jammer.enabled': 1}))
+    assert summary['mean_secrecy_mbps'] == pytest.approx(np.mean(expected.secrecy_bps) / 1e6, rel=1e-9)
+    assert summary['jammer_mean_power_w'] == pytest.approx(np.mean(expected.jammer_power_w), rel=1e-9, abs=1e-15)
+    assert summary['late_or_dropped']['planner_node.jammer_link_stale'] == 0
+    assert summary['late_or_dropped']['jammer_node.link_stale'] == 0  # its statuses, in the ISAC run's bag
+    theirs = json.loads((jammer.run_dir / 'summary.json').read_text())
+    assert theirs['vehicle'] == 'jammer' and theirs['decided_every_slot'] and theirs['last_slot'] == slots - 1
+    assert set(theirs['process_exit_codes']) == {'jammer_node'} and theirs['exit_status'] == 0
+    assert not (jammer.run_dir / 'bag').exists()

@@ -288,3 +288,23 @@ def test_the_jammer_vehicle_cut_off_each_flies_alone_and_they_rejoin(tmp_path):
     # The world's jammer: silent while its commands were cut off, sending again once they came.
     assert all(truth[s].power_w == 0.0 for s in alone)
     assert max(truth[s].power_w for s in range(slots - 20, slots)) > 0.0
+
+
+def test_one_run_per_vehicle_each_in_its_network_namespace_flies_as_on_loopback(tmp_path, jammer_loopback):
+    """The two-host fleet: `run --vehicle isac` with the simulator in the ISAC vehicle's network
+    namespace, `run --vehicle jammer` in the jammer's, the link between them the only way across:
+    the loopback flight of both UAVs, and the jammer's run ends by itself."""
+    with two_hosts() as (isac_ns, jammer_ns, _):
+        common = ('--slots', str(JAMMER_SLOTS), *JAMMER_RUN)
+        isac = RunProcess(
+            tmp_path / 'isac', *common, '--vehicle', 'isac', '--sim-netns', isac_ns, '--onboard-netns', isac_ns
+        )
+        jammer = RunProcess(tmp_path / 'jammer', *common, '--vehicle', 'jammer', '--jammer-netns', jammer_ns)
+        try:
+            assert isac.finish() == 0, isac.output
+            assert jammer.finish() == 0, jammer.output
+        finally:
+            isac.kill()
+            jammer.kill()
+    assert json.loads((jammer.run_dir / 'summary.json').read_text())['decided_every_slot']
+    assert both_flown(isac.run_dir / 'bag', JAMMER_SLOTS) == both_flown(jammer_loopback, JAMMER_SLOTS)

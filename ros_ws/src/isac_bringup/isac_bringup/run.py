@@ -6,7 +6,10 @@ recorded to a bag, then a summary and plots.
 
 With ``--set jammer.enabled=1`` (issue 28) run flies two vehicles: the ISAC UAV's graph in
 jammer.isac_namespace (/uav1) and the jammer's jammer_node in jammer.namespace (/uav2), fed over the
-link topics, both recorded in the one bag (docs/jammer.md).
+link topics, both recorded in the one bag (docs/jammer.md). ``--vehicle isac`` and ``--vehicle
+jammer`` split that into two runs, one per vehicle (one per host, on one ROS domain): the ISAC
+vehicle's with the simulator and the recorder, the jammer's with its jammer_node alone, which ends
+once it has decided the last slot.
 
 Each run writes a fresh folder OUT/<date-time>/ (OUT/latest points at it) holding the bag,
 the scenario and parameters it ran with, summary.json, trajectories.png and rates.png.
@@ -71,6 +74,7 @@ RECORDER_HISTORY_TIMEOUT_S = 30.0
 MATCHED_MARK = 'recorder]: matched every writer'  # [recorder] or [uav1.recorder]
 HISTORY_MARK = 'recorder]: received the history of every topic'
 DONE_MARK = 'sim_node]: done:'  # [sim_node] or [uav1.sim_node]
+JAMMER_DONE_MARK = 'jammer_node]: done:'  # [uav2.jammer_node]: the end of a run of the jammer vehicle alone
 # Without a lifecycle driver (the two-host split) run cannot see a restarted node come up: it takes
 # a stall declared within this long of the node's start for its start-up.
 STARTUP_GRACE_S = 20.0
@@ -163,7 +167,9 @@ def node_params_file(
     }
     if scenario.jammer.enabled:  # the jammer vehicle's node, in its own namespace
         jammer_ns = topics.normalise_namespace(scenario.jammer.namespace)
-        params[f'{jammer_ns}/{topics.JAMMER}'] = {'ros__parameters': {**jammer_group, **onboard}}
+        # Its last slot: a run of the jammer vehicle alone ends once it has decided it.
+        last = {'last_slot': scenario.run.slots - 1}
+        params[f'{jammer_ns}/{topics.JAMMER}'] = {'ros__parameters': {**jammer_group, **last, **onboard}}
     path = out / 'params.yaml'
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     return path
@@ -364,7 +370,12 @@ class Supervisor:
         child.matched = threading.Event()  # per process: a restarted recorder matches anew
         child.history = threading.Event()
         child.up, child.spawned_at, child.log_path = threading.Event(), time.monotonic(), log_path
-        marks = {DONE_MARK: child.done, MATCHED_MARK: child.matched, HISTORY_MARK: child.history}
+        marks = {
+            DONE_MARK: child.done,
+            JAMMER_DONE_MARK: child.done,
+            MATCHED_MARK: child.matched,
+            HISTORY_MARK: child.history,
+        }
         thread = threading.Thread(
             target=_follow, args=(child.proc, log_path, child.echo, marks, self._on_line), daemon=True
         )
@@ -584,6 +595,9 @@ class Supervisor:
         return {name: child.proc.returncode for name, child in self.children.items()}
 
 
+VEHICLES = ('both', 'isac', 'jammer')
+
+
 @dataclass
 class RunPlan:
     """What a run flies, checked before anything starts."""
@@ -672,6 +686,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help='start the onboard nodes inside this network namespace: the two-host split',
     )
     parser.add_argument(
+        '--vehicle',
+        choices=VEHICLES,
+        default='both',
+        help="a jammer run's (jammer.enabled): which vehicle's nodes this run starts: both (default), "
+        "isac (the ISAC UAV's, the simulator and the recorder) or jammer (its jammer_node alone): two "
+        'runs, one per vehicle, on one ROS domain',
+    )
+    parser.add_argument(
         '--jammer-netns',
         default=None,
         metavar='NAME',
@@ -715,6 +737,17 @@ def check_args(args: argparse.Namespace) -> RunPlan:
     source = args.scenario or default_scenario_path()
     scenario = load_scenario(source, overrides)
     check_graph_run(scenario)
+    if args.vehicle != 'both' and not scenario.jammer.enabled:
+        raise ParameterError(f"--vehicle {args.vehicle}: a jammer run's (--set jammer.enabled=1)")
+    if args.vehicle == 'jammer' and args.sim_netns:
+        raise ParameterError(
+            "--vehicle jammer starts the jammer vehicle's node alone: --sim-netns / --onboard-netns are the "
+            "ISAC vehicle's run's; give --jammer-netns"
+        )
+    if args.vehicle == 'isac' and args.jammer_netns:
+        raise ParameterError(
+            f"--vehicle isac starts no jammer_node: --jammer-netns {args.jammer_netns} is the jammer vehicle's run's"
+        )
     if scenario.jammer.enabled:
         # Two vehicles, each in its namespace: the ISAC UAV's is the scenario's, one definition.
         isac_ns = topics.normalise_namespace(scenario.jammer.isac_namespace)
@@ -724,12 +757,12 @@ def check_args(args: argparse.Namespace) -> RunPlan:
                 f'jammer.isac_namespace = {scenario.jammer.isac_namespace!r}; set that instead '
                 f'(--set jammer.isac_namespace={namespace.strip("/")})'
             )
-        if args.sim_netns and not args.jammer_netns:
+        if args.vehicle == 'both' and args.sim_netns and not args.jammer_netns:
             raise ParameterError(
                 "--sim-netns / --onboard-netns with jammer.enabled = 1: name the jammer vehicle's network "
                 'namespace too (--jammer-netns), one per vehicle, the simulator in either'
             )
-        if args.jammer_netns:
+        if args.jammer_netns and args.vehicle == 'both':
             if not args.sim_netns:
                 raise ParameterError(
                     f"--jammer-netns {args.jammer_netns}: goes with --onboard-netns (the ISAC vehicle's) and "
@@ -801,14 +834,14 @@ def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
     env.setdefault('ROS_DOMAIN_ID', '42')
     sim_prefix, onboard_prefix, sim_env, onboard_env = [], [], env, env
     jammer_prefix: list[str] = []
-    if args.sim_netns:
+    if args.sim_netns or args.jammer_netns:
         # Inside a network namespace of its own, a process's subnet is the veth link to the other
         # namespace and nothing else: discovery goes across that link only. UDP only: processes of
         # one machine would otherwise exchange data through shared memory, around the link.
         split = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
         sim_prefix, onboard_prefix = (
-            ['ip', 'netns', 'exec', args.sim_netns],
-            ['ip', 'netns', 'exec', args.onboard_netns],
+            ['ip', 'netns', 'exec', args.sim_netns] if args.sim_netns else [],
+            ['ip', 'netns', 'exec', args.onboard_netns] if args.onboard_netns else [],
         )
         sim_env = onboard_env = split
         jammer_prefix = ['ip', 'netns', 'exec', args.jammer_netns] if args.jammer_netns else onboard_prefix
@@ -821,7 +854,7 @@ def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
     )
     ros_args = ['--ros-args', '--params-file', str(params)] + remaps
     onboard_args = ros_args
-    if args.onboard_netns:
+    if args.onboard_netns or args.jammer_netns:
         # run's own process stays in the host's namespace, which the split graph cannot reach:
         # there the onboard nodes configure and activate themselves (their autostart).
         onboard_args = ros_args + ['-p', 'autostart:=1']
@@ -829,30 +862,19 @@ def launch_settings(plan: RunPlan, out: pathlib.Path) -> Launch:
 
 
 def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supervisor, stop: dict) -> int:
-    """Start every child and watch the run until the simulator's last slot, a stop signal, a
-    failure or the timeout; then stop them all (nodes first, the recorder last). Its exit status so far."""
+    """Start every child and watch the run until the simulator's last slot (a run of the jammer
+    vehicle alone: its node's), a stop signal, a failure or the timeout; then stop them all (nodes
+    first, the recorder last). Its exit status so far."""
     args, scenario = plan.args, plan.scenario
-    sim_prefix, onboard_prefix, sim_env, onboard_env = (
-        launch.sim_prefix,
-        launch.onboard_prefix,
-        launch.sim_env,
-        launch.onboard_env,
-    )
-    remaps, ros_args, onboard_args = launch.remaps, launch.ros_args, launch.onboard_args
+    ros_args, onboard_args = launch.ros_args, launch.onboard_args
     started = time.monotonic()
     status = 0
     jammer_ns = topics.normalise_namespace(scenario.jammer.namespace) if scenario.jammer.enabled else None
+    isac_vehicle, jammer_vehicle = args.vehicle in ('both', 'isac'), args.vehicle in ('both', 'jammer')
     try:
-        recorder = sim_prefix + [executable('isac_bringup', 'record'), '--out', str(out / 'bag')]
-        recorder += ['--without-radar-frames'] if args.without_radar_frames else []
-        recorder += ['--jammer-namespace', jammer_ns] if jammer_ns is not None else []
-        recorder_ros = ['--ros-args'] + remaps if remaps else []
-        supervisor.start('record', recorder + recorder_ros, sim_env, restart_cmd=recorder + ['--append'] + recorder_ros)
-        for package, name in NODES:
-            supervisor.start(
-                name, onboard_prefix + [executable(package, name)] + onboard_args, onboard_env, managed=name
-            )
-        if jammer_ns is not None:
+        if isac_vehicle:
+            start_isac_vehicle(plan, out, launch, supervisor)
+        if jammer_ns is not None and jammer_vehicle:
             # The jammer vehicle: its node in its namespace, on the one world's clock (the ISAC
             # run's, remapped as the ISAC nodes' is). Driven by its absolute name.
             jammer_args = ros_args[:3] + [
@@ -866,32 +888,36 @@ def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supe
             supervisor.start(
                 topics.JAMMER,
                 launch.jammer_prefix + [executable('isac_planner', topics.JAMMER)] + jammer_args,
-                onboard_env,
+                launch.onboard_env,
                 managed=f'{jammer_ns}/{topics.JAMMER}',
             )
-        if args.foxglove:
-            view = [executable('isac_bringup', 'foxglove_view')] + ros_args
-            if args.foxglove_port is not None:
-                view += ['-p', f'port:={args.foxglove_port}']
-            supervisor.start('foxglove_view', sim_prefix + view, sim_env)
-        sim = supervisor.start(
-            'sim_node', sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args, sim_env, respawn=False, echo=True
-        )
-        sim_done = supervisor.children['sim_node'].done
+        if isac_vehicle:
+            ended_by = 'sim_node'
+            sim = supervisor.start(
+                'sim_node',
+                launch.sim_prefix + [executable('isac_sim', 'sim_node')] + ros_args,
+                launch.sim_env,
+                respawn=False,
+                echo=True,
+            )
+        else:
+            ended_by, sim = topics.JAMMER, None  # the jammer vehicle alone: its node's last slot ends it
+        done = supervisor.children[ended_by].done
         timeout = args.timeout_s or (2.0 + scenario.system.slot_s) * scenario.run.slots + 60.0
         while True:
             if stop['signal'] is not None:
                 print(
-                    f'{signal.Signals(stop["signal"]).name}: stopping the nodes and closing the bag',
+                    f'{signal.Signals(stop["signal"]).name}: stopping the nodes'
+                    + (' and closing the bag' if isac_vehicle else ''),
                     file=sys.stderr,
                     flush=True,
                 )
                 status = STOP_SIGNALS[stop['signal']]
                 break
-            if sim_done.is_set():
+            if done.is_set():
                 time.sleep(0.5)  # the last slot's messages reach the recorder; stop_all stops sim_node
                 break
-            if sim.poll() is not None:
+            if sim is not None and sim.poll() is not None:
                 print(
                     f'error: sim_node exited with {exit_text(sim.returncode)} before its last slot; see '
                     f'{supervisor.logs / "sim_node.log"}',
@@ -913,6 +939,32 @@ def supervise(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supe
         (out / RESERVE_FILE).unlink(missing_ok=True)  # room for what the stopping nodes write
         supervisor.stop_all()
     return status
+
+
+def start_isac_vehicle(plan: RunPlan, out: pathlib.Path, launch: Launch, supervisor: Supervisor) -> None:
+    """The recorder, the ISAC vehicle's onboard nodes and the view (not the simulator, which
+    starts last: it waits for the graph)."""
+    args, scenario = plan.args, plan.scenario
+    jammer_ns = topics.normalise_namespace(scenario.jammer.namespace) if scenario.jammer.enabled else None
+    recorder = launch.sim_prefix + [executable('isac_bringup', 'record'), '--out', str(out / 'bag')]
+    recorder += ['--without-radar-frames'] if args.without_radar_frames else []
+    recorder += ['--jammer-namespace', jammer_ns] if jammer_ns is not None else []
+    recorder_ros = ['--ros-args'] + launch.remaps if launch.remaps else []
+    supervisor.start(
+        'record', recorder + recorder_ros, launch.sim_env, restart_cmd=recorder + ['--append'] + recorder_ros
+    )
+    for package, name in NODES:
+        supervisor.start(
+            name,
+            launch.onboard_prefix + [executable(package, name)] + launch.onboard_args,
+            launch.onboard_env,
+            managed=name,
+        )
+    if args.foxglove:
+        view = [executable('isac_bringup', 'foxglove_view')] + launch.ros_args
+        if args.foxglove_port is not None:
+            view += ['-p', f'port:={args.foxglove_port}']
+        supervisor.start('foxglove_view', launch.sim_prefix + view, launch.sim_env)
 
 
 def done_text(summary: dict, elapsed: float) -> str:
@@ -965,6 +1017,8 @@ def finish(
         print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
         print(f"refused: the bag in {out} holds the other graph's messages, not a flight of this run", file=sys.stderr)
         return REFUSED
+    if plan.args.vehicle == 'jammer':
+        return finish_jammer_vehicle(plan, out, supervisor, status, elapsed, exits)
     from .bag import BagError, ensure_metadata
 
     bag = out / 'bag'
@@ -1032,6 +1086,39 @@ def finish(
     return status
 
 
+def finish_jammer_vehicle(
+    plan: RunPlan, out: pathlib.Path, supervisor: Supervisor, status: int, elapsed: float, exits: dict
+) -> int:
+    """A run of the jammer vehicle alone records nothing: its flight, its link and its node's
+    statuses are in the ISAC vehicle's run's bag, summarised there. Its own summary.json says how
+    its node ran."""
+    jammer = supervisor.children[topics.JAMMER]
+    summary = {
+        'vehicle': 'jammer',
+        'namespace': topics.normalise_namespace(plan.scenario.jammer.namespace),
+        'decided_every_slot': jammer.done.is_set(),
+        'last_slot': plan.scenario.run.slots - 1,
+        'restarts': supervisor.events,
+        'wall_time_s': elapsed,
+        'process_exit_codes': exits,
+        'exit_status': status,
+    }
+    try:
+        (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    except OSError as exc:
+        print(f'error: cannot write the summary in {out}: {exc.strerror or exc}', file=sys.stderr)
+        return status or 1
+    if status == 0 and not jammer.done.is_set():
+        status = 1
+    print(
+        f'done in {elapsed:.1f} s: the jammer vehicle '
+        + (f'decided every slot to {summary["last_slot"]}' if jammer.done.is_set() else 'stopped before the last slot')
+        + "; its flight is in the ISAC vehicle's run's bag"
+    )
+    print(f'wrote {out}/summary.json')
+    return status
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
@@ -1050,7 +1137,12 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"run '{scenario.name}': {scenario.run.slots} slots, alpha = {scenario.planner.alpha:g}, "
         f'ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}'
-        + (f', namespace {namespace}' if namespace != '/' else '')
+        + (f', namespace {namespace}' if namespace != '/' and args.vehicle != 'jammer' else '')
+        + (
+            f", the jammer vehicle in {topics.normalise_namespace(scenario.jammer.namespace)} on {namespace}'s clock"
+            if args.vehicle == 'jammer'
+            else ''
+        )
         + f', output {out}',
         flush=True,
     )
@@ -1063,7 +1155,7 @@ def main(argv: list[str] | None = None) -> int:
 
     previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
     driver = None
-    if not args.onboard_netns:
+    if not (args.onboard_netns or args.jammer_netns):
         from .lifecycle import LifecycleDriver
 
         # The driver is a node of run's own process: on the children's domain, on loopback.

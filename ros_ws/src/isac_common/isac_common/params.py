@@ -1062,6 +1062,21 @@ class SimNodeParams(Validated):
 
 
 @dataclass(frozen=True)
+class JammerNodeParams(Validated):
+    """How jammer_node ends a run (a jammer vehicle's own ``run --vehicle jammer``)."""
+
+    last_slot: int = spec_field(
+        0,
+        "The run's last slot (run.slots - 1): once it has decided it, the node says 'done:' in its log, "
+        'for a run of the jammer vehicle alone to end on. 0: never (a run of both vehicles ends on '
+        "the simulator's word)",
+        unit='slots',
+        low=0,
+        high=100_000_000,
+    )
+
+
+@dataclass(frozen=True)
 class FoxgloveViewParams(Validated):
     """The live view's server."""
 

@@ -20,6 +20,10 @@ jammer_node:
     isac_namespace: 'uav1'
     # On the node graph: shared state over the link between the vehicles older than this many slots is never used: the ISAC UAV then plans alone (the paper's planner) and the jammer holds, silent, over Eve's last shared estimate, until the link is back [slots]; allowed [0, 1000]
     link_max_age_slots: 2
+jammer_node:
+  ros__parameters:
+    # The run's last slot (run.slots - 1): once it has decided it, the node says 'done:' in its log, for a run of the jammer vehicle alone to end on. 0: never (a run of both vehicles ends on the simulator's word) [slots]; allowed [0, 100000000]
+    last_slot: 0
 planner_node:
   ros__parameters:
     # 1: a jammer UAV flies with the ISAC UAV and its noise counts in both SINRs; 0: the paper (no jammer); allowed [0, 1]

@@ -19,7 +19,7 @@ from sensor_msgs.msg import PointCloud2
 
 from isac_common import counters, jamming, topics
 from isac_common.link import JammerCommand, plan_problem
-from isac_common.params import JammerParams, PlannerParams, SystemParams
+from isac_common.params import JammerNodeParams, JammerParams, PlannerParams, SystemParams
 from isac_common.slots import stamp_ns_of
 from isac_ros.echo_cloud import MalformedCloud
 from isac_ros.link_cloud import command_cdr, read_plan
@@ -38,6 +38,8 @@ class JammerNode(SlotNode):
     def configure(self) -> None:
         self.system = declare_params(self, SystemParams)
         self.jammer = declare_params(self, JammerParams)
+        self.node_params = declare_params(self, JammerNodeParams)
+        self.said_done = False
         # Its blocks take alpha from the shared plan: the ISAC UAV's weight, as it changes.
         self.planner = JointPlanner(self.system, PlannerParams(), self.jammer)
         self.max_power_w = jamming.max_power_w(self.jammer)
@@ -119,6 +121,11 @@ class JammerNode(SlotNode):
             **self.inbox_figures(),
         }
         self.publish_status(slot, figures, level, message)
+        last = self.node_params.last_slot
+        if last and slot >= last and not self.said_done:
+            # A run of the jammer vehicle alone ends on this line (isac_bringup.run's JAMMER_DONE_MARK).
+            self.said_done = True
+            self.get_logger().info(f'done: decided every slot to {last}')
 
 
 def main(args=None) -> int:
