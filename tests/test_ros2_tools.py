@@ -113,6 +113,31 @@ def test_ros2_launch_with_a_namespace(tmp_path):
     assert '[uav1.sim_node]' in done and 'done: 100 slots, 0 lockstep timeouts, 0 degraded slots' in done, done
 
 
+def test_ros2_launch_flies_both_vehicles_and_a_respawned_jammer_node_rejoins(tmp_path):
+    """`ros2 launch ... namespace:=uav1 jammer:=true` with a jammer scenario: the jammer vehicle's
+    jammer_node in /uav2 beside the ISAC UAV's graph; killed (-9) at slot 50, launch respawns it,
+    it configures and activates itself, and the loop flies to its end in lockstep again."""
+    path = tmp_path / 'scenario.yaml'
+    path.write_text(yaml.safe_dump({'run': {'slots': 200}, 'jammer': {'enabled': 1}}))
+    launch = Process(
+        'launch', 'isac_bringup', 'isac_uav.launch.py', f'scenario:={path}', 'namespace:=uav1', 'jammer:=true'
+    )
+    try:
+        launch.wait_for('slot 50/')
+        victim = launch.children()['jammer_node']
+        os.kill(victim, signal.SIGKILL)
+        launch.wait_for(f'process has died [pid {victim}, exit code -9')
+        launch.wait_for('[jammer_node-4]: process started with pid')  # launch's respawn (its 4th process)
+        done = launch.wait_for('sim_node]: done:')
+    finally:
+        launch.stop()
+    assert '[uav1.sim_node]' in done and 'done: 200 slots' in done, launch.output
+    # The loop waits in lockstep for the jammer's commands: it flew on only if the respawned node
+    # configured and activated itself (left unconfigured, every slot after the kill would be degraded).
+    degraded = int(done.split(' degraded slots')[0].rsplit(' ', 1)[1])
+    assert degraded < 100, done
+
+
 def ros2(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([ROS2, *args], capture_output=True, text=True, timeout=60, env=os.environ)
 

@@ -6,7 +6,11 @@ record every topic with rosbag2's MCAP storage: ros2 bag record -s mcap), sim:=f
 the onboard nodes, e.g. against MAVROS: remap isac/uav/waypoint to /mavros/setpoint_position/local
 and feed isac/uav/pose from /mavros/local_position/pose), namespace:=uav1 (the whole graph under
 /uav1, as `run --namespace uav1`; the simulator's clock goes there too, so that two simulated
-UAVs on one domain keep two times).
+UAVs on one domain keep two times), jammer:=true (a friendly jammer UAV, docs/jammer.md: the
+planner plans both UAVs and shares its plan, and the jammer vehicle's jammer_uav.launch.py is
+included, its node in jammer_namespace:=uav2, unless jammer_vehicle:=false leaves it to another
+host; the scenario must have `jammer: {enabled: 1}` too, as the shipped scenarios/jammer.yaml, and
+namespace:= must be the scenario's jammer.isac_namespace, uav1).
 
 The onboard nodes are managed (lifecycle) nodes that configure and activate themselves as they
 start (their own `autostart: 1` parameter), so that a node respawned by launch comes back active
@@ -30,8 +34,15 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, SetEnvironmentVariable
+from launch.actions import (
+    DeclareLaunchArgument,
+    ExecuteProcess,
+    GroupAction,
+    IncludeLaunchDescription,
+    SetEnvironmentVariable,
+)
 from launch.conditions import IfCondition
+from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import EnvironmentVariable, LaunchConfiguration, PythonExpression
 from launch_ros.actions import LifecycleNode, Node
 
@@ -62,8 +73,16 @@ def generate_launch_description():
         ["'/' + '", namespace, "'.strip('/') + '/clock' if '", namespace, "'.strip('/') else '/clock'"]
     )
     remappings = [('/clock', clock)]
+    jammer = PythonExpression(["'", LaunchConfiguration('jammer'), "'.lower() == 'true'"])
+    jammer_namespace = LaunchConfiguration('jammer_namespace')
+    # With a jammer the planner plans both UAVs (its jammer_ group, isac_planner/config/jammer.yaml).
+    planner_jammer = {
+        'jammer_enabled': PythonExpression(['1 if ', jammer, ' else 0']),
+        'jammer_namespace': jammer_namespace,
+        'jammer_isac_namespace': PythonExpression(["'", namespace, "' or '/'"]),
+    }
 
-    def onboard(package, executable):
+    def onboard(package, executable, more=None):
         return LifecycleNode(
             package=package,
             executable=executable,
@@ -71,7 +90,7 @@ def generate_launch_description():
             namespace=namespace,
             output='screen',
             remappings=remappings,
-            parameters=default_params + extra + [{'use_sim_time': use_sim_time, 'autostart': 1}],
+            parameters=default_params + extra + [{'use_sim_time': use_sim_time, 'autostart': 1, **(more or {})}],
             respawn=PythonExpression(["'", LaunchConfiguration('respawn'), "'.lower() == 'true'"]),
             respawn_delay=RESPAWN_DELAY_S,
         )
@@ -91,9 +110,41 @@ def generate_launch_description():
             DeclareLaunchArgument('sim', default_value='true'),
             DeclareLaunchArgument('respawn', default_value='true', description='restart an onboard node that dies'),
             DeclareLaunchArgument('namespace', default_value='', description='ROS namespace of the whole graph (uav1)'),
+            DeclareLaunchArgument('jammer', default_value='false', description='a friendly jammer UAV beside this one'),
+            DeclareLaunchArgument(
+                'jammer_namespace', default_value='uav2', description="the jammer vehicle's namespace"
+            ),
+            DeclareLaunchArgument(
+                'jammer_vehicle',
+                default_value='true',
+                description="with jammer:=true, start the jammer's node here too",
+            ),
             onboard('isac_sensing', 'sensing_node'),
             onboard('isac_tracker', 'tracker_node'),
-            onboard('isac_planner', 'planner_node'),
+            onboard('isac_planner', 'planner_node', planner_jammer),
+            # Scoped: the included file's own 'namespace' (the jammer's) must not leak into this one's.
+            GroupAction(
+                [
+                    IncludeLaunchDescription(
+                        PythonLaunchDescriptionSource(os.path.join(os.path.dirname(__file__), 'jammer_uav.launch.py')),
+                        # In this order: each argument is set as it comes, and 'namespace' here is the ISAC
+                        # vehicle's until the included file's own 'namespace' (the jammer's) replaces it.
+                        launch_arguments={
+                            'isac_namespace': namespace,
+                            'namespace': jammer_namespace,
+                            'params': params,
+                            'sim': LaunchConfiguration('sim'),
+                            'respawn': LaunchConfiguration('respawn'),
+                        }.items(),
+                        condition=IfCondition(
+                            PythonExpression(
+                                [jammer, " and '", LaunchConfiguration('jammer_vehicle'), "'.lower() == 'true'"]
+                            )
+                        ),
+                    ),
+                ],
+                scoped=True,
+            ),
             Node(
                 package='isac_sim',
                 executable='sim_node',
