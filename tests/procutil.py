@@ -138,6 +138,17 @@ class RunProcess(WatchedProcess):
         return self.proc.returncode
 
 
+def finish_all(*runs: RunProcess) -> None:
+    """Every run to its end, each one's exit 0 asserted with its output; whichever are still
+    running when one fails are ended (by PID, with their children)."""
+    try:
+        for run in runs:
+            assert run.finish() == 0, run.output
+    finally:
+        for run in runs:
+            run.kill()
+
+
 def bag_by_slot(bag: pathlib.Path) -> dict[str, dict[int, list]]:
     """topic -> slot -> the messages stamped in that slot (a list, so that repeats show)."""
     out: dict[str, dict[int, list]] = {}

@@ -41,6 +41,43 @@ def by_slot(msgs, dt):
     return sorted(msgs, key=lambda m: m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
 
 
+def _node_kwargs(scenario, planner: dict) -> dict:
+    """Each of the two vehicles' nodes by name: its class, namespace and parameter overrides."""
+    on_sim_time = [Parameter('use_sim_time', value=True)]
+    jammer_params = [Parameter(k, value=v) for k, v in scenario.jammer.to_dict().items()]
+    return {
+        'sensing': (SensingNode, 'uav1', on_sim_time),
+        'tracker': (TrackerNode, 'uav1', on_sim_time),
+        'planner': (
+            PlannerNode,
+            'uav1',
+            on_sim_time
+            + [Parameter(k, value=v) for k, v in planner.items()]
+            + [Parameter(f'jammer_{k}', value=v) for k, v in scenario.jammer.to_dict().items()],
+        ),
+        'jammer': (JammerNode, 'uav2', on_sim_time + jammer_params),
+    }
+
+
+def make_node(ctx, kinds: dict, kind: str):
+    """One vehicle node of ``_node_kwargs``'s, made active."""
+    cls, ns, overrides = kinds[kind]
+    return cls(context=ctx, namespace=ns, autostart=True, parameter_overrides=overrides)
+
+
+def make_sim(ctx, path) -> SimNode:
+    """The world, in the ISAC vehicle's namespace, flying the scenario file in lockstep at once."""
+    return SimNode(
+        context=ctx,
+        namespace='uav1',
+        parameter_overrides=[
+            Parameter('scenario_file', value=str(path)),
+            Parameter('start_delay_s', value=0.0),
+            Parameter('lockstep_timeout_s', value=60.0),
+        ],
+    )
+
+
 @pytest.mark.parametrize(
     'jammer, planner',
     [({}, {'alpha': 0.5}), ({'power': 'fixed', 'power_dbm': 5.0, 'bob_cancels': 1}, {'alpha': 0.25})],
@@ -51,32 +88,11 @@ def test_two_vehicles_on_the_graph_fly_as_the_batch_loop(tmp_path, jammer, plann
     path, scenario = jammer_scenario(tmp_path, slots, jammer, planner)
     expected = run_closed_loop(scenario)
     dt = scenario.system.slot_s
-    on_sim_time = [Parameter('use_sim_time', value=True)]
-    jammer_params = [Parameter(k, value=v) for k, v in scenario.jammer.to_dict().items()]
+    kinds = _node_kwargs(scenario, planner)
     with ros_context() as ctx:
-        sim = SimNode(
-            context=ctx,
-            namespace='uav1',
-            parameter_overrides=[
-                Parameter('scenario_file', value=str(path)),
-                Parameter('start_delay_s', value=0.0),
-                Parameter('lockstep_timeout_s', value=60.0),
-            ],
-        )
-        nodes = [
-            sim,
-            SensingNode(context=ctx, namespace='uav1', autostart=True, parameter_overrides=on_sim_time),
-            TrackerNode(context=ctx, namespace='uav1', autostart=True, parameter_overrides=on_sim_time),
-            PlannerNode(
-                context=ctx,
-                namespace='uav1',
-                autostart=True,
-                parameter_overrides=on_sim_time
-                + [Parameter(k, value=v) for k, v in planner.items()]
-                + [Parameter(f'jammer_{k}', value=v) for k, v in scenario.jammer.to_dict().items()],
-            ),
-            JammerNode(context=ctx, namespace='uav2', autostart=True, parameter_overrides=on_sim_time + jammer_params),
-        ]
+        sim = make_sim(ctx, path)
+        vehicles = {kind: make_node(ctx, kinds, kind) for kind in kinds}
+        nodes = [sim, *vehicles.values()]
         probe = Probe(
             ctx,
             {
@@ -93,9 +109,9 @@ def test_two_vehicles_on_the_graph_fly_as_the_batch_loop(tmp_path, jammer, plann
         spin_until(executor, lambda: len(probe.received['/uav2/isac/uav/pose']) >= slots)
         received = {k: list(v) for k, v in probe.received.items()}
         assert sim.timeouts == 0 and sim.degraded_slots == 0
-        jammer_node = nodes[-1]
+        jammer_node = vehicles['jammer']
         assert jammer_node.bad_input['link_stale'] == 0 and jammer_node.bad_input['link_invalid'] == 0
-        assert nodes[3].bad_input['jammer_link_stale'] == 0
+        assert vehicles['planner'].bad_input['jammer_link_stale'] == 0
         executor.shutdown()
         for node in nodes + [probe]:
             node.destroy_node()
@@ -197,24 +213,6 @@ def test_run_with_the_jammer_starts_both_vehicles_and_the_bag_holds_both(tmp_pat
     assert not (tmp_path / 'bad' / 'latest').exists()
 
 
-def _node_kwargs(scenario, planner: dict) -> dict:
-    """Each of the two vehicles' nodes by name: its class, namespace and parameter overrides."""
-    on_sim_time = [Parameter('use_sim_time', value=True)]
-    jammer_params = [Parameter(k, value=v) for k, v in scenario.jammer.to_dict().items()]
-    return {
-        'sensing': (SensingNode, 'uav1', on_sim_time),
-        'tracker': (TrackerNode, 'uav1', on_sim_time),
-        'planner': (
-            PlannerNode,
-            'uav1',
-            on_sim_time
-            + [Parameter(k, value=v) for k, v in planner.items()]
-            + [Parameter(f'jammer_{k}', value=v) for k, v in scenario.jammer.to_dict().items()],
-        ),
-        'jammer': (JammerNode, 'uav2', on_sim_time + jammer_params),
-    }
-
-
 def _cloud(cdr: bytes) -> PointCloud2:
     from rclpy.serialization import deserialize_message
 
@@ -241,23 +239,10 @@ def test_each_vehicle_flies_alone_while_the_link_is_down_and_rejoins_and_refuses
     ahead = -1
     p_max = jamming.max_power_w(scenario.jammer)
     kinds = _node_kwargs(scenario, {'alpha': 0.5})
-
-    def make(ctx, kind):
-        cls, ns, overrides = kinds[kind]
-        return cls(context=ctx, namespace=ns, autostart=True, parameter_overrides=overrides)
-
     marks: dict[str, int] = {}
     with ros_context() as ctx:
-        sim = SimNode(
-            context=ctx,
-            namespace='uav1',
-            parameter_overrides=[
-                Parameter('scenario_file', value=str(path)),
-                Parameter('start_delay_s', value=0.0),
-                Parameter('lockstep_timeout_s', value=60.0),
-            ],
-        )
-        nodes = {kind: make(ctx, kind) for kind in kinds}
+        sim = make_sim(ctx, path)
+        nodes = {kind: make_node(ctx, kinds, kind) for kind in kinds}
         probe = Probe(
             ctx,
             {
@@ -281,7 +266,7 @@ def test_each_vehicle_flies_alone_while_the_link_is_down_and_rejoins_and_refuses
             gone.append(node)
 
         def bring_back(kind):
-            nodes[kind] = make(ctx, kind)
+            nodes[kind] = make_node(ctx, kinds, kind)
             executor.add_node(nodes[kind])
 
         def at(slot):
@@ -440,17 +425,12 @@ def test_one_run_per_vehicle_on_one_domain_flies_as_one_run_of_both(tmp_path):
     loop's flight, and the jammer's run ends by itself once it has decided the last slot."""
     import json
 
-    from procutil import RunProcess, unclean_exits
+    from procutil import RunProcess, finish_all, unclean_exits
 
     slots = 30
     isac = RunProcess(tmp_path / 'isac', '--slots', str(slots), '--set', 'jammer.enabled=1', '--vehicle', 'isac')
     jammer = RunProcess(tmp_path / 'jammer', '--slots', str(slots), '--set', 'jammer.enabled=1', '--vehicle', 'jammer')
-    try:
-        assert isac.finish() == 0, isac.output
-        assert jammer.finish() == 0, jammer.output
-    finally:
-        isac.kill()
-        jammer.kill()
+    finish_all(isac, jammer)
     summary = json.loads((isac.run_dir / 'summary.json').read_text())
     assert unclean_exits(summary) == {} and summary['missing_from_bag'] == {}, summary
     assert 'jammer_node' not in summary['process_exit_codes']  # the other run's

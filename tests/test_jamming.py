@@ -106,17 +106,23 @@ def grid_best(planner, q, j, b, w, alpha, n=25):
     sig_w = s.tx_power_w * s.rho0 / (s.altitude_m**2 + np.sum((qs - w) ** 2, axis=-1))
     g_b = 0.0 if jam.bob_cancels else s.rho0 / (jam.altitude_m**2 + np.sum((js - b) ** 2, axis=-1))
     g_w = s.rho0 / (jam.altitude_m**2 + np.sum((js - w) ** 2, axis=-1))
-    if jam.power == 'fixed':
+    return float(np.max(jammed_objective(planner, sig_b, sig_w, g_b, g_w, alpha)))
+
+
+def jammed_objective(planner, sig_b, sig_w, g_b, g_w, alpha):
+    """(17) with the jamming on arrays of received signals and jammer gains, in bit/s: the power
+    exact for each (or p_max where it is fixed)."""
+    s = SYSTEM
+    if planner.jammer.power == 'fixed':
         p = planner.max_power_w
-        value = s.bandwidth_hz * (
+        return s.bandwidth_hz * (
             alpha * np.log2(1 + sig_b / (s.noise_bob_w + g_b * p))
             - (1 - alpha) * np.log2(1 + sig_w / (s.noise_eve_w + g_w * p))
         )
-    else:
-        _, value = best_power_w(
-            alpha, sig_b, s.noise_bob_w, g_b, sig_w, s.noise_eve_w, g_w, planner.max_power_w, s.bandwidth_hz
-        )
-    return float(np.max(value))
+    _, value = best_power_w(
+        alpha, sig_b, s.noise_bob_w, g_b, sig_w, s.noise_eve_w, g_w, planner.max_power_w, s.bandwidth_hz
+    )
+    return value
 
 
 @pytest.mark.parametrize(

@@ -19,9 +19,10 @@ from isac_common import jamming
 from isac_common.link import JAMMER_FIELDS, PLAN_FIELDS, JammerCommand, SharedPlan, command_problem, plan_problem
 from isac_common.params import JammerParams, PlannerParams, SystemParams
 from isac_planner.geometry import is_feasible
-from isac_planner.jammer_plan import JointPlanner, best_power_w
+from isac_planner.jammer_plan import JointPlanner
 from isac_ros.echo_cloud import MalformedCloud
 from isac_ros.link_cloud import command_cdr, plan_cdr, read_command, read_plan
+from test_jamming import jammed_objective
 
 pytestmark = pytest.mark.unit
 
@@ -244,17 +245,7 @@ def jammer_grid_best(planner: JointPlanner, q, j, b, w, alpha, n=61) -> float:
     sig_w = s.tx_power_w * s.rho0 / (s.altitude_m**2 + np.sum((q - w) ** 2))
     g_b = np.zeros(len(js)) if jam.bob_cancels else s.rho0 / (jam.altitude_m**2 + np.sum((js - b) ** 2, axis=1))
     g_w = s.rho0 / (jam.altitude_m**2 + np.sum((js - w) ** 2, axis=1))
-    if jam.power == 'fixed':
-        p = planner.max_power_w
-        value = s.bandwidth_hz * (
-            alpha * np.log2(1 + sig_b / (s.noise_bob_w + g_b * p))
-            - (1 - alpha) * np.log2(1 + sig_w / (s.noise_eve_w + g_w * p))
-        )
-    else:
-        _, value = best_power_w(
-            alpha, sig_b, s.noise_bob_w, g_b, sig_w, s.noise_eve_w, g_w, planner.max_power_w, s.bandwidth_hz
-        )
-    return float(np.max(value))
+    return float(np.max(jammed_objective(planner, sig_b, sig_w, g_b, g_w, alpha)))
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from procutil import RunProcess, bag_by_slot, child_pids, last_rmse, xy
+from procutil import RunProcess, bag_by_slot, child_pids, finish_all, last_rmse, xy
 
 pytestmark = pytest.mark.process
 
@@ -300,11 +300,6 @@ def test_one_run_per_vehicle_each_in_its_network_namespace_flies_as_on_loopback(
             tmp_path / 'isac', *common, '--vehicle', 'isac', '--sim-netns', isac_ns, '--onboard-netns', isac_ns
         )
         jammer = RunProcess(tmp_path / 'jammer', *common, '--vehicle', 'jammer', '--jammer-netns', jammer_ns)
-        try:
-            assert isac.finish() == 0, isac.output
-            assert jammer.finish() == 0, jammer.output
-        finally:
-            isac.kill()
-            jammer.kill()
+        finish_all(isac, jammer)
     assert json.loads((jammer.run_dir / 'summary.json').read_text())['decided_every_slot']
     assert both_flown(isac.run_dir / 'bag', JAMMER_SLOTS) == both_flown(jammer_loopback, JAMMER_SLOTS)

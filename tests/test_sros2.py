@@ -50,6 +50,16 @@ def parse(text):
     return {node: eps for (node, _), eps in parse_both(text).items()}
 
 
+def endpoints_seen(probe, name: str, namespace: str) -> dict[str, set[str]]:
+    """What the running graph reports of one node: its topics and services, by kind."""
+    return {
+        'publish': {t for t, _ in probe.get_publisher_names_and_types_by_node(name, namespace)},
+        'subscribe': {t for t, _ in probe.get_subscriber_names_and_types_by_node(name, namespace)},
+        'reply': {t for t, _ in probe.get_service_names_and_types_by_node(name, namespace)},
+        'request': {t for t, _ in probe.get_client_names_and_types_by_node(name, namespace)},
+    }
+
+
 def test_the_shipped_policy_is_the_one_the_contract_makes():
     shipped = TOP / 'ros_ws' / 'src' / 'isac_bringup' / 'sros2' / 'policy.xml'
     assert shipped.read_text() == policy_xml('/'), 'regenerate: scripts/isac-env sros2-policy --out ' + str(shipped)
@@ -94,12 +104,7 @@ def test_the_policy_lists_exactly_what_each_running_node_uses(namespace):
             probe = nodes[0]
             graph = {}
             for name in topics.NODES + (RECORDER, DRIVER):
-                graph[name] = {
-                    'publish': {t for t, _ in probe.get_publisher_names_and_types_by_node(name, namespace)},
-                    'subscribe': {t for t, _ in probe.get_subscriber_names_and_types_by_node(name, namespace)},
-                    'reply': {t for t, _ in probe.get_service_names_and_types_by_node(name, namespace)},
-                    'request': {t for t, _ in probe.get_client_names_and_types_by_node(name, namespace)},
-                }
+                graph[name] = endpoints_seen(probe, name, namespace)
         finally:
             driver.close()
             executor.shutdown()
@@ -193,12 +198,7 @@ def test_a_jammer_runs_policy_lists_exactly_what_both_vehicles_nodes_use(tmp_pat
             probe = nodes[0]
             graph = {}
             for name, ns in policy:
-                graph[name, ns] = {
-                    'publish': {t for t, _ in probe.get_publisher_names_and_types_by_node(name, ns)},
-                    'subscribe': {t for t, _ in probe.get_subscriber_names_and_types_by_node(name, ns)},
-                    'reply': {t for t, _ in probe.get_service_names_and_types_by_node(name, ns)},
-                    'request': {t for t, _ in probe.get_client_names_and_types_by_node(name, ns)},
-                }
+                graph[name, ns] = endpoints_seen(probe, name, ns)
         finally:
             driver.close()
             executor.shutdown()

@@ -335,6 +335,19 @@ class JointPlanner:
         # Round-off may leave the point a hair outside the disk or the area: back onto them.
         return project_feasible_xy(point, centre, radius, area_x, area_y)
 
+    def _jammer_blocks(self, jammer_start, j, q, power_w: float, value: float, bob, eve, alpha: float):
+        """One round's jammer blocks given q: j by one SCA step on its minorant, then p_j exactly;
+        each kept only where the objective does not fall. Returns (j, p_j, objective)."""
+        j_new = self._jammer_block(jammer_start, j, q, power_w, bob, eve, alpha)
+        v = self.objective(q, j_new, power_w, bob, eve, alpha)
+        if v >= value:
+            j, value = j_new, v
+        p_new = self._power(q, j, bob, eve, alpha)
+        v = self.objective(q, j, p_new, bob, eve, alpha)
+        if v >= value:
+            power_w, value = p_new, v
+        return j, power_w, value
+
     def _where_silent(self, j, power_w: float, eve, jammer_start):
         """A silent jammer's position does not enter this slot's objective: of all the points that
         tie, the one nearest Eve, so that it is ready where its noise will count (measured: +1.0
@@ -367,14 +380,7 @@ class JointPlanner:
         value = self.objective(q, j, power, bob, eve, alpha)
         for _ in range(MAX_ROUNDS):
             before = value
-            j_new = self._jammer_block(start, j, q, power, bob, eve, alpha)
-            v = self.objective(q, j_new, power, bob, eve, alpha)
-            if v >= value:
-                j, value = j_new, v
-            p_new = self._power(q, j, bob, eve, alpha)
-            v = self.objective(q, j, p_new, bob, eve, alpha)
-            if v >= value:
-                power, value = p_new, v
+            j, power, value = self._jammer_blocks(start, j, q, power, value, bob, eve, alpha)
             if value - before < ROUND_TOL_BPS:
                 break
         j = self._where_silent(j, power, eve, start)
@@ -416,16 +422,7 @@ class JointPlanner:
             v = self.objective(q_new, j, power, bob, eve, alpha)
             if v >= value:
                 q, value = q_new, v
-            # j, given q and p_j: one SCA step on its minorant (never lower, up to round-off).
-            j_new = self._jammer_block(jammer_start, j, q, power, bob, eve, alpha)
-            v = self.objective(q, j_new, power, bob, eve, alpha)
-            if v >= value:
-                j, value = j_new, v
-            # p_j, given q and j: exactly.
-            p_new = self._power(q, j, bob, eve, alpha)
-            v = self.objective(q, j, p_new, bob, eve, alpha)
-            if v >= value:
-                power, value = p_new, v
+            j, power, value = self._jammer_blocks(jammer_start, j, q, power, value, bob, eve, alpha)
             trace.append(value)
             if value - before < ROUND_TOL_BPS:
                 break

@@ -315,6 +315,13 @@ class SimNode(Node):
                 self.reported[name] = slot
 
     def on_waypoint(self, data: bytes) -> None:
+        self._take_waypoint(data, self.waypoints)
+
+    def on_jammer_waypoint(self, data: bytes) -> None:
+        """The jammer's waypoint for its flight controller, taken as the ISAC UAV's is."""
+        self._take_waypoint(data, self.jammer_waypoints)
+
+    def _take_waypoint(self, data: bytes, held: dict[int, np.ndarray]) -> None:
         # Raw: the stamp and x-y read from the bytes (isac_common.cdr), not rclpy's objects.
         waypoint = pose_slot_xy(data, self.dt)
         if waypoint is None:
@@ -323,29 +330,13 @@ class SimNode(Node):
         slot, xy = waypoint
         if slot <= self.world.slot:
             return  # late for its slot: real time moved on (counted there)
-        if slot in self.waypoints:
+        if slot in held:
             # The first waypoint for a slot stands, as an onboard node's first input does: a second
             # writer on the topic must not steer the UAV by sending later.
-            if not np.array_equal(self.waypoints[slot], xy, equal_nan=True):
+            if not np.array_equal(held[slot], xy, equal_nan=True):
                 self.conflicting_waypoints += 1
             return
-        self.waypoints[slot] = xy
-        self.step_if_due(slot)
-
-    def on_jammer_waypoint(self, data: bytes) -> None:
-        """The jammer's waypoint for its flight controller, taken as the ISAC UAV's is."""
-        waypoint = pose_slot_xy(data, self.dt)
-        if waypoint is None:
-            self.malformed_waypoints += 1
-            return
-        slot, xy = waypoint
-        if slot <= self.world.slot:
-            return
-        if slot in self.jammer_waypoints:
-            if not np.array_equal(self.jammer_waypoints[slot], xy, equal_nan=True):
-                self.conflicting_waypoints += 1
-            return
-        self.jammer_waypoints[slot] = xy
+        held[slot] = xy
         self.step_if_due(slot)
 
     def on_jammer_command(self, msg) -> None:

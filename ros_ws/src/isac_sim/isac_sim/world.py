@@ -578,8 +578,10 @@ class World:
         if self.scenario.jammer.enabled:
             jammer = self.scenario.jammer
             self.jammer_xy = self.fly_to(jammer_waypoint_xy, self.jammer_xy, jammer.v_max_mps * sys_.slot_s)
-            usable = jammer_power_w is not None and 0.0 <= jammer_power_w <= jamming.max_power_w(jammer) * (1.0 + 1e-9)
-            self.jammer_power_w = float(jammer_power_w) if usable else 0.0
+            if jammer_power_w is not None and 0.0 <= jammer_power_w <= jamming.max_power_w(jammer) * (1.0 + 1e-9):
+                self.jammer_power_w = float(jammer_power_w)
+            else:
+                self.jammer_power_w = 0.0
         new_uav = self.fly_to(waypoint_xy)
         self.uav_velocity_xy = (new_uav - self.uav_xy) / sys_.slot_s
         self.uav_xy = new_uav
