@@ -423,8 +423,10 @@ NOTES = {
         "of them, each test seen to fail on a survivor (the loop's breaks, its loss and convergence "
         "comparisons, the flag, the horizon's tolerance; the certified and restarted defaults, the check with "
         "one box, closing in, a non-finite point in either coordinate, IPOPT's tolerance), and joined the "
-        'guard list after this run: the next session takes the killed over (scripts/mutate.py seedable) and '
-        'runs the survivors again against them. Six are held equivalent (below); the rest are not yet analysed.'
+        'guard list after this run. Run again on 2026-12-22 in a clone of its own (4653 s beside other work): '
+        'the 420 killed taken over from the record (the module and the earlier guard files unchanged), the '
+        '131 survivors run against the guard list with those two files: 33 more killed, 453 of 551 (82.2 %), '
+        'short of 85 %. Six of the 98 left are held equivalent (below); the rest are not yet analysed.'
     ),
     'subproblem': (
         'Started on 2026-12-22 in a clone of its own and stopped after 255 of 1036 (188 killed, 67 survived), '
@@ -489,7 +491,9 @@ NOTES = {
         'test_a_claim_is_believed_for_its_time_to_live_and_not_a_moment_more and the survivors run again (the '
         'run below); the others are equivalent, each with why (below). None of them is in the give-up rules '
         "or counters as behaviour: the counters' and bounds' survivors are comparisons that the inbox's own "
-        'invariants (it grows one slot at a time, a claim only above the clock) make equal.'
+        'invariants (it grows one slot at a time, a claim only above the clock) make equal. Since that run '
+        "the module gained one entry, jammer_node's lead in DIAGNOSTICS_LEAD (issue 28), its lines where they "
+        'were: the record no longer carries its fingerprint, and the next run measures it again.'
     ),
     'gate': (
         'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an innovation '

@@ -48,10 +48,9 @@ from typing import Any, Callable, Literal
 import numpy as np
 
 
-# The onboard slot nodes and how far ahead of the simulator's slot each stamps its /diagnostics
-# once it has done its part of that slot (the planner's is the slot it plans for): what sim_node
-# reads as the loop's heartbeat, and what the run summary counts missed slots by. The jammer
-# vehicle's jammer_node (jammer.enabled) plans slot n + 1 from its pose of slot n, as the planner.
+# The onboard slot nodes (a jammer run's jammer_node too) and how far ahead of the simulator's slot
+# each stamps its /diagnostics once it has done its part of that slot (the planner's and the jammer's
+# is the slot it plans for): what sim_node reads as the heartbeat, what the summary counts misses by.
 DIAGNOSTICS_LEAD = {'sensing_node': 0, 'tracker_node': 0, 'planner_node': 1, 'jammer_node': 1}
 
 
