@@ -424,11 +424,18 @@ def test_one_run_per_vehicle_on_one_domain_flies_as_one_run_of_both(tmp_path):
     one ROS domain): the ISAC vehicle's run waits for the jammer's node, the two fly the batch
     loop's flight, and the jammer's run ends by itself once it has decided the last slot."""
     import json
+    import time
 
     from procutil import RunProcess, finish_all, unclean_exits
 
     slots = 30
     isac = RunProcess(tmp_path / 'isac', '--slots', str(slots), '--set', 'jammer.enabled=1', '--vehicle', 'isac')
+    # The jammer's host comes up late: the ISAC vehicle's graph is already there, waiting for it
+    # (the jammer's run must not take those nodes for a twin of its own).
+    sim_log = tmp_path / 'isac' / 'latest' / 'logs' / 'sim_node.log'
+    while not (sim_log.is_file() and 'jammer_node to subscribe' in sim_log.read_text(errors='replace')):
+        assert isac.proc.poll() is None, isac.output
+        time.sleep(0.1)
     jammer = RunProcess(tmp_path / 'jammer', '--slots', str(slots), '--set', 'jammer.enabled=1', '--vehicle', 'jammer')
     finish_all(isac, jammer)
     summary = json.loads((isac.run_dir / 'summary.json').read_text())

@@ -1160,14 +1160,22 @@ def main(argv: list[str] | None = None) -> int:
 
         # The driver is a node of run's own process: on the children's domain, on loopback.
         os.environ.update(ROS_DOMAIN_ID=env['ROS_DOMAIN_ID'], ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        driver = LifecycleDriver(namespace)
-        ours = {topics.SIM, 'recorder', 'foxglove_view', *(name for _, name in NODES)}
+        # A run of the jammer vehicle alone looks for a twin of its node in the jammer's namespace
+        # (the ISAC vehicle's nodes are the other run's, and meant to be there); it drives its node
+        # by its absolute name either way.
+        own_ns = topics.normalise_namespace(scenario.jammer.namespace) if args.vehicle == 'jammer' else namespace
+        driver = LifecycleDriver(own_ns)
+        ours = (
+            {topics.JAMMER}
+            if args.vehicle == 'jammer'
+            else {topics.SIM, 'recorder', 'foxglove_view', *(name for _, name in NODES)}
+        )
         taken = driver.nodes_already_running(ours, TAKEN_CHECK_S)
         if taken:
             driver.close()
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
-            print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], namespace)}', file=sys.stderr)
+            print(f'error: {names_taken_text(taken, env["ROS_DOMAIN_ID"], own_ns)}', file=sys.stderr)
             return REFUSED
     from isac_common.params import SimNodeParams
 
