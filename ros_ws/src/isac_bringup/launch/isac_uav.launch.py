@@ -79,7 +79,10 @@ def generate_launch_description():
     planner_jammer = {
         'jammer_enabled': PythonExpression(['1 if ', jammer, ' else 0']),
         'jammer_namespace': jammer_namespace,
-        'jammer_isac_namespace': PythonExpression(["'", namespace, "' or '/'"]),
+        # The ISAC vehicle's namespace is this graph's. Without a jammer the group is unused (its
+        # default kept, which its checks accept); with one, a graph without a namespace is refused
+        # by the planner by name (each vehicle needs one).
+        'jammer_isac_namespace': PythonExpression(["'", namespace, "' or ('/' if ", jammer, " else 'uav1')"]),
     }
 
     def onboard(package, executable, more=None):
