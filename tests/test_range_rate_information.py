@@ -212,6 +212,7 @@ def test_run_gives_the_planner_the_trackers_group_and_only_names_it_declares(tmp
         SENSING_PARAM_PREFIX,
         TRACKER_PARAM_PREFIX,
         EveParams,
+        JammerNodeParams,
         JammerParams,
         specs_of,
     )
@@ -242,4 +243,5 @@ def test_run_gives_the_planner_the_trackers_group_and_only_names_it_declares(tmp
     assert params[f'/uav1/{topics.PLANNER}']['ros__parameters']['jammer_power_dbm'] == 7.0
     jammer = params[f'/uav2/{topics.JAMMER}']['ros__parameters']
     assert jammer['enabled'] == 1 and jammer['power_dbm'] == 7.0 and jammer['use_sim_time'] is True
-    assert set(jammer) <= {'use_sim_time'} | {s.name for s in specs_of(JammerParams)}
+    assert set(jammer) <= {'use_sim_time'} | {s.name for s in specs_of(JammerParams) + specs_of(JammerNodeParams)}
+    assert jammer['last_slot'] == scenario.run.slots - 1  # a run of the jammer vehicle alone ends on it
