@@ -347,8 +347,11 @@ def test_each_vehicle_flies_alone_while_the_link_is_down_and_rejoins_and_refuses
     outage = [s for s in range(c_last + bound + 2, c_back + 1) if s in plans]
     assert waited == [] and len(outage) >= (c_back - c_last - bound) // 2, sorted(plans)
     assert not any(plans[s].proposes for s in outage)
-    alone_before_forgery = [s for s in plans if s < 52 and not plans[s].proposes]
-    assert stale_before_forgery == len(alone_before_forgery) == len(outage)
+    alone_before_forgery = sorted(s for s in plans if s < 52 and not plans[s].proposes)
+    assert alone_before_forgery == outage
+    # Each slot planned alone is counted; under load a counted slot can end in a hold instead (Bob's
+    # prediction late too), which shares no plan: the count lies between the two.
+    assert len(outage) <= stale_before_forgery <= c_back + 1 - (c_last + bound + 2), (stale_before_forgery, outage)
     assert all(truth[s].power_w == 0.0 for s in range(c_last + 1, c_back))
     # Back: the joint plan again from the slot after its first state, the jammer flying the proposals.
     rejoined = [s for s in range(c_back + 1, 53) if s in plans]

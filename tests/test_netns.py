@@ -283,7 +283,9 @@ def test_the_jammer_vehicle_cut_off_each_flies_alone_and_they_rejoin(tmp_path):
             truth[command.slot] = command
     alone = sorted(s for s, p in plans.items() if not p.proposes)
     # Planned alone over the cut only, every such slot counted; jointly before it and after it.
-    assert len(alone) >= 5 and counted['planner_node.jammer_link_stale'] == len(alone), (alone, counted)
+    # Each slot planned alone is counted (a counted slot that ended in a hold shares no plan).
+    stale = counted['planner_node.jammer_link_stale']
+    assert len(alone) >= 5 and len(alone) <= stale <= slots - sum(p.proposes for p in plans.values()), (alone, counted)
     assert all(plans[s].proposes for s in range(1, 50)) and all(plans[s].proposes for s in range(slots - 20, slots))
     # The world's jammer: silent while its commands were cut off, sending again once they came.
     assert all(truth[s].power_w == 0.0 for s in alone)
