@@ -60,11 +60,14 @@ MODULES = {
     'sca': (
         'isac_planner',
         [
+            # Written against the survivors of the second run of 2026-12-22; first, so that a mutant it
+            # kills (a few seconds) does not wait for the files below (half a minute), which it survived.
+            'tests/test_sca_solvers.py',
             'tests/test_sca.py',
             'tests/test_certificate.py',
             'tests/test_keep_sensing.py',
             'tests/test_find_eve.py',
-            # Written against the survivors of the run of 2026-12-22 (its outcomes under the files above hold).
+            # Written against the survivors of the first run of 2026-12-22 (its outcomes under the four above hold).
             'tests/test_sca_loop.py',
             'tests/test_sca_plan.py',
         ],
@@ -127,6 +130,109 @@ EQUIVALENT = [
         'NumberReplacer',
         'how far inside its bounds IPOPT starts (1 + 1e-6 for 1e-6): its iterations, not its point '
         '(the same waypoint to 1 mm, tests/test_sca_plan.py)',
+    ),
+    (
+        'sca',
+        'LN2 = math.log(2.0)',
+        'NumberReplacer',
+        "ln 2 divides every rate of the NLP alike (Bob's minorant and Eve's rate): a scale of its "
+        'objective, the same point (log 1 = 0 for it is killed)',
+    ),
+    (
+        'sca',
+        ') * (u - u_r)',
+        'ReplaceBinaryOperator_Sub_Add',
+        "(u + u^r) for (u - u^r) shifts Bob's minorant by 2 u^r times its slope, a constant of the NLP's "
+        'variables: the same maximiser',
+    ),
+    (
+        'sca',
+        "if solver == 'ipopt':",
+        'ReplaceComparisonOperator_Eq_LtE',
+        "the NLP is built for planner.solver 'ipopt' or 'sqpmethod' only (its spec's choices; 'exact' "
+        "builds none): 'sqpmethod' sorts after 'ipopt', so <= and == agree on both",
+    ),
+    (
+        'sca',
+        "self._solver = None if params.solver == 'exact' else",
+        'ReplaceComparisonOperator_Eq_LtE',
+        "planner.solver is 'exact', 'ipopt' or 'sqpmethod' (its spec's choices): the other two sort "
+        "after 'exact', so <= and == agree on all three",
+    ),
+    (
+        'sca',
+        "if self.params.solver == 'sqpmethod' and q_r == start:",
+        'ReplaceComparisonOperator_Eq_GtE',
+        "of the spec's choices that reach the NLP ('exact' never does), only 'sqpmethod' sorts at or after "
+        "'sqpmethod': >= and == agree (q_r >= start, the same operator on the line, is killed)",
+    ),
+    (
+        'sca',
+        'if self.params.certificate_max_boxes > 0 and kept is None:',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'planner.certificate_max_boxes is never negative (its spec: from 0): > 0 and != 0 agree',
+    ),
+    (
+        'sca',
+        'self._lbg = [-ca.inf, -ca.inf]',
+        'ReplaceUnaryOperator_USub_Not',
+        'not inf is False, a lower bound of 0: on |q - q[n-1]|^2, never negative, no bound at all; on '
+        "s - (29) it puts s on its bound (29), where the optimum has it anyway (Eve's rate falls as s "
+        'grows, so with alpha < 1 s rises to its bound; at alpha = 1 s is in no term), and with s >= 0 '
+        'either form admits the same q: where (29) >= 0',
+    ),
+    (
+        'sca',
+        "'qpsol_options': {'print_iter': False, 'print_header': False, 'print_info': False,",
+        'ReplaceFalseWithTrue',
+        "qrqp's print_info reports what goes wrong inside a QP: with it on, the QPs of 1000 hard and 1000 "
+        'uniform slots printed nothing (measured; tests/test_sca_solvers.py holds the terminal empty, and '
+        'the other prints of this line are killed there)',
+    ),
+    (
+        'sca',
+        "'ipopt.mu_init': 1e-5,",
+        'NumberReplacer',
+        "IPOPT's initial barrier parameter: its iterations (p99 17 -> 22 over 4666 subproblems of 2000 "
+        'slots, measured; bench/planner.py times them), not its point (the same waypoints)',
+    ),
+    (
+        'sca',
+        "'max_iter': 100,",
+        'NumberReplacer',
+        "sqpmethod's cap on iterations: no subproblem comes near it (at most 23 over 4673 subproblems of "
+        '2000 hard and uniform slots, measured), so 99 and 101 stop each one where 100 does',
+    ),
+    (
+        'sca',
+        "'tol_pr': 1e-10,",
+        'NumberReplacer',
+        "sqpmethod's primal tolerance at 1 for 1e-10: each QP step meets the linearised constraints, so the "
+        'iterates where it stops are primal feasible far below either: over 4673 subproblems one status '
+        'changed and no waypoint moved (measured; its negative, never met, is killed)',
+    ),
+    (
+        'sca',
+        'big_s = float(np.sum(area**2)) * 4.0',
+        'NumberReplacer',
+        "the slack's upper bound is never active: s <= (29) <= |q - w|^2 (a tangent of a convex function "
+        "lies below it), at most the area's squared diagonal, which 3 and 5 times it both exceed (the "
+        'sum of cubes of the sides, below it in a 10 m area, is killed)',
+    ),
+    (
+        'sca',
+        'p = np.array([*q_r, *bob, *eve, *start, 0.0]) / LENGTH_UNIT_M',
+        'NumberReplacer',
+        "the last entry is alpha's place, written by the line after (p[_P_ALPHA] = alpha): its "
+        'placeholder is never read',
+    ),
+    (
+        'sca',
+        'iterations = 0',
+        'NumberReplacer',
+        'the loop runs at least once (planner.sca_max_iterations and horizon_sca_max_iterations are from 1 '
+        'by their specs; a max_iterations of 0 falls back to them) and sets iterations: the first value is '
+        'never returned',
     ),
     (
         'find_eve',
