@@ -169,6 +169,22 @@ def test_a_slot_is_given_up_after_the_hold_time_or_when_far_behind():
     assert [f.slot for f in shown] == [0] and len(from_bag.pending) == PENDING_SLOTS
 
 
+def test_an_unreadable_jammer_message_is_dropped_and_still_releases_a_held_slot():
+    """The live view's clock moves on each message, read or not: a jammer cloud of the wrong layout
+    adds nothing, and a slot held past HOLD_S (the tracker and the planner down) is shown then."""
+    from sensor_msgs.msg import PointCloud2
+
+    from isac_bringup.foxglove_view import feed
+    from isac_common.params import JammerParams
+
+    live = FlightView(SYSTEM, JammerParams(enabled=1))
+    assert slot_inputs(live, 0, ('pose', 'bob', 'eve'), now_s=100.0) == []
+    assert live.add('jammer', 0, [600.0, 400.0], now_s=100.0, power_w=0.01) == []
+    assert feed(live, 'jammer', PointCloud2(), now_s=100.0 + HOLD_S - 0.01) == []
+    shown = feed(live, 'jammer', PointCloud2(), now_s=100.0 + HOLD_S)
+    assert [f.slot for f in shown] == [0] and not live.pending
+
+
 def test_trails_stay_bounded():
     view = FlightView(SYSTEM)
     for n in range(TRAIL_SLOTS + 50):

@@ -197,8 +197,7 @@ def jammer_loopback(tmp_path_factory):
 def test_two_vehicles_in_two_network_namespaces_fly_as_on_loopback(tmp_path, jammer_loopback, sim_with):
     """Each vehicle in a network namespace of its own, the simulator with either: in lockstep the
     same flight of both UAVs as on loopback, every message across the link."""
-    with two_hosts() as (isac_ns, jammer_ns, isac_if):
-        before = link_bytes(isac_ns, isac_if)
+    with two_hosts() as (isac_ns, jammer_ns, _):
         sim_ns = isac_ns if sim_with == 'isac' else jammer_ns
         run = RunProcess(
             tmp_path,
@@ -225,12 +224,10 @@ def test_two_vehicles_in_two_network_namespaces_fly_as_on_loopback(tmp_path, jam
             'planner_node': isac_ns,
             'jammer_node': jammer_ns,
         }, where
+        # Every process in its own vehicle's namespace (above) is what puts the link's traffic on the
+        # veth: a byte count of it would not tell, as discovery's multicast alone crosses it.
         assert run.finish() == 0, run.output
-        carried = link_bytes(isac_ns, isac_if) - before
     summary = json.loads((run.run_dir / 'summary.json').read_text())
-    assert carried > 20_000, (
-        carried
-    )  # the link's (and, with the sim on the jammer's side, the ISAC's) traffic went across
     assert summary['late_or_dropped']['planner_node.jammer_link_stale'] == 0
     assert summary['late_or_dropped']['jammer_node.link_stale'] == 0
     assert both_flown(run.run_dir / 'bag', JAMMER_SLOTS) == both_flown(jammer_loopback, JAMMER_SLOTS)

@@ -65,7 +65,7 @@ def feed(view: FlightView, kind: str, msg, now_s: float | None = None):
         try:
             command = read_command(msg, view.system.slot_s)
         except MalformedCloud:
-            return view.add(kind, -1, (np.nan, np.nan), now_s=now_s)  # dropped, as any bad input
+            return view.tick(now_s)  # dropped, as any bad input; its arrival still releases held slots
         return view.add(kind, command.slot, command.xy, now_s=now_s, power_w=command.power_w)
     slot = slot_of_header(msg.header, view.system.slot_s)
     if kind == 'pose' or kind == 'waypoint':

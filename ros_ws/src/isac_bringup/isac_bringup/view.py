@@ -135,6 +135,11 @@ class FlightView:
             entry['jammer_power_w'] = float(power_w)
         return self._ready(now_s)
 
+    def tick(self, now_s: float | None = None) -> list[SlotFrame]:
+        """The frames that time alone completes (a held slot given up after HOLD_S): what an input
+        that is dropped before it reaches add (a message that cannot be read) still releases."""
+        return self._ready(now_s)
+
     def _given_up(self, slot: int, entry: dict, now_s: float | None) -> bool:
         """An incomplete slot whose missing inputs will not come (see PENDING_SLOTS)."""
         if max(self.pending) - slot >= PENDING_SLOTS:

@@ -80,6 +80,7 @@ SIM = (
     'conflicting_waypoints',
     'stall_declarations',
     'malformed_jammer_commands',
+    'invalid_jammer_commands',
     'conflicting_jammer_commands',
 )
 

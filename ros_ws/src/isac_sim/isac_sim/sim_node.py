@@ -80,7 +80,8 @@ class SimNode(Node):
         self.leads = {name: DIAGNOSTICS_LEAD[name] for name in self.node_ns}
         self.jammer_waypoints: dict[int, np.ndarray] = {}
         self.jammer_powers: dict[int, float] = {}
-        self.malformed_jammer_commands = 0  # link/jammer messages refused: layout, or content (command_problem)
+        self.malformed_jammer_commands = 0  # link/jammer messages refused for their layout
+        self.invalid_jammer_commands = 0  # ... and for their content (command_problem: place or power)
         self.conflicting_jammer_commands = 0  # a second, different command for a slot ahead (the first stands)
         self.finished = False  # every slot flown
         self.exit_requested = False  # run_node leaves once this is set
@@ -349,7 +350,7 @@ class SimNode(Node):
         sys_ = self.scenario.system
         if command_problem(command, sys_.area_x_m, sys_.area_y_m, jamming.max_power_w(self.scenario.jammer)):
             # Refused before it takes the slot's place: a genuine command after it still counts.
-            self.malformed_jammer_commands += 1
+            self.invalid_jammer_commands += 1
             return
         if command.slot <= self.world.slot:
             return  # late for its slot
@@ -436,6 +437,7 @@ class SimNode(Node):
             'conflicting_waypoints': self.conflicting_waypoints,
             'stall_declarations': self.stall_declarations,
             'malformed_jammer_commands': self.malformed_jammer_commands,
+            'invalid_jammer_commands': self.invalid_jammer_commands,
             'conflicting_jammer_commands': self.conflicting_jammer_commands,
         }
 
