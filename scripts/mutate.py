@@ -46,7 +46,8 @@ TRACKER_TESTS = [
 ]
 # module -> (package, the unit-tier test files that guard it)
 MODULES = {
-    'slots': ('isac_common', ['tests/test_slots.py']),
+    # test_slots_leads.py: written against the survivors of the run of 2026-12-22 (jammer_node's lead).
+    'slots': ('isac_common', ['tests/test_slots.py', 'tests/test_slots_leads.py']),
     # The models are exercised through the trackers' Jacobians and Doppler as much as one by one.
     'model': ('isac_common', ['tests/test_model.py', 'tests/test_doppler.py', 'tests/test_ekf.py']),
     'state': ('isac_tracker', TRACKER_TESTS),
@@ -73,7 +74,17 @@ MODULES = {
         ],
     ),
     # The restricted subproblem (planner.sensing) is held to its grid in test_keep_sensing.py.
-    'subproblem': ('isac_planner', ['tests/test_subproblem.py', 'tests/test_sca.py', 'tests/test_keep_sensing.py']),
+    'subproblem': (
+        'isac_planner',
+        [
+            # Written against the survivors of the run of 2026-12-22 (first: a mutant it kills does not
+            # wait for the grid checks of the files below, which it survived).
+            'tests/test_subproblem_parts.py',
+            'tests/test_subproblem.py',
+            'tests/test_sca.py',
+            'tests/test_keep_sensing.py',
+        ],
+    ),
     'eve_source': ('isac_planner', ['tests/test_eve.py']),
     'find_eve': ('isac_planner', ['tests/test_find_eve.py']),
 }
@@ -185,9 +196,9 @@ EQUIVALENT = [
         'sca',
         "'qpsol_options': {'print_iter': False, 'print_header': False, 'print_info': False,",
         'ReplaceFalseWithTrue',
-        "qrqp's print_info reports what goes wrong inside a QP: with it on, the QPs of 1000 hard and 1000 "
-        'uniform slots printed nothing (measured; tests/test_sca_solvers.py holds the terminal empty, and '
-        'the other prints of this line are killed there)',
+        "qrqp's print_info: with it on, the QPs of 1000 hard and 1000 uniform slots, the 13 flagged among "
+        'them included, printed nothing (measured): it prints on events none of them met (tests/'
+        'test_sca_solvers.py holds the terminal empty, and the other prints of this line are killed there)',
     ),
     (
         'sca',
@@ -532,7 +543,24 @@ NOTES = {
         'guard list after this run. Run again on 2026-12-22 in a clone of its own (4653 s beside other work): '
         'the 420 killed taken over from the record (the module and the earlier guard files unchanged), the '
         '131 survivors run against the guard list with those two files: 33 more killed, 453 of 551 (82.2 %), '
-        'short of 85 %. Six of the 98 left are held equivalent (below); the rest are not yet analysed.'
+        'short of 85 %. Six of the 98 left were held equivalent; the rest analysed on 2026-12-22: '
+        'tests/test_sca_solvers.py was written against them (the NLP at 80 m, where H^2 in solver units is '
+        'no longer 0.5 ** 2 = 0.5 / 2, in a 1000 m x 600 m area, where L_x and L_y are no longer '
+        'interchangeable, and in a 10 m area, where the bound on the slack could cut it; what each '
+        'subproblem is given, its bounds and start; when a stop is trusted; what the solvers print; IPOPT '
+        "and sqpmethod ending on their own tolerances; the NLP's objective below s = 0; _sqp_start at a "
+        "zero, tiny and NaN ascent and at the area's edge; the plan's gap, time and restart at a tie; the "
+        "loop's tolerance and loss; keyword-only options), each test seen to fail on the mutants it names, "
+        'and joined the guard list (first). Run again the same day in a clone of its own (2553 s beside '
+        'two other modules\' runs): the 453 killed taken over from the record, the 98 survivors run again: '
+        '73 more killed, 526 of 551 (95.5 %). The 25 left are equivalent, each with why (below): units '
+        "and scales of the NLP's objective, choices of the spec that string comparisons order alike, "
+        "bounds never active, a placeholder overwritten, solver options measured to change iterations "
+        'and not points. Measured on the way, not changed (it would void the record): sqpmethod without '
+        'the bounding square of the disk flagged 4 of 1000 hard slots where it flags 10, and its worst '
+        'unflagged point was 1.4e-7 m from the exact one where it is 5 mm: the Maximum_Iterations_Exceeded '
+        "on 0.3 % of hard slots that its comment gives as the reason for it is not what this measures now, "
+        'with the start off the centre (_sqp_start).'
     ),
     'subproblem': (
         'Started on 2026-12-22 in a clone of its own and stopped after 255 of 1036 (188 killed, 67 survived), '
