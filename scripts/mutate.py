@@ -627,7 +627,12 @@ NOTES = {
         "or counters as behaviour: the counters' and bounds' survivors are comparisons that the inbox's own "
         'invariants (it grows one slot at a time, a claim only above the clock) make equal. Since that run '
         "the module gained one entry, jammer_node's lead in DIAGNOSTICS_LEAD (issue 28), its lines where they "
-        'were: the record no longer carries its fingerprint, and the next run measures it again.'
+        'were: the record no longer carries its fingerprint. Run again on 2026-12-22, every mutant (4918 s '
+        "beside two other modules' runs): 383 of 406 killed; 21 of the 23 survivors the equivalents of "
+        "before, the two others jammer_node's lead of 1 as 2 and as 0, which only the nodes' tests "
+        '(ros tier) exercised: tests/test_slots_leads.py was written against them (seen to fail on each) '
+        'and joined the guard list. The survivors run again against it the same day (212 s): both killed, 385 '
+        'of 406 (94.8 %), the 21 left equivalent.'
     ),
     'gate': (
         'First run: 40 of 54 killed. The survivors were the exact edges (a range rate of 1000 m/s, an innovation '
