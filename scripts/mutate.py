@@ -568,7 +568,18 @@ NOTES = {
         "2026-12-21 was thrown away: sca ran in the same checkout for its first 20 minutes, and subproblem's "
         "tests import sca. Its survivors clustered in the safeguarded Newton root (_root), Eve's cubic "
         "(_eve_root) and a line's feasible segment: tests/test_subproblem.py was written against them and "
-        'joined the guard list.'
+        'joined the guard list. Gone on with on 2026-12-22 in another clone (the 255 taken over from the '
+        'record) and stopped again at 654 of 1036 (487 killed, 167 survived, 74.5 %; 382 not yet run). '
+        "tests/test_subproblem_parts.py was written against the first 117 survivors (_root's bracket, "
+        "Eve's cubic against numpy's roots from k = 1e-9 to 1e15, L's rate along a line, Newton on the "
+        "secular equation's exact slope, a reach the point is within) and kills 33 of them, each checked "
+        'with the mutant applied; it joined the guard list (first), so the next run takes the killed over '
+        'and runs the survivors and the rest against it. Noticed, not changed (it would void the record '
+        "mid-run): _root's fall-back with no upper end doubles nothing (lo has just been set to x, so "
+        'x + 2 (x - lo) = x, and the root returns x): it is reached only where a slope is not positive at '
+        "a negative value, which the secular equation's positive slope never gives; the reach's "
+        'shortcut for a point already within reach ends where its bisection would (the multiplier to 0), '
+        'so its mutants survive.'
     ),
     'eve_source': (
         'First run: 35 of 50 killed. The survivors: the branch before any usable track (the mean of a '
