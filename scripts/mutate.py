@@ -552,14 +552,14 @@ NOTES = {
         "zero, tiny and NaN ascent and at the area's edge; the plan's gap, time and restart at a tie; the "
         "loop's tolerance and loss; keyword-only options), each test seen to fail on the mutants it names, "
         'and joined the guard list (first). Run again the same day in a clone of its own (2553 s beside '
-        'two other modules\' runs): the 453 killed taken over from the record, the 98 survivors run again: '
+        "two other modules' runs): the 453 killed taken over from the record, the 98 survivors run again: "
         '73 more killed, 526 of 551 (95.5 %). The 25 left are equivalent, each with why (below): units '
         "and scales of the NLP's objective, choices of the spec that string comparisons order alike, "
-        "bounds never active, a placeholder overwritten, solver options measured to change iterations "
+        'bounds never active, a placeholder overwritten, solver options measured to change iterations '
         'and not points. Measured on the way, not changed (it would void the record): sqpmethod without '
         'the bounding square of the disk flagged 4 of 1000 hard slots where it flags 10, and its worst '
         'unflagged point was 1.4e-7 m from the exact one where it is 5 mm: the Maximum_Iterations_Exceeded '
-        "on 0.3 % of hard slots that its comment gives as the reason for it is not what this measures now, "
+        'on 0.3 % of hard slots that its comment gives as the reason for it is not what this measures now, '
         'with the start off the centre (_sqp_start).'
     ),
     'subproblem': (
