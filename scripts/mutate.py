@@ -288,6 +288,47 @@ EQUIVALENT = [
         'top is finite (the best candidate is always within), so the top itself is above top - 1e-9 either way',
     ),
     (
+        'subproblem',
+        'x = 0.5 * (lo + hi) if hi < math.inf else lo + 1.0 + abs(lo)',
+        'ReplaceComparisonOperator_Lt_NotEq',
+        "the bracket's upper end is inf or a point f was evaluated at, never NaN and never above inf: "
+        '!= inf and < inf agree',
+    ),
+    (
+        'subproblem',
+        'if value < 0.0:',
+        'ReplaceComparisonOperator_Lt_LtE',
+        'a value of exactly 0 has returned on the line before: < 0 and <= 0 agree on what reaches here',
+    ),
+    (
+        'subproblem',
+        'nxt = x - value / slope if slope > 0.0 else math.inf',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'a Newton step on a negative slope always leaves the bracket (a negative value has just made x its '
+        'lower end and the step goes down; a positive one its upper end and the step goes up), so it falls '
+        'back as inf does',
+    ),
+    (
+        'subproblem',
+        'if value <= 0.0:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        'at a value of exactly 0 the next Newton step is 0, and the step test returns the same z',
+    ),
+    (
+        'subproblem',
+        'if rho == 0.0:',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'rho is a hypot, never negative: <= 0 and == 0 agree',
+    ),
+    (
+        'subproblem',
+        'math.hypot(point[0] - bx, point[1] - by) <= reach_m:',
+        'ReplaceComparisonOperator_LtE_Eq',
+        "a shortcut: with == a point within reach skips it, and the multiplier's bisection below then ends "
+        'at mu -> 0, the same point (bit for bit on 300 slots with the mutant, tests/test_subproblem_parts.py); '
+        'a point beyond reach goes to the bisection either way',
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',
@@ -573,13 +614,16 @@ NOTES = {
         "tests/test_subproblem_parts.py was written against the first 117 survivors (_root's bracket, "
         "Eve's cubic against numpy's roots from k = 1e-9 to 1e15, L's rate along a line, Newton on the "
         "secular equation's exact slope, a reach the point is within) and kills 33 of them, each checked "
-        'with the mutant applied; it joined the guard list (first), so the next run takes the killed over '
-        'and runs the survivors and the rest against it. Noticed, not changed (it would void the record '
+        'with the mutant applied; it joined the guard list (first). Run again with it the same day (from the '
+        'record: the 487 killed taken over, about 2000 s) and stopped at 658 of 1036: 597 killed (90.7 % of those '
+        'run), 61 survived, 378 not yet run; survivors the run reached are listed below, some held '
+        'equivalent. Noticed, not changed (it would void the record '
         "mid-run): _root's fall-back with no upper end doubles nothing (lo has just been set to x, so "
         'x + 2 (x - lo) = x, and the root returns x): it is reached only where a slope is not positive at '
-        "a negative value, which the secular equation's positive slope never gives; the reach's "
-        'shortcut for a point already within reach ends where its bisection would (the multiplier to 0), '
-        'so its mutants survive.'
+        "a negative value, which the secular equation's positive slope never gives. The reach's shortcut "
+        'for a point already within reach ends where its bisection would (the multiplier to 0): its == '
+        'mutant is equivalent, but its distance from the wrong coordinate (point[-1]) is not, as it can take '
+        'the shortcut for a point beyond reach: a test with the reach short of the point is to kill it.'
     ),
     'eve_source': (
         'First run: 35 of 50 killed. The survivors: the branch before any usable track (the mean of a '
