@@ -77,6 +77,9 @@ MODULES = {
     'subproblem': (
         'isac_planner',
         [
+            # Written against the survivors the run had reached at 731 of 1036 on 2026-12-22 (first,
+            # as the next file was before it: a mutant it kills does not wait for the others).
+            'tests/test_subproblem_bounds.py',
             # Written against the survivors of the run of 2026-12-22 (first: a mutant it kills does not
             # wait for the grid checks of the files below, which it survived).
             'tests/test_subproblem_parts.py',
