@@ -77,8 +77,10 @@ MODULES = {
     'subproblem': (
         'isac_planner',
         [
-            # Written against the survivors the run had reached at 731 of 1036 on 2026-12-22 (first,
-            # as the next file was before it: a mutant it kills does not wait for the others).
+            # Written against the survivors that test_subproblem_bounds.py left (first, as each file
+            # below was before it: a mutant it kills does not wait for the others).
+            'tests/test_subproblem_limits.py',
+            # Written against the survivors the run had reached at 731 of 1036 on 2026-12-22.
             'tests/test_subproblem_bounds.py',
             # Written against the survivors of the run of 2026-12-22 (first: a mutant it kills does not
             # wait for the grid checks of the files below, which it survived).
@@ -330,6 +332,258 @@ EQUIVALENT = [
         "a shortcut: with == a point within reach skips it, and the multiplier's bisection below then ends "
         'at mu -> 0, the same point (bit for bit on 300 slots with the mutant, tests/test_subproblem_parts.py); '
         'a point beyond reach goes to the bisection either way',
+    ),
+    (
+        'subproblem',
+        'else x + 2.0 * (x - lo)',
+        'ReplaceBinaryOperator_Add_Sub',
+        "_root's fall-back with no upper end yet, taken only at a negative value whose slope is not positive: its one caller, the secular equation, has a positive slope wherever its value is negative (rho > r, and d rho / d lambda = -(q - c)^T (lambda I - Hess phi)^-1 (q - c) / rho < 0 for a concave phi), so no solve reaches it. The fall-back itself doubles nothing (lo has just been set to x): noticed, see the module's notes",
+    ),
+    (
+        'subproblem',
+        'else x + 2.0 * (x - lo)',
+        'ReplaceBinaryOperator_Sub_Add',
+        "_root's fall-back with no upper end yet, taken only at a negative value whose slope is not positive: its one caller, the secular equation, has a positive slope wherever its value is negative (rho > r, and d rho / d lambda = -(q - c)^T (lambda I - Hess phi)^-1 (q - c) / rho < 0 for a concave phi), so no solve reaches it. The fall-back itself doubles nothing (lo has just been set to x): noticed, see the module's notes",
+    ),
+    (
+        'subproblem',
+        'else x + 2.0 * (x - lo)',
+        'NumberReplacer',
+        "_root's fall-back with no upper end yet, taken only at a negative value whose slope is not positive: its one caller, the secular equation, has a positive slope wherever its value is negative (rho > r, and d rho / d lambda = -(q - c)^T (lambda I - Hess phi)^-1 (q - c) / rho < 0 for a concave phi), so no solve reaches it. The fall-back itself doubles nothing (lo has just been set to x): noticed, see the module's notes",
+    ),
+    (
+        'subproblem',
+        'lo + 1.0 + abs(lo)',
+        'NumberReplacer',
+        'the start taken where none is given inside the bracket: its one caller starts at guess >= 1e-12 (1 + a) > 0 = lo, inside, and from any start above lo the same root follows',
+    ),
+    (
+        'subproblem',
+        'ROOT_ITERATIONS = 200',
+        'NumberReplacer',
+        'a cap no root comes near (Newton ends in a few steps and bisection in about 60), so 201 ends each where 200 does',
+    ),
+    (
+        'subproblem',
+        'if abs(nxt - x) <= _REL_TOL * (1.0 + abs(x)):',
+        'ReplaceComparisonOperator_LtE_Lt',
+        "the step test's edge and scale: < differs only at a step of exactly the tolerance, and (0 + |x|) only at a root near 0, where the root then ends one step later or on an exact zero, at the same root to round-off",
+    ),
+    (
+        'subproblem',
+        'if abs(nxt - x) <= _REL_TOL * (1.0 + abs(x)):',
+        'NumberReplacer',
+        "the step test's edge and scale: < differs only at a step of exactly the tolerance, and (0 + |x|) only at a root near 0, where the root then ends one step later or on an exact zero, at the same root to round-off",
+    ),
+    (
+        'subproblem',
+        'if value <= 0.0:',
+        'NumberReplacer',
+        "Newton comes down to the cubic's root from above, so its value stays positive until the step test ends it; <= -1 for <= 0 changes only a return at a value round-off took below 0, where the step test returns the same z",
+    ),
+    (
+        'subproblem',
+        'if step <= _REL_TOL * z:',
+        'ReplaceComparisonOperator_LtE_Eq',
+        'without the step test the monotone descent ends on the value test (round-off takes it to <= 0) or the cap, at the same z to round-off (no point moved over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'scale = max(a, self.bandwidth_hz',
+        'NumberReplacer',
+        "the floor of the reach's bracket scale: the Eve term B gamma_w / (ln 2 H^2 (H^2 + gamma_w)) is positive on every system, so -1 never wins, and 1.0 wins only where both it and a are below 1 (a band below 0.7 H^2 Hz), where the same multiplier is bracketed from a higher start and found to REACH_TOL_M",
+    ),
+    (
+        'subproblem',
+        'if hi >= MAX_REACH_MULTIPLIER * scale:',
+        'ReplaceComparisonOperator_GtE_Gt',
+        'hi is scale 4^k, exact in floating point, and never equal to 1e12 scale (1e12 is no power of 4)',
+    ),
+    (
+        'subproblem',
+        'if value >= -REACH_TOL_M:',
+        'ReplaceComparisonOperator_GtE_Gt',
+        'differs only at an excess of exactly -1e-6 m, which then ends one halving later within the same tolerance',
+    ),
+    (
+        'subproblem',
+        'if hi - lo <= 1e-15 * hi:',
+        'ReplaceComparisonOperator_LtE_Eq',
+        "the bisection's end at a bracket collapsed to round-off: further halvings evaluate the same multiplier and end at REACH_ITERATIONS with the same best point",
+    ),
+    (
+        'subproblem',
+        'if hi - lo <= 1e-15 * hi:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        "the bisection's end at a bracket collapsed to round-off: further halvings evaluate the same multiplier and end at REACH_ITERATIONS with the same best point",
+    ),
+    (
+        'subproblem',
+        'leaks = e > 0.0 and g_sq > 0.0',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'e = (1 - alpha) B gamma_w / ln 2 is never negative (alpha is held to [0, 1] by its spec) and g_sq is a sum of squares, so != 0 and > 0 agree; e > -1 takes alpha = 1 (e = 0) through the leaking path, whose Eve terms are then 0: the same points the long way (to 3e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'leaks = e > 0.0 and g_sq > 0.0',
+        'NumberReplacer',
+        'e = (1 - alpha) B gamma_w / ln 2 is never negative (alpha is held to [0, 1] by its spec) and g_sq is a sum of squares, so != 0 and > 0 agree; e > -1 takes alpha = 1 (e = 0) through the leaking path, whose Eve terms are then 0: the same points the long way (to 3e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'if g_sq > 0.0:',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'g_sq is a sum of squares: != 0 and > 0 agree',
+    ),
+    (
+        'subproblem',
+        'elif a == 0.0:',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'a = alpha k is never negative, so <= 0 and == 0 agree; with == -1, a = 0 goes to the disk maximiser, which finds the same point along g (to 1.6e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'elif a == 0.0:',
+        'NumberReplacer',
+        'a = alpha k is never negative, so <= 0 and == 0 agree; with == -1, a = 0 goes to the disk maximiser, which finds the same point along g (to 1.6e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'if a == 0.0:',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'a = alpha k is never negative: <= 0 and == 0 agree',
+    ),
+    (
+        'subproblem',
+        'elif e == 0.0 or along == 0.0:',
+        'ReplaceComparisonOperator_Eq_Lt',
+        "e is never negative, and exactly 1 only at one alpha within 1e-15 of 1: with e = 0 taken through Eve's cubic, tau is -to_b where L there is >= -H^2, and otherwise a point with L < 0 that the segment clamps to the same end as -to_b (to 8.5e-13 m over 4000 slots with the mutant)",
+    ),
+    (
+        'subproblem',
+        'elif e == 0.0 or along == 0.0:',
+        'NumberReplacer',
+        "e is never negative, and exactly 1 only at one alpha within 1e-15 of 1: with e = 0 taken through Eve's cubic, tau is -to_b where L there is >= -H^2, and otherwise a point with L < 0 that the segment clamps to the same end as -to_b (to 8.5e-13 m over 4000 slots with the mutant)",
+    ),
+    (
+        'subproblem',
+        '(unconstrained[1] - cy) ** 2 <= radius**2:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        "differs only for an unconstrained point exactly on the circle, where the disk's maximiser returns that point",
+    ),
+    (
+        'subproblem',
+        '((0.0, 0.0), (0.0, 1.0)),',
+        'NumberReplacer',
+        "a point of the area's edge line x = 0 moved along the line, to (0, -1) or (0, 1): the same line, only the origin of its parameter moves (the same points to 1.2e-12 m over 4000 slots)",
+    ),
+    (
+        'subproblem',
+        '((self.area_x_m, 0.0), (0.0, 1.0)),',
+        'NumberReplacer',
+        "a point of the edge line x = L_x moved along it: the same line, only its parameter's origin moves",
+    ),
+    (
+        'subproblem',
+        '((0.0, 0.0), (1.0, 0.0)),',
+        'NumberReplacer',
+        "a point of the edge line y = 0 moved along it: the same line, only its parameter's origin moves",
+    ),
+    (
+        'subproblem',
+        '((0.0, self.area_y_m), (1.0, 0.0)),',
+        'NumberReplacer',
+        "a point of the edge line y = L_y moved along it: the same line, only its parameter's origin moves",
+    ),
+    (
+        'subproblem',
+        'return math.inf, 1.0',
+        'NumberReplacer',
+        'the slope given with an infinite value: any positive slope makes the Newton step -inf, outside the bracket, and bisection follows',
+    ),
+    (
+        'subproblem',
+        'if rho == 0.0:',
+        'NumberReplacer',
+        'rho = 0 needs q(lambda) = c exactly, 2a (b - c) + m(z(lambda)) g = 0, a coincidence of round-off that no slot reached (none of 4000 with the mutant, which would divide by 0 there)',
+    ),
+    (
+        'subproblem',
+        'if disc < 0.0:',
+        'ReplaceComparisonOperator_Lt_LtE',
+        "a line that only touches the step's circle gives one point, which is also the disk's maximiser or an end of the segment of the line that is active there, so dropping it changes no answer",
+    ),
+    (
+        'subproblem',
+        'return (lo, hi) if lo <= hi else None',
+        'ReplaceComparisonOperator_LtE_Lt',
+        'a one-point segment is a corner of C, an end of the segment of the line that cut it there (or a tangent point, as for disc above), so dropping it changes no answer',
+    ),
+    (
+        'subproblem',
+        'elif not -1e-9 <= value <= upper + 1e-9:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        '< differs from <= only at a line exactly 1e-9 m outside the area, a tolerance either way',
+    ),
+    (
+        'subproblem',
+        'and -tol_xy <= x <= self.area_x_m + tol_xy',
+        'ReplaceComparisonOperator_LtE_Lt',
+        '< differs from <= only at a point exactly 1e-9 m outside the area, a tolerance either way',
+    ),
+    (
+        'subproblem',
+        'if abs(along) <= 1e-12:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        "differs only at a rate of exactly 1e-12 along a cut's normal, where either branch gives the same segment",
+    ),
+    (
+        'subproblem',
+        'if at_p < -1e-9 * (1.0 + abs(c)):',
+        'NumberReplacer',
+        'the tolerance a line parallel to a cut is held to: the variants differ only for a line between 1e-9 / (1 + |c|) and 2e-9 (1 + |c|) m outside the cut, whose points are within that of C',
+    ),
+    (
+        'subproblem',
+        'if at_p < -1e-9 * (1.0 + abs(c)):',
+        'ReplaceBinaryOperator_Mul_Div',
+        'the tolerance a line parallel to a cut is held to: the variants differ only for a line between 1e-9 / (1 + |c|) and 2e-9 (1 + |c|) m outside the cut, whose points are within that of C',
+    ),
+    (
+        'subproblem',
+        'tol_l = 1e-12 * (1.0 + abs(l_0)',
+        'NumberReplacer',
+        "the round-off allowance of L(q) >= 0, 1e-12 of L's scale: its constant term (0, 1 or 2 of 1e-12) changes the allowance by at most 2e-12 where the scale is at least |g| (|c_x| + |c_y| + r), so no answer moves",
+    ),
+    (
+        'subproblem',
+        'm_c = e / (z_c * (z_c + gamma_e)) if z_c > 0.0 else e / (h2 * (h2 + gamma_e))',
+        'ReplaceBinaryOperator_Div_Mul',
+        "the start of Newton where z at the centre is not positive: z_c = H^2 + L(c) >= H^2 - r^2 (L(c) = ||c - w||^2 - ||c - q^r||^2, q^r in the disk), so only a step longer than the altitude reaches the fall-back, and a start changes Newton's steps, not its root",
+    ),
+    (
+        'subproblem',
+        'm_c = e / (z_c * (z_c + gamma_e)) if z_c > 0.0 else e / (h2 * (h2 + gamma_e))',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        "the start of Newton where z at the centre is not positive: z_c = H^2 + L(c) >= H^2 - r^2 (L(c) = ||c - w||^2 - ||c - q^r||^2, q^r in the disk), so only a step longer than the altitude reaches the fall-back, and a start changes Newton's steps, not its root",
+    ),
+    (
+        'subproblem',
+        'guess = max(pull / radius - 2.0 * a, 1e-12 * (1.0 + a))',
+        'ReplaceBinaryOperator_Mul_Div',
+        "the floor of Newton's start, met only where pull / r - 2a is below it (the multiplier near 0): a start, which changes Newton's steps, not its root (the start itself is held to its root by test_subproblem_bounds.py, which kills the 3a for 2a)",
+    ),
+    (
+        'subproblem',
+        'guess = max(pull / radius - 2.0 * a, 1e-12 * (1.0 + a))',
+        'NumberReplacer',
+        "the floor of Newton's start, met only where pull / r - 2a is below it (the multiplier near 0): a start, which changes Newton's steps, not its root (the start itself is held to its root by test_subproblem_bounds.py, which kills the 3a for 2a)",
+    ),
+    (
+        'subproblem',
+        'z = h2 + max(l_0 + gx * x + gy * y, 0.0)',
+        'NumberReplacer',
+        'L is below 0 on C only by round-off (C holds L >= -tol_l), where max(L, -1) and max(L, 0) differ by that round-off; max(L, 1), which is not equivalent, is killed by test_subproblem_bounds.py (phi against sampled C)',
     ),
     (
         'eve_source',
@@ -805,7 +1059,9 @@ def run_module(module: str) -> dict:
         (OUT / f'{module}.fingerprint.json').write_text(json.dumps(fingerprint(module)))
         seeded = seed_from_record(module, session)
         if seeded:
-            print(f'mutate: {module}: {seeded} mutants taken from {RECORD.name} (module and tests unchanged)')
+            print(
+                f'mutate: {module}: {seeded} mutants taken from {RECORD.name} (the module unchanged, and the test files that gave each outcome)'
+            )
     started = time.monotonic()
     try:
         subprocess.run([tool('cosmic-ray'), 'exec', str(config), str(session)], check=True, env=test_env(module))
