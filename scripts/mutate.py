@@ -327,14 +327,6 @@ EQUIVALENT = [
     ),
     (
         'subproblem',
-        'math.hypot(point[0] - bx, point[1] - by) <= reach_m:',
-        'ReplaceComparisonOperator_LtE_Eq',
-        "a shortcut: with == a point within reach skips it, and the multiplier's bisection below then ends "
-        'at mu -> 0, the same point (bit for bit on 300 slots with the mutant, tests/test_subproblem_parts.py); '
-        'a point beyond reach goes to the bisection either way',
-    ),
-    (
-        'subproblem',
         'else x + 2.0 * (x - lo)',
         'ReplaceBinaryOperator_Add_Sub',
         "_root's fall-back with no upper end yet, taken only at a negative value whose slope is not positive: its one caller, the secular equation, has a positive slope wherever its value is negative (rho > r, and d rho / d lambda = -(q - c)^T (lambda I - Hess phi)^-1 (q - c) / rho < 0 for a concave phi), so no solve reaches it. The fall-back itself doubles nothing (lo has just been set to x): noticed, see the module's notes",
@@ -385,7 +377,7 @@ EQUIVALENT = [
         'subproblem',
         'if step <= _REL_TOL * z:',
         'ReplaceComparisonOperator_LtE_Eq',
-        'without the step test the monotone descent ends on the value test (round-off takes it to <= 0) or the cap, at the same z to round-off (no point moved over 4000 slots with the mutant)',
+        'without the step test the monotone descent ends on the value test (round-off takes it to <= 0) or the cap, at the same z to round-off (to 1.2e-13 m over 4000 slots with the mutant)',
     ),
     (
         'subproblem',
@@ -457,13 +449,13 @@ EQUIVALENT = [
         'subproblem',
         'elif e == 0.0 or along == 0.0:',
         'ReplaceComparisonOperator_Eq_Lt',
-        "e is never negative, and exactly 1 only at one alpha within 1e-15 of 1: with e = 0 taken through Eve's cubic, tau is -to_b where L there is >= -H^2, and otherwise a point with L < 0 that the segment clamps to the same end as -to_b (to 8.5e-13 m over 4000 slots with the mutant)",
+        "e is never negative, and exactly 1 only at one alpha within 1e-15 of 1: with e = 0 taken through Eve's cubic, tau is -to_b where L there is >= -H^2, and otherwise a point with L < 0 that the segment clamps to the same end as -to_b (to 7.3e-13 m over 4000 slots with the mutant)",
     ),
     (
         'subproblem',
         'elif e == 0.0 or along == 0.0:',
         'NumberReplacer',
-        "e is never negative, and exactly 1 only at one alpha within 1e-15 of 1: with e = 0 taken through Eve's cubic, tau is -to_b where L there is >= -H^2, and otherwise a point with L < 0 that the segment clamps to the same end as -to_b (to 8.5e-13 m over 4000 slots with the mutant)",
+        "e is never negative, and exactly 1 only at one alpha within 1e-15 of 1: with e = 0 taken through Eve's cubic, tau is -to_b where L there is >= -H^2, and otherwise a point with L < 0 that the segment clamps to the same end as -to_b (to 7.3e-13 m over 4000 slots with the mutant)",
     ),
     (
         'subproblem',
@@ -475,7 +467,7 @@ EQUIVALENT = [
         'subproblem',
         '((0.0, 0.0), (0.0, 1.0)),',
         'NumberReplacer',
-        "a point of the area's edge line x = 0 moved along the line, to (0, -1) or (0, 1): the same line, only the origin of its parameter moves (the same points to 1.2e-12 m over 4000 slots)",
+        "the point of the area's edge line x = 0 moved along it, to (0, -1): the same line, only the origin of its parameter moves (the same points to 2.3e-13 m over 4000 slots; a changed direction is another line, and is killed)",
     ),
     (
         'subproblem',
@@ -584,6 +576,36 @@ EQUIVALENT = [
         'z = h2 + max(l_0 + gx * x + gy * y, 0.0)',
         'NumberReplacer',
         'L is below 0 on C only by round-off (C holds L >= -tol_l), where max(L, -1) and max(L, 0) differ by that round-off; max(L, 1), which is not equivalent, is killed by test_subproblem_bounds.py (phi against sampled C)',
+    ),
+    (
+        'subproblem',
+        'math.hypot(point[0] - bx, point[1] - by) <= reach_m:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        "differs only for a point exactly at reach, which then goes to the multiplier's bisection, and that ends within REACH_TOL_M of it (no point moved over 4000 slots with the mutant); the == mutant, which sends every point within reach there, is killed by test_subproblem_limits.py (with phi constant the bisection takes the point nearest Bob)",
+    ),
+    (
+        'subproblem',
+        'nxt = 0.5 * (lo + hi) if hi < math.inf else',
+        'ReplaceComparisonOperator_Lt_NotEq',
+        "the bracket's upper end is inf or a point f was evaluated at, never NaN and never above inf: != inf and < inf agree",
+    ),
+    (
+        'subproblem',
+        'tol_l = 1e-12 * (1.0 + abs(l_0)',
+        'ReplaceBinaryOperator_Add_Sub',
+        'the round-off allowance of L(q) >= 0 with -|l_0| for +|l_0|: it matters only where the line L = 0 crosses the disk, and there |l_0| = |(w - q^r).(w + q^r)| <= |g| (|q^r| + r), so a point moves by at most 2e-12 (|q^r| + r) m, 3e-9 m in a 1 km area (none moved over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        '(x - cx) ** 2 + (y - cy) ** 2 <= radius * radius * (1.0 + 1e-10) + 1e-18',
+        'ReplaceBinaryOperator_Add_Sub',
+        "the absolute 1e-18 m^2 of the disk's allowance outweighs its relative 1e-10 r^2 only for a step under 1e-4 m, and there the answer moves by less than the step (to q^r); no point moved over 4000 slots with the mutant",
+    ),
+    (
+        'subproblem',
+        'm_c = e / (z_c * (z_c + gamma_e)) if z_c > 0.0 else e / (h2 * (h2 + gamma_e))',
+        'NumberReplacer',
+        "the edge of the fall-back of Newton's start (z_c > 1 or > -1 for > 0): both branches are starts, which change Newton's steps and not its root, and z_c is below H^2 - r^2 only for a step longer than the altitude",
     ),
     (
         'eve_source',

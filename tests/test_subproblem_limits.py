@@ -11,6 +11,7 @@ import itertools
 import math
 from fractions import Fraction
 
+import numpy as np
 import pytest
 
 from isac_common.params import SystemParams
@@ -51,3 +52,45 @@ def test_where_phi_is_constant_the_start_is_the_answer_within_a_reach_too():
     for q_r in ((500.0, 500.0), (0.0, 0.0), (3.0, 1000.0)):
         within = math.hypot(q_r[0] - bob[0], q_r[1] - bob[1]) * 1.5
         assert exact.solve(q_r, bob, q_r, q_r, 0.0, reach_m=within) == q_r
+
+
+def test_where_none_of_c_is_within_reach_the_answer_is_the_point_nearest_bob():
+    """The multiplier given up at MAX_REACH_MULTIPLIER times its scale leaves Eve's pull a share of
+    1e-12: the answer is C's point nearest Bob to 1e-9 m (measured: 1.8e-12 m), with Eve 10.5 m to
+    30 m from the centre (beyond two steps, so that L(q) >= 0 cuts nothing) and pulling hard."""
+    exact = ExactSubproblem(SystemParams())
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        c, to_eve = rng.uniform(100.0, 900.0, 2), rng.normal(size=2)
+        w = c + to_eve / np.linalg.norm(to_eve) * rng.uniform(10.5, 30.0)
+        b = tuple(rng.uniform(0.0, 1000.0, 2))
+        nearest = exact.nearest(b, tuple(c))
+        reach = 0.5 * math.hypot(nearest[0] - b[0], nearest[1] - b[1])
+        x, y = exact.solve(tuple(c), b, tuple(w), tuple(c), float(rng.uniform(0.05, 0.95)), reach_m=reach)
+        assert math.hypot(x - nearest[0], y - nearest[1]) <= 1e-9
+
+
+def test_with_eve_under_the_start_an_edge_is_cut_by_the_bound_on_l():
+    """Eve 0.2 m from q^r near the area's corner: |g| = 0.4, so L changes by less than 1 a metre
+    along each edge, and the bound L(q) >= 0 (here x <= 1.1) still cuts the edge y = 0 that the
+    answer is on, Bob being far beyond it."""
+    exact = ExactSubproblem(SystemParams())
+    q_r, eve = (1.0, 1.0), (1.2, 1.0)
+    x, y = exact.solve(q_r, (600.0, -300.0), eve, q_r, 0.5)
+    bound = (q_r[0] - eve[0]) ** 2 + 2.0 * (q_r[0] - eve[0]) * (x - q_r[0])  # L(q); q_r and Eve share y
+    assert bound >= -1e-12 and (x, y) == pytest.approx((1.1, 0.0), abs=1e-9)
+
+
+@pytest.mark.parametrize('inside_m', [5e-10, 0.0])
+def test_a_bob_however_near_the_areas_edge_is_the_answer_itself(inside_m):
+    """Bob in the step's disk, 5e-10 m inside an edge of the area or on it: he is the answer, bit
+    for bit, at each of the four edges."""
+    exact = ExactSubproblem(SystemParams())
+    size_x, size_y = exact.area_x_m, exact.area_y_m
+    for bob, centre in (
+        ((500.0, size_y - inside_m), (500.0, size_y - 2.0)),
+        ((500.0, inside_m), (500.0, 2.0)),
+        ((size_x - inside_m, 500.0), (size_x - 2.0, 500.0)),
+        ((inside_m, 500.0), (2.0, 500.0)),
+    ):
+        assert exact.solve(centre, bob, (100.0, 100.0), centre, 1.0) == bob
