@@ -22,6 +22,7 @@ the other, or in separate clones.
 from __future__ import annotations
 
 import argparse
+import ast
 import datetime
 import hashlib
 import json
@@ -608,6 +609,42 @@ EQUIVALENT = [
         "the edge of the fall-back of Newton's start (z_c > 1 or > -1 for > 0): both branches are starts, which change Newton's steps and not its root, and z_c is below H^2 - r^2 only for a step longer than the altitude",
     ),
     (
+        'subproblem',
+        'nxt = 0.5 * (lo + hi) if hi < math.inf else',
+        'ReplaceComparisonOperator_Lt_LtE',
+        "<= inf sends hi = inf to bisection too, which happens only where the doubling would be taken, and that is unreachable from _root's one caller (see the doubling's mutants)",
+    ),
+    (
+        'subproblem',
+        'return 0.0 if along * along <= 1e-24 * g_sq else along',
+        'ReplaceComparisonOperator_LtE_Lt',
+        'differs only at a rate exactly at the round-off threshold, where 0 and the rate itself (1e-12 |g|) move no answer',
+    ),
+    (
+        'subproblem',
+        'if z_0 > 0.0:',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'z_0 = max(shift, 0) is never negative: != 0 and > 0 agree',
+    ),
+    (
+        'subproblem',
+        'if a > 0.0:',
+        'ReplaceComparisonOperator_Gt_NotEq',
+        'a = alpha k is never negative: != 0 and > 0 agree',
+    ),
+    (
+        'subproblem',
+        'if g_sq > 0.0:',
+        'ReplaceComparisonOperator_Gt_GtE',
+        'in the feasible segment: with g = 0 (Eve at q^r) L(q) = ||q^r - w||^2 = 0 everywhere, so at_p = l_0 = 0 and the block cuts nothing; the same line in step 3 divides by |g| = 0 there, and that mutant is killed',
+    ),
+    (
+        'subproblem',
+        'lo, hi = hi, 4.0 * hi',
+        'NumberReplacer',
+        "the bracket's growth factor: 5 brackets the same multiplier, and the bisection ends within REACH_TOL_M of the reach's circle either way (points within 3.4e-6 m of each other over 4000 slots); the solves it takes are held to 40 by test_subproblem_bounds.py",
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',
@@ -1094,30 +1131,59 @@ def run_module(module: str) -> dict:
 
 def fingerprint(module: str) -> dict:
     """What a mutant's outcome depends on: the module's source and the test files that guard it
-    (with the conftest that holds them to their tier), together and file by file."""
+    (with the conftest that holds them to their tier), together and file by file, each file also
+    by its code alone (:func:`code_sha256`)."""
     source = installed_and_source(module)[1]
     tests = [ROOT / t for t in MODULES[module][1]] + [ROOT / 'tests' / 'conftest.py']
     return {
         'source_sha256': hashlib.sha256(source.read_bytes()).hexdigest(),
         'tests_sha256': hashlib.sha256(b''.join(t.read_bytes() for t in tests)).hexdigest(),
         'test_files_sha256': {str(t.relative_to(ROOT)): hashlib.sha256(t.read_bytes()).hexdigest() for t in tests},
+        'test_files_code_sha256': {str(t.relative_to(ROOT)): code_sha256(t) for t in tests},
     }
+
+
+def code_sha256(path: pathlib.Path) -> str:
+    """The hash of a test file's code: its syntax tree without docstrings, comments or positions,
+    so that a test's prose corrected (or a line moved) leaves the outcomes the file gave standing.
+    The module's own source is hashed byte for byte: its mutants are named by its text."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            first = node.body[0] if node.body else None
+            if (
+                isinstance(first, ast.Expr)
+                and isinstance(first.value, ast.Constant)
+                and isinstance(first.value.value, str)
+            ):
+                node.body = node.body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()
 
 
 def seedable(recorded: dict | None, now: dict) -> str | None:
     """Which of a recorded run's outcomes still hold: 'all' where the module and its tests are
-    unchanged; 'killed' where the module is unchanged and so is every test file the run had, new
-    files having joined the guard list (a mutant one of the old files failed fails it still; a
-    survivor may now be killed, so it runs again); None otherwise (a record without file-by-file
-    hashes included)."""
+    unchanged (the same files, each the same or with the same code); 'killed' where the module is
+    unchanged and so is every test file the run had, new files having joined the guard list (a
+    mutant one of the old files failed fails it still; a survivor may now be killed, so it runs
+    again); None otherwise (a record without file-by-file hashes included). A file is compared by
+    its code where the record has that hash, else byte for byte."""
     if not recorded or recorded.get('source_sha256') != now['source_sha256']:
         return None
     if recorded.get('tests_sha256') == now['tests_sha256']:
         return 'all'
     files = recorded.get('test_files_sha256')
-    if files and all(now['test_files_sha256'].get(path) == digest for path, digest in files.items()):
-        return 'killed'
-    return None
+    if not files:
+        return None
+    code, code_now = recorded.get('test_files_code_sha256') or {}, now.get('test_files_code_sha256') or {}
+
+    def unchanged(path: str, digest: str) -> bool:
+        if path in code:
+            return code_now.get(path) == code[path]
+        return now['test_files_sha256'].get(path) == digest
+
+    if not all(unchanged(path, digest) for path, digest in files.items()):
+        return None
+    return 'all' if set(files) == set(now['test_files_sha256']) else 'killed'
 
 
 def _key(mutation: dict) -> str:

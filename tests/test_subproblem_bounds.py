@@ -51,7 +51,7 @@ def test_the_disks_maximiser_meets_the_optimality_condition_on_its_circle(monkey
     """On the circle, grad phi = lambda (q - c) with lambda >= 0 (KKT): grad phi points straight
     out, and lambda is the multiplier the secular equation gave. Over 3000 slots near Eve, and 600
     with Bob just beyond the circle (1e-6 r to 0.1 r) and Eve's pull weakened (g scaled by 1e-3 to
-    1: Eve nearer the centre), where lambda goes down to 1e-3 and below."""
+    1: Eve nearer the centre), where lambda goes below 1 (measured: 12 slots, the least 0.07)."""
     multipliers = []
 
     def recording(*args):
@@ -110,7 +110,7 @@ def test_newton_on_the_secular_equation_starts_near_its_root(monkeypatch):
 
 def test_a_bob_just_beyond_a_short_step_is_met_on_the_circle_toward_him():
     """No Eve term (alpha = 1): the answer is Bob projected onto the step's circle, for steps of
-    0.1 m (1 m/s) and 2.5 m, Bob from 1.01 to 3 radii away in eight directions."""
+    0.1 m (1 m/s) and 5 m (the paper's), Bob from 1.01 to 3 radii away in eight directions."""
     for system in (SystemParams(v_max_mps=1.0), SYSTEM):
         exact = ExactSubproblem(system)
         radius, centre = exact.radius_m, (400.0, 600.0)
@@ -226,7 +226,7 @@ def test_the_reachs_bisection_stops_at_its_first_point_within_tolerance(monkeypa
 def test_a_binding_reach_is_bracketed_from_the_multipliers_own_scale(monkeypatch):
     """The bracket on the reach's multiplier starts where Bob's term matches Eve's pull, so each
     binding reach takes at most 40 solves (measured: median 22, at most 28 over 274 slots); started
-    a factor (1 + gamma_w / H^2)^2 or more too high, it takes 60 to 96."""
+    (1 + gamma_w / H^2)^2 times or more too high, a median of 60 to 84."""
     real = ExactSubproblem._solve
     solves = [0]
 
@@ -311,8 +311,8 @@ def sampled_c(exact, centre, q_r, eve, polar=(100, 400), along=20001):
     return x[inside], y[inside]
 
 
-# Slots where the best of the lines' maxima is decided by a few bits per second, found by a
-# search over 20000 slots like the random ones below: (centre, q^r, Eve, Bob, alpha).
+# Slots where the best of the lines' maxima wins by some 20 to 90 bit/s (of phi's 2.6e6 to 6.5e6),
+# found by a search over 20000 slots like the random ones below: (centre, q^r, Eve, Bob, alpha).
 CLOSE_CHOICES = [
     (
         (0.03584911175151695, 169.52224475726263),

@@ -1,6 +1,7 @@
 """The exact subproblem at its limits (isac_planner.subproblem): Eve's cubic solved to a few units
-in the last place, and a phi that does not depend on q, where the start is the one answer chosen
-with a reach about Bob as without. Written against the mutants of subproblem.py that survived
+in the last place; a phi that does not depend on q, where the start is the one answer chosen with
+a reach about Bob as without; C's point nearest Bob where none of C is within reach; the bound on L
+along an edge with Eve under the start; Bob at the area's edge returned as he is. Written against the mutants of subproblem.py that survived
 tests/test_subproblem_bounds.py and the other guard tests (docs/mutation.md), each test seen to
 fail on the mutant it names; a file of its own, so that the record's older outcomes still hold
 (scripts/mutate.py)."""
