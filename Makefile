@@ -64,8 +64,10 @@ test-browser: setup browser-setup
 	ISAC_BROWSER_REQUIRED=1 $(ENV) python -m pytest tests -m browser $(PYTEST_ARGS)
 
 # The tests that need no rclpy context and no process (tests/conftest.py holds each to its tier).
+# The unit tier is CPU alone: one worker per core. UNIT_WORKERS=0 runs it in this process alone.
+UNIT_WORKERS ?= 2
 test-unit: setup
-	$(ENV) python -m pytest tests --tier unit $(PYTEST_ARGS)
+	$(ENV) python -m pytest tests --tier unit $(if $(filter 0,$(UNIT_WORKERS)),,-n $(UNIT_WORKERS) --dist loadfile) $(PYTEST_ARGS)
 
 demo: setup
 	$(ENV) python -m isac_bringup.run --out $(OUT)

@@ -9,7 +9,7 @@ Each survivor of the session in build/mutate/subproblem.sqlite (or each one name
 installed module, so a mutation run in the same checkout is not disturbed. The copy and the
 module itself then solve the same random slots (six systems, centres at the area's edges and
 corners, Eve near and far, alpha at 0, 1 and between, zero to two cuts, half of the slots with a
-reach about Bob that binds); printed per mutant: the largest distance between their answers (of
+reach about Bob, five in six of them short of the unrestricted point); printed per mutant: the largest distance between their answers (of
 solve and of nearest), the slots where only one of them raised, and the difference in roots of
 Eve's cubic taken (a measure of iterations)."""
 

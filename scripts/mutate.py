@@ -78,8 +78,10 @@ MODULES = {
     'subproblem': (
         'isac_planner',
         [
-            # Written against the survivors that test_subproblem_bounds.py left (first, as each file
-            # below was before it: a mutant it kills does not wait for the others).
+            # Written against the survivors of the run of 2026-12-22 from 731 of 1036 on (first, as each
+            # file below was before it: a mutant it kills does not wait for the others).
+            'tests/test_subproblem_alpha.py',
+            # Written against the survivors that test_subproblem_bounds.py left.
             'tests/test_subproblem_limits.py',
             # Written against the survivors the run had reached at 731 of 1036 on 2026-12-22.
             'tests/test_subproblem_bounds.py',
@@ -643,6 +645,72 @@ EQUIVALENT = [
         'lo, hi = hi, 4.0 * hi',
         'NumberReplacer',
         "the bracket's growth factor: 5 brackets the same multiplier, and the bisection ends within REACH_TOL_M of the reach's circle either way (points within 3.4e-6 m of each other over 4000 slots); the solves it takes are held to 40 by test_subproblem_bounds.py",
+    ),
+    (
+        'subproblem',
+        'else x + 2.0 * (x - lo)',
+        'ReplaceBinaryOperator_Mul_Div',
+        "_root's fall-back with no upper end yet, taken only at a negative value whose slope is not positive: its one caller, the secular equation, has a positive slope wherever its value is negative (rho > r, and d rho / d lambda = -(q - c)^T (lambda I - Hess phi)^-1 (q - c) / rho < 0 for a concave phi), so no solve reaches it. The fall-back itself doubles nothing (lo has just been set to x): noticed, see the module's notes",
+    ),
+    (
+        'subproblem',
+        'elif e == 0.0 or along == 0.0:',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'e is never negative: <= 0 and == 0 agree',
+    ),
+    (
+        'subproblem',
+        '(x - cx) ** 2 + (y - cy) ** 2 <= radius * radius * (1.0 + 1e-10) + 1e-18',
+        'ReplaceComparisonOperator_LtE_Lt',
+        "< differs from <= only at a point exactly at the disk's allowance, a tolerance either way",
+    ),
+    (
+        'subproblem',
+        'while value > 0.0:',
+        'ReplaceComparisonOperator_Gt_GtE',
+        "differs only at an excess of exactly 0 at a bracket's end, where the bracket grows once more and the bisection ends within REACH_TOL_M all the same",
+    ),
+    (
+        'subproblem',
+        'if value > 0.0:',
+        'ReplaceComparisonOperator_Gt_GtE',
+        "differs only at an excess of exactly 0, which >= takes as the bracket's lower end: the bisection ends within REACH_TOL_M all the same",
+    ),
+    (
+        'subproblem',
+        'break',
+        'ReplaceBreakWithContinue',
+        "the break at the bracket's collapse (hi - lo <= 1e-15 hi): the halvings after it evaluate the same multiplier, and the bisection ends at REACH_ITERATIONS with the same best point; the break on a point within tolerance is another line, and its continue is killed",
+    ),
+    (
+        'subproblem',
+        'LN2 = math.log(2.0)',
+        'NumberReplacer',
+        "the unit of phi: every term of phi (a, e and the reach's scale) is divided by it, so its maximiser is the same (to 4.1e-13 m over 4000 slots with the mutant)",
+    ),
+    (
+        'subproblem',
+        'REACH_ITERATIONS = 100',
+        'NumberReplacer',
+        "a cap the reach's bisection does not come near (at most 28 solves, tests/test_subproblem_bounds.py), so 101 ends each where 100 does",
+    ),
+    (
+        'subproblem',
+        'if z_0 > 0.0:',
+        'NumberReplacer',
+        'z_0 > 1 for z_0 > 0 leaves z_0 in (0, 1] to the cube-root start, another bound from above: Newton comes down from either to the same root',
+    ),
+    (
+        'subproblem',
+        'if hi - lo <= 1e-15 * hi:',
+        'NumberReplacer',
+        "-0.999... for 1e-15 is never met, as the == mutant: the halvings after the bracket's collapse evaluate the same multiplier and end at REACH_ITERATIONS with the same best point",
+    ),
+    (
+        'subproblem',
+        'and (g_sq == 0.0 or l_0 + gx * x + gy * y >= -tol_l)',
+        'NumberReplacer',
+        'with g = 0, L(q) = l_0 = 0 and the bound passes either way; g_sq == 1 adds a pass only where |g|^2 is exactly 1 (Eve exactly 0.5 m from q^r)',
     ),
     (
         'eve_source',

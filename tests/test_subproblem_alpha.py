@@ -1,0 +1,66 @@
+"""The exact subproblem at the ends of alpha (isac_planner.subproblem): at alpha = 0 (Eve's
+leakage alone) the answer is C's point farthest along g; at a small alpha (Bob's weight a below 1)
+a binding reach still ends on its circle; and the bound L(q) >= 0 keeps out an edge of the area that
+lies wholly beyond it. Written against the mutants of subproblem.py that survived the other guard
+tests (docs/mutation.md), each test seen to fail on the mutant it names; a file of its own, so that
+the record's older outcomes still hold (scripts/mutate.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_subproblem_bounds import objective, reach_cases, sampled_c
+
+from isac_common.params import SystemParams
+from isac_planner.subproblem import REACH_TOL_M, ExactSubproblem
+
+pytestmark = pytest.mark.unit
+
+SYSTEM = SystemParams()
+
+
+@pytest.mark.parametrize('eve_offset', [(0.2, -0.1), (0.2, 0.1), (0.3, -0.4), (-0.2, 0.2)])
+def test_at_alpha_zero_the_answer_is_cs_point_farthest_along_g(eve_offset):
+    """phi grows with L alone at alpha = 0, so the answer maximises g.q over C: here Eve is within
+    half a metre of q^r near the area's corner (|g| < 1, so L changes by less than 1 a metre along
+    each line), and the answer is held to the largest L of C sampled densely."""
+    exact = ExactSubproblem(SYSTEM)
+    q_r = (2.0, 3.0)
+    eve = (q_r[0] + eve_offset[0], q_r[1] + eve_offset[1])
+    x, y = exact.solve(q_r, (600.0, 600.0), eve, q_r, 0.0)
+    _, bound = objective(exact, q_r, q_r, eve, 0.0)
+    sx, sy = sampled_c(exact, q_r, q_r, eve)
+    assert bound(x, y) >= float(np.max(bound(sx, sy))) - 1e-9
+
+
+def test_a_reach_binds_on_its_circle_whatever_bobs_weight():
+    """alpha from 1e-4 to 1e-2 (Bob's weight a well below 1, where a multiplier below -a would flip
+    phi's curvature), the reach short of the unrestricted point by 1e-6 of its distance to a tenth:
+    the answer is within reach and on its circle to REACH_TOL_M."""
+    checked = 0
+    for n, (exact, args, free) in enumerate(reach_cases(400, seed=12)):
+        centre, bob, eve, _, _ = args
+        alpha = (1e-4, 1e-3, 1e-2)[n % 3]
+        args = (centre, bob, eve, centre, alpha)
+        free = exact.solve(*args)
+        reach = math.hypot(free[0] - bob[0], free[1] - bob[1]) * (1.0 - (1e-6, 1e-3, 0.1)[n % 3])
+        nearest = exact.nearest(bob, centre)
+        if reach <= math.hypot(nearest[0] - bob[0], nearest[1] - bob[1]) + 1e-3:
+            continue
+        x, y = exact.solve(*args, reach_m=reach)
+        assert reach - REACH_TOL_M <= math.hypot(x - bob[0], y - bob[1]) <= reach, (args, reach, (x, y))
+        checked += 1
+    assert checked >= 100, checked
+
+
+def test_an_edge_wholly_beyond_the_bound_on_l_gives_no_point():
+    """Eve between q^r and the edge x = 0 (q^r at x = 3, Eve at x = 1): L(q) >= 0 is x >= 2, so
+    the edge, inside the step's disk, is beyond it; with Bob far out past the edge the answer is on
+    x = 2, not on the edge."""
+    exact = ExactSubproblem(SYSTEM)
+    q_r, eve = (3.0, 500.0), (1.0, 500.0)
+    for alpha in (1.0, 0.9, 0.5):
+        x, y = exact.solve(q_r, (-300.0, 500.0), eve, q_r, alpha)
+        assert x >= 2.0 - 1e-9, (alpha, x, y)
