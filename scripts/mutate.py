@@ -713,6 +713,42 @@ EQUIVALENT = [
         'with g = 0, L(q) = l_0 = 0 and the bound passes either way; g_sq == 1 adds a pass only where |g|^2 is exactly 1 (Eve exactly 0.5 m from q^r)',
     ),
     (
+        'subproblem',
+        'guess = max(pull / radius - 2.0 * a, 1e-12 * (1.0 + a))',
+        'ReplaceBinaryOperator_Add_Sub',
+        "the floor of Newton's start with 1 - a for 1 + a: met only where pull / r - 2a is below it, a start, which changes Newton's steps, not its root",
+    ),
+    (
+        'subproblem',
+        'm_c = e / (z_c * (z_c + gamma_e)) if z_c > 0.0 else e / (h2 * (h2 + gamma_e))',
+        'ReplaceBinaryOperator_Mul_Div',
+        "the fall-back of Newton's start (z_c not positive, which needs a step longer than the altitude) with h2 / (h2 + gamma_w) for h2 (h2 + gamma_w): a start, which changes Newton's steps, not its root",
+    ),
+    (
+        'subproblem',
+        'm_c = e / (z_c * (z_c + gamma_e)) if z_c > 0.0 else e / (h2 * (h2 + gamma_e))',
+        'ReplaceComparisonOperator_Gt_GtE',
+        'differs only at z_c exactly 0, which needs a step at least the altitude and an exact cancellation in H^2 + L(c)',
+    ),
+    (
+        'subproblem',
+        'if a == 0.0 and not leaks:',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'a = alpha k is never negative: <= 0 and == 0 agree',
+    ),
+    (
+        'subproblem',
+        'elif along < 0.0:',
+        'ReplaceComparisonOperator_Lt_NotEq',
+        'the branch after along > 0.0: there != 0 and < 0 agree',
+    ),
+    (
+        'subproblem',
+        'return self._solve(1.0, centre, target, centre, centre, 1.0, ())',
+        'NumberReplacer',
+        "a positive weight of Bob's term alone (2 for 1) has the same maximiser, the point nearest the target; alpha weighs nothing there, Eve being at q^r (g = 0)",
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',

@@ -1,7 +1,8 @@
 """The exact subproblem at the ends of alpha (isac_planner.subproblem): at alpha = 0 (Eve's
 leakage alone) the answer is C's point farthest along g; at a small alpha (Bob's weight a below 1)
-a binding reach still ends on its circle; and the bound L(q) >= 0 keeps out an edge of the area that
-lies wholly beyond it. Written against the mutants of subproblem.py that survived the other guard
+a binding reach still ends on its circle; the bound L(q) >= 0 keeps out an edge of the area that
+lies wholly beyond it; and a Bob inside the step's disk but cut off is met at his foot on the cut.
+Written against the mutants of subproblem.py that survived the other guard
 tests (docs/mutation.md), each test seen to fail on the mutant it names; a file of its own, so that
 the record's older outcomes still hold (scripts/mutate.py)."""
 
@@ -64,3 +65,26 @@ def test_an_edge_wholly_beyond_the_bound_on_l_gives_no_point():
     for alpha in (1.0, 0.9, 0.5):
         x, y = exact.solve(q_r, (-300.0, 500.0), eve, q_r, alpha)
         assert x >= 2.0 - 1e-9, (alpha, x, y)
+
+
+def test_a_bob_in_the_steps_disk_but_cut_off_is_met_at_his_foot_on_the_cut():
+    """alpha = 1 (Bob's term alone), Bob within the step's disk (at its centre, or up to 0.8 of its
+    radius off) and a cut that leaves him out by up to a fifth of the radius: the maximiser of phi is
+    then inside the disk and outside C, and the answer is Bob's foot on the cut's line (inside the
+    disk), not a point of the step's circle."""
+    exact = ExactSubproblem(SYSTEM)
+    r, c = exact.radius_m, (500.0, 500.0)
+    rng = np.random.default_rng(13)
+    for n in range(200):
+        off, angle, normal = (
+            rng.uniform(0.0, 0.8 * r) if n % 4 else 0.0,
+            rng.uniform(0.0, 2.0 * math.pi),
+            rng.uniform(0.0, 2.0 * math.pi),
+        )
+        b = (c[0] + off * math.cos(angle), c[1] + off * math.sin(angle))
+        nx, ny, beyond = math.cos(normal), math.sin(normal), rng.uniform(1e-3, 0.2) * r
+        foot = (b[0] + beyond * nx, b[1] + beyond * ny)
+        if math.hypot(foot[0] - c[0], foot[1] - c[1]) > r:
+            continue
+        cut = (nx, ny, nx * b[0] + ny * b[1] + beyond)
+        assert exact.solve(c, b, (100.0, 100.0), c, 1.0, halfplanes=(cut,)) == pytest.approx(foot, abs=1e-9)
