@@ -749,6 +749,30 @@ EQUIVALENT = [
         "a positive weight of Bob's term alone (2 for 1) has the same maximiser, the point nearest the target; alpha weighs nothing there, Eve being at q^r (g = 0)",
     ),
     (
+        'subproblem',
+        'tol_l = 1e-12 * (1.0 + abs(l_0)',
+        'ReplaceBinaryOperator_Mul_Div',
+        'the round-off allowance of L(q) >= 0 scaled down (its product with |g| made a quotient): a point computed on the line L = 0 that it then refuses is found on that line by step 3, the same point (none moved over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'and (g_sq == 0.0 or l_0 + gx * x + gy * y >= -tol_l)',
+        'ReplaceComparisonOperator_Eq_LtE',
+        'g_sq is a sum of squares: <= 0 and == 0 agree',
+    ),
+    (
+        'subproblem',
+        'elif slope < 0.0:',
+        'ReplaceComparisonOperator_Lt_NotEq',
+        'the branch after slope > 0.0: there != 0 and < 0 agree',
+    ),
+    (
+        'subproblem',
+        'elif along > 0.0:',
+        'ReplaceComparisonOperator_Gt_GtE',
+        'the branch after abs(along) <= 1e-12: along is not 0 there, so >= 0 and > 0 agree',
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',

@@ -1,8 +1,8 @@
 """The exact subproblem at the ends of alpha (isac_planner.subproblem): at alpha = 0 (Eve's
 leakage alone) the answer is C's point farthest along g; at a small alpha (Bob's weight a below 1)
 a binding reach still ends on its circle; the bound L(q) >= 0 keeps out an edge of the area that
-lies wholly beyond it; and a Bob inside the step's disk but cut off is met at his foot on the cut.
-Written against the mutants of subproblem.py that survived the other guard
+lies wholly beyond it; a Bob inside the step's disk but cut off is met at his foot on the cut; and
+Eve's cubic is solved from above for products below 1 too (a small Eve term). Written against the mutants of subproblem.py that survived the other guard
 tests (docs/mutation.md), each test seen to fail on the mutant it names; a file of its own, so that
 the record's older outcomes still hold (scripts/mutate.py)."""
 
@@ -15,7 +15,7 @@ import pytest
 from test_subproblem_bounds import objective, reach_cases, sampled_c
 
 from isac_common.params import SystemParams
-from isac_planner.subproblem import REACH_TOL_M, ExactSubproblem
+from isac_planner.subproblem import REACH_TOL_M, ExactSubproblem, _eve_root
 
 pytestmark = pytest.mark.unit
 
@@ -88,3 +88,11 @@ def test_a_bob_in_the_steps_disk_but_cut_off_is_met_at_his_foot_on_the_cut():
             continue
         cut = (nx, ny, nx * b[0] + ny * b[1] + beyond)
         assert exact.solve(c, b, (100.0, 100.0), c, 1.0, halfplanes=(cut,)) == pytest.approx(foot, abs=1e-9)
+
+
+@pytest.mark.parametrize('k', [0.03, 0.125, 0.3, 0.6])
+def test_eves_cubic_starts_above_its_root_for_products_below_one(k):
+    """With no shift and no gamma the cubic is z^3 = k: Newton must start at or above k^(1/3) (it
+    returns a start below the root as it is), here for products between 0.03 and 0.6, where k + 1/3
+    (for instance) would start below it."""
+    assert _eve_root(0.0, k, 0.0) == pytest.approx(k ** (1.0 / 3.0), rel=1e-14)
