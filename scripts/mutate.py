@@ -773,6 +773,30 @@ EQUIVALENT = [
         'the branch after abs(along) <= 1e-12: along is not 0 there, so >= 0 and > 0 agree',
     ),
     (
+        'subproblem',
+        'm_c = e / (z_c * (z_c + gamma_e)) if z_c > 0.0 else e / (h2 * (h2 + gamma_e))',
+        'ReplaceBinaryOperator_Add_Sub',
+        "the fall-back of Newton's start (z_c not positive, which needs a step longer than the altitude) with h2 - gamma_w for h2 + gamma_w: a start, which changes Newton's steps, not its root",
+    ),
+    (
+        'subproblem',
+        'if hi - lo <= 1e-15 * hi:',
+        'ReplaceBinaryOperator_Mul_Div',
+        "1e-15 / hi for 1e-15 hi: for a multiplier above 3e-8 a tighter collapse test, met at the cap with the same best point; below, a looser one, which the tolerance on the reach's circle ends the bisection before (no point moved over 4000 slots with the mutant)",
+    ),
+    (
+        'subproblem',
+        'if step <= _REL_TOL * z:',
+        'ReplaceComparisonOperator_LtE_Lt',
+        'differs only at a step of exactly 1e-13 z, which ends one step later at the same root to round-off',
+    ),
+    (
+        'subproblem',
+        'MAX_REACH_MULTIPLIER = 1e12',
+        'NumberReplacer',
+        "the give-up point of the reach's bracket, scale 4^k >= 1e12 scale: no power of 4 lies between 999999999999 and 1e12 (4^19 = 2.7e11, 4^20 = 1.1e12), so the bracket gives up at the same k",
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',
