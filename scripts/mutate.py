@@ -857,6 +857,24 @@ EQUIVALENT = [
         'g_sq > -1 for > 0 in the feasible segment: with g = 0 (Eve at q^r) at_p = l_0 = 0 and the block cuts nothing; the same line in step 3 divides by |g| = 0 there, and that mutant is killed',
     ),
     (
+        'subproblem',
+        'elif a == 0.0:',
+        'ReplaceComparisonOperator_Eq_Lt',
+        'a < 0 is never met, so a = 0 (alpha = 0) goes to the disk maximiser, which finds the same point along g (to 1.6e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'elif at_p < -tol_l:',
+        'ReplaceComparisonOperator_Lt_LtE',
+        'differs only for a line exactly at the allowance below L = 0, a tolerance either way',
+    ),
+    (
+        'subproblem',
+        'if value <= 0.0:',
+        'ReplaceComparisonOperator_LtE_Eq',
+        'a value round-off took below 0: with == it takes one more Newton step, a negative one, which the step test then returns, the same z to round-off (to 3.4e-13 m over 4000 slots with the mutant)',
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',

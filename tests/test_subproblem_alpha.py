@@ -96,3 +96,38 @@ def test_eves_cubic_starts_above_its_root_for_products_below_one(k):
     returns a start below the root as it is), here for products between 0.03 and 0.6, where k + 1/3
     (for instance) would start below it."""
     assert _eve_root(0.0, k, 0.0) == pytest.approx(k ** (1.0 / 3.0), rel=1e-14)
+
+
+def test_every_answer_is_in_c_and_its_cuts():
+    """Over 2000 random slots (centres at the area's edges and corners and inside, q^r off the
+    centre, Eve near and far, alpha from 0 to 1, none to two cuts through the step's disk that the
+    centre is within) every answer is in the step's disk, the area and each cut, and keeps L(q) >= 0,
+    each to round-off: no line's segment that misses C gives a point."""
+    exact = ExactSubproblem(SYSTEM)
+    r = exact.radius_m
+    rng = np.random.default_rng(14)
+    for n in range(2000):
+        c = (
+            tuple(rng.choice([0.0, 1000.0, rng.uniform(0.0, 1000.0)]) for _ in range(2))
+            if n % 3 == 0
+            else tuple(rng.uniform(0.0, 1000.0, 2))
+        )
+        q_r = c  # an SCA iterate: in the step's disk and the area
+        if n % 2:
+            q_r = tuple(float(np.clip(v + rng.uniform(-0.7, 0.7) * r, 0.0, 1000.0)) for v in c)
+        w = tuple(np.array(q_r) + rng.normal(0.0, 2.0 * r if n % 4 else 100.0, 2))
+        b = tuple(rng.uniform(-100.0, 1100.0, 2))
+        cuts = []
+        for _ in range(int(rng.integers(0, 3))):
+            angle = rng.uniform(0.0, 2.0 * math.pi)
+            nx, ny = math.cos(angle), math.sin(angle)
+            cuts.append((nx, ny, nx * c[0] + ny * c[1] - rng.uniform(0.0, r)))  # the centre within each
+        if cuts:
+            q_r = c  # so that C and the cuts share a point, the centre (L(c) = ||c - w||^2 >= 0)
+        x, y = exact.solve(q_r, b, w, c, float(rng.uniform(0.0, 1.0)), halfplanes=tuple(cuts))
+        _, bound = objective(exact, q_r, q_r, w, 1.0)
+        scale = 1.0 + math.hypot(2.0 * (q_r[0] - w[0]), 2.0 * (q_r[1] - w[1])) * 2000.0
+        assert math.hypot(x - c[0], y - c[1]) <= r * (1.0 + 1e-9), (n, x, y)
+        assert -1e-9 <= x <= exact.area_x_m + 1e-9 and -1e-9 <= y <= exact.area_y_m + 1e-9, (n, x, y)
+        assert all(nx * x + ny * y >= cc - 1e-9 for nx, ny, cc in cuts), (n, x, y, cuts)
+        assert bound(x, y) >= -1e-12 * scale, (n, x, y)
