@@ -875,6 +875,24 @@ EQUIVALENT = [
         'a value round-off took below 0: with == it takes one more Newton step, a negative one, which the step test then returns, the same z to round-off (to 3.4e-13 m over 4000 slots with the mutant)',
     ),
     (
+        'subproblem',
+        'if z_0 > 0.0:',
+        'ReplaceComparisonOperator_Gt_Lt',
+        'z_0 < 0 is never met, so the tighter of the two upper bounds is left out: Newton comes down from the cube-root bound to the same root (to 2.5e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'leaks = e > 0.0 and g_sq > 0.0',
+        'ReplaceComparisonOperator_Gt_GtE',
+        'e >= 0 takes alpha = 1 (e = 0) through the leaking path, whose Eve terms are then 0: the same points the long way (to 2.3e-13 m over 4000 slots with the mutant)',
+    ),
+    (
+        'subproblem',
+        'and (g_sq == 0.0 or l_0 + gx * x + gy * y >= -tol_l)',
+        'ReplaceUnaryOperator_Delete_USub',
+        'L >= +tol_l for L >= -tol_l: a point within the allowance of the line L = 0 that steps 1 and 2 then refuse is found on that line by step 3, the same point (none moved over 4000 slots with the mutant)',
+    ),
+    (
         'eve_source',
         "return self.params.source == 'tracked'",
         'ReplaceComparisonOperator_Eq_GtE',
@@ -1162,14 +1180,40 @@ NOTES = {
         "secular equation's exact slope, a reach the point is within) and kills 33 of them, each checked "
         'with the mutant applied; it joined the guard list (first). Run again with it the same day (from the '
         'record: the 487 killed taken over, about 2000 s) and stopped at 658 of 1036: 597 killed (90.7 % of those '
-        'run), 61 survived, 378 not yet run; survivors the run reached are listed below, some held '
-        'equivalent. Noticed, not changed (it would void the record '
-        "mid-run): _root's fall-back with no upper end doubles nothing (lo has just been set to x, so "
-        'x + 2 (x - lo) = x, and the root returns x): it is reached only where a slope is not positive at '
-        "a negative value, which the secular equation's positive slope never gives. The reach's shortcut "
-        'for a point already within reach ends where its bisection would (the multiplier to 0): its == '
-        'mutant is equivalent, but its distance from the wrong coordinate (point[-1]) is not, as it can take '
-        'the shortcut for a point beyond reach: a test with the reach short of the point is to kill it.'
+        'run), 61 survived, 378 not yet run. Gone on with the same day and stopped at 731 of 1036 (641 killed, '
+        "90 survived). tests/test_subproblem_bounds.py was written against those survivors: the disk's maximiser "
+        "held to the optimality condition on its circle and its multiplier to the secular equation's (3537 slots, 12 "
+        "of them with a multiplier below 1); Newton's start within 15 % of its root on 90 % of slots; Bob just beyond "
+        'a short step met on the circle; a point of C 5e-10 m inside a cut returned bit for bit; cuts beyond the area '
+        'and cuts parallel to an edge or another cut giving no point outside C; a binding reach ending on its circle '
+        'to REACH_TOL_M, in at most 40 solves, its bisection stopping at its first point within tolerance; phi at the '
+        'answer at least phi at every point of C sampled densely (a polar grid and rows along each line that can bound '
+        'C) on 303 slots, three of them found by a search over 20000 where the choice between lines is closest. '
+        "tests/test_subproblem_limits.py was written against what that left (Eve's cubic to 8 ulps by its exact "
+        "rational residual; q^r kept within a reach where phi is constant; C's point nearest Bob to 1e-9 m where none "
+        "is within reach; L's bound along an edge with Eve 0.2 m from q^r; Bob at the area's edge returned as he is). "
+        'Each test was seen to fail on the mutants it names (cosmic-ray apply, then pytest on the file); both joined '
+        "the guard list (first). The reach shortcut's == had been held equivalent at the stop before, wrongly: with "
+        'alpha = 0 and Eve at q^r phi is constant, and the bisection it sends a point within reach to returns the point '
+        'nearest Bob, not q^r (both optima, but q^r is the one chosen): test_subproblem_limits.py kills it and the '
+        "entry is gone. The equivalences' figures ('over 4000 slots with the mutant') are measured by "
+        'scripts/compare_mutants.py, which applies a survivor to a copy of the module and compares the answers over '
+        '4000 random slots. The record now also hashes each guard file by its code (docstrings and comments aside), '
+        'so that prose can be corrected without voiding outcomes; the docstrings of test_subproblem_bounds.py were '
+        'corrected so. Run to its end on 2026-12-22 in a clone of its own (5137 s; the 670 killed taken over from the '
+        'record, the survivors and the 305 not yet run against the guard list with the two files): every mutant run, '
+        '899 of 1036 killed (86.8 %), 137 survived. 129 of them are held equivalent (below), each with why; the other '
+        "8 (the disk's shortcut for an unconstrained point inside it, Eve's cubic started at z_0 + k + 1/3, an edge "
+        "wholly beyond L's bound, a segment with lo != hi, the reach's bracket from -1, the direction of alpha = 0) are "
+        "killed by tests/test_subproblem_alpha.py, written against the run's survivors as it went (alpha = 0: C's "
+        'point farthest along g; a binding reach at alpha from 1e-4 to 1e-2; an edge wholly beyond the bound on L; '
+        "Bob in the step's disk but cut off, met at his foot on the cut; Eve's cubic from above for products below 1; "
+        'every answer of 2000 random slots in C and its cuts), each seen to fail on its mutants; it joined the guard '
+        'list after the run (first), and the survivors are to run against it next. Noticed, not changed (it would '
+        "void the record): _root's fall-back with no upper end doubles nothing (lo has just been set to x, so "
+        'x + 2 (x - lo) = x, and the root returns x): it is reached only where a slope is not positive at a negative '
+        "value, which the secular equation's positive slope never gives, so its mutants are held equivalent as "
+        'unreachable; it is to be fixed with the next change to subproblem.py, which runs the module again in full.'
     ),
     'eve_source': (
         'First run: 35 of 50 killed. The survivors: the branch before any usable track (the mean of a '
