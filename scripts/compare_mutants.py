@@ -9,9 +9,10 @@ Each survivor of the session in build/mutate/subproblem.sqlite (or each one name
 installed module, so a mutation run in the same checkout is not disturbed. The copy and the
 module itself then solve the same random slots (six systems, centres at the area's edges and
 corners, Eve near and far, alpha at 0, 1 and between, zero to two cuts, half of the slots with a
-reach about Bob, five in six of them short of the unrestricted point); printed per mutant: the largest distance between their answers (of
-solve and of nearest), the slots where only one of them raised, and the difference in roots of
-Eve's cubic taken (a measure of iterations)."""
+reach about Bob, five in six of them short of the unrestricted point). Printed per mutant: the
+largest distance between their answers (of solve and of nearest), the slots where only one of
+them raised, and the difference in roots of Eve's cubic taken (a measure of iterations). Needs
+cosmic-ray (requirements-mutate.txt, which make mutate installs)."""
 
 from __future__ import annotations
 
