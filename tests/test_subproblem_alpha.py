@@ -2,9 +2,10 @@
 leakage alone) the answer is C's point farthest along g; at a small alpha (Bob's weight a below 1)
 a binding reach still ends on its circle; the bound L(q) >= 0 keeps out an edge of the area that
 lies wholly beyond it; a Bob inside the step's disk but cut off is met at his foot on the cut; and
-Eve's cubic is solved from above for products below 1 too (a small Eve term). Written against the mutants of subproblem.py that survived the other guard
-tests (docs/mutation.md), each test seen to fail on the mutant it names; a file of its own, so that
-the record's older outcomes still hold (scripts/mutate.py)."""
+Eve's cubic is solved from above for products below 1 too (a small Eve term). Written against the
+mutants of subproblem.py that survived the other guard tests (docs/mutation.md), each test seen to
+fail on the mutant it names; a file of its own, so that the record's older outcomes still hold
+(scripts/mutate.py)."""
 
 from __future__ import annotations
 
@@ -24,8 +25,8 @@ SYSTEM = SystemParams()
 
 @pytest.mark.parametrize('eve_offset', [(0.2, -0.1), (0.2, 0.1), (0.3, -0.4), (-0.2, 0.2)])
 def test_at_alpha_zero_the_answer_is_cs_point_farthest_along_g(eve_offset):
-    """phi grows with L alone at alpha = 0, so the answer maximises g.q over C: here Eve is within
-    half a metre of q^r near the area's corner (|g| < 1, so L changes by less than 1 a metre along
+    """phi grows with L alone at alpha = 0, so the answer maximises g.q over C: here Eve is at most
+    half a metre of q^r near the area's corner (|g| <= 1, so L changes by at most 1 a metre along
     each line), and the answer is held to the largest L of C sampled densely."""
     exact = ExactSubproblem(SYSTEM)
     q_r = (2.0, 3.0)
